@@ -1,0 +1,1 @@
+"""Sub-commands of the ``ride7dof`` command line, one module each."""

@@ -1,0 +1,26 @@
+"""
+Errors raised by ride7dof_ros.
+
+Every error the package raises on purpose derives from :class:`Ride7dofError`, so a caller
+(the CLI, the node) can turn it into one clear line and an exit code.
+"""
+
+
+class Ride7dofError(Exception):
+    """Base class of every error raised on purpose by ride7dof_ros."""
+
+
+class ParameterError(Ride7dofError, ValueError):
+    """A vehicle, sensor, simulation or node parameter has an invalid value."""
+
+
+class ScenarioError(Ride7dofError, ValueError):
+    """A scenario name, file or road description cannot be used."""
+
+
+class RecordingError(Ride7dofError):
+    """A recording cannot be read, written or is not of the expected layout."""
+
+
+class DiagnosisError(Ride7dofError):
+    """The gap diagnosis cannot run on the given inputs."""

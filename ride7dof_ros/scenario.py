@@ -1,0 +1,268 @@
+"""
+Test scenarios: a road, a constant speed, a duration and optional actuator force pulses.
+
+Built-in scenarios are listed in :data:`BUILTIN`; any other is read from a YAML file such as::
+
+    name: my_test
+    speed: 5.556          # m/s
+    duration: 5.0         # s
+    road: {type: bump, height: 0.075, length: 0.4, ramp: 0.02, start: 5.556, tracks: both}
+    actuator:             # optional force pulses
+      - {corner: fl, start: 1.0, duration: 0.5, force: 500.0}
+
+Road types: ``flat``, ``bump``, ``step``, ``sine``, ``swept_sine``, ``iso8608`` (keys
+``road_class``, ``length``, ``seed``) and ``csv`` (key ``path``, relative to the YAML file).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+
+from ride7dof_ros import road as roads
+from ride7dof_ros.errors import ScenarioError
+from ride7dof_ros.vehicle import CORNERS
+
+#: 20 km/h, the seed paper's test speed (m/s).
+PAPER_SPEED = 20.0 / 3.6
+
+
+@dataclasses.dataclass(frozen=True)
+class ForcePulse:
+    """
+    A rectangular actuator force pulse at one corner.
+
+    Attributes
+    ----------
+    corner : str
+        One of ``fl``, ``fr``, ``rl``, ``rr``.
+    start : float
+        Start time (s).
+    duration : float
+        Length of the pulse (s).
+    force : float
+        Actuator force (N), positive pushes the body up and the wheel down.
+    """
+
+    corner: str
+    start: float
+    duration: float
+    force: float
+
+    def __post_init__(self) -> None:
+        if self.corner not in CORNERS:
+            raise ScenarioError(f'actuator pulse: corner must be one of {CORNERS}, '
+                                f'got {self.corner!r}')
+        for name in ('start', 'duration', 'force'):
+            value = getattr(self, name)
+            if not (isinstance(value, (int, float)) and math.isfinite(value)):
+                raise ScenarioError(f'actuator pulse: {name} must be a finite number, '
+                                    f'got {value!r}')
+        if self.duration <= 0:
+            raise ScenarioError(f'actuator pulse: duration must be positive, '
+                                f'got {self.duration!r}')
+
+
+@dataclasses.dataclass(frozen=True)
+class Scenario:
+    """
+    A test: the vehicle drives over ``road`` at constant ``speed`` for ``duration`` seconds.
+
+    Attributes
+    ----------
+    name : str
+        Name used in recordings and reports.
+    road : Road
+        The road profile.
+    speed : float
+        Forward speed (m/s).
+    duration : float
+        Length of the test (s).
+    start : float
+        Distance of the front axle along the road at time zero (m).
+    actuator : tuple of ForcePulse
+        Actuator force pulses (empty for a passive test).
+    """
+
+    name: str
+    road: roads.Road
+    speed: float = PAPER_SPEED
+    duration: float = 5.0
+    start: float = 0.0
+    actuator: tuple[ForcePulse, ...] = ()
+
+    def __post_init__(self) -> None:
+        for name in ('speed', 'duration', 'start'):
+            value = getattr(self, name)
+            if not (isinstance(value, (int, float)) and math.isfinite(value)):
+                raise ScenarioError(f'scenario {self.name!r}: {name} must be a finite number, '
+                                    f'got {value!r}')
+        if self.speed < 0:
+            raise ScenarioError(f'scenario {self.name!r}: speed must not be negative, '
+                                f'got {self.speed!r}')
+        if self.duration <= 0:
+            raise ScenarioError(f'scenario {self.name!r}: duration must be positive, '
+                                f'got {self.duration!r}')
+
+    def distance(self, t: np.ndarray) -> np.ndarray:
+        """Return the front axle's distance along the road at times ``t`` (m)."""
+        return self.start + self.speed * np.asarray(t, dtype=float)
+
+    def wheel_heights(self, t: np.ndarray, wheelbase: float) -> np.ndarray:
+        """Return road heights under the four tires at times ``t``, shape ``(..., 4)`` (m)."""
+        return self.road.wheel_heights(self.distance(t), wheelbase)
+
+    def forces(self, t: np.ndarray) -> np.ndarray:
+        """Return actuator forces at times ``t``, shape ``(..., 4)`` (N)."""
+        t = np.asarray(t, dtype=float)
+        out = np.zeros(t.shape + (4,))
+        for pulse in self.actuator:
+            on = (t >= pulse.start) & (t < pulse.start + pulse.duration)
+            out[..., CORNERS.index(pulse.corner)] += np.where(on, pulse.force, 0.0)
+        return out
+
+    def events(self, wheelbase: float) -> dict[str, float]:
+        """
+        Return the times (s) of the scenario's events.
+
+        ``front_impact`` and ``rear_impact`` are when the front and rear wheels reach the
+        obstacle (rear = front + wheelbase / speed); ``obstacle_end_rear`` when the rear wheels
+        leave it.
+        """
+        marks = self.road.events()
+        if 'obstacle_start' not in marks or self.speed <= 0:
+            return {}
+        front = (marks['obstacle_start'] - self.start) / self.speed
+        out = {'front_impact': front, 'rear_impact': front + wheelbase / self.speed}
+        if 'obstacle_end' in marks:
+            out['obstacle_end_rear'] = ((marks['obstacle_end'] - self.start + wheelbase)
+                                        / self.speed)
+        return out
+
+
+def _paper_pitch_test() -> Scenario:
+    # Front wheels reach the bump 1 s after the start, rear wheels 0.468 s later.
+    return Scenario('paper_pitch_test', roads.Bump(start=PAPER_SPEED * 1.0),
+                    speed=PAPER_SPEED, duration=5.0)
+
+
+def _left_bump() -> Scenario:
+    return Scenario('left_bump', roads.Bump(start=PAPER_SPEED * 1.0, tracks='left'),
+                    speed=PAPER_SPEED, duration=5.0)
+
+
+def _iso8608_c() -> Scenario:
+    return Scenario('iso8608_c', roads.Iso8608Road('C', length=220.0, seed=8608),
+                    speed=10.0, duration=20.0)
+
+
+def _sine() -> Scenario:
+    return Scenario('sine_1hz', roads.Sine(amplitude=0.01, wavelength=10.0), speed=10.0,
+                    duration=10.0)
+
+
+def _swept_sine() -> Scenario:
+    # 0.5 Hz to 20 Hz at 10 m/s over 20 s.
+    return Scenario('swept_sine', roads.SweptSine(amplitude=0.004, wavelength_start=20.0,
+                                                  wavelength_end=0.5, length=200.0, start=5.0),
+                    speed=10.0, duration=21.0)
+
+
+def _step() -> Scenario:
+    return Scenario('step', roads.Step(height=0.02, start=PAPER_SPEED * 1.0),
+                    speed=PAPER_SPEED, duration=5.0)
+
+
+def _actuator_pulse() -> Scenario:
+    return Scenario('actuator_pulse', roads.Flat(), speed=0.0, duration=4.0,
+                    actuator=(ForcePulse('fl', 1.0, 1.0, 800.0),))
+
+
+#: Built-in scenarios by name.
+BUILTIN = {
+    'paper_pitch_test': _paper_pitch_test,
+    'left_bump': _left_bump,
+    'iso8608_c': _iso8608_c,
+    'sine': _sine,
+    'swept_sine': _swept_sine,
+    'step': _step,
+    'actuator_pulse': _actuator_pulse,
+}
+
+_ROAD_TYPES = {
+    'flat': roads.Flat,
+    'bump': roads.Bump,
+    'step': roads.Step,
+    'sine': roads.Sine,
+    'swept_sine': roads.SweptSine,
+    'iso8608': roads.Iso8608Road,
+}
+
+
+def road_from_mapping(spec: Mapping[str, Any], base: Path | None = None) -> roads.Road:
+    """Build a road from a mapping with a ``type`` key and that road's parameters."""
+    if not isinstance(spec, Mapping) or 'type' not in spec:
+        raise ScenarioError(f'a road needs a mapping with a type, got {spec!r}')
+    kwargs = {key: value for key, value in spec.items() if key != 'type'}
+    kind = spec['type']
+    if kind == 'csv':
+        if 'path' not in kwargs:
+            raise ScenarioError('a csv road needs a path')
+        path = Path(kwargs['path'])
+        if base is not None and not path.is_absolute():
+            path = base / path
+        return roads.CsvRoad(path)
+    if kind not in _ROAD_TYPES:
+        raise ScenarioError(f'unknown road type {kind!r}; known: '
+                            f'{", ".join(sorted(_ROAD_TYPES) + ["csv"])}')
+    try:
+        return _ROAD_TYPES[kind](**kwargs)
+    except TypeError as err:
+        raise ScenarioError(f'road type {kind!r}: {err}') from err
+
+
+def scenario_from_mapping(spec: Mapping[str, Any], base: Path | None = None) -> Scenario:
+    """Build a scenario from a mapping (the YAML layout in this module's docstring)."""
+    if not isinstance(spec, Mapping):
+        raise ScenarioError(f'a scenario must be a mapping, got {spec!r}')
+    known = {'name', 'road', 'speed', 'duration', 'start', 'actuator'}
+    unknown = set(spec) - known
+    if unknown:
+        raise ScenarioError(f'unknown scenario keys: {", ".join(sorted(unknown))}')
+    if 'road' not in spec:
+        raise ScenarioError('a scenario needs a road')
+    pulses = spec.get('actuator') or ()
+    if not isinstance(pulses, (list, tuple)):
+        raise ScenarioError(f'scenario actuator must be a list of pulses, got {pulses!r}')
+    try:
+        actuator = tuple(ForcePulse(**pulse) for pulse in pulses)
+    except TypeError as err:
+        raise ScenarioError(f'actuator pulse: {err}') from err
+    return Scenario(name=str(spec.get('name', 'custom')),
+                    road=road_from_mapping(spec['road'], base),
+                    speed=spec.get('speed', PAPER_SPEED),
+                    duration=spec.get('duration', 5.0),
+                    start=spec.get('start', 0.0),
+                    actuator=actuator)
+
+
+def load_scenario(name_or_path: str | Path) -> Scenario:
+    """Return a built-in scenario by name, or read one from a YAML file."""
+    key = str(name_or_path)
+    if key in BUILTIN:
+        return BUILTIN[key]()
+    path = Path(key)
+    if path.suffix not in ('.yaml', '.yml') and not path.exists():
+        raise ScenarioError(f'unknown scenario {key!r}: not a built-in '
+                            f'({", ".join(BUILTIN)}) and not a YAML file')
+    try:
+        spec = yaml.safe_load(path.read_text())
+    except (OSError, yaml.YAMLError) as err:
+        raise ScenarioError(f'cannot read scenario file {path}: {err}') from err
+    return scenario_from_mapping(spec, base=path.parent)

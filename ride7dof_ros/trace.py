@@ -1,0 +1,91 @@
+"""
+A time series of one test: sensor channels and the inputs that excited them.
+
+A :class:`Trace` is what a recording holds (see :mod:`ride7dof_ros.recording`) and what the
+offline simulator and the gap diagnosis work on.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Any
+
+import numpy as np
+
+from ride7dof_ros.errors import RecordingError
+from ride7dof_ros.sensors import CHANNELS
+
+
+@dataclasses.dataclass
+class Trace:
+    """
+    Samples of one test at a fixed rate.
+
+    Attributes
+    ----------
+    time : ndarray, shape (N,)
+        Sample times from the first sample (s).
+    start_ns : int
+        Absolute stamp of the first sample (ns since the epoch the source used).
+    channels : dict of str to ndarray
+        Sensor readings by channel name (:data:`ride7dof_ros.sensors.CHANNELS`), each (N,).
+    road : ndarray, shape (N, 4)
+        Road heights under the tires, corner order (m).
+    speed : ndarray, shape (N,)
+        Forward speed (m/s).
+    forces : ndarray, shape (N, 4)
+        Actuator forces, corner order (N); zeros for a passive test.
+    orientation : ndarray, shape (N, 4) or None
+        Body orientation quaternion (x, y, z, w) when the IMU gave one.
+    states : ndarray, shape (N, 14) or None
+        Model states when the trace was simulated.
+    meta : dict
+        Free-form description (scenario name, events, rate).
+    """
+
+    time: np.ndarray
+    start_ns: int
+    channels: dict[str, np.ndarray]
+    road: np.ndarray
+    speed: np.ndarray
+    forces: np.ndarray
+    orientation: np.ndarray | None = None
+    states: np.ndarray | None = None
+    meta: dict[str, Any] = dataclasses.field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        n = len(self.time)
+        if n < 2:
+            raise RecordingError(f'a trace needs at least two samples, got {n}')
+        for name, values in self.channels.items():
+            if np.shape(values) != (n,):
+                raise RecordingError(f'channel {name!r} has shape {np.shape(values)}, '
+                                     f'expected ({n},)')
+        for name in ('road', 'forces'):
+            if np.shape(getattr(self, name)) != (n, 4):
+                raise RecordingError(f'{name} has shape {np.shape(getattr(self, name))}, '
+                                     f'expected ({n}, 4)')
+        if np.shape(self.speed) != (n,):
+            raise RecordingError(f'speed has shape {np.shape(self.speed)}, expected ({n},)')
+
+    @property
+    def dt(self) -> float:
+        """Median sample interval (s)."""
+        return float(np.median(np.diff(self.time)))
+
+    @property
+    def rate_hz(self) -> float:
+        """Sample rate (Hz)."""
+        return 1.0 / self.dt
+
+    @property
+    def stamps_ns(self) -> np.ndarray:
+        """Absolute sample stamps (ns)."""
+        return self.start_ns + np.round(self.time * 1e9).astype(np.int64)
+
+    def matrix(self, names: tuple[str, ...] = CHANNELS) -> np.ndarray:
+        """Return the named channels as columns, shape (N, len(names))."""
+        missing = [name for name in names if name not in self.channels]
+        if missing:
+            raise RecordingError(f'trace lacks channels {", ".join(missing)}')
+        return np.column_stack([self.channels[name] for name in names])

@@ -69,19 +69,26 @@ class Stepper:
         self.forces = np.zeros(4)
         self.x = self.model.equilibrium(self.road)
 
-    def step(self, road_next: np.ndarray, forces: np.ndarray) -> None:
+    def step(self, road_next: np.ndarray, forces_next: np.ndarray | None = None) -> None:
         """
-        Advance one step.
+        Advance one step, to the next sample.
 
-        ``forces`` act over the step (held); the road moves linearly from the current heights to
-        ``road_next``, which are in force at the new sample.
+        Over the step the actuator forces in force at the current sample are held and the road
+        moves linearly from the current heights to ``road_next``. ``road_next`` and
+        ``forces_next`` (by default the current forces) are the inputs in force at the new
+        sample, so a force command read at a sample acts from that sample on, exactly as in
+        :func:`simulate`.
         """
         road_next = np.asarray(road_next, dtype=float)
-        forces = np.asarray(forces, dtype=float)
         self.x = (self._phi @ self.x + self._g_road0 @ self.road + self._g_road1 @ road_next
-                  + self._g_force @ forces)
+                  + self._g_force @ self.forces)
         self.road = road_next
-        self.forces = forces
+        if forces_next is not None:
+            self.forces = np.asarray(forces_next, dtype=float)
+
+    def set_forces(self, forces: np.ndarray) -> None:
+        """Set the actuator forces in force from the current sample on (N, corner order)."""
+        self.forces = np.asarray(forces, dtype=float)
 
     def accelerations(self) -> np.ndarray:
         """Return the coordinates' accelerations at the current sample."""

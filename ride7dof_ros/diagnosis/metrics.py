@@ -1,0 +1,232 @@
+"""
+Residuals, scales, noise floors and errors shared by every part of the gap diagnosis.
+
+Definitions (used by the candidate fits, the acceptance rule and the report alike):
+
+residual
+    ``r_c(t) = m_c(t) - p_c(t) - b_c`` for every channel ``c`` that both the measured trace ``m``
+    and the predicted trace ``p`` carry. ``b_c`` is the channel's constant sensor bias, a
+    nuisance estimated as the mean of ``m_c - p_c`` over the valid samples of the whole
+    recording (the least-squares estimate of a constant offset; a quiet pre-event window is
+    often too short to beat it). Samples where either side is NaN are masked (``NaN`` in
+    ``R``) and left out of every statistic.
+channel scale
+    ``s_c = max(RMS(m_c - mean m_c), floor_c)``: the size of the channel's dynamic part. The
+    floor is ``max(3 * noise_c, 1e-3)`` in the channel's unit so that a channel that sees only
+    noise (the yaw rate of a model without yaw) does not blow up.
+noise floor
+    ``n_c``: the white-noise standard deviation of the measured channel, from the median
+    absolute deviation of its third differences (``var(diff^3 e) = 20 var(e)`` for white
+    ``e``), which the smooth 1 kHz vehicle motion hardly touches and transients cannot inflate.
+NRMSE
+    per channel ``RMS(r_c) / s_c``; overall the mean over the *active* channels, those whose
+    dynamic RMS exceeds three noise floors (every channel when none is active). The same
+    measured trace gives the same channel set and scales for every model compared on it.
+
+:func:`body_channels` adds heave, roll and pitch accelerations reconstructed by least squares
+from the four sprung accelerometers (``body_heave`` m/s^2, ``body_roll`` and ``body_pitch``
+rad/s^2, pitch nose down +).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from ride7dof_ros.errors import DiagnosisError
+from ride7dof_ros.model import RideModel
+from ride7dof_ros.sensors import CHANNELS, SPRUNG_CHANNELS
+from ride7dof_ros.trace import Trace
+from ride7dof_ros.vehicle import VehicleParams
+
+#: Names of the reconstructed body channels of :func:`body_channels`.
+BODY_CHANNELS = ('body_heave', 'body_roll', 'body_pitch')
+#: Absolute lower bound of a channel scale (channel units).
+SCALE_FLOOR = 1e-3
+#: A channel is active when its dynamic RMS exceeds this many noise floors.
+ACTIVE_FACTOR = 3.0
+
+
+def common_channels(measured: Trace, predicted: Trace,
+                    channels: Sequence[str] | None = None) -> tuple[str, ...]:
+    """
+    Return the channels both traces carry, in :data:`CHANNELS` order then any others.
+
+    Raises
+    ------
+    DiagnosisError
+        When the traces differ in length or share no channel.
+    """
+    if len(measured.time) != len(predicted.time):
+        raise DiagnosisError(f'measured and predicted traces differ in length: '
+                             f'{len(measured.time)} and {len(predicted.time)} samples')
+    if channels is None:
+        order = list(CHANNELS) + sorted(set(measured.channels) - set(CHANNELS))
+        channels = [c for c in order if c in measured.channels and c in predicted.channels]
+    else:
+        missing = [c for c in channels
+                   if c not in measured.channels or c not in predicted.channels]
+        if missing:
+            raise DiagnosisError(f'channels {", ".join(missing)} are not in both traces')
+    if not channels:
+        raise DiagnosisError('measured and predicted traces share no channel')
+    return tuple(channels)
+
+
+def residual_matrix(measured: np.ndarray, predicted: np.ndarray) -> np.ndarray:
+    """
+    Return ``measured - predicted`` with each column's mean removed, NaN where either is NaN.
+
+    Parameters
+    ----------
+    measured, predicted : ndarray, shape (N, C)
+    """
+    diff = np.asarray(measured, dtype=float) - np.asarray(predicted, dtype=float)
+    valid = np.isfinite(diff)
+    count = np.maximum(valid.sum(axis=0), 1)
+    bias = np.where(valid, diff, 0.0).sum(axis=0) / count
+    return np.where(valid, diff - bias, np.nan)
+
+
+def residuals(measured: Trace, predicted: Trace,
+              channels: Sequence[str] | None = None) -> tuple[tuple[str, ...], np.ndarray]:
+    """
+    Return the bias-free residual ``measured - predicted`` per common channel.
+
+    Parameters
+    ----------
+    measured, predicted : Trace
+        Traces of the same test with the same samples.
+    channels : sequence of str, optional
+        Channels to use; by default every channel both carry.
+
+    Returns
+    -------
+    names : tuple of str
+        The channels, in column order.
+    R : ndarray, shape (N, C)
+        Residuals with each channel's constant offset (sensor bias) removed; NaN where a
+        sample of either trace is NaN.
+    """
+    names = common_channels(measured, predicted, channels)
+    return names, residual_matrix(measured.matrix(names), predicted.matrix(names))
+
+
+def noise_std(values: np.ndarray) -> np.ndarray:
+    """
+    Return the white-noise std of each column of ``values`` (N, C) from third differences.
+
+    NaN samples are dropped column by column; a column with fewer than 8 valid samples gets 0.
+    """
+    values = np.atleast_2d(np.asarray(values, dtype=float).T).T
+    out = np.zeros(values.shape[1])
+    for j in range(values.shape[1]):
+        d3 = np.diff(values[:, j], 3)
+        d3 = d3[np.isfinite(d3)]
+        if d3.size >= 8:
+            out[j] = 1.4826 * np.median(np.abs(d3 - np.median(d3))) / np.sqrt(20.0)
+    return out
+
+
+def noise_floor(measured: Trace, channels: Sequence[str] | None = None) -> dict[str, float]:
+    """Return the noise std estimate of each measured channel (channel units)."""
+    names = tuple(channels) if channels is not None else tuple(measured.channels)
+    std = noise_std(measured.matrix(names))
+    return {name: float(value) for name, value in zip(names, std)}
+
+
+def dynamic_rms(values: np.ndarray) -> np.ndarray:
+    """Return the RMS of each column of ``values`` (N, C) about its mean, ignoring NaN."""
+    values = np.atleast_2d(np.asarray(values, dtype=float).T).T
+    centred = values - np.nanmean(values, axis=0)
+    return np.sqrt(np.nanmean(centred ** 2, axis=0))
+
+
+def scale_from(values: np.ndarray, noise: np.ndarray | None = None) -> np.ndarray:
+    """Return the channel scales (see the module notes) of measured columns ``values``."""
+    noise = noise_std(values) if noise is None else np.asarray(noise, dtype=float)
+    return np.maximum(dynamic_rms(values), np.maximum(ACTIVE_FACTOR * noise, SCALE_FLOOR))
+
+
+def channel_scale(measured: Trace, channels: Sequence[str] | None = None) -> dict[str, float]:
+    """Return each measured channel's normaliser: the RMS of its dynamic part, floored."""
+    names = tuple(channels) if channels is not None else tuple(measured.channels)
+    scale = scale_from(measured.matrix(names))
+    return {name: float(value) for name, value in zip(names, scale)}
+
+
+def active_mask(values: np.ndarray, noise: np.ndarray | None = None) -> np.ndarray:
+    """Return which measured columns are active (dynamic RMS above three noise floors)."""
+    noise = noise_std(values) if noise is None else np.asarray(noise, dtype=float)
+    active = dynamic_rms(values) > np.maximum(ACTIVE_FACTOR * noise, SCALE_FLOOR)
+    return active if active.any() else np.ones_like(active)
+
+
+def nrmse_matrix(residual: np.ndarray, scale: np.ndarray,
+                 active: np.ndarray) -> tuple[float, np.ndarray]:
+    """Return the overall and per-column NRMSE of a residual matrix (see the module notes)."""
+    per = np.sqrt(np.nanmean(np.asarray(residual) ** 2, axis=0)) / scale
+    return float(np.mean(per[active])), per
+
+
+def nrmse(measured: Trace, predicted: Trace, channels: Sequence[str] | None = None
+          ) -> tuple[float, dict[str, float]]:
+    """
+    Return the normalised RMS error of ``predicted`` against ``measured``.
+
+    Returns
+    -------
+    overall : float
+        Mean of the per-channel NRMSE over the active channels.
+    per_channel : dict of str to float
+        ``RMS(residual_c) / scale_c`` for every common channel.
+    """
+    names, res = residuals(measured, predicted, channels)
+    values = measured.matrix(names)
+    noise = noise_std(values)
+    overall, per = nrmse_matrix(res, scale_from(values, noise), active_mask(values, noise))
+    return overall, {name: float(value) for name, value in zip(names, per)}
+
+
+def body_matrix(params: VehicleParams | None = None,
+                positions: np.ndarray | None = None) -> np.ndarray:
+    """
+    Return the (3, 4) least-squares map from sprung corner accelerations to body accelerations.
+
+    ``positions`` (4, 3) are the accelerometers' (x, y, z) from the CG; by default the corner
+    points. Rows give heave (m/s^2), roll and pitch (rad/s^2) accelerations.
+    """
+    params = params if params is not None else VehicleParams()
+    if positions is None:
+        t_map = RideModel(params).corner_map
+    else:
+        positions = np.asarray(positions, dtype=float)
+        t_map = np.column_stack([np.ones(4), positions[:, 1], -positions[:, 0]])
+    return np.linalg.pinv(t_map)
+
+
+def body_channels(trace: Trace, params: VehicleParams | None = None) -> Trace:
+    """
+    Return a copy of ``trace`` with :data:`BODY_CHANNELS` added from the sprung accelerometers.
+
+    The four sprung readings minus gravity are mapped by least squares through the corner map
+    ``z_s = z_b + y phi - x theta`` to heave, roll and pitch accelerations (small angles).
+    A trace without all four sprung channels is returned unchanged.
+    """
+    params = params if params is not None else VehicleParams()
+    if not all(c in trace.channels for c in SPRUNG_CHANNELS):
+        return trace
+    sprung = trace.matrix(SPRUNG_CHANNELS) - params.gravity
+    body = sprung @ body_matrix(params).T
+    channels = dict(trace.channels)
+    for i, name in enumerate(BODY_CHANNELS):
+        channels[name] = body[:, i]
+    return Trace(time=trace.time, start_ns=trace.start_ns, channels=channels, road=trace.road,
+                 speed=trace.speed, forces=trace.forces, orientation=trace.orientation,
+                 states=trace.states, meta=trace.meta)
+
+
+__all__ = ['ACTIVE_FACTOR', 'BODY_CHANNELS', 'SCALE_FLOOR', 'active_mask', 'body_channels',
+           'body_matrix', 'channel_scale', 'common_channels', 'dynamic_rms', 'noise_floor',
+           'noise_std', 'nrmse', 'nrmse_matrix', 'residual_matrix', 'residuals', 'scale_from']

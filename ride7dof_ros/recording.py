@@ -2,9 +2,34 @@
 Recordings: rosbag2 directories with one MCAP file, in the layout of INTERFACE.md.
 
 :func:`write_recording` writes a :class:`~ride7dof_ros.trace.Trace` with the ``rosbags``
-library (CDR serialisation, stamps equal to log times, topics stored absolute);
-:func:`read_recording` reads any recording of that layout, whichever program wrote it. Neither
-imports rclpy.
+library (CDR serialisation, zstd-compressed MCAP chunks, stamps equal to log times, topics
+stored absolute); :func:`read_recording` reads any recording of that layout, whichever program
+wrote it. Neither imports rclpy.
+
+Policy for bad recordings (:func:`read_recording`)
+--------------------------------------------------
+A problem that makes the recording unusable raises :class:`RecordingError` with a message that
+names the recording, the topic and the problem: a missing path, an empty folder, a folder
+without ``metadata.yaml`` (a killed writer: ``ride7dof repair`` rebuilds it), a truncated or
+corrupt MCAP file, no sensor topic, no ``road/wheel_heights``, a wrong message type or array
+length, sensor stamps that go backwards or repeat, sensor topics at different sample rates or
+off a common regular grid, or a channel with more than :data:`MAX_MISSING_FRACTION` of its
+samples missing or not finite.
+
+A recoverable problem is reported and kept visible, never interpolated over:
+
+* a gap in the sensor samples (stamps a whole number of periods apart) leaves NaN in the
+  affected channels at the missing sample times; the time axis stays regular;
+* NaN or infinite sensor values are kept as NaN;
+* leading or trailing samples where not every sensor topic has data yet (a recorder that
+  discovered some publishers later) are dropped;
+* non-finite ``road/wheel_heights``, ``vehicle/speed`` or ``actuator/forces`` messages are
+  dropped (the road is linear in time between the remaining samples, the others hold).
+
+Each of these adds a line to ``trace.meta['warnings']``; the gaps are listed in
+``trace.meta['gaps']`` (``{'topic', 'start', 'end', 'samples'}``, times in s from the first
+sample) and ``trace.meta['missing']`` maps each channel to its count of NaN samples. Consumers
+mask the NaN samples (``numpy.isfinite``).
 """
 
 from __future__ import annotations
@@ -12,7 +37,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
-from rosbags.rosbag2 import StoragePlugin, Writer
+from rosbags.rosbag2 import CompressionFormat, CompressionMode, StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
 
 from ride7dof_ros import topics
@@ -26,6 +51,12 @@ TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
 SENSOR_TOPICS = ((topics.IMU, topics.IMU_FRAME, IMU_CHANNELS),) + tuple(
     (topic, frame, (channel,)) for (topic, frame), channel in
     zip(topics.SINGLE_AXIS, SPRUNG_CHANNELS + UNSPRUNG_CHANNELS))
+
+#: Largest share of a channel's samples that may be missing or not finite (gaps, NaN).
+MAX_MISSING_FRACTION = 0.2
+
+#: Relative tolerance on a sample interval, as a share of the sample period.
+GRID_TOLERANCE = 0.25
 
 #: Period of ``vehicle/speed`` messages in a written recording (s); the latest value holds.
 SPEED_PERIOD = 0.1
@@ -50,8 +81,8 @@ def _vector(x: float, y: float, z: float):
 
 def _array(values: np.ndarray):
     layout = _T['std_msgs/msg/MultiArrayLayout'](dim=[], data_offset=0)
-    return _T['std_msgs/msg/Float64MultiArray'](layout=layout,
-                                               data=np.asarray(values, dtype=np.float64))
+    array = _T['std_msgs/msg/Float64MultiArray']
+    return array(layout=layout, data=np.asarray(values, dtype=np.float64))
 
 
 def imu_message(ns: int, accel: np.ndarray, rate: np.ndarray, quaternion: np.ndarray | None,
@@ -81,32 +112,79 @@ def single_axis_message(ns: int, frame: str, value: float, accel_var: float = 0.
                linear_acceleration_covariance=np.diag([0.0, 0.0, accel_var]).ravel())
 
 
-def _check_new(path: Path) -> None:
-    if path.exists():
+def check_new(path: str | Path) -> Path:
+    """
+    Return ``path`` if a new recording can be created there, else raise :class:`RecordingError`.
+
+    Refuses an existing path (never overwrites), a missing parent folder and a parent folder
+    this process cannot write to.
+    """
+    import os
+
+    path = Path(path)
+    if path.exists() or path.is_symlink():
         raise RecordingError(f'recording {path} already exists; refusing to overwrite it')
-    if not path.parent.is_dir():
-        raise RecordingError(f'cannot write recording {path}: folder {path.parent} does not '
-                             f'exist')
+    parent = path.parent
+    if not parent.is_dir():
+        raise RecordingError(f'cannot write recording {path}: folder {parent} does not exist')
+    if not os.access(parent, os.W_OK | os.X_OK):
+        raise RecordingError(f'cannot write recording {path}: folder {parent} is not writable')
+    return path
+
+
+def open_writer(path: str | Path, compress: bool = True) -> Writer:
+    """
+    Create and open a rosbags rosbag2 writer (version 9, MCAP storage) for a new recording.
+
+    ``compress`` enables zstd compression of the MCAP chunks (storage compression: readers
+    decompress transparently; ``metadata.yaml`` shows no file or message compression). Raises
+    :class:`RecordingError` when the path exists or cannot be created.
+    """
+    path = check_new(path)
+    try:
+        writer = Writer(path, version=9, storage_plugin=StoragePlugin.MCAP)
+        if compress:
+            writer.set_compression(CompressionMode.STORAGE, CompressionFormat.ZSTD)
+        writer.open()
+    except Exception as err:  # rosbags raises its own and OS errors alike
+        raise RecordingError(f'cannot create recording {path}: {err}') from err
+    return writer
 
 
 def write_recording(trace: Trace, path: str | Path, *, accel_var: float = 0.0,
-                    gyro_var: float = 0.0) -> Path:
+                    gyro_var: float = 0.0, compress: bool = True) -> Path:
     """
     Write ``trace`` as a rosbag2/MCAP recording at ``path`` (a new directory).
 
     Writes every sensor channel the trace has, ``road/wheel_heights`` at every sample,
     ``vehicle/speed`` every :data:`SPEED_PERIOD` seconds and ``actuator/forces`` at every
     sample when any force is non-zero. Refuses to overwrite an existing path.
+
+    Parameters
+    ----------
+    trace : Trace
+        The samples to write.
+    path : str or Path
+        New recording directory.
+    accel_var, gyro_var : float
+        Noise variances written into the Imu covariances ((m/s^2)^2, (rad/s)^2).
+    compress : bool
+        zstd-compress the MCAP chunks (about ten times smaller).
+
+    Returns
+    -------
+    Path
+        The recording directory.
+
+    Raises
+    ------
+    RecordingError
+        When the path exists or cannot be written (the part written so far is left in place).
     """
     path = Path(path)
-    _check_new(path)
     stamps = trace.stamps_ns
     active_forces = bool(np.any(trace.forces != 0.0))
-    try:
-        writer = Writer(path, version=9, storage_plugin=StoragePlugin.MCAP)
-        writer.open()
-    except Exception as err:  # rosbags raises its own and OS errors alike
-        raise RecordingError(f'cannot create recording {path}: {err}') from err
+    writer = open_writer(path, compress)
     try:
         for key, value in trace.meta.items():
             if isinstance(value, (str, int, float)):
@@ -143,27 +221,78 @@ def write_recording(trace: Trace, path: str | Path, *, accel_var: float = 0.0,
                 speed = _T['std_msgs/msg/Float64'](data=float(trace.speed[k]))
                 writer.write(conns[topics.SPEED], ns, ser(speed, topics.SPEED_TYPE))
                 next_speed = trace.time[k] + SPEED_PERIOD - 1e-9
-    finally:
         writer.close()
+    except Exception as err:
+        try:
+            writer.abort()
+        except Exception:  # noqa: BLE001 - the first error is the one to report
+            pass
+        raise RecordingError(f'cannot write recording {path}: {err} (the part written so far '
+                             f'is left in place)') from err
     return path
+
+
+def _open_path(path: Path) -> Path:
+    """Return the rosbag2 directory of ``path``, or raise a RecordingError saying what is off."""
+    if not path.exists():
+        raise RecordingError(f'recording {path} does not exist')
+    if path.is_file():
+        if path.suffix == '.mcap' and (path.parent / 'metadata.yaml').is_file():
+            return path.parent
+        raise RecordingError(f'recording {path} is a file; a recording is a rosbag2 directory '
+                             f'(metadata.yaml and one .mcap file)')
+    try:
+        entries = sorted(p.name for p in path.iterdir())
+    except OSError as err:
+        raise RecordingError(f'cannot read recording {path}: {err}') from err
+    if not entries:
+        raise RecordingError(f'recording {path} is an empty folder')
+    if 'metadata.yaml' not in entries:
+        if any(name.endswith('.mcap') for name in entries):
+            raise RecordingError(f'recording {path} has no metadata.yaml (was its writer '
+                                 f'killed?); `ride7dof repair {path}` rebuilds it')
+        raise RecordingError(f'recording {path} has no metadata.yaml and no .mcap file')
+    return path
+
+
+def _match_topics(names: list[str], wanted: set[str] | None) -> dict[str, str]:
+    """
+    Map stored topic names to the relative names of ``wanted``.
+
+    A name matches when it equals a wanted name (with or without its leading slash) or, when no
+    stored name matches that way, when all matching names share one namespace prefix (a
+    recording of a node in a namespace, such as ``/rig1/imu/body``).
+    """
+    rel = {name: topics.relative(name) for name in names}
+    if wanted is None:
+        return rel
+    exact = {name: r for name, r in rel.items() if r in wanted}
+    if exact:
+        return exact
+    prefixed: dict[str, dict[str, str]] = {}
+    for name, r in rel.items():
+        for w in wanted:
+            if r.endswith('/' + w):
+                prefixed.setdefault(r[:-len(w) - 1], {})[name] = w
+    return next(iter(prefixed.values())) if len(prefixed) == 1 else {}
 
 
 def read_messages(path: str | Path, wanted: set[str] | None = None):
     """
     Yield ``(relative topic, msgtype, log time ns, message)`` from a recording, in log order.
 
-    ``wanted`` limits the topics (relative names). Raises :class:`RecordingError` naming the
-    recording when it cannot be opened or read.
+    ``wanted`` limits the topics (relative names); a recording made in one namespace
+    (``/ns/imu/body``) matches too, and its topics are yielded without the namespace. Raises
+    :class:`RecordingError` naming the recording, and the topic when known, when it cannot be
+    opened, read or decoded.
     """
     from rosbags.highlevel import AnyReader  # a heavier import, needed only to read
 
-    path = Path(path)
-    if not path.exists():
-        raise RecordingError(f'recording {path} does not exist')
+    path = _open_path(Path(path))
     try:
         with AnyReader([path], default_typestore=TYPESTORE) as reader:
-            conns = [c for c in reader.connections
-                     if wanted is None or topics.relative(c.topic) in wanted]
+            names = _match_topics(sorted({c.topic for c in reader.connections}), wanted)
+            conns = [c for c in reader.connections if c.topic in names]
             for conn, ns, raw in reader.messages(connections=conns):
                 try:
                     msg = reader.deserialize(raw, conn.msgtype)
@@ -171,11 +300,12 @@ def read_messages(path: str | Path, wanted: set[str] | None = None):
                     raise RecordingError(f'recording {path}: topic {conn.topic}: cannot '
                                          f'decode a {conn.msgtype} message at {ns} ns: '
                                          f'{err}') from err
-                yield topics.relative(conn.topic), conn.msgtype, ns, msg
+                yield names[conn.topic], conn.msgtype, ns, msg
     except RecordingError:
         raise
-    except Exception as err:
-        raise RecordingError(f'cannot read recording {path}: {err}') from err
+    except Exception as err:  # rosbags, OS and decoding errors of a corrupt file alike
+        raise RecordingError(f'cannot read recording {path}: {type(err).__name__}: '
+                             f'{err}') from err
 
 
 def _hold(src_t: np.ndarray, src_v: np.ndarray, t: np.ndarray, default: np.ndarray):
@@ -188,37 +318,155 @@ def _hold(src_t: np.ndarray, src_v: np.ndarray, t: np.ndarray, default: np.ndarr
     return out
 
 
-def read_recording(path: str | Path) -> Trace:
+def _stamp_ns(stamp) -> int:
+    return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
+
+
+def _check_stamps(path: Path, topic: str, stamps: np.ndarray, what: str = 'stamps') -> None:
+    """Raise if ``stamps`` (ns, in log order) go backwards or repeat."""
+    step = np.diff(stamps)
+    bad = np.flatnonzero(step <= 0)
+    if len(bad):
+        i = int(bad[0])
+        problem = 'repeat' if step[i] == 0 else 'go backwards'
+        raise RecordingError(f'recording {path}: topic /{topic}: {what} {problem} at message '
+                             f'{i + 1} ({stamps[i]} ns then {stamps[i + 1]} ns; '
+                             f'{int(np.sum(step <= 0))} such messages)')
+
+
+def _runs(missing: np.ndarray) -> list[tuple[int, int]]:
+    """Return (first, last) index of each run of True in ``missing``."""
+    edges = np.diff(np.concatenate([[0], missing.astype(np.int8), [0]]))
+    return list(zip(np.flatnonzero(edges == 1), np.flatnonzero(edges == -1) - 1))
+
+
+def _grid(path: Path, stamps: dict[str, np.ndarray], warnings: list[str]):
+    """
+    Put the sensor topics' stamps on one regular grid.
+
+    Returns ``(grid_ns, positions)``: the grid's stamps (ns; missing ones placed a whole number
+    of periods after the last present one) and, per topic, the grid index of each of its
+    samples, or -1 for a sample outside the span every topic covers.
+    """
+    first = max(int(s[0]) for s in stamps.values())
+    last = min(int(s[-1]) for s in stamps.values())
+    if last <= first:
+        raise RecordingError(f'recording {path}: the sensor topics do not overlap in time '
+                             f'(' + ', '.join(f'/{t}: {s[0]}..{s[-1]} ns'
+                                              for t, s in stamps.items()) + ')')
+    union = np.unique(np.concatenate(list(stamps.values())))
+    union = union[(union >= first) & (union <= last)]
+    if len(union) < 2:
+        raise RecordingError(f'recording {path}: fewer than two sensor samples')
+    step = np.diff(union)
+    period = float(np.median(step))
+    ratio = step / period
+    whole = np.rint(ratio)
+    bad = np.flatnonzero((np.abs(ratio - whole) > GRID_TOLERANCE) | (whole < 1))
+    if len(bad):
+        i = int(bad[0])
+        owners = [t for t, s in stamps.items() if np.isin(union[i + 1], s)]
+        raise RecordingError(f'recording {path}: topic /{owners[0]}: stamp {union[i + 1]} ns is '
+                             f'{step[i] / period:.2f} sample periods after the previous sensor '
+                             f'stamp; the sensor topics are not sampled on one regular grid '
+                             f'of {period * 1e-6:.4g} ms')
+    index = np.concatenate([[0], np.cumsum(whole.astype(np.int64))])
+    n = int(index[-1]) + 1
+    grid = np.rint(np.interp(np.arange(n), index, union)).astype(np.int64)
+    positions = {}
+    for topic, own in stamps.items():
+        if len(own) > 2:
+            own_period = float(np.median(np.diff(own)))
+            if abs(own_period / period - 1.0) > 0.01:
+                raise RecordingError(
+                    f'recording {path}: topic /{topic} is sampled at '
+                    f'{1e9 / own_period:.6g} Hz, other sensor topics at {1e9 / period:.6g} Hz '
+                    f'(mismatched sample rates)')
+        inside = (own >= first) & (own <= last)
+        pos = np.full(len(own), -1, dtype=np.int64)
+        pos[inside] = index[np.searchsorted(union, own[inside])]
+        positions[topic] = pos
+        dropped = int(np.sum(~inside))
+        if dropped:
+            warnings.append(f'/{topic}: {dropped} samples outside the span every sensor topic '
+                            f'covers dropped')
+    return grid, positions
+
+
+def _input_series(path: Path, topic: str, rows: list, width: int, warnings: list[str],
+                  strict: bool):
+    """Return (stamps ns, values (n, width)) of an input topic, non-finite rows dropped."""
+    arr = np.array(rows, dtype=float).reshape(-1, 1 + width)
+    stamps = np.array([row[0] for row in rows], dtype=np.int64)
+    if strict:
+        _check_stamps(path, topic, stamps, 'log times')
+    good = np.all(np.isfinite(arr[:, 1:]), axis=1)
+    if not np.all(good):
+        warnings.append(f'/{topic}: {int(np.sum(~good))} of {len(good)} messages hold NaN or '
+                        f'Inf values and were dropped')
+    return stamps[good], arr[good, 1:]
+
+
+def read_recording(path: str | Path, *,
+                   max_missing: float = MAX_MISSING_FRACTION) -> Trace:
     """
     Read a recording of the INTERFACE layout into a :class:`Trace`.
 
-    The time axis is the stamps of the first sensor topic present (the body IMU normally);
-    other sensor topics must share those stamps. ``road/wheel_heights`` is required and is
-    interpolated linearly in time onto the sensor stamps; ``vehicle/speed`` and
-    ``actuator/forces`` hold their latest value (zero before the first).
+    The time axis is the sensor topics' header stamps, on one regular grid (see the module
+    docstring for gaps, NaN and the other problems that are reported rather than refused).
+    ``road/wheel_heights`` is required and is interpolated linearly in time (by log time) onto
+    the sensor stamps; ``vehicle/speed`` and ``actuator/forces`` hold their latest value
+    (``vehicle/speed`` its first value before it, the forces zero).
+
+    Parameters
+    ----------
+    path : str or Path
+        The rosbag2 directory (or its ``.mcap`` file).
+    max_missing : float
+        Largest share of a channel's samples that may be missing or not finite.
+
+    Returns
+    -------
+    Trace
+        With ``meta`` keys ``source``, ``warnings``, ``gaps`` and ``missing``.
+
+    Raises
+    ------
+    RecordingError
+        When the recording cannot be used; the message names the file, topic and problem.
     """
     path = Path(path)
     series: dict[str, list] = {}
-    types: dict[str, str] = {}
     for topic, msgtype, ns, msg in read_messages(path, set(topics.RECORDING_TYPES)):
         expected = topics.RECORDING_TYPES[topic]
         if msgtype != expected:
             raise RecordingError(f'recording {path}: topic /{topic} has type {msgtype}, '
                                  f'expected {expected}')
-        types[topic] = msgtype
-        if expected == topics.IMU_TYPE:
-            la, av, q = msg.linear_acceleration, msg.angular_velocity, msg.orientation
-            row = (ns, la.x, la.y, la.z, av.x, av.y, av.z, q.x, q.y, q.z, q.w,
-                   msg.orientation_covariance[0])
-        elif expected == topics.ARRAY_TYPE:
-            data = np.asarray(msg.data, dtype=float)
-            if data.shape != (4,):
-                raise RecordingError(f'recording {path}: topic /{topic} at {ns} ns holds '
-                                     f'{data.size} values, expected 4 (corner order)')
-            row = (ns, *data)
-        else:
-            row = (ns, float(msg.data))
+        try:
+            if expected == topics.IMU_TYPE:
+                la, av, q = msg.linear_acceleration, msg.angular_velocity, msg.orientation
+                row = (_stamp_ns(msg.header.stamp), la.x, la.y, la.z, av.x, av.y, av.z,
+                       q.x, q.y, q.z, q.w, msg.orientation_covariance[0])
+            elif expected == topics.ARRAY_TYPE:
+                data = np.asarray(msg.data, dtype=float)
+                if data.shape != (4,):
+                    raise RecordingError(f'recording {path}: topic /{topic} at {ns} ns holds '
+                                         f'{data.size} values, expected 4 (corner order)')
+                row = (ns, *data)
+            else:
+                row = (ns, float(msg.data))
+        except RecordingError:
+            raise
+        except Exception as err:  # a decoded message with absurd content
+            raise RecordingError(f'recording {path}: topic /{topic}: unusable message at {ns} '
+                                 f'ns: {err}') from err
         series.setdefault(topic, []).append(row)
+    return _assemble(path, series, max_missing)
+
+
+def _assemble(path: Path, series: dict[str, list], max_missing: float) -> Trace:
+    """Build the Trace of :func:`read_recording` from the rows of each topic."""
+    warnings: list[str] = []
     present = [(topic, chans) for topic, _, chans in SENSOR_TOPICS if topic in series]
     if not present:
         raise RecordingError(f'recording {path} holds no sensor topic (expected /{topics.IMU} '
@@ -226,38 +474,90 @@ def read_recording(path: str | Path) -> Trace:
     if topics.ROAD not in series:
         raise RecordingError(f'recording {path} lacks /{topics.ROAD}: the road that excited '
                              f'the test is needed to replay it')
-    arrays = {topic: np.array(rows, dtype=float) for topic, rows in series.items()}
-    stamps = np.array([row[0] for row in series[present[0][0]]], dtype=np.int64)
-    if np.any(np.diff(stamps) <= 0):
-        raise RecordingError(f'recording {path}: stamps of /{present[0][0]} do not increase')
-    start_ns = int(stamps[0])
-    time = (stamps - start_ns) * 1e-9
+    stamps = {}
+    for topic, _ in present:
+        own = np.array([row[0] for row in series[topic]], dtype=np.int64)
+        if len(own) < 2:
+            raise RecordingError(f'recording {path}: topic /{topic} holds {len(own)} message(s), '
+                                 f'a trace needs at least two')
+        _check_stamps(path, topic, own, 'header stamps')
+        stamps[topic] = own
+    grid, positions = _grid(path, stamps, warnings)
+    n = len(grid)
+    start_ns = int(grid[0])
+    time = (grid - start_ns) * 1e-9
     channels: dict[str, np.ndarray] = {}
     orientation = None
+    gaps = []
     for topic, chans in present:
-        arr = arrays[topic]
-        own = np.array([row[0] for row in series[topic]], dtype=np.int64)
-        if own.shape != stamps.shape or np.any(own != stamps):
-            raise RecordingError(f'recording {path}: /{topic} has {len(own)} samples not '
-                                 f'stamped like the {len(stamps)} of /{present[0][0]}')
-        if topic == topics.IMU:
-            for i, name in enumerate(IMU_CHANNELS):
-                channels[name] = arr[:, 1 + i]
-            if np.all(arr[:, 11] != -1.0):
-                orientation = arr[:, 7:11]
-        else:
-            channels[chans[0]] = arr[:, 3]
-    road_arr = arrays[topics.ROAD]
-    road_t = (np.array([row[0] for row in series[topics.ROAD]], dtype=np.int64)
-              - start_ns) * 1e-9
-    road = np.column_stack([np.interp(time, road_t, road_arr[:, 1 + i]) for i in range(4)])
-    speed_rows = arrays.get(topics.SPEED, np.zeros((0, 2)))
-    speed_t = (speed_rows[:, 0] - start_ns) * 1e-9 if len(speed_rows) else speed_rows[:, 0]
-    speed = _hold(speed_t, speed_rows[:, 1] if len(speed_rows) else speed_rows[:, 0], time,
-                  np.array(speed_rows[0, 1] if len(speed_rows) else 0.0))
-    force_rows = arrays.get(topics.FORCES, np.zeros((0, 5)))
-    force_t = (force_rows[:, 0] - start_ns) * 1e-9 if len(force_rows) else force_rows[:, 0]
-    forces = _hold(force_t, force_rows[:, 1:5], time, np.zeros(4))
+        arr = np.array(series[topic], dtype=float)
+        pos = positions[topic]
+        keep = pos >= 0
+        have = np.zeros(n, dtype=bool)
+        have[pos[keep]] = True
+        for first, last in _runs(~have):
+            gaps.append({'topic': topics.absolute(topic), 'start': float(time[first]),
+                         'end': float(time[last]), 'samples': int(last - first + 1)})
+        if not np.all(have):
+            runs = _runs(~have)
+            warnings.append(f'/{topic}: {int(np.sum(~have))} samples missing in {len(runs)} '
+                            f'gap(s), the first at {time[runs[0][0]]:.4f} s; kept as NaN')
+        columns = range(1, 7) if topic == topics.IMU else (3,)
+        names = IMU_CHANNELS if topic == topics.IMU else chans
+        for col, name in zip(columns, names):
+            values = np.full(n, np.nan)
+            values[pos[keep]] = arr[keep, col]
+            values[~np.isfinite(values)] = np.nan
+            channels[name] = values
+        if topic == topics.IMU and np.all(arr[keep, 11] != -1.0):
+            orientation = np.full((n, 4), np.nan)
+            orientation[pos[keep]] = arr[keep, 7:11]
+    missing = {name: int(np.sum(np.isnan(values))) for name, values in channels.items()}
+    gap_count = {}
+    for gap in gaps:
+        gap_count[gap['topic']] = gap_count.get(gap['topic'], 0) + gap['samples']
+    for topic, chans in present:
+        names = IMU_CHANNELS if topic == topics.IMU else chans
+        for name in names:
+            bad = missing[name] - gap_count.get(topics.absolute(topic), 0)
+            if bad:
+                warnings.append(f'/{topic}: channel {name} has {bad} NaN or Inf samples; '
+                                f'kept as NaN')
+            if missing[name] > max_missing * n:
+                raise RecordingError(f'recording {path}: topic /{topic}: channel {name} lacks '
+                                     f'{missing[name]} of {n} samples (gaps, NaN or Inf), more '
+                                     f'than {max_missing:.0%}')
+    road_t, road_v = _input_series(path, topics.ROAD, series[topics.ROAD], 4, warnings, True)
+    if len(road_t) == 0:
+        raise RecordingError(f'recording {path}: topic /{topics.ROAD} holds no finite sample')
+    if road_t[0] > grid[-1] or road_t[-1] < grid[0]:
+        raise RecordingError(f'recording {path}: topic /{topics.ROAD} ({road_t[0]}..'
+                             f'{road_t[-1]} ns) does not overlap the sensor samples '
+                             f'({grid[0]}..{grid[-1]} ns); were they stamped by different '
+                             f'clocks?')
+    period = (grid[-1] - grid[0]) / max(n - 1, 1)
+    if road_t[0] > grid[0] + 2 * period or road_t[-1] < grid[-1] - 2 * period:
+        warnings.append(f'/{topics.ROAD}: covers {(road_t[0] - start_ns) * 1e-9:.4f} to '
+                        f'{(road_t[-1] - start_ns) * 1e-9:.4f} s of the sensor span '
+                        f'0 to {time[-1]:.4f} s; held at its end values outside')
+    road_s = (road_t - start_ns) * 1e-9
+    road = np.column_stack([np.interp(time, road_s, road_v[:, i]) for i in range(4)])
+    if topics.SPEED in series:
+        speed_t, speed_v = _input_series(path, topics.SPEED, series[topics.SPEED], 1, warnings,
+                                         False)
+    else:
+        speed_t, speed_v = np.zeros(0, np.int64), np.zeros((0, 1))
+        warnings.append(f'/{topics.SPEED}: absent; speed taken as 0')
+    speed = _hold((speed_t - start_ns) * 1e-9, speed_v[:, 0], time,
+                  np.array(speed_v[0, 0] if len(speed_v) else 0.0))
+    if topics.FORCES in series:
+        force_t, force_v = _input_series(path, topics.FORCES, series[topics.FORCES], 4,
+                                         warnings, False)
+    else:
+        force_t, force_v = np.zeros(0, np.int64), np.zeros((0, 4))
+    forces = _hold((force_t - start_ns) * 1e-9, force_v, time, np.zeros(4))
     ordered = {name: channels[name] for name in CHANNELS if name in channels}
+    meta = {'source': str(path), 'warnings': warnings, 'gaps': gaps,
+            'missing': {name: count for name, count in missing.items() if count}}
     return Trace(time=time, start_ns=start_ns, channels=ordered, road=road, speed=speed,
-                 forces=forces, orientation=orientation, meta={'source': str(path)})
+                 forces=forces, orientation=orientation, meta=meta)

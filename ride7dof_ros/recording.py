@@ -340,7 +340,8 @@ def _runs(missing: np.ndarray) -> list[tuple[int, int]]:
     return list(zip(np.flatnonzero(edges == 1), np.flatnonzero(edges == -1) - 1))
 
 
-def _grid(path: Path, stamps: dict[str, np.ndarray], warnings: list[str]):
+def _grid(path: Path, stamps: dict[str, np.ndarray], warnings: list[str],
+          max_missing: float):
     """
     Put the sensor topics' stamps on one regular grid.
 
@@ -372,7 +373,14 @@ def _grid(path: Path, stamps: dict[str, np.ndarray], warnings: list[str]):
                              f'of {period * 1e-6:.4g} ms')
     index = np.concatenate([[0], np.cumsum(whole.astype(np.int64))])
     n = int(index[-1]) + 1
-    grid = np.rint(np.interp(np.arange(n), index, union)).astype(np.int64)
+    if len(union) < (1.0 - max_missing) * n:
+        i = int(np.argmax(whole))
+        raise RecordingError(f'recording {path}: the sensor stamps span {n} sample periods of '
+                             f'{period * 1e-6:.4g} ms but hold only {len(union)} samples (the '
+                             f'longest gap: {int(whole[i]) - 1} samples after {union[i]} ns); '
+                             f'more than {max_missing:.0%} missing')
+    # relative to the first stamp: float64 cannot hold epoch stamps (~1.7e18 ns) to the ns
+    grid = union[0] + np.rint(np.interp(np.arange(n), index, union - union[0])).astype(np.int64)
     positions = {}
     for topic, own in stamps.items():
         if len(own) > 2:
@@ -482,7 +490,7 @@ def _assemble(path: Path, series: dict[str, list], max_missing: float) -> Trace:
                                  f'a trace needs at least two')
         _check_stamps(path, topic, own, 'header stamps')
         stamps[topic] = own
-    grid, positions = _grid(path, stamps, warnings)
+    grid, positions = _grid(path, stamps, warnings, max_missing)
     n = len(grid)
     start_ns = int(grid[0])
     time = (grid - start_ns) * 1e-9

@@ -1,0 +1,430 @@
+"""
+The recorder process: INTERFACE topics to a rosbag2/MCAP recording, outside the simulator loop.
+
+``python -m ride7dof_ros.recorder --out DIR [--namespace NS] [--topics T ...]`` (console script
+``ride7dof_recorder``) subscribes with raw (undecoded) subscriptions to the INTERFACE topics
+and writes the bytes as they arrive with the ``rosbags`` rosbag2 writer (version 9, MCAP
+storage, zstd chunks), so the simulator's loop never pays for serialisation or file writes.
+
+Contract (what the node and tests rely on)
+-----------------------------------------
+* The recording directory must not exist: an existing one is never overwritten (one line on
+  stderr, exit 2), nor is an unwritable or missing parent folder accepted (exit 2).
+* ``recorder: ready`` is printed on stdout (flushed) once every subscription exists. DDS
+  discovery still takes a few tenths of a second after that: a publisher that must lose
+  nothing waits until its ``get_subscription_count()`` is non-zero.
+* QoS: reliable, keep last :data:`QUEUE_DEPTH` (1000) messages per topic, volatile; matches the
+  default publishers of rclpy. ``--best-effort`` subscribes best effort instead.
+* Topic names are stored fully resolved and absolute (``/imu/body``, ``/NS/imu/body``), as
+  ``ros2 bag record`` stores them.
+* Log times are sample times: a message with a header (``sensor_msgs/msg/Imu``) is logged at its
+  header stamp. A message without one (``Float64MultiArray``, ``Float64``, and
+  ``/diagnostics``, whose stamps may use another clock) is logged at the header stamp of the
+  newest sensor sample *published before it*: the recorder keeps the DDS source timestamps of
+  recent sensor samples and looks the message's source timestamp up among them, so the order in
+  which the executor happens to take messages does not matter. (For the node's own inputs,
+  published right after the sample's sensor messages, that is the sample they belong to; for
+  an external command, the sample that was newest when it was sent.) Log times of a topic are
+  raised by 1 ns where needed so that they strictly increase. A message sent before any sensor
+  sample is logged at the first sensor stamp; if no sensor sample ever comes, at the
+  wall-clock receive time.
+* SIGINT and SIGTERM close the recording cleanly (queued messages are drained for up to
+  :data:`DRAIN_TIME` s first): ``metadata.yaml`` then matches the MCAP file. A second signal
+  skips the draining.
+* SIGKILL: the open MCAP chunk is closed and the file flushed to the operating system every
+  :data:`FLUSH_PERIOD` s (rosbags' writer alone closes a chunk only every 1 MiB), so a killed
+  recorder loses at most the last ``FLUSH_PERIOD`` s; ``ride7dof repair DIR`` rebuilds the
+  rest into a complete recording. (The data are in the OS page cache, not on disk: a power cut
+  can lose more.)
+* A write error (full disk, file size limit) is logged as one line on stderr, the recording
+  is left as far as it got (``ride7dof repair`` reads it) and the recorder exits with code 1;
+  the simulator, another process, goes on.
+* Exit codes: 0 after a clean stop, 1 after a write error, 2 for a bad command line or path.
+"""
+
+from __future__ import annotations
+
+import argparse
+import bisect
+import collections
+import signal
+import struct
+import sys
+import time
+from collections.abc import Sequence
+from pathlib import Path
+
+from ride7dof_ros import topics
+from ride7dof_ros.errors import RecordingError
+from ride7dof_ros.recording import TYPESTORE, check_new, open_writer
+
+#: Depth of each subscription's queue (messages).
+QUEUE_DEPTH = 1000
+
+#: Longest time between two flushes of the MCAP file to the operating system (s).
+FLUSH_PERIOD = 0.25
+
+#: Longest time spent taking queued messages after a stop signal (s).
+DRAIN_TIME = 2.0
+
+#: Most messages without a header kept while no sensor stamp has arrived yet.
+MAX_PENDING = 100_000
+
+#: Topics recorded by default (relative names) and their types; sensor topics first.
+DEFAULT_TOPICS = {topics.IMU: topics.IMU_TYPE,
+                  **{t: topics.IMU_TYPE for t in topics.SPRUNG + topics.UNSPRUNG},
+                  topics.ROAD: topics.ARRAY_TYPE, topics.FORCES: topics.ARRAY_TYPE,
+                  topics.SPEED: topics.SPEED_TYPE}
+
+#: Types of the other topics ``--topics`` may name.
+KNOWN_TYPES = {**DEFAULT_TOPICS, topics.DIAGNOSTICS: 'diagnostic_msgs/msg/DiagnosticArray',
+               topics.CLOCK: 'rosgraph_msgs/msg/Clock'}
+
+#: Message types whose header stamp is the sample time.
+STAMPED_TYPES = frozenset({topics.IMU_TYPE})
+
+_LE = struct.Struct('<iI')
+_BE = struct.Struct('>iI')
+
+
+def header_stamp_ns(data: bytes | memoryview) -> int:
+    """
+    Return the header stamp (ns) of a CDR-serialised message that begins with a std_msgs Header.
+
+    Raises
+    ------
+    ValueError
+        When ``data`` is too short or its encapsulation is not plain CDR.
+    """
+    if len(data) < 12 or data[0] != 0 or data[1] not in (0, 1):
+        raise ValueError(f'not a CDR message with a header ({len(data)} bytes)')
+    sec, nanosec = (_LE if data[1] == 1 else _BE).unpack_from(data, 4)
+    return sec * 1_000_000_000 + nanosec
+
+
+class RecordingSink:
+    """
+    The file side of the recorder: stamps and writes serialised messages, flushes on time.
+
+    It needs no ROS: :meth:`write` takes the bytes a raw subscription delivers and the DDS
+    source timestamp of the message (see the module docstring for the stamping rule).
+
+    Parameters
+    ----------
+    path : str or Path
+        New recording directory.
+    compress : bool
+        zstd-compress the MCAP chunks.
+    flush_period : float
+        Longest time between two flushes to the operating system (s).
+    """
+
+    #: Sensor samples whose source timestamps are kept for the look-up.
+    HISTORY = 20_000
+
+    #: Longest time a message without a header waits for a later sensor sample (s).
+    WAIT = 0.5
+
+    def __init__(self, path: str | Path, compress: bool = True,
+                 flush_period: float = FLUSH_PERIOD) -> None:
+        """Open the recording; raise :class:`RecordingError` if it cannot be created."""
+        self.path = Path(path)
+        self.flush_period = float(flush_period)
+        self.writer = open_writer(self.path, compress)
+        self.connections: dict[str, object] = {}
+        self.counts: dict[str, int] = {}
+        self.last_ns: dict[str, int] = {}
+        self.latest_ns: int | None = None
+        self.history_src: collections.deque[int] = collections.deque(maxlen=self.HISTORY)
+        self.history_ns: collections.deque[int] = collections.deque(maxlen=self.HISTORY)
+        self.pending: collections.deque[tuple[str, str, bytes, int, float]] = \
+            collections.deque()
+        self.dropped = 0
+        self.bad_stamps = 0
+        self.last_flush = time.monotonic()
+        # rosbags' MCAP writer closes a chunk only past 1 MiB; flush() closes it on time
+        self._chunked = all(hasattr(self.writer.storage, name)
+                            for name in ('chunk', 'bio', 'close_chunk'))
+
+    def _connection(self, topic: str, msgtype: str):
+        conn = self.connections.get(topic)
+        if conn is None:
+            conn = self.writer.add_connection(topic, msgtype, typestore=TYPESTORE)
+            self.connections[topic] = conn
+            self.counts[topic] = 0
+        return conn
+
+    def _put(self, topic: str, msgtype: str, ns: int, data: bytes) -> None:
+        try:
+            self.writer.write(self._connection(topic, msgtype), ns, data)
+        except Exception as err:  # an OS error of the file, or rosbags' own
+            raise RecordingError(f'writing recording {self.path} failed: {err}') from err
+        self.counts[topic] += 1
+        self.last_ns[topic] = ns
+
+    def _sample_at(self, source_ns: int) -> int:
+        """Return the stamp of the newest sensor sample published at or before ``source_ns``."""
+        index = bisect.bisect_right(self.history_src, source_ns) - 1 if source_ns else -1
+        if source_ns and index >= 0:
+            return self.history_ns[index]
+        if source_ns and self.history_ns:
+            return self.history_ns[0]
+        return self.latest_ns
+
+    def _resolve(self, until_src: int | None, now: float) -> None:
+        """Write waiting messages sent before ``until_src`` (or waiting too long)."""
+        while self.pending:
+            topic, msgtype, data, source_ns, since = self.pending[0]
+            if until_src is not None and source_ns and source_ns >= until_src \
+                    and now - since < self.WAIT:
+                break
+            self.pending.popleft()
+            ns = max(self._sample_at(source_ns), self.last_ns.get(topic, -1) + 1)
+            self._put(topic, msgtype, ns, data)
+
+    def write(self, topic: str, msgtype: str, data: bytes, source_ns: int = 0) -> None:
+        """
+        Write one serialised message of ``topic`` (absolute name) at its sample time.
+
+        ``source_ns`` is the DDS source timestamp (ns, 0 when unknown). Messages without a
+        header wait until a sensor sample published after them has arrived.
+
+        Raises
+        ------
+        RecordingError
+            When the file cannot be written.
+        """
+        data = bytes(data)
+        now = time.monotonic()
+        if msgtype in STAMPED_TYPES:
+            try:
+                ns = header_stamp_ns(data)
+            except ValueError:
+                self.bad_stamps += 1
+                ns = None
+            if ns is not None:
+                if self.latest_ns is None or ns > self.latest_ns:
+                    self.latest_ns = ns
+                    if source_ns and (not self.history_src or source_ns >= self.history_src[-1]):
+                        self.history_src.append(source_ns)
+                        self.history_ns.append(ns)
+                self._put(topic, msgtype, ns, data)
+                self._resolve(source_ns or None, now)
+                return
+        if len(self.pending) >= MAX_PENDING:
+            self.dropped += 1
+            return
+        self.pending.append((topic, msgtype, data, source_ns, now))
+        if self.latest_ns is not None:
+            self._resolve(self.history_src[-1] if self.history_src else None, now)
+
+    def maybe_flush(self, now: float | None = None) -> None:
+        """Flush when :attr:`flush_period` has passed since the last flush."""
+        now = time.monotonic() if now is None else now
+        if now - self.last_flush >= self.flush_period:
+            self.flush()
+            self.last_flush = now
+
+    def flush(self) -> None:
+        """Close the open MCAP chunk (when it holds messages) and flush the file to the OS."""
+        if self.latest_ns is not None:
+            self._resolve(None if not self.history_src else self.history_src[-1],
+                          time.monotonic())
+        if not self._chunked:
+            return
+        storage = self.writer.storage
+        try:
+            if storage.chunk.msgs:
+                storage.close_chunk()
+            storage.bio.flush()
+        except Exception as err:
+            raise RecordingError(f'writing recording {self.path} failed: {err}') from err
+
+    def close(self) -> None:
+        """Write what waits, then the MCAP summary and ``metadata.yaml``."""
+        if self.latest_ns is not None:
+            self._resolve(None, time.monotonic())
+        while self.pending:
+            topic, msgtype, data, _, _ = self.pending.popleft()
+            ns = max(time.time_ns(), self.last_ns.get(topic, -1) + 1)
+            self._put(topic, msgtype, ns, data)
+        try:
+            self.writer.close()
+        except Exception as err:
+            raise RecordingError(f'closing recording {self.path} failed: {err}') from err
+
+    def abort(self) -> None:
+        """Close the file as it is, without summary or metadata (after a write error)."""
+        try:
+            self.writer.abort()
+        except Exception:  # noqa: BLE001 - the write error is the one to report
+            pass
+
+    @property
+    def total(self) -> int:
+        """Messages written so far."""
+        return sum(self.counts.values())
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """Return the recorder's argument parser."""
+    parser = argparse.ArgumentParser(
+        prog='ride7dof_recorder', description='Record the ride7dof topics to a rosbag2/MCAP '
+        'directory in a process of its own (SIGINT or SIGTERM stops it cleanly).')
+    parser.add_argument('--out', required=True, type=Path, help='new recording directory')
+    parser.add_argument('--namespace', default='', help='namespace of the simulator node')
+    parser.add_argument('--topics', nargs='+', metavar='TOPIC',
+                        help='topics to record (relative names resolve in the namespace); '
+                             f'default: {" ".join(DEFAULT_TOPICS)}')
+    parser.add_argument('--diagnostics', action='store_true', help='record /diagnostics too')
+    parser.add_argument('--best-effort', action='store_true',
+                        help='subscribe best effort instead of reliable')
+    parser.add_argument('--no-compress', action='store_true',
+                        help='write uncompressed MCAP chunks')
+    parser.add_argument('--flush-period', type=float, default=FLUSH_PERIOD,
+                        help='longest time between flushes to the OS (s)')
+    return parser
+
+
+def _topic_types(args: argparse.Namespace) -> dict[str, str]:
+    wanted = dict(DEFAULT_TOPICS) if not args.topics else {}
+    for topic in args.topics or ():
+        key = topic if topic in KNOWN_TYPES else topics.relative(topic)
+        if key not in KNOWN_TYPES and topics.absolute(topic) not in KNOWN_TYPES:
+            raise RecordingError(f'topic {topic!r} is not one the recorder knows the type of '
+                                 f'({", ".join(KNOWN_TYPES)})')
+        wanted[topic] = KNOWN_TYPES.get(key, KNOWN_TYPES.get(topics.absolute(topic)))
+    if args.diagnostics:
+        wanted[topics.DIAGNOSTICS] = KNOWN_TYPES[topics.DIAGNOSTICS]
+    # sensor topics first, so that one wait of the executor takes them before the inputs
+    return dict(sorted(wanted.items(), key=lambda item: item[1] not in STAMPED_TYPES))
+
+
+def _source_ns(info) -> int:
+    """Return the DDS source timestamp (ns) of a message's info, or 0."""
+    try:
+        return int(info['source_timestamp'])
+    except (TypeError, KeyError, ValueError):
+        return 0
+
+
+def _message_class(msgtype: str):
+    import importlib
+
+    package, _, name = msgtype.split('/')
+    return getattr(importlib.import_module(f'{package}.msg'), name)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the recorder until SIGINT or SIGTERM and return its exit code."""
+    argv = list(sys.argv[1:] if argv is None else argv)
+    user_args = argv[:argv.index('--ros-args')] if '--ros-args' in argv else argv
+    args = build_parser().parse_args(user_args)
+    try:
+        wanted = _topic_types(args)
+        check_new(args.out)
+        if not 0.01 <= args.flush_period <= 10.0:
+            raise RecordingError(f'--flush-period must be from 0.01 to 10 s, got '
+                                 f'{args.flush_period}')
+    except RecordingError as err:
+        print(f'ride7dof_recorder: error: {err}', file=sys.stderr)
+        return 2
+    return _run(args, wanted, argv)
+
+
+def _run(args: argparse.Namespace, wanted: dict[str, str], argv: list[str]) -> int:
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+    from rclpy.signals import SignalHandlerOptions
+
+    stop = {'signals': 0}
+
+    def on_signal(signum, frame):  # noqa: ARG001 - signal handler signature
+        stop['signals'] += 1
+
+    signal.signal(signal.SIGINT, on_signal)
+    signal.signal(signal.SIGTERM, on_signal)
+    try:
+        sink = RecordingSink(args.out, compress=not args.no_compress,
+                             flush_period=args.flush_period)
+    except RecordingError as err:
+        print(f'ride7dof_recorder: error: {err}', file=sys.stderr)
+        return 2
+    ros_args = argv[argv.index('--ros-args'):] if '--ros-args' in argv else []
+    rclpy.init(args=['ride7dof_recorder', *ros_args],
+               signal_handler_options=SignalHandlerOptions.NO)
+    node = rclpy.create_node('ride7dof_recorder', namespace=args.namespace or '/')
+    reliability = (ReliabilityPolicy.BEST_EFFORT if args.best_effort
+                   else ReliabilityPolicy.RELIABLE)
+    qos = QoSProfile(depth=QUEUE_DEPTH, history=HistoryPolicy.KEEP_LAST,
+                     reliability=reliability)
+    failure: list[RecordingError] = []
+    subs = []
+
+    def make_callback(index: int, msgtype: str):
+        def callback(data: bytes, info) -> None:
+            if failure:
+                return
+            sub = subs[index]
+            try:
+                sink.write(sub.topic_name, msgtype, data, _source_ns(info))
+                # take what else is queued now: one executor wait per message is too slow
+                # for ~10 topics at 1-2 kHz
+                with sub.handle:
+                    while True:
+                        more = sub.handle.take_message(sub.msg_type, True)
+                        if more is None:
+                            break
+                        sink.write(sub.topic_name, msgtype, more[0], _source_ns(more[1]))
+            except RecordingError as err:
+                failure.append(err)
+        return callback
+
+    for index, (topic, msgtype) in enumerate(wanted.items()):
+        subs.append(node.create_subscription(_message_class(msgtype), topic,
+                                             make_callback(index, msgtype), qos, raw=True))
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
+    print(f'recorder: ready {args.out} ({len(subs)} topics: '
+          f'{" ".join(s.topic_name for s in subs)})', flush=True)
+    code = 0
+    try:
+        while not stop['signals'] and not failure:
+            executor.spin_once(timeout_sec=0.05)
+            try:
+                sink.maybe_flush()
+            except RecordingError as err:
+                failure.append(err)
+        # drain what is queued: until nothing came for 0.1 s, at most DRAIN_TIME s
+        deadline = time.monotonic() + DRAIN_TIME
+        quiet_since, seen = time.monotonic(), sink.total
+        while not failure and stop['signals'] < 2 and time.monotonic() < deadline \
+                and time.monotonic() - quiet_since < 0.1:
+            executor.spin_once(timeout_sec=0.02)
+            if sink.total != seen:
+                quiet_since, seen = time.monotonic(), sink.total
+        if not failure:
+            try:
+                sink.close()
+            except RecordingError as err:
+                failure.append(err)
+        if failure:
+            sink.abort()
+            print(f'ride7dof_recorder: error: {failure[0]}; {sink.total} messages written '
+                  f'before it (`ride7dof repair {args.out}` recovers them)', file=sys.stderr,
+                  flush=True)
+            code = 1
+        else:
+            counts = ', '.join(f'{t} {n}' for t, n in sink.counts.items())
+            print(f'recorder: closed {args.out}: {sink.total} messages ({counts})'
+                  + (f'; {sink.dropped} dropped' if sink.dropped else ''), flush=True)
+    finally:
+        executor.shutdown(timeout_sec=0.1)
+        node.destroy_node()
+        rclpy.try_shutdown()
+    return code
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -144,7 +144,11 @@ class NoiseGenerator:
 
 
 def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    return np.cross(a, b)
+    # By components: np.cross costs ~15-40 us per call on single vectors (axis juggling),
+    # which dominated the real-time node's step.
+    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
+    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
+    return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=-1)
 
 
 def sensor_outputs(params: VehicleParams, layout: SensorLayout, x: np.ndarray,

@@ -187,13 +187,12 @@ def sensor_outputs(params: VehicleParams, layout: SensorLayout, x: np.ndarray,
     alpha = np.stack([ddphi, cp * ddtheta - sp * dphi * dtheta,
                       -sp * ddtheta - cp * dphi * dtheta], axis=-1)
 
-    def at(position: np.ndarray) -> np.ndarray:
-        r = np.broadcast_to(position, f_cg.shape)
-        return f_cg + _cross(alpha, r) + _cross(omega, _cross(omega, r))
-
-    imu = at(np.asarray(layout.imu_position, dtype=float))
-    sprung = np.stack([at(position)[..., 2] for position in layout.sprung_array(params)],
-                      axis=-1)
+    # All five sensor positions at once (IMU, then the body corners): shape (..., 5, 3).
+    r = np.vstack([np.asarray(layout.imu_position, dtype=float), layout.sprung_array(params)])
+    w, a = omega[..., None, :], alpha[..., None, :]
+    f = f_cg[..., None, :] + _cross(a, r) + _cross(w, _cross(w, r))
+    imu = f[..., 0, :]
+    sprung = f[..., 1:, 2]
     unsprung = qdd[..., 3:7] + g
     return np.concatenate([imu, omega, sprung, unsprung], axis=-1)
 

@@ -359,8 +359,15 @@ def _grid(path: Path, stamps: dict[str, np.ndarray], warnings: list[str],
     union = union[(union >= first) & (union <= last)]
     if len(union) < 2:
         raise RecordingError(f'recording {path}: fewer than two sensor samples')
+    periods = {topic: float(np.median(np.diff(own))) for topic, own in stamps.items()}
+    ref = next(iter(periods))
+    period = periods[ref]
+    for topic, own_period in periods.items():
+        if abs(own_period / period - 1.0) > 0.01:
+            raise RecordingError(f'recording {path}: topic /{topic} is sampled at '
+                                 f'{1e9 / own_period:.6g} Hz, /{ref} at {1e9 / period:.6g} Hz '
+                                 f'(mismatched sample rates)')
     step = np.diff(union)
-    period = float(np.median(step))
     ratio = step / period
     whole = np.rint(ratio)
     bad = np.flatnonzero((np.abs(ratio - whole) > GRID_TOLERANCE) | (whole < 1))
@@ -383,13 +390,6 @@ def _grid(path: Path, stamps: dict[str, np.ndarray], warnings: list[str],
     grid = union[0] + np.rint(np.interp(np.arange(n), index, union - union[0])).astype(np.int64)
     positions = {}
     for topic, own in stamps.items():
-        if len(own) > 2:
-            own_period = float(np.median(np.diff(own)))
-            if abs(own_period / period - 1.0) > 0.01:
-                raise RecordingError(
-                    f'recording {path}: topic /{topic} is sampled at '
-                    f'{1e9 / own_period:.6g} Hz, other sensor topics at {1e9 / period:.6g} Hz '
-                    f'(mismatched sample rates)')
         inside = (own >= first) & (own <= last)
         pos = np.full(len(own), -1, dtype=np.int64)
         pos[inside] = index[np.searchsorted(union, own[inside])]

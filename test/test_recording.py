@@ -1,0 +1,298 @@
+"""
+Tests of recordings: round trip and the policy for bad recordings.
+
+The round trip reads with the independent ``mcap`` + ``mcap_ros2`` readers; the policy of
+:func:`read_recording` is: errors name file, topic and problem; gaps and NaN are reported, not
+interpolated over.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+from mcap.reader import make_reader
+from mcap_ros2.decoder import DecoderFactory
+from rosbags.rosbag2 import StoragePlugin, Writer
+
+from ride7dof_ros import cli, topics
+from ride7dof_ros.errors import RecordingError
+from ride7dof_ros.recording import (SENSOR_TOPICS, TYPESTORE, imu_message, read_recording,
+                                    single_axis_message, write_recording)
+from ride7dof_ros.scenario import load_scenario
+from ride7dof_ros.sensors import IMU_CHANNELS
+from ride7dof_ros.simulation import simulate
+
+RATE = 500.0
+EPOCH = 1_765_000_000_123_456_789  # an arbitrary epoch, not a whole second
+
+
+@pytest.fixture(scope='module')
+def trace():
+    """Return a short active-suspension test (every topic is written), stamped at an epoch."""
+    scenario = dataclasses.replace(load_scenario('actuator_pulse'), duration=2.0)
+    out = simulate(scenario, rate_hz=RATE)
+    assert np.any(out.forces != 0.0)
+    return dataclasses.replace(out, start_ns=EPOCH)
+
+
+@pytest.fixture(scope='module')
+def recording(trace, tmp_path_factory):
+    return write_recording(trace, tmp_path_factory.mktemp('rec') / 'test_drive')
+
+
+def _mcap_messages(folder: Path):
+    """Every message of the recording's MCAP file, decoded by mcap_ros2 (not rosbags)."""
+    (mcap_file,) = folder.glob('*.mcap')
+    out = {}
+    with mcap_file.open('rb') as stream:
+        reader = make_reader(stream, decoder_factories=[DecoderFactory()])
+        for _, channel, message, decoded in reader.iter_decoded_messages(log_time_order=True):
+            out.setdefault(channel.topic, []).append((message.log_time, decoded))
+    return out
+
+
+def test_round_trip_with_independent_reader(trace, recording):
+    messages = _mcap_messages(recording)
+    expected_topics = {topics.absolute(t) for t in topics.RECORDING_TYPES}
+    assert set(messages) == expected_topics
+    n = len(trace.time)
+    stamps = trace.stamps_ns
+    imu = messages['/imu/body']
+    assert [t for t, _ in imu] == list(stamps)
+    for k, (log_time, msg) in enumerate(imu):
+        assert msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec == log_time
+        assert msg.header.frame_id == topics.IMU_FRAME
+        got = [msg.linear_acceleration.x, msg.linear_acceleration.y, msg.linear_acceleration.z,
+               msg.angular_velocity.x, msg.angular_velocity.y, msg.angular_velocity.z]
+        assert got == [trace.channels[c][k] for c in IMU_CHANNELS]
+        q = msg.orientation
+        assert [q.x, q.y, q.z, q.w] == list(trace.orientation[k])
+    for topic, frame, (channel,) in SENSOR_TOPICS[1:]:
+        rows = messages[topics.absolute(topic)]
+        assert len(rows) == n
+        assert all(m.header.frame_id == frame for _, m in rows)
+        assert all(m.header.stamp.sec * 10**9 + m.header.stamp.nanosec == t for t, m in rows)
+        assert np.array_equal([m.linear_acceleration.z for _, m in rows],
+                              trace.channels[channel])
+        assert all(m.orientation_covariance[0] == -1.0 for _, m in rows)
+    road = messages['/road/wheel_heights']
+    assert [t for t, _ in road] == list(stamps)
+    assert np.array_equal([list(m.data) for _, m in road], trace.road)
+    forces = messages['/actuator/forces']
+    assert np.array_equal([list(m.data) for _, m in forces], trace.forces)
+    speed = messages['/vehicle/speed']
+    assert speed[0][0] == stamps[0] and all(m.data == trace.speed[0] for _, m in speed)
+
+
+def test_metadata_matches_mcap(recording):
+    messages = _mcap_messages(recording)
+    info = yaml.safe_load((recording / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
+    counts = {t['topic_metadata']['name']: t['message_count']
+              for t in info['topics_with_message_count']}
+    assert counts == {topic: len(rows) for topic, rows in messages.items()}
+    assert info['message_count'] == sum(counts.values())
+    times = [t for rows in messages.values() for t, _ in rows]
+    assert info['starting_time']['nanoseconds_since_epoch'] == min(times)
+    assert info['duration']['nanoseconds'] == max(times) - min(times)
+    assert info['storage_identifier'] == 'mcap'
+    assert info['relative_file_paths'] == [f'{recording.name}.mcap']
+    types = {t['topic_metadata']['name']: t['topic_metadata']['type']
+             for t in info['topics_with_message_count']}
+    assert types == {topics.absolute(t): m for t, m in topics.RECORDING_TYPES.items()}
+
+
+def test_read_recording_gives_the_trace_back(trace, recording):
+    back = read_recording(recording)
+    assert back.start_ns == EPOCH
+    assert np.array_equal(back.stamps_ns, trace.stamps_ns)
+    assert set(back.channels) == set(trace.channels)
+    for name, values in trace.channels.items():
+        assert np.array_equal(back.channels[name], values), name
+    assert np.array_equal(back.road, trace.road)
+    assert np.array_equal(back.forces, trace.forces)
+    assert np.allclose(back.speed, trace.speed)
+    assert np.array_equal(back.orientation, trace.orientation)
+    assert back.meta['warnings'] == [] and back.meta['gaps'] == []
+
+
+def test_refuses_to_overwrite(trace, recording):
+    before = {p.name: p.stat().st_mtime_ns for p in recording.iterdir()}
+    with pytest.raises(RecordingError, match='refusing to overwrite'):
+        write_recording(trace, recording)
+    assert {p.name: p.stat().st_mtime_ns for p in recording.iterdir()} == before
+    code = cli.main(['simulate', 'paper_pitch_test', '--out', str(recording), '--rate', '100'])
+    assert code == 2
+    assert {p.name: p.stat().st_mtime_ns for p in recording.iterdir()} == before
+
+
+def test_missing_parent_folder(trace, tmp_path):
+    with pytest.raises(RecordingError, match='does not exist'):
+        write_recording(trace, tmp_path / 'no' / 'such' / 'rec')
+
+
+# --- bad recordings, written message by message ---------------------------------------------
+
+def _write(path: Path, rows) -> Path:
+    """Write ``(topic, msgtype, log_ns, message)`` rows as a recording, as they come."""
+    writer = Writer(path, version=9, storage_plugin=StoragePlugin.MCAP)
+    writer.open()
+    conns = {}
+    for topic, msgtype, ns, msg in rows:
+        if topic not in conns:
+            conns[topic] = writer.add_connection(topic, msgtype, typestore=TYPESTORE)
+        writer.write(conns[topic], ns, TYPESTORE.serialize_cdr(msg, msgtype))
+    writer.close()
+    return path
+
+
+def _array(values):
+    t = TYPESTORE.types
+    return t['std_msgs/msg/Float64MultiArray'](
+        layout=t['std_msgs/msg/MultiArrayLayout'](dim=[], data_offset=0),
+        data=np.asarray(values, dtype=np.float64))
+
+
+def _rows(stamps, *, accel_topics=('/accel/sprung/fl',), accel_stamps=None, values=None,
+          road=True, road_stamps=None):
+    """Imu, accelerometer and road rows at the given stamps."""
+    values = np.full(len(stamps), 9.81) if values is None else values
+    rows = []
+    for k, ns in enumerate(stamps):
+        rows.append(('/imu/body', topics.IMU_TYPE, int(ns),
+                     imu_message(int(ns), [0.0, 0.0, values[k]], [0.0, 0.0, 0.0], None)))
+    for topic in accel_topics:
+        for ns in (stamps if accel_stamps is None else accel_stamps):
+            rows.append((topic, topics.IMU_TYPE, int(ns),
+                         single_axis_message(int(ns), 'accel_sprung_fl', 9.81)))
+    if road:
+        for k, ns in enumerate(stamps if road_stamps is None else road_stamps):
+            rows.append(('/road/wheel_heights', topics.ARRAY_TYPE, int(ns), _array([k] * 4)))
+    return rows
+
+
+MS = 1_000_000
+GOOD = EPOCH + np.arange(200) * MS
+
+
+def test_missing_and_empty(tmp_path):
+    with pytest.raises(RecordingError, match='does not exist'):
+        read_recording(tmp_path / 'nothing')
+    (tmp_path / 'empty').mkdir()
+    with pytest.raises(RecordingError, match='empty folder'):
+        read_recording(tmp_path / 'empty')
+
+
+def test_killed_writer_points_to_repair(tmp_path):
+    folder = _write(tmp_path / 'rec', _rows(GOOD))
+    (folder / 'metadata.yaml').unlink()
+    with pytest.raises(RecordingError, match='ride7dof repair'):
+        read_recording(folder)
+
+
+def test_truncated_file_names_the_recording(tmp_path):
+    folder = _write(tmp_path / 'rec', _rows(GOOD))
+    (mcap_file,) = folder.glob('*.mcap')
+    mcap_file.write_bytes(mcap_file.read_bytes()[:mcap_file.stat().st_size // 2])
+    with pytest.raises(RecordingError, match=str(folder)):
+        read_recording(folder)
+
+
+def test_missing_road(tmp_path):
+    with pytest.raises(RecordingError, match='lacks /road/wheel_heights'):
+        read_recording(_write(tmp_path / 'rec', _rows(GOOD, road=False)))
+
+
+def test_no_sensor_topic(tmp_path):
+    rows = [r for r in _rows(GOOD, accel_topics=()) if r[0] != '/imu/body']
+    with pytest.raises(RecordingError, match='no sensor topic'):
+        read_recording(_write(tmp_path / 'rec', rows))
+
+
+def test_wrong_message_type(tmp_path):
+    speed = TYPESTORE.types['std_msgs/msg/Float64'](data=1.0)
+    rows = _rows(GOOD) + [('/accel/sprung/fr', topics.SPEED_TYPE, int(GOOD[0]), speed)]
+    with pytest.raises(RecordingError, match=r'/accel/sprung/fr has type std_msgs/msg/Float64'):
+        read_recording(_write(tmp_path / 'rec', rows))
+
+
+def test_wrong_array_length(tmp_path):
+    rows = _rows(GOOD) + [('/actuator/forces', topics.ARRAY_TYPE, int(GOOD[3]), _array([1, 2]))]
+    with pytest.raises(RecordingError, match='actuator/forces .* holds 2 values'):
+        read_recording(_write(tmp_path / 'rec', rows))
+
+
+def test_stamps_backwards(tmp_path):
+    stamps = GOOD.copy()
+    stamps[50], stamps[51] = stamps[51], stamps[50]
+    rows = _rows(GOOD)
+    # header stamps swapped while the log order stays: the sensor went backwards
+    rows[50] = ('/imu/body', topics.IMU_TYPE, int(GOOD[50]),
+                imu_message(int(stamps[50]), [0, 0, 9.81], [0, 0, 0], None))
+    rows[51] = ('/imu/body', topics.IMU_TYPE, int(GOOD[51]),
+                imu_message(int(stamps[51]), [0, 0, 9.81], [0, 0, 0], None))
+    with pytest.raises(RecordingError, match='imu/body: header stamps go backwards'):
+        read_recording(_write(tmp_path / 'rec', rows))
+
+
+def test_duplicated_stamps(tmp_path):
+    stamps = np.insert(GOOD, 20, GOOD[20])
+    with pytest.raises(RecordingError, match='imu/body: header stamps repeat'):
+        read_recording(_write(tmp_path / 'rec', _rows(stamps, accel_stamps=GOOD,
+                                                      road_stamps=GOOD)))
+
+
+def test_mismatched_rate(tmp_path):
+    rows = _rows(GOOD, accel_stamps=GOOD[::2])
+    with pytest.raises(RecordingError, match='accel/sprung/fl is sampled at 500 Hz.*1000 Hz'):
+        read_recording(_write(tmp_path / 'rec', rows))
+
+
+def test_off_grid_stamps(tmp_path):
+    rows = _rows(GOOD, accel_stamps=GOOD + MS // 2)
+    with pytest.raises(RecordingError, match='not sampled on one regular grid'):
+        read_recording(_write(tmp_path / 'rec', rows))
+
+
+def test_gap_is_reported_and_kept_as_nan(tmp_path):
+    keep = np.ones(len(GOOD), dtype=bool)
+    keep[100:110] = False
+    values = 9.81 + np.arange(len(GOOD)) * 1e-3
+    rows = _rows(GOOD[keep], accel_stamps=GOOD, values=values[keep], road_stamps=GOOD)
+    trace = read_recording(_write(tmp_path / 'rec', rows))
+    assert len(trace.time) == len(GOOD)
+    assert np.array_equal(trace.stamps_ns, GOOD)
+    az = trace.channels['imu_az']
+    assert np.all(np.isnan(az[100:110])) and np.array_equal(az[keep], values[keep])
+    assert np.all(np.isfinite(trace.channels['sprung_fl']))
+    assert trace.meta['gaps'] == [{'topic': '/imu/body', 'start': pytest.approx(0.1),
+                                   'end': pytest.approx(0.109), 'samples': 10}]
+    assert any('10 samples missing' in w for w in trace.meta['warnings'])
+    assert trace.meta['missing']['imu_az'] == 10
+
+
+def test_few_nan_reported_many_refused(tmp_path):
+    values = np.full(len(GOOD), 9.81)
+    values[[5, 77]] = np.nan
+    trace = read_recording(_write(tmp_path / 'few', _rows(GOOD, values=values)))
+    assert np.array_equal(np.flatnonzero(np.isnan(trace.channels['imu_az'])), [5, 77])
+    assert any('imu_az has 2 NaN' in w for w in trace.meta['warnings'])
+    values[:100] = np.nan
+    with pytest.raises(RecordingError, match='/imu/body: channel imu_az lacks 100 of 200'):
+        read_recording(_write(tmp_path / 'many', _rows(GOOD, values=values)))
+
+
+def test_late_topic_trimmed(tmp_path):
+    rows = _rows(GOOD, accel_stamps=GOOD[30:])
+    trace = read_recording(_write(tmp_path / 'rec', rows))
+    assert trace.start_ns == GOOD[30] and len(trace.time) == len(GOOD) - 30
+    assert any('30 samples outside' in w for w in trace.meta['warnings'])
+
+
+def test_namespaced_recording(tmp_path):
+    rows = [('/rig1' + topic, msgtype, ns, msg) for topic, msgtype, ns, msg in _rows(GOOD)]
+    trace = read_recording(_write(tmp_path / 'rec', rows))
+    assert set(trace.channels) == set(IMU_CHANNELS) | {'sprung_fl'}

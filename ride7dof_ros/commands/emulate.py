@@ -1,0 +1,61 @@
+"""
+``ride7dof emulate SCENARIO --effect NAME[:key=value,...] --out DIR``: a test car's recording.
+
+The recording (INTERFACE layout) carries no trace of the effects; what was hidden goes to a
+separate labels JSON file, by default ``DIR.labels.json`` beside the recording directory.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+from ride7dof_ros.errors import RecordingError
+from ride7dof_ros.recording import write_recording
+from ride7dof_ros.scenario import load_scenario
+from ride7dof_ros.testvehicle import DEFAULT_NOISE, EFFECTS, emulate, labels, parse_effect
+from ride7dof_ros.vehicle import VehicleParams
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Add the arguments of ``emulate``."""
+    parser.add_argument('scenario', help='built-in scenario name or scenario YAML file')
+    parser.add_argument('--effect', action='append', default=[], metavar='NAME[:k=v,...]',
+                        help=f'hidden effect, repeatable: {", ".join(EFFECTS)}, '
+                             f'parameter:<name>=<value> or parameter:<name>:scale=<factor>')
+    parser.add_argument('--out', required=True, type=Path, help='new recording directory')
+    parser.add_argument('--seed', type=int, default=0, help='seed of the sensor noise and bias')
+    parser.add_argument('--no-noise', action='store_true', help='exact sensors')
+    parser.add_argument('--labels', type=Path,
+                        help='labels JSON file (default: DIR.labels.json beside DIR)')
+    parser.add_argument('--vehicle', type=Path, help='nominal vehicle YAML (INTERFACE default)')
+    parser.add_argument('--rate', type=float, default=1000.0, help='sample rate (Hz)')
+
+
+def run(args: argparse.Namespace) -> int:
+    """Emulate the test vehicle, write the recording and the labels."""
+    effects = [parse_effect(text) for text in args.effect]
+    scenario = load_scenario(args.scenario)
+    params = VehicleParams.from_yaml(args.vehicle) if args.vehicle else VehicleParams()
+    noise = None if args.no_noise else DEFAULT_NOISE
+    out = Path(args.out)
+    label_path = args.labels if args.labels else out.parent / f'{out.name}.labels.json'
+    if label_path.resolve().is_relative_to(out.resolve()):
+        raise RecordingError(f'labels file {label_path} must not lie inside the recording {out}')
+    trace = emulate(scenario, effects, params, rate_hz=args.rate, noise=noise, seed=args.seed)
+    clean = emulate(scenario, effects, params, rate_hz=args.rate, noise=None)
+    reference = emulate(scenario, (), params, rate_hz=args.rate, noise=None)
+    info = labels(effects, scenario, args.seed, params=params, rate_hz=args.rate, noise=noise,
+                  recording=str(out), trace=clean, nominal=reference)
+    accel_var = 0.0 if noise is None else noise.accel_std ** 2
+    gyro_var = 0.0 if noise is None else noise.gyro_std ** 2
+    write_recording(trace, out, accel_var=accel_var, gyro_var=gyro_var)
+    try:
+        label_path.write_text(json.dumps(info, indent=2) + '\n')
+    except OSError as err:
+        raise RecordingError(f'cannot write labels file {label_path}: {err}') from err
+    names = ', '.join(effect.name for effect in effects) or 'no effect'
+    print(f'wrote {out} ({scenario.name}, {trace.time[-1]:.2f} s at {trace.rate_hz:.0f} Hz) '
+          f'and its labels {label_path} ({names})')
+    return 0

@@ -1,0 +1,90 @@
+# Parameters of the ride7dof_sim node, every one with its default value.
+# Use: ride7dof_sim --ros-args --params-file config/ride7dof_sim.yaml -p name:=value
+# All are read once at start-up (read-only while the node runs).
+ride7dof_sim:
+  ros__parameters:
+    # built-in scenario name or path of a scenario YAML file; after it the road stays flat at its
+    # last heights
+    scenario: 'paper_pitch_test'
+    # step and publication rate (Hz), 1 to 100000
+    rate_hz: 1000.0
+    # simulated seconds per wall-clock second; 0 runs as fast as possible; /clock is published
+    # whenever it is not 1
+    real_time_factor: 1.0
+    # how the loop waits for a deadline: sleep, hybrid (sleep, then spin for the last spin_margin
+    # seconds) or spin
+    wait_strategy: 'hybrid'
+    # spin time before a deadline with wait_strategy hybrid (s)
+    spin_margin: 0.0007
+    # lag behind the deadline (s) beyond which steps are computed but not published (counted as
+    # skipped) until the loop is back on time
+    max_lag: 0.1
+    # simulated time after which the node exits with 0 (s); 0 = run until stopped
+    duration: 0.0
+    # publish /clock also in real time (always when real_time_factor != 1)
+    publish_clock: false
+    # actuator forces drop to zero when no valid actuator/forces message came for this long (s,
+    # wall clock)
+    actuator_timeout: 0.5
+    # road/wheel_heights values beyond +-this are rejected (m)
+    max_road_height: 1.0
+    # actuator/forces values beyond +-this are rejected (N)
+    max_force: 100000.0
+    # at most one warning per topic and reason per period (s)
+    warn_period: 2.0
+    # when the state leaves its physical range: reset (reset to rest on the current road, zero the
+    # forces, go on) or stop (exit with code 3)
+    on_divergence: 'reset'
+    # period of /diagnostics (s, wall clock)
+    diagnostics_period: 1.0
+    # period of vehicle/speed (s, simulated time)
+    speed_period: 0.1
+    # record every published topic to this new rosbag2/MCAP directory (empty: no recording)
+    record_path: ''
+    # add sensor noise and bias (noise.* parameters)
+    noise: true
+    # accelerometer white noise per sample (m/s^2)
+    noise.accel_std: 0.05
+    # gyro white noise per sample (rad/s)
+    noise.gyro_std: 0.002
+    # std of the constant accelerometer bias (m/s^2)
+    noise.accel_bias_std: 0.02
+    # std of the constant gyro bias (rad/s)
+    noise.gyro_bias_std: 0.001
+    # seed of the noise generator
+    noise.seed: 0
+    # body IMU position (x, y, z) from the CG (m)
+    imu_position: [0.0, 0.0, 0.0]
+    # offsets of the four body accelerometers from the corner points, 12 numbers (x, y, z per
+    # corner, corner order, body frame, m)
+    sprung_offsets: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
+    # sprung mass (kg)
+    vehicle.mass: 1250.0
+    # roll inertia of the sprung mass (kg m^2)
+    vehicle.ixx: 289.0
+    # pitch inertia of the sprung mass (kg m^2)
+    vehicle.iyy: 3300.0
+    # CG to front axle (m); the wheelbase stays
+    vehicle.l_f: 1.04
+    # track width (m)
+    vehicle.track: 1.5
+    # wheelbase (m)
+    vehicle.wheelbase: 2.6
+    # front unsprung mass per corner (kg)
+    vehicle.mu_front: 50.0
+    # rear unsprung mass per corner (kg)
+    vehicle.mu_rear: 50.0
+    # front spring rate per corner (N/m)
+    vehicle.ks_front: 17900.0
+    # rear spring rate (N/m)
+    vehicle.ks_rear: 17900.0
+    # front damping per corner (N s/m)
+    vehicle.cs_front: 3100.0
+    # rear damping (N s/m)
+    vehicle.cs_rear: 3100.0
+    # front tire stiffness per corner (N/m)
+    vehicle.kt_front: 23000.0
+    # rear tire stiffness (N/m)
+    vehicle.kt_rear: 23000.0
+    # gravitational acceleration (m/s^2)
+    vehicle.gravity: 9.81

@@ -1,0 +1,309 @@
+"""
+The simulator node's parameters: their table (name, default, description) and their validation.
+
+:data:`PARAMETERS` lists every ROS parameter the node declares; the node reads them once at
+start-up and hands the values to :func:`config_from_parameters`, which returns a frozen, validated
+:class:`SimConfig` or raises :class:`~ride7dof_ros.errors.ParameterError` (or
+:class:`~ride7dof_ros.errors.ScenarioError`) naming the bad value. Nothing here imports rclpy, so
+the validation is testable without ROS. ``config/ride7dof_sim.yaml`` holds every parameter with
+its default.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Mapping
+from typing import Any
+
+from ride7dof_ros.errors import ParameterError
+from ride7dof_ros.scenario import Scenario, load_scenario
+from ride7dof_ros.sensors import SensorLayout, SensorNoise
+from ride7dof_ros.simulation import check_rate
+from ride7dof_ros.vehicle import FIELD_NAMES, VehicleParams
+
+#: Wait strategies of :class:`ride7dof_ros.pacing.Pacer`.
+WAIT_STRATEGIES = ('sleep', 'hybrid', 'spin')
+#: What the node does when the model's state leaves its physical range.
+DIVERGENCE_POLICIES = ('reset', 'stop')
+
+
+@dataclasses.dataclass(frozen=True)
+class ParamSpec:
+    """
+    One ROS parameter of the node.
+
+    Attributes
+    ----------
+    name : str
+        Parameter name (dots group them, as in ``vehicle.mass``).
+    default : bool, int, float, str or tuple of float
+        Default value; its type is the parameter's type (an integer is accepted for a float).
+    description : str
+        What it is, with its unit.
+    """
+
+    name: str
+    default: Any
+    description: str
+
+
+_NOMINAL = VehicleParams()
+_NOISE = SensorNoise()
+
+_VEHICLE_DOC = {
+    'mass': 'sprung mass (kg)', 'ixx': 'roll inertia of the sprung mass (kg m^2)',
+    'iyy': 'pitch inertia of the sprung mass (kg m^2)',
+    'l_f': 'CG to front axle (m); the wheelbase stays', 'track': 'track width (m)',
+    'wheelbase': 'wheelbase (m)', 'mu_front': 'front unsprung mass per corner (kg)',
+    'mu_rear': 'rear unsprung mass per corner (kg)',
+    'ks_front': 'front spring rate per corner (N/m)', 'ks_rear': 'rear spring rate (N/m)',
+    'cs_front': 'front damping per corner (N s/m)', 'cs_rear': 'rear damping (N s/m)',
+    'kt_front': 'front tire stiffness per corner (N/m)', 'kt_rear': 'rear tire stiffness (N/m)',
+    'gravity': 'gravitational acceleration (m/s^2)',
+}
+
+#: Every parameter the node declares, in the order of ``config/ride7dof_sim.yaml``. All are
+#: read once at start-up and are read-only at run time.
+PARAMETERS: tuple[ParamSpec, ...] = (
+    ParamSpec('scenario', 'paper_pitch_test',
+              'built-in scenario name or path of a scenario YAML file; after it the road '
+              'stays flat at its last heights'),
+    ParamSpec('rate_hz', 1000.0, 'step and publication rate (Hz), 1 to 100000'),
+    ParamSpec('real_time_factor', 1.0,
+              'simulated seconds per wall-clock second; 0 runs as fast as possible; /clock is '
+              'published whenever it is not 1'),
+    ParamSpec('wait_strategy', 'hybrid',
+              'how the loop waits for a deadline: sleep, hybrid (sleep, then spin for the last '
+              'spin_margin seconds) or spin'),
+    ParamSpec('spin_margin', 0.0007, 'spin time before a deadline with wait_strategy hybrid (s)'),
+    ParamSpec('max_lag', 0.1,
+              'lag behind the deadline (s) beyond which steps are computed but not published '
+              '(counted as skipped) until the loop is back on time'),
+    ParamSpec('duration', 0.0, 'simulated time after which the node exits with 0 (s); 0 = run '
+              'until stopped'),
+    ParamSpec('publish_clock', False, 'publish /clock also in real time (always when '
+              'real_time_factor != 1)'),
+    ParamSpec('actuator_timeout', 0.5,
+              'actuator forces drop to zero when no valid actuator/forces message came for this '
+              'long (s, wall clock)'),
+    ParamSpec('max_road_height', 1.0, 'road/wheel_heights values beyond +-this are rejected (m)'),
+    ParamSpec('max_force', 1.0e5, 'actuator/forces values beyond +-this are rejected (N)'),
+    ParamSpec('warn_period', 2.0, 'at most one warning per topic and reason per period (s)'),
+    ParamSpec('on_divergence', 'reset',
+              'when the state leaves its physical range: reset (reset to rest on the current '
+              'road, zero the forces, go on) or stop (exit with code 3)'),
+    ParamSpec('diagnostics_period', 1.0, 'period of /diagnostics (s, wall clock)'),
+    ParamSpec('speed_period', 0.1, 'period of vehicle/speed (s, simulated time)'),
+    ParamSpec('record_path', '',
+              'record every published topic to this new rosbag2/MCAP directory (empty: no '
+              'recording)'),
+    ParamSpec('noise', True, 'add sensor noise and bias (noise.* parameters)'),
+    ParamSpec('noise.accel_std', _NOISE.accel_std, 'accelerometer white noise per sample (m/s^2)'),
+    ParamSpec('noise.gyro_std', _NOISE.gyro_std, 'gyro white noise per sample (rad/s)'),
+    ParamSpec('noise.accel_bias_std', _NOISE.accel_bias_std,
+              'std of the constant accelerometer bias (m/s^2)'),
+    ParamSpec('noise.gyro_bias_std', _NOISE.gyro_bias_std,
+              'std of the constant gyro bias (rad/s)'),
+    ParamSpec('noise.seed', _NOISE.seed, 'seed of the noise generator'),
+    ParamSpec('imu_position', (0.0, 0.0, 0.0), 'body IMU position (x, y, z) from the CG (m)'),
+    ParamSpec('sprung_offsets', (0.0,) * 12,
+              'offsets of the four body accelerometers from the corner points, 12 numbers '
+              '(x, y, z per corner, corner order, body frame, m)'),
+) + tuple(ParamSpec(f'vehicle.{name}', getattr(_NOMINAL, name), _VEHICLE_DOC[name])
+          for name in FIELD_NAMES)
+
+PARAMETER_NAMES = tuple(spec.name for spec in PARAMETERS)
+
+
+@dataclasses.dataclass(frozen=True)
+class SimConfig:
+    """
+    The node's validated configuration.
+
+    Attributes
+    ----------
+    scenario : Scenario
+        The test run from the start; afterwards the road holds its last heights.
+    vehicle : VehicleParams
+        The vehicle.
+    rate_hz : float
+        Step rate (Hz).
+    real_time_factor : float
+        Simulated seconds per wall-clock second; 0 = as fast as possible.
+    wait_strategy : str
+        One of :data:`WAIT_STRATEGIES`.
+    spin_margin : float
+        Spin time before each deadline with the hybrid strategy (s).
+    max_lag : float
+        Lag behind a deadline beyond which steps are skipped (not published) (s).
+    duration : float
+        Simulated time to run (s); 0 = until stopped.
+    publish_clock : bool
+        Whether ``/clock`` is published (always when ``real_time_factor != 1``).
+    noise : SensorNoise or None
+        Sensor noise and bias; None = noise-free.
+    layout : SensorLayout
+        Sensor positions.
+    actuator_timeout : float
+        Time without an actuator command after which the forces drop to zero (s).
+    max_road_height : float
+        Largest accepted magnitude of an external road height (m).
+    max_force : float
+        Largest accepted magnitude of an actuator force (N).
+    warn_period : float
+        Throttle period of input warnings, per topic and reason (s).
+    on_divergence : str
+        One of :data:`DIVERGENCE_POLICIES`.
+    diagnostics_period : float
+        Period of ``/diagnostics`` (s).
+    speed_period : float
+        Period of ``vehicle/speed`` (s, simulated time).
+    record_path : str
+        Recording directory, or empty for none.
+    """
+
+    scenario: Scenario
+    vehicle: VehicleParams
+    rate_hz: float = 1000.0
+    real_time_factor: float = 1.0
+    wait_strategy: str = 'hybrid'
+    spin_margin: float = 0.0007
+    max_lag: float = 0.1
+    duration: float = 0.0
+    publish_clock: bool = False
+    noise: SensorNoise | None = None
+    layout: SensorLayout = SensorLayout()
+    actuator_timeout: float = 0.5
+    max_road_height: float = 1.0
+    max_force: float = 1.0e5
+    warn_period: float = 2.0
+    on_divergence: str = 'reset'
+    diagnostics_period: float = 1.0
+    speed_period: float = 0.1
+    record_path: str = ''
+
+    @property
+    def dt(self) -> float:
+        """Step (s)."""
+        return 1.0 / self.rate_hz
+
+    @property
+    def clock_published(self) -> bool:
+        """Whether ``/clock`` is published."""
+        return self.publish_clock or self.real_time_factor != 1.0
+
+
+def defaults() -> dict[str, Any]:
+    """Return every parameter's default value by name."""
+    return {spec.name: spec.default for spec in PARAMETERS}
+
+
+def _number(name: str, value: Any, *, positive: bool = False,
+            non_negative: bool = False) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)) \
+            or not math.isfinite(value):
+        raise ParameterError(f'parameter {name!r} must be a finite number, got {value!r}')
+    value = float(value)
+    if positive and value <= 0.0:
+        raise ParameterError(f'parameter {name!r} must be positive, got {value!r}')
+    if non_negative and value < 0.0:
+        raise ParameterError(f'parameter {name!r} must not be negative, got {value!r}')
+    return value
+
+
+def _choice(name: str, value: Any, choices: tuple[str, ...]) -> str:
+    if value not in choices:
+        raise ParameterError(f'parameter {name!r} must be one of {", ".join(choices)}, '
+                             f'got {value!r}')
+    return str(value)
+
+
+def _flag(name: str, value: Any) -> bool:
+    if not isinstance(value, bool):
+        raise ParameterError(f'parameter {name!r} must be true or false, got {value!r}')
+    return value
+
+
+def _numbers(name: str, value: Any, sizes: tuple[int, ...]) -> tuple[float, ...]:
+    if isinstance(value, (str, bytes)) or not hasattr(value, '__len__') \
+            or len(value) not in sizes:
+        raise ParameterError(f'parameter {name!r} must be a list of '
+                             f'{" or ".join(map(str, sizes))} numbers, got {value!r}')
+    return tuple(_number(name, v) for v in value)
+
+
+def config_from_parameters(values: Mapping[str, Any]) -> SimConfig:
+    """
+    Validate parameter values and return the node's configuration.
+
+    Parameters
+    ----------
+    values : mapping
+        Parameter values by name; missing ones take their defaults, unknown ones are an error.
+
+    Raises
+    ------
+    ParameterError
+        A value is of the wrong type or out of range; the message names it.
+    ScenarioError
+        The scenario is not a built-in name or a readable scenario file.
+    """
+    unknown = set(values) - set(PARAMETER_NAMES)
+    if unknown:
+        raise ParameterError(f'unknown parameters: {", ".join(sorted(unknown))}')
+    v = {**defaults(), **values}
+    if not isinstance(v['scenario'], str) or not v['scenario']:
+        raise ParameterError(f'parameter \'scenario\' must be a scenario name or YAML path, '
+                             f'got {v["scenario"]!r}')
+    vehicle_values = {name: _number(f'vehicle.{name}', v[f'vehicle.{name}'])
+                      for name in FIELD_NAMES}
+    vehicle = VehicleParams(**vehicle_values)
+    try:
+        rate_hz = check_rate(v['rate_hz'])
+    except ParameterError as err:
+        raise ParameterError(f'parameter \'rate_hz\': {err}') from err
+    noise = None
+    if _flag('noise', v['noise']):
+        seed = v['noise.seed']
+        if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+            raise ParameterError(f'parameter \'noise.seed\' must be a non-negative integer, '
+                                 f'got {seed!r}')
+        noise = SensorNoise(*(_number(f'noise.{k}', v[f'noise.{k}'], non_negative=True)
+                              for k in ('accel_std', 'gyro_std', 'accel_bias_std',
+                                        'gyro_bias_std')), seed=seed)
+    imu = _numbers('imu_position', v['imu_position'], (3,))
+    offsets = _numbers('sprung_offsets', v['sprung_offsets'], (12,))
+    corners = zip(vehicle.corner_x, vehicle.corner_y, (0.0,) * 4)
+    sprung = tuple(tuple(float(c + d) for c, d in zip(corner, offsets[3 * i:3 * i + 3]))
+                   for i, corner in enumerate(corners))
+    layout = SensorLayout(imu_position=imu, sprung_positions=None if not any(offsets) else sprung)
+    if not isinstance(v['record_path'], str):
+        raise ParameterError(f'parameter \'record_path\' must be a path, got '
+                             f'{v["record_path"]!r}')
+    return SimConfig(
+        scenario=load_scenario(v['scenario']),
+        vehicle=vehicle,
+        rate_hz=rate_hz,
+        real_time_factor=_number('real_time_factor', v['real_time_factor'], non_negative=True),
+        wait_strategy=_choice('wait_strategy', v['wait_strategy'], WAIT_STRATEGIES),
+        spin_margin=_number('spin_margin', v['spin_margin'], non_negative=True),
+        max_lag=_number('max_lag', v['max_lag'], positive=True),
+        duration=_number('duration', v['duration'], non_negative=True),
+        publish_clock=_flag('publish_clock', v['publish_clock']),
+        noise=noise,
+        layout=layout,
+        actuator_timeout=_number('actuator_timeout', v['actuator_timeout'], positive=True),
+        max_road_height=_number('max_road_height', v['max_road_height'], positive=True),
+        max_force=_number('max_force', v['max_force'], positive=True),
+        warn_period=_number('warn_period', v['warn_period'], non_negative=True),
+        on_divergence=_choice('on_divergence', v['on_divergence'], DIVERGENCE_POLICIES),
+        diagnostics_period=_number('diagnostics_period', v['diagnostics_period'],
+                                   positive=True),
+        speed_period=_number('speed_period', v['speed_period'], positive=True),
+        record_path=v['record_path'],
+    )
+
+
+__all__ = ['DIVERGENCE_POLICIES', 'PARAMETERS', 'PARAMETER_NAMES', 'ParamSpec', 'SimConfig',
+           'WAIT_STRATEGIES', 'config_from_parameters', 'defaults']

@@ -1,0 +1,216 @@
+"""
+The node's external inputs: validation of four-value commands, their latest values, timeouts.
+
+A subscription callback hands every message's data to :meth:`InputChannel.offer`, which
+validates it (:func:`check_values`), counts it by outcome and keeps the latest accepted value;
+the paced loop reads it with :meth:`InputChannel.latest` from another thread (a lock guards the
+state). A rejection's warning is throttled per topic *and* reason (:class:`WarnThrottle`), so a
+flood of one problem cannot hide another; rclpy's ``throttle_duration_sec`` would throttle per
+call site, across topics.
+
+The node marks the input messages it publishes itself (the inputs it applied at each sample,
+for recordings) with a first layout dimension labelled ``ride7dof_sim/applied@<stamp ns>``
+(:func:`applied_label`); its subscriptions skip such messages (:func:`parse_applied_label`), and a
+recorder can use the label to tell them from external commands and to stamp them.
+
+Nothing here imports rclpy.
+"""
+
+from __future__ import annotations
+
+import math
+import threading
+from collections.abc import Sequence
+
+import numpy as np
+
+#: Why an input is rejected.
+REASONS = ('empty', 'wrong_length', 'nan', 'inf', 'too_large')
+
+APPLIED_PREFIX = 'ride7dof_sim/applied@'
+
+
+def applied_label(stamp_ns: int) -> str:
+    """Return the layout label of an input message the node applied at ``stamp_ns``."""
+    return f'{APPLIED_PREFIX}{int(stamp_ns)}'
+
+
+def parse_applied_label(label: str) -> int | None:
+    """Return the sample stamp (ns) of an applied-input label, or None for any other label."""
+    if not label.startswith(APPLIED_PREFIX):
+        return None
+    try:
+        return int(label[len(APPLIED_PREFIX):])
+    except ValueError:
+        return None
+
+
+def check_values(data: Sequence[float], limit: float, size: int = 4) -> str | None:
+    """
+    Return why ``data`` is not a usable command, or None when it is.
+
+    Parameters
+    ----------
+    data : sequence of float
+        The message's values.
+    limit : float
+        Largest accepted magnitude.
+    size : int
+        Expected number of values.
+
+    Returns
+    -------
+    str or None
+        One of :data:`REASONS` (the first that applies, in that order), or None.
+    """
+    n = len(data)
+    if n == 0:
+        return 'empty'
+    if n != size:
+        return 'wrong_length'
+    values = [float(v) for v in data]
+    if any(math.isnan(v) for v in values):
+        return 'nan'
+    if any(math.isinf(v) for v in values):
+        return 'inf'
+    if any(abs(v) > limit for v in values):
+        return 'too_large'
+    return None
+
+
+def describe(reason: str, data: Sequence[float], limit: float, size: int = 4) -> str:
+    """Return a short human description of a rejection."""
+    if reason == 'empty':
+        return 'empty array'
+    if reason == 'wrong_length':
+        return f'{len(data)} values, expected {size} (corner order fl, fr, rl, rr)'
+    if reason == 'too_large':
+        return f'a value beyond +-{limit:g} ({np.array2string(np.asarray(data), precision=4)})'
+    return f'{reason.upper() if reason == "nan" else "Inf"} value'
+
+
+class WarnThrottle:
+    """
+    Decides whether to warn about a problem: at most once per ``period`` per key.
+
+    Parameters
+    ----------
+    period : float
+        Minimum time between two warnings of the same key (s).
+    """
+
+    def __init__(self, period: float) -> None:
+        self.period_ns = int(period * 1e9)
+        self._last: dict[object, int] = {}
+        self._suppressed: dict[object, int] = {}
+
+    def should_warn(self, key: object, now_ns: int) -> tuple[bool, int]:
+        """Return whether to warn about ``key`` now, and how many warnings were held back."""
+        last = self._last.get(key)
+        if last is not None and now_ns - last < self.period_ns:
+            self._suppressed[key] = self._suppressed.get(key, 0) + 1
+            return False, 0
+        self._last[key] = now_ns
+        return True, self._suppressed.pop(key, 0)
+
+
+class InputChannel:
+    """
+    Latest valid value of one four-value input topic, with counts of what arrived.
+
+    Parameters
+    ----------
+    topic : str
+        Topic name (for messages).
+    limit : float
+        Largest accepted magnitude.
+    warn_period : float
+        Throttle period of rejection warnings (s).
+    timeout : float, optional
+        When set, :meth:`latest` returns None once no valid message came for this long (s).
+
+    Attributes
+    ----------
+    accepted : int
+        Valid messages.
+    rejected : dict
+        Rejected messages by reason (every reason of :data:`REASONS`).
+    timeouts : int
+        How many times the value timed out.
+    """
+
+    def __init__(self, topic: str, limit: float, warn_period: float,
+                 timeout: float | None = None) -> None:
+        self.topic = topic
+        self.limit = float(limit)
+        self.timeout_ns = None if timeout is None else int(timeout * 1e9)
+        self.accepted = 0
+        self.rejected = dict.fromkeys(REASONS, 0)
+        self.timeouts = 0
+        self._throttle = WarnThrottle(warn_period)
+        self._lock = threading.Lock()
+        self._value: np.ndarray | None = None
+        self._time_ns = 0
+        self._timed_out = False
+
+    def offer(self, data: Sequence[float], now_ns: int) -> str | None:
+        """
+        Validate a message's values received at ``now_ns``; keep them if valid.
+
+        Returns
+        -------
+        str or None
+            None when accepted; otherwise a warning to log, or an empty string when the
+            rejection is counted but its warning is throttled.
+        """
+        reason = check_values(data, self.limit)
+        with self._lock:
+            if reason is None:
+                self._value = np.array(data, dtype=float)
+                self._time_ns = now_ns
+                self._timed_out = False
+                self.accepted += 1
+                return None
+            self.rejected[reason] += 1
+            warn, held = self._throttle.should_warn(reason, now_ns)
+        if not warn:
+            return ''
+        more = f' ({held} more since the last warning)' if held else ''
+        return (f'rejected a message on {self.topic}: {reason}: '
+                f'{describe(reason, data, self.limit)}{more}')
+
+    def latest(self, now_ns: int) -> np.ndarray | None:
+        """Return the latest valid value, or None if none came (or it timed out)."""
+        with self._lock:
+            if self._value is None:
+                return None
+            if self.timeout_ns is not None and now_ns - self._time_ns > self.timeout_ns:
+                if not self._timed_out:
+                    self._timed_out = True
+                    self.timeouts += 1
+                return None
+            return self._value
+
+    def clear(self) -> None:
+        """Forget the held value (a new message must come to set one)."""
+        with self._lock:
+            self._value = None
+
+    def state(self, now_ns: int) -> str:
+        """Return ``none`` (nothing received), ``active`` or ``timed_out``."""
+        with self._lock:
+            if self._value is None and not self._timed_out:
+                return 'none'
+            if self._timed_out or (self.timeout_ns is not None
+                                   and now_ns - self._time_ns > self.timeout_ns):
+                return 'timed_out'
+            return 'active'
+
+    def counts(self) -> dict[str, int]:
+        """Return a snapshot of the accepted and rejected counts."""
+        with self._lock:
+            return {'accepted': self.accepted, **self.rejected, 'timeouts': self.timeouts}
+
+
+__all__ = ['APPLIED_PREFIX', 'InputChannel', 'REASONS', 'WarnThrottle', 'applied_label',
+           'check_values', 'describe', 'parse_applied_label']

@@ -1,0 +1,492 @@
+"""
+The real-time ride simulator node ``ride7dof_sim``.
+
+The main thread runs the model at a fixed step locked to absolute deadlines
+(:class:`~ride7dof_ros.pacing.Pacer`) and publishes every sample; an executor spins in its own
+thread for the two input subscriptions, whose callbacks only validate and store the latest value
+(:class:`~ride7dof_ros.inputs.InputChannel`). Parameters are read once into a
+:class:`~ride7dof_ros.config.SimConfig`.
+
+Time: sample ``k`` is stamped ``start + k * dt``, where ``start`` is the wall-clock time
+(``time.time_ns()``) when the loop starts. In real time (``real_time_factor`` 1) the stamps
+therefore track wall time, lagging by the publication lag only; otherwise they run at the chosen
+factor and ``/clock`` carries them for ``use_sim_time`` subscribers.
+
+Each iteration ``k``, before the deadline of sample ``k``: read the latest inputs, which fix the
+forces held over ``[t_k, t_k+1]`` and the road reached at ``t_k+1`` (linear in between), compute
+the sensor readings at sample ``k`` (the accelerations with the forces just after ``t_k``, as the
+offline simulator does), check the state; at the deadline publish; then advance the model.
+So an input applies from the step after the one being published when it arrived.
+
+Numerical health: a state outside its physical range (heave or wheel travel more than
+:data:`MAX_TRAVEL` from the road, roll or pitch beyond :data:`MAX_ANGLE`, anything not finite)
+is reported on ``/diagnostics`` (ERROR) and in the log, and handled by ``on_divergence``:
+``reset`` puts the model back at rest on the current road, drops the actuator command (a new one
+must come) and goes on; ``stop`` ends the node with exit code :data:`EXIT_DIVERGED`. NaN is never
+published.
+"""
+
+from __future__ import annotations
+
+import array
+import os
+import signal
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+import rclpy
+from builtin_interfaces.msg import Time
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import Imu
+from std_msgs.msg import Float64, Float64MultiArray, MultiArrayDimension
+
+from ride7dof_ros import topics
+from ride7dof_ros.config import PARAMETER_NAMES, PARAMETERS, SimConfig, config_from_parameters
+from ride7dof_ros.errors import ParameterError, Ride7dofError
+from ride7dof_ros.inputs import InputChannel, applied_label, parse_applied_label
+from ride7dof_ros.pacing import Pacer
+from ride7dof_ros.sensors import orientation_quaternion
+from ride7dof_ros.simulation import Stepper
+
+NODE_NAME = 'ride7dof_sim'
+#: Exit codes: bad configuration, model diverged with ``on_divergence:=stop``.
+EXIT_CONFIG = 2
+EXIT_DIVERGED = 3
+#: Largest heave or wheel travel from the road (m) and roll or pitch (rad) taken as physical.
+MAX_TRAVEL = 1.0
+MAX_ANGLE = 0.5
+#: How long the node waits for a recorder to subscribe before it starts (s).
+RECORDER_WAIT = 15.0
+
+
+def state_problem(x: np.ndarray, road: np.ndarray) -> str | None:
+    """Return what is wrong with state ``x`` on road heights ``road``, or None if it is sane."""
+    if not np.all(np.isfinite(x)):
+        return 'state is not finite'
+    heave = abs(x[0] - float(np.mean(road)))
+    if heave > MAX_TRAVEL:
+        return f'heave {x[0]:.3g} m is more than {MAX_TRAVEL} m from the road'
+    if abs(x[1]) > MAX_ANGLE or abs(x[2]) > MAX_ANGLE:
+        return f'roll {x[1]:.3g} rad or pitch {x[2]:.3g} rad beyond {MAX_ANGLE} rad'
+    travel = np.abs(x[3:7] - road)
+    if np.any(travel > MAX_TRAVEL):
+        return f'wheel travel {travel.max():.3g} m beyond {MAX_TRAVEL} m'
+    return None
+
+
+def _time(ns: int) -> Time:
+    return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+
+
+def _value(value):
+    return tuple(value) if isinstance(value, (list, tuple, array.array)) else value
+
+
+class SimNode(Node):
+    """
+    The simulator node: parameters, publishers, subscriptions and the paced loop.
+
+    Raises :class:`~ride7dof_ros.errors.Ride7dofError` from the constructor when a parameter
+    is invalid.
+    """
+
+    def __init__(self, **kwargs) -> None:
+        super().__init__(NODE_NAME, **kwargs)
+        for spec in PARAMETERS:
+            self.declare_parameter(spec.name, spec.default, ParameterDescriptor(
+                description=spec.description, read_only=True, dynamic_typing=True))
+        self.config: SimConfig = config_from_parameters(
+            {name: _value(self.get_parameter(name).value) for name in PARAMETER_NAMES})
+        self.add_on_set_parameters_callback(self._on_set_parameters)
+        cfg = self.config
+        if cfg.record_path:
+            path = Path(cfg.record_path)
+            if path.exists():
+                raise ParameterError(f'record_path {path} already exists; refusing to '
+                                     f'overwrite a recording')
+            if not path.absolute().parent.is_dir():
+                raise ParameterError(f'record_path {path}: folder {path.absolute().parent} '
+                                     f'does not exist')
+        depth = max(10, int(cfg.rate_hz))
+        qos = QoSProfile(depth=depth, reliability=ReliabilityPolicy.RELIABLE,
+                         history=HistoryPolicy.KEEP_LAST)
+        self._imu_pub = self.create_publisher(Imu, topics.IMU, qos)
+        self._axis_pubs = [self.create_publisher(Imu, topic, qos)
+                           for topic, _ in topics.SINGLE_AXIS]
+        self._road_pub = self.create_publisher(Float64MultiArray, topics.ROAD, qos)
+        self._force_pub = self.create_publisher(Float64MultiArray, topics.FORCES, qos)
+        self._speed_pub = self.create_publisher(Float64, topics.SPEED, 10)
+        self._diag_pub = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, 10)
+        self._clock_pub = (self.create_publisher(Clock, topics.CLOCK, 10)
+                           if cfg.clock_published else None)
+        self.road_in = InputChannel(topics.ROAD, cfg.max_road_height, cfg.warn_period)
+        self.force_in = InputChannel(topics.FORCES, cfg.max_force, cfg.warn_period,
+                                     timeout=cfg.actuator_timeout)
+        self.create_subscription(Float64MultiArray, topics.ROAD,
+                                 lambda msg: self._on_input(self.road_in, msg), 10)
+        self.create_subscription(Float64MultiArray, topics.FORCES,
+                                 lambda msg: self._on_input(self.force_in, msg), 10)
+        self._build_messages()
+        self._recorder: subprocess.Popen | None = None
+        self._executor: SingleThreadedExecutor | None = None
+        self._spin_thread: threading.Thread | None = None
+        self.divergences = 0
+        self.last_problem = ''
+        self._closed = False
+
+    # -- parameters and inputs -------------------------------------------------------------
+
+    def _on_set_parameters(self, params) -> SetParametersResult:
+        for param in params:
+            if param.name in PARAMETER_NAMES:
+                return SetParametersResult(
+                    successful=False,
+                    reason=f'parameter {param.name!r} is read once at start-up and cannot '
+                           f'change while {NODE_NAME} runs; restart it with '
+                           f'-p {param.name}:=VALUE')
+        return SetParametersResult(successful=True)
+
+    def _on_input(self, channel: InputChannel, msg: Float64MultiArray) -> None:
+        dims = msg.layout.dim
+        if dims and parse_applied_label(dims[0].label) is not None:
+            return  # the node's own record of an applied input
+        warning = channel.offer(msg.data, time.monotonic_ns())
+        if warning:
+            self.get_logger().warning(warning)
+
+    # -- messages ---------------------------------------------------------------------------
+
+    def _build_messages(self) -> None:
+        noise = self.config.noise
+        accel_var = noise.accel_std ** 2 if noise is not None else 0.0
+        gyro_var = noise.gyro_std ** 2 if noise is not None else 0.0
+        imu = Imu()
+        imu.header.frame_id = topics.IMU_FRAME
+        imu.linear_acceleration_covariance = np.diag([accel_var] * 3).ravel()
+        imu.angular_velocity_covariance = np.diag([gyro_var] * 3).ravel()
+        self._imu_msg = imu
+        unavailable = np.array([-1.0] + [0.0] * 8)
+        self._axis_msgs = []
+        for _, frame in topics.SINGLE_AXIS:
+            msg = Imu()
+            msg.header.frame_id = frame
+            msg.orientation.w = 1.0
+            msg.orientation_covariance = unavailable
+            msg.angular_velocity_covariance = unavailable
+            msg.linear_acceleration_covariance = np.diag([0.0, 0.0, accel_var]).ravel()
+            self._axis_msgs.append(msg)
+        self._road_msg = Float64MultiArray()
+        self._road_msg.layout.dim = [MultiArrayDimension(label='', size=4, stride=4)]
+        self._force_msg = Float64MultiArray()
+        self._force_msg.layout.dim = [MultiArrayDimension(label='', size=4, stride=4)]
+
+    def _fill(self, stamp: Time, label: str, y: np.ndarray, quat: np.ndarray,
+              road: np.ndarray, forces: np.ndarray) -> None:
+        imu = self._imu_msg
+        imu.header.stamp = stamp
+        la, av, q = imu.linear_acceleration, imu.angular_velocity, imu.orientation
+        la.x, la.y, la.z, av.x, av.y, av.z = y[:6].tolist()
+        q.x, q.y, q.z, q.w = quat.tolist()
+        for msg, value in zip(self._axis_msgs, y[6:].tolist()):
+            msg.header.stamp = stamp
+            msg.linear_acceleration.z = value
+        self._road_msg.layout.dim[0].label = label
+        self._road_msg.data = road.tolist()
+        self._force_msg.layout.dim[0].label = label
+        self._force_msg.data = forces.tolist()
+
+    def _publish(self, forces_active: bool) -> None:
+        self._imu_pub.publish(self._imu_msg)
+        for pub, msg in zip(self._axis_pubs, self._axis_msgs):
+            pub.publish(msg)
+        self._road_pub.publish(self._road_msg)
+        if forces_active:
+            self._force_pub.publish(self._force_msg)
+
+    # -- recorder and executor --------------------------------------------------------------
+
+    def _start_recorder(self) -> None:
+        path = str(Path(self.config.record_path).absolute())
+        cmd = [sys.executable, '-m', 'ride7dof_ros.recorder', '--out', path,
+               '--namespace', self.get_namespace()]
+        self.get_logger().info(f'recording to {path}')
+        self._recorder = subprocess.Popen(cmd, env=dict(os.environ))
+        pubs = [self._imu_pub, *self._axis_pubs, self._road_pub, self._force_pub,
+                self._speed_pub]
+        end = time.monotonic() + RECORDER_WAIT
+        while time.monotonic() < end and self._recorder.poll() is None:
+            if all(pub.get_subscription_count() > 0 for pub in pubs):
+                return
+            time.sleep(0.05)
+        if self._recorder.poll() is not None:
+            self.get_logger().error(f'the recorder exited with code {self._recorder.returncode}'
+                                    f'; running without a recording')
+        else:
+            self.get_logger().warning('the recorder has not subscribed to every topic yet; '
+                                      'starting anyway')
+
+    def _stop_recorder(self) -> None:
+        rec, self._recorder = self._recorder, None
+        if rec is None or rec.poll() is not None:
+            return
+        time.sleep(0.3)  # let the last samples reach it
+        for sig, wait in ((signal.SIGINT, 20.0), (signal.SIGTERM, 5.0), (signal.SIGKILL, 5.0)):
+            rec.send_signal(sig)
+            try:
+                rec.wait(wait)
+                return
+            except subprocess.TimeoutExpired:
+                self.get_logger().warning(f'the recorder did not stop on {sig.name}')
+
+    def _start_executor(self) -> None:
+        self._executor = SingleThreadedExecutor(context=self.context)
+        self._executor.add_node(self)
+
+        def spin() -> None:
+            try:
+                self._executor.spin()
+            except (ExternalShutdownException, KeyboardInterrupt):
+                pass
+
+        self._spin_thread = threading.Thread(target=spin, name='ride7dof_executor', daemon=True)
+        self._spin_thread.start()
+
+    def close(self) -> None:
+        """Stop the executor thread and the recorder (idempotent)."""
+        if self._closed:
+            return
+        self._closed = True
+        if self._executor is not None:
+            self._executor.shutdown(timeout_sec=1.0)
+        if self._spin_thread is not None:
+            self._spin_thread.join(timeout=2.0)
+        self._stop_recorder()
+
+    # -- the loop ---------------------------------------------------------------------------
+
+    def run(self) -> int:
+        """Run the simulation until stopped or ``duration``; return the exit code."""
+        cfg = self.config
+        params = cfg.vehicle
+        scenario = cfg.scenario
+        n_scn = int(round(scenario.duration * cfg.rate_hz)) + 1
+        t_scn = np.arange(n_scn) / cfg.rate_hz
+        scn_road = np.atleast_2d(scenario.wheel_heights(t_scn, params.wheelbase))
+        scn_forces = np.atleast_2d(scenario.forces(t_scn))
+        stepper = Stepper(params, cfg.rate_hz, cfg.layout, scn_road[0])
+        noise = cfg.noise.generator() if cfg.noise is not None else None
+        k_end = int(round(cfg.duration * cfg.rate_hz)) if cfg.duration > 0 else None
+        speed_every = max(1, int(round(cfg.speed_period * cfg.rate_hz)))
+        step_ns = 1e9 / cfg.rate_hz
+        pacer = Pacer(cfg.rate_hz, cfg.real_time_factor, cfg.wait_strategy, cfg.spin_margin,
+                      cfg.max_lag)
+        if cfg.record_path:
+            self._start_recorder()
+        self._start_executor()
+        zero = np.zeros(4)
+        forces_active = False
+        external_road = False
+        speed_msg = Float64()
+        clock_msg = Clock()
+        diag_period_ns = int(cfg.diagnostics_period * 1e9)
+        code = 0
+        self.get_logger().info(
+            f'running {scenario.name} at {cfg.rate_hz:g} Hz, real-time factor '
+            f'{cfg.real_time_factor:g}, wait {cfg.wait_strategy}'
+            + (f', for {cfg.duration:g} s' if k_end is not None else ''))
+        start_ns = time.time_ns()
+        t0 = pacer.start()
+        diag = _DiagnosticsState(t0, os.times())
+        next_diag = t0 + diag_period_ns
+        k = 0
+        context = self.context
+        while context.ok() and (k_end is None or k <= k_end):
+            now = time.monotonic_ns()
+            # Inputs of the step k -> k+1.
+            ext_road = self.road_in.latest(now)
+            if ext_road is not None:
+                external_road = True
+                road_next = ext_road
+            else:
+                road_next = scn_road[min(k + 1, n_scn - 1)]
+            forces = scn_forces[k] if k < n_scn else zero
+            command = self.force_in.latest(now)
+            if command is not None:
+                forces = forces + command
+            forces_active = forces_active or bool(np.any(forces != 0.0))
+            stepper.set_forces(forces)
+            # Sample k.
+            problem = state_problem(stepper.x, stepper.road)
+            if problem is not None:
+                self.divergences += 1
+                self.last_problem = f'{problem} at t = {k / cfg.rate_hz:.4f} s'
+                self.get_logger().error(
+                    f'model left its physical range: {self.last_problem}; '
+                    f'on_divergence={cfg.on_divergence}', throttle_duration_sec=1.0)
+                if cfg.on_divergence == 'stop':
+                    code = EXIT_DIVERGED
+                    break
+                stepper.reset()
+                self.force_in.clear()
+                forces = zero
+            y = stepper.outputs()
+            if noise is not None:
+                y = y + noise.sample()
+            x = stepper.x
+            quat = orientation_quaternion(x[1], x[2])
+            stamp_ns = start_ns + int(round(k * step_ns))
+            stamp = _time(stamp_ns)
+            self._fill(stamp, applied_label(stamp_ns), y, quat, stepper.road, forces)
+            if pacer.wait(k):
+                try:
+                    self._publish(forces_active)
+                    if k % speed_every == 0:
+                        speed_msg.data = 0.0 if external_road else float(scenario.speed)
+                        self._speed_pub.publish(speed_msg)
+                    if self._clock_pub is not None:
+                        clock_msg.clock = stamp
+                        self._clock_pub.publish(clock_msg)
+                except Exception:  # rclpy's RCLError once a signal has shut the context down
+                    if context.ok():
+                        raise
+                    break
+                pacer.done(k)
+            stepper.step(road_next)
+            if now >= next_diag:
+                self._publish_diagnostics(diag, pacer, k, external_road)
+                next_diag += diag_period_ns
+                if next_diag < now:
+                    next_diag = now + diag_period_ns
+            k += 1
+        if context.ok():
+            self._publish_diagnostics(diag, pacer, k, external_road)
+        self.get_logger().info(
+            f'stopped after {k} steps ({k / cfg.rate_hz:.3f} s simulated): late '
+            f'{pacer.late}, skipped {pacer.skipped}, divergences {self.divergences}')
+        return code
+
+    # -- diagnostics ------------------------------------------------------------------------
+
+    def _publish_diagnostics(self, diag: _DiagnosticsState, pacer: Pacer, k: int,
+                             external_road: bool) -> None:
+        cfg = self.config
+        now = time.monotonic_ns()
+        times = os.times()
+        window = pacer.window
+        lag = (window.percentile(50.0), window.percentile(99.0), window.max_ns / 1e3)
+        wall, rate = pacer.reset_window()
+        cpu = ((times.user + times.system) - (diag.times.user + diag.times.system))
+        sim_window = (k - diag.k) / cfg.rate_hz
+        diag.k, diag.times = k, times
+        elapsed = (now - pacer.t0) * 1e-9
+        sim_time = k / cfg.rate_hz
+        drift = sim_time - elapsed * cfg.real_time_factor if pacer.paced else 0.0
+        timing = {
+            'rate_hz': cfg.rate_hz, 'achieved_rate_hz': rate,
+            'real_time_factor': cfg.real_time_factor,
+            'achieved_real_time_factor': sim_window / wall if wall > 0 else 0.0,
+            'wait_strategy': cfg.wait_strategy, 'steps': pacer.steps,
+            'published_steps': pacer.published, 'late_steps': pacer.late,
+            'skipped_steps': pacer.skipped, 'sim_time_s': sim_time, 'wall_time_s': elapsed,
+            'drift_ms': drift * 1e3,
+            'lag_p50_us': lag[0], 'lag_p99_us': lag[1], 'lag_max_us': lag[2],
+            'lag_max_total_us': pacer.total.max_ns / 1e3,
+            'lag_p99_total_us': pacer.total.percentile(99.0),
+            'cpu_percent': 100.0 * cpu / wall if wall > 0 else 0.0,
+        }
+        new_late = pacer.late - diag.late
+        new_skipped = pacer.skipped - diag.skipped
+        diag.late, diag.skipped = pacer.late, pacer.skipped
+        level = DiagnosticStatus.WARN if new_late or new_skipped else DiagnosticStatus.OK
+        msg_timing = 'on time' if level == DiagnosticStatus.OK else \
+            f'{new_late} late and {new_skipped} skipped steps since the last report'
+        inputs: dict[str, object] = {'road_source': 'external' if external_road else 'scenario',
+                                     'actuator_state': self.force_in.state(now)}
+        rejected = 0
+        for channel in (self.road_in, self.force_in):
+            for key, count in channel.counts().items():
+                if key not in ('accepted', 'timeouts'):
+                    rejected += count
+                inputs[f'{channel.topic}.{key}'] = count
+        new_rejected = rejected - diag.rejected
+        diag.rejected = rejected
+        recorder = 'off'
+        if self._recorder is not None:
+            recorder = 'running' if self._recorder.poll() is None else \
+                f'exited with code {self._recorder.returncode}'
+        inputs['recorder'] = recorder
+        new_div = self.divergences - diag.divergences
+        diag.divergences = self.divergences
+        health = {'divergences': self.divergences, 'last_problem': self.last_problem,
+                  'on_divergence': cfg.on_divergence}
+        array_msg = DiagnosticArray()
+        array_msg.header.stamp = self.get_clock().now().to_msg()
+        array_msg.status = [
+            _status('timing', level, msg_timing, timing),
+            _status('inputs', DiagnosticStatus.WARN if new_rejected or recorder.startswith(
+                'exited') else DiagnosticStatus.OK,
+                f'{new_rejected} inputs rejected since the last report', inputs),
+            _status('model', DiagnosticStatus.ERROR if new_div else DiagnosticStatus.OK,
+                    f'{new_div} divergences since the last report' if new_div else 'healthy',
+                    health),
+        ]
+        self._diag_pub.publish(array_msg)
+
+
+class _DiagnosticsState:
+    """Counters at the previous diagnostics report."""
+
+    def __init__(self, t0: int, times) -> None:
+        self.t0 = t0
+        self.times = times
+        self.k = 0
+        self.late = 0
+        self.skipped = 0
+        self.rejected = 0
+        self.divergences = 0
+
+
+def _status(name: str, level: bytes, message: str, values: dict) -> DiagnosticStatus:
+    status = DiagnosticStatus(level=level, name=f'{NODE_NAME}: {name}', message=message,
+                              hardware_id=NODE_NAME)
+    status.values = [KeyValue(key=key, value=f'{value:.6g}' if isinstance(value, float)
+                              else str(value)) for key, value in values.items()]
+    return status
+
+
+def main(args: list[str] | None = None) -> int:
+    """Run the ``ride7dof_sim`` node; return its exit code."""
+    try:
+        rclpy.init(args=args)
+    except Exception as err:  # rclpy raises its own errors for bad --ros-args
+        print(f'{NODE_NAME}: error: cannot initialise ROS: {err}', file=sys.stderr)
+        return EXIT_CONFIG
+    node = None
+    code = 0
+    try:
+        node = SimNode()
+        code = node.run()
+    except Ride7dofError as err:
+        print(f'{NODE_NAME}: error: {" ".join(str(err).split())}', file=sys.stderr)
+        code = EXIT_CONFIG
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.close()
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return code
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,192 @@
+"""
+Pacing a fixed-step loop to absolute deadlines, and accounting for its timing.
+
+Step ``k`` is due at ``t0 + k * dt / rtf`` on the monotonic clock, so the loop never drifts from
+wall time however late a single step is: a late loop catches up by running the following steps
+without waiting, each with its own exact stamp. A step found more than ``max_lag`` behind its
+deadline is *skipped* (the caller advances the model but does not publish it), so an overloaded
+or suspended process returns to the schedule instead of flooding its subscribers.
+
+Three wait strategies trade CPU for wake-up precision: ``sleep`` (one ``time.sleep`` to the
+deadline; the OS wakes it some 0.1-1 ms late), ``hybrid`` (sleep to ``spin_margin`` before the
+deadline, then spin) and ``spin`` (spin the whole time). Spinning yields the processor on every
+turn (``os.sched_yield``), which also releases Python's GIL to the node's executor thread.
+
+Nothing here imports rclpy.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from collections.abc import Callable
+
+import numpy as np
+
+from ride7dof_ros.config import WAIT_STRATEGIES
+from ride7dof_ros.errors import ParameterError
+
+
+class LagHistogram:
+    """
+    Histogram of lags with 1 µs bins up to ``limit_us`` (the last bin holds everything beyond).
+
+    Recording a lag is O(1); percentiles are exact to the bin width.
+    """
+
+    def __init__(self, limit_us: int = 100_000) -> None:
+        self.counts = np.zeros(limit_us + 1, dtype=np.int64)
+        self.n = 0
+        self.max_ns = 0
+
+    def add(self, lag_ns: int) -> None:
+        """Record one lag (ns); negative lags count as zero."""
+        lag_ns = max(int(lag_ns), 0)
+        self.counts[min(lag_ns // 1000, len(self.counts) - 1)] += 1
+        self.n += 1
+        if lag_ns > self.max_ns:
+            self.max_ns = lag_ns
+
+    def percentile(self, q: float) -> float:
+        """Return the ``q``-th percentile (0-100) in µs (upper edge of its bin), 0 when empty."""
+        if self.n == 0:
+            return 0.0
+        rank = max(int(np.ceil(q / 100.0 * self.n)), 1)
+        index = int(np.searchsorted(np.cumsum(self.counts), rank))
+        return float(index + 1)
+
+    def reset(self) -> None:
+        """Forget every recorded lag."""
+        self.counts[:] = 0
+        self.n = 0
+        self.max_ns = 0
+
+
+class Pacer:
+    """
+    Absolute-deadline pacer of a fixed-step loop.
+
+    Parameters
+    ----------
+    rate_hz : float
+        Step rate in simulated time (Hz).
+    real_time_factor : float
+        Simulated seconds per wall-clock second; 0 runs as fast as possible (no waiting).
+    strategy : str
+        ``sleep``, ``hybrid`` or ``spin``.
+    spin_margin : float
+        With ``hybrid``, spin for this long before each deadline (s).
+    max_lag : float
+        A step found later than this behind its deadline is skipped (s).
+    clock : callable, optional
+        Monotonic clock returning ns (:func:`time.monotonic_ns` by default).
+    sleep : callable, optional
+        Sleep function taking seconds (:func:`time.sleep` by default).
+
+    Attributes
+    ----------
+    steps, published, late, skipped : int
+        Steps done, steps published, steps published more than one period after their
+        deadline, steps skipped (not published).
+    window, total : LagHistogram
+        Publication lag behind the deadline since :meth:`reset_window`, and over the run.
+    """
+
+    def __init__(self, rate_hz: float, real_time_factor: float = 1.0, strategy: str = 'hybrid',
+                 spin_margin: float = 0.0007, max_lag: float = 0.1,
+                 clock: Callable[[], int] = time.monotonic_ns,
+                 sleep: Callable[[float], None] = time.sleep) -> None:
+        if strategy not in WAIT_STRATEGIES:
+            raise ParameterError(f'wait strategy must be one of {", ".join(WAIT_STRATEGIES)}, '
+                                 f'got {strategy!r}')
+        if not rate_hz > 0 or not real_time_factor >= 0:
+            raise ParameterError(f'pacer needs a positive rate and a non-negative real-time '
+                                 f'factor, got {rate_hz!r} Hz and {real_time_factor!r}')
+        self.rate_hz = float(rate_hz)
+        self.real_time_factor = float(real_time_factor)
+        self.strategy = strategy
+        self.paced = self.real_time_factor > 0
+        # Wall-clock period (ns, float) between deadlines.
+        self.period_ns = 1e9 / self.rate_hz / self.real_time_factor if self.paced else 0.0
+        self.spin_margin_ns = int(spin_margin * 1e9)
+        self.max_lag_ns = int(max_lag * 1e9)
+        self._clock = clock
+        self._sleep = sleep
+        self.t0 = 0
+        self.steps = 0
+        self.published = 0
+        self.late = 0
+        self.skipped = 0
+        self.window = LagHistogram()
+        self.total = LagHistogram()
+        self._window_start = (0, 0)
+
+    def start(self) -> int:
+        """Start the schedule now (step 0 is due at once); return the start time (ns)."""
+        self.t0 = self._clock()
+        self._window_start = (self.t0, 0)
+        return self.t0
+
+    def deadline(self, k: int) -> int:
+        """Return the monotonic time (ns) at which step ``k`` is due."""
+        return self.t0 + int(round(k * self.period_ns))
+
+    def wait(self, k: int) -> bool:
+        """
+        Wait until step ``k`` is due; return False if it is so late that it should be skipped.
+
+        A skipped step still counts in :attr:`steps`; it is not followed by :meth:`done`.
+        """
+        if not self.paced:
+            return True
+        deadline = self.deadline(k)
+        now = self._clock()
+        if now - deadline > self.max_lag_ns:
+            self.skipped += 1
+            self.steps += 1
+            return False
+        if self.strategy == 'sleep':
+            while now < deadline:
+                self._sleep((deadline - now) * 1e-9)
+                now = self._clock()
+        else:
+            if self.strategy == 'hybrid' and deadline - now > self.spin_margin_ns:
+                self._sleep((deadline - now - self.spin_margin_ns) * 1e-9)
+            while self._clock() < deadline:
+                os.sched_yield()
+        return True
+
+    def done(self, k: int) -> int:
+        """Record that step ``k`` has been published; return its lag behind the deadline (ns)."""
+        self.steps += 1
+        self.published += 1
+        if not self.paced:
+            return 0
+        lag = self._clock() - self.deadline(k)
+        if lag > self.period_ns:
+            self.late += 1
+        self.window.add(lag)
+        self.total.add(lag)
+        return lag
+
+    def behind(self, k: int) -> float:
+        """Return how far (s) step ``k``'s deadline lies in the past (negative: in the future)."""
+        if not self.paced:
+            return 0.0
+        return (self._clock() - self.deadline(k)) * 1e-9
+
+    def reset_window(self) -> tuple[float, float]:
+        """
+        Start a new statistics window; return the one that ends: (wall seconds, published
+        steps per second).
+        """
+        now = self._clock()
+        start, published = self._window_start
+        elapsed = (now - start) * 1e-9
+        rate = (self.published - published) / elapsed if elapsed > 0 else 0.0
+        self._window_start = (now, self.published)
+        self.window.reset()
+        return elapsed, rate
+
+
+__all__ = ['LagHistogram', 'Pacer']

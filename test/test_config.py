@@ -1,0 +1,105 @@
+"""Tests of the node's parameter table and validation (no ROS)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+import yaml
+
+from ride7dof_ros.config import PARAMETERS, config_from_parameters, defaults
+from ride7dof_ros.errors import ParameterError, ScenarioError
+from ride7dof_ros.vehicle import FIELD_NAMES, VehicleParams
+
+PARAMS_FILE = Path(__file__).resolve().parents[1] / 'config' / 'ride7dof_sim.yaml'
+
+
+def test_defaults_are_the_paper_pitch_test_in_real_time_with_the_nominal_vehicle():
+    cfg = config_from_parameters({})
+    assert cfg.scenario.name == 'paper_pitch_test'
+    assert cfg.vehicle == VehicleParams()
+    assert cfg.rate_hz == 1000.0 and cfg.real_time_factor == 1.0 and cfg.duration == 0.0
+    assert not cfg.clock_published
+    assert cfg.layout.sprung_positions is None and cfg.noise is not None
+
+
+def test_params_file_holds_every_parameter_with_its_default():
+    data = yaml.safe_load(PARAMS_FILE.read_text())
+    values = data['ride7dof_sim']['ros__parameters']
+    assert set(values) == {spec.name for spec in PARAMETERS}
+    for spec in PARAMETERS:
+        expected = list(spec.default) if isinstance(spec.default, tuple) else spec.default
+        assert values[spec.name] == expected, spec.name
+    assert config_from_parameters(values) == config_from_parameters({})
+
+
+def test_every_vehicle_field_is_a_parameter():
+    names = {spec.name for spec in PARAMETERS}
+    assert {f'vehicle.{name}' for name in FIELD_NAMES} <= names
+    cfg = config_from_parameters({'vehicle.mass': 1400, 'vehicle.kt_front': 180000.0})
+    assert cfg.vehicle.mass == 1400.0 and isinstance(cfg.vehicle.mass, float)
+    assert cfg.vehicle.kt_front == 180000.0
+
+
+def test_an_integer_is_accepted_for_a_float():
+    cfg = config_from_parameters({'rate_hz': 500, 'real_time_factor': 0, 'duration': 2})
+    assert cfg.rate_hz == 500.0 and cfg.real_time_factor == 0.0 and cfg.clock_published
+
+
+@pytest.mark.parametrize('values, error, words', [
+    ({'vehicle.mass': -1250.0}, ParameterError, 'mass'),
+    ({'rate_hz': 0}, ParameterError, 'rate_hz'),
+    ({'rate_hz': 'fast'}, ParameterError, 'rate_hz'),
+    ({'real_time_factor': -1.0}, ParameterError, 'real_time_factor'),
+    ({'wait_strategy': 'busy'}, ParameterError, 'wait_strategy'),
+    ({'on_divergence': 'explode'}, ParameterError, 'on_divergence'),
+    ({'actuator_timeout': 0.0}, ParameterError, 'actuator_timeout'),
+    ({'noise.seed': -3}, ParameterError, 'noise.seed'),
+    ({'noise.accel_std': -0.1}, ParameterError, 'noise.accel_std'),
+    ({'imu_position': [0.0, 0.0]}, ParameterError, 'imu_position'),
+    ({'duration': float('nan')}, ParameterError, 'duration'),
+    ({'noise': 'yes'}, ParameterError, 'noise'),
+    ({'rate_hx': 100.0}, ParameterError, 'rate_hx'),
+    ({'scenario': 'no_such_test'}, ScenarioError, 'no_such_test'),
+])
+def test_invalid_values_name_the_parameter(values, error, words):
+    with pytest.raises(error, match=words):
+        config_from_parameters(values)
+
+
+def test_unreadable_scenario_yaml(tmp_path):
+    bad = tmp_path / 'bad.yaml'
+    bad.write_text('road: [unclosed\n')
+    with pytest.raises(ScenarioError, match='bad.yaml'):
+        config_from_parameters({'scenario': str(bad)})
+    with pytest.raises(ScenarioError, match='missing.yaml'):
+        config_from_parameters({'scenario': str(tmp_path / 'missing.yaml')})
+
+
+def test_scenario_from_a_yaml_file(tmp_path):
+    spec = tmp_path / 'test.yaml'
+    spec.write_text('name: my_step\nspeed: 2.0\nduration: 1.0\n'
+                    'road: {type: step, height: 0.01, start: 1.0}\n')
+    cfg = config_from_parameters({'scenario': str(spec)})
+    assert cfg.scenario.name == 'my_step' and cfg.scenario.speed == 2.0
+
+
+def test_sensor_offsets_move_the_body_accelerometers_from_the_corners():
+    offsets = [0.0] * 12
+    offsets[3 * 2 + 2] = 0.25  # rl, 0.25 m above the corner point
+    cfg = config_from_parameters({'sprung_offsets': offsets, 'imu_position': [0.1, 0, 0.2]})
+    vehicle = VehicleParams()
+    positions = cfg.layout.sprung_positions
+    assert positions[2] == (vehicle.corner_x[2], vehicle.corner_y[2], 0.25)
+    assert positions[0] == (vehicle.corner_x[0], vehicle.corner_y[0], 0.0)
+    assert cfg.layout.imu_position == (0.1, 0.0, 0.2)
+
+
+def test_noise_off_and_seeded():
+    assert config_from_parameters({'noise': False}).noise is None
+    cfg = config_from_parameters({'noise.seed': 7, 'noise.accel_std': 0.1})
+    assert cfg.noise.seed == 7 and cfg.noise.accel_std == 0.1
+
+
+def test_defaults_mapping_matches_the_table():
+    assert defaults() == {spec.name: spec.default for spec in PARAMETERS}

@@ -3,15 +3,16 @@ Where the nominal model's residual lies: by channel, frequency band and time win
 
 The residual of each channel (:func:`ride7dof_ros.diagnosis.metrics.residuals`, bias removed,
 NaN masked) is divided by the channel's scale (:func:`~ride7dof_ros.diagnosis.metrics.
-channel_scale`) so that m/s^2 and rad/s channels are comparable, then split exactly into
-frequency bands (brick-wall bands of its discrete Fourier transform, which are orthogonal so
-their energies add up to the channel's) and summed over time windows. That gives an energy
-cube ``E[channel, band, window]``. The energy white sensor noise would put in each cell,
-``n_c^2 / s_c^2 * samples_in_window * bins_in_band / bins``, is subtracted (cells are clipped
-at zero) so that noise is not reported as gap; when nothing is left beyond noise the raw
-energies are used and :attr:`Localization.beyond_noise` is False.
+channel_scale`) so that m/s^2 and rad/s channels are comparable. Its energy is counted per
+channel and time window from the samples, per frequency band from the whole record's spectrum
+(bands with power-complementary crossovers, :func:`band_weights`, so band energies add up to
+the channel's), and per (channel, band, window) cell from band-split signals of the zero-padded
+record, for the cross-tab and the summary sentence. From every energy the part white sensor
+noise would give (``n_c^2 / s_c^2`` per sample, spread evenly over frequency) is subtracted,
+and the result clipped at zero, so that noise is not reported as gap; when nothing is left
+beyond noise the raw energies are used and :attr:`Localization.beyond_noise` is False.
 
-Every grouping is a marginal of the cube, normalised to shares that sum to 1:
+Each grouping is normalised to shares that sum to 1:
 
 ``channels``
     the 14 sensor channels of :data:`ride7dof_ros.sensors.CHANNELS`;
@@ -19,7 +20,7 @@ Every grouping is a marginal of the cube, normalised to shares that sum to 1:
     the same summed by sensor group (IMU accelerometer, IMU gyro, body corner and wheel
     accelerometers);
 ``body``
-    a separate grouping, with its own cube, of heave, roll and pitch accelerations
+    a separate grouping of heave, roll and pitch accelerations
     reconstructed from the four body corner accelerometers
     (:func:`~ride7dof_ros.diagnosis.metrics.body_channels`); its shares sum to 1 on their own
     because the same corner signals are already counted in ``channels``;
@@ -29,7 +30,7 @@ Every grouping is a marginal of the cube, normalised to shares that sum to 1:
     events found in the recorded road (:func:`time_windows`), or fixed spans on a road that is
     active throughout.
 
-Several recordings are aggregated by adding their cubes (each recording normalised by its own
+Several recordings are aggregated by adding their energies (each recording normalised by its own
 channel scales, so a recording weighs by its length); windows with the same label add up.
 """
 
@@ -274,57 +275,110 @@ def _close(marks: list[tuple[str, float]], duration: float) -> tuple[Window, ...
                  for (label, start), end in zip(marks, ends) if end > start)
 
 
+#: Half-width of the band crossovers, as a frequency ratio (an edge f blends over f/r to f*r).
+CROSSOVER = 1.25
+
+
+def band_weights(freqs: np.ndarray, bands: Sequence[Band]) -> np.ndarray:
+    """
+    Return amplitude weights of each band at ``freqs``, shape (len(freqs), len(bands)).
+
+    Neighbouring bands cross over smoothly (cosine and sine of a ramp in log frequency over
+    ``edge / CROSSOVER`` to ``edge * CROSSOVER``), and the squared weights sum to 1 at every
+    frequency, so band energies add up exactly to the signal's while a short event leaks less
+    into the time before and after it than with brick-wall bands.
+    """
+    freqs = np.asarray(freqs, dtype=float)
+    weights = np.ones((len(freqs), len(bands)))
+    logf = np.log(np.maximum(freqs, 1e-12))
+    for i, band in enumerate(bands[:-1]):
+        edge = band.high
+        ramp = np.clip((logf - np.log(edge / CROSSOVER)) / (2.0 * np.log(CROSSOVER)), 0.0, 1.0)
+        weights[:, i] *= np.cos(0.5 * np.pi * ramp)
+        weights[:, i + 1] *= np.sin(0.5 * np.pi * ramp)
+    return weights
+
+
 @dataclasses.dataclass
-class _Cube:
-    """Excess energies of one recording or a set: ``energy[channel][band][window]``."""
+class _Energies:
+    """
+    Residual and expected-noise energies of one recording or a set, for every grouping.
+
+    ``*_raw`` are energies of the normalised residual, ``*_noise`` what white sensor noise
+    would contribute: ``time`` per (channel, window) from the samples themselves, ``band``
+    per (channel, band) from the whole record's spectrum, ``cell`` per (channel, band, window)
+    from the band-split signals.
+    """
 
     channels: list[str]
     bands: list[str]
     windows: list[str]
-    energy: np.ndarray
-    raw: np.ndarray
-    noise: np.ndarray
+    time_raw: np.ndarray
+    time_noise: np.ndarray
+    band_raw: np.ndarray
+    band_noise: np.ndarray
+    cell_raw: np.ndarray
+    cell_noise: np.ndarray
 
-    def add(self, other: _Cube) -> _Cube:
-        channels = list(dict.fromkeys(self.channels + other.channels))
-        windows = list(dict.fromkeys(self.windows + other.windows))
+    def add(self, other: _Energies) -> _Energies:
+        """Return the sum of two sets of energies (channels and windows matched by label)."""
         if self.bands != other.bands:
             raise DiagnosisError(f'recordings have different frequency bands '
                                  f'({self.bands} and {other.bands}): use one sample rate')
-        out = [np.zeros((len(channels), len(self.bands), len(windows))) for _ in range(3)]
-        for cube in (self, other):
-            ci = [channels.index(c) for c in cube.channels]
-            wi = [windows.index(w) for w in cube.windows]
-            for target, source in zip(out, (cube.energy, cube.raw, cube.noise)):
-                target[np.ix_(ci, range(len(self.bands)), wi)] += source
-        return _Cube(channels, list(self.bands), windows, *out)
+        channels = list(dict.fromkeys(self.channels + other.channels))
+        windows = list(dict.fromkeys(self.windows + other.windows))
+        nc, nb, nw = len(channels), len(self.bands), len(windows)
+        out = {'time_raw': np.zeros((nc, nw)), 'time_noise': np.zeros((nc, nw)),
+               'band_raw': np.zeros((nc, nb)), 'band_noise': np.zeros((nc, nb)),
+               'cell_raw': np.zeros((nc, nb, nw)), 'cell_noise': np.zeros((nc, nb, nw))}
+        for part in (self, other):
+            ci = [channels.index(c) for c in part.channels]
+            wi = [windows.index(w) for w in part.windows]
+            for key in ('time_raw', 'time_noise'):
+                out[key][np.ix_(ci, wi)] += getattr(part, key)
+            for key in ('band_raw', 'band_noise'):
+                out[key][ci] += getattr(part, key)
+            for key in ('cell_raw', 'cell_noise'):
+                out[key][np.ix_(ci, range(nb), wi)] += getattr(part, key)
+        return _Energies(channels, list(self.bands), windows, **out)
 
 
-def _cube(measured: Trace, predicted: Trace, names: Sequence[str], bands: Sequence[Band],
-          windows: Sequence[Window]) -> _Cube:
+def _energies(measured: Trace, predicted: Trace, names: Sequence[str], bands: Sequence[Band],
+              windows: Sequence[Window]) -> _Energies:
     names, res = metrics.residuals(measured, predicted, names)
     valid = np.isfinite(res)
     scale = metrics.scale_from(measured.matrix(names))
-    noise = metrics.noise_std(measured.matrix(names))
+    noise_var = (metrics.noise_std(measured.matrix(names)) / scale) ** 2
     norm = np.where(valid, res, 0.0) / scale
     n = len(norm)
+    time = measured.time
+    masks = [(time >= w.start) & ((time < w.end) | (i == len(windows) - 1))
+             for i, w in enumerate(windows)]
+    time_raw = np.stack([np.sum(norm[m] ** 2, axis=0) for m in masks], axis=1)
+    time_noise = np.stack([noise_var * np.sum(valid[m], axis=0) for m in masks], axis=1)
+    # Whole-record band energies (Parseval with the one-sided spectrum's bin weights).
     spectrum = np.fft.rfft(norm, axis=0)
     freqs = np.fft.rfftfreq(n, measured.dt)
-    time = measured.time
-    win_masks = [(time >= w.start) & ((time < w.end) | (w is windows[-1])) for w in windows]
-    raw = np.zeros((len(names), len(bands), len(windows)))
-    expected = np.zeros_like(raw)
-    for b, band in enumerate(bands):
-        inside = (freqs >= band.low) & ((freqs < band.high) | (b == len(bands) - 1))
-        if not inside.any():
-            continue
-        part = np.fft.irfft(np.where(inside[:, None], spectrum, 0.0), n=n, axis=0)
-        fraction = inside.sum() / len(freqs)
-        for w, mask in enumerate(win_masks):
-            raw[:, b, w] = np.sum(part[mask] ** 2, axis=0)
-            expected[:, b, w] = (noise / scale) ** 2 * np.sum(valid[mask], axis=0) * fraction
-    return _Cube(list(names), [b.label for b in bands], [w.label for w in windows],
-                 np.maximum(raw - expected, 0.0), raw, expected)
+    bins = np.full(len(freqs), 2.0)
+    bins[0] = 1.0
+    if n % 2 == 0:
+        bins[-1] = 1.0
+    power = bins[:, None] * np.abs(spectrum) ** 2 / n
+    weights = band_weights(freqs, bands) ** 2
+    band_raw = (power.T @ weights)
+    fraction = (bins @ weights) / bins.sum()
+    band_noise = np.outer(noise_var * valid.sum(axis=0), fraction)
+    # Band-split signals over a zero-padded record (no wrap-around from the end to the start).
+    padded = np.fft.rfft(norm, n=2 * n, axis=0)
+    pad_weights = band_weights(np.fft.rfftfreq(2 * n, measured.dt), bands)
+    cell_raw = np.zeros((len(names), len(bands), len(windows)))
+    for b in range(len(bands)):
+        part = np.fft.irfft(padded * pad_weights[:, b:b + 1], n=2 * n, axis=0)[:n]
+        for w, mask in enumerate(masks):
+            cell_raw[:, b, w] = np.sum(part[mask] ** 2, axis=0)
+    cell_noise = time_noise[:, None, :] * fraction[None, :, None]
+    return _Energies(list(names), [b.label for b in bands], [w.label for w in windows],
+                     time_raw, time_noise, band_raw, band_noise, cell_raw, cell_noise)
 
 
 def _shares(values: dict[str, float]) -> dict[str, float]:
@@ -383,7 +437,8 @@ class Localization:
         return out
 
 
-def _group_of(channel: str) -> str:
+def group_of(channel: str) -> str:
+    """Return the sensor group (:data:`GROUPS`) of a channel, ``'other'`` if none."""
     return next((g for g, members in GROUPS.items() if channel in members), 'other')
 
 
@@ -460,43 +515,55 @@ def _summary(cube3: np.ndarray, groups: list[str], bands: Sequence[Band],
     return text + '.', float(share)
 
 
-def _finish(cube: _Cube, body: _Cube | None, bands: Sequence[Band],
+def _excess(raw: np.ndarray, noise: np.ndarray, beyond: bool) -> np.ndarray:
+    """Return energies beyond noise clipped at zero, or the raw energies when not ``beyond``."""
+    return np.maximum(raw - noise, 0.0) if beyond else raw
+
+
+def _finish(energy: _Energies, body: _Energies | None, bands: Sequence[Band],
             spans: dict[str, list[float]]) -> Localization:
-    total_raw = float(cube.raw.sum())
-    total_noise = float(cube.noise.sum())
-    excess = float(cube.energy.sum())
+    total_raw = float(energy.time_raw.sum())
+    total_noise = float(energy.time_noise.sum())
+    excess = total_raw - total_noise
     # Beyond noise: the excess is more than a tenth of the noise energy and not a trace of it.
     beyond = excess > 0.1 * total_noise and excess > 1e-12 * max(total_raw, 1e-300)
-    energy = cube.energy if beyond else cube.raw
-    body_energy = None
-    if body is not None:
-        body_energy = body.energy if beyond and body.energy.sum() > 0 else body.raw
     group_names = [g for g in list(GROUPS) + ['other']
-                   if any(_group_of(c) == g for c in cube.channels)]
-    cube3 = np.zeros((len(group_names), len(cube.bands), len(cube.windows)))
-    for i, channel in enumerate(cube.channels):
-        cube3[group_names.index(_group_of(channel))] += energy[i]
-    channels = _shares({c: float(energy[i].sum()) for i, c in enumerate(cube.channels)})
-    groups = _shares({g: float(cube3[i].sum()) for i, g in enumerate(group_names)})
-    band_shares = _shares({b: float(energy[:, i].sum()) for i, b in enumerate(cube.bands)})
-    window_shares = _shares({w: float(energy[:, :, i].sum())
-                             for i, w in enumerate(cube.windows)})
-    body_shares = {} if body_energy is None else _shares(
-        {BODY_LABELS.get(c, c): float(body_energy[i].sum()) for i, c in enumerate(body.channels)})
+                   if any(group_of(c) == g for c in energy.channels)]
+    member = np.array([[group_of(c) == g for c in energy.channels] for g in group_names],
+                      dtype=float)
+    per_channel = _excess(energy.time_raw.sum(axis=1), energy.time_noise.sum(axis=1), beyond)
+    channels = _shares({c: float(v) for c, v in zip(energy.channels, per_channel)})
+    groups = _shares({g: float(v) for g, v in zip(
+        group_names, _excess(member @ energy.time_raw.sum(axis=1),
+                             member @ energy.time_noise.sum(axis=1), beyond))})
+    bands_share = _shares({b: float(v) for b, v in zip(
+        energy.bands, _excess(energy.band_raw.sum(axis=0), energy.band_noise.sum(axis=0),
+                              beyond))})
+    windows_share = _shares({w: float(v) for w, v in zip(
+        energy.windows, _excess(energy.time_raw.sum(axis=0), energy.time_noise.sum(axis=0),
+                                beyond))})
+    body_shares: dict[str, float] = {}
+    if body is not None:
+        body_raw, body_noise = body.time_raw.sum(axis=1), body.time_noise.sum(axis=1)
+        body_beyond = beyond and float((body_raw - body_noise).clip(0).sum()) > 0
+        body_shares = _shares({BODY_LABELS.get(c, c): float(v) for c, v in zip(
+            body.channels, _excess(body_raw, body_noise, body_beyond))})
+    cube3 = _excess(np.einsum('gc,cbw->gbw', member, energy.cell_raw),
+                    np.einsum('gc,cbw->gbw', member, energy.cell_noise), beyond)
     total = cube3.sum()
     cells = []
     if total > 0:
         for (g, b, w) in itertools.product(*map(range, cube3.shape)):
-            cells.append({'group': group_names[g], 'band': cube.bands[b],
-                          'window': cube.windows[w], 'share': float(cube3[g, b, w] / total)})
+            cells.append({'group': group_names[g], 'band': energy.bands[b],
+                          'window': energy.windows[w], 'share': float(cube3[g, b, w] / total)})
         cells.sort(key=lambda cell: -cell['share'])
-    summary, _ = _summary(cube3, group_names, bands, cube.windows, beyond)
+    summary, _ = _summary(cube3, group_names, bands, energy.windows, beyond)
     if beyond and body_shares and max(body_shares.values()) > 0.5:
         dof = max(body_shares, key=body_shares.get)
         summary += (f' Of the body motion reconstructed from the corners, '
                     f'{100 * body_shares[dof]:.0f} % is in {dof}.')
-    return Localization(channels=channels, groups=groups, body=body_shares, bands=band_shares,
-                        windows=window_shares, cells=cells, summary=summary,
+    return Localization(channels=channels, groups=groups, body=body_shares, bands=bands_share,
+                        windows=windows_share, cells=cells, summary=summary,
                         beyond_noise=bool(beyond),
                         noise_fraction=float(total_noise / total_raw) if total_raw > 0 else 0.0,
                         band_info=list(bands), window_spans=spans)
@@ -548,11 +615,11 @@ def localize(measured: Sequence[Trace], predicted: Sequence[Trace],
         sensors = [c for c in CHANNELS if c in meas.channels and c in pred.channels]
         if not sensors:
             raise DiagnosisError(f'{name}: measured and predicted traces share no channel')
-        cube = _cube(meas, pred, sensors, bands, windows)
+        cube = _energies(meas, pred, sensors, bands, windows)
         body = None
         meas_b, pred_b = metrics.body_channels(meas, params), metrics.body_channels(pred, params)
         if all(c in meas_b.channels and c in pred_b.channels for c in metrics.BODY_CHANNELS):
-            body = _cube(meas_b, pred_b, metrics.BODY_CHANNELS, bands, windows)
+            body = _energies(meas_b, pred_b, metrics.BODY_CHANNELS, bands, windows)
         result = _finish(cube, body, bands, own_spans)
         entry = {'name': name}
         entry.update({k: v for k, v in result.to_dict().items()
@@ -567,5 +634,5 @@ def localize(measured: Sequence[Trace], predicted: Sequence[Trace],
     return result
 
 
-__all__ = ['BODY_LABELS', 'Band', 'GROUPS', 'Localization', 'Window', 'detect_events',
+__all__ = ['BODY_LABELS', 'Band', 'GROUPS', 'Localization', 'Window', 'detect_events', 'group_of',
            'localize', 'mode_bands', 'time_windows']

@@ -165,7 +165,7 @@ EFFECTS: dict[str, EffectForm] = {form.name: form for form in (
     EffectForm('tire_damping',
                'carcass as a standard linear solid: a spring in series with a dashpot, in '
                'parallel with the tire spring (damping that fades above stiffness/damping rad/s)',
-               {'damping': ParamSpec(400.0, 0.0, 1e5, 'N s/m', 'series dashpot rate'),
+               {'damping': ParamSpec(250.0, 0.0, 1e5, 'N s/m', 'series dashpot rate'),
                 'stiffness': ParamSpec(1.2e5, 1e3, 1e8, 'N/m', 'series spring rate')}),
     EffectForm('anti_roll_bar',
                'torsion bars coupling left and right travel, rates at the wheels, with a smooth '
@@ -739,30 +739,37 @@ def _initial_state(build: _Build, road0: np.ndarray, forces0: np.ndarray) -> np.
     y = np.zeros(N_STATE)
     if not (np.any(road0 != 0.0) or np.any(forces0 != 0.0)):
         return y
-    import scipy.optimize
 
-    def residual(q: np.ndarray) -> np.ndarray:
+    def state(q: np.ndarray) -> np.ndarray:
         trial = np.zeros(N_STATE)
         trial[:N_GEN] = q
+        # Friction bristles unstressed, carcass dashpots relaxed at the static deflection.
+        trial[22:26] = road0 - q[3:7]
+        return trial
+
+    def residual(q: np.ndarray) -> np.ndarray:
         rate = np.empty(N_STATE)
-        _rhs(trial, road0, forces0, build.cp, build.gp, build.minv, rate)
+        _rhs(state(q), road0, forces0, build.cp, build.gp, build.minv, rate)
         return rate[N_GEN:2 * N_GEN]
 
-    guess = np.zeros(N_GEN)
-    guess[:7] = [np.mean(road0), 0, 0, *road0]
-    q, _, ok, msg = scipy.optimize.fsolve(residual, guess, full_output=True, xtol=1e-13)
-    if ok != 1:
-        raise ParameterError(f'the test vehicle has no rest state on the initial road: {msg}')
-    y[:N_GEN] = q
-    # Carcass dashpots start relaxed at the static deflection.
-    y[22:26] = road0 - q[3:7]
-    return y
+    # Newton's method with a finite-difference Jacobian (unused coordinates give zero rows).
+    q = np.zeros(N_GEN)
+    q[:7] = [np.mean(road0), 0.0, 0.0, *road0]
+    step = 1e-7
+    for _ in range(50):
+        r = residual(q)
+        if np.max(np.abs(r)) < 1e-10:
+            return state(q)
+        jac = np.column_stack([(residual(q + step * e) - r) / step for e in np.eye(N_GEN)])
+        q = q - np.linalg.lstsq(jac, r, rcond=1e-12)[0]
+    raise ParameterError(f'the test vehicle finds no rest state on the initial road '
+                         f'{np.round(road0, 4).tolist()} m (residual {np.max(np.abs(r)):.3g})')
 
 
 def emulate(scenario: Scenario, effects: Sequence[Effect | str] = (),
             params: VehicleParams | None = None, *, rate_hz: float = 1000.0,
             noise: SensorNoise | None = DEFAULT_NOISE, seed: int = 0,
-            road_input: str = 'continuous') -> Trace:
+            road_input: str = 'continuous', start_ns: int = 0) -> Trace:
     """
     Drive the test vehicle through a scenario and return what its sensors recorded.
 
@@ -785,6 +792,8 @@ def emulate(scenario: Scenario, effects: Sequence[Effect | str] = (),
         ``'continuous'`` (default): the tires roll over the true road profile between samples,
         as a real car does; ``'sampled'``: over the recorded samples joined linearly, as the
         nominal model assumes (for model-to-model checks).
+    start_ns : int
+        Absolute stamp of the first sample (ns), e.g. a wall-clock epoch as a logger writes.
 
     Returns
     -------
@@ -798,8 +807,9 @@ def emulate(scenario: Scenario, effects: Sequence[Effect | str] = (),
         raise ScenarioError(f'emulate needs a Scenario, got {scenario!r}')
     if road_input not in ('continuous', 'sampled'):
         raise ParameterError(f"road_input must be 'continuous' or 'sampled', got {road_input!r}")
-    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)):
-        raise ParameterError(f'seed must be an integer, got {seed!r}')
+    for label, value in (('seed', seed), ('start_ns', start_ns)):
+        if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 0:
+            raise ParameterError(f'{label} must be a non-negative integer, got {value!r}')
     effects = _as_effects(effects)
     nominal = params if params is not None else VehicleParams()
     real = true_params(effects, nominal)
@@ -842,7 +852,7 @@ def emulate(scenario: Scenario, effects: Sequence[Effect | str] = (),
     channels = {name: np.ascontiguousarray(readings[:, i]) for i, name in enumerate(CHANNELS)}
     meta: dict[str, Any] = {'scenario': scenario.name, 'rate_hz': rate_hz,
                             'events': scenario.events(real.wheelbase)}
-    return Trace(time=time, start_ns=0, channels=channels, road=road_samples,
+    return Trace(time=time, start_ns=int(start_ns), channels=channels, road=road_samples,
                  speed=np.full(n, float(scenario.speed)), forces=forces,
                  orientation=orientation_quaternion(angles[:, 0], angles[:, 1]),
                  states=x14, meta=meta)

@@ -25,11 +25,13 @@ UNSPRUNG = [CHANNELS.index(f'unsprung_{c}') for c in ('fl', 'fr', 'rl', 'rr')]
 
 @pytest.fixture(scope='module')
 def pitch():
+    """Return the paper's pitch test."""
     return load_scenario('paper_pitch_test')
 
 
 @pytest.fixture(scope='module')
 def pitch_nominal(pitch):
+    """Return the test vehicle without effects on the pitch test, exact sensors."""
     return emulate(pitch, noise=None)
 
 
@@ -49,6 +51,7 @@ def _relative(a, b):
 
 @pytest.mark.parametrize('name', ['paper_pitch_test', 'left_bump', 'actuator_pulse', 'sine'])
 def test_nominal_matches_linear_model(name):
+    """Without effects the emulator matches the exact linear model to round-off."""
     # Independent equations and integrator (RK4 per corner) against the exact discretisation.
     scenario = load_scenario(name)
     ref = simulate(scenario)
@@ -63,6 +66,7 @@ def test_nominal_matches_linear_model(name):
 
 
 def test_nominal_with_other_vehicle_and_rate():
+    """The agreement holds for another vehicle and sample rate."""
     params = VehicleParams(mass=1400.0, iyy=3900.0, l_f=1.2, ks_rear=21000.0, cs_front=2500.0)
     scenario = load_scenario('left_bump')
     ref = simulate(scenario, params, rate_hz=500.0)
@@ -70,7 +74,23 @@ def test_nominal_with_other_vehicle_and_rate():
     assert _relative(got.matrix(), ref.matrix()) < 1e-6
 
 
+def test_starts_at_rest_on_a_raised_road():
+    """On a road that starts away from zero both models start at rest on it."""
+    scenario = scenario_from_mapping({'name': 'raised', 'speed': 5.0, 'duration': 3.0,
+                                      'road': {'type': 'step', 'height': 0.03, 'start': -1.0},
+                                      'actuator': [{'corner': 'rr', 'start': 0.0,
+                                                    'duration': 1.0, 'force': 400.0}]})
+    ref = simulate(scenario)
+    got = emulate(scenario, noise=None, road_input='sampled')
+    assert np.abs(got.states[0] - ref.states[0]).max() < 1e-9
+    assert _relative(got.matrix(), ref.matrix()) < 1e-6
+    # With effects holding internal states too (friction bristles, carcass dashpots).
+    held = emulate(scenario, ['tire_damping', 'strut_friction', 'anti_roll_bar'], noise=None)
+    assert np.abs(held.matrix()[:10] - held.matrix()[0]).max() < 1e-6
+
+
 def test_parse_effect_forms():
+    """Effects are read from text, defaults filled in, and written back."""
     effect = parse_effect('strut_friction:force=200,width=0.05')
     assert effect.name == 'strut_friction'
     assert effect.params['force'] == 200.0 and effect.params['width'] == 0.05
@@ -97,11 +117,13 @@ def test_parse_effect_forms():
     ('parameter:iyy:gain=2', 'value or scale'),
 ])
 def test_parse_effect_errors(text, words):
+    """Bad effect texts raise ParameterError naming the culprit."""
     with pytest.raises(ParameterError, match=words):
         parse_effect(text)
 
 
 def test_interface_effects_are_all_there():
+    """Every INTERFACE effect has a form, and one lies outside the catalogue."""
     interface = {'damper_asymmetry', 'damper_digressive', 'strut_friction', 'bump_stop',
                  'tire_liftoff', 'tire_enveloping', 'tire_damping', 'anti_roll_bar',
                  'imu_offset', 'sensor_lowpass', 'sensor_delay'}
@@ -110,6 +132,7 @@ def test_interface_effects_are_all_there():
 
 
 def test_duplicate_effect_and_bad_vehicle(pitch):
+    """An effect given twice or an impossible vehicle is refused."""
     with pytest.raises(ParameterError, match='more than once'):
         emulate(pitch, ['bump_stop', 'bump_stop:clearance=0.02'])
     with pytest.raises(ParameterError, match='l_f'):
@@ -117,6 +140,7 @@ def test_duplicate_effect_and_bad_vehicle(pitch):
 
 
 def test_parameter_effect_is_the_changed_vehicle(pitch):
+    """A parameter effect is the nominal model of the changed vehicle."""
     got = emulate(pitch, ['parameter:iyy:scale=1.2', 'parameter:kt=20000'], noise=None,
                   road_input='sampled')
     ref = simulate(pitch, VehicleParams(iyy=3960.0, kt_front=20000.0, kt_rear=20000.0))
@@ -124,6 +148,7 @@ def test_parameter_effect_is_the_changed_vehicle(pitch):
 
 
 def test_damper_laws_reduce_to_linear_ones(pitch, pitch_nominal):
+    """Equal ratios give a scaled linear damper; ratio 1 gives the nominal one."""
     same = emulate(pitch, ['damper_asymmetry:rebound=1.3,compression=1.3,rear_rebound=1.3,'
                            'rear_compression=1.3'], noise=None)
     scaled = emulate(pitch, ['parameter:cs:scale=1.3'], noise=None)
@@ -133,6 +158,7 @@ def test_damper_laws_reduce_to_linear_ones(pitch, pitch_nominal):
 
 
 def test_damper_asymmetry_acts_by_direction(pitch, pitch_nominal):
+    """A rebound-only change leaves compression strokes alone."""
     # Stiffer only in rebound: compression strokes see the nominal force, so the first
     # compression at the front impact is unchanged while the later rebound is slower.
     stiff = emulate(pitch, ['damper_asymmetry:rebound=2,compression=1,rear_rebound=2,'
@@ -148,6 +174,7 @@ def test_damper_asymmetry_acts_by_direction(pitch, pitch_nominal):
 
 
 def test_digressive_damper_limits_force_above_knee(pitch, pitch_nominal):
+    """A blow-off damper acts only above its knee speed."""
     soft = emulate(pitch, ['damper_digressive:knee=0.1,ratio=0.2'], noise=None)
     _, rate_nom = _travel(pitch_nominal)
     _, rate = _travel(soft)
@@ -164,6 +191,7 @@ def test_digressive_damper_limits_force_above_knee(pitch, pitch_nominal):
 
 
 def test_strut_friction_sticks_at_low_speed():
+    """Friction locks the struts on a gentle road."""
     # A 2 Hz, 3 mm road: the strut forces stay near the friction level, so the struts stick.
     gentle = scenario_from_mapping({'name': 'gentle', 'speed': 10.0, 'duration': 6.0,
                                     'road': {'type': 'sine', 'amplitude': 0.003,
@@ -180,6 +208,7 @@ def test_strut_friction_sticks_at_low_speed():
 
 
 def test_bump_stop_acts_only_beyond_clearance(pitch, pitch_nominal):
+    """A bump stop changes nothing until the travel reaches its clearance."""
     travel = _travel(pitch_nominal)[0]
     wide = emulate(pitch, [f'bump_stop:clearance={travel.max() + 0.002},'
                            f'rebound_clearance={-travel.min() + 0.002}'], noise=None)
@@ -195,6 +224,7 @@ def test_bump_stop_acts_only_beyond_clearance(pitch, pitch_nominal):
 
 
 def test_tire_liftoff_on_a_ledge_drop():
+    """A unilateral tire never pulls the wheel down: it flies off a ledge."""
     scenario = scenario_from_mapping(LEDGE_DROP)
     flying = emulate(scenario, ['tire_liftoff'], noise=None)
     glued = emulate(scenario, noise=None)
@@ -222,6 +252,7 @@ def test_tire_liftoff_on_a_ledge_drop():
 
 
 def test_tire_enveloping_filters_short_obstacles(pitch, pitch_nominal):
+    """The tire's footprint softens a short bump and passes long waves."""
     wrapped = emulate(pitch, ['tire_enveloping'], noise=None)
     peak = np.abs(pitch_nominal.matrix()[:, UNSPRUNG] - 9.81).max()
     assert np.abs(wrapped.matrix()[:, UNSPRUNG] - 9.81).max() < 0.8 * peak
@@ -236,6 +267,7 @@ def test_tire_enveloping_filters_short_obstacles(pitch, pitch_nominal):
 
 
 def test_tire_damping_damps_wheel_hop(pitch, pitch_nominal):
+    """Carcass damping shortens the wheel-hop ringing."""
     damped = emulate(pitch, ['tire_damping:damping=600'], noise=None)
     decay = (pitch.events(NOMINAL.wheelbase)['rear_impact'] + 0.15 < pitch_nominal.time)
     wheel_nom = pitch_nominal.matrix()[decay][:, UNSPRUNG]
@@ -247,6 +279,7 @@ def test_tire_damping_damps_wheel_hop(pitch, pitch_nominal):
 
 
 def test_anti_roll_bar_needs_a_roll_excitation(pitch, pitch_nominal):
+    """An anti-roll bar does nothing on a symmetric bump, and acts on a one-sided one."""
     symmetric = emulate(pitch, ['anti_roll_bar'], noise=None)
     assert _relative(symmetric.matrix(), pitch_nominal.matrix()) < 1e-12
     left = load_scenario('left_bump')
@@ -256,6 +289,7 @@ def test_anti_roll_bar_needs_a_roll_excitation(pitch, pitch_nominal):
 
 
 def test_imu_offset_senses_angular_acceleration():
+    """An IMU away from the CG adds alpha x r to its specific force."""
     left = load_scenario('left_bump')
     base = emulate(left, noise=None)
     moved = emulate(left, ['imu_offset:x=0.5,y=0.2,z=0.3'], noise=None)
@@ -273,6 +307,7 @@ def test_imu_offset_senses_angular_acceleration():
 
 
 def test_sensor_lowpass_follows_a_bessel_filter():
+    """The acquisition low-pass has the gain of an analog Bessel filter."""
     road = load_scenario('iso8608_c')
     base = emulate(road, noise=None)
     filtered = emulate(road, ['sensor_lowpass:cutoff=20,order=4'], noise=None)
@@ -291,6 +326,7 @@ def test_sensor_lowpass_follows_a_bessel_filter():
 
 
 def test_sensor_delay_shifts_the_signals():
+    """A delay moves the cross-correlation peak by the delay."""
     road = load_scenario('iso8608_c')
     base = emulate(road, noise=None)
     late = emulate(road, ['sensor_delay:delay=0.0052'], noise=None)
@@ -308,6 +344,7 @@ def test_sensor_delay_shifts_the_signals():
 
 
 def test_engine_mount_rigid_limit_and_resonance(pitch, pitch_nominal):
+    """Stiff mounts give the rigid body; soft ones add a resonance near their frequency."""
     stiff = emulate(pitch, ['unlisted:engine_mount:frequency=100,damping_ratio=0.5'],
                     noise=None)
     assert _relative(stiff.matrix(), pitch_nominal.matrix()) < 0.02
@@ -320,6 +357,7 @@ def test_engine_mount_rigid_limit_and_resonance(pitch, pitch_nominal):
 
 
 def test_body_bending_rigid_limit(pitch, pitch_nominal):
+    """A stiff body gives the rigid one; the default bending mode changes the corners."""
     stiff = emulate(pitch, ['unlisted:body_bending:frequency=200,damping_ratio=0.5'],
                     noise=None)
     bent = emulate(pitch, ['unlisted:body_bending'], noise=None)
@@ -329,6 +367,7 @@ def test_body_bending_rigid_limit(pitch, pitch_nominal):
 
 
 def test_noise_is_seeded_and_realistic(pitch, pitch_nominal):
+    """Noise is reproducible by seed and of the documented level."""
     a = emulate(pitch, seed=1)
     b = emulate(pitch, seed=1)
     c = emulate(pitch, seed=2)
@@ -341,6 +380,7 @@ def test_noise_is_seeded_and_realistic(pitch, pitch_nominal):
 
 
 def test_effects_do_not_leak_into_the_trace(pitch):
+    """The trace metadata says nothing about the effects."""
     trace = emulate(pitch, ['strut_friction', 'parameter:iyy=4000'])
     text = json.dumps(trace.meta, default=str)
     assert 'friction' not in text and 'iyy' not in text and 'effect' not in text
@@ -348,6 +388,7 @@ def test_effects_do_not_leak_into_the_trace(pitch):
 
 
 def test_labels_describe_what_is_hidden(pitch):
+    """Labels give the effects, their parameters and the expected verdict."""
     effects = ['tire_damping:damping=300', 'unlisted:engine_mount', 'parameter:iyy:scale=1.1']
     info = labels(effects, pitch, 7)
     json.dumps(info)
@@ -358,6 +399,7 @@ def test_labels_describe_what_is_hidden(pitch):
 
 
 def test_cli_round_trip(tmp_path):
+    """The CLI writes a recording without trace of the effects and labels beside it."""
     out = tmp_path / 'rec'
     code = cli.main(['emulate', 'paper_pitch_test', '--effect', 'strut_friction:force=180',
                      '--effect', 'parameter:iyy=3800', '--out', str(out), '--seed', '3'])
@@ -378,16 +420,19 @@ def test_cli_round_trip(tmp_path):
 
 
 def test_cli_labels_path_and_yaml_scenario(tmp_path):
+    """The CLI reads a YAML scenario and writes labels where told."""
     scenario = tmp_path / 'drop.yaml'
     scenario.write_text(json.dumps(LEDGE_DROP))   # JSON is YAML
     labels_path = tmp_path / 'hidden' / 'x.json'
     labels_path.parent.mkdir()
     code = cli.main(['emulate', str(scenario), '--effect', 'tire_liftoff', '--no-noise',
                      '--out', str(tmp_path / 'drop'), '--labels', str(labels_path),
-                     '--rate', '500'])
+                     '--rate', '500', '--start-ns', '1765600000123456789'])
     assert code == 0
     assert json.loads(labels_path.read_text())['scenario'] == 'ledge_drop'
-    assert read_recording(tmp_path / 'drop').rate_hz == pytest.approx(500.0)
+    recorded = read_recording(tmp_path / 'drop')
+    assert recorded.rate_hz == pytest.approx(500.0)
+    assert recorded.start_ns == 1765600000123456789
 
 
 @pytest.mark.parametrize('argv, words', [
@@ -396,6 +441,7 @@ def test_cli_labels_path_and_yaml_scenario(tmp_path):
     (['--effect', 'bump_stop', '--labels', 'INSIDE'], 'inside'),
 ])
 def test_cli_errors_exit_2_with_one_line(tmp_path, capsys, argv, words):
+    """Bad effects and a labels file inside the recording end with exit 2 and one line."""
     out = tmp_path / 'rec'
     argv = [str(out / 'l.json') if a == 'INSIDE' else a for a in argv]
     code = cli.main(['emulate', 'paper_pitch_test', '--out', str(out)] + argv)

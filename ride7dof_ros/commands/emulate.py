@@ -31,6 +31,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help='labels JSON file (default: DIR.labels.json beside DIR)')
     parser.add_argument('--vehicle', type=Path, help='nominal vehicle YAML (INTERFACE default)')
     parser.add_argument('--rate', type=float, default=1000.0, help='sample rate (Hz)')
+    parser.add_argument('--start-ns', type=int, default=0,
+                        help='stamp of the first sample (ns since the epoch; default 0)')
 
 
 def run(args: argparse.Namespace) -> int:
@@ -43,7 +45,8 @@ def run(args: argparse.Namespace) -> int:
     label_path = args.labels if args.labels else out.parent / f'{out.name}.labels.json'
     if label_path.resolve().is_relative_to(out.resolve()):
         raise RecordingError(f'labels file {label_path} must not lie inside the recording {out}')
-    trace = emulate(scenario, effects, params, rate_hz=args.rate, noise=noise, seed=args.seed)
+    trace = emulate(scenario, effects, params, rate_hz=args.rate, noise=noise, seed=args.seed,
+                    start_ns=args.start_ns)
     clean = emulate(scenario, effects, params, rate_hz=args.rate, noise=None)
     reference = emulate(scenario, (), params, rate_hz=args.rate, noise=None)
     info = labels(effects, scenario, args.seed, params=params, rate_hz=args.rate, noise=noise,

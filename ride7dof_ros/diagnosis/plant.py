@@ -1,0 +1,384 @@
+"""
+A fast simulator of the nominal model plus candidate effects, on a recording's own inputs.
+
+The linear part is the exact discretisation of :mod:`ride7dof_ros.model` (road first-order
+hold, forces zero-order hold), built from continuous matrices that linear effects modify:
+
+- parameter errors: a different :class:`VehicleParams`;
+- tire damping ``c_t (dz_r - dz_u)`` on each wheel: ``c_t`` joins the wheel damping and
+  ``c_t dz_r`` (the road rate, constant over a first-order-hold step) is a held wheel force;
+- an anti-roll bar per axle: corner forces ``F_l = -F_r = k_a (d_l - d_r)`` on the body (and
+  the opposite on the wheels), ``d = z_u - z_s`` the suspension compression, moved into the
+  stiffness matrix.
+
+Nonlinear forces are evaluated from the state at each sample and held over the step (at 1 kHz
+their explicit treatment is accurate for the bounded parameters of the candidates):
+
+- strut forces, entering exactly like the actuator force ``u`` (body up, wheel down): the
+  damper's deviation from ``c_s v`` (asymmetry: ``c_s (k_c - 1) v`` in compression ``v > 0``
+  and ``c_s (k_r - 1) v`` in rebound; digressive: beyond the knee speed ``v_k`` the slope drops
+  to ``r c_s``), friction (a Dahl bristle model: ``F = F_c z / z_max`` with ``z' = v - |v| z /
+  z_max``, stiff as ``F_c / z_max`` before sliding, Coulomb ``F_c`` once sliding) and a bump stop
+  ``F = k_b e_0 (e / e_0)^n`` for a compression ``e`` beyond the clearance (``e_0`` = 1 cm);
+- wheel forces: tire lift-off, cancelling the tire force where the static tire load plus the
+  dynamic tire force would turn negative (a tire cannot pull).
+
+Road pre-filter: tire enveloping, a half-cosine footprint average of the road over a contact
+length, in distance (the recorded speed maps time to distance; no speed, no filter).
+
+Sensor side, after the simulation: IMU position (:class:`SensorLayout`), a Butterworth
+low-pass of the acquisition chain (every channel, initial conditions at rest) and a delay by a
+fractional number of samples (linear interpolation, the first value held before the start).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+
+import numba
+import numpy as np
+import scipy.signal
+
+from ride7dof_ros.errors import DiagnosisError
+from ride7dof_ros.model import N_Q, DiscreteModel, RideModel
+from ride7dof_ros.sensors import CHANNELS, SensorLayout
+from ride7dof_ros.trace import Trace
+from ride7dof_ros.vehicle import VehicleParams
+
+#: Reference compression of the bump-stop law (m).
+BUMP_REF = 0.01
+
+
+@dataclasses.dataclass(frozen=True)
+class PlantConfig:
+    """
+    The nominal model plus effects; every default is the nominal (no-effect) value.
+
+    Attributes
+    ----------
+    params : VehicleParams
+        Vehicle parameters.
+    tire_damping : float
+        Tire carcass damping per corner (N s/m).
+    arb : tuple of float
+        Anti-roll bar rate, front and rear axle (N/m of left-right compression difference).
+    damper_asym : tuple of float
+        Compression and rebound damping factors ``(k_c, k_r)``.
+    digressive : tuple of float or None
+        Knee speed (m/s) and slope ratio beyond it.
+    friction : tuple of float
+        Coulomb force (N) and pre-sliding displacement of the Dahl bristles (m).
+    bump_stop : tuple of float or None
+        Clearance (m), stiffness at 1 cm penetration (N/m) and exponent.
+    liftoff : bool
+        Whether tires lose contact instead of pulling.
+    envelope : float
+        Tire contact length of the road filter (m); 0 for point contact.
+    imu_position : tuple of float
+        IMU position from the CG (m).
+    lowpass : tuple of float or None
+        Butterworth cutoff (Hz) and order of the acquisition chain.
+    delay : float
+        Sensor delay (s).
+    """
+
+    params: VehicleParams = VehicleParams()
+    tire_damping: float = 0.0
+    arb: tuple[float, float] = (0.0, 0.0)
+    damper_asym: tuple[float, float] = (1.0, 1.0)
+    digressive: tuple[float, float] | None = None
+    friction: tuple[float, float] = (0.0, 1e-3)
+    bump_stop: tuple[float, float, float] | None = None
+    liftoff: bool = False
+    envelope: float = 0.0
+    imu_position: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    lowpass: tuple[float, float] | None = None
+    delay: float = 0.0
+
+    def replace(self, **changes) -> PlantConfig:
+        """Return a copy with some fields changed."""
+        return dataclasses.replace(self, **changes)
+
+
+@functools.lru_cache(maxsize=64)
+def _matrices(params: VehicleParams, tire_damping: float, arb: tuple[float, float],
+              dt: float):
+    """Return the continuous (a, b) and discrete matrices of the linear part."""
+    model = RideModel(params)
+    t_map = model.corner_map
+    k = model.stiffness_matrix.copy()
+    c = model.damping_matrix.copy()
+    c[3:, 3:] += np.eye(4) * tire_damping
+    b_u = model.actuator_matrix
+    # Anti-roll bar: strut forces F = Ka d, d = D q with D = [-T, I].
+    ka = np.zeros((4, 4))
+    for axle, rate in enumerate(arb):
+        i, j = 2 * axle, 2 * axle + 1
+        ka[np.ix_([i, j], [i, j])] = rate * np.array([[1.0, -1.0], [-1.0, 1.0]])
+    d_map = np.hstack([-t_map, np.eye(4)])
+    k = k - b_u @ ka @ d_map
+    m_inv = np.diag(1.0 / np.diag(model.mass_matrix))
+    b_w = np.vstack([np.zeros((3, 4)), np.eye(4)])
+    a = np.block([[np.zeros((N_Q, N_Q)), np.eye(N_Q)], [-m_inv @ k, -m_inv @ c]])
+    b = np.vstack([np.zeros((N_Q, 12)), m_inv @ np.hstack([model.road_matrix, b_u, b_w])])
+    disc = DiscreteModel.from_continuous(a, b, dt)
+    # Step inputs: road at k (g0), road at k+1 (g1), held strut and wheel forces.
+    gam = np.ascontiguousarray(np.hstack([disc.gamma0[:, :4], disc.gamma1[:, :4],
+                                          disc.gamma0[:, 4:] + disc.gamma1[:, 4:]]))
+    eq = np.linalg.solve(k, model.road_matrix)
+    return a, b, np.ascontiguousarray(disc.phi), gam, eq, model
+
+
+@numba.njit(cache=True)
+def _run(phi, gam, x0, road, forces, wheel_in, tmap, cs, kt, tire_static, ct,
+         flags, sp, dt):  # pragma: no cover - jitted
+    n = road.shape[0]
+    nx = x0.shape[0]
+    states = np.empty((n, nx))
+    strut = np.zeros((n, 4))
+    wheel = np.zeros((n, 4))
+    x = x0.copy()
+    w = np.zeros(gam.shape[1])
+    new = np.zeros(nx)
+    bristle = np.zeros(4)
+    asym, digr, fric, bump, lift = flags[0], flags[1], flags[2], flags[3], flags[4]
+    for k in range(n):
+        states[k] = x
+        for i in range(4):
+            zs = tmap[i, 0] * x[0] + tmap[i, 1] * x[1] + tmap[i, 2] * x[2]
+            vs = tmap[i, 0] * x[7] + tmap[i, 1] * x[8] + tmap[i, 2] * x[9]
+            d = x[3 + i] - zs
+            v = x[10 + i] - vs
+            f = 0.0
+            if asym:
+                if v > 0.0:
+                    f += cs[i] * (sp[0] - 1.0) * v
+                else:
+                    f += cs[i] * (sp[1] - 1.0) * v
+            if digr:
+                av = abs(v)
+                if av > sp[2]:
+                    excess = cs[i] * (1.0 - sp[3]) * (av - sp[2])
+                    f -= excess if v > 0.0 else -excess
+            if fric:
+                f += sp[4] * bristle[i] / sp[5]
+            if bump:
+                e = d - sp[6]
+                if e > 0.0:
+                    f += sp[7] * sp[9] * (e / sp[9]) ** sp[8]
+            strut[k, i] = f
+            if lift:
+                total = (tire_static[i] + kt[i] * (road[k, i] - x[3 + i]) + wheel_in[k, i]
+                         - ct[i] * x[10 + i])
+                if total < 0.0:
+                    wheel[k, i] = -total
+        if k == n - 1:
+            break
+        if fric:
+            # Dahl bristles over the step at the held rate: z' = v - |v| z / z_max, exactly.
+            for i in range(4):
+                vs = tmap[i, 0] * x[7] + tmap[i, 1] * x[8] + tmap[i, 2] * x[9]
+                v = x[10 + i] - vs
+                target = sp[5] if v > 0.0 else -sp[5]
+                bristle[i] = target + (bristle[i] - target) * np.exp(-abs(v) * dt / sp[5])
+        for i in range(4):
+            w[i] = road[k, i]
+            w[4 + i] = road[k + 1, i]
+            w[8 + i] = forces[k, i] + strut[k, i]
+            w[12 + i] = wheel_in[k, i] + wheel[k, i]
+        for r in range(nx):
+            acc = 0.0
+            for j in range(nx):
+                acc += phi[r, j] * x[j]
+            for j in range(w.shape[0]):
+                acc += gam[r, j] * w[j]
+            new[r] = acc
+        for r in range(nx):
+            x[r] = new[r]
+    return states, strut, wheel
+
+
+@numba.njit(cache=True)
+def _sensors(x, qdd, g, imu, sprung):  # pragma: no cover - jitted
+    """The kinematics of :func:`ride7dof_ros.sensors.sensor_outputs`, compiled."""
+    n = x.shape[0]
+    out = np.empty((n, 14))
+    pos = np.empty((5, 3))
+    pos[0] = imu
+    pos[1:] = sprung
+    res = np.empty((5, 3))
+    for k in range(n):
+        phi, theta, dphi, dtheta = x[k, 1], x[k, 2], x[k, 8], x[k, 9]
+        zdd, ddphi, ddtheta = qdd[k, 0], qdd[k, 1], qdd[k, 2]
+        sp, cp, st, ct = np.sin(phi), np.cos(phi), np.sin(theta), np.cos(theta)
+        vert = zdd + g
+        f0, f1, f2 = -st * vert, sp * ct * vert, cp * ct * vert
+        w0, w1, w2 = dphi, cp * dtheta, -sp * dtheta
+        a0 = ddphi
+        a1 = cp * ddtheta - sp * dphi * dtheta
+        a2 = -sp * ddtheta - cp * dphi * dtheta
+        for j in range(5):
+            r0, r1, r2 = pos[j, 0], pos[j, 1], pos[j, 2]
+            c0 = w1 * r2 - w2 * r1
+            c1 = w2 * r0 - w0 * r2
+            c2 = w0 * r1 - w1 * r0
+            res[j, 0] = f0 + (a1 * r2 - a2 * r1) + (w1 * c2 - w2 * c1)
+            res[j, 1] = f1 + (a2 * r0 - a0 * r2) + (w2 * c0 - w0 * c2)
+            res[j, 2] = f2 + (a0 * r1 - a1 * r0) + (w0 * c1 - w1 * c0)
+        out[k, 0], out[k, 1], out[k, 2] = res[0, 0], res[0, 1], res[0, 2]
+        out[k, 3], out[k, 4], out[k, 5] = w0, w1, w2
+        for j in range(4):
+            out[k, 6 + j] = res[1 + j, 2]
+            out[k, 10 + j] = qdd[k, 3 + j] + g
+    return out
+
+
+def fast_sensor_outputs(params: VehicleParams, layout: SensorLayout, x: np.ndarray,
+                        qdd: np.ndarray) -> np.ndarray:
+    """Return :func:`ride7dof_ros.sensors.sensor_outputs` for (N, 14) states, compiled."""
+    return _sensors(np.ascontiguousarray(x, dtype=float), np.ascontiguousarray(qdd, dtype=float),
+                    float(params.gravity), np.asarray(layout.imu_position, dtype=float),
+                    np.ascontiguousarray(layout.sprung_array(params), dtype=float))
+
+
+def clean_inputs(trace: Trace) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Return the trace's road, forces and speed with NaN samples filled (interpolated/0)."""
+    def fill(values: np.ndarray, default: float) -> np.ndarray:
+        values = np.array(values, dtype=float)
+        flat = values.reshape(len(values), -1)
+        idx = np.arange(len(values))
+        for j in range(flat.shape[1]):
+            good = np.isfinite(flat[:, j])
+            if not good.any():
+                flat[:, j] = default
+            elif not good.all():
+                flat[:, j] = np.interp(idx, idx[good], flat[good, j])
+        return flat.reshape(values.shape)
+    return fill(trace.road, 0.0), fill(trace.forces, 0.0), fill(trace.speed, 0.0)
+
+
+def envelope_road(road: np.ndarray, speed: np.ndarray, dt: float, length: float) -> np.ndarray:
+    """
+    Return the road seen through a tire footprint of ``length`` (m), half-cosine weighted.
+
+    The average is taken in distance (travelled distance from the recorded speed), centred on
+    the contact point; samples at standstill keep their point value.
+    """
+    if length <= 0.0:
+        return road
+    dist = np.concatenate([[0.0], np.cumsum(0.5 * (speed[1:] + speed[:-1]) * dt)])
+    if dist[-1] <= 0.0:
+        return road
+    step = max(float(np.median(np.abs(speed))) * dt, length / 200.0, 1e-4)
+    half = 0.5 * length
+    grid = np.arange(dist[0] - half, dist[-1] + half + step, step)
+    m = max(int(round(length / step)), 1)
+    offsets = (np.arange(m) + 0.5) / m - 0.5
+    weights = np.cos(np.pi * offsets)
+    weights /= weights.sum()
+    out = np.empty_like(road)
+    order = np.argsort(dist, kind='stable')
+    for j in range(road.shape[1]):
+        on_grid = np.interp(grid, dist[order], road[order, j])
+        smooth = np.convolve(on_grid, weights[::-1], mode='same')
+        out[:, j] = np.interp(dist, grid, smooth)
+    still = np.abs(speed) <= 1e-6
+    out[still] = road[still]
+    return out
+
+
+def lowpass(values: np.ndarray, rate_hz: float, cutoff: float, order: float) -> np.ndarray:
+    """Return the columns of ``values`` through a Butterworth low-pass starting at rest."""
+    nyq = 0.5 * rate_hz
+    cutoff = float(min(max(cutoff, 1e-3), 0.95 * nyq))
+    sos = scipy.signal.butter(int(round(order)), cutoff, fs=rate_hz, output='sos')
+    zi = scipy.signal.sosfilt_zi(sos)
+    init = zi[:, :, None] * values[0][None, None, :]
+    out, _ = scipy.signal.sosfilt(sos, values, axis=0, zi=init)
+    return out
+
+
+def delay(values: np.ndarray, dt: float, tau: float) -> np.ndarray:
+    """Return the columns of ``values`` delayed by ``tau`` (s), holding the first value."""
+    if tau <= 0.0:
+        return values
+    shift = tau / dt
+    whole = int(np.floor(shift))
+    frac = shift - whole
+    padded = np.concatenate([np.repeat(values[:1], whole + 1, axis=0), values], axis=0)
+    n = len(values)
+    late = padded[1:n + 1]
+    early = padded[0:n]
+    return (1.0 - frac) * late + frac * early
+
+
+def simulate(trace: Trace, config: PlantConfig | None = None,
+             layout: SensorLayout | None = None, return_states: bool = False):
+    """
+    Return the sensor readings (N, 14) of the model ``config`` on the inputs of ``trace``.
+
+    Columns follow :data:`CHANNELS`. The model starts at rest on the first road sample. With
+    ``return_states`` also return the states (N, 14).
+    """
+    config = config if config is not None else PlantConfig()
+    layout = layout if layout is not None else SensorLayout()
+    n = len(trace.time)
+    dt = trace.dt
+    if not np.isfinite(dt) or dt <= 0.0:
+        raise DiagnosisError(f'recording has no usable sample interval ({dt!r} s)')
+    road, forces, speed = clean_inputs(trace)
+    road = envelope_road(road, speed, dt, config.envelope)
+    params = config.params
+    a, b, phi, gam, eq, model = _matrices(params, float(config.tire_damping),
+                                          tuple(float(v) for v in config.arb), dt)
+    ct = np.full(4, float(config.tire_damping))
+    road_rate = np.zeros_like(road)
+    road_rate[:-1] = np.diff(road, axis=0) / dt
+    road_rate[-1] = road_rate[-2] if n > 1 else 0.0
+    wheel_in = np.ascontiguousarray(ct * road_rate)
+    flags = np.array([config.damper_asym != (1.0, 1.0), config.digressive is not None,
+                      config.friction[0] > 0.0, config.bump_stop is not None, config.liftoff])
+    sp = np.zeros(10)
+    sp[0], sp[1] = config.damper_asym
+    if config.digressive is not None:
+        sp[2], sp[3] = config.digressive
+    sp[4], sp[5] = config.friction
+    if config.bump_stop is not None:
+        sp[6], sp[7], sp[8] = config.bump_stop
+    sp[9] = BUMP_REF
+    x0 = np.zeros(14)
+    x0[:N_Q] = eq @ road[0]
+    tire_static = model.static_loads()['tire_force']
+    states, strut, wheel = _run(phi, gam, x0, np.ascontiguousarray(road),
+                                np.ascontiguousarray(forces), wheel_in,
+                                np.ascontiguousarray(model.corner_map), params.cs, params.kt,
+                                tire_static, ct, flags, sp, dt)
+    inputs = np.hstack([road, forces + strut, wheel_in + wheel])
+    qdd = states @ a[N_Q:].T + inputs @ b[N_Q:].T
+    if config.imu_position != (0.0, 0.0, 0.0):
+        layout = dataclasses.replace(layout, imu_position=tuple(config.imu_position))
+    out = fast_sensor_outputs(params, layout, states, qdd)
+    if config.lowpass is not None:
+        out = lowpass(out, 1.0 / dt, *config.lowpass)
+    if config.delay > 0.0:
+        out = delay(out, dt, config.delay)
+    if return_states:
+        return out, states
+    return out
+
+
+def predict(trace: Trace, config: PlantConfig | None = None,
+            layout: SensorLayout | None = None) -> Trace:
+    """Return the trace the model ``config`` predicts on the inputs of ``trace``."""
+    out, states = simulate(trace, config, layout, return_states=True)
+    channels = {name: out[:, i] for i, name in enumerate(CHANNELS)}
+    meta = dict(trace.meta)
+    meta['predicted'] = True
+    return Trace(time=trace.time, start_ns=trace.start_ns, channels=channels, road=trace.road,
+                 speed=trace.speed, forces=trace.forces, states=states, meta=meta)
+
+
+__all__ = ['BUMP_REF', 'PlantConfig', 'clean_inputs', 'delay', 'envelope_road',
+           'fast_sensor_outputs', 'lowpass',
+           'predict', 'simulate']

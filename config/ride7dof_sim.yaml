@@ -39,6 +39,9 @@ ride7dof_sim:
     diagnostics_period: 1.0
     # period of vehicle/speed (s, simulated time)
     speed_period: 0.1
+    # before starting, wait up to this long (s) until imu/body has a subscriber (e.g. ros2 bag
+    # record), so that it does not miss sample 0
+    wait_for_subscribers: 0.0
     # record every published topic to this new rosbag2/MCAP directory (empty: no recording)
     record_path: ''
     # add sensor noise and bias (noise.* parameters)

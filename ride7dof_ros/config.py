@@ -95,6 +95,9 @@ PARAMETERS: tuple[ParamSpec, ...] = (
               'road, zero the forces, go on) or stop (exit with code 3)'),
     ParamSpec('diagnostics_period', 1.0, 'period of /diagnostics (s, wall clock)'),
     ParamSpec('speed_period', 0.1, 'period of vehicle/speed (s, simulated time)'),
+    ParamSpec('wait_for_subscribers', 0.0,
+              'before starting, wait up to this long (s) until imu/body has a subscriber (e.g. '
+              'ros2 bag record), so that it does not miss sample 0'),
     ParamSpec('record_path', '',
               'record every published topic to this new rosbag2/MCAP directory (empty: no '
               'recording)'),
@@ -159,6 +162,8 @@ class SimConfig:
         Period of ``/diagnostics`` (s).
     speed_period : float
         Period of ``vehicle/speed`` (s, simulated time).
+    wait_for_subscribers : float
+        Longest wait for a subscriber on ``imu/body`` before starting (s).
     record_path : str
         Recording directory, or empty for none.
     """
@@ -181,6 +186,7 @@ class SimConfig:
     on_divergence: str = 'reset'
     diagnostics_period: float = 1.0
     speed_period: float = 0.1
+    wait_for_subscribers: float = 0.0
     record_path: str = ''
 
     @property
@@ -301,6 +307,8 @@ def config_from_parameters(values: Mapping[str, Any]) -> SimConfig:
         diagnostics_period=_number('diagnostics_period', v['diagnostics_period'],
                                    positive=True),
         speed_period=_number('speed_period', v['speed_period'], positive=True),
+        wait_for_subscribers=_number('wait_for_subscribers', v['wait_for_subscribers'],
+                                     non_negative=True),
         record_path=v['record_path'],
     )
 

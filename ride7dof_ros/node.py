@@ -220,19 +220,27 @@ class SimNode(Node):
                '--namespace', self.get_namespace()]
         self.get_logger().info(f'recording to {path}')
         self._recorder = subprocess.Popen(cmd, env=dict(os.environ))
-        pubs = [self._imu_pub, *self._axis_pubs, self._road_pub, self._force_pub,
-                self._speed_pub]
-        end = time.monotonic() + RECORDER_WAIT
-        while time.monotonic() < end and self._recorder.poll() is None:
+        pubs = [self._imu_pub, *self._axis_pubs, self._road_pub, self._speed_pub]
+        if not self._wait_for_subscribers(RECORDER_WAIT, pubs):
+            if self._recorder.poll() is not None:
+                self.get_logger().error(f'the recorder exited with code '
+                                        f'{self._recorder.returncode}; running without a '
+                                        f'recording')
+            else:
+                self.get_logger().warning('the recorder has not subscribed to every topic '
+                                          'yet; starting anyway')
+
+    def _wait_for_subscribers(self, timeout: float, pubs: list) -> bool:
+        """Wait until every publisher of ``pubs`` has a subscriber (False: timeout or the
+        recorder died)."""
+        end = time.monotonic() + timeout
+        while time.monotonic() < end:
+            if self._recorder is not None and self._recorder.poll() is not None:
+                return False
             if all(pub.get_subscription_count() > 0 for pub in pubs):
-                return
-            time.sleep(0.05)
-        if self._recorder.poll() is not None:
-            self.get_logger().error(f'the recorder exited with code {self._recorder.returncode}'
-                                    f'; running without a recording')
-        else:
-            self.get_logger().warning('the recorder has not subscribed to every topic yet; '
-                                      'starting anyway')
+                return True
+            time.sleep(0.02)
+        return False
 
     def _stop_recorder(self) -> None:
         rec, self._recorder = self._recorder, None
@@ -291,6 +299,10 @@ class SimNode(Node):
                       cfg.max_lag)
         if cfg.record_path:
             self._start_recorder()
+        if cfg.wait_for_subscribers > 0 and not self._wait_for_subscribers(
+                cfg.wait_for_subscribers, [self._imu_pub]):
+            self.get_logger().warning(f'{topics.IMU} has no subscriber after '
+                                      f'{cfg.wait_for_subscribers:g} s; starting anyway')
         self._start_executor()
         zero = np.zeros(4)
         forces_active = False
@@ -369,6 +381,7 @@ class SimNode(Node):
             k += 1
         if context.ok():
             self._publish_diagnostics(diag, pacer, k, external_road)
+            time.sleep(0.2)  # let the last messages reach their subscribers
         self.get_logger().info(
             f'stopped after {k} steps ({k / cfg.rate_hz:.3f} s simulated): late '
             f'{pacer.late}, skipped {pacer.skipped}, divergences {self.divergences}')

@@ -1,0 +1,396 @@
+"""
+Integration tests of the ``ride7dof_sim`` node: it runs as its own process, driven over DDS.
+
+Each test starts the node with a short ``duration`` in an isolated ROS domain (``ros_env``) and
+talks to it from this process through its own rclpy context on the same domain. Expected values
+come from the equations of motion at rest (the jump of an accelerometer when a force or a road
+step appears), not from the node's code.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+rclpy = pytest.importorskip('rclpy')
+
+from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
+from rcl_interfaces.msg import Parameter as ParameterMsg  # noqa: E402
+from rcl_interfaces.msg import ParameterType, ParameterValue  # noqa: E402
+from rcl_interfaces.srv import SetParameters  # noqa: E402
+from rclpy.executors import SingleThreadedExecutor  # noqa: E402
+from rclpy.qos import QoSProfile, ReliabilityPolicy  # noqa: E402
+from rosgraph_msgs.msg import Clock  # noqa: E402
+from sensor_msgs.msg import Imu  # noqa: E402
+from std_msgs.msg import Float64MultiArray  # noqa: E402
+
+from ride7dof_ros.inputs import parse_applied_label  # noqa: E402
+from ride7dof_ros.node import state_problem  # noqa: E402
+from ride7dof_ros.vehicle import VehicleParams  # noqa: E402
+
+pytestmark = pytest.mark.ros
+
+G = 9.81
+FLAT = 'name: flat\nspeed: 0.0\nduration: 1.0\nroad: {type: flat}\n'
+
+
+def ns(stamp) -> int:
+    return stamp.sec * 1_000_000_000 + stamp.nanosec
+
+
+class Node:
+    """The simulator as a child process."""
+
+    def __init__(self, env: dict, tmp_path: Path, *params: str) -> None:
+        self.out = tmp_path / 'node.out'
+        self.err = tmp_path / 'node.err'
+        args = [sys.executable, '-m', 'ride7dof_ros.node', '--ros-args']
+        for param in params:
+            args += ['-p', param]
+        with open(self.out, 'w') as out, open(self.err, 'w') as err:
+            self.proc = subprocess.Popen(args, env=env, stdout=out, stderr=err)
+
+    def wait(self, timeout: float = 30.0) -> int:
+        try:
+            return self.proc.wait(timeout)
+        except subprocess.TimeoutExpired:
+            self.proc.kill()
+            self.proc.wait()
+            raise
+
+    def stderr(self) -> str:
+        return self.err.read_text()
+
+    def stop(self) -> None:
+        if self.proc.poll() is None:
+            self.proc.kill()
+            self.proc.wait()
+
+
+class Peer:
+    """This process's side: an rclpy context on the node's domain, spinning in a thread."""
+
+    def __init__(self, env: dict) -> None:
+        os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = env['ROS_AUTOMATIC_DISCOVERY_RANGE']
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context, domain_id=int(env['ROS_DOMAIN_ID']))
+        self.node = rclpy.create_node('ride7dof_test_peer', context=self.context)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        self.lock = threading.Lock()
+        self.messages: dict[str, list] = {}
+        self.thread = threading.Thread(target=self._spin, daemon=True)
+        self.thread.start()
+
+    def _spin(self) -> None:
+        try:
+            self.executor.spin()
+        except Exception:  # noqa: BLE001 - shutting down
+            pass
+
+    def collect(self, msg_type, topic: str, depth: int = 5000) -> None:
+        qos = QoSProfile(depth=depth, reliability=ReliabilityPolicy.RELIABLE)
+
+        def store(msg):
+            with self.lock:
+                self.messages.setdefault(topic, []).append(msg)
+
+        self.node.create_subscription(msg_type, topic, store, qos)
+
+    def got(self, topic: str) -> list:
+        with self.lock:
+            return list(self.messages.get(topic, []))
+
+    def wait_for(self, topic: str, count: int = 1, timeout: float = 20.0) -> list:
+        end = time.monotonic() + timeout
+        while time.monotonic() < end:
+            msgs = self.got(topic)
+            if len(msgs) >= count:
+                return msgs
+            time.sleep(0.02)
+        raise AssertionError(f'fewer than {count} messages on {topic} within {timeout} s')
+
+    def close(self) -> None:
+        self.executor.shutdown(timeout_sec=1.0)
+        self.node.destroy_node()
+        rclpy.try_shutdown(context=self.context)
+        self.thread.join(timeout=2.0)
+
+
+@pytest.fixture
+def peer(ros_env):
+    peer = Peer(ros_env)
+    yield peer
+    peer.close()
+
+
+@pytest.fixture
+def flat(tmp_path):
+    path = tmp_path / 'flat.yaml'
+    path.write_text(FLAT)
+    return str(path)
+
+
+def applied(msgs: list) -> list[tuple[int, np.ndarray]]:
+    """Return (stamp ns, values) of the node's applied-input messages."""
+    out = []
+    for msg in msgs:
+        stamp = parse_applied_label(msg.layout.dim[0].label) if msg.layout.dim else None
+        if stamp is not None:
+            out.append((stamp, np.array(msg.data)))
+    return out
+
+
+def series(msgs: list, field=lambda m: m.linear_acceleration.z) -> dict[int, float]:
+    return {ns(m.header.stamp): field(m) for m in msgs}
+
+
+def diagnostics_values(msgs: list) -> dict[str, str]:
+    """Return the key/values of the newest report, all statuses merged, with their levels."""
+    values = {}
+    for status in msgs[-1].status:
+        values[f'{status.name}.level'] = int.from_bytes(status.level, 'little') \
+            if isinstance(status.level, bytes) else int(status.level)
+        values.update({kv.key: kv.value for kv in status.values})
+    return values
+
+
+def publish_for(pub, data: list[float], seconds: float, period: float = 0.01) -> None:
+    end = time.monotonic() + seconds
+    msg = Float64MultiArray(data=[float(v) for v in data])
+    while time.monotonic() < end:
+        pub.publish(msg)
+        time.sleep(period)
+
+
+def test_force_at_one_corner_moves_the_right_channels_with_the_right_signs(
+        ros_env, tmp_path, peer, flat):
+    p = VehicleParams()
+    force = 1000.0
+    for topic in ('accel/sprung/fl', 'accel/sprung/rr', 'accel/unsprung/fl',
+                  'accel/unsprung/fr', 'imu/body'):
+        peer.collect(Imu, topic)
+    peer.collect(Float64MultiArray, 'actuator/forces')
+    pub = peer.node.create_publisher(Float64MultiArray, 'actuator/forces', 10)
+    node = Node(ros_env, tmp_path, f'scenario:={flat}', 'noise:=false', 'rate_hz:=500',
+                'duration:=4.0', 'wait_for_subscribers:=10.0')
+    try:
+        peer.wait_for('imu/body', 100)
+        publish_for(pub, [force, 0.0, 0.0, 0.0], 0.6)
+        time.sleep(0.3)
+        pub.publish(Float64MultiArray(data=[0.0, 0.0, 0.0, 0.0]))
+        assert node.wait() == 0, node.stderr()
+    finally:
+        node.stop()
+    forces = [(t, v) for t, v in applied(peer.got('actuator/forces')) if v[0] != 0.0]
+    assert forces, 'the node never applied the force'
+    onset = forces[0][0]
+    np.testing.assert_array_equal(forces[0][1], [force, 0.0, 0.0, 0.0])
+    sprung_fl = series(peer.got('accel/sprung/fl'))
+    sprung_rr = series(peer.got('accel/sprung/rr'))
+    unsprung_fl = series(peer.got('accel/unsprung/fl'))
+    unsprung_fr = series(peer.got('accel/unsprung/fr'))
+    before = max(t for t in sprung_fl if t < onset)
+    # At rest before the force: exactly gravity everywhere.
+    assert sprung_fl[before] == pytest.approx(G, abs=1e-9)
+    # At the onset the state is still at rest, so the readings jump by the force over the
+    # effective masses: body corner F (1/M + y^2/Ixx + x^2/Iyy) up, wheel F/m_u down.
+    x, y = p.l_f, p.track / 2
+    body_jump = force * (1 / p.mass + y * y / p.ixx + x * x / p.iyy)
+    assert sprung_fl[onset] - G == pytest.approx(body_jump, rel=1e-6)
+    assert unsprung_fl[onset] - G == pytest.approx(-force / p.mu_front, rel=1e-6)
+    assert unsprung_fr[onset] == pytest.approx(G, abs=1e-9)
+    # The diagonal corner sees the roll and pitch accelerations against it: (-y)(+y), (+x)(-x).
+    rr_jump = force * (1 / p.mass - y * y / p.ixx - x * p.l_r / p.iyy)
+    assert sprung_rr[onset] - G == pytest.approx(rr_jump, rel=1e-6)
+    # 0.2 s on the body has rolled left side up (+) and pitched nose up (-).
+    imu = {ns(m.header.stamp): m for m in peer.got('imu/body')}
+    later = imu[min(t for t in imu if t >= onset + 200_000_000)]
+    roll = 2 * math.atan2(later.orientation.x, later.orientation.w)
+    pitch = 2 * math.asin(later.orientation.y)
+    assert roll > 1e-4 and pitch < -1e-5
+
+
+def test_front_road_step_moves_the_front_wheels_first(ros_env, tmp_path, peer, flat):
+    p = VehicleParams()
+    step = 0.02
+    for topic in ('imu/body', 'accel/unsprung/fl', 'accel/unsprung/fr', 'accel/unsprung/rl',
+                  'accel/unsprung/rr'):
+        peer.collect(Imu, topic)
+    peer.collect(Float64MultiArray, 'road/wheel_heights')
+    pub = peer.node.create_publisher(Float64MultiArray, 'road/wheel_heights', 10)
+    node = Node(ros_env, tmp_path, f'scenario:={flat}', 'noise:=false', 'rate_hz:=500',
+                'duration:=3.0', 'wait_for_subscribers:=10.0')
+    try:
+        peer.wait_for('accel/unsprung/fl', 100)
+        publish_for(pub, [step, step, 0.0, 0.0], 0.3)
+        assert node.wait() == 0, node.stderr()
+    finally:
+        node.stop()
+    road = applied(peer.got('road/wheel_heights'))
+    onset = next(t for t, v in road if v[0] != 0.0)
+    np.testing.assert_array_equal(dict(road)[onset], [step, step, 0.0, 0.0])
+    acc = {c: series(peer.got(f'accel/unsprung/{c}')) for c in ('fl', 'fr', 'rl', 'rr')}
+    # Over the one step in which the road rose, the wheel barely moved: the front tires push
+    # it up with nearly K_t * step / m_u; the rear wheels feel only the body, much later.
+    expected = p.kt_front * step / p.mu_front
+    for c in ('fl', 'fr'):
+        assert acc[c][onset] - G == pytest.approx(expected, rel=0.1)
+    for c in ('rl', 'rr'):
+        assert abs(acc[c][onset] - G) < 1e-3 * expected
+    # Left and right stay equal: the input is symmetric.
+    assert acc['fl'][onset] == pytest.approx(acc['fr'][onset], abs=1e-12)
+
+
+def test_bad_messages_are_counted_and_the_node_keeps_its_rate(ros_env, tmp_path, peer):
+    peer.collect(Imu, 'imu/body')
+    peer.collect(DiagnosticArray, '/diagnostics', depth=100)
+    road = peer.node.create_publisher(Float64MultiArray, 'road/wheel_heights', 100)
+    forces = peer.node.create_publisher(Float64MultiArray, 'actuator/forces', 100)
+    node = Node(ros_env, tmp_path, 'rate_hz:=500', 'duration:=4.0', 'diagnostics_period:=0.5',
+                'wait_for_subscribers:=10.0')
+    bad = {'empty': [], 'wrong_length': [0.0, 0.0, 0.0], 'nan': [0.0, math.nan, 0.0, 0.0],
+           'inf': [math.inf, 0.0, 0.0, 0.0], 'too_large': [1e300, 0.0, 0.0, 0.0]}
+    try:
+        peer.wait_for('imu/body', 50)
+        for _ in range(20):
+            for values in bad.values():
+                road.publish(Float64MultiArray(data=values))
+                forces.publish(Float64MultiArray(data=values))
+                time.sleep(0.002)
+        code = node.wait()
+        assert code == 0, node.stderr()
+    finally:
+        node.stop()
+    values = diagnostics_values(peer.wait_for('/diagnostics'))
+    for topic in ('road/wheel_heights', 'actuator/forces'):
+        for reason in bad:
+            count = int(values[f'{topic}.{reason}'])
+            assert 0 < count <= 20, (topic, reason, count)
+        assert values[f'{topic}.accepted'] == '0'
+    assert values['road_source'] == 'scenario'
+    log = node.stderr() + node.out.read_text()
+    assert 'rejected a message on road/wheel_heights: nan' in log
+    assert 'rejected a message on actuator/forces: too_large' in log
+    # The loop went on: every sample is on the 500 Hz grid, and samples came to the end.
+    stamps = np.array(sorted(ns(m.header.stamp) for m in peer.got('imu/body')))
+    steps = np.diff(stamps)
+    assert np.all(steps % 2_000_000 == 0) and np.all(steps > 0)
+    assert (stamps[-1] - stamps[0]) / 1e9 > 3.0
+    assert int(values['steps']) == 2001
+    assert values['rate_hz'] == '500'
+
+
+@pytest.mark.parametrize('param, words', [
+    ('vehicle.mass:=-1250.0', 'mass'),
+    ('rate_hz:=0', 'rate_hz'),
+    ('scenario:=no_such_test', 'no_such_test'),
+])
+def test_invalid_parameter_gives_one_line_and_a_non_zero_exit(ros_env, tmp_path, param, words):
+    node = Node(ros_env, tmp_path, param)
+    assert node.wait() == 2
+    err = node.stderr().strip()
+    assert len(err.splitlines()) == 1 and words in err and 'Traceback' not in err
+
+
+def test_unreadable_scenario_yaml_gives_one_line(ros_env, tmp_path):
+    bad = tmp_path / 'bad.yaml'
+    bad.write_text(':\n  - [\n')
+    node = Node(ros_env, tmp_path, f'scenario:={bad}')
+    assert node.wait() == 2
+    err = node.stderr().strip()
+    assert len(err.splitlines()) == 1 and 'bad.yaml' in err
+
+
+def test_a_parameter_change_at_run_time_is_refused_with_a_reason(ros_env, tmp_path, peer):
+    peer.collect(Imu, 'imu/body')
+    node = Node(ros_env, tmp_path, 'rate_hz:=200', 'duration:=20.0')
+    try:
+        peer.wait_for('imu/body', 10)
+        client = peer.node.create_client(SetParameters, '/ride7dof_sim/set_parameters')
+        assert client.wait_for_service(timeout_sec=10.0)
+        value = ParameterValue(type=ParameterType.PARAMETER_DOUBLE, double_value=100.0)
+        future = client.call_async(SetParameters.Request(
+            parameters=[ParameterMsg(name='rate_hz', value=value)]))
+        end = time.monotonic() + 10.0
+        while not future.done() and time.monotonic() < end:
+            time.sleep(0.02)
+        result = future.result().results[0]
+        assert not result.successful
+        assert 'rate_hz' in result.reason
+    finally:
+        node.stop()
+
+
+def test_fast_mode_publishes_clock_and_duration_ends_it(ros_env, tmp_path, peer):
+    peer.collect(Clock, '/clock', depth=100000)
+    peer.collect(Imu, 'imu/body')
+    node = Node(ros_env, tmp_path, 'real_time_factor:=0', 'rate_hz:=200', 'duration:=2',
+                'wait_for_subscribers:=10.0')
+    try:
+        assert node.wait() == 0, node.stderr()
+    finally:
+        node.stop()
+    time.sleep(0.3)
+    clocks = np.array([ns(m.clock) for m in peer.got('/clock')])
+    assert len(clocks) > 10
+    assert np.all(np.diff(clocks) > 0) and np.all(np.diff(clocks) % 5_000_000 == 0)
+
+
+def test_absurd_force_is_caught_reset_and_never_published_as_nan(ros_env, tmp_path, peer,
+                                                                  flat):
+    for topic in ('imu/body', 'accel/unsprung/fl'):
+        peer.collect(Imu, topic)
+    peer.collect(DiagnosticArray, '/diagnostics', depth=100)
+    pub = peer.node.create_publisher(Float64MultiArray, 'actuator/forces', 10)
+    node = Node(ros_env, tmp_path, f'scenario:={flat}', 'rate_hz:=200', 'duration:=3.0',
+                'diagnostics_period:=0.5', 'wait_for_subscribers:=10.0')
+    try:
+        peer.wait_for('imu/body', 20)
+        publish_for(pub, [9.9e4, 0.0, 0.0, 0.0], 0.5)
+        assert node.wait() == 0, node.stderr()
+    finally:
+        node.stop()
+    reports = peer.wait_for('/diagnostics')
+    levels = [max(int.from_bytes(s.level, 'little') for s in r.status) for r in reports]
+    assert 2 in levels  # an ERROR report
+    values = diagnostics_values(reports)
+    assert int(values['divergences']) > 0
+    readings = [m.linear_acceleration.z for m in peer.got('accel/unsprung/fl')]
+    assert all(math.isfinite(v) for v in readings)
+    assert 'model left its physical range' in node.stderr() + node.out.read_text()
+
+
+def test_divergence_policy_stop_exits_non_zero(ros_env, tmp_path, peer, flat):
+    peer.collect(Imu, 'imu/body')
+    pub = peer.node.create_publisher(Float64MultiArray, 'actuator/forces', 10)
+    node = Node(ros_env, tmp_path, f'scenario:={flat}', 'rate_hz:=200', 'duration:=10.0',
+                'on_divergence:=stop', 'wait_for_subscribers:=10.0')
+    try:
+        peer.wait_for('imu/body', 20)
+        publish_for(pub, [9.9e4, 0.0, 0.0, 0.0], 0.3)
+        assert node.wait() == 3
+    finally:
+        node.stop()
+
+
+def test_state_problem():
+    x = np.zeros(14)
+    road = np.zeros(4)
+    assert state_problem(x, road) is None
+    assert 'finite' in state_problem(np.full(14, np.nan), road)
+    big = x.copy()
+    big[0] = 1.5
+    assert 'heave' in state_problem(big, road)
+    assert state_problem(big, np.full(4, 1.0)) is None  # on a raised road it is fine
+    tilted = x.copy()
+    tilted[2] = 0.6
+    assert 'pitch' in state_problem(tilted, road)

@@ -373,11 +373,11 @@ def _grid(path: Path, stamps: dict[str, np.ndarray], warnings: list[str],
     bad = np.flatnonzero((np.abs(ratio - whole) > GRID_TOLERANCE) | (whole < 1))
     if len(bad):
         i = int(bad[0])
-        owners = [t for t, s in stamps.items() if np.isin(union[i + 1], s)]
-        raise RecordingError(f'recording {path}: topic /{owners[0]}: stamp {union[i + 1]} ns is '
-                             f'{step[i] / period:.2f} sample periods after the previous sensor '
-                             f'stamp; the sensor topics are not sampled on one regular grid '
-                             f'of {period * 1e-6:.4g} ms')
+        owner = [next(t for t, s in stamps.items() if np.isin(union[j], s)) for j in (i, i + 1)]
+        raise RecordingError(f'recording {path}: topic /{owner[1]}: stamp {union[i + 1]} ns is '
+                             f'{step[i] / period:.2f} sample periods after stamp {union[i]} ns '
+                             f'of /{owner[0]}; the sensor topics are not sampled on one regular '
+                             f'grid of {period * 1e-6:.4g} ms')
     index = np.concatenate([[0], np.cumsum(whole.astype(np.int64))])
     n = int(index[-1]) + 1
     if len(union) < (1.0 - max_missing) * n:

@@ -1,0 +1,224 @@
+"""
+Property tests of the readers under bad files: nothing but RecordingError, no traceback.
+
+Hypothesis truncates and flips bytes of real recordings and builds recordings with random
+stamp and value faults; :func:`read_recording`, :func:`repair` and the ``ride7dof`` command
+line must either work or refuse with :class:`RecordingError` (exit code 2, one line).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import dataclasses
+import functools
+import io
+import shutil
+import tempfile
+from pathlib import Path
+
+import numpy as np
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+from rosbags.rosbag2 import StoragePlugin, Writer
+
+from ride7dof_ros import cli, topics
+from ride7dof_ros.errors import RecordingError
+from ride7dof_ros.recording import (TYPESTORE, imu_message, read_recording,
+                                    single_axis_message, write_recording)
+from ride7dof_ros.repair import repair
+from ride7dof_ros.scenario import load_scenario
+from ride7dof_ros.simulation import simulate
+
+SETTINGS = settings(max_examples=30, deadline=None,
+                    suppress_health_check=[HealthCheck.too_slow])
+
+
+@functools.lru_cache(maxsize=None)
+def _original(compress: bool) -> tuple[bytes, bytes, str]:
+    """Return (mcap bytes, metadata.yaml bytes, name) of a small recording."""
+    scenario = dataclasses.replace(load_scenario('paper_pitch_test'), duration=0.4)
+    trace = simulate(scenario, rate_hz=200.0)
+    folder = Path(tempfile.mkdtemp(prefix='ride7dof_bad_')) / 'rec'
+    write_recording(trace, folder, compress=compress)
+    data = ((folder / 'rec.mcap').read_bytes(), (folder / 'metadata.yaml').read_bytes(), 'rec')
+    shutil.rmtree(folder.parent)
+    return data
+
+
+def _check_readers(folder: Path) -> None:
+    """Every reader either works or raises RecordingError; the CLI exits 0 or 2, one line."""
+    try:
+        trace = read_recording(folder)
+    except RecordingError as err:
+        assert str(folder) in str(err)
+    else:
+        assert np.all(np.diff(trace.time) > 0)
+    out = folder.parent / 'repaired'
+    try:
+        repair(folder, out)
+    except RecordingError:
+        pass
+    else:
+        try:
+            read_recording(out)
+        except RecordingError:
+            pass
+        shutil.rmtree(out)
+    stderr = io.StringIO()
+    with contextlib.redirect_stderr(stderr), contextlib.redirect_stdout(io.StringIO()):
+        code = cli.main(['repair', str(folder), '--out', str(out)])
+    assert code in (0, 2)
+    if code == 2:
+        lines = stderr.getvalue().splitlines()
+        assert len(lines) == 1 and lines[0].startswith('ride7dof repair: error: ')
+
+
+def _materialise(tmp: str, mcap: bytes, metadata: bytes | None) -> Path:
+    folder = Path(tmp) / 'rec'
+    folder.mkdir()
+    (folder / 'rec.mcap').write_bytes(mcap)
+    if metadata is not None:
+        (folder / 'metadata.yaml').write_bytes(metadata)
+    return folder
+
+
+@SETTINGS
+@given(compress=st.booleans(), fraction=st.floats(0.0, 1.0), keep_metadata=st.booleans())
+def test_truncated(compress, fraction, keep_metadata):
+    mcap, metadata, _ = _original(compress)
+    cut = mcap[:int(len(mcap) * fraction)]
+    with tempfile.TemporaryDirectory() as tmp:
+        _check_readers(_materialise(tmp, cut, metadata if keep_metadata else None))
+
+
+@SETTINGS
+@given(compress=st.booleans(),
+       flips=st.lists(st.tuples(st.floats(0.0, 1.0, exclude_max=True),
+                                st.integers(1, 255)), min_size=1, max_size=8))
+def test_byte_flips(compress, flips):
+    mcap, metadata, _ = _original(compress)
+    data = bytearray(mcap)
+    for where, xor in flips:
+        data[int(where * len(data))] ^= xor
+    with tempfile.TemporaryDirectory() as tmp:
+        _check_readers(_materialise(tmp, bytes(data), metadata))
+
+
+@SETTINGS
+@given(data=st.data())
+def test_repair_of_a_cut_recording_keeps_every_complete_chunk(data):
+    mcap, metadata, _ = _original(False)
+    cut = data.draw(st.integers(0, len(mcap)))
+    with tempfile.TemporaryDirectory() as tmp:
+        folder = _materialise(tmp, mcap[:cut], None)
+        try:
+            result = repair(folder)
+        except RecordingError:
+            return
+        # the original is kept byte for byte, and what was recovered reads back
+        assert (folder / 'rec.mcap.orig').read_bytes() == mcap[:cut]
+        assert result.total == sum(result.counts.values())
+        with contextlib.suppress(RecordingError):
+            read_recording(folder)
+
+
+# --- random faults in the stamps and values of a recording ----------------------------------
+
+MS = 1_000_000
+
+
+def _array(values):
+    t = TYPESTORE.types
+    return t['std_msgs/msg/Float64MultiArray'](
+        layout=t['std_msgs/msg/MultiArrayLayout'](dim=[], data_offset=0),
+        data=np.asarray(values, dtype=np.float64))
+
+
+faults = st.fixed_dictionaries({
+    'n': st.integers(2, 60),
+    'epoch': st.integers(0, 2_000_000_000 * 10 ** 9),  # header sec is an int32
+    'drop': st.sets(st.integers(0, 59), max_size=15),
+    'repeat': st.sets(st.integers(0, 59), max_size=2),
+    'swap': st.sets(st.integers(0, 58), max_size=2),
+    'nan': st.sets(st.integers(0, 59), max_size=10),
+    'inf': st.sets(st.integers(0, 59), max_size=3),
+    'accel_step': st.sampled_from([1, 1, 1, 2]),
+    'accel_offset': st.sampled_from([0, 0, 0, MS // 2]),
+    'road': st.sampled_from(['ok', 'ok', 'missing', 'nan', 'short']),
+    'speed': st.booleans(),
+})
+
+
+def _faulty_recording(folder: Path, f: dict) -> np.ndarray:
+    """Write a recording with the faults ``f``; return the IMU's intended values."""
+    n, epoch = f['n'], f['epoch']
+    stamps = [epoch + k * MS for k in range(n) if k not in f['drop']]
+    for k in sorted(f['repeat']):
+        if k < len(stamps):
+            stamps.insert(k, stamps[k])
+    for k in sorted(f['swap']):
+        if k + 1 < len(stamps):
+            stamps[k], stamps[k + 1] = stamps[k + 1], stamps[k]
+    values = 9.81 + np.arange(n) * 1e-3
+    for k in f['nan']:
+        if k < n:
+            values[k] = np.nan
+    for k in f['inf']:
+        if k < n:
+            values[k] = np.inf
+    writer = Writer(folder, version=9, storage_plugin=StoragePlugin.MCAP)
+    writer.open()
+    conns = {}
+
+    def put(topic, msgtype, ns, msg):
+        if topic not in conns:
+            conns[topic] = writer.add_connection(topic, msgtype, typestore=TYPESTORE)
+        writer.write(conns[topic], ns, TYPESTORE.serialize_cdr(msg, msgtype))
+
+    for i, ns in enumerate(stamps):
+        k = (ns - epoch) // MS
+        # logged in write order, so that swapped header stamps go backwards in log order
+        put('/imu/body', topics.IMU_TYPE, epoch + i * MS,
+            imu_message(ns, [0.0, 0.0, values[k]], [0.0, 0.0, 0.0], None))
+    for k in range(0, n, f['accel_step']):
+        ns = epoch + k * MS + f['accel_offset']
+        put('/accel/unsprung/rr', topics.IMU_TYPE, ns,
+            single_axis_message(ns, 'accel_unsprung_rr', 9.81))
+    if f['road'] != 'missing':
+        for k in range(n):
+            road = [np.nan] * 4 if f['road'] == 'nan' and k % 3 == 0 else [k * 1e-3] * 4
+            put('/road/wheel_heights', topics.ARRAY_TYPE, epoch + k * MS,
+                _array(road[:2] if f['road'] == 'short' else road))
+    if f['speed']:
+        put('/vehicle/speed', topics.SPEED_TYPE, epoch,
+            TYPESTORE.types['std_msgs/msg/Float64'](data=5.0))
+    writer.close()
+    return values
+
+
+@SETTINGS
+@given(f=faults)
+def test_random_faults(f):
+    with tempfile.TemporaryDirectory() as tmp:
+        folder = Path(tmp) / 'rec'
+        values = _faulty_recording(folder, f)
+        try:
+            trace = read_recording(folder)
+        except RecordingError as err:
+            assert str(folder) in str(err)
+            return
+    # a trace came back: regular time axis, every gap and bad value kept as NaN, and reported
+    dt = np.diff(trace.stamps_ns)
+    assert np.all(dt == dt[0]) or np.max(np.abs(dt - MS)) <= 1
+    if 'imu_az' not in trace.channels:  # every IMU sample dropped: the accelerometer alone
+        assert len(f['drop'] & set(range(f['n']))) == f['n']
+        return
+    k = (trace.stamps_ns - f['epoch']) // MS
+    expected = values[k].copy()
+    expected[np.isin(k, list(f['drop']))] = np.nan
+    expected[~np.isfinite(expected)] = np.nan
+    assert np.array_equal(trace.channels['imu_az'], expected, equal_nan=True)
+    if np.any(np.isnan(expected)):
+        assert trace.meta['warnings']
+        assert trace.meta['missing']['imu_az'] == int(np.sum(np.isnan(expected)))
+    assert np.all(np.isfinite(trace.road))

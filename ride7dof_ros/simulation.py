@@ -106,15 +106,24 @@ class Stepper:
 
 @numba.njit(cache=True)
 def _propagate(phi, g_road0, g_road1, g_force, x0, road, forces):  # pragma: no cover - jitted
+    # Explicit loops: for 14 states numba's small matrix products (BLAS calls) cost several
+    # times more than the arithmetic.
     n = road.shape[0]
     nx = x0.shape[0]
+    nr = road.shape[1]
+    nf = forces.shape[1]
     out = np.empty((n, nx))
-    x = x0.copy()
-    out[0] = x
+    out[0] = x0
     for k in range(n - 1):
-        new = phi @ x + g_road0 @ road[k] + g_road1 @ road[k + 1] + g_force @ forces[k]
-        x = new
-        out[k + 1] = x
+        for i in range(nx):
+            acc = 0.0
+            for j in range(nx):
+                acc += phi[i, j] * out[k, j]
+            for j in range(nr):
+                acc += g_road0[i, j] * road[k, j] + g_road1[i, j] * road[k + 1, j]
+            for j in range(nf):
+                acc += g_force[i, j] * forces[k, j]
+            out[k + 1, i] = acc
     return out
 
 

@@ -858,10 +858,20 @@ def emulate(scenario: Scenario, effects: Sequence[Effect | str] = (),
                  states=x14, meta=meta)
 
 
+def _effect_size(with_effect: Trace, without: Trace, noise: SensorNoise) -> dict[str, float]:
+    """Return ``rms(with - without) / noise std`` per channel."""
+    out = {}
+    for name in CHANNELS:
+        std = noise.gyro_std if name.startswith('imu_w') else noise.accel_std
+        diff = with_effect.channels[name] - without.channels[name]
+        out[name] = float(np.sqrt(np.mean(diff ** 2)) / std) if std > 0 else math.inf
+    return out
+
+
 def labels(effects: Sequence[Effect | str], scenario: Scenario, seed: int, *,
            params: VehicleParams | None = None, rate_hz: float = 1000.0,
            noise: SensorNoise | None = DEFAULT_NOISE, recording: str | None = None,
-           trace: Trace | None = None, nominal: Trace | None = None) -> dict[str, Any]:
+           measure: bool = False) -> dict[str, Any]:
     """
     Return a JSON-able description of what the test vehicle hides in a recording.
 
@@ -881,17 +891,21 @@ def labels(effects: Sequence[Effect | str], scenario: Scenario, seed: int, *,
         The noise levels used.
     recording : str, optional
         Path of the recording these labels describe.
-    trace, nominal : Trace, optional
-        The test vehicle's noise-free trace and the same test without any effect (noise-free);
-        when both are given the labels also tell how large the effect is on each channel
-        against the noise (``effect_rms`` and ``effect_to_noise``).
+    measure : bool
+        Also tell how large the effects are against the noise, from noise-free emulations
+        (a few tenths of a second each): ``effect_to_noise`` per channel for all effects
+        together, and per effect its ``visibility``, the largest over the channels of
+        ``rms(with the effect alone - without) / noise std`` (noise levels of ``noise``, or of
+        :data:`DEFAULT_NOISE` when there is none). Well below 1, this scenario can hardly
+        reveal the effect (an anti-roll bar on a symmetric bump gives 0).
 
     Returns
     -------
     dict
-        ``effects`` (name, params, expected verdict name, form), ``expected_verdict`` (what a
-        correct diagnosis says, ``[]`` without effects), ``scenario``, ``seed``, ``rate_hz``,
-        ``noise``, ``vehicle`` (nominal and true parameters), and the effect sizes if asked.
+        ``effects`` (name, params, text, expected verdict name, form), ``expected_verdict``
+        (what a correct diagnosis says: ``[]`` without effects, unlisted effects as a final
+        ``'unexplained'``), ``scenario``, ``seed``, ``rate_hz``, ``noise``, ``vehicle``
+        (nominal and true parameters), and with ``measure`` the effect sizes.
     """
     effects = _as_effects(effects)
     nominal_params = params if params is not None else VehicleParams()
@@ -903,12 +917,13 @@ def labels(effects: Sequence[Effect | str], scenario: Scenario, seed: int, *,
         # An effect outside the catalogue is what the diagnosis cannot name; whatever it names
         # for the others, the gap is not fully explained.
         expected = [name for name in expected if name != 'unexplained'] + ['unexplained']
+    entries = [{'name': effect.name, 'params': dict(effect.params), 'expected': effect.expected,
+                'text': effect.text(),
+                'form': (EFFECTS[effect.name].form if effect.name in EFFECTS
+                         else 'vehicle parameter differs from the nominal value')}
+               for effect in effects]
     out: dict[str, Any] = {
-        'effects': [{'name': effect.name, 'params': dict(effect.params),
-                     'expected': effect.expected, 'text': effect.text(),
-                     'form': (EFFECTS[effect.name].form if effect.name in EFFECTS
-                              else 'vehicle parameter differs from the nominal value')}
-                    for effect in effects],
+        'effects': entries,
         'expected_verdict': expected,
         'scenario': scenario.name,
         'seed': int(seed),
@@ -921,15 +936,17 @@ def labels(effects: Sequence[Effect | str], scenario: Scenario, seed: int, *,
     }
     if recording is not None:
         out['recording'] = str(recording)
-    if trace is not None and nominal is not None:
-        size = {name: float(np.sqrt(np.mean((trace.channels[name] - nominal.channels[name])
-                                            ** 2))) for name in CHANNELS}
-        out['effect_rms'] = size
-        if noise is not None and not noise.is_off:
-            out['effect_to_noise'] = {
-                name: value / (noise.gyro_std if name.startswith('imu_w') else noise.accel_std)
-                for name, value in size.items() if (noise.gyro_std if name.startswith('imu_w')
-                                                    else noise.accel_std) > 0}
+    if measure:
+        levels = noise if noise is not None and not noise.is_off else DEFAULT_NOISE
+        base = emulate(scenario, (), nominal_params, rate_hz=rate_hz, noise=None)
+        if effects:
+            every = emulate(scenario, effects, nominal_params, rate_hz=rate_hz, noise=None)
+            out['effect_to_noise'] = _effect_size(every, base, levels)
+        else:
+            out['effect_to_noise'] = {name: 0.0 for name in CHANNELS}
+        for effect, entry in zip(effects, entries):
+            alone = emulate(scenario, [effect], nominal_params, rate_hz=rate_hz, noise=None)
+            entry['visibility'] = max(_effect_size(alone, base, levels).values())
     return out
 
 

@@ -396,6 +396,10 @@ def test_labels_describe_what_is_hidden(pitch):
     assert info['effects'][0]['params']['damping'] == 300.0
     assert info['vehicle']['true']['iyy'] == pytest.approx(3630.0)
     assert labels([], pitch, 0)['expected_verdict'] == []
+    sizes = labels(['anti_roll_bar', 'tire_damping'], pitch, 0, measure=True)
+    assert sizes['effects'][0]['visibility'] == 0.0      # symmetric bump: no roll
+    assert sizes['effects'][1]['visibility'] > 3.0
+    assert max(sizes['effect_to_noise'].values()) > 3.0
 
 
 def test_cli_round_trip(tmp_path):

@@ -47,10 +47,8 @@ def run(args: argparse.Namespace) -> int:
         raise RecordingError(f'labels file {label_path} must not lie inside the recording {out}')
     trace = emulate(scenario, effects, params, rate_hz=args.rate, noise=noise, seed=args.seed,
                     start_ns=args.start_ns)
-    clean = emulate(scenario, effects, params, rate_hz=args.rate, noise=None)
-    reference = emulate(scenario, (), params, rate_hz=args.rate, noise=None)
     info = labels(effects, scenario, args.seed, params=params, rate_hz=args.rate, noise=noise,
-                  recording=str(out), trace=clean, nominal=reference)
+                  recording=str(out), measure=True)
     accel_var = 0.0 if noise is None else noise.accel_std ** 2
     gyro_var = 0.0 if noise is None else noise.gyro_std ** 2
     write_recording(trace, out, accel_var=accel_var, gyro_var=gyro_var)

@@ -46,8 +46,8 @@ class Progress:
     """
     A tqdm progress bar on stderr, driven by the diagnosis's ``progress(message, fraction)``.
 
-    ``fraction`` (0-1) sets the bar, ``message`` its description. ``quiet`` makes every call a
-    no-op.
+    ``fraction`` (0-1) sets the bar, ``message`` its description. The bar shows only when
+    stderr is a terminal; ``quiet`` makes every call a no-op.
     """
 
     def __init__(self, quiet: bool = False) -> None:
@@ -62,7 +62,9 @@ class Progress:
         if self._bar is None:
             from tqdm import tqdm
 
+            # disable=None: a bar only on a terminal, so logs and pipes get clean lines.
             self._bar = tqdm(total=100, file=sys.stderr, leave=False, dynamic_ncols=True,
+                             disable=None,
                              mininterval=0.2, bar_format='{desc:40.40} {percentage:3.0f}%|'
                                                          '{bar}| {elapsed}')
         self._bar.set_description_str(str(message), refresh=False)

@@ -1,0 +1,146 @@
+"""The gap report: report.json keys and types, a self-contained report.html, no overwrite."""
+
+from __future__ import annotations
+
+import base64
+import json
+import re
+import types
+
+import pytest
+
+from ride7dof_ros.diagnosis import plant
+from ride7dof_ros.diagnosis.localization import localize
+from ride7dof_ros.diagnosis.report import jsonable, write_report
+from ride7dof_ros.errors import DiagnosisError
+from ride7dof_ros.scenario import load_scenario
+from ride7dof_ros.sensors import CHANNELS, SensorNoise
+from ride7dof_ros.simulation import simulate
+from ride7dof_ros.vehicle import VehicleParams
+
+NOMINAL = VehicleParams()
+TRUE = NOMINAL.with_changes(iyy=4300.0)
+INTERFACE_RANKING = ('effect', 'params', 'train_nrmse_before', 'train_nrmse_after',
+                     'holdout_nrmse_before', 'holdout_nrmse_after')
+
+
+@pytest.fixture(scope='module')
+def report_inputs():
+    """Return traces of a vehicle with a pitch inertia error and a stand-in diagnosis."""
+    train = [simulate(load_scenario('paper_pitch_test'), TRUE, rate_hz=500.0,
+                      noise=SensorNoise(seed=s)) for s in (1, 2)]
+    holdout = [simulate(load_scenario('step'), TRUE, rate_hz=500.0, noise=SensorNoise(seed=3))]
+    nominal = plant.PlantConfig(params=NOMINAL)
+    fitted = plant.PlantConfig(params=TRUE)
+    # A stand-in for a fitted GapDiagnosis: only the attributes the report reads.
+    diagnosis = types.SimpleNamespace(
+        verdict_=['parameter:iyy'], gap_beyond_noise_=True,
+        unidentifiable_={'anti_roll_bar': 'a symmetric bump does not roll the body'},
+        steps_=[{'round': 1, 'accepted': 'parameter:iyy'}], effect_params_={},
+        ranking_=[{'effect': 'parameter:iyy', 'params': {'iyy': 4300.0},
+                   'train_nrmse_before': 0.3, 'train_nrmse_after': 0.05,
+                   'holdout_nrmse_before': 0.3, 'holdout_nrmse_after': 0.06, 'gain': 0.9,
+                   'gain_ci': [0.8, 0.95], 'identifiable': True, 'accepted': True},
+                  {'effect': 'sensor_delay', 'params': {'delay': float('nan')},
+                   'train_nrmse_before': 0.3, 'train_nrmse_after': 0.29,
+                   'holdout_nrmse_before': 0.3, 'holdout_nrmse_after': 0.3, 'gain': 0.01,
+                   'gain_ci': [-0.02, 0.03], 'identifiable': True, 'accepted': False}])
+    return dict(
+        diagnosis=diagnosis, train=train, holdout=holdout,
+        localization=localize(train, [plant.predict(t, nominal) for t in train], NOMINAL),
+        train_names=['pitch-1', 'pitch-2'], holdout_names=['step-3'],
+        nominal_train=[plant.predict(t, nominal) for t in train],
+        nominal_holdout=[plant.predict(t, nominal) for t in holdout],
+        fitted_train=[plant.predict(t, fitted) for t in train],
+        fitted_holdout=[plant.predict(t, fitted) for t in holdout])
+
+
+@pytest.fixture(scope='module')
+def written(report_inputs, tmp_path_factory):
+    """Write the report once; return its directory and the returned mapping."""
+    out = tmp_path_factory.mktemp('gap') / 'report'
+    args = dict(report_inputs)
+    report = write_report(out, args.pop('diagnosis'), args.pop('localization'),
+                          args.pop('train'), args.pop('holdout'), params=NOMINAL, **args)
+    return out, report
+
+
+def _strict(text):
+    return json.loads(text, parse_constant=lambda name: pytest.fail(f'non-JSON {name}'))
+
+
+def test_report_json_has_the_interface_keys(written):
+    """report.json carries verdict, ranking and localization of the INTERFACE types."""
+    out, report = written
+    data = _strict((out / 'report.json').read_text())
+    assert data == report
+    assert data['verdict'] == ['parameter:iyy']
+    assert all(isinstance(entry, dict) and set(INTERFACE_RANKING) <= set(entry)
+               for entry in data['ranking'])
+    assert all(isinstance(data['ranking'][0][k], float) for k in INTERFACE_RANKING[2:])
+    assert data['ranking'][1]['params']['delay'] is None  # NaN written as null
+    loc = data['localization']
+    for key in ('channels', 'bands', 'windows'):
+        assert isinstance(loc[key], dict) and loc[key]
+        assert all(isinstance(k, str) and isinstance(v, float) for k, v in loc[key].items())
+        assert sum(loc[key].values()) == pytest.approx(1.0)
+    assert all(re.fullmatch(r'[\d.]+-[\d.]+ Hz', label) for label in loc['bands'])
+    assert 'rear impact' in loc['windows']
+
+
+def test_report_json_has_errors_per_recording_and_extras(written):
+    """Before/after errors per recording and channel, noise floor, versions and inputs."""
+    _, data = written
+    errors = data['errors']
+    assert [e['name'] for e in errors['train']] == ['pitch-1', 'pitch-2']
+    assert [e['name'] for e in errors['holdout']] == ['step-3']
+    for entry in errors['train'] + errors['holdout']:
+        assert entry['after'] < entry['before']
+        assert set(entry['channels']) == set(CHANNELS)
+    assert errors['holdout_pooled']['shrink'] > 0
+    assert set(data['noise_floor']) == set(CHANNELS)
+    assert data['unidentifiable'] == {'anti_roll_bar': 'a symmetric bump does not roll the body'}
+    assert data['versions']['ride7dof_ros'] and data['inputs']['train'] == ['pitch-1', 'pitch-2']
+    assert any('%' in line for line in data['summary'])
+
+
+def test_report_html_is_self_contained_with_images(written):
+    """report.html embeds PNG figures and refers to no external file or script."""
+    out, _ = written
+    text = (out / 'report.html').read_text()
+    # Outside the embedded images (base64 may spell anything) no URL and no script.
+    markup = re.sub(r'base64,[A-Za-z0-9+/=]+', 'base64,', text).lower()
+    assert '<script' not in markup and '<link' not in markup
+    assert 'http' not in markup and 'url(' not in markup
+    sources = re.findall(r'src="([^"]*)"', text)
+    assert len(sources) >= 4
+    assert all(src.startswith('data:image/png;base64,') for src in sources)
+    png = base64.b64decode(sources[0].split(',', 1)[1])
+    assert png[:8] == b'\x89PNG\r\n\x1a\n'
+    for section in ('Verdict', 'Where the gap lies', 'Residual spectra', 'Candidate ranking',
+                    'Errors before and after'):
+        assert section in text
+    assert 'parameter:iyy' in text and 'pitch-2' in text
+
+
+def test_existing_report_is_kept_unless_forced(written, report_inputs):
+    """A second report into the same directory is refused, and written with force."""
+    out, _ = written
+    args = dict(report_inputs)
+    positional = [args.pop(k) for k in ('diagnosis', 'localization', 'train', 'holdout')]
+    before = (out / 'report.json').read_text()
+    with pytest.raises(DiagnosisError, match='--force'):
+        write_report(out, *positional, **args)
+    assert (out / 'report.json').read_text() == before
+    write_report(out, *positional, force=True, **args)
+    assert _strict((out / 'report.json').read_text())['verdict'] == ['parameter:iyy']
+
+
+def test_jsonable_converts_numpy_and_non_finite():
+    """Numpy scalars and arrays become JSON numbers and lists; NaN and inf become null."""
+    import numpy as np
+
+    value = jsonable({'a': np.float64(1.5), 'b': np.arange(3), 'c': (np.nan, np.inf),
+                      'd': np.bool_(True)})
+    assert value == {'a': 1.5, 'b': [0, 1, 2], 'c': [None, None], 'd': True}
+    json.dumps(value, allow_nan=False)

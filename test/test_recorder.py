@@ -1,0 +1,291 @@
+"""
+Tests of the recorder process: clean stops, SIGKILL and repair, refusals, write errors.
+
+The recorder runs as its own process (``python -m ride7dof_ros.recorder``) in an isolated
+ROS domain; this test process publishes INTERFACE messages to it with rclpy, under a namespace
+of its own so that no other program's messages can land in the recording. Recordings are
+checked with the independent ``mcap`` reader, then with ``rosbags`` and :func:`read_recording`.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import queue
+import resource
+import signal
+import subprocess
+import sys
+import threading
+import time
+import uuid
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+from mcap.reader import NonSeekingReader, make_reader
+
+from ride7dof_ros import cli, topics
+from ride7dof_ros.recording import read_recording
+
+SENSORS = (topics.IMU,) + topics.SPRUNG + topics.UNSPRUNG
+RATE = 1000.0
+EPOCH = 1_765_000_000_000_000_000
+PERIOD_NS = int(1e9 / RATE)
+
+
+class RecorderProcess:
+    """The recorder as a child process, with its stdout lines in a queue."""
+
+    def __init__(self, env: dict[str, str], out: Path, *extra: str, preexec_fn=None) -> None:
+        self.proc = subprocess.Popen(
+            [sys.executable, '-m', 'ride7dof_ros.recorder', '--out', str(out), *extra],
+            env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+            preexec_fn=preexec_fn)
+        self.lines: queue.Queue[str] = queue.Queue()
+        threading.Thread(target=self._pump, daemon=True).start()
+
+    def _pump(self) -> None:
+        for line in self.proc.stdout:
+            self.lines.put(line.rstrip('\n'))
+
+    def wait_for(self, prefix: str, timeout: float = 30.0) -> str:
+        """Return the first stdout line starting with ``prefix``."""
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            try:
+                line = self.lines.get(timeout=0.1)
+            except queue.Empty:
+                if self.proc.poll() is not None:
+                    break
+                continue
+            if line.startswith(prefix):
+                return line
+        raise AssertionError(f'recorder never printed {prefix!r}; exit {self.proc.poll()}, '
+                             f'stderr {self.proc.stderr.read() if self.proc.poll() else ""}')
+
+    def stop(self, signum: int, timeout: float = 30.0) -> int:
+        """Send ``signum`` and return the exit code."""
+        self.proc.send_signal(signum)
+        return self.proc.wait(timeout=timeout)
+
+    def kill(self) -> None:
+        """End the process if it still runs (cleanup)."""
+        if self.proc.poll() is None:
+            self.proc.kill()
+            self.proc.wait(timeout=10)
+
+
+@pytest.fixture
+def namespace() -> str:
+    """Return a namespace no other program uses."""
+    return f'/t{uuid.uuid4().hex[:10]}'
+
+
+@contextlib.contextmanager
+def ros_publishers(env: dict[str, str], namespace: str, monkeypatch):
+    """Yield (node, publishers by relative topic) in a context on the domain of ``env``."""
+    import rclpy
+    from rclpy.context import Context
+    from rclpy.qos import QoSProfile
+    from sensor_msgs.msg import Imu
+    from std_msgs.msg import Float64MultiArray
+
+    monkeypatch.setenv('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    context = Context()
+    rclpy.init(context=context, domain_id=int(env['ROS_DOMAIN_ID']))
+    node = rclpy.create_node('recorder_test_publisher', namespace=namespace, context=context)
+    qos = QoSProfile(depth=1000)
+    pubs = {topic: node.create_publisher(Imu, topic, qos) for topic in SENSORS}
+    pubs[topics.ROAD] = node.create_publisher(Float64MultiArray, topics.ROAD, qos)
+    pubs[topics.FORCES] = node.create_publisher(Float64MultiArray, topics.FORCES, qos)
+    try:
+        deadline = time.monotonic() + 20.0
+        while any(p.get_subscription_count() == 0 for p in pubs.values()):
+            assert time.monotonic() < deadline, 'the recorder never matched the publishers'
+            time.sleep(0.02)
+        yield node, pubs
+    finally:
+        node.destroy_node()
+        rclpy.shutdown(context=context)
+
+
+def _publish(pubs, count: int, on_sample=None) -> int:
+    """Publish ``count`` samples at RATE to absolute deadlines; return the samples published."""
+    from sensor_msgs.msg import Imu
+    from std_msgs.msg import Float64MultiArray
+
+    start = time.monotonic()
+    for k in range(count):
+        ns = EPOCH + k * PERIOD_NS
+        for i, topic in enumerate(SENSORS):
+            msg = Imu()
+            msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(ns, 1_000_000_000)
+            msg.header.frame_id = 'f'
+            msg.linear_acceleration.z = 9.81 + 1e-3 * k + i
+            pubs[topic].publish(msg)
+        pubs[topics.ROAD].publish(Float64MultiArray(data=[1e-4 * k] * 4))
+        pubs[topics.FORCES].publish(Float64MultiArray(data=[float(k)] * 4))
+        if on_sample is not None and on_sample(k):
+            return k + 1
+        delay = start + (k + 1) / RATE - time.monotonic()
+        if delay > 0:
+            time.sleep(delay)
+    return count
+
+
+def _mcap_counts_complete(folder: Path) -> dict[str, int]:
+    """Messages per topic of a complete MCAP file, from its summary and by reading them."""
+    (mcap_file,) = folder.glob('*.mcap')
+    with mcap_file.open('rb') as stream:
+        reader = make_reader(stream)
+        summary = reader.get_summary()
+        by_id = summary.statistics.channel_message_counts
+        from_summary = {summary.channels[cid].topic: n for cid, n in by_id.items()}
+        counted: dict[str, int] = {}
+        for _, channel, _ in reader.iter_messages():
+            counted[channel.topic] = counted.get(channel.topic, 0) + 1
+    assert from_summary == counted
+    return counted
+
+
+def _metadata_counts(folder: Path) -> dict[str, int]:
+    info = yaml.safe_load((folder / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
+    counts = {t['topic_metadata']['name']: t['message_count']
+              for t in info['topics_with_message_count']}
+    assert info['message_count'] == sum(counts.values())
+    return counts
+
+
+def _check_trace(folder: Path, samples: int) -> None:
+    """The recording reads back as the samples published, inputs at their sample."""
+    trace = read_recording(folder)
+    assert trace.start_ns == EPOCH and len(trace.time) == samples
+    assert trace.meta['gaps'] == []
+    k = np.arange(samples)
+    assert np.allclose(trace.channels['imu_az'], 9.81 + 1e-3 * k)
+    assert np.allclose(trace.channels['unsprung_rr'], 9.81 + 1e-3 * k + 8)
+    # inputs are logged at the sample published just before them
+    assert np.allclose(trace.road[:, 0], 1e-4 * k)
+    assert np.allclose(trace.forces[:, 3], k)
+
+
+@pytest.mark.ros
+@pytest.mark.parametrize('signum', [signal.SIGINT, signal.SIGTERM], ids=['SIGINT', 'SIGTERM'])
+def test_clean_stop_gives_a_complete_recording(ros_env, namespace, monkeypatch, tmp_path,
+                                               signum):
+    out = tmp_path / 'rec'
+    recorder = RecorderProcess(ros_env, out, '--namespace', namespace)
+    try:
+        recorder.wait_for('recorder: ready')
+        with ros_publishers(ros_env, namespace, monkeypatch) as (_, pubs):
+            published = _publish(pubs, 1000)
+            time.sleep(0.3)
+            assert recorder.stop(signum) == 0
+    finally:
+        recorder.kill()
+    assert recorder.wait_for('recorder: closed')
+    counts = _mcap_counts_complete(out)
+    assert counts == _metadata_counts(out)
+    expected = {f'{namespace}/{t}': published for t in SENSORS + (topics.ROAD, topics.FORCES)}
+    assert counts == expected
+    _check_trace(out, published)
+
+
+@pytest.mark.ros
+def test_sigkill_loses_at_most_a_second_and_repair_restores(ros_env, namespace, monkeypatch,
+                                                            tmp_path):
+    out = tmp_path / 'rec'
+    recorder = RecorderProcess(ros_env, out, '--namespace', namespace)
+    killed_at = {}
+
+    def kill_at(k: int) -> bool:
+        if k == 1500:
+            recorder.proc.kill()
+            killed_at['ns'] = EPOCH + k * PERIOD_NS
+            return True
+        return False
+
+    try:
+        recorder.wait_for('recorder: ready')
+        with ros_publishers(ros_env, namespace, monkeypatch) as (_, pubs):
+            _publish(pubs, 3000, kill_at)
+        recorder.proc.wait(timeout=10)
+    finally:
+        recorder.kill()
+    assert not (out / 'metadata.yaml').exists()
+    (mcap_file,) = out.glob('*.mcap')
+    counts: dict[str, int] = {}
+    last_imu = 0
+    with mcap_file.open('rb') as stream:
+        reader = NonSeekingReader(stream)
+        with contextlib.suppress(Exception):  # the cut-off end of the file
+            for _, channel, message in reader.iter_messages(log_time_order=False):
+                counts[channel.topic] = counts.get(channel.topic, 0) + 1
+                if channel.topic == f'{namespace}/{topics.IMU}':
+                    last_imu = max(last_imu, message.log_time)
+    lost = (killed_at['ns'] - last_imu) * 1e-9
+    print(f'SIGKILL: {lost:.3f} s of data lost, {sum(counts.values())} messages survive')
+    assert counts and lost <= 1.0
+    assert cli.main(['repair', str(out)]) == 0
+    assert (out / f'{mcap_file.name}.orig').exists()
+    assert _mcap_counts_complete(out) == counts == _metadata_counts(out)
+    from rosbags.highlevel import AnyReader
+    with AnyReader([out]) as bag:
+        assert sum(1 for _ in bag.messages()) == sum(counts.values())
+    trace = read_recording(out)
+    # trailing samples that not every sensor topic holds are dropped by read_recording
+    assert trace.start_ns == EPOCH
+    assert len(trace.time) == min(counts[f'{namespace}/{t}'] for t in SENSORS)
+
+
+def _run_recorder(env, *args) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, '-m', 'ride7dof_ros.recorder', *args], env=env,
+                          capture_output=True, text=True, timeout=60)
+
+
+def test_refuses_to_overwrite(tmp_path):
+    existing = tmp_path / 'rec'
+    existing.mkdir()
+    (existing / 'keep.txt').write_text('evidence')
+    done = _run_recorder(dict(os.environ), '--out', str(existing))
+    assert done.returncode == 2
+    assert done.stderr.strip().count('\n') == 0 and 'refusing to overwrite' in done.stderr
+    assert sorted(p.name for p in existing.iterdir()) == ['keep.txt']
+
+
+@pytest.mark.parametrize('where', ['missing_parent', 'proc'])
+def test_unwritable_path(tmp_path, where):
+    out = tmp_path / 'no' / 'rec' if where == 'missing_parent' else Path('/proc/ride7dof_rec')
+    done = _run_recorder(dict(os.environ), '--out', str(out))
+    assert done.returncode == 2
+    lines = done.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith('ride7dof_recorder: error:')
+    assert str(out) in lines[0]
+
+
+def _limit_file_size() -> None:  # pragma: no cover - runs in the child
+    signal.signal(signal.SIGXFSZ, signal.SIG_IGN)  # writes fail with EFBIG instead
+    resource.setrlimit(resource.RLIMIT_FSIZE, (200_000, 200_000))
+
+
+@pytest.mark.ros
+def test_write_error_is_reported_and_the_rest_repairable(ros_env, namespace, monkeypatch,
+                                                         tmp_path):
+    out = tmp_path / 'rec'
+    recorder = RecorderProcess(ros_env, out, '--namespace', namespace, '--no-compress',
+                               preexec_fn=_limit_file_size)
+    try:
+        recorder.wait_for('recorder: ready')
+        with ros_publishers(ros_env, namespace, monkeypatch) as (_, pubs):
+            _publish(pubs, 1500, lambda k: recorder.proc.poll() is not None)
+        code = recorder.proc.wait(timeout=20)
+    finally:
+        recorder.kill()
+    assert code == 1
+    lines = recorder.proc.stderr.read().strip().splitlines()
+    assert len(lines) == 1 and 'failed' in lines[0] and 'ride7dof repair' in lines[0]
+    assert cli.main(['repair', str(out), '--out', str(tmp_path / 'fixed')]) == 0
+    trace = read_recording(tmp_path / 'fixed')
+    assert trace.start_ns == EPOCH and len(trace.time) > 10

@@ -137,7 +137,7 @@ EFFECTS: dict[str, EffectForm] = {form.name: form for form in (
                'LuGre bristle friction in each strut: pre-sliding stiffness force/presliding, '
                'Stribeck breakaway peak decaying with a Gaussian of the travel rate',
                {'force': ParamSpec(150.0, 0.0, 5000.0, 'N', 'Coulomb (sliding) friction force'),
-                'presliding': ParamSpec(5e-4, 1e-5, 0.01, 'm',
+                'presliding': ParamSpec(5e-4, 1e-4, 0.01, 'm',
                                         'pre-sliding displacement (bristle compliance)'),
                 'breakaway': ParamSpec(1.3, 1.0, 3.0, '1', 'static / Coulomb force ratio'),
                 'width': ParamSpec(0.02, 1e-4, 1.0, 'm/s', 'Stribeck velocity')}),
@@ -584,6 +584,30 @@ class _Build:
     enveloping: Mapping[str, float] | None
 
 
+#: Highest internal rate the stiff effects may ask for (Hz).
+MAX_INTERNAL_RATE_HZ = 400000.0
+
+
+def _internal_rate(build: _Build) -> float:
+    """Return the internal rate that keeps RK4 accurate on the stiffest element (Hz)."""
+    cp, gp = build.cp, build.gp
+    rates = [INTERNAL_RATE_HZ]
+    # Friction bristles relax at |v| / presliding: allow 4 m/s with h * rate <= 1.
+    rates += list(4.0 * cp[:, _SIGMA0] / np.maximum(cp[:, _FC], 1e-300))
+    # Carcass dashpots relax at stiffness / damping.
+    rates += list(cp[:, _ZRATE])
+    # Stiffest spring on a wheel: h * omega <= 0.3.
+    stop = np.where(cp[:, _BSK] > 0, 2 * cp[:, _BSK] * cp[:, _BSS] + _SOLID, 0.0)
+    spring = cp[:, _KS] + cp[:, _KT] + cp[:, _K2] + stop + 2 * max(gp[_ARB_F], gp[_ARB_R])
+    rates += list(np.sqrt(spring / cp[:, _MU]) / 0.3)
+    rate = max(rates)
+    if rate > MAX_INTERNAL_RATE_HZ:
+        raise ParameterError(f'the effects are too stiff to emulate: they need an internal rate '
+                             f'of {rate:.3g} Hz, above {MAX_INTERNAL_RATE_HZ:.3g} Hz (raise '
+                             f'presliding or damping, lower stiffness)')
+    return rate
+
+
 def _build(effects: list[Effect], params: VehicleParams) -> _Build:
     p = params
     g = p.gravity
@@ -816,8 +840,8 @@ def emulate(scenario: Scenario, effects: Sequence[Effect | str] = (),
     rate_hz = check_rate(rate_hz)
     n = int(round(scenario.duration * rate_hz)) + 1
     dt = 1.0 / rate_hz
-    nsub = max(1, int(math.ceil(INTERNAL_RATE_HZ / rate_hz - 1e-9)))
     build = _build(effects, real)
+    nsub = max(1, int(math.ceil(_internal_rate(build) / rate_hz - 1e-9)))
     sensor_chain = build.lowpass is not None or build.delay > 0.0
     store_every = 1 if sensor_chain else nsub
     time = np.arange(n) / rate_hz

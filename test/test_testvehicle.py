@@ -453,3 +453,16 @@ def test_cli_errors_exit_2_with_one_line(tmp_path, capsys, argv, words):
     assert code == 2
     assert len(err.splitlines()) == 1 and words in err
     assert not out.exists()
+
+
+@pytest.mark.parametrize('scenario', ['paper_pitch_test', 'ledge_drop'])
+def test_integration_has_converged(monkeypatch, scenario):
+    """Every effect together gives the same recording at four times the internal rate."""
+    from ride7dof_ros import testvehicle
+
+    scenario = (scenario_from_mapping(LEDGE_DROP) if scenario == 'ledge_drop'
+                else load_scenario(scenario))
+    coarse = emulate(scenario, list(EFFECTS), noise=None)
+    monkeypatch.setattr(testvehicle, 'INTERNAL_RATE_HZ', 4 * testvehicle.INTERNAL_RATE_HZ)
+    fine = emulate(scenario, list(EFFECTS), noise=None)
+    assert _relative(coarse.matrix(), fine.matrix()) < 5e-3

@@ -18,7 +18,9 @@ Contract (what the node and tests rely on)
 * Topic names are stored fully resolved and absolute (``/imu/body``, ``/NS/imu/body``), as
   ``ros2 bag record`` stores them.
 * Log times are sample times: a message with a header (``sensor_msgs/msg/Imu``) is logged at its
-  header stamp. A message without one (``Float64MultiArray``, ``Float64``, and
+  header stamp, and an input the node applied (``Float64MultiArray`` whose first layout
+  dimension is labelled ``ride7dof_sim/applied@<stamp ns>``, see :mod:`ride7dof_ros.inputs`) at
+  the stamp of its label. Any other message (``Float64MultiArray``, ``Float64``, and
   ``/diagnostics``, whose stamps may use another clock) is logged at the header stamp of the
   newest sensor sample *published before it*: the recorder keeps the DDS source timestamps of
   recent sensor samples and looks the message's source timestamp up among them, so the order in
@@ -56,6 +58,7 @@ from pathlib import Path
 
 from ride7dof_ros import topics
 from ride7dof_ros.errors import RecordingError
+from ride7dof_ros.inputs import parse_applied_label
 from ride7dof_ros.recording import TYPESTORE, check_new, open_writer
 
 #: Depth of each subscription's queue (messages).
@@ -100,6 +103,28 @@ def header_stamp_ns(data: bytes | memoryview) -> int:
         raise ValueError(f'not a CDR message with a header ({len(data)} bytes)')
     sec, nanosec = (_LE if data[1] == 1 else _BE).unpack_from(data, 4)
     return sec * 1_000_000_000 + nanosec
+
+
+def applied_stamp_ns(data: bytes | memoryview) -> int | None:
+    """
+    Return the stamp of a serialised ``Float64MultiArray`` the node applied, or None.
+
+    The node labels the first layout dimension of the inputs it applied with their sample stamp
+    (:func:`ride7dof_ros.inputs.applied_label`); any other message gives None.
+    """
+    try:
+        if len(data) < 16 or data[0] != 0 or data[1] not in (0, 1):
+            return None
+        order = '<' if data[1] == 1 else '>'
+        (dims,) = struct.unpack_from(f'{order}I', data, 4)
+        if dims < 1:
+            return None
+        (size,) = struct.unpack_from(f'{order}I', data, 8)
+        if not 1 <= size <= 64:
+            return None
+        return parse_applied_label(bytes(data[12:12 + size - 1]).decode('ascii'))
+    except (struct.error, UnicodeDecodeError):
+        return None
 
 
 class RecordingSink:
@@ -210,6 +235,11 @@ class RecordingSink:
                         self.history_ns.append(ns)
                 self._put(topic, msgtype, ns, data)
                 self._resolve(source_ns or None, now)
+                return
+        if msgtype == topics.ARRAY_TYPE:
+            ns = applied_stamp_ns(data)
+            if ns is not None:
+                self._put(topic, msgtype, ns, data)
                 return
         if len(self.pending) >= MAX_PENDING:
             self.dropped += 1

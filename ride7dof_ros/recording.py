@@ -26,6 +26,13 @@ A recoverable problem is reported and kept visible, never interpolated over:
 * non-finite ``road/wheel_heights``, ``vehicle/speed`` or ``actuator/forces`` messages are
   dropped (the road is linear in time between the remaining samples, the others hold).
 
+Inputs the node applied: the simulator node republishes the road and forces it applied at each
+sample on ``road/wheel_heights`` and ``actuator/forces``, labelled with the sample stamp
+(:func:`ride7dof_ros.inputs.applied_label`); external commands on the same topics (a
+controller, a rig) are recorded too. When a topic holds applied messages, only those are read,
+at the stamp of their label, and the commands are counted in
+``trace.meta['external_commands']``.
+
 Each of these adds a line to ``trace.meta['warnings']``; the gaps are listed in
 ``trace.meta['gaps']`` (``{'topic', 'start', 'end', 'samples'}``, times in s from the first
 sample) and ``trace.meta['missing']`` maps each channel to its count of NaN samples. Consumers
@@ -42,6 +49,7 @@ from rosbags.typesys import Stores, get_typestore
 
 from ride7dof_ros import topics
 from ride7dof_ros.errors import RecordingError
+from ride7dof_ros.inputs import parse_applied_label
 from ride7dof_ros.sensors import CHANNELS, IMU_CHANNELS, SPRUNG_CHANNELS, UNSPRUNG_CHANNELS
 from ride7dof_ros.trace import Trace
 
@@ -445,6 +453,8 @@ def read_recording(path: str | Path, *,
     """
     path = Path(path)
     series: dict[str, list] = {}
+    applied_topics: set[str] = set()
+    external: dict[str, int] = {}
     for topic, msgtype, ns, msg in read_messages(path, set(topics.RECORDING_TYPES)):
         expected = topics.RECORDING_TYPES[topic]
         if msgtype != expected:
@@ -457,10 +467,22 @@ def read_recording(path: str | Path, *,
                        q.x, q.y, q.z, q.w, msg.orientation_covariance[0])
             elif expected == topics.ARRAY_TYPE:
                 data = np.asarray(msg.data, dtype=float)
+                dims = msg.layout.dim
+                applied = parse_applied_label(dims[0].label) if len(dims) else None
+                if applied is None and topic in applied_topics:
+                    external[topic] = external.get(topic, 0) + 1
+                    continue
                 if data.shape != (4,):
                     raise RecordingError(f'recording {path}: topic /{topic} at {ns} ns holds '
                                          f'{data.size} values, expected 4 (corner order)')
-                row = (ns, *data)
+                if applied is not None and topic not in applied_topics:
+                    # the node's record of the inputs it applied: only those count from now on
+                    applied_topics.add(topic)
+                    dropped = [r for r in series.get(topic, []) if r[-1] is None]
+                    if dropped:
+                        external[topic] = external.get(topic, 0) + len(dropped)
+                    series[topic] = [r for r in series.get(topic, []) if r[-1] is not None]
+                row = (ns if applied is None else applied, *data, applied)
             else:
                 row = (ns, float(msg.data))
         except RecordingError:
@@ -469,7 +491,14 @@ def read_recording(path: str | Path, *,
             raise RecordingError(f'recording {path}: topic /{topic}: unusable message at {ns} '
                                  f'ns: {err}') from err
         series.setdefault(topic, []).append(row)
-    return _assemble(path, series, max_missing)
+    for topic in applied_topics:  # stamps from the labels: sort them, as log times are
+        series[topic] = [row[:-1] for row in sorted(series[topic], key=lambda r: r[0])]
+    for topic in set(series) - applied_topics:
+        if topics.RECORDING_TYPES[topic] == topics.ARRAY_TYPE:
+            series[topic] = [row[:-1] for row in series[topic]]
+    trace = _assemble(path, series, max_missing)
+    trace.meta['external_commands'] = {topics.absolute(t): n for t, n in external.items()}
+    return trace
 
 
 def _assemble(path: Path, series: dict[str, list], max_missing: float) -> Trace:

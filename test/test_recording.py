@@ -296,3 +296,19 @@ def test_namespaced_recording(tmp_path):
     rows = [('/rig1' + topic, msgtype, ns, msg) for topic, msgtype, ns, msg in _rows(GOOD)]
     trace = read_recording(_write(tmp_path / 'rec', rows))
     assert set(trace.channels) == set(IMU_CHANNELS) | {'sprung_fl'}
+
+
+def test_applied_inputs_win_over_external_commands(tmp_path):
+    t = TYPESTORE.types
+    rows = [r for r in _rows(GOOD) if r[0] != '/road/wheel_heights']
+    for k, ns in enumerate(GOOD):
+        applied = _array([k * 1e-3] * 4)
+        applied.layout.dim = [t['std_msgs/msg/MultiArrayDimension'](
+            label=f'ride7dof_sim/applied@{ns}', size=4, stride=4)]
+        # logged late, as ros2 bag record would log it at its receive time
+        rows.append(('/road/wheel_heights', topics.ARRAY_TYPE, int(ns) + 3 * MS, applied))
+        if k % 10 == 0:  # an external rig's command, unlabelled
+            rows.append(('/road/wheel_heights', topics.ARRAY_TYPE, int(ns) + 1, _array([9.0] * 4)))
+    trace = read_recording(_write(tmp_path / 'rec', sorted(rows, key=lambda r: r[2])))
+    assert np.allclose(trace.road[:, 2], np.arange(len(GOOD)) * 1e-3)
+    assert trace.meta['external_commands'] == {'/road/wheel_heights': 20}

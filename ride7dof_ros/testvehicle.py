@@ -4,7 +4,7 @@ A 'test vehicle': an independent nonlinear 7-DOF model that makes measured-like 
 It stands in for a real car on the road: its recordings differ from the nominal model
 (:mod:`ride7dof_ros.model`) by known unmodelled effects that the caller chooses and keeps
 secret (labels go to a separate file), plus realistic sensor noise and bias. The diagnosis
-(:mod:`ride7dof_ros.gap`) has to find them back without being told.
+(``ride7dof gap``) has to find them without being told.
 
 The dynamics are written here from scratch, per corner, and do not reuse the linear model:
 generalised coordinates ``[z_b, phi, theta, z_u_fl..rr, z_e, eta]`` (body, wheels, an optional
@@ -210,11 +210,14 @@ EFFECTS: dict[str, EffectForm] = {form.name: form for form in (
 SENSOR_EFFECTS = ('imu_offset', 'sensor_lowpass', 'sensor_delay')
 
 #: A scenario (for :func:`ride7dof_ros.scenario.scenario_from_mapping`) that lifts the wheels
-#: off the road: a 0.25 m ledge drop at 20 km/h. With the nominal tire rate (23 kN/m) the static
-#: tire deflection is 0.18 m, so bumps and random roads at ride speeds never unload a tire; a
-#: drop deeper than that does, front wheels 1 s and rear wheels 1.47 s after the start.
+#: off the road: a 0.25 m ledge drop at 20 km/h, down a 5 cm steep ramp (a true step cannot be
+#: represented by road samples joined linearly, so it would make a gap of its own). With the
+#: nominal tire rate (23 kN/m) the static tire deflection is 0.18 m, so bumps and random roads
+#: at ride speeds never unload a tire; a drop deeper than that does, the front wheels 1 s and
+#: the rear wheels 1.47 s after the start.
 LEDGE_DROP = {'name': 'ledge_drop', 'speed': 20.0 / 3.6, 'duration': 4.0,
-              'road': {'type': 'step', 'height': -0.25, 'start': 20.0 / 3.6}}
+              'road': {'type': 'bump', 'height': -0.25, 'length': 30.0, 'ramp': 0.05,
+                       'start': 20.0 / 3.6}}
 
 
 @dataclasses.dataclass(frozen=True)

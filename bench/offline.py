@@ -6,7 +6,8 @@ whole :func:`ride7dof_ros.simulation.simulate_inputs`, states plus sensors) and 
 (rtol 1e-9) on the same sampled road, linear between samples (first-order hold), in the same
 process, and prints the real-time factor, the speed ratio and the largest differences of the
 states and the sensor outputs. numba's compile (or cache load) time is measured on a first
-small call and excluded from the timings.
+small call and excluded from the timings. BLAS runs single-threaded (``OPENBLAS_NUM_THREADS=1``
+unless set): for 14-state matrices its threads only add overhead, badly so on a busy machine.
 
 Usage::
 
@@ -16,17 +17,21 @@ Usage::
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import time
 
-import numpy as np
-from scipy.integrate import solve_ivp
+for _name in ('OPENBLAS_NUM_THREADS', 'OMP_NUM_THREADS', 'MKL_NUM_THREADS'):
+    os.environ.setdefault(_name, '1')
 
-from ride7dof_ros.model import RideModel
-from ride7dof_ros.road import Iso8608Road
-from ride7dof_ros.sensors import CHANNELS, SensorLayout, sensor_outputs
-from ride7dof_ros.simulation import propagate, simulate_inputs
-from ride7dof_ros.vehicle import VehicleParams
+import numpy as np  # noqa: E402
+from scipy.integrate import solve_ivp  # noqa: E402
+
+from ride7dof_ros.model import RideModel  # noqa: E402
+from ride7dof_ros.road import Iso8608Road  # noqa: E402
+from ride7dof_ros.sensors import CHANNELS, SensorLayout, sensor_outputs  # noqa: E402
+from ride7dof_ros.simulation import propagate, simulate_inputs  # noqa: E402
+from ride7dof_ros.vehicle import VehicleParams  # noqa: E402
 
 
 def _best_of(repeats: int, func) -> tuple[float, object]:
@@ -100,7 +105,8 @@ def main(argv: list[str] | None = None) -> int:
     accel = [i for i, name in enumerate(CHANNELS) if not name.startswith('imu_w')]
 
     print(f'offline benchmark: {args.duration:g} s of ISO 8608 class {args.road_class} at '
-          f'{args.speed:g} m/s, {args.rate:g} Hz ({n} samples), nominal vehicle')
+          f'{args.speed:g} m/s, {args.rate:g} Hz ({n} samples), nominal vehicle, '
+          f'OPENBLAS_NUM_THREADS={os.environ["OPENBLAS_NUM_THREADS"]}')
     print(f'  road generation (not timed below)  {t_road:8.3f} s')
     print(f'  numba first call (compile/cache)   {t_jit:8.3f} s (excluded)')
     print(f'  propagate (states)                 {t_prop * 1e3:8.2f} ms  '

@@ -143,14 +143,6 @@ class NoiseGenerator:
         return self.bias + self._rng.standard_normal(shape) * self._std
 
 
-def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    # By components: np.cross costs ~15-40 us per call on single vectors (axis juggling),
-    # which dominated the real-time node's step.
-    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
-    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
-    return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=-1)
-
-
 def sensor_outputs(params: VehicleParams, layout: SensorLayout, x: np.ndarray,
                    qdd: np.ndarray) -> np.ndarray:
     """
@@ -182,19 +174,24 @@ def sensor_outputs(params: VehicleParams, layout: SensorLayout, x: np.ndarray,
     sp, cp, st, ct = np.sin(phi), np.cos(phi), np.sin(theta), np.cos(theta)
     # R' (0, 0, zdd + g): the third column of R = Ry(theta) Rx(phi), transposed.
     vertical = zdd + g
-    f_cg = np.stack([-st * vertical, sp * ct * vertical, cp * ct * vertical], axis=-1)
-    omega = np.stack([dphi, cp * dtheta, -sp * dtheta], axis=-1)
-    alpha = np.stack([ddphi, cp * ddtheta - sp * dphi * dtheta,
-                      -sp * ddtheta - cp * dphi * dtheta], axis=-1)
-
-    # All five sensor positions at once (IMU, then the body corners): shape (..., 5, 3).
-    r = np.vstack([np.asarray(layout.imu_position, dtype=float), layout.sprung_array(params)])
-    w, a = omega[..., None, :], alpha[..., None, :]
-    f = f_cg[..., None, :] + _cross(a, r) + _cross(w, _cross(w, r))
-    imu = f[..., 0, :]
-    sprung = f[..., 1:, 2]
-    unsprung = qdd[..., 3:7] + g
-    return np.concatenate([imu, omega, sprung, unsprung], axis=-1)
+    f0, f1, f2 = -st * vertical, sp * ct * vertical, cp * ct * vertical
+    w0, w1, w2 = dphi, cp * dtheta, -sp * dtheta
+    a0, a1, a2 = ddphi, cp * ddtheta - sp * dphi * dtheta, -sp * ddtheta - cp * dphi * dtheta
+    # By components (no (..., 3) temporaries, ~3x faster on whole traces and per step):
+    # alpha x r + omega x (omega x r) = alpha x r + omega (omega . r) - r |omega|^2.
+    ww = w0 * w0 + w1 * w1 + w2 * w2
+    out = np.empty(np.shape(phi) + (len(CHANNELS),))
+    rx, ry, rz = (float(v) for v in layout.imu_position)
+    wr = w0 * rx + w1 * ry + w2 * rz
+    out[..., 0] = f0 + a1 * rz - a2 * ry + w0 * wr - rx * ww
+    out[..., 1] = f1 + a2 * rx - a0 * rz + w1 * wr - ry * ww
+    out[..., 2] = f2 + a0 * ry - a1 * rx + w2 * wr - rz * ww
+    out[..., 3], out[..., 4], out[..., 5] = w0, w1, w2
+    for i, (rx, ry, rz) in enumerate(layout.sprung_array(params)):
+        wr = w0 * rx + w1 * ry + w2 * rz
+        out[..., 6 + i] = f2 + a0 * ry - a1 * rx + w2 * wr - rz * ww
+    out[..., 10:14] = qdd[..., 3:7] + g
+    return out
 
 
 def orientation_quaternion(phi: np.ndarray, theta: np.ndarray) -> np.ndarray:

@@ -12,9 +12,11 @@ an acceleration-velocity transition and, for ``W_k``, an upward step::
 
 with ``w_i = 2 pi f_i``. The step is normalised to unit gain above ``f6`` (``(f5 / f6)^2 ~
 0.5`` below ``f5``), which is what reproduces the weighting factors of the standard's Table 3
-(``W_k`` 0.482 at 1 Hz, 1.054 at 6.3 Hz). ``W_k`` (vertical, z) has f1 = 0.4, f2 = 100, f3 = f4 = 12.5 Hz,
-Q4 = 0.63, f5 = 2.37 Hz, Q5 = 0.91, f6 = 3.35 Hz, Q6 = 0.91; ``W_d`` (horizontal, x and y) has
-f1 = 0.4, f2 = 100, f3 = f4 = 2.0 Hz, Q4 = 0.63 and no upward step.
+(``W_k`` 0.482 at 1 Hz, 1.054 at 6.3 Hz).
+
+``W_k`` (vertical, z) has f1 = 0.4, f2 = 100, f3 = f4 = 12.5 Hz, Q4 = 0.63, f5 = 2.37 Hz,
+Q5 = 0.91, f6 = 3.35 Hz, Q6 = 0.91; ``W_d`` (horizontal, x and y) has f1 = 0.4, f2 = 100,
+f3 = f4 = 2.0 Hz, Q4 = 0.63 and no upward step.
 
 A signal is weighted in the frequency domain: its zero-padded FFT is multiplied by the analog
 response at the FFT bins, which applies the standard's filter exactly below the Nyquist

@@ -176,5 +176,5 @@ class DiscreteModel:
         return cls(float(dt), phi, g1 - g2, g2)
 
     def step(self, x: np.ndarray, w_now: np.ndarray, w_next: np.ndarray) -> np.ndarray:
-        """Advance the state ``x`` by one step with inputs ``w_now`` at its start, ``w_next`` at its end."""
+        """Advance ``x`` by one step, inputs ``w_now`` at its start and ``w_next`` at its end."""
         return self.phi @ x + self.gamma0 @ w_now + self.gamma1 @ w_next

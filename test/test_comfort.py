@@ -72,8 +72,8 @@ def test_weighting_filter_equals_analog_filter_in_time():
     # An independent time-domain filter: the same analog transfer function as polynomials,
     # simulated exactly by scipy's lsim on the linearly interpolated signal.
     s = np.poly1d([1, 0])
-    w = {k: 2 * np.pi * f for k, f in dict(w1=0.4, w2=100.0, w3=12.5, w4=12.5, w5=2.37,
-                                              w6=3.35).items()}
+    corners = dict(w1=0.4, w2=100.0, w3=12.5, w4=12.5, w5=2.37, w6=3.35)
+    w = {k: 2 * np.pi * f for k, f in corners.items()}
     num = (s ** 2) * w['w2'] ** 2 * (s + w['w3']) * w['w4'] ** 2 \
         * (s ** 2 + w['w5'] / 0.91 * s + w['w5'] ** 2)
     den = (s ** 2 + np.sqrt(2) * w['w1'] * s + w['w1'] ** 2) \

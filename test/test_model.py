@@ -202,8 +202,9 @@ def test_limit_rigid_tires_gives_body_on_springs():
     # Roll: decoupled by left-right symmetry.
     roll = math.sqrt(2 * (ksf + ksr) * 0.75 ** 2 / 289.0) / (2 * math.pi)
     # Heave and pitch: the 2-DOF body on four springs, roots of det(K - w^2 M) = 0.
-    k11, k12, k22 = 2 * (ksf + ksr), -2 * (ksf * lf - ksr * lr), 2 * (ksf * lf ** 2
-                                                                       + ksr * lr ** 2)
+    k11 = 2 * (ksf + ksr)
+    k12 = -2 * (ksf * lf - ksr * lr)
+    k22 = 2 * (ksf * lf ** 2 + ksr * lr ** 2)
     a, b, c = mass * iyy, -(k11 * iyy + k22 * mass), k11 * k22 - k12 ** 2
     w2 = sorted(((-b - math.sqrt(b * b - 4 * a * c)) / (2 * a),
                  (-b + math.sqrt(b * b - 4 * a * c)) / (2 * a)))

@@ -1,6 +1,8 @@
 """
-Packaging: colcon builds and installs the ament_python package, package.xml is valid, and
-the model core and offline tools import without rclpy.
+Packaging of the ament_python package.
+
+colcon builds and installs it, package.xml is valid, and the model core and offline tools
+import without rclpy.
 """
 
 from __future__ import annotations

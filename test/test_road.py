@@ -39,10 +39,9 @@ def test_one_track_bump(tracks):
     assert (left[0], right[0]) == ((0.075, 0.0) if tracks == 'left' else (0.0, 0.075))
 
 
-@pytest.mark.parametrize('kwargs,word', [({'ramp': 0.3}, 'ramps'), ({'tracks': 'middle'},
-                                                                     'middle'),
-                                         ({'length': -1.0}, '-1.0'),
-                                         ({'height': float('nan')}, 'nan')])
+@pytest.mark.parametrize('kwargs,word', [
+    ({'ramp': 0.3}, 'ramps'), ({'tracks': 'middle'}, 'middle'), ({'length': -1.0}, '-1.0'),
+    ({'height': float('nan')}, 'nan')])
 def test_bad_bump_names_the_value(kwargs, word):
     with pytest.raises(ScenarioError, match=word):
         roads.Bump(**kwargs)

@@ -57,14 +57,14 @@ def test_actuator_pulses_make_forces():
 def test_yaml_scenario(tmp_path):
     (tmp_path / 'profile.csv').write_text('distance,left,right\n0,0,0\n10,0.01,0.02\n')
     path = tmp_path / 'mine.yaml'
-    path.write_text(textwrap.dedent('''\
+    path.write_text(textwrap.dedent("""\
         name: my_test
         speed: 8.0
         duration: 2.5
         road: {type: csv, path: profile.csv}
         actuator:
           - {corner: rl, start: 0.5, duration: 0.2, force: 250.0}
-        '''))
+        """))
     scenario = load_scenario(path)
     assert (scenario.name, scenario.speed, scenario.duration) == ('my_test', 8.0, 2.5)
     assert isinstance(scenario.road, roads.CsvRoad)

@@ -87,6 +87,7 @@ def test_accelerometers_match_rigid_body_kinematics():
     t0 = 0.37
     times = t0 + h * np.arange(-2, 3)
     z, phi, theta = _moving_body(times)
+
     # States and accelerations at t0 by finite differences of the coordinates.
     def d1(v):
         return (v[0] - 8 * v[1] + 8 * v[3] - v[4]) / (12 * h)

@@ -260,7 +260,7 @@ def config_from_parameters(values: Mapping[str, Any]) -> SimConfig:
         raise ParameterError(f'unknown parameters: {", ".join(sorted(unknown))}')
     v = {**defaults(), **values}
     if not isinstance(v['scenario'], str) or not v['scenario']:
-        raise ParameterError(f'parameter \'scenario\' must be a scenario name or YAML path, '
+        raise ParameterError("parameter 'scenario' must be a scenario name or YAML path, "
                              f'got {v["scenario"]!r}')
     vehicle_values = {name: _number(f'vehicle.{name}', v[f'vehicle.{name}'])
                       for name in FIELD_NAMES}
@@ -268,12 +268,12 @@ def config_from_parameters(values: Mapping[str, Any]) -> SimConfig:
     try:
         rate_hz = check_rate(v['rate_hz'])
     except ParameterError as err:
-        raise ParameterError(f'parameter \'rate_hz\': {err}') from err
+        raise ParameterError(f"parameter 'rate_hz': {err}") from err
     noise = None
     if _flag('noise', v['noise']):
         seed = v['noise.seed']
         if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
-            raise ParameterError(f'parameter \'noise.seed\' must be a non-negative integer, '
+            raise ParameterError(f"parameter 'noise.seed' must be a non-negative integer, "
                                  f'got {seed!r}')
         noise = SensorNoise(*(_number(f'noise.{k}', v[f'noise.{k}'], non_negative=True)
                               for k in ('accel_std', 'gyro_std', 'accel_bias_std',
@@ -285,7 +285,7 @@ def config_from_parameters(values: Mapping[str, Any]) -> SimConfig:
                    for i, corner in enumerate(corners))
     layout = SensorLayout(imu_position=imu, sprung_positions=None if not any(offsets) else sprung)
     if not isinstance(v['record_path'], str):
-        raise ParameterError(f'parameter \'record_path\' must be a path, got '
+        raise ParameterError(f"parameter 'record_path' must be a path, got "
                              f'{v["record_path"]!r}')
     return SimConfig(
         scenario=load_scenario(v['scenario']),

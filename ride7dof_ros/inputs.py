@@ -1,17 +1,18 @@
 """
 The node's external inputs: validation of four-value commands, their latest values, timeouts.
 
-A subscription callback hands every message's data to :meth:`InputChannel.offer`, which
-validates it (:func:`check_values`), counts it by outcome and keeps the latest accepted value;
-the paced loop reads it with :meth:`InputChannel.latest` from another thread (a lock guards the
-state). A rejection's warning is throttled per topic *and* reason (:class:`WarnThrottle`), so a
+Every message's data go to :meth:`InputChannel.offer`, which validates them
+(:func:`check_values`), counts them by outcome and keeps the latest accepted value, read with
+:meth:`InputChannel.latest` (a lock guards the state, so producer and consumer may be different
+threads). A rejection's warning is throttled per topic *and* reason (:class:`WarnThrottle`), so a
 flood of one problem cannot hide another; rclpy's ``throttle_duration_sec`` would throttle per
 call site, across topics.
 
 The node marks the input messages it publishes itself (the inputs it applied at each sample,
 for recordings) with a first layout dimension labelled ``ride7dof_sim/applied@<stamp ns>``
-(:func:`applied_label`); its subscriptions skip such messages (:func:`parse_applied_label`), and a
-recorder can use the label to tell them from external commands and to stamp them.
+(:func:`applied_label`); its subscriptions skip such messages (:func:`is_applied_cdr` on the raw
+bytes), and a recorder can use the label (:func:`parse_applied_label`) to tell them from
+external commands and to stamp them.
 
 Nothing here imports rclpy.
 """
@@ -43,6 +44,20 @@ def parse_applied_label(label: str) -> int | None:
         return int(label[len(APPLIED_PREFIX):])
     except ValueError:
         return None
+
+
+_APPLIED_CDR = APPLIED_PREFIX.encode()
+
+
+def is_applied_cdr(raw: bytes) -> bool:
+    """
+    Return whether a CDR-serialised ``Float64MultiArray`` is one of the node's applied inputs.
+
+    Checks without decoding: the first layout dimension's label (bytes 12 on, after the 4-byte
+    encapsulation header, the dimension count and the label's length) starts with
+    :data:`APPLIED_PREFIX`.
+    """
+    return raw[12:12 + len(_APPLIED_CDR)] == _APPLIED_CDR and raw[4:8] != b'\x00\x00\x00\x00'
 
 
 def check_values(data: Sequence[float], limit: float, size: int = 4) -> str | None:
@@ -213,4 +228,4 @@ class InputChannel:
 
 
 __all__ = ['APPLIED_PREFIX', 'InputChannel', 'REASONS', 'WarnThrottle', 'applied_label',
-           'check_values', 'describe', 'parse_applied_label']
+           'check_values', 'describe', 'is_applied_cdr', 'parse_applied_label']

@@ -2,9 +2,12 @@
 The real-time ride simulator node ``ride7dof_sim``.
 
 The main thread runs the model at a fixed step locked to absolute deadlines
-(:class:`~ride7dof_ros.pacing.Pacer`) and publishes every sample; an executor spins in its own
-thread for the two input subscriptions, whose callbacks only validate and store the latest value
-(:class:`~ride7dof_ros.inputs.InputChannel`). Parameters are read once into a
+(:class:`~ride7dof_ros.pacing.Pacer`) and publishes every sample. An executor spins in its own
+thread for the node's services (parameters). The two input subscriptions are left out of it
+(:class:`_PolledGroup`): at every step the loop takes whatever they have queued, validates it and
+keeps the latest value (:class:`~ride7dof_ros.inputs.InputChannel`), which costs about a
+microsecond when nothing came, so no input is lost and no executor pass (~150 us, one message
+each) runs inside the loop. Parameters are read once into a
 :class:`~ride7dof_ros.config.SimConfig`.
 
 Time: sample ``k`` is stamped ``start + k * dt``, where ``start`` is the wall-clock time
@@ -42,9 +45,11 @@ import rclpy
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
+from rclpy.callback_groups import CallbackGroup
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.serialization import deserialize_message
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu
 from std_msgs.msg import Float64, Float64MultiArray, MultiArrayDimension
@@ -52,7 +57,7 @@ from std_msgs.msg import Float64, Float64MultiArray, MultiArrayDimension
 from ride7dof_ros import topics
 from ride7dof_ros.config import PARAMETER_NAMES, PARAMETERS, SimConfig, config_from_parameters
 from ride7dof_ros.errors import ParameterError, Ride7dofError
-from ride7dof_ros.inputs import InputChannel, applied_label, parse_applied_label
+from ride7dof_ros.inputs import InputChannel, applied_label, is_applied_cdr
 from ride7dof_ros.pacing import Pacer
 from ride7dof_ros.sensors import orientation_quaternion
 from ride7dof_ros.simulation import Stepper
@@ -66,6 +71,8 @@ MAX_TRAVEL = 1.0
 MAX_ANGLE = 0.5
 #: How long the node waits for a recorder to subscribe before it starts (s).
 RECORDER_WAIT = 15.0
+#: Queue depth of the input subscriptions (messages kept between two steps).
+INPUT_DEPTH = 100
 
 
 def state_problem(x: np.ndarray, road: np.ndarray) -> str | None:
@@ -131,10 +138,11 @@ class SimNode(Node):
         self.road_in = InputChannel(topics.ROAD, cfg.max_road_height, cfg.warn_period)
         self.force_in = InputChannel(topics.FORCES, cfg.max_force, cfg.warn_period,
                                      timeout=cfg.actuator_timeout)
-        self.create_subscription(Float64MultiArray, topics.ROAD,
-                                 lambda msg: self._on_input(self.road_in, msg), 10)
-        self.create_subscription(Float64MultiArray, topics.FORCES,
-                                 lambda msg: self._on_input(self.force_in, msg), 10)
+        polled = _PolledGroup()
+        self._inputs = [
+            (self.create_subscription(Float64MultiArray, topic, _never_called, INPUT_DEPTH,
+                                      callback_group=polled, raw=True), channel)
+            for topic, channel in ((topics.ROAD, self.road_in), (topics.FORCES, self.force_in))]
         self._build_messages()
         self._recorder: subprocess.Popen | None = None
         self._executor: SingleThreadedExecutor | None = None
@@ -155,13 +163,27 @@ class SimNode(Node):
                            f'-p {param.name}:=VALUE')
         return SetParametersResult(successful=True)
 
-    def _on_input(self, channel: InputChannel, msg: Float64MultiArray) -> None:
-        dims = msg.layout.dim
-        if dims and parse_applied_label(dims[0].label) is not None:
-            return  # the node's own record of an applied input
-        warning = channel.offer(msg.data, time.monotonic_ns())
-        if warning:
-            self.get_logger().warning(warning)
+    def _poll_inputs(self) -> None:
+        """Take every queued input message (without the executor), validate and store it."""
+        for sub, channel in self._inputs:
+            handle = sub.handle
+            for _ in range(INPUT_DEPTH):
+                with handle:
+                    taken = handle.take_message(Float64MultiArray, True)
+                if taken is None:
+                    break
+                raw = taken[0]
+                if is_applied_cdr(raw):
+                    continue  # the node's own record of an applied input
+                try:
+                    data = deserialize_message(raw, Float64MultiArray).data
+                except Exception as err:  # a foreign type on the topic: count it, go on
+                    self.get_logger().warning(f'cannot decode a message on {channel.topic}: '
+                                              f'{err}', throttle_duration_sec=2.0)
+                    continue
+                warning = channel.offer(data, time.monotonic_ns())
+                if warning:
+                    self.get_logger().warning(warning)
 
     # -- messages ---------------------------------------------------------------------------
 
@@ -231,8 +253,7 @@ class SimNode(Node):
                                           'yet; starting anyway')
 
     def _wait_for_subscribers(self, timeout: float, pubs: list) -> bool:
-        """Wait until every publisher of ``pubs`` has a subscriber (False: timeout or the
-        recorder died)."""
+        """Wait until every publisher of ``pubs`` has a subscriber; False on timeout or exit."""
         end = time.monotonic() + timeout
         while time.monotonic() < end:
             if self._recorder is not None and self._recorder.poll() is not None:
@@ -322,6 +343,7 @@ class SimNode(Node):
         k = 0
         context = self.context
         while context.ok() and (k_end is None or k <= k_end):
+            self._poll_inputs()
             now = time.monotonic_ns()
             # Inputs of the step k -> k+1.
             ext_road = self.road_in.latest(now)
@@ -380,7 +402,7 @@ class SimNode(Node):
                     next_diag = now + diag_period_ns
             k += 1
         if context.ok():
-            self._publish_diagnostics(diag, pacer, k, external_road)
+            self._publish_diagnostics(diag, pacer, k - 1, external_road)
             time.sleep(0.2)  # let the last messages reach their subscribers
         self.get_logger().info(
             f'stopped after {k} steps ({k / cfg.rate_hz:.3f} s simulated): late '
@@ -413,6 +435,7 @@ class SimNode(Node):
             'drift_ms': drift * 1e3,
             'lag_p50_us': lag[0], 'lag_p99_us': lag[1], 'lag_max_us': lag[2],
             'lag_max_total_us': pacer.total.max_ns / 1e3,
+            'lag_p50_total_us': pacer.total.percentile(50.0),
             'lag_p99_total_us': pacer.total.percentile(99.0),
             'cpu_percent': 100.0 * cpu / wall if wall > 0 else 0.0,
         }
@@ -453,6 +476,31 @@ class SimNode(Node):
                     health),
         ]
         self._diag_pub.publish(array_msg)
+
+
+class _PolledGroup(CallbackGroup):
+    """
+    Callback group the executor never runs: the loop takes its subscriptions' messages itself.
+
+    The executor leaves entities whose group cannot execute out of its wait set, so it neither
+    wakes up for them nor competes with the loop for them. Taking directly costs ~1 us when
+    nothing is queued and drains every queued message, where a pass of the executor costs
+    ~150 us per message; the node also receives its own applied-input messages on these
+    topics, which would otherwise cost that much every step.
+    """
+
+    def can_execute(self, entity) -> bool:
+        return False
+
+    def beginning_execution(self, entity) -> bool:
+        return False
+
+    def ending_execution(self, entity) -> None:
+        pass
+
+
+def _never_called(msg) -> None:  # pragma: no cover - the executor never runs polled entities
+    pass
 
 
 class _DiagnosticsState:

@@ -177,8 +177,9 @@ class Pacer:
 
     def reset_window(self) -> tuple[float, float]:
         """
-        Start a new statistics window; return the one that ends: (wall seconds, published
-        steps per second).
+        Start a new statistics window.
+
+        Returns the window that ends: its wall-clock length (s) and published steps per second.
         """
         now = self._clock()
         start, published = self._window_start

@@ -11,7 +11,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from ride7dof_ros.inputs import REASONS, InputChannel, WarnThrottle, applied_label, \
-    check_values, parse_applied_label
+    check_values, is_applied_cdr, parse_applied_label
 
 S = 1_000_000_000
 
@@ -110,3 +110,21 @@ def test_applied_label_round_trip():
     assert parse_applied_label('') is None
     assert parse_applied_label('corner') is None
     assert parse_applied_label('ride7dof_sim/applied@x') is None
+
+
+def test_applied_messages_are_recognised_in_cdr_bytes_of_an_independent_serialiser():
+    from ride7dof_ros.recording import TYPESTORE
+    types = TYPESTORE.types
+
+    def cdr(labels):
+        dims = [types['std_msgs/msg/MultiArrayDimension'](label=label, size=4, stride=4)
+                for label in labels]
+        layout = types['std_msgs/msg/MultiArrayLayout'](dim=dims, data_offset=0)
+        msg = types['std_msgs/msg/Float64MultiArray'](layout=layout, data=np.zeros(4))
+        return bytes(TYPESTORE.serialize_cdr(msg, 'std_msgs/msg/Float64MultiArray'))
+
+    assert is_applied_cdr(cdr([applied_label(123)]))
+    assert not is_applied_cdr(cdr([]))
+    assert not is_applied_cdr(cdr(['corner']))
+    assert not is_applied_cdr(cdr(['x', applied_label(5)]))
+    assert not is_applied_cdr(b'')

@@ -345,8 +345,8 @@ def test_fast_mode_publishes_clock_and_duration_ends_it(ros_env, tmp_path, peer)
     assert np.all(np.diff(clocks) > 0) and np.all(np.diff(clocks) % 5_000_000 == 0)
 
 
-def test_absurd_force_is_caught_reset_and_never_published_as_nan(ros_env, tmp_path, peer,
-                                                                  flat):
+def test_absurd_force_is_caught_reset_and_never_published_as_nan(
+        ros_env, tmp_path, peer, flat):
     for topic in ('imu/body', 'accel/unsprung/fl'):
         peer.collect(Imu, topic)
     peer.collect(DiagnosticArray, '/diagnostics', depth=100)

@@ -1,0 +1,161 @@
+"""
+Real-time benchmark of the ``ride7dof_sim`` node.
+
+For each rate (500, 1000, 2000 Hz) and wait strategy (sleep, hybrid, spin) it runs the node as its
+own process for ``--seconds`` (20 by default) with a subscriber process that counts the samples
+of every topic, and prints one table row: achieved rate, samples per second of every topic
+(the lowest of them, and what was lost), drift of simulated time behind wall time at the end,
+lag p50/p99/max of a step's publication behind its deadline, late and skipped steps (all from
+the node's own ``/diagnostics``), and the node's CPU (``os.wait4`` of the child).
+
+Usage::
+
+    .venv/bin/python bench/realtime.py [--seconds 20] [--rates 500 1000 2000]
+                                       [--strategies sleep hybrid spin]
+
+Timing numbers depend on the machine's load; run it on a quiet machine.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import struct
+import subprocess
+import sys
+import time
+
+#: Topics the node publishes every step (the default scenario has no actuator forces).
+STEP_TOPICS = ('imu/body', *(f'accel/sprung/{c}' for c in ('fl', 'fr', 'rl', 'rr')),
+               *(f'accel/unsprung/{c}' for c in ('fl', 'fr', 'rl', 'rr')), 'road/wheel_heights')
+TYPES = {'imu/body': 'sensor_msgs.msg.Imu', 'road/wheel_heights': 'std_msgs.msg.Float64MultiArray',
+         'vehicle/speed': 'std_msgs.msg.Float64'}
+
+
+def subscriber(args: argparse.Namespace) -> int:
+    """Count raw samples per topic until the node has been silent for 2 s; print JSON."""
+    import importlib
+
+    import rclpy
+    from diagnostic_msgs.msg import DiagnosticArray
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+
+    rclpy.init()
+    node = rclpy.create_node('ride7dof_bench_counter')
+    counts: dict[str, int] = {}
+    first_last: dict[str, list[int]] = {}
+    reports: list[dict[str, str]] = []
+    last_seen = [time.monotonic()]
+    qos = QoSProfile(depth=5000, reliability=ReliabilityPolicy.RELIABLE)
+
+    def counter(topic: str):
+        def count(raw: bytes) -> None:
+            counts[topic] = counts.get(topic, 0) + 1
+            last_seen[0] = time.monotonic()
+            if topic == 'imu/body':
+                sec, nanosec = struct.unpack_from('<iI', raw, 4)
+                stamp = sec * 1_000_000_000 + nanosec
+                span = first_last.setdefault(topic, [stamp, stamp])
+                span[1] = stamp
+        return count
+
+    for topic in (*STEP_TOPICS, 'vehicle/speed'):
+        module, name = TYPES.get(topic, TYPES['imu/body']).rsplit('.', 1)
+        msg_type = getattr(importlib.import_module(module), name)
+        node.create_subscription(msg_type, topic, counter(topic), qos, raw=True)
+
+    def diagnostics(msg: DiagnosticArray) -> None:
+        values = {}
+        for status in msg.status:
+            values.update({kv.key: kv.value for kv in status.values})
+        reports.append(values)
+
+    node.create_subscription(DiagnosticArray, '/diagnostics', diagnostics, 100)
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
+    print('ready', flush=True)
+    start = time.monotonic()
+    while time.monotonic() - start < args.timeout:
+        executor.spin_once(timeout_sec=0.1)
+        if counts and time.monotonic() - last_seen[0] > 2.0:
+            break
+    json.dump({'counts': counts, 'imu_span': first_last.get('imu/body'), 'reports': reports},
+              sys.stdout)
+    node.destroy_node()
+    rclpy.try_shutdown()
+    return 0
+
+
+def run_one(rate: float, strategy: str, seconds: float, env: dict) -> dict:
+    """Run the node and the counter once; return the measured figures."""
+    counter = subprocess.Popen([sys.executable, __file__, '--subscriber',
+                                '--timeout', str(seconds + 60)], env=env,
+                               stdout=subprocess.PIPE, text=True)
+    counter.stdout.readline()  # 'ready'
+    wall0 = time.monotonic()
+    node = subprocess.Popen(
+        [sys.executable, '-m', 'ride7dof_ros.node', '--ros-args', '-p', f'rate_hz:={rate}',
+         '-p', f'wait_strategy:={strategy}', '-p', f'duration:={seconds}',
+         '-p', 'wait_for_subscribers:=20.0', '-p', 'diagnostics_period:=1.0'],
+        env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    _, status, usage = os.wait4(node.pid, 0)
+    node.returncode = os.waitstatus_to_exitcode(status)
+    wall = time.monotonic() - wall0
+    out, _ = counter.communicate(timeout=120)
+    data = json.loads(out)
+    final = data['reports'][-1] if data['reports'] else {}
+    expected = int(round(seconds * rate)) + 1
+    counts = [data['counts'].get(topic, 0) for topic in STEP_TOPICS]
+    speed = data['counts'].get('vehicle/speed', 0)
+    return {
+        'rate': rate, 'strategy': strategy, 'exit': node.returncode,
+        'achieved': float(final.get('published_steps', 0)) / float(final.get('wall_time_s', 1)),
+        'per_topic_min': min(counts) / seconds, 'per_topic_max': max(counts) / seconds,
+        'lost': expected - min(counts), 'speed_hz': speed / seconds,
+        'drift_ms': float(final.get('drift_ms', 'nan')),
+        'p50': float(final.get('lag_p50_total_us', 'nan')),
+        'p99': float(final.get('lag_p99_total_us', 'nan')),
+        'max': float(final.get('lag_max_total_us', 'nan')),
+        'late': int(final.get('late_steps', -1)), 'skipped': int(final.get('skipped_steps', -1)),
+        'cpu': 100.0 * (usage.ru_utime + usage.ru_stime) / wall,
+        'diag_cpu': float(final.get('cpu_percent', 'nan')),
+    }
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split('\n')[1])
+    parser.add_argument('--seconds', type=float, default=20.0, help='length of each run (s)')
+    parser.add_argument('--rates', type=float, nargs='+', default=[500.0, 1000.0, 2000.0])
+    parser.add_argument('--strategies', nargs='+', default=['sleep', 'hybrid', 'spin'])
+    parser.add_argument('--domain', type=int, default=87, help='ROS_DOMAIN_ID to use')
+    parser.add_argument('--subscriber', action='store_true', help=argparse.SUPPRESS)
+    parser.add_argument('--timeout', type=float, default=120.0, help=argparse.SUPPRESS)
+    args = parser.parse_args()
+    if args.subscriber:
+        return subscriber(args)
+    env = dict(os.environ, ROS_DOMAIN_ID=str(args.domain),
+               ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
+    header = (f'{"rate":>6} {"wait":>6} {"achieved":>9} {"topic/s":>15} {"lost":>5} '
+              f'{"speed/s":>7} {"drift ms":>8} {"p50 us":>7} {"p99 us":>7} {"max us":>8} '
+              f'{"late":>6} {"skip":>5} {"cpu %":>6} {"exit":>4}')
+    print(f'ride7dof_sim real-time benchmark, {args.seconds:g} s per run, {os.cpu_count()} CPUs, '
+          f'load {os.getloadavg()[0]:.2f}')
+    print('topic/s: samples per second of the least and the most received per-step topic '
+          '(9 sensors + road); lost: samples of the least received one missing; lag: a '
+          "step's publication behind its deadline (node's /diagnostics); cpu: the node process")
+    print(header)
+    for rate in args.rates:
+        for strategy in args.strategies:
+            r = run_one(rate, strategy, args.seconds, env)
+            print(f'{r["rate"]:>6g} {r["strategy"]:>6} {r["achieved"]:>9.2f} '
+                  f'{r["per_topic_min"]:>7.1f}-{r["per_topic_max"]:<7.1f} {r["lost"]:>5d} '
+                  f'{r["speed_hz"]:>7.2f} {r["drift_ms"]:>8.3f} {r["p50"]:>7.0f} '
+                  f'{r["p99"]:>7.0f} {r["max"]:>8.0f} {r["late"]:>6d} {r["skipped"]:>5d} '
+                  f'{r["cpu"]:>6.1f} {r["exit"]:>4d}', flush=True)
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -98,6 +98,8 @@ def test_report_json_has_errors_per_recording_and_extras(written):
         assert entry['after'] < entry['before']
         assert set(entry['channels']) == set(CHANNELS)
     assert errors['holdout_pooled']['shrink'] > 0
+    # The fitted model is the true vehicle: what is left is noise.
+    assert errors['holdout_pooled']['excess_shrink'] > 0.9
     assert set(data['noise_floor']) == set(CHANNELS)
     assert data['unidentifiable'] == {'anti_roll_bar': 'a symmetric bump does not roll the body'}
     assert data['versions']['ride7dof_ros'] and data['inputs']['train'] == ['pitch-1', 'pitch-2']

@@ -98,15 +98,39 @@ def recording_errors(measured: Trace, nominal: Trace, fitted: Trace) -> dict[str
     -------
     dict
         ``before`` and ``after`` (overall, :func:`~ride7dof_ros.diagnosis.metrics.nrmse`),
-        ``shrink`` (``1 - after / before``) and ``channels``: channel to
-        ``{'before', 'after'}``.
+        ``shrink`` (``1 - after / before``), ``energy_before``, ``energy_after`` and
+        ``noise_energy`` (mean squared normalised residual over the active channels, and what
+        the sensor noise gives), ``excess_shrink`` (share of the energy beyond noise that the
+        fitted model removes; None when the nominal model is within noise) and ``channels``:
+        channel to ``{'before', 'after'}``.
     """
     before, per_before = metrics.nrmse(measured, nominal)
     after, per_after = metrics.nrmse(measured, fitted)
+    names = [c for c in per_before if c in per_after]
+    values = measured.matrix(names)
+    noise = metrics.noise_std(values)
+    scale = metrics.scale_from(values, noise)
+    active = metrics.active_mask(values, noise)
+
+    def energy(predicted: Trace) -> float:
+        _, res = metrics.residuals(measured, predicted, names)
+        return float(np.nanmean((res / scale)[:, active] ** 2))
+
+    e_before, e_after = energy(nominal), energy(fitted)
+    e_noise = float(np.mean((noise / scale)[active] ** 2))
     return {'before': before, 'after': after,
             'shrink': 1.0 - after / before if before > 0 else 0.0,
+            'energy_before': e_before, 'energy_after': e_after, 'noise_energy': e_noise,
+            'excess_shrink': _excess_shrink(e_before, e_after, e_noise),
             'channels': {c: {'before': per_before[c], 'after': per_after.get(c)}
                          for c in per_before}}
+
+
+def _excess_shrink(before: float, after: float, noise: float) -> float | None:
+    """Return the share of the energy beyond noise removed, None when none is beyond noise."""
+    if before <= noise:
+        return None
+    return 1.0 - max(after - noise, 0.0) / (before - noise)
 
 
 def _pooled(entries: Sequence[Mapping[str, Any]]) -> dict[str, Any]:
@@ -115,13 +139,18 @@ def _pooled(entries: Sequence[Mapping[str, Any]]) -> dict[str, Any]:
         return {}
     before = float(np.mean([e['before'] for e in entries]))
     after = float(np.mean([e['after'] for e in entries]))
+    energies = {k: float(np.sum([e[k] for e in entries]))
+                for k in ('energy_before', 'energy_after', 'noise_energy')}
     channels = {}
     for c in entries[0]['channels']:
         values = [e['channels'][c] for e in entries if c in e['channels']]
         channels[c] = {k: float(np.mean([v[k] for v in values if v[k] is not None]))
                        for k in ('before', 'after')}
     return {'before': before, 'after': after,
-            'shrink': 1.0 - after / before if before > 0 else 0.0, 'channels': channels}
+            'shrink': 1.0 - after / before if before > 0 else 0.0,
+            'excess_shrink': _excess_shrink(energies['energy_before'], energies['energy_after'],
+                                            energies['noise_energy']),
+            'channels': channels}
 
 
 def _versions() -> dict[str, str]:
@@ -149,13 +178,23 @@ def shrink_sentence(errors: Mapping[str, Any]) -> str:
     for key, word in (('holdout', 'holdout'), ('train', 'train')):
         pooled = errors.get(f'{key}_pooled') or {}
         if pooled:
-            return (f'{word.capitalize()} NRMSE {pooled["before"]:.3f} -> {pooled["after"]:.3f} '
-                    f'({100 * pooled["shrink"]:.0f} % shrink, mean over '
-                    f'{len(errors[key])} recordings).')
+            text = (f'{word.capitalize()} NRMSE {pooled["before"]:.3f} -> {pooled["after"]:.3f}'
+                    f' ({100 * pooled["shrink"]:.0f} % shrink, mean over {len(errors[key])} '
+                    f'recordings)')
+            if pooled.get('excess_shrink') is not None:
+                text += (f'; {100 * pooled["excess_shrink"]:.0f} % of the error beyond sensor '
+                         f'noise removed')
+            return text + '.'
+
     return ''
 
 
 # ----------------------------------------------------------------------------------- figures
+
+def _short(name: str) -> str:
+    """Return the last path component of a recording name."""
+    return Path(str(name)).name or str(name)
+
 
 def _figure_png(fig) -> str:
     buffer = io.BytesIO()
@@ -248,6 +287,11 @@ def _spectra(measured: Sequence[Trace], nominal: Sequence[Trace],
                 psds.append(psd)
             ax.loglog(freqs[1:], np.mean(psds, axis=0)[1:], color=COLOURS[label], lw=1.0,
                       label=f'{label} residual')
+        # One-sided PSD of white noise of the measured noise floor, in the same units.
+        floor = np.mean([(metrics.noise_std(m.matrix([channel]))[0]
+                          / metrics.scale_from(m.matrix([channel]))[0]) ** 2 * 2.0 / m.rate_hz
+                         for m in measured])
+        ax.axhline(floor, color='#777777', lw=0.9, ls='--', label='sensor noise')
         for band in localization.band_info[1:]:
             ax.axvline(band.low, color='#ff7f0e', lw=0.9, ls=':')
         ax.set_title(channel, fontsize=10)
@@ -260,8 +304,8 @@ def _spectra(measured: Sequence[Trace], nominal: Sequence[Trace],
 
 def _before_after(errors: Mapping[str, Any]) -> str:
     plt = _pyplot()
-    rows = [(f'train: {e["name"]}', e) for e in errors.get('train', [])]
-    rows += [(f'holdout: {e["name"]}', e) for e in errors.get('holdout', [])]
+    rows = [(f'train: {_short(e["name"])}', e) for e in errors.get('train', [])]
+    rows += [(f'holdout: {_short(e["name"])}', e) for e in errors.get('holdout', [])]
     fig, ax = plt.subplots(figsize=(max(5.0, 1.2 * len(rows) + 2), 3.4))
     x = np.arange(len(rows))
     ax.bar(x - 0.2, [e['before'] for _, e in rows], 0.4, color=COLOURS['nominal'],
@@ -300,6 +344,10 @@ def _num(value: Any, digits: int = 3) -> str:
     if isinstance(value, (int, float, np.floating)) and math.isfinite(float(value)):
         return f'{float(value):.{digits}f}'
     return _esc(value)
+
+
+def _pct(value: Any) -> str:
+    return '-' if value is None else f'{100 * float(value):.0f} %'
 
 
 def _table(header: Sequence[str], rows: Sequence[Sequence[Any]], left: int = 1) -> str:
@@ -354,12 +402,14 @@ def _errors_tables(errors: Mapping[str, Any]) -> str:
     for key in ('train', 'holdout'):
         for entry in errors.get(key, []):
             rows.append((f'{key}: {_esc(entry["name"])}', _num(entry['before']),
-                         _num(entry['after']), f'{100 * entry["shrink"]:.0f} %'))
+                         _num(entry['after']), f'{100 * entry["shrink"]:.0f} %',
+                         _pct(entry.get('excess_shrink'))))
         pooled = errors.get(f'{key}_pooled')
         if pooled:
             rows.append((f'<b>{key}, mean</b>', _num(pooled['before']), _num(pooled['after']),
-                         f'{100 * pooled["shrink"]:.0f} %'))
-    parts.append(_table(['recording', 'NRMSE before', 'NRMSE after', 'shrink'], rows))
+                         f'{100 * pooled["shrink"]:.0f} %', _pct(pooled.get('excess_shrink'))))
+    parts.append(_table(['recording', 'NRMSE before', 'NRMSE after', 'shrink',
+                         'beyond-noise error removed'], rows))
     entries = [(f'{k}: {e["name"]}', e) for k in ('train', 'holdout') for e in errors.get(k, [])]
     if entries:
         channels = list(entries[0][1]['channels'])
@@ -419,8 +469,10 @@ def _html(report: Mapping[str, Any], figures: Mapping[str, str]) -> str:
     out.append(_img(figures['spectra'], 'residual spectra'))
     out.append('<h2>Candidate ranking</h2>')
     out.append('<p class="small">Every candidate tried, best first: fitted on the train '
-               'recordings, scored on the holdout recordings. Gain is the holdout error it '
-               'removes, with its uncertainty interval.</p>')
+               'recordings, scored on the holdout recordings. NRMSE is the mean over the active '
+               'channels of the residual RMS over the channel scale. Gain is the share of the '
+               'holdout residual energy beyond sensor noise that the candidate removes, with '
+               'its 5-95 % bootstrap interval.</p>')
     out.append(_ranking_table(report['ranking']))
     if report.get('steps'):
         out.append(f'<p class="small">Selection steps: {_esc(json.dumps(report["steps"]))}'
@@ -546,11 +598,11 @@ def write_report(out_dir: str | Path, diagnosis: Any, localization: Localization
     worst = int(np.argmax([e['before'] for e in report['errors']['train']]))
     figures['overlay_train'] = _overlay(
         train[worst], nominal_train[worst], fitted_train[worst] if fitted_train else None,
-        channels, f'train recording {train_names[worst]}')
+        channels, f'train recording {_short(train_names[worst])} (largest nominal error)')
     if holdout:
         figures['overlay_holdout'] = _overlay(
             holdout[0], nominal_holdout[0], fitted_holdout[0] if fitted_holdout else None,
-            channels, f'holdout recording {holdout_names[0]}')
+            channels, f'holdout recording {_short(holdout_names[0])}')
     figures['spectra'] = _spectra(train, nominal_train, fitted_train, localization, channels)
     figures['before_after'] = _before_after(report['errors'])
     try:

@@ -9,6 +9,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from ride7dof_ros.errors import RecordingError
 from ride7dof_ros.recording import write_recording
 from ride7dof_ros.scenario import load_scenario
 from ride7dof_ros.sensors import SensorNoise
@@ -32,6 +33,10 @@ def run(args: argparse.Namespace) -> int:
     params = VehicleParams.from_yaml(args.vehicle) if args.vehicle else VehicleParams()
     noise = SensorNoise.off() if args.no_noise else SensorNoise(seed=args.seed)
     trace = simulate(scenario, params, rate_hz=args.rate, noise=noise)
+    try:
+        args.out.parent.mkdir(parents=True, exist_ok=True)
+    except OSError as err:
+        raise RecordingError(f'cannot create the folder of {args.out}: {err}') from err
     write_recording(trace, args.out, accel_var=noise.accel_std ** 2,
                     gyro_var=noise.gyro_std ** 2)
     print(f'wrote {args.out} ({scenario.name}, {trace.time[-1]:.2f} s at {trace.rate_hz:.0f} Hz)')

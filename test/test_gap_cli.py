@@ -92,3 +92,22 @@ def test_gap_end_to_end_on_small_recordings(tmp_path, capsys):
     assert (out / 'report.html').stat().st_size > 10000
     assert report['inputs']['candidates'] == ['parameter:iyy', 'damper_asymmetry',
                                               'sensor_delay']
+
+
+def test_demo_pitch_test_figures_match_the_simulated_states():
+    """The demo's peaks and impact times, from sensors and road only, match the true states."""
+    from ride7dof_ros.demo import pitch_test_figures
+    from ride7dof_ros.sensors import SensorNoise
+    from ride7dof_ros.simulation import simulate
+
+    scenario = load_scenario('paper_pitch_test')
+    trace = simulate(scenario, noise=SensorNoise(seed=7))
+    figures = pitch_test_figures(trace)
+    events = scenario.events(2.6)
+    assert figures['front_impact'] == pytest.approx(events['front_impact'], abs=2e-3)
+    assert figures['rear_impact'] == pytest.approx(events['rear_impact'], abs=2e-3)
+    heave = abs(trace.states[:, 0]).max()
+    assert figures['peak_heave'] == pytest.approx(heave, rel=0.1)
+    assert figures['peak_heave_model'] == pytest.approx(heave, rel=1e-6)
+    assert figures['peak_pitch_rate'] == pytest.approx(abs(trace.states[:, 9]).max(), rel=0.1)
+    assert figures['comfort_a_wz'] > 0 and isinstance(figures['comfort_comfort'], str)

@@ -130,3 +130,14 @@ def test_late_rear_effect_shows_in_the_rear_impact_window(pitch_test):
     loc = localize([measured], [replay(measured, NOMINAL)], NOMINAL)
     assert loc.windows[REAR] > loc.windows[FRONT]
     assert loc.windows['before obstacle'] < 0.05
+
+
+def test_recordings_at_different_rates_share_one_set_of_bands(pitch_test):
+    """A 500 Hz and a 1 kHz recording aggregate; the top band reaches the higher Nyquist."""
+    params = NOMINAL.with_changes(cs=2500.0)
+    measured = [simulate(pitch_test, params, rate_hz=rate, noise=SensorNoise(seed=8))
+                for rate in (500.0, 1000.0)]
+    loc = localize(measured, [replay(m, NOMINAL) for m in measured], NOMINAL)
+    assert loc.band_info[-1].high == pytest.approx(500.0)
+    assert sum(loc.bands.values()) == pytest.approx(1.0)
+    assert [r['bands'] for r in loc.per_recording][0].keys() == loc.bands.keys()

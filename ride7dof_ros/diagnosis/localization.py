@@ -590,7 +590,7 @@ def localize(measured: Sequence[Trace], predicted: Sequence[Trace],
     Raises
     ------
     DiagnosisError
-        When no recording is given, the lists differ in length or the sample rates differ.
+        When no recording is given or the lists differ in length.
     """
     params = params if params is not None else VehicleParams()
     measured, predicted = list(measured), list(predicted)
@@ -599,11 +599,9 @@ def localize(measured: Sequence[Trace], predicted: Sequence[Trace],
                              f'{len(measured)} recordings and {len(predicted)} predictions')
     names = list(names) if names is not None else [f'recording {i + 1}'
                                                    for i in range(len(measured))]
-    rates = {round(m.rate_hz, 3) for m in measured}
-    if len(rates) > 1:
-        raise DiagnosisError(f'recordings have different sample rates {sorted(rates)} Hz; '
-                             f'resample them to one rate')
-    bands = mode_bands(params, measured[0].rate_hz)
+    # One set of bands for all: the top band reaches the highest Nyquist frequency (a slower
+    # recording simply has nothing there).
+    bands = mode_bands(params, max(m.rate_hz for m in measured))
     total = body_total = None
     spans: dict[str, list[float]] = {}
     per = []

@@ -284,6 +284,10 @@ class Effect:
             values = merged
         object.__setattr__(self, 'params', types.MappingProxyType(values))
 
+    def __hash__(self) -> int:
+        """Hash the name and the parameter values."""
+        return hash((self.name, tuple(sorted(self.params.items()))))
+
     @property
     def expected(self) -> str:
         """What a correct diagnosis names for this effect (``'unexplained'`` if unlisted)."""
@@ -895,6 +899,26 @@ def _effect_size(with_effect: Trace, without: Trace, noise: SensorNoise) -> dict
     return out
 
 
+def visibility(effects: Sequence[Effect | str], scenario: Scenario,
+               params: VehicleParams | None = None, *, rate_hz: float = 1000.0,
+               noise: SensorNoise | None = None) -> float:
+    """
+    Return how visible effects are in a scenario against the sensor noise.
+
+    The largest over the channels of ``rms(with the effects - without) / noise std``, both
+    emulated noise-free; ``noise`` gives the levels (:data:`DEFAULT_NOISE` by default). Well
+    below 1 the scenario can hardly reveal the effects; an anti-roll bar on a symmetric bump
+    gives exactly 0.
+    """
+    levels = noise if noise is not None and not noise.is_off else DEFAULT_NOISE
+    effects = _as_effects(effects)
+    if not effects:
+        return 0.0
+    base = emulate(scenario, (), params, rate_hz=rate_hz, noise=None)
+    every = emulate(scenario, effects, params, rate_hz=rate_hz, noise=None)
+    return max(_effect_size(every, base, levels).values())
+
+
 def labels(effects: Sequence[Effect | str], scenario: Scenario, seed: int, *,
            params: VehicleParams | None = None, rate_hz: float = 1000.0,
            noise: SensorNoise | None = DEFAULT_NOISE, recording: str | None = None,
@@ -979,4 +1003,4 @@ def labels(effects: Sequence[Effect | str], scenario: Scenario, seed: int, *,
 
 __all__ = ['DEFAULT_NOISE', 'EFFECTS', 'Effect', 'EffectForm', 'INTERNAL_RATE_HZ', 'LEDGE_DROP',
            'PARAMETER_NAMES', 'ParamSpec', 'SENSOR_EFFECTS', 'emulate', 'labels',
-           'parse_effect', 'true_params']
+           'parse_effect', 'true_params', 'visibility']

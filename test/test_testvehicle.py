@@ -15,7 +15,7 @@ from ride7dof_ros.scenario import load_scenario, scenario_from_mapping
 from ride7dof_ros.sensors import CHANNELS
 from ride7dof_ros.simulation import simulate
 from ride7dof_ros.testvehicle import (DEFAULT_NOISE, EFFECTS, LEDGE_DROP, Effect, emulate,
-                                      labels, parse_effect)
+                                      labels, parse_effect, visibility)
 from ride7dof_ros.vehicle import VehicleParams
 
 NOMINAL = VehicleParams()
@@ -102,6 +102,7 @@ def test_parse_effect_forms():
     assert parse_effect('unlisted:engine_mount').expected == 'unexplained'
     for effect in [parse_effect(name) for name in EFFECTS] + [parse_effect('parameter:ks=2e4')]:
         assert parse_effect(effect.text()) == effect
+        assert hash(parse_effect(effect.text())) == hash(effect)
 
 
 @pytest.mark.parametrize('text, words', [
@@ -399,6 +400,7 @@ def test_labels_describe_what_is_hidden(pitch):
     sizes = labels(['anti_roll_bar', 'tire_damping'], pitch, 0, measure=True)
     assert sizes['effects'][0]['visibility'] == 0.0      # symmetric bump: no roll
     assert sizes['effects'][1]['visibility'] > 3.0
+    assert sizes['effects'][1]['visibility'] == pytest.approx(visibility(['tire_damping'], pitch))
     assert max(sizes['effect_to_noise'].values()) > 3.0
 
 

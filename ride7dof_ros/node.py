@@ -34,6 +34,7 @@ from __future__ import annotations
 import array
 import os
 import signal
+import struct
 import subprocess
 import sys
 import threading
@@ -49,7 +50,7 @@ from rclpy.callback_groups import CallbackGroup
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
-from rclpy.serialization import deserialize_message
+from rclpy.serialization import deserialize_message, serialize_message
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu
 from std_msgs.msg import Float64, Float64MultiArray, MultiArrayDimension
@@ -88,6 +89,52 @@ def state_problem(x: np.ndarray, road: np.ndarray) -> str | None:
     if np.any(travel > MAX_TRAVEL):
         return f'wheel travel {travel.max():.3g} m beyond {MAX_TRAVEL} m'
     return None
+
+
+class ImuBytes:
+    """
+    A serialised ``sensor_msgs/msg/Imu`` whose stamp and vectors are written in place.
+
+    Publishing bytes skips rclpy's conversion of a Python message (~6 us per message). The
+    offsets come from serialising the template with a probe value in ``orientation.x``; after it
+    the message is 25 doubles in a row (CDR, little endian): orientation (4), its covariance
+    (9), angular velocity (3), covariance (9), linear acceleration (3), covariance (9).
+    """
+
+    _PROBE = -1.2345678901234567e-289
+
+    def __init__(self, template: Imu) -> None:
+        template = deserialize_message(serialize_message(template), Imu)  # a copy
+        saved = template.orientation.x
+        template.orientation.x = self._PROBE
+        raw = serialize_message(template)
+        self._q = raw.index(struct.pack('<d', self._PROBE))
+        template.orientation.x = saved
+        self._buf = bytearray(serialize_message(template))
+        self._w = self._q + 13 * 8
+        self._a = self._q + 25 * 8
+
+    def imu(self, sec: int, nanosec: int, quat, rate, accel) -> bytes:
+        """Return the message with this stamp, orientation (x, y, z, w), rates, accelerations."""
+        buf = self._buf
+        _STAMP.pack_into(buf, 4, sec, nanosec)
+        _VEC4.pack_into(buf, self._q, *quat)
+        _VEC3.pack_into(buf, self._w, *rate)
+        _VEC3.pack_into(buf, self._a, *accel)
+        return bytes(buf)
+
+    def single_axis(self, sec: int, nanosec: int, value: float) -> bytes:
+        """Return the message with this stamp and ``linear_acceleration.z``."""
+        buf = self._buf
+        _STAMP.pack_into(buf, 4, sec, nanosec)
+        _DOUBLE.pack_into(buf, self._a + 16, value)
+        return bytes(buf)
+
+
+_STAMP = struct.Struct('<iI')
+_DOUBLE = struct.Struct('<d')
+_VEC3 = struct.Struct('<3d')
+_VEC4 = struct.Struct('<4d')
 
 
 def _time(ns: int) -> Time:
@@ -195,9 +242,9 @@ class SimNode(Node):
         imu.header.frame_id = topics.IMU_FRAME
         imu.linear_acceleration_covariance = np.diag([accel_var] * 3).ravel()
         imu.angular_velocity_covariance = np.diag([gyro_var] * 3).ravel()
-        self._imu_msg = imu
+        self._imu_bytes = ImuBytes(imu)
         unavailable = np.array([-1.0] + [0.0] * 8)
-        self._axis_msgs = []
+        self._axis_bytes = []
         for _, frame in topics.SINGLE_AXIS:
             msg = Imu()
             msg.header.frame_id = frame
@@ -205,33 +252,27 @@ class SimNode(Node):
             msg.orientation_covariance = unavailable
             msg.angular_velocity_covariance = unavailable
             msg.linear_acceleration_covariance = np.diag([0.0, 0.0, accel_var]).ravel()
-            self._axis_msgs.append(msg)
+            self._axis_bytes.append(ImuBytes(msg))
         self._road_msg = Float64MultiArray()
         self._road_msg.layout.dim = [MultiArrayDimension(label='', size=4, stride=4)]
         self._force_msg = Float64MultiArray()
         self._force_msg.layout.dim = [MultiArrayDimension(label='', size=4, stride=4)]
 
-    def _fill(self, stamp: Time, label: str, y: np.ndarray, quat: np.ndarray,
-              road: np.ndarray, forces: np.ndarray) -> None:
-        imu = self._imu_msg
-        imu.header.stamp = stamp
-        la, av, q = imu.linear_acceleration, imu.angular_velocity, imu.orientation
-        la.x, la.y, la.z, av.x, av.y, av.z = y[:6].tolist()
-        q.x, q.y, q.z, q.w = quat.tolist()
-        for msg, value in zip(self._axis_msgs, y[6:].tolist()):
-            msg.header.stamp = stamp
-            msg.linear_acceleration.z = value
+    def _publish(self, stamp_ns: int, y: np.ndarray, quat: np.ndarray, road: np.ndarray,
+                 forces: np.ndarray, forces_active: bool) -> None:
+        sec, nanosec = divmod(stamp_ns, 1_000_000_000)
+        values = y.tolist()
+        self._imu_pub.publish(self._imu_bytes.imu(sec, nanosec, quat.tolist(), values[3:6],
+                                                  values[:3]))
+        for pub, msg, value in zip(self._axis_pubs, self._axis_bytes, values[6:]):
+            pub.publish(msg.single_axis(sec, nanosec, value))
+        label = applied_label(stamp_ns)
         self._road_msg.layout.dim[0].label = label
         self._road_msg.data = road.tolist()
-        self._force_msg.layout.dim[0].label = label
-        self._force_msg.data = forces.tolist()
-
-    def _publish(self, forces_active: bool) -> None:
-        self._imu_pub.publish(self._imu_msg)
-        for pub, msg in zip(self._axis_pubs, self._axis_msgs):
-            pub.publish(msg)
         self._road_pub.publish(self._road_msg)
         if forces_active:
+            self._force_msg.layout.dim[0].label = label
+            self._force_msg.data = forces.tolist()
             self._force_pub.publish(self._force_msg)
 
     # -- recorder and executor --------------------------------------------------------------
@@ -378,16 +419,14 @@ class SimNode(Node):
             x = stepper.x
             quat = orientation_quaternion(x[1], x[2])
             stamp_ns = start_ns + int(round(k * step_ns))
-            stamp = _time(stamp_ns)
-            self._fill(stamp, applied_label(stamp_ns), y, quat, stepper.road, forces)
             if pacer.wait(k):
                 try:
-                    self._publish(forces_active)
+                    self._publish(stamp_ns, y, quat, stepper.road, forces, forces_active)
                     if k % speed_every == 0:
                         speed_msg.data = 0.0 if external_road else float(scenario.speed)
                         self._speed_pub.publish(speed_msg)
                     if self._clock_pub is not None:
-                        clock_msg.clock = stamp
+                        clock_msg.clock = _time(stamp_ns)
                         self._clock_pub.publish(clock_msg)
                 except Exception:  # rclpy's RCLError once a signal has shut the context down
                     if context.ok():

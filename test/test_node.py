@@ -394,3 +394,30 @@ def test_state_problem():
     tilted = x.copy()
     tilted[2] = 0.6
     assert 'pitch' in state_problem(tilted, road)
+
+
+def test_imu_bytes_decode_to_the_values_written():
+    from rclpy.serialization import deserialize_message
+
+    from ride7dof_ros.node import ImuBytes
+
+    template = Imu()
+    template.header.frame_id = 'accel_sprung_fl'
+    template.orientation_covariance[0] = -1.0
+    template.linear_acceleration_covariance[8] = 0.0025
+    packer = ImuBytes(template)
+    msg = deserialize_message(packer.imu(1_797_000_000, 999_999_999, [0.1, 0.2, 0.3, 0.9],
+                                         [1.0, 2.0, 3.0], [4.0, 5.0, 9.81]), Imu)
+    assert (msg.header.stamp.sec, msg.header.stamp.nanosec) == (1_797_000_000, 999_999_999)
+    assert msg.header.frame_id == 'accel_sprung_fl'
+    assert [msg.orientation.x, msg.orientation.y, msg.orientation.z, msg.orientation.w] == \
+        [0.1, 0.2, 0.3, 0.9]
+    assert [msg.angular_velocity.x, msg.angular_velocity.y, msg.angular_velocity.z] == \
+        [1.0, 2.0, 3.0]
+    assert [msg.linear_acceleration.x, msg.linear_acceleration.y,
+            msg.linear_acceleration.z] == [4.0, 5.0, 9.81]
+    assert msg.orientation_covariance[0] == -1.0
+    assert msg.linear_acceleration_covariance[8] == 0.0025
+    single = deserialize_message(ImuBytes(template).single_axis(3, 4, 7.5), Imu)
+    assert single.linear_acceleration.z == 7.5 and single.header.stamp.nanosec == 4
+    assert single.orientation.x == 0.0 and single.linear_acceleration.x == 0.0

@@ -430,13 +430,12 @@ def test_cli_labels_path_and_yaml_scenario(tmp_path):
     scenario = tmp_path / 'drop.yaml'
     scenario.write_text(json.dumps(LEDGE_DROP))   # JSON is YAML
     labels_path = tmp_path / 'hidden' / 'x.json'
-    labels_path.parent.mkdir()
     code = cli.main(['emulate', str(scenario), '--effect', 'tire_liftoff', '--no-noise',
-                     '--out', str(tmp_path / 'drop'), '--labels', str(labels_path),
+                     '--out', str(tmp_path / 'new' / 'drop'), '--labels', str(labels_path),
                      '--rate', '500', '--start-ns', '1765600000123456789'])
     assert code == 0
     assert json.loads(labels_path.read_text())['scenario'] == 'ledge_drop'
-    recorded = read_recording(tmp_path / 'drop')
+    recorded = read_recording(tmp_path / 'new' / 'drop')
     assert recorded.rate_hz == pytest.approx(500.0)
     assert recorded.start_ns == 1765600000123456789
 
@@ -445,6 +444,7 @@ def test_cli_labels_path_and_yaml_scenario(tmp_path):
     (['--effect', 'flux_capacitor'], 'flux_capacitor'),
     (['--effect', 'bump_stop:clearance=-1'], 'clearance'),
     (['--effect', 'bump_stop', '--labels', 'INSIDE'], 'inside'),
+    (['--effect', 'bump_stop', '--seed', '-1'], 'seed'),
 ])
 def test_cli_errors_exit_2_with_one_line(tmp_path, capsys, argv, words):
     """Bad effects and a labels file inside the recording end with exit 2 and one line."""
@@ -455,6 +455,15 @@ def test_cli_errors_exit_2_with_one_line(tmp_path, capsys, argv, words):
     assert code == 2
     assert len(err.splitlines()) == 1 and words in err
     assert not out.exists()
+
+
+def test_cli_refuses_to_overwrite(tmp_path, capsys):
+    """An existing recording is kept and the command says why it stopped."""
+    out = tmp_path / 'rec'
+    out.mkdir()
+    code = cli.main(['emulate', 'step', '--out', str(out)])
+    assert code == 2 and 'already exists' in capsys.readouterr().err
+    assert list(out.iterdir()) == []
 
 
 @pytest.mark.parametrize('scenario', ['paper_pitch_test', 'ledge_drop'])

@@ -45,12 +45,19 @@ def run(args: argparse.Namespace) -> int:
     label_path = args.labels if args.labels else out.parent / f'{out.name}.labels.json'
     if label_path.resolve().is_relative_to(out.resolve()):
         raise RecordingError(f'labels file {label_path} must not lie inside the recording {out}')
+    if out.exists():
+        raise RecordingError(f'recording {out} already exists; refusing to overwrite it')
     trace = emulate(scenario, effects, params, rate_hz=args.rate, noise=noise, seed=args.seed,
                     start_ns=args.start_ns)
     info = labels(effects, scenario, args.seed, params=params, rate_hz=args.rate, noise=noise,
                   recording=str(out), measure=True)
     accel_var = 0.0 if noise is None else noise.accel_std ** 2
     gyro_var = 0.0 if noise is None else noise.gyro_std ** 2
+    for folder in (out.parent, label_path.parent):
+        try:
+            folder.mkdir(parents=True, exist_ok=True)
+        except OSError as err:
+            raise RecordingError(f'cannot create the folder {folder}: {err}') from err
     write_recording(trace, out, accel_var=accel_var, gyro_var=gyro_var)
     try:
         label_path.write_text(json.dumps(info, indent=2) + '\n')

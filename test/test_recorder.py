@@ -159,7 +159,7 @@ def _metadata_counts(folder: Path) -> dict[str, int]:
 
 
 def _check_trace(folder: Path, samples: int) -> None:
-    """The recording reads back as the samples published, inputs at their sample."""
+    """Check that the recording reads back as published, inputs at their sample."""
     trace = read_recording(folder)
     assert trace.start_ns == EPOCH and len(trace.time) == samples
     assert trace.meta['gaps'] == []
@@ -267,7 +267,7 @@ def test_unwritable_path(tmp_path, where):
 
 def _limit_file_size() -> None:  # pragma: no cover - runs in the child
     signal.signal(signal.SIGXFSZ, signal.SIG_IGN)  # writes fail with EFBIG instead
-    resource.setrlimit(resource.RLIMIT_FSIZE, (200_000, 200_000))
+    resource.setrlimit(resource.RLIMIT_FSIZE, (1_000_000, 1_000_000))
 
 
 @pytest.mark.ros
@@ -275,11 +275,12 @@ def test_write_error_is_reported_and_the_rest_repairable(ros_env, namespace, mon
                                                          tmp_path):
     out = tmp_path / 'rec'
     recorder = RecorderProcess(ros_env, out, '--namespace', namespace, '--no-compress',
+                               '--flush-period', '0.1',
                                preexec_fn=_limit_file_size)
     try:
         recorder.wait_for('recorder: ready')
         with ros_publishers(ros_env, namespace, monkeypatch) as (_, pubs):
-            _publish(pubs, 1500, lambda k: recorder.proc.poll() is not None)
+            _publish(pubs, 5000, lambda k: recorder.proc.poll() is not None)
         code = recorder.proc.wait(timeout=20)
     finally:
         recorder.kill()
@@ -289,3 +290,28 @@ def test_write_error_is_reported_and_the_rest_repairable(ros_env, namespace, mon
     assert cli.main(['repair', str(out), '--out', str(tmp_path / 'fixed')]) == 0
     trace = read_recording(tmp_path / 'fixed')
     assert trace.start_ns == EPOCH and len(trace.time) > 10
+
+
+@pytest.mark.ros
+def test_node_with_record_path(ros_env, namespace, tmp_path):
+    from ride7dof_ros.scenario import load_scenario
+    from ride7dof_ros.vehicle import VehicleParams
+
+    out = tmp_path / 'rec'
+    done = subprocess.run(
+        [sys.executable, '-m', 'ride7dof_ros.node', '--ros-args', '-r', f'__ns:={namespace}',
+         '-p', 'rate_hz:=200', '-p', 'duration:=1.5', '-p', f'record_path:={out}'],
+        env=ros_env, capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+    counts = _mcap_counts_complete(out)
+    assert counts == _metadata_counts(out)
+    sensors = {counts[f'{namespace}/{t}'] for t in SENSORS}
+    assert len(sensors) == 1  # every published sample of every sensor
+    assert counts[f'{namespace}/{topics.ROAD}'] == sensors.pop()
+    trace = read_recording(out, max_missing=0.99)  # a loaded machine may skip steps
+    present = np.isfinite(trace.channels['imu_az'])
+    scenario = load_scenario('paper_pitch_test')
+    road = scenario.wheel_heights(trace.time, VehicleParams().wheelbase)
+    assert np.max(road) > 0.07  # the bump is in the recording
+    assert np.allclose(trace.road[present], road[present], atol=1e-9)
+    assert np.allclose(trace.speed, scenario.speed)

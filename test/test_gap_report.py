@@ -44,7 +44,9 @@ def report_inputs():
                   {'effect': 'sensor_delay', 'params': {'delay': float('nan')},
                    'train_nrmse_before': 0.3, 'train_nrmse_after': 0.29,
                    'holdout_nrmse_before': 0.3, 'holdout_nrmse_after': 0.3, 'gain': 0.01,
-                   'gain_ci': [-0.02, 0.03], 'identifiable': True, 'accepted': False}])
+                   'gain_ci': [-0.02, 0.03], 'identifiable': True, 'accepted': False},
+                  {'effect': 'anti_roll_bar', 'params': {}, 'identifiable': False,
+                   'accepted': False, 'gain': None, 'gain_ci': None}])
     return dict(
         diagnosis=diagnosis, train=train, holdout=holdout,
         localization=localize(train, [plant.predict(t, nominal) for t in train], NOMINAL),
@@ -79,6 +81,7 @@ def test_report_json_has_the_interface_keys(written):
                for entry in data['ranking'])
     assert all(isinstance(data['ranking'][0][k], float) for k in INTERFACE_RANKING[2:])
     assert data['ranking'][1]['params']['delay'] is None  # NaN written as null
+    assert data['ranking'][2]['train_nrmse_after'] is None  # not fitted: null, key kept
     loc = data['localization']
     for key in ('channels', 'bands', 'windows'):
         assert isinstance(loc[key], dict) and loc[key]

@@ -507,12 +507,13 @@ def _summary(cube3: np.ndarray, groups: list[str], bands: Sequence[Band],
     where = groups[gs[0]] if len(gs) == 1 else 'all sensors'
     text = (f'{100 * share:.0f} % of the gap is in the {where}'
             if len(gs) == 1 else f'{100 * share:.0f} % of the gap is spread over all sensors')
-    text += _describe_bands([bands[b].label for b in bs], bands)
-    text += _describe_windows([windows[w] for w in ws], windows)
+    place = (_describe_bands([bands[b].label for b in bs], bands)
+             + _describe_windows([windows[w] for w in ws], windows))
     if not beyond_noise:
-        text = ('The residual is within the sensor noise; of what there is, '
-                + text[0].lower() + text[1:])
-    return text + '.', float(share)
+        where = f'in the {where}' if len(gs) == 1 else 'spread over all sensors'
+        return (f'The residual is within the sensor noise: there is no gap to localise '
+                f'({100 * share:.0f} % of its energy is {where}{place}).', float(share))
+    return text + place + '.', float(share)
 
 
 def _excess(raw: np.ndarray, noise: np.ndarray, beyond: bool) -> np.ndarray:

@@ -44,6 +44,9 @@ from ride7dof_ros.vehicle import VehicleParams
 
 #: Channel units for axis labels.
 UNITS = {c: ('rad/s' if c.startswith('imu_w') else 'm/s^2') for c in CHANNELS}
+#: Keys of every ``ranking`` entry (INTERFACE.md).
+RANKING_KEYS = ('effect', 'params', 'train_nrmse_before', 'train_nrmse_after',
+                'holdout_nrmse_before', 'holdout_nrmse_after')
 #: Colours of the measured, nominal and fitted curves.
 COLOURS = {'measured': '#222222', 'nominal': '#d62728', 'fitted': '#1f77b4'}
 
@@ -528,9 +531,13 @@ def build_report(diagnosis: Any, localization: Localization, train: Sequence[Tra
     if unidentifiable:
         summary.append('Not identifiable from these recordings: '
                        + ', '.join(sorted(unidentifiable)) + '.')
+    # Every ranking entry carries the INTERFACE keys (None where a candidate was not fitted,
+    # such as an unidentifiable one).
+    ranking = [dict({key: None for key in RANKING_KEYS}, **entry)
+               for entry in getattr(diagnosis, 'ranking_', [])]
     report = {
         'verdict': verdict,
-        'ranking': list(getattr(diagnosis, 'ranking_', [])),
+        'ranking': ranking,
         'localization': localization.to_dict(),
         'summary': [line for line in summary if line],
         'errors': errors,

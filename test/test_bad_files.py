@@ -17,6 +17,7 @@ import tempfile
 from pathlib import Path
 
 import numpy as np
+import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from rosbags.rosbag2 import StoragePlugin, Writer
@@ -222,3 +223,51 @@ def test_random_faults(f):
         assert trace.meta['warnings']
         assert trace.meta['missing']['imu_az'] == int(np.sum(np.isnan(expected)))
     assert np.all(np.isfinite(trace.road))
+
+
+# --- the command line: exit code 2 and one line, never a traceback --------------------------
+
+def _bad_recording(kind: str, tmp: Path) -> Path:
+    mcap, metadata, _ = _original(True)
+    if kind == 'missing':
+        return tmp / 'nothing'
+    if kind == 'empty':
+        (tmp / 'empty').mkdir()
+        return tmp / 'empty'
+    if kind == 'killed':
+        return _materialise(str(tmp), mcap[:len(mcap) // 2], None)
+    if kind == 'corrupt':
+        return _materialise(str(tmp), b'\0' * 64 + mcap[64:], metadata)
+    if kind == 'no_road':
+        folder = tmp / 'rec'
+        writer = Writer(folder, version=9, storage_plugin=StoragePlugin.MCAP)
+        writer.open()
+        conn = writer.add_connection('/imu/body', topics.IMU_TYPE, typestore=TYPESTORE)
+        for k in range(10):
+            writer.write(conn, k * MS, TYPESTORE.serialize_cdr(
+                imu_message(k * MS, [0, 0, 9.81], [0, 0, 0], None), topics.IMU_TYPE))
+        writer.close()
+        return folder
+    raise ValueError(kind)
+
+
+@pytest.mark.parametrize('kind', ['missing', 'empty', 'killed', 'corrupt', 'no_road'])
+def test_gap_cli_refuses_bad_recordings(kind, tmp_path, capsys):
+    bad = _bad_recording(kind, tmp_path)
+    good = tmp_path / 'good'
+    mcap, metadata, _ = _original(True)
+    good.mkdir()
+    (good / 'good.mcap').write_bytes(mcap)
+    (good / 'metadata.yaml').write_bytes(metadata.replace(b'rec.mcap', b'good.mcap'))
+    code = cli.main(['gap', '--train', str(bad), '--holdout', str(good), '--out',
+                     str(tmp_path / 'report'), '--quiet'])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2
+    assert len(err) == 1 and err[0].startswith('ride7dof gap: error: ') and str(bad) in err[0]
+
+
+def test_simulate_cli_refuses_an_existing_recording(tmp_path, capsys):
+    (tmp_path / 'rec').mkdir()
+    code = cli.main(['simulate', 'paper_pitch_test', '--out', str(tmp_path / 'rec')])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1 and 'refusing to overwrite' in err[0]

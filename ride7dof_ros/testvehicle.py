@@ -800,7 +800,7 @@ def _initial_state(build: _Build, road0: np.ndarray, forces0: np.ndarray) -> np.
 def emulate(scenario: Scenario, effects: Sequence[Effect | str] = (),
             params: VehicleParams | None = None, *, rate_hz: float = 1000.0,
             noise: SensorNoise | None = DEFAULT_NOISE, seed: int = 0,
-            road_input: str = 'continuous', start_ns: int = 0) -> Trace:
+            road_input: str = 'sampled', start_ns: int = 0) -> Trace:
     """
     Drive the test vehicle through a scenario and return what its sensors recorded.
 
@@ -820,9 +820,11 @@ def emulate(scenario: Scenario, effects: Sequence[Effect | str] = (),
     seed : int
         Seed of the noise and bias.
     road_input : str
-        ``'continuous'`` (default): the tires roll over the true road profile between samples,
-        as a real car does; ``'sampled'``: over the recorded samples joined linearly, as the
-        nominal model assumes (for model-to-model checks).
+        ``'sampled'`` (default): the tires roll over the recorded road samples joined linearly
+        in time, as INTERFACE.md defines the road between samples, so that a gap comes only
+        from the effects; ``'continuous'``: over the true road profile between samples (an
+        under-sampled road, e.g. a step or the bump's 3.6 ms ramps at 1 kHz, then makes a small
+        gap of its own). ``tire_enveloping`` always works on the true spatial profile.
     start_ns : int
         Absolute stamp of the first sample (ns), e.g. a wall-clock epoch as a logger writes.
 

@@ -55,14 +55,15 @@ def test_nominal_matches_linear_model(name):
     # Independent equations and integrator (RK4 per corner) against the exact discretisation.
     scenario = load_scenario(name)
     ref = simulate(scenario)
-    got = emulate(scenario, noise=None, road_input='sampled')
+    got = emulate(scenario, noise=None)
     assert _relative(got.matrix(), ref.matrix()) < 1e-6
     assert np.allclose(got.states, ref.states, rtol=0, atol=1e-9)
     np.testing.assert_allclose(got.road, ref.road, rtol=0, atol=1e-12)
     np.testing.assert_allclose(got.speed, ref.speed)
     np.testing.assert_allclose(got.forces, ref.forces)
     # On the true continuous road the difference is only the ramp corners between samples.
-    assert _relative(emulate(scenario, noise=None).matrix(), ref.matrix()) < 0.02
+    continuous = emulate(scenario, noise=None, road_input='continuous')
+    assert _relative(continuous.matrix(), ref.matrix()) < 0.02
 
 
 def test_nominal_with_other_vehicle_and_rate():
@@ -432,7 +433,7 @@ def test_cli_labels_path_and_yaml_scenario(tmp_path):
     labels_path = tmp_path / 'hidden' / 'x.json'
     code = cli.main(['emulate', str(scenario), '--effect', 'tire_liftoff', '--no-noise',
                      '--out', str(tmp_path / 'new' / 'drop'), '--labels', str(labels_path),
-                     '--rate', '500', '--start-ns', '1765600000123456789'])
+                     '--rate', '500', '--start-ns', '1765600000123456789', '--continuous-road'])
     assert code == 0
     assert json.loads(labels_path.read_text())['scenario'] == 'ledge_drop'
     recorded = read_recording(tmp_path / 'new' / 'drop')

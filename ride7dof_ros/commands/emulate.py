@@ -31,6 +31,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help='labels JSON file (default: DIR.labels.json beside DIR)')
     parser.add_argument('--vehicle', type=Path, help='nominal vehicle YAML (INTERFACE default)')
     parser.add_argument('--rate', type=float, default=1000.0, help='sample rate (Hz)')
+    parser.add_argument('--continuous-road', action='store_true',
+                        help='tires roll over the true road between samples, not over the '
+                             'recorded samples joined linearly')
     parser.add_argument('--start-ns', type=int, default=0,
                         help='stamp of the first sample (ns since the epoch; default 0)')
 
@@ -48,7 +51,8 @@ def run(args: argparse.Namespace) -> int:
     if out.exists():
         raise RecordingError(f'recording {out} already exists; refusing to overwrite it')
     trace = emulate(scenario, effects, params, rate_hz=args.rate, noise=noise, seed=args.seed,
-                    start_ns=args.start_ns)
+                    start_ns=args.start_ns,
+                    road_input='continuous' if args.continuous_road else 'sampled')
     info = labels(effects, scenario, args.seed, params=params, rate_hz=args.rate, noise=noise,
                   recording=str(out), measure=True)
     accel_var = 0.0 if noise is None else noise.accel_std ** 2

@@ -164,3 +164,39 @@ def test_offline_modules_import_without_rclpy():
     assert result.returncode == 0, result.stderr
     report = json.loads(result.stdout.strip().splitlines()[-1])
     assert report == {'culprits': [], 'rclpy': False}, report
+
+
+def _readme_blocks(language: str) -> list[str]:
+    text = (ROOT / 'README.md').read_text()
+    blocks = text.split(f'```{language}\n')[1:]
+    return [block.split('```', 1)[0] for block in blocks]
+
+
+@pytest.mark.slow
+def test_readme_offline_examples_run(tmp_path):
+    # Every `ride7dof` shell line and every Python block of the README, run for real in a
+    # scratch directory that has the repository's config/.
+    shutil.copytree(ROOT / 'config', tmp_path / 'config')
+    env = dict(os.environ)
+    venv_bin = str(Path(sys.executable).parent)
+    lines = [line.split('#', 1)[0].strip() for block in _readme_blocks('sh')
+             for line in block.splitlines()]
+    commands = [line for line in lines if line.startswith('.venv/bin/ride7dof ')]
+    assert len(commands) >= 3
+    for command in commands:
+        argv = command.split()
+        argv[0] = os.path.join(venv_bin, 'ride7dof')
+        result = subprocess.run(argv, cwd=tmp_path, env=env, capture_output=True, text=True,
+                                timeout=300)
+        assert result.returncode == 0, (command, result.stderr)
+        out = Path(tmp_path, argv[argv.index('--out') + 1])
+        assert (out / 'metadata.yaml').is_file() and list(out.glob('*.mcap')), command
+    for block in _readme_blocks('python'):
+        result = subprocess.run([sys.executable, '-c', block], cwd=tmp_path, env=env,
+                                capture_output=True, text=True, timeout=300)
+        assert result.returncode == 0, (block, result.stderr)
+    for block in _readme_blocks('yaml'):
+        (tmp_path / 'example.yaml').write_text(block)
+        from ride7dof_ros.scenario import load_scenario
+
+        assert load_scenario(tmp_path / 'example.yaml').duration > 0

@@ -70,7 +70,7 @@ FLUSH_PERIOD = 0.25
 #: Longest time spent taking queued messages after a stop signal (s).
 DRAIN_TIME = 2.0
 
-#: Most messages without a header kept while no sensor stamp has arrived yet.
+#: Most messages without a header waiting for their sensor sample (more are dropped).
 MAX_PENDING = 100_000
 
 #: Topics recorded by default (relative names) and their types; sensor topics first.
@@ -319,11 +319,12 @@ def build_parser() -> argparse.ArgumentParser:
 def _topic_types(args: argparse.Namespace) -> dict[str, str]:
     wanted = dict(DEFAULT_TOPICS) if not args.topics else {}
     for topic in args.topics or ():
-        key = topic if topic in KNOWN_TYPES else topics.relative(topic)
-        if key not in KNOWN_TYPES and topics.absolute(topic) not in KNOWN_TYPES:
+        msgtype = (KNOWN_TYPES.get(topic) or KNOWN_TYPES.get(topics.relative(topic))
+                   or KNOWN_TYPES.get(topics.absolute(topic)))
+        if msgtype is None:
             raise RecordingError(f'topic {topic!r} is not one the recorder knows the type of '
                                  f'({", ".join(KNOWN_TYPES)})')
-        wanted[topic] = KNOWN_TYPES.get(key, KNOWN_TYPES.get(topics.absolute(topic)))
+        wanted[topic] = msgtype
     if args.diagnostics:
         wanted[topics.DIAGNOSTICS] = KNOWN_TYPES[topics.DIAGNOSTICS]
     # sensor topics first, so that one wait of the executor takes them before the inputs

@@ -152,8 +152,11 @@ EFFECTS: dict[str, EffectForm] = {form.name: form for form in (
                                                'the rebound stop (inf: none)')}),
     EffectForm('tire_liftoff',
                'unilateral tire: the total tire load (static load + deflection force, carcass '
-               'damping included) cannot fall below min_force, the wheel flies',
-               {'min_force': ParamSpec(0.0, 0.0, 2000.0, 'N', 'lowest total tire load')}),
+               'damping included) cannot fall below min_force and fades smoothly to it as the '
+               'footprint vanishes (softplus over kt*softness), then the wheel flies',
+               {'min_force': ParamSpec(0.0, 0.0, 2000.0, 'N', 'lowest total tire load'),
+                'softness': ParamSpec(0.004, 0.0, 0.05, 'm',
+                                      'deflection over which the load fades (0: hard clamp)')}),
     EffectForm('tire_enveloping',
                'tandem elliptical cams (Schmeitz/Pacejka style): the effective road under each '
                'tire is the mean of two cams, spacing apart, each an ellipse-like shape '
@@ -416,8 +419,8 @@ _CX, _CY, _PSI, _KS, _CS, _KT, _MU, _F0 = range(8)
 _REB, _COMP, _KNEE, _DRATIO = range(8, 12)
 _SIGMA0, _FC, _FS, _VS = range(12, 16)
 _BSC, _BSK, _BSS, _RBC = range(16, 20)
-_FMIN, _K2, _ZRATE = range(20, 23)
-_NCP = 23
+_FMIN, _K2, _ZRATE, _TSOFT = range(20, 24)
+_NCP = 24
 # Global coefficients.
 _ARB_F, _ARB_R, _PLAY, _ME, _XE, _KE, _CE, _MMODE, _KETA, _CETA = range(10)
 _NGP = 10
@@ -511,8 +514,15 @@ def _rhs(y, zr, u, cp, gp, minv, out):  # pragma: no cover - jitted
             out[22 + i] = cp[i, _ZRATE] * stretch
         else:
             out[22 + i] = 0.0
-        if tire + cp[i, _F0] < cp[i, _FMIN]:
-            tire = cp[i, _FMIN] - cp[i, _F0]
+        fmin = cp[i, _FMIN]
+        if fmin > -1e300:
+            # Unilateral contact: total load fades to fmin over the softness band.
+            excess = tire + cp[i, _F0] - fmin
+            band = cp[i, _TSOFT]
+            load = max(excess, 0.0)
+            if band > 0.0:
+                load += band * math.log1p(math.exp(-abs(excess) / band))
+            tire = fmin + load - cp[i, _F0]
         out[12 + i] = (tire - force[i]) / cp[i, _MU]
     # Engine on mounts at (x_e, 0).
     if gp[_ME] > 0.0:
@@ -656,6 +666,7 @@ def _build(effects: list[Effect], params: VehicleParams) -> _Build:
             cp[:, _BSS], cp[:, _RBC] = q['stroke'], q['rebound_clearance']
         elif name == 'tire_liftoff':
             cp[:, _FMIN] = q['min_force']
+            cp[:, _TSOFT] = q['softness'] * cp[:, _KT]
         elif name == 'tire_damping':
             if q['damping'] > 0:
                 cp[:, _K2] = q['stiffness']

@@ -242,6 +242,8 @@ def test_tire_liftoff_on_a_ledge_drop():
 
     assert tire_load(glued).min() < -1000.0          # the linear tire pulls the wheel down
     assert tire_load(flying).min() > -1.0             # the real one cannot
+    hard = emulate(scenario, ['tire_liftoff:softness=0,min_force=50'], noise=None)
+    assert tire_load(hard).min() > 49.0
     gap = flying.states[:, 3:7] - flying.road - static / NOMINAL.kt
     assert gap.max() > 0.005                          # the wheel leaves the road
     # Identical until the front wheels reach the ledge.

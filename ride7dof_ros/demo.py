@@ -220,21 +220,31 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     out = args.out or Path('out') / f'demo-{time.strftime("%Y%m%d-%H%M%S")}'
     started = time.monotonic()
+    code = 0
     try:
+        hidden = parse_effect(args.effect).name
         out.mkdir(parents=True, exist_ok=False)
-        if not args.skip_node:
-            print(f"== 1. the paper's pitch test through the ROS 2 node ({NODE_DURATION:g} s, "
-                  f'real time)', flush=True)
-            recording = out / 'pitch_test'
+    except (Ride7dofError, OSError) as err:
+        print(f'demo: error: {err}', file=sys.stderr)
+        return 2
+    if not args.skip_node:
+        print(f"== 1. the paper's pitch test through the ROS 2 node ({NODE_DURATION:g} s, "
+              f'real time)', flush=True)
+        recording = out / 'pitch_test'
+        try:
             wall = run_node(recording, out / 'node.log')
             trace = read_recording(recording)
             print(f'node finished in {wall:.1f} s{node_counts(out / "node.log")} '
                   f'(log: {out / "node.log"})')
             print_summary(recording, trace, pitch_test_figures(trace))
-        print('\n== 2. a test vehicle with a hidden effect: 2 train + 2 holdout recordings, '
-              'gap diagnosis', flush=True)
+        except (Ride7dofError, OSError) as err:
+            # Go on with the offline part, which needs no ROS.
+            print(f'demo: error in the node part: {err}', file=sys.stderr)
+            code = 1
+    print('\n== 2. a test vehicle with a hidden effect: 2 train + 2 holdout recordings, '
+          'gap diagnosis', flush=True)
+    try:
         report = emulate_and_diagnose(out, args.effect)
-        hidden = parse_effect(args.effect).name
         found = hidden in report['verdict']
         print(f'hidden effect (labels in {out / "labels"}): {hidden} -> '
               f'{"found" if found else "NOT found"} (verdict {json.dumps(report["verdict"])})')
@@ -242,7 +252,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f'demo: error: {err}', file=sys.stderr)
         return 2
     print(f'\ndemo done in {time.monotonic() - started:.0f} s; everything is in {out}')
-    return 0
+    return code
 
 
 if __name__ == '__main__':

@@ -460,6 +460,12 @@ def _html(report: Mapping[str, Any], figures: Mapping[str, str]) -> str:
     out += [_shares_table(loc['groups'], 'sensor group'), _shares_table(loc['bands'], 'band'),
             _shares_table(windows, 'window'), _shares_table(loc['body'], 'body motion')]
     out.append('</div>')
+    per = loc.get('per_recording', [])
+    if per:
+        out.append('<p>Per recording:</p>')
+        out.append(_table(['recording', 'set', 'where'],
+                          [(_esc(_short(r['name'])), _esc(r.get('set', '')), _esc(r['summary']))
+                           for r in per], left=3))
     cells = loc.get('cells', [])[:8]
     if cells:
         out.append('<p>Largest cells (group x band x window):</p>')

@@ -15,8 +15,10 @@ Families (parameters, bounds):
 - ``strut_friction``: Coulomb force [0, 800] N, Dahl pre-sliding travel [1e-4, 0.01] m.
 - ``bump_stop``: clearance [0, 0.08] m, rate at 1 cm [1e3, 1e6] N/m, exponent [1, 4].
 - ``tire_liftoff``: no parameter.
-- ``tire_enveloping``: contact length [0.01, 0.8] m.
-- ``tire_damping``: carcass damping [0, 2000] N s/m.
+- ``tire_enveloping``: elliptical cam half length [0, 0.5] m and half height [0.02, 0.5] m,
+  footprint average length [0, 0.4] m.
+- ``tire_damping``: carcass dashpot [0, 3000] N s/m in series with a stiffness [1e4, 1e7] N/m
+  (a Maxwell element; a plain dashpot when the stiffness is high).
 - ``anti_roll_bar``: front and rear rates [0, 80 000] N/m.
 - ``imu_offset``: IMU position x, y, z from the CG, [-1.5, 1.5] x [-0.8, 0.8]^2 m.
 - ``sensor_lowpass``: Butterworth cutoff [1, 300] Hz and order 1-4 (a discrete choice).
@@ -143,11 +145,11 @@ def _liftoff(config, v):
 
 
 def _envelope(config, v):
-    return config.replace(envelope=float(v[0]))
+    return config.replace(envelope=(float(v[0]), float(v[1]), float(v[2])))
 
 
 def _tire_damping(config, v):
-    return config.replace(tire_damping=float(v[0]))
+    return config.replace(tire_damping=float(v[0]), tire_relaxation=float(v[1]))
 
 
 def _arb(config, v):
@@ -185,10 +187,13 @@ def _catalogue() -> dict[str, Candidate]:
                   needs='suspension compression beyond a plausible clearance (1.5 cm)'),
         Candidate('tire_liftoff', (), (), (), (), (), (), _liftoff,
                   needs='a tire load falling to zero in the nominal model'),
-        Candidate('tire_enveloping', ('contact_length',), (0.01,), (0.8,), (0.01,), (0.25,),
-                  (True,), _envelope, needs='road features shorter than a tire footprint'),
-        Candidate('tire_damping', ('damping',), (0.0,), (2000.0,), (0.0,), (300.0,),
-                  (False,), _tire_damping, needs='wheel-hop motion'),
+        Candidate('tire_enveloping', ('cam_half_length', 'cam_half_height', 'footprint'),
+                  (0.0, 0.02, 0.0), (0.5, 0.5, 0.4), (0.0, 0.1, 0.0), (0.15, 0.1, 0.1),
+                  (False, True, False), _envelope,
+                  needs='road features shorter than a tire footprint'),
+        Candidate('tire_damping', ('damping', 'series_stiffness'), (0.0, 1e4), (3000.0, 1e7),
+                  (0.0, 1e7), (300.0, 1e6), (False, True), _tire_damping,
+                  needs='wheel-hop motion'),
         Candidate('anti_roll_bar', ('rate_front', 'rate_rear'), (0.0, 0.0), (8e4, 8e4),
                   (0.0, 0.0), (2e4, 1e4), (False, False), _arb,
                   needs='roll: left and right wheels moving differently'),

@@ -7,6 +7,8 @@ hold, forces zero-order hold), built from continuous matrices that linear effect
 - parameter errors: a different :class:`VehicleParams`;
 - tire damping ``c_t (dz_r - dz_u)`` on each wheel: ``c_t`` joins the wheel damping and
   ``c_t dz_r`` (the road rate, constant over a first-order-hold step) is a held wheel force;
+  with a series stiffness ``k_2`` (a Maxwell element: the carcass damping fades above
+  ``k_2 / c_t`` rad/s) its force is four extra states ``dF/dt = k_2 (dz_r - dz_u) - k_2 F / c_t``;
 - an anti-roll bar per axle: corner forces ``F_l = -F_r = k_a (d_l - d_r)`` on the body (and
   the opposite on the wheels), ``d = z_u - z_s`` the suspension compression, moved into the
   stiffness matrix.
@@ -23,8 +25,8 @@ their explicit treatment is accurate for the bounded parameters of the candidate
 - wheel forces: tire lift-off, cancelling the tire force where the static tire load plus the
   dynamic tire force would turn negative (a tire cannot pull).
 
-Road pre-filter: tire enveloping, a half-cosine footprint average of the road over a contact
-length, in distance (the recorded speed maps time to distance; no speed, no filter).
+Road pre-filter: tire enveloping, an elliptical cam envelope of the road followed by a footprint
+average, in distance (the recorded speed maps time to distance; no speed, no filter).
 
 Sensor side, after the simulation: IMU position (:class:`SensorLayout`), a Butterworth
 low-pass of the acquisition chain (every channel, initial conditions at rest) and a delay by a
@@ -61,6 +63,8 @@ class PlantConfig:
         Vehicle parameters.
     tire_damping : float
         Tire carcass damping per corner (N s/m).
+    tire_relaxation : float
+        Stiffness in series with the carcass dashpot (N/m); 0 for a plain dashpot.
     arb : tuple of float
         Anti-roll bar rate, front and rear axle (N/m of left-right compression difference).
     damper_asym : tuple of float
@@ -73,8 +77,9 @@ class PlantConfig:
         Clearance (m), stiffness at 1 cm penetration (N/m) and exponent.
     liftoff : bool
         Whether tires lose contact instead of pulling.
-    envelope : float
-        Tire contact length of the road filter (m); 0 for point contact.
+    envelope : tuple of float
+        Tire enveloping: cam half length, cam half height and footprint length (m), see
+        :func:`envelope_road`; zeros for point contact.
     imu_position : tuple of float
         IMU position from the CG (m).
     lowpass : tuple of float or None
@@ -85,13 +90,14 @@ class PlantConfig:
 
     params: VehicleParams = VehicleParams()
     tire_damping: float = 0.0
+    tire_relaxation: float = 0.0
     arb: tuple[float, float] = (0.0, 0.0)
     damper_asym: tuple[float, float] = (1.0, 1.0)
     digressive: tuple[float, float] | None = None
     friction: tuple[float, float] = (0.0, 1e-3)
     bump_stop: tuple[float, float, float] | None = None
     liftoff: bool = False
-    envelope: float = 0.0
+    envelope: tuple[float, float, float] = (0.0, 0.0, 0.0)
     imu_position: tuple[float, float, float] = (0.0, 0.0, 0.0)
     lowpass: tuple[float, float] | None = None
     delay: float = 0.0
@@ -102,14 +108,16 @@ class PlantConfig:
 
 
 @functools.lru_cache(maxsize=64)
-def _matrices(params: VehicleParams, tire_damping: float, arb: tuple[float, float],
-              dt: float):
+def _matrices(params: VehicleParams, tire_damping: float, tire_relax: float,
+              arb: tuple[float, float], dt: float):
     """Return the continuous (a, b) and discrete matrices of the linear part."""
     model = RideModel(params)
     t_map = model.corner_map
     k = model.stiffness_matrix.copy()
     c = model.damping_matrix.copy()
-    c[3:, 3:] += np.eye(4) * tire_damping
+    maxwell = tire_relax > 0.0 and tire_damping > 0.0
+    if not maxwell:
+        c[3:, 3:] += np.eye(4) * tire_damping
     b_u = model.actuator_matrix
     # Anti-roll bar: strut forces F = Ka d, d = D q with D = [-T, I].
     ka = np.zeros((4, 4))
@@ -120,10 +128,26 @@ def _matrices(params: VehicleParams, tire_damping: float, arb: tuple[float, floa
     k = k - b_u @ ka @ d_map
     m_inv = np.diag(1.0 / np.diag(model.mass_matrix))
     b_w = np.vstack([np.zeros((3, 4)), np.eye(4)])
+    # Inputs: road (4), strut forces (4), wheel forces (4), road rate (4).
+    b_rate = np.zeros((N_Q, 4)) if maxwell else b_w * tire_damping
     a = np.block([[np.zeros((N_Q, N_Q)), np.eye(N_Q)], [-m_inv @ k, -m_inv @ c]])
-    b = np.vstack([np.zeros((N_Q, 12)), m_inv @ np.hstack([model.road_matrix, b_u, b_w])])
+    b = np.vstack([np.zeros((N_Q, 16)),
+                   m_inv @ np.hstack([model.road_matrix, b_u, b_w, b_rate])])
+    if maxwell:
+        # Carcass dashpot in series with a spring: states F (4), on the wheels,
+        # dF/dt = k2 (dz_r - dz_u) - (k2 / c) F.
+        n = 2 * N_Q
+        a_big = np.zeros((n + 4, n + 4))
+        a_big[:n, :n] = a
+        a_big[N_Q + 3:n, n:] = m_inv[3:, 3:]
+        a_big[n:, N_Q + 3:n] = -tire_relax * np.eye(4)
+        a_big[n:, n:] = -tire_relax / tire_damping * np.eye(4)
+        b_big = np.zeros((n + 4, 16))
+        b_big[:n] = b
+        b_big[n:, 12:] = tire_relax * np.eye(4)
+        a, b = a_big, b_big
     disc = DiscreteModel.from_continuous(a, b, dt)
-    # Step inputs: road at k (g0), road at k+1 (g1), held strut and wheel forces.
+    # Step inputs: road at k (g0), road at k+1 (g1), held strut, wheel forces and road rate.
     gam = np.ascontiguousarray(np.hstack([disc.gamma0[:, :4], disc.gamma1[:, :4],
                                           disc.gamma0[:, 4:] + disc.gamma1[:, 4:]]))
     eq = np.linalg.solve(k, model.road_matrix)
@@ -131,7 +155,7 @@ def _matrices(params: VehicleParams, tire_damping: float, arb: tuple[float, floa
 
 
 @numba.njit(cache=True)
-def _run(phi, gam, x0, road, forces, wheel_in, tmap, cs, kt, tire_static, ct,
+def _run(phi, gam, x0, road, forces, road_rate, tmap, cs, kt, tire_static, ct,
          flags, sp, dt):  # pragma: no cover - jitted
     n = road.shape[0]
     nx = x0.shape[0]
@@ -169,8 +193,10 @@ def _run(phi, gam, x0, road, forces, wheel_in, tmap, cs, kt, tire_static, ct,
                     f += sp[7] * sp[9] * (e / sp[9]) ** sp[8]
             strut[k, i] = f
             if lift:
-                total = (tire_static[i] + kt[i] * (road[k, i] - x[3 + i]) + wheel_in[k, i]
-                         - ct[i] * x[10 + i])
+                total = (tire_static[i] + kt[i] * (road[k, i] - x[3 + i])
+                         + ct[i] * (road_rate[k, i] - x[10 + i]))
+                if nx > 14:
+                    total += x[14 + i]
                 if total < 0.0:
                     wheel[k, i] = -total
         if k == n - 1:
@@ -186,7 +212,8 @@ def _run(phi, gam, x0, road, forces, wheel_in, tmap, cs, kt, tire_static, ct,
             w[i] = road[k, i]
             w[4 + i] = road[k + 1, i]
             w[8 + i] = forces[k, i] + strut[k, i]
-            w[12 + i] = wheel_in[k, i] + wheel[k, i]
+            w[12 + i] = wheel[k, i]
+            w[16 + i] = road_rate[k, i]
         for r in range(nx):
             acc = 0.0
             for j in range(nx):
@@ -258,31 +285,50 @@ def clean_inputs(trace: Trace) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return fill(trace.road, 0.0), fill(trace.forces, 0.0), fill(trace.speed, 0.0)
 
 
-def envelope_road(road: np.ndarray, speed: np.ndarray, dt: float, length: float) -> np.ndarray:
+def envelope_road(road: np.ndarray, speed: np.ndarray, dt: float,
+                  envelope: tuple[float, float, float]) -> np.ndarray:
     """
-    Return the road seen through a tire footprint of ``length`` (m), half-cosine weighted.
+    Return the road a tire of finite size feels: an elliptical cam envelope, then an average.
 
-    The average is taken in distance (travelled distance from the recorded speed), centred on
-    the contact point; samples at standstill keep their point value.
+    ``envelope = (a, b, l)``: a rigid elliptical cam of half length ``a`` and half height ``b``
+    (m) rests on the road (the effective height is the highest position of its lowest point,
+    ``max_u z(s + u) - b (1 - sqrt(1 - (u / a)^2))`` over ``|u| <= a``), and its height is then
+    averaged over a footprint of length ``l`` (m). Both are taken in distance (travelled
+    distance from the recorded speed) on the samples' own spacing; ``a = 0`` or ``l = 0`` skips
+    that part; samples at standstill keep their point value.
     """
-    if length <= 0.0:
+    a, b, length = (float(v) for v in envelope)
+    if a <= 0.0 and length <= 0.0:
         return road
     dist = np.concatenate([[0.0], np.cumsum(0.5 * (speed[1:] + speed[:-1]) * dt)])
     if dist[-1] <= 0.0:
         return road
-    step = max(float(np.median(np.abs(speed))) * dt, length / 200.0, 1e-4)
-    half = 0.5 * length
-    grid = np.arange(dist[0] - half, dist[-1] + half + step, step)
-    m = max(int(round(length / step)), 1)
-    offsets = (np.arange(m) + 0.5) / m - 0.5
-    weights = np.cos(np.pi * offsets)
-    weights /= weights.sum()
+    step = max(float(np.median(np.abs(speed))) * dt, 1e-4)
+    step = min(step, max(min(a if a > 0 else np.inf, length if length > 0 else np.inf), 1e-3)
+               / 4.0)
+    grid = np.arange(dist[0] - 1.0, dist[-1] + 1.0 + step, step)
     out = np.empty_like(road)
     order = np.argsort(dist, kind='stable')
+    if a > 0.0:
+        reach = int(np.ceil(a / step))
+        offsets = np.arange(-reach, reach + 1)
+        u = np.clip(np.abs(offsets * step) / a, 0.0, 1.0)
+        drop = b * (1.0 - np.sqrt(1.0 - u ** 2))
+    m = int(round(length / step)) if length > 0.0 else 0
     for j in range(road.shape[1]):
-        on_grid = np.interp(grid, dist[order], road[order, j])
-        smooth = np.convolve(on_grid, weights[::-1], mode='same')
-        out[:, j] = np.interp(dist, grid, smooth)
+        z = np.interp(grid, dist[order], road[order, j])
+        if a > 0.0:
+            padded = np.pad(z, reach, mode='edge')
+            env = np.full(z.shape, -np.inf)
+            for offset, d in zip(offsets, drop):
+                begin = reach + offset
+                np.maximum(env, padded[begin:begin + z.size] - d, out=env)
+            z = env
+        if m > 1:
+            padded = np.pad(z, (m // 2, m - 1 - m // 2), mode='edge')
+            cum = np.concatenate([[0.0], np.cumsum(padded)])
+            z = (cum[m:] - cum[:-m]) / m
+        out[:, j] = np.interp(dist, grid, z)
     still = np.abs(speed) <= 1e-6
     out[still] = road[still]
     return out
@@ -330,13 +376,13 @@ def simulate(trace: Trace, config: PlantConfig | None = None,
     road, forces, speed = clean_inputs(trace)
     road = envelope_road(road, speed, dt, config.envelope)
     params = config.params
-    a, b, phi, gam, eq, model = _matrices(params, float(config.tire_damping),
+    relax = float(config.tire_relaxation)
+    a, b, phi, gam, eq, model = _matrices(params, float(config.tire_damping), relax,
                                           tuple(float(v) for v in config.arb), dt)
-    ct = np.full(4, float(config.tire_damping))
+    ct = np.full(4, float(config.tire_damping) if relax <= 0.0 else 0.0)
     road_rate = np.zeros_like(road)
     road_rate[:-1] = np.diff(road, axis=0) / dt
     road_rate[-1] = road_rate[-2] if n > 1 else 0.0
-    wheel_in = np.ascontiguousarray(ct * road_rate)
     flags = np.array([config.damper_asym != (1.0, 1.0), config.digressive is not None,
                       config.friction[0] > 0.0, config.bump_stop is not None, config.liftoff])
     sp = np.zeros(10)
@@ -347,15 +393,16 @@ def simulate(trace: Trace, config: PlantConfig | None = None,
     if config.bump_stop is not None:
         sp[6], sp[7], sp[8] = config.bump_stop
     sp[9] = BUMP_REF
-    x0 = np.zeros(14)
+    x0 = np.zeros(a.shape[0])
     x0[:N_Q] = eq @ road[0]
     tire_static = model.static_loads()['tire_force']
     states, strut, wheel = _run(phi, gam, x0, np.ascontiguousarray(road),
-                                np.ascontiguousarray(forces), wheel_in,
+                                np.ascontiguousarray(forces), np.ascontiguousarray(road_rate),
                                 np.ascontiguousarray(model.corner_map), params.cs, params.kt,
                                 tire_static, ct, flags, sp, dt)
-    inputs = np.hstack([road, forces + strut, wheel_in + wheel])
-    qdd = states @ a[N_Q:].T + inputs @ b[N_Q:].T
+    inputs = np.hstack([road, forces + strut, wheel, road_rate])
+    qdd = states @ a[N_Q:2 * N_Q].T + inputs @ b[N_Q:2 * N_Q].T
+    states = states[:, :2 * N_Q]
     if config.imu_position != (0.0, 0.0, 0.0):
         layout = dataclasses.replace(layout, imu_position=tuple(config.imu_position))
     out = fast_sensor_outputs(params, layout, states, qdd)

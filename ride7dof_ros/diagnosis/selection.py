@@ -32,6 +32,8 @@ Method (the numbers are the :class:`GapDiagnosis` keyword defaults):
 from __future__ import annotations
 
 import itertools
+import multiprocessing
+import os
 import time as _time
 from collections.abc import Callable, Sequence
 
@@ -50,6 +52,18 @@ from ride7dof_ros.vehicle import VehicleParams
 BLOCK_SECONDS = 0.25
 #: Bootstrap resamples.
 BOOTSTRAP = 400
+
+
+_WORKER: dict = {}
+
+
+def _worker_fit(task):
+    """Fit one candidate in a forked worker (the recordings come from the parent's memory)."""
+    name, config = task
+    diag, train = _WORKER['diag'], _WORKER['train']
+    t0 = _time.perf_counter()
+    values, choice, _ = diag._fit(_WORKER['pool'][name], config, train)
+    return name, values, choice, _time.perf_counter() - t0
 
 
 class _Recording:
@@ -116,6 +130,9 @@ class GapDiagnosis:
         Acceptance rule (step 6).
     seed : int
         Seed of the bootstrap.
+    n_jobs : int, optional
+        Worker processes for the candidate fits (forked; by default 2 or the core count if
+        lower; 1 fits in this process).
 
     Attributes
     ----------
@@ -144,9 +161,9 @@ class GapDiagnosis:
     def __init__(self, params: VehicleParams | None = None, layout: SensorLayout | None = None,
                  candidates: Sequence[str] | None = None, max_effects: int = 3,
                  progress: Callable[[str, float], None] | None = None, *,
-                 gap_margin: float = 0.2, gap_floor: float = 0.03, ident_ratio: float = 0.05,
+                 gap_margin: float = 0.08, gap_floor: float = 0.02, ident_ratio: float = 0.05,
                  min_gain: float = 0.5, min_gain_lo: float = 0.35,
-                 param_penalty: float = 0.01, seed: int = 0) -> None:
+                 param_penalty: float = 0.01, seed: int = 0, n_jobs: int | None = None) -> None:
         self.params = params if params is not None else VehicleParams()
         self.layout = layout if layout is not None else SensorLayout()
         self.candidates = get_candidates(candidates)
@@ -161,6 +178,7 @@ class GapDiagnosis:
         self.min_gain_lo = min_gain_lo
         self.param_penalty = param_penalty
         self.seed = seed
+        self.n_jobs = n_jobs if n_jobs is not None else min(2, os.cpu_count() or 1)
 
     # -- helpers ---------------------------------------------------------------------------
     def _report(self, message: str, fraction: float) -> None:
@@ -226,6 +244,30 @@ class GapDiagnosis:
             if best is None or cand_best[2] < best[2]:
                 best = cand_best
         return best
+
+    def _fit_pool(self, pool, config, train, rnd, done, n_work) -> dict:
+        """Fit every candidate of ``pool`` on top of ``config``, in worker processes if asked."""
+        fits = {}
+        jobs = self.n_jobs
+        if jobs > 1 and len(pool) > 1 and 'fork' in multiprocessing.get_all_start_methods():
+            _WORKER.update(diag=self, train=train, pool={c.name: c for c in pool})
+            try:
+                with multiprocessing.get_context('fork').Pool(jobs) as workers:
+                    tasks = [(c.name, config) for c in pool]
+                    for i, (name, values, choice, seconds) in enumerate(
+                            workers.imap_unordered(_worker_fit, tasks)):
+                        fits[name] = (values, choice, seconds)
+                        self._report(f'round {rnd + 1}: fitted {name}',
+                                     (done + i + 1) / n_work)
+            finally:
+                _WORKER.clear()
+            return fits
+        for i, cand in enumerate(pool):
+            self._report(f'round {rnd + 1}: fitting {cand.name}', (done + i) / n_work)
+            t0 = _time.perf_counter()
+            values, choice, _ = self._fit(cand, config, train)
+            fits[cand.name] = (values, choice, _time.perf_counter() - t0)
+        return fits
 
     def _bootstrap(self, holdout, e_before, e_after, noise_energy, rng) -> tuple[float, list]:
         """Gain on the holdout excess energy and its 5-95 % block-bootstrap interval."""
@@ -325,10 +367,10 @@ class GapDiagnosis:
             ho_e_cur = e_cur[len(tr):]
             ho_noise = float(sum(rec.noise_energy for rec in ho))
             ho_before = [rec.sample_energy(o) for rec, o in zip(ho, out_cur[len(tr):])]
+            fits = self._fit_pool(pool, config, tr, rnd, done, n_work)
             for cand in pool:
-                t0 = _time.perf_counter()
-                self._report(f'round {rnd + 1}: fitting {cand.name}', done / n_work)
-                values, choice, _ = self._fit(cand, config, tr)
+                values, choice, seconds = fits[cand.name]
+                t0 = _time.perf_counter() - seconds
                 trial = build(cand, config, values, choice)
                 outs = self._outputs(trial, every)
                 energies = self._energy(every, outs)

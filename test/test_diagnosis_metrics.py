@@ -1,0 +1,83 @@
+"""Tests of the diagnosis metrics (residuals, scales, noise floor, NRMSE, body channels)."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from ride7dof_ros.diagnosis import metrics
+from ride7dof_ros.errors import DiagnosisError
+from ride7dof_ros.model import RideModel
+from ride7dof_ros.scenario import load_scenario
+from ride7dof_ros.sensors import CHANNELS
+from ride7dof_ros.simulation import simulate
+from ride7dof_ros.trace import Trace
+
+
+def _trace(channels: dict[str, np.ndarray], start_ns: int = 0) -> Trace:
+    n = len(next(iter(channels.values())))
+    return Trace(time=np.arange(n) * 1e-3, start_ns=start_ns, channels=channels,
+                 road=np.zeros((n, 4)), speed=np.zeros(n), forces=np.zeros((n, 4)))
+
+
+def test_residual_removes_the_constant_bias_and_masks_nan():
+    t = np.arange(2000) * 1e-3
+    signal = np.sin(2 * np.pi * 3 * t)
+    extra = 0.1 * np.cos(2 * np.pi * 7 * t)
+    measured = signal + extra + 0.37
+    measured[100] = np.nan
+    names, res = metrics.residuals(_trace({'a': measured}), _trace({'a': signal}))
+    assert names == ('a',)
+    valid = np.isfinite(measured)
+    assert np.isnan(res[100, 0])
+    expected = extra[valid] - np.mean(extra[valid])
+    np.testing.assert_allclose(res[valid, 0], expected, atol=1e-12)
+
+
+def test_noise_floor_finds_white_noise_under_a_smooth_signal():
+    rng = np.random.default_rng(3)
+    t = np.arange(20000) * 1e-3
+    values = 2.0 * np.sin(2 * np.pi * 1.5 * t) + rng.normal(0, 0.05, t.size)
+    floor = metrics.noise_floor(_trace({'a': values}))['a']
+    assert floor == pytest.approx(0.05, rel=0.05)
+
+
+def test_nrmse_is_rms_residual_over_dynamic_rms():
+    rng = np.random.default_rng(4)
+    t = np.arange(5000) * 1e-3
+    pred = np.sin(2 * np.pi * 2 * t)
+    meas = pred + 0.2 * np.sin(2 * np.pi * 5 * t) + 3.0
+    dead = rng.normal(0, 0.01, t.size)
+    overall, per = metrics.nrmse(_trace({'a': meas, 'b': dead}),
+                                 _trace({'a': pred, 'b': np.zeros(t.size)}))
+    expected = np.sqrt(np.mean((0.2 * np.sin(2 * np.pi * 5 * t)) ** 2)) / np.std(meas)
+    assert per['a'] == pytest.approx(expected, rel=1e-3)
+    # The dead channel is floored at three noise floors and left out of the overall mean.
+    assert per['b'] == pytest.approx(1.0 / 3.0, rel=0.1)
+    assert overall == pytest.approx(per['a'])
+    same, _ = metrics.nrmse(_trace({'a': meas}), _trace({'a': meas}))
+    assert same == 0.0
+
+
+def test_nrmse_ignores_the_epoch_and_needs_matching_traces():
+    trace = simulate(load_scenario('step'), rate_hz=200.0)
+    other = dataclasses.replace(trace, start_ns=1_700_000_000_000_000_000)
+    assert metrics.nrmse(trace, trace) == metrics.nrmse(other, trace)
+    short = _trace({'imu_ax': np.zeros(10)})
+    with pytest.raises(DiagnosisError, match='differ in length'):
+        metrics.nrmse(trace, short)
+
+
+def test_body_channels_reconstruct_heave_roll_pitch_accelerations():
+    trace = simulate(load_scenario('left_bump'), rate_hz=500.0)
+    model = RideModel()
+    qdd = model.accelerations(trace.states, np.hstack([trace.road, trace.forces]))
+    body = metrics.body_channels(trace)
+    assert set(metrics.BODY_CHANNELS) <= set(body.channels)
+    assert set(CHANNELS) <= set(body.channels)
+    for i, name in enumerate(metrics.BODY_CHANNELS):
+        scale = np.max(np.abs(qdd[:, i]))
+        # Small-angle kinematics: the corner readings hold cos/centripetal terms of order 1e-3.
+        np.testing.assert_allclose(body.channels[name], qdd[:, i], atol=0.02 * scale)

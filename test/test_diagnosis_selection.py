@@ -1,0 +1,139 @@
+"""Tests of the gap estimator on recordings of the independent test vehicle (testvehicle.py)."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from ride7dof_ros import road as roads
+from ride7dof_ros.diagnosis.selection import GapDiagnosis
+from ride7dof_ros.scenario import PAPER_SPEED, Scenario, scenario_from_mapping
+from ride7dof_ros.simulation import simulate
+from ride7dof_ros.testvehicle import LEDGE_DROP, emulate
+
+RATE = 500.0
+DURATION = 3.0
+
+
+def _bump(tracks: str = 'both') -> Scenario:
+    return Scenario(f'bump_{tracks}', roads.Bump(start=PAPER_SPEED * 1.0, tracks=tracks),
+                    speed=PAPER_SPEED, duration=DURATION)
+
+
+def _iso(seed: int) -> Scenario:
+    return Scenario(f'iso_{seed}', roads.Iso8608Road('C', length=50.0, seed=seed), speed=10.0,
+                    duration=DURATION)
+
+
+def _ledge(height: float, speed: float) -> Scenario:
+    spec = dict(LEDGE_DROP, name='ledge', speed=speed, duration=DURATION,
+                road={'type': 'step', 'height': height, 'start': speed})
+    return scenario_from_mapping(spec)
+
+
+def _recordings(effects, kind='default', seed=0):
+    if kind == 'liftoff':
+        train, holdout = [_ledge(-0.25, PAPER_SPEED), _bump()], [_ledge(-0.22, 4.0),
+                                                                  _bump('left')]
+    elif kind == 'symmetric':
+        train, holdout = [_bump(), _bump()], [_bump(), _bump()]
+    else:
+        train, holdout = [_bump(), _iso(1)], [_bump('left'), _iso(2)]
+    make = [emulate(s, effects, rate_hz=RATE, seed=seed + i)
+            for i, s in enumerate(train + holdout)]
+    return make[:2], make[2:]
+
+
+# Effects in the test vehicle's own forms, at values other than the candidates' strong ones.
+EFFECTS = {
+    'damper_asymmetry': ['damper_asymmetry:rebound=1.8,compression=0.7,rear_rebound=1.5'],
+    'damper_digressive': ['damper_digressive:knee=0.08,ratio=0.4'],
+    'strut_friction': ['strut_friction:force=180'],
+    'bump_stop': ['bump_stop:clearance=0.012'],
+    'tire_liftoff': ['tire_liftoff'],
+    'tire_enveloping': ['tire_enveloping'],
+    'tire_damping': ['tire_damping:damping=500'],
+    'anti_roll_bar': ['anti_roll_bar:front=15000,rear=6000'],
+    'imu_offset': ['imu_offset:x=0.4,y=-0.2,z=0.3'],
+    'sensor_lowpass': ['sensor_lowpass:cutoff=35,order=4'],
+    'sensor_delay': ['sensor_delay:delay=0.004'],
+    'parameter:iyy': ['parameter:iyy:scale=1.3'],
+    'parameter:cs_front': ['parameter:cs_front:scale=0.7'],
+}
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize('expected', sorted(EFFECTS))
+def test_each_effect_is_named_first(expected):
+    kind = 'liftoff' if expected == 'tire_liftoff' else 'default'
+    train, holdout = _recordings(EFFECTS[expected], kind)
+    diag = GapDiagnosis().fit(train, holdout)
+    assert diag.gap_beyond_noise_
+    assert diag.verdict_ and diag.verdict_[0] == expected, diag.steps_
+    overall = diag.errors_['overall']
+    assert overall['holdout_after'] < overall['holdout_before']
+    assert diag.ranking_[0]['effect'] == expected
+    assert diag.ranking_[0]['accepted']
+
+
+def test_no_effect_control_gives_empty_verdict():
+    train, holdout = _recordings([], seed=40)
+    diag = GapDiagnosis().fit(train, holdout)
+    assert diag.verdict_ == []
+    assert not diag.gap_beyond_noise_
+    # The final model is the nominal one: predict equals the nominal replay.
+    np.testing.assert_allclose(diag.predict(holdout[0]).matrix(),
+                               diag.predict_nominal(holdout[0]).matrix())
+
+
+def test_sim_vs_sim_gives_empty_verdict_at_any_epoch():
+    scenarios = [_bump(), _iso(3), _bump('left'), _iso(4)]
+    traces = [simulate(s, rate_hz=RATE) for s in scenarios]
+    for trace in traces:
+        trace.start_ns = 1_700_000_000_000_000_000
+    diag = GapDiagnosis().fit(traces[:2], traces[2:])
+    assert diag.verdict_ == []
+    assert diag.errors_['overall']['holdout_before'] < 1e-6
+
+
+def test_arbitrary_epoch_gives_the_same_result():
+    train, holdout = _recordings(EFFECTS['sensor_delay'], seed=7)
+    first = GapDiagnosis(candidates=['sensor_delay', 'sensor_lowpass']).fit(train, holdout)
+    shifted = [dataclasses.replace(t, start_ns=1_700_000_000_000_000_000 + 17 * i)
+               for i, t in enumerate(train + holdout)]
+    second = GapDiagnosis(candidates=['sensor_delay', 'sensor_lowpass']).fit(shifted[:2],
+                                                                            shifted[2:])
+    assert first.verdict_ == second.verdict_ == ['sensor_delay']
+    assert first.ranking_[0]['params'] == second.ranking_[0]['params']
+
+
+@pytest.mark.slow
+def test_unlisted_effect_is_unexplained():
+    train, holdout = _recordings(['unlisted:engine_mount'], seed=3)
+    diag = GapDiagnosis().fit(train, holdout)
+    assert diag.gap_beyond_noise_
+    assert diag.verdict_ == ['unexplained'], diag.steps_
+
+
+def test_anti_roll_bar_on_symmetric_recordings_is_unidentifiable():
+    train, holdout = _recordings(EFFECTS['damper_digressive'], kind='symmetric', seed=5)
+    diag = GapDiagnosis(candidates=['anti_roll_bar', 'tire_liftoff', 'damper_digressive'])
+    diag.fit(train, holdout)
+    assert 'anti_roll_bar' in diag.unidentifiable_
+    assert 'roll' in diag.unidentifiable_['anti_roll_bar']
+    assert 'tire_liftoff' in diag.unidentifiable_
+    assert diag.verdict_ == ['damper_digressive']
+    entry = next(r for r in diag.ranking_ if r['effect'] == 'anti_roll_bar')
+    assert entry['identifiable'] is False and entry['accepted'] is False
+
+
+def test_fit_rejects_missing_recordings_and_unknown_candidates():
+    from ride7dof_ros.errors import DiagnosisError
+    with pytest.raises(DiagnosisError, match='train and one holdout'):
+        GapDiagnosis().fit([], [])
+    with pytest.raises(DiagnosisError, match='unknown candidate'):
+        GapDiagnosis(candidates=['flux_capacitor'])
+    with pytest.raises(DiagnosisError, match='fit'):
+        GapDiagnosis().predict(simulate(_bump(), rate_hz=RATE))

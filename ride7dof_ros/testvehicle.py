@@ -44,7 +44,8 @@ import scipy.signal
 
 from ride7dof_ros.errors import ParameterError, ScenarioError
 from ride7dof_ros.scenario import Scenario
-from ride7dof_ros.sensors import CHANNELS, SensorLayout, SensorNoise, orientation_quaternion
+from ride7dof_ros.sensors import CHANNELS, IMU_CHANNELS, SensorLayout, SensorNoise
+from ride7dof_ros.sensors import orientation_quaternion
 from ride7dof_ros.sensors import sensor_outputs
 from ride7dof_ros.simulation import check_rate
 from ride7dof_ros.trace import Trace
@@ -187,9 +188,11 @@ EFFECTS: dict[str, EffectForm] = {form.name: form for form in (
                {'cutoff': ParamSpec(40.0, 0.5, 2000.0, 'Hz', '-3 dB frequency'),
                 'order': ParamSpec(4.0, 1.0, 8.0, '1', 'filter order (whole number)')}),
     EffectForm('sensor_delay',
-               'every channel lags the motion by a fixed fractional delay (the first samples '
+               'every channel lags the motion by a fixed fractional delay, the body IMU (its own '
+               'digital pipeline) by imu_extra more (the first samples '
                'hold the initial value)',
-               {'delay': ParamSpec(0.0037, 0.0, 1.0, 's', 'delay')}),
+               {'delay': ParamSpec(0.0037, 0.0, 1.0, 's', 'delay of every channel'),
+                'imu_extra': ParamSpec(0.001, 0.0, 1.0, 's', 'extra delay of the body IMU')}),
     EffectForm('unlisted:engine_mount',
                'the engine-gearbox (part of the sprung mass) sits on elastic mounts ahead of the '
                'CG: an extra vertical/pitch resonance of the body near the mount frequency',
@@ -597,7 +600,7 @@ class _Build:
     psi0: float
     layout: SensorLayout
     lowpass: tuple[float, int] | None
-    delay: float
+    delay: tuple[float, float]
     enveloping: Mapping[str, float] | None
 
 
@@ -645,7 +648,7 @@ def _build(effects: list[Effect], params: VehicleParams) -> _Build:
     psi0 = 0.0
     layout = SensorLayout()
     lowpass = None
-    delay = 0.0
+    delay = (0.0, 0.0)
     enveloping = None
     for effect in effects:
         q = effect.params
@@ -678,7 +681,7 @@ def _build(effects: list[Effect], params: VehicleParams) -> _Build:
         elif name == 'sensor_lowpass':
             lowpass = (q['cutoff'], int(round(q['order'])))
         elif name == 'sensor_delay':
-            delay = q['delay']
+            delay = (q['delay'], q['delay'] + q['imu_extra'])
         elif name == 'tire_enveloping':
             enveloping = q
         elif name == 'unlisted:engine_mount':
@@ -759,9 +762,10 @@ def _sensor_chain(signals: np.ndarray, fs: float, build: _Build) -> np.ndarray:
         zi = scipy.signal.sosfilt_zi(sos)
         out = np.column_stack([scipy.signal.sosfilt(sos, out[:, i], zi=zi * out[0, i])[0]
                                for i in range(out.shape[1])])
-    if build.delay > 0.0:
+    if max(build.delay) > 0.0:
         t = np.arange(out.shape[0]) / fs
-        out = np.column_stack([np.interp(t - build.delay, t, out[:, i])
+        imu = [i < len(IMU_CHANNELS) or i >= len(CHANNELS) for i in range(out.shape[1])]
+        out = np.column_stack([np.interp(t - build.delay[imu[i]], t, out[:, i])
                                for i in range(out.shape[1])])
     return out
 
@@ -862,7 +866,7 @@ def emulate(scenario: Scenario, effects: Sequence[Effect | str] = (),
     dt = 1.0 / rate_hz
     build = _build(effects, real)
     nsub = max(1, int(math.ceil(_internal_rate(build) / rate_hz - 1e-9)))
-    sensor_chain = build.lowpass is not None or build.delay > 0.0
+    sensor_chain = build.lowpass is not None or max(build.delay) > 0.0
     store_every = 1 if sensor_chain else nsub
     time = np.arange(n) / rate_hz
     # The surveyed road: point heights under the real tires at the samples (a parameter

@@ -333,17 +333,18 @@ def test_sensor_delay_shifts_the_signals():
     """A delay moves the cross-correlation peak by the delay."""
     road = load_scenario('iso8608_c')
     base = emulate(road, noise=None)
-    late = emulate(road, ['sensor_delay:delay=0.0052'], noise=None)
-    i = CHANNELS.index('sprung_rl')
-    a = base.matrix()[:, i] - base.matrix()[:, i].mean()
-    b = late.matrix()[:, i] - late.matrix()[:, i].mean()
-    corr = scipy.signal.correlate(b, a, mode='full')
-    lags = scipy.signal.correlation_lags(len(b), len(a), mode='full')
-    k = int(np.argmax(corr))
-    # Sub-sample peak by a parabola through the three points around the maximum.
-    y0, y1, y2 = corr[k - 1], corr[k], corr[k + 1]
-    peak = lags[k] + 0.5 * (y0 - y2) / (y0 - 2 * y1 + y2)
-    assert abs(peak * base.dt - 0.0052) < 0.3e-3
+    late = emulate(road, ['sensor_delay:delay=0.0052,imu_extra=0.003'], noise=None)
+    for name, delay in (('sprung_rl', 0.0052), ('unsprung_fr', 0.0052), ('imu_wy', 0.0082)):
+        i = CHANNELS.index(name)
+        a = base.matrix()[:, i] - base.matrix()[:, i].mean()
+        b = late.matrix()[:, i] - late.matrix()[:, i].mean()
+        corr = scipy.signal.correlate(b, a, mode='full')
+        lags = scipy.signal.correlation_lags(len(b), len(a), mode='full')
+        k = int(np.argmax(corr))
+        # Sub-sample peak by a parabola through the three points around the maximum.
+        y0, y1, y2 = corr[k - 1], corr[k], corr[k + 1]
+        peak = lags[k] + 0.5 * (y0 - y2) / (y0 - 2 * y1 + y2)
+        assert abs(peak * base.dt - delay) < 0.3e-3, name
     assert late.channels['imu_az'][0] == base.channels['imu_az'][0]
 
 

@@ -141,3 +141,15 @@ def test_recordings_at_different_rates_share_one_set_of_bands(pitch_test):
     assert loc.band_info[-1].high == pytest.approx(500.0)
     assert sum(loc.bands.values()) == pytest.approx(1.0)
     assert [r['bands'] for r in loc.per_recording][0].keys() == loc.bands.keys()
+
+
+def test_imu_offset_of_the_test_vehicle_shows_in_the_imu_accelerometer(pitch_test):
+    """An IMU away from the CG (independent test-vehicle model) only changes the IMU readings."""
+    from ride7dof_ros.diagnosis import plant
+    from ride7dof_ros.testvehicle import emulate
+
+    measured = emulate(pitch_test, ['imu_offset'], seed=3)
+    loc = localize([measured], [plant.predict(measured)], NOMINAL)
+    assert max(loc.groups, key=loc.groups.get) == 'body IMU accelerometer'
+    assert loc.groups['body IMU accelerometer'] > 0.5
+    assert 'IMU accelerometer' in loc.summary

@@ -559,7 +559,7 @@ def _finish(energy: _Energies, body: _Energies | None, bands: Sequence[Band],
                           'window': energy.windows[w], 'share': float(cube3[g, b, w] / total)})
         cells.sort(key=lambda cell: -cell['share'])
     summary, _ = _summary(cube3, group_names, bands, energy.windows, beyond)
-    if beyond and body_shares and max(body_shares.values()) > 0.5:
+    if beyond and body_shares and max(body_shares.values()) > 0.6:
         dof = max(body_shares, key=body_shares.get)
         summary += (f' Of the body motion reconstructed from the corners, '
                     f'{100 * body_shares[dof]:.0f} % is in {dof}.')

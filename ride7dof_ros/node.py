@@ -413,13 +413,14 @@ class SimNode(Node):
                 stepper.reset()
                 self.force_in.clear()
                 forces = zero
-            y = stepper.outputs()
-            if noise is not None:
-                y = y + noise.sample()
-            x = stepper.x
-            quat = orientation_quaternion(x[1], x[2])
-            stamp_ns = start_ns + int(round(k * step_ns))
-            if pacer.wait(k):
+            if not pacer.skip(k):
+                y = stepper.outputs()
+                if noise is not None:
+                    y = y + noise.sample()
+                x = stepper.x
+                quat = orientation_quaternion(x[1], x[2])
+                stamp_ns = start_ns + int(round(k * step_ns))
+                pacer.wait(k)
                 try:
                     self._publish(stamp_ns, y, quat, stepper.road, forces, forces_active)
                     if k % speed_every == 0:
@@ -443,9 +444,12 @@ class SimNode(Node):
         if context.ok():
             self._publish_diagnostics(diag, pacer, k - 1, external_road)
             time.sleep(0.2)  # let the last messages reach their subscribers
-        self.get_logger().info(
-            f'stopped after {k} steps ({k / cfg.rate_hz:.3f} s simulated): late '
-            f'{pacer.late}, skipped {pacer.skipped}, divergences {self.divergences}')
+        summary = (f'stopped after {k} steps ({k / cfg.rate_hz:.3f} s simulated): late '
+                   f'{pacer.late}, skipped {pacer.skipped}, divergences {self.divergences}')
+        if context.ok():
+            self.get_logger().info(summary)
+        else:  # stopped by a signal: rosout is gone
+            print(f'{NODE_NAME}: {summary}', file=sys.stderr)
         return code
 
     # -- diagnostics ------------------------------------------------------------------------

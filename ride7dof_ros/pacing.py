@@ -4,8 +4,9 @@ Pacing a fixed-step loop to absolute deadlines, and accounting for its timing.
 Step ``k`` is due at ``t0 + k * dt / rtf`` on the monotonic clock, so the loop never drifts from
 wall time however late a single step is: a late loop catches up by running the following steps
 without waiting, each with its own exact stamp. A step found more than ``max_lag`` behind its
-deadline is *skipped* (the caller advances the model but does not publish it), so an overloaded
-or suspended process returns to the schedule instead of flooding its subscribers.
+deadline is *skipped* (the caller advances the model but neither computes nor publishes the
+sample), so an overloaded or suspended process returns to the schedule instead of flooding its
+subscribers.
 
 Three wait strategies trade CPU for wake-up precision: ``sleep`` (one ``time.sleep`` to the
 deadline; the OS wakes it some 0.1-1 ms late), ``hybrid`` (sleep to ``spin_margin`` before the
@@ -131,20 +132,26 @@ class Pacer:
         """Return the monotonic time (ns) at which step ``k`` is due."""
         return self.t0 + int(round(k * self.period_ns))
 
-    def wait(self, k: int) -> bool:
+    def skip(self, k: int) -> bool:
         """
-        Wait until step ``k`` is due; return False if it is so late that it should be skipped.
+        Return whether step ``k`` is so late (more than ``max_lag``) that it should be skipped.
 
-        A skipped step still counts in :attr:`steps`; it is not followed by :meth:`done`.
+        A skipped step is counted in :attr:`steps` and :attr:`skipped`; the caller advances the
+        model without computing or publishing the sample, and neither waits nor calls
+        :meth:`done` for it.
         """
+        if not self.paced or self._clock() - self.deadline(k) <= self.max_lag_ns:
+            return False
+        self.skipped += 1
+        self.steps += 1
+        return True
+
+    def wait(self, k: int) -> None:
+        """Wait until step ``k`` is due (at once if it is already)."""
         if not self.paced:
-            return True
+            return
         deadline = self.deadline(k)
         now = self._clock()
-        if now - deadline > self.max_lag_ns:
-            self.skipped += 1
-            self.steps += 1
-            return False
         if self.strategy == 'sleep':
             while now < deadline:
                 self._sleep((deadline - now) * 1e-9)
@@ -154,7 +161,6 @@ class Pacer:
                 self._sleep((deadline - now - self.spin_margin_ns) * 1e-9)
             while self._clock() < deadline:
                 os.sched_yield()
-        return True
 
     def done(self, k: int) -> int:
         """Record that step ``k`` has been published; return its lag behind the deadline (ns)."""

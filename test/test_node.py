@@ -421,3 +421,31 @@ def test_imu_bytes_decode_to_the_values_written():
     single = deserialize_message(ImuBytes(template).single_axis(3, 4, 7.5), Imu)
     assert single.linear_acceleration.z == 7.5 and single.header.stamp.nanosec == 4
     assert single.orientation.x == 0.0 and single.linear_acceleration.x == 0.0
+
+
+def test_recording_holds_every_sample_and_the_inputs_that_replay_it(ros_env, tmp_path, peer):
+    from ride7dof_ros.recording import read_recording
+    from ride7dof_ros.simulation import replay
+
+    out = tmp_path / 'rec'
+    peer.collect(Imu, 'imu/body')
+    pub = peer.node.create_publisher(Float64MultiArray, 'actuator/forces', 10)
+    node = Node(ros_env, tmp_path, 'scenario:=step', 'noise:=false', 'rate_hz:=200',
+                'duration:=3.0', f'record_path:={out}')
+    try:
+        peer.wait_for('imu/body', 40, timeout=30.0)
+        publish_for(pub, [300.0, 0.0, 0.0, -200.0], 0.4)
+        assert node.wait() == 0, node.stderr()
+    finally:
+        node.stop()
+    trace = read_recording(out)
+    assert len(trace.time) == 601  # every sample, from the first
+    np.testing.assert_allclose(np.diff(trace.time), 0.005, atol=1e-9)
+    assert np.abs(trace.road).max() > 0.0  # the scenario's step is in the recording
+    assert trace.forces[:, 0].max() == 300.0 and trace.forces[:, 3].min() == -200.0
+    # Replaying the recorded inputs offline gives back every recorded reading: the stamps,
+    # the road and the forces are those the node applied, sample by sample.
+    again = replay(trace)
+    for name, values in trace.channels.items():
+        np.testing.assert_allclose(again.channels[name], values, rtol=0, atol=1e-9,
+                                   err_msg=name)

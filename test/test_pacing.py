@@ -42,7 +42,8 @@ def test_deadlines_are_absolute_whatever_the_work(strategy):
     rng = np.random.default_rng(3)
     starts = []
     for k in range(200):
-        assert pacer.wait(k)
+        assert not pacer.skip(k)
+        pacer.wait(k)
         starts.append(fake.now)
         fake.work(rng.uniform(0, 0.0009))  # less than a period
         pacer.done(k)
@@ -75,7 +76,8 @@ def test_far_behind_steps_are_skipped_then_the_schedule_resumes():
     pacer.start()
     published = []
     for k in range(100):
-        if pacer.wait(k):
+        if not pacer.skip(k):
+            pacer.wait(k)
             published.append(k)
             pacer.done(k)
         if k == 5:
@@ -93,7 +95,8 @@ def test_real_time_factor_scales_the_period_and_zero_means_no_waiting():
     fake, pacer = make('sleep', rtf=0.0)
     pacer.start()
     for k in range(50):
-        assert pacer.wait(k)
+        assert not pacer.skip(k)
+        pacer.wait(k)
         pacer.done(k)
     assert fake.sleeps == [] and pacer.late == 0
 

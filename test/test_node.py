@@ -449,3 +449,81 @@ def test_recording_holds_every_sample_and_the_inputs_that_replay_it(ros_env, tmp
     for name, values in trace.channels.items():
         np.testing.assert_allclose(again.channels[name], values, rtol=0, atol=1e-9,
                                    err_msg=name)
+
+
+def fuzz_arrays(seed: int, n: int) -> list[list[float]]:
+    """Return ``n`` seeded random commands: odd lengths, NaN, +-Inf, 1e300, -0.0, sane values."""
+    rng = np.random.default_rng(seed)
+    palette = [math.nan, math.inf, -math.inf, 1e300, -1e300, -0.0, 0.0, 1e-300]
+    out = []
+    for _ in range(n):
+        size = int(rng.choice([0, 1, 3, 4, 4, 4, 5, 8]))
+        values = rng.uniform(-0.05, 0.05, size)
+        for i in range(size):
+            if rng.random() < 0.15:
+                values[i] = palette[rng.integers(len(palette))]
+        out.append(values.tolist())
+    return out
+
+
+def expected_reason(values: list[float], limit: float) -> str | None:
+    """Return the rejection reason for ``values``, written apart from the node's code."""
+    if not values:
+        return 'empty'
+    if len(values) != 4:
+        return 'wrong_length'
+    if any(v != v for v in values):
+        return 'nan'
+    if any(v in (math.inf, -math.inf) for v in values):
+        return 'inf'
+    if any(abs(v) > limit for v in values):
+        return 'too_large'
+    return None
+
+
+def test_fuzzed_inputs_bursts_and_a_flapping_publisher_never_stop_the_loop(
+        ros_env, tmp_path, peer, flat):
+    peer.collect(Imu, 'imu/body')
+    peer.collect(DiagnosticArray, '/diagnostics', depth=100)
+    node = Node(ros_env, tmp_path, f'scenario:={flat}', 'rate_hz:=500', 'duration:=5.0',
+                'diagnostics_period:=0.5', 'wait_for_subscribers:=10.0')
+    sent = {'road/wheel_heights': {}, 'actuator/forces': {}}
+    limits = {'road/wheel_heights': 1.0, 'actuator/forces': 1e5}
+    try:
+        peer.wait_for('imu/body', 50)
+        pubs = {topic: peer.node.create_publisher(Float64MultiArray, topic, 1000)
+                for topic in sent}
+        for round_ in range(3):
+            for topic, pub in pubs.items():
+                # A burst as fast as rclpy publishes (~20 kHz and more), then a pause.
+                for values in fuzz_arrays(100 * round_ + len(topic), 300):
+                    reason = expected_reason(values, limits[topic]) or 'accepted'
+                    sent[topic][reason] = sent[topic].get(reason, 0) + 1
+                    pub.publish(Float64MultiArray(data=values))
+            # A publisher that appears, sends a little and disappears.
+            flapping = peer.node.create_publisher(Float64MultiArray, 'actuator/forces', 10)
+            time.sleep(0.3)
+            flapping.publish(Float64MultiArray(data=[math.nan] * 4))
+            sent['actuator/forces']['nan'] = sent['actuator/forces'].get('nan', 0) + 1
+            time.sleep(0.1)
+            peer.node.destroy_publisher(flapping)
+        assert node.wait() == 0, node.stderr()
+    finally:
+        node.stop()
+    values = diagnostics_values(peer.wait_for('/diagnostics'))
+    for topic, reasons in sent.items():
+        received = 0
+        for reason, count in reasons.items():
+            got = int(values[f'{topic}.{reason}'])
+            assert got <= count, (topic, reason, got, count)  # never counted as something else
+            received += got
+        assert received >= 0.5 * sum(reasons.values()), (topic, received, reasons)
+        for reason in ('empty', 'wrong_length', 'nan', 'inf', 'too_large'):
+            assert int(values[f'{topic}.{reason}']) > 0, (topic, reason)
+    log = node.stderr() + node.out.read_text()
+    warnings = [line for line in log.splitlines() if 'rejected a message on' in line]
+    assert any('actuator/forces: inf' in line for line in warnings)
+    assert len(warnings) < 0.1 * sum(sum(r.values()) for r in sent.values())  # throttled
+    stamps = np.array(sorted(ns(m.header.stamp) for m in peer.got('imu/body')))
+    assert np.all(np.diff(stamps) % 2_000_000 == 0)
+    assert int(values['steps']) == 2501

@@ -107,6 +107,8 @@ def test_report_json_has_errors_per_recording_and_extras(written):
     assert data['unidentifiable'] == {'anti_roll_bar': 'a symmetric bump does not roll the body'}
     assert data['versions']['ride7dof_ros'] and data['inputs']['train'] == ['pitch-1', 'pitch-2']
     assert any('%' in line for line in data['summary'])
+    # The fitted model is the true vehicle: nothing beyond noise remains.
+    assert data['remaining_localization']['beyond_noise'] is False
 
 
 def test_report_html_is_self_contained_with_images(written):

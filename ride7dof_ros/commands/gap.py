@@ -175,7 +175,7 @@ def verdict_lines(report: dict[str, Any], out: Path) -> list[str]:
     import json
 
     lines = [f'verdict: {json.dumps(report["verdict"])}']
-    lines += [line for line in report['summary'] if not line.startswith('Verdict')][:3]
+    lines += [line for line in report['summary'] if not line.startswith('Verdict')][:4]
     lines.append(f'report: {out / "report.html"} (data: {out / "report.json"})')
     return lines
 

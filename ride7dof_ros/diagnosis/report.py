@@ -2,7 +2,9 @@
 The gap diagnosis report: ``report.json`` for programs and a self-contained ``report.html``.
 
 ``report.json`` holds the keys INTERFACE.md fixes (``verdict``, ``ranking``,
-``localization``) and also ``summary`` (plain-language lines), ``errors`` (NRMSE before and
+``localization``: of the nominal model on the train recordings) and also
+``remaining_localization`` (the same for the model with the accepted effects, None when none
+is accepted), ``summary`` (plain-language lines), ``errors`` (NRMSE before and
 after the accepted effects, overall and per channel, for every train and holdout recording and
 pooled per set), ``unidentifiable`` (effect to reason), ``noise_floor`` (per channel, median
 over the train recordings), ``gap_beyond_noise``, ``steps`` (the selection's forward steps),
@@ -36,7 +38,7 @@ import scipy.signal
 
 from ride7dof_ros import __version__
 from ride7dof_ros.diagnosis import metrics
-from ride7dof_ros.diagnosis.localization import Localization, group_of, detect_events
+from ride7dof_ros.diagnosis.localization import Localization, detect_events, group_of, localize
 from ride7dof_ros.errors import DiagnosisError
 from ride7dof_ros.sensors import CHANNELS
 from ride7dof_ros.trace import Trace
@@ -472,6 +474,15 @@ def _html(report: Mapping[str, Any], figures: Mapping[str, str]) -> str:
         out.append(_table(['group', 'band', 'window', 'share (%)'],
                           [(_esc(c['group']), _esc(c['band']), _esc(c['window']),
                             f'{100 * c["share"]:.1f}') for c in cells], left=3))
+    remaining = report.get('remaining_localization')
+    if remaining:
+        out.append('<h3>What remains with the accepted effects</h3>')
+        out.append(f'<p>{_esc(remaining["summary"])}</p>')
+        out.append('<div style="display:flex;gap:2em;flex-wrap:wrap">')
+        out += [_shares_table(remaining['groups'], 'sensor group'),
+                _shares_table(remaining['bands'], 'band'),
+                _shares_table(remaining['windows'], 'window')]
+        out.append('</div>')
     out.append('<h2>Measured, nominal and fitted traces</h2>')
     out += [_img(data, 'overlay') for key, data in figures.items() if key.startswith('overlay')]
     out.append('<h2>Residual spectra</h2>')
@@ -533,6 +544,13 @@ def build_report(diagnosis: Any, localization: Localization, train: Sequence[Tra
     verdict = list(getattr(diagnosis, 'verdict_', []))
     beyond = bool(getattr(diagnosis, 'gap_beyond_noise_', localization.beyond_noise))
     summary = [verdict_sentence(verdict, beyond), localization.summary, shrink_sentence(errors)]
+    remaining = None
+    if verdict and verdict != ['unexplained']:
+        # Where the residual of the model with the accepted effects lies.
+        remaining = localize(train, fitted_train, params, names=list(train_names))
+        summary.append('With the accepted effects: ' + (
+            remaining.summary if remaining.beyond_noise
+            else 'the train residual is within the sensor noise.'))
     unidentifiable = dict(getattr(diagnosis, 'unidentifiable_', {}) or {})
     if unidentifiable:
         summary.append('Not identifiable from these recordings: '
@@ -545,6 +563,7 @@ def build_report(diagnosis: Any, localization: Localization, train: Sequence[Tra
         'verdict': verdict,
         'ranking': ranking,
         'localization': localization.to_dict(),
+        'remaining_localization': remaining.to_dict() if remaining is not None else None,
         'summary': [line for line in summary if line],
         'errors': errors,
         'unidentifiable': unidentifiable,

@@ -246,6 +246,8 @@ class Effect:
 
     def __post_init__(self) -> None:
         """Check the name and parameters, fill in the defaults and freeze them."""
+        if not isinstance(self.name, str):
+            raise ParameterError(f'an effect name must be text, got {self.name!r}')
         if not isinstance(self.params, Mapping):
             raise ParameterError(f'effect {self.name!r}: params must be a mapping, '
                                  f'got {self.params!r}')
@@ -256,7 +258,7 @@ class Effect:
                 raise ParameterError(f'effect {self.name!r}: parameter {key!r} must be a '
                                      f'number, got {value!r}')
             values[str(key)] = float(value)
-        if isinstance(self.name, str) and self.name.startswith('parameter:'):
+        if self.name.startswith('parameter:'):
             target = self.name.split(':', 1)[1]
             if target not in PARAMETER_NAMES:
                 raise ParameterError(f'effect {self.name!r}: unknown vehicle parameter '
@@ -269,7 +271,7 @@ class Effect:
                     raise ParameterError(f'effect {self.name!r}: {key} must be a positive '
                                          f'finite number, got {value!r}')
         else:
-            form = EFFECTS.get(self.name)  # type: ignore[call-overload]
+            form = EFFECTS.get(self.name)
             if form is None:
                 raise ParameterError(f'unknown effect {self.name!r}; known: '
                                      f'{", ".join(EFFECTS)}, parameter:<name>')
@@ -399,16 +401,14 @@ def true_params(effects: Sequence[Effect | str], params: VehicleParams | None = 
         if not effect.name.startswith('parameter:'):
             continue
         target = effect.name.split(':', 1)[1]
-        if 'value' in effect.params:
-            changes[target] = effect.params['value']
-        else:
-            probe = target + '_front' if target in ('kt', 'ks', 'cs', 'mu') else target
-            if target in ('kt', 'ks', 'cs', 'mu'):
-                changes[target + '_front'] = getattr(params, probe) * effect.params['scale']
-                changes[target + '_rear'] = (getattr(params, target + '_rear')
-                                             * effect.params['scale'])
-            else:
-                changes[target] = getattr(params, target) * effect.params['scale']
+        fields = ((target + '_front', target + '_rear') if target in ('kt', 'ks', 'cs', 'mu')
+                  else (target,))
+        for field in fields:
+            if field in changes:
+                raise ParameterError(f'effect {effect.name!r}: {field} is already changed by '
+                                     f'another parameter effect')
+            changes[field] = effect.params.get('value', getattr(params, field)
+                                               * effect.params.get('scale', 1.0))
     try:
         return params.with_changes(**changes)
     except ParameterError as err:

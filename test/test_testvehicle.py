@@ -139,6 +139,8 @@ def test_duplicate_effect_and_bad_vehicle(pitch):
         emulate(pitch, ['bump_stop', 'bump_stop:clearance=0.02'])
     with pytest.raises(ParameterError, match='l_f'):
         emulate(pitch, ['parameter:l_f=3.0'])
+    with pytest.raises(ParameterError, match='kt_front'):
+        emulate(pitch, ['parameter:kt:scale=0.9', 'parameter:kt_front=20000'])
 
 
 def test_parameter_effect_is_the_changed_vehicle(pitch):

@@ -62,11 +62,12 @@ def _psd(profile: np.ndarray, resolution: float) -> tuple[np.ndarray, np.ndarray
     return n, psd
 
 
-def test_iso8608_psd_follows_the_class():
-    road = roads.Iso8608Road('C', length=300.0, seed=11)
-    s = np.arange(10.0, 300.0, 0.02)
+@pytest.mark.parametrize('road_class', list('ABCDEFGH'))
+def test_iso8608_psd_follows_the_class(road_class):
+    road = roads.Iso8608Road(road_class, length=400.0, seed=11 + ord(road_class))
+    s = np.arange(10.0, 400.0, 0.02)
     left, right = road.heights(s)
-    gd0 = ISO8608_GD0['C'] * 1e-6
+    gd0 = ISO8608_GD0[road_class] * 1e-6
     for track in (left, right):
         n, psd = _psd(track, 0.02)
         # Compare band by band (octaves from 0.0625 to 4 cycle/m) with Gd(n0) (n / n0)^-2.
@@ -74,7 +75,11 @@ def test_iso8608_psd_follows_the_class():
             band = (n >= low) & (n < 2 * low)
             expected = gd0 * (n[band] / 0.1) ** -2
             ratio = psd[band].mean() / expected.mean()
-            assert 0.6 < ratio < 1.6, (low, ratio)
+            assert 0.7 < ratio < 1.4, (low, ratio)
+        # The log-log slope over 0.05-5 cycle/m is the standard's waviness w = 2.
+        fit = (n > 0.05) & (n < 5)
+        slope = np.polyfit(np.log(n[fit]), np.log(psd[fit]), 1)[0]
+        assert slope == pytest.approx(-2.0, abs=0.1)
     # Independent tracks: low coherence over the band.
     n, coh = signal.coherence(left, right, fs=50.0, nperseg=2048)
     band = (n > 0.05) & (n < 5)
@@ -84,7 +89,7 @@ def test_iso8608_psd_follows_the_class():
 @pytest.mark.parametrize('road_class', list('ABDEFGH'))
 def test_iso8608_classes_scale_from_class_c(road_class):
     # With the same seed the profiles differ only in level: each class up is four times the
-    # PSD (twice the amplitude), so the PSD test of class C carries over to every class.
+    # PSD (twice the amplitude).
     s = np.linspace(0.0, 40.0, 2001)
     base = np.column_stack(roads.Iso8608Road('C', 40.0, seed=1).heights(s))
     other = np.column_stack(roads.Iso8608Road(road_class, 40.0, seed=1).heights(s))

@@ -143,7 +143,8 @@ def run_diagnosis(train_paths: Sequence[Path], holdout_paths: Sequence[Path], ou
     nominal_holdout = [diagnosis.predict_nominal(t) for t in holdout]
     fitted_train = [diagnosis.predict(t) for t in train]
     fitted_holdout = [diagnosis.predict(t) for t in holdout]
-    localization = localize(train, nominal_train, params, names=train_names)
+    gap = bool(diagnosis.gap_beyond_noise_)
+    localization = localize(train, nominal_train, params, names=train_names, beyond_noise=gap)
     held = localize(holdout, nominal_holdout, params, names=holdout_names)
     for entry in localization.per_recording:
         entry['set'] = 'train'

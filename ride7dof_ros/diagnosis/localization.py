@@ -522,12 +522,15 @@ def _excess(raw: np.ndarray, noise: np.ndarray, beyond: bool) -> np.ndarray:
 
 
 def _finish(energy: _Energies, body: _Energies | None, bands: Sequence[Band],
-            spans: dict[str, list[float]]) -> Localization:
+            spans: dict[str, list[float]], beyond_noise: bool | None = None) -> Localization:
     total_raw = float(energy.time_raw.sum())
     total_noise = float(energy.time_noise.sum())
     excess = total_raw - total_noise
     # Beyond noise: the excess is more than a tenth of the noise energy and not a trace of it.
     beyond = excess > 0.1 * total_noise and excess > 1e-12 * max(total_raw, 1e-300)
+    if beyond_noise is not None:
+        # The caller's gap test decides, unless nothing at all is beyond noise.
+        beyond = bool(beyond_noise) and excess > 0
     group_names = [g for g in list(GROUPS) + ['other']
                    if any(group_of(c) == g for c in energy.channels)]
     member = np.array([[group_of(c) == g for c in energy.channels] for g in group_names],
@@ -572,7 +575,8 @@ def _finish(energy: _Energies, body: _Energies | None, bands: Sequence[Band],
 
 def localize(measured: Sequence[Trace], predicted: Sequence[Trace],
              params: VehicleParams | None = None,
-             names: Sequence[str] | None = None) -> Localization:
+             names: Sequence[str] | None = None,
+             beyond_noise: bool | None = None) -> Localization:
     """
     Return where the residual of ``predicted`` against ``measured`` lies, as energy shares.
 
@@ -587,6 +591,10 @@ def localize(measured: Sequence[Trace], predicted: Sequence[Trace],
         The nominal vehicle, for the mode-based bands and the body reconstruction.
     names : sequence of str, optional
         A name per recording for :attr:`Localization.per_recording`.
+    beyond_noise : bool, optional
+        Whether the aggregate residual counts as beyond noise (such as the diagnosis's own gap
+        test decided); by default the excess must exceed a tenth of the expected noise
+        energy. Per recording the default test is used.
 
     Raises
     ------
@@ -628,7 +636,7 @@ def localize(measured: Sequence[Trace], predicted: Sequence[Trace],
         total = cube if total is None else total.add(cube)
         if body is not None:
             body_total = body if body_total is None else body_total.add(body)
-    result = _finish(total, body_total, bands, spans)
+    result = _finish(total, body_total, bands, spans, beyond_noise)
     result.per_recording = per
     return result
 

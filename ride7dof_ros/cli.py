@@ -49,7 +49,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         return int(args.run(args) or 0)
     except Ride7dofError as err:
-        print(f'ride7dof {args.command}: error: {err}', file=sys.stderr)
+        # One line, even when the error quotes a multi-line message (a YAML parser's).
+        print(f'ride7dof {args.command}: error: {" ".join(str(err).split())}', file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print(f'ride7dof {args.command}: interrupted', file=sys.stderr)

@@ -111,3 +111,15 @@ def test_demo_pitch_test_figures_match_the_simulated_states():
     assert figures['peak_heave_model'] == pytest.approx(heave, rel=1e-6)
     assert figures['peak_pitch_rate'] == pytest.approx(abs(trace.states[:, 9]).max(), rel=0.1)
     assert figures['comfort_a_wz'] > 0 and isinstance(figures['comfort_comfort'], str)
+
+
+def test_corrupt_recording_is_one_line_and_exit_2(tmp_path):
+    """A recording with unreadable metadata ends with exit code 2 and one line."""
+    bad = tmp_path / 'bad'
+    bad.mkdir()
+    (bad / 'metadata.yaml').write_text('rosbag2_bagfile_information: [\n')
+    (bad / 'bad_0.mcap').write_bytes(b'')
+    done = _gap('--train', str(bad), '--holdout', str(bad), '--out', str(tmp_path / 'out'))
+    assert done.returncode == 2
+    assert len(done.stderr.strip().splitlines()) == 1, done.stderr
+    assert str(bad) in done.stderr

@@ -9,6 +9,7 @@ eigen-analysis with a different solver; none of them reads the package's matrice
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -239,3 +240,14 @@ def test_energy_is_conserved_without_damping():
     np.testing.assert_allclose(energy, energy[0], rtol=1e-9)
     # It really oscillates: the kinetic part swings between near zero and most of the total.
     assert np.ptp(states[:, 7]) > 0.01
+
+
+def test_nominal_vehicle_is_the_interface_table():
+    # shared/INTERFACE.md "Nominal vehicle", written out here.
+    table = dict(mass=1250.0, mu_front=50.0, mu_rear=50.0, track=1.5, wheelbase=2.6, l_f=1.04,
+                 ixx=289.0, iyy=3300.0, ks_front=17900.0, ks_rear=17900.0, cs_front=3100.0,
+                 cs_rear=3100.0, kt_front=23000.0, kt_rear=23000.0, gravity=9.81)
+    assert NOMINAL.as_dict() == table
+    assert NOMINAL.l_r == pytest.approx(1.56)
+    config = Path(__file__).resolve().parents[1] / 'config' / 'vehicle_nominal.yaml'
+    assert VehicleParams.from_yaml(config) == NOMINAL

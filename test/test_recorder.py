@@ -182,14 +182,15 @@ def test_clean_stop_gives_a_complete_recording(ros_env, namespace, monkeypatch, 
         with ros_publishers(ros_env, namespace, monkeypatch) as (_, pubs):
             published = _publish(pubs, 1000)
             time.sleep(0.3)
-            assert recorder.stop(signum) == 0
+            code = recorder.stop(signum)
     finally:
         recorder.kill()
-    assert recorder.wait_for('recorder: closed')
+    assert code == 0, recorder.proc.stderr.read()
+    closed = recorder.wait_for('recorder: closed')
     counts = _mcap_counts_complete(out)
     assert counts == _metadata_counts(out)
     expected = {f'{namespace}/{t}': published for t in SENSORS + (topics.ROAD, topics.FORCES)}
-    assert counts == expected
+    assert counts == expected, closed
     _check_trace(out, published)
 
 

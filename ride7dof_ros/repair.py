@@ -158,14 +158,18 @@ def _copy_messages(source: Path, target: Path) -> RepairResult:
                 writer.write(conn, message.log_time, message.data)
                 counts[channel.topic] += 1
                 start, end = min(start, message.log_time), max(end, message.log_time)
+        if not counts:
+            raise RecordingError(f'{source} holds no complete message to recover (read '
+                                 f'{good_bytes} of {source.stat().st_size} bytes; stopped at '
+                                 f'{stopped})')
         writer.set_custom_data('ride7dof.repaired_from', source.name)
         writer.set_custom_data('ride7dof.repair_stopped', stopped)
         writer.close()
-    except RecordingError:
-        writer.abort()
-        raise
     except Exception as err:
         writer.abort()
+        shutil.rmtree(target, ignore_errors=True)  # the new folder made here, nothing else
+        if isinstance(err, RecordingError):
+            raise
         raise RecordingError(f'cannot repair {source} into {target}: {err}') from err
     if stopped == 'end of file':
         good_bytes = source.stat().st_size

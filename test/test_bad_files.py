@@ -35,10 +35,11 @@ SETTINGS = settings(max_examples=30, deadline=None,
 
 
 @functools.lru_cache(maxsize=None)
-def _original(compress: bool) -> tuple[bytes, bytes, str]:
+def _original(compress: bool, duration: float = 0.4,
+              rate: float = 200.0) -> tuple[bytes, bytes, str]:
     """Return (mcap bytes, metadata.yaml bytes, name) of a small recording."""
-    scenario = dataclasses.replace(load_scenario('paper_pitch_test'), duration=0.4)
-    trace = simulate(scenario, rate_hz=200.0)
+    scenario = dataclasses.replace(load_scenario('paper_pitch_test'), duration=duration)
+    trace = simulate(scenario, rate_hz=rate)
     folder = Path(tempfile.mkdtemp(prefix='ride7dof_bad_')) / 'rec'
     write_recording(trace, folder, compress=compress)
     data = ((folder / 'rec.mcap').read_bytes(), (folder / 'metadata.yaml').read_bytes(), 'rec')
@@ -105,21 +106,23 @@ def test_byte_flips(compress, flips):
         _check_readers(_materialise(tmp, bytes(data), metadata))
 
 
-@SETTINGS
-@given(data=st.data())
-def test_repair_of_a_cut_recording_keeps_every_complete_chunk(data):
-    mcap, metadata, _ = _original(False)
-    cut = data.draw(st.integers(0, len(mcap)))
+@settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(compress=st.booleans(), fraction=st.floats(0.0, 1.0))
+def test_repair_recovers_what_the_mcap_reader_reads(compress, fraction):
+    mcap, _, _ = _original(compress, 1.5, 1000.0)  # several chunks
+    cut = mcap[:int(len(mcap) * fraction)]
+    expected = _surviving_counts(cut)
     with tempfile.TemporaryDirectory() as tmp:
-        folder = _materialise(tmp, mcap[:cut], None)
+        folder = _materialise(tmp, cut, None)
         try:
             result = repair(folder)
         except RecordingError:
+            assert not expected
             return
-        # the original is kept byte for byte, and what was recovered reads back
-        assert (folder / 'rec.mcap.orig').read_bytes() == mcap[:cut]
-        assert result.total == sum(result.counts.values())
-        with contextlib.suppress(RecordingError):
+        assert result.counts == expected
+        # the original is kept byte for byte
+        assert (folder / 'rec.mcap.orig').read_bytes() == cut
+        with contextlib.suppress(RecordingError):  # trailing part may be a single sample
             read_recording(folder)
 
 
@@ -271,3 +274,42 @@ def test_simulate_cli_refuses_an_existing_recording(tmp_path, capsys):
     code = cli.main(['simulate', 'paper_pitch_test', '--out', str(tmp_path / 'rec')])
     err = capsys.readouterr().err.strip().splitlines()
     assert code == 2 and len(err) == 1 and 'refusing to overwrite' in err[0]
+
+
+def _surviving_counts(data: bytes) -> dict[str, int]:
+    """Messages per topic the independent mcap reader gets from a cut-off MCAP file."""
+    from mcap.reader import NonSeekingReader
+
+    counts: dict[str, int] = {}
+    with contextlib.suppress(Exception):  # the cut-off end
+        for _, channel, _ in NonSeekingReader(io.BytesIO(data)).iter_messages(
+                log_time_order=False):
+            counts[channel.topic] = counts.get(channel.topic, 0) + 1
+    return counts
+
+
+def test_repair_in_place_and_to_a_new_folder(tmp_path):
+    mcap, _, _ = _original(False, 1.5, 1000.0)  # about 5 MiB: several 1 MiB chunks
+    cut = mcap[:int(len(mcap) * 0.6)]
+    expected = _surviving_counts(cut)
+    assert expected and sum(expected.values()) < sum(_surviving_counts(mcap).values())
+    # to a new folder: the original is left as it is
+    folder = _materialise(str(tmp_path), cut, None)
+    result = repair(folder, tmp_path / 'fixed')
+    assert result.counts == expected
+    assert sorted(p.name for p in folder.iterdir()) == ['rec.mcap']
+    assert read_recording(tmp_path / 'fixed').meta['source'] == str(tmp_path / 'fixed')
+    # in place: the original is kept byte for byte as .orig
+    result = repair(folder)
+    assert result.counts == expected and result.path == folder
+    names = sorted(p.name for p in folder.iterdir())
+    assert names == ['metadata.yaml', 'rec.mcap', 'rec.mcap.orig']
+    assert (folder / 'rec.mcap.orig').read_bytes() == cut
+    from rosbags.highlevel import AnyReader
+    with AnyReader([folder]) as bag:
+        got: dict[str, int] = {}
+        for conn, _, _ in bag.messages():
+            got[conn.topic] = got.get(conn.topic, 0) + 1
+    assert got == expected
+    with pytest.raises(RecordingError, match='nothing to repair'):
+        repair(folder)

@@ -368,6 +368,7 @@ def _run(args: argparse.Namespace, wanted: dict[str, str], argv: list[str]) -> i
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
     from rclpy.signals import SignalHandlerOptions
+    from rclpy.validate_namespace import validate_namespace
 
     stop = {'signals': 0}
 
@@ -376,16 +377,26 @@ def _run(args: argparse.Namespace, wanted: dict[str, str], argv: list[str]) -> i
 
     signal.signal(signal.SIGINT, on_signal)
     signal.signal(signal.SIGTERM, on_signal)
+    ros_args = argv[argv.index('--ros-args'):] if '--ros-args' in argv else []
+    try:
+        rclpy.init(args=['ride7dof_recorder', *ros_args],
+                   signal_handler_options=SignalHandlerOptions.NO)
+        validate_namespace(topics.absolute(args.namespace) if args.namespace else '/')
+        node = rclpy.create_node('ride7dof_recorder', namespace=args.namespace or '/')
+    except Exception as err:  # rclpy's own errors for bad --ros-args or a bad namespace
+        print(f'ride7dof_recorder: error: cannot start ROS: {type(err).__name__}: '
+              f'{" ".join(str(err).split())}',
+              file=sys.stderr)
+        rclpy.try_shutdown()
+        return 2
     try:
         sink = RecordingSink(args.out, compress=not args.no_compress,
                              flush_period=args.flush_period)
     except RecordingError as err:
         print(f'ride7dof_recorder: error: {err}', file=sys.stderr)
+        node.destroy_node()
+        rclpy.try_shutdown()
         return 2
-    ros_args = argv[argv.index('--ros-args'):] if '--ros-args' in argv else []
-    rclpy.init(args=['ride7dof_recorder', *ros_args],
-               signal_handler_options=SignalHandlerOptions.NO)
-    node = rclpy.create_node('ride7dof_recorder', namespace=args.namespace or '/')
     reliability = (ReliabilityPolicy.BEST_EFFORT if args.best_effort
                    else ReliabilityPolicy.RELIABLE)
     qos = QoSProfile(depth=QUEUE_DEPTH, history=HistoryPolicy.KEEP_LAST,
@@ -410,6 +421,9 @@ def _run(args: argparse.Namespace, wanted: dict[str, str], argv: list[str]) -> i
                         sink.write(sub.topic_name, msgtype, more[0], _source_ns(more[1]))
             except RecordingError as err:
                 failure.append(err)
+            except Exception as err:  # noqa: BLE001 - never leave the recording unclosed
+                failure.append(RecordingError(f'recording {args.out}: topic {sub.topic_name}: '
+                                              f'{type(err).__name__}: {err}'))
         return callback
 
     for index, (topic, msgtype) in enumerate(wanted.items()):
@@ -442,9 +456,9 @@ def _run(args: argparse.Namespace, wanted: dict[str, str], argv: list[str]) -> i
                 failure.append(err)
         if failure:
             sink.abort()
-            print(f'ride7dof_recorder: error: {failure[0]}; {sink.total} messages written '
-                  f'before it (`ride7dof repair {args.out}` recovers them)', file=sys.stderr,
-                  flush=True)
+            print(f'ride7dof_recorder: error: {failure[0]}; {sink.total} messages taken '
+                  f'before it (`ride7dof repair {args.out}` recovers what reached the file)',
+                  file=sys.stderr, flush=True)
             code = 1
         else:
             counts = ', '.join(f'{t} {n}' for t, n in sink.counts.items())

@@ -41,6 +41,10 @@ Contract (what the node and tests rely on)
 * A write error (full disk, file size limit) is logged as one line on stderr, the recording
   is left as far as it got (``ride7dof repair`` reads it) and the recorder exits with code 1;
   the simulator, another process, goes on.
+* When the recorder was started by the simulator node (its parent process runs
+  ``ride7dof_sim`` or ``ride7dof_ros.node``) and that process dies without stopping it (the node
+  was killed), the recorder notices within :data:`PARENT_CHECK` s and closes the recording
+  cleanly instead of recording nothing forever. ``--stop-with-parent yes|no`` forces the choice.
 * Exit codes: 0 after a clean stop, 1 after a write error, 2 for a bad command line or path.
 """
 
@@ -49,6 +53,7 @@ from __future__ import annotations
 import argparse
 import bisect
 import collections
+import os
 import signal
 import struct
 import sys
@@ -69,6 +74,12 @@ FLUSH_PERIOD = 0.25
 
 #: Longest time spent taking queued messages after a stop signal (s).
 DRAIN_TIME = 2.0
+
+#: Period of the check that the parent process still lives (s).
+PARENT_CHECK = 0.5
+
+#: Words in a parent's command line that make the recorder stop when the parent dies.
+PARENT_NAMES = ('ride7dof_sim', 'ride7dof_ros.node')
 
 #: Most messages without a header waiting for their sensor sample (more are dropped).
 MAX_PENDING = 100_000
@@ -311,6 +322,9 @@ def build_parser() -> argparse.ArgumentParser:
                         help='subscribe best effort instead of reliable')
     parser.add_argument('--no-compress', action='store_true',
                         help='write uncompressed MCAP chunks')
+    parser.add_argument('--stop-with-parent', choices=('auto', 'yes', 'no'), default='auto',
+                        help='close the recording when the parent process dies (auto: when '
+                             'the parent is the simulator node)')
     parser.add_argument('--flush-period', type=float, default=FLUSH_PERIOD,
                         help='longest time between flushes to the OS (s)')
     return parser
@@ -329,6 +343,15 @@ def _topic_types(args: argparse.Namespace) -> dict[str, str]:
         wanted[topics.DIAGNOSTICS] = KNOWN_TYPES[topics.DIAGNOSTICS]
     # sensor topics first, so that one wait of the executor takes them before the inputs
     return dict(sorted(wanted.items(), key=lambda item: item[1] not in STAMPED_TYPES))
+
+
+def parent_is_simulator(pid: int) -> bool:
+    """Return True when process ``pid`` runs the simulator node (Linux ``/proc``)."""
+    try:
+        cmdline = Path(f'/proc/{pid}/cmdline').read_bytes().decode(errors='replace')
+    except OSError:
+        return False
+    return any(name in cmdline for name in PARENT_NAMES)
 
 
 def _source_ns(info) -> int:
@@ -371,6 +394,9 @@ def _run(args: argparse.Namespace, wanted: dict[str, str], argv: list[str]) -> i
     from rclpy.validate_namespace import validate_namespace
 
     stop = {'signals': 0}
+    parent = os.getppid()
+    watch_parent = args.stop_with_parent == 'yes' or (
+        args.stop_with_parent == 'auto' and parent_is_simulator(parent))
 
     def on_signal(signum, frame):  # noqa: ARG001 - signal handler signature
         stop['signals'] += 1
@@ -434,6 +460,7 @@ def _run(args: argparse.Namespace, wanted: dict[str, str], argv: list[str]) -> i
     print(f'recorder: ready {args.out} ({len(subs)} topics: '
           f'{" ".join(s.topic_name for s in subs)})', flush=True)
     code = 0
+    next_parent_check = time.monotonic() + PARENT_CHECK
     try:
         while not stop['signals'] and not failure:
             executor.spin_once(timeout_sec=0.05)
@@ -441,6 +468,12 @@ def _run(args: argparse.Namespace, wanted: dict[str, str], argv: list[str]) -> i
                 sink.maybe_flush()
             except RecordingError as err:
                 failure.append(err)
+            if watch_parent and time.monotonic() > next_parent_check:
+                next_parent_check = time.monotonic() + PARENT_CHECK
+                if os.getppid() != parent:
+                    print(f'ride7dof_recorder: the simulator (pid {parent}) is gone; closing '
+                          f'{args.out}', file=sys.stderr, flush=True)
+                    break
         # drain what is queued: until nothing came for 0.1 s, at most DRAIN_TIME s
         deadline = time.monotonic() + DRAIN_TIME
         quiet_since, seen = time.monotonic(), sink.total

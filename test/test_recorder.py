@@ -316,3 +316,49 @@ def test_node_with_record_path(ros_env, namespace, tmp_path):
     assert np.max(road) > 0.07  # the bump is in the recording
     assert np.allclose(trace.road[present], road[present], atol=1e-9)
     assert np.allclose(trace.speed, scenario.speed)
+
+
+def _children(pid: int) -> list[int]:
+    found = []
+    for task in Path(f'/proc/{pid}/task').glob('*'):
+        with contextlib.suppress(OSError):
+            found += [int(p) for p in (task / 'children').read_text().split()]
+    return found
+
+
+def _alive(pid: int) -> bool:
+    try:
+        return Path(f'/proc/{pid}/status').read_text().find('State:\tZ') < 0
+    except OSError:
+        return False
+
+
+@pytest.mark.ros
+def test_recorder_closes_when_the_node_is_killed(ros_env, namespace, tmp_path):
+    out = tmp_path / 'rec'
+    node = subprocess.Popen(
+        [sys.executable, '-m', 'ride7dof_ros.node', '--ros-args', '-r', f'__ns:={namespace}',
+         '-p', 'rate_hz:=200', '-p', f'record_path:={out}'],
+        env=ros_env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    recorder = None
+    try:
+        deadline = time.monotonic() + 60
+        while not (out.is_dir() and any(out.glob('*.mcap'))
+                   and next(out.glob('*.mcap')).stat().st_size > 50_000):
+            assert time.monotonic() < deadline and node.poll() is None
+            time.sleep(0.1)
+        (recorder,) = _children(node.pid)
+        node.kill()
+        node.wait(timeout=10)
+        deadline = time.monotonic() + 20
+        while _alive(recorder):
+            assert time.monotonic() < deadline, 'the recorder outlived the node'
+            time.sleep(0.1)
+    finally:
+        if node.poll() is None:
+            node.kill()
+        if recorder is not None and _alive(recorder):
+            os.kill(recorder, signal.SIGKILL)
+    counts = _mcap_counts_complete(out)
+    assert counts == _metadata_counts(out)
+    assert counts[f'{namespace}/{topics.IMU}'] > 100

@@ -444,7 +444,9 @@ def read_recording(path: str | Path, *,
     Returns
     -------
     Trace
-        With ``meta`` keys ``source``, ``warnings``, ``gaps`` and ``missing``.
+        With ``meta`` keys ``source``, ``warnings``, ``gaps``, ``missing`` and
+        ``external_commands``, and the recording's ``ride7dof.*`` custom data (``scenario``,
+        ``rate_hz`` as written by :func:`write_recording`, ``repaired_from`` ...) as strings.
 
     Raises
     ------
@@ -498,7 +500,23 @@ def read_recording(path: str | Path, *,
             series[topic] = [row[:-1] for row in series[topic]]
     trace = _assemble(path, series, max_missing)
     trace.meta['external_commands'] = {topics.absolute(t): n for t, n in external.items()}
+    for key, value in _custom_data(path).items():
+        trace.meta.setdefault(key, value)
     return trace
+
+
+def _custom_data(path: Path) -> dict[str, str]:
+    """Return the ``ride7dof.*`` custom data of ``metadata.yaml`` (without the prefix)."""
+    import yaml
+
+    folder = path.parent if path.is_file() else path
+    try:
+        info = yaml.safe_load((folder / 'metadata.yaml').read_text())
+        custom = info['rosbag2_bagfile_information'].get('custom_data') or {}
+        return {str(k)[len('ride7dof.'):]: str(v) for k, v in custom.items()
+                if str(k).startswith('ride7dof.')}
+    except Exception:  # noqa: BLE001 - optional descriptions only; the data were read fine
+        return {}
 
 
 def _assemble(path: Path, series: dict[str, list], max_missing: float) -> Trace:

@@ -117,6 +117,7 @@ def test_read_recording_gives_the_trace_back(trace, recording):
     assert np.allclose(back.speed, trace.speed)
     assert np.array_equal(back.orientation, trace.orientation)
     assert back.meta['warnings'] == [] and back.meta['gaps'] == []
+    assert back.meta['scenario'] == trace.meta['scenario'] == 'actuator_pulse'
 
 
 def test_refuses_to_overwrite(trace, recording):

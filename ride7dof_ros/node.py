@@ -282,9 +282,11 @@ class SimNode(Node):
         cmd = [sys.executable, '-m', 'ride7dof_ros.recorder', '--out', path,
                '--namespace', self.get_namespace()]
         self.get_logger().info(f'recording to {path}')
-        self._recorder = subprocess.Popen(cmd, env=dict(os.environ))
+        # Its own process group: a Ctrl-C at the terminal reaches only the node, which stops
+        # the recorder after its last samples, with one signal.
+        self._recorder = subprocess.Popen(cmd, env=dict(os.environ), process_group=0)
         pubs = [self._imu_pub, *self._axis_pubs, self._road_pub, self._speed_pub]
-        if not self._wait_for_subscribers(RECORDER_WAIT, pubs):
+        if not self._wait_for_subscribers(RECORDER_WAIT, pubs) and self.context.ok():
             if self._recorder.poll() is not None:
                 self.get_logger().error(f'the recorder exited with code '
                                         f'{self._recorder.returncode}; running without a '
@@ -296,11 +298,16 @@ class SimNode(Node):
     def _wait_for_subscribers(self, timeout: float, pubs: list) -> bool:
         """Wait until every publisher of ``pubs`` has a subscriber; False on timeout or exit."""
         end = time.monotonic() + timeout
-        while time.monotonic() < end:
+        while time.monotonic() < end and self.context.ok():
             if self._recorder is not None and self._recorder.poll() is not None:
                 return False
-            if all(pub.get_subscription_count() > 0 for pub in pubs):
-                return True
+            try:
+                if all(pub.get_subscription_count() > 0 for pub in pubs):
+                    return True
+            except Exception:  # rclpy's RCLError once a signal has shut the context down
+                if self.context.ok():
+                    raise
+                return False
             time.sleep(0.02)
         return False
 
@@ -362,9 +369,11 @@ class SimNode(Node):
         if cfg.record_path:
             self._start_recorder()
         if cfg.wait_for_subscribers > 0 and not self._wait_for_subscribers(
-                cfg.wait_for_subscribers, [self._imu_pub]):
+                cfg.wait_for_subscribers, [self._imu_pub]) and self.context.ok():
             self.get_logger().warning(f'{topics.IMU} has no subscriber after '
                                       f'{cfg.wait_for_subscribers:g} s; starting anyway')
+        if not self.context.ok():  # stopped by a signal while waiting
+            return 0
         self._start_executor()
         zero = np.zeros(4)
         forces_active = False

@@ -38,7 +38,8 @@ Contract (what the node and tests rely on)
   recorder loses at most the last ``FLUSH_PERIOD`` s; ``ride7dof repair DIR`` rebuilds the
   rest into a complete recording. (The data are in the OS page cache, not on disk: a power cut
   can lose more.)
-* A write error (full disk, file size limit) is logged as one line on stderr, the recording
+* Less than :data:`MIN_FREE` free on the disk refuses the start (exit 2). A write error later
+  (full disk, file size limit) is logged as one line on stderr, the recording
   is left as far as it got (``ride7dof repair`` reads it) and the recorder exits with code 1;
   the simulator, another process, goes on.
 * When the recorder was started by the simulator node (its parent process runs
@@ -54,6 +55,7 @@ import argparse
 import bisect
 import collections
 import os
+import shutil
 import signal
 import struct
 import sys
@@ -74,6 +76,9 @@ FLUSH_PERIOD = 0.25
 
 #: Longest time spent taking queued messages after a stop signal (s).
 DRAIN_TIME = 2.0
+
+#: Least free disk space to start recording (bytes); about 40 s of uncompressed data at 1 kHz.
+MIN_FREE = 16 * 2 ** 20
 
 #: Period of the check that the parent process still lives (s).
 PARENT_CHECK = 0.5
@@ -377,6 +382,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         wanted = _topic_types(args)
         check_new(args.out)
+        free = shutil.disk_usage(args.out.absolute().parent).free
+        if free < MIN_FREE:
+            raise RecordingError(f'cannot record to {args.out}: only {free / 2**20:.1f} MiB '
+                                 f'free on its disk (at least {MIN_FREE // 2**20} MiB needed)')
         if not 0.01 <= args.flush_period <= 10.0:
             raise RecordingError(f'--flush-period must be from 0.01 to 10 s, got '
                                  f'{args.flush_period}')

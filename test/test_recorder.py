@@ -13,6 +13,7 @@ import contextlib
 import os
 import queue
 import resource
+import shutil
 import signal
 import subprocess
 import sys
@@ -362,3 +363,14 @@ def test_recorder_closes_when_the_node_is_killed(ros_env, namespace, tmp_path):
     counts = _mcap_counts_complete(out)
     assert counts == _metadata_counts(out)
     assert counts[f'{namespace}/{topics.IMU}'] > 100
+
+
+def test_full_disk_refused_at_start(tmp_path, monkeypatch, capsys):
+    from ride7dof_ros import recorder
+
+    usage = shutil.disk_usage(tmp_path)._replace(free=1_000_000)
+    monkeypatch.setattr(recorder.shutil, 'disk_usage', lambda path: usage)
+    assert recorder.main(['--out', str(tmp_path / 'rec')]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and 'MiB free on its disk' in err[0]
+    assert not (tmp_path / 'rec').exists()

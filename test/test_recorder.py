@@ -40,6 +40,7 @@ class RecorderProcess:
     """The recorder as a child process, with its stdout lines in a queue."""
 
     def __init__(self, env: dict[str, str], out: Path, *extra: str, preexec_fn=None) -> None:
+        """Start the recorder writing to ``out`` with the arguments ``extra``."""
         self.proc = subprocess.Popen(
             [sys.executable, '-m', 'ride7dof_ros.recorder', '--out', str(out), *extra],
             env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,

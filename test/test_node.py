@@ -39,6 +39,9 @@ from ride7dof_ros.vehicle import VehicleParams  # noqa: E402
 pytestmark = pytest.mark.ros
 
 G = 9.81
+#: Tests that compare consecutive samples must get every one, even on a loaded machine where
+#: the loop may fall far behind: catch up instead of skipping.
+NO_SKIP = 'max_lag:=1000.0'
 FLAT = 'name: flat\nspeed: 0.0\nduration: 1.0\nroad: {type: flat}\n'
 
 
@@ -181,7 +184,7 @@ def test_force_at_one_corner_moves_the_right_channels_with_the_right_signs(
     peer.collect(Float64MultiArray, 'actuator/forces')
     pub = peer.node.create_publisher(Float64MultiArray, 'actuator/forces', 10)
     node = Node(ros_env, tmp_path, f'scenario:={flat}', 'noise:=false', 'rate_hz:=500',
-                'duration:=4.0', 'wait_for_subscribers:=10.0')
+                'duration:=4.0', 'wait_for_subscribers:=10.0', NO_SKIP)
     try:
         peer.wait_for('imu/body', 100)
         publish_for(pub, [force, 0.0, 0.0, 0.0], 0.6)
@@ -228,7 +231,7 @@ def test_front_road_step_moves_the_front_wheels_first(ros_env, tmp_path, peer, f
     peer.collect(Float64MultiArray, 'road/wheel_heights')
     pub = peer.node.create_publisher(Float64MultiArray, 'road/wheel_heights', 10)
     node = Node(ros_env, tmp_path, f'scenario:={flat}', 'noise:=false', 'rate_hz:=500',
-                'duration:=3.0', 'wait_for_subscribers:=10.0')
+                'duration:=3.0', 'wait_for_subscribers:=10.0', NO_SKIP)
     try:
         peer.wait_for('accel/unsprung/fl', 100)
         publish_for(pub, [step, step, 0.0, 0.0], 0.3)
@@ -431,7 +434,7 @@ def test_recording_holds_every_sample_and_the_inputs_that_replay_it(ros_env, tmp
     peer.collect(Imu, 'imu/body')
     pub = peer.node.create_publisher(Float64MultiArray, 'actuator/forces', 10)
     node = Node(ros_env, tmp_path, 'scenario:=step', 'noise:=false', 'rate_hz:=200',
-                'duration:=3.0', f'record_path:={out}')
+                'duration:=3.0', f'record_path:={out}', NO_SKIP)
     try:
         peer.wait_for('imu/body', 40, timeout=30.0)
         publish_for(pub, [300.0, 0.0, 0.0, -200.0], 0.4)

@@ -11,7 +11,11 @@ the node's own ``/diagnostics``), and the node's CPU (``os.wait4`` of the child)
 Usage::
 
     .venv/bin/python bench/realtime.py [--seconds 20] [--rates 500 1000 2000]
-                                       [--strategies sleep hybrid spin]
+                                       [--strategies sleep hybrid spin] [--fuzz]
+
+``--fuzz`` adds a process that publishes seeded bad and good commands on both input topics in
+bursts of 100 per topic at tens of kHz (issue 4: the rate must hold within 1 %), and a column
+with the rejections the node counted.
 
 Timing numbers depend on the machine's load; run it on a quiet machine.
 """
@@ -21,6 +25,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import signal
 import struct
 import subprocess
 import sys
@@ -42,6 +47,8 @@ def subscriber(args: argparse.Namespace) -> int:
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.qos import QoSProfile, ReliabilityPolicy
 
+    from ride7dof_ros.inputs import is_applied_cdr
+
     rclpy.init()
     node = rclpy.create_node('ride7dof_bench_counter')
     counts: dict[str, int] = {}
@@ -52,6 +59,8 @@ def subscriber(args: argparse.Namespace) -> int:
 
     def counter(topic: str):
         def count(raw: bytes) -> None:
+            if topic == 'road/wheel_heights' and not is_applied_cdr(raw):
+                return  # an external command (the fuzzer's), not the node's sample
             counts[topic] = counts.get(topic, 0) + 1
             last_seen[0] = time.monotonic()
             if topic == 'imu/body':
@@ -88,12 +97,54 @@ def subscriber(args: argparse.Namespace) -> int:
     return 0
 
 
-def run_one(rate: float, strategy: str, seconds: float, env: dict) -> dict:
+def fuzzer(args: argparse.Namespace) -> int:
+    """Publish seeded bad and good commands on both input topics in bursts, until killed."""
+    import math
+
+    import numpy as np
+    import rclpy
+    from std_msgs.msg import Float64MultiArray
+
+    rclpy.init()
+    node = rclpy.create_node('ride7dof_bench_fuzzer')
+    pubs = [node.create_publisher(Float64MultiArray, topic, 100)
+            for topic in ('road/wheel_heights', 'actuator/forces')]
+    rng = np.random.default_rng(0)
+    palette = [math.nan, math.inf, -math.inf, 1e300, -0.0]
+    msgs = []
+    for _ in range(1000):
+        values = rng.uniform(-0.01, 0.01, int(rng.choice([0, 3, 4, 4, 5])))
+        if values.size and rng.random() < 0.5:
+            values[0] = palette[rng.integers(len(palette))]
+        msgs.append(Float64MultiArray(data=values.tolist()))
+    print('ready', flush=True)
+    k = 0
+    try:
+        while True:
+            # 100 messages per topic as fast as possible (tens of kHz), then 50 ms of quiet.
+            for _ in range(100):
+                for pub in pubs:
+                    pub.publish(msgs[k % len(msgs)])
+                    k += 1
+            time.sleep(0.05)
+    except KeyboardInterrupt:
+        pass
+    node.destroy_node()
+    rclpy.try_shutdown()
+    return 0
+
+
+def run_one(rate: float, strategy: str, seconds: float, env: dict, fuzz: bool = False) -> dict:
     """Run the node and the counter once; return the measured figures."""
     counter = subprocess.Popen([sys.executable, __file__, '--subscriber',
                                 '--timeout', str(seconds + 60)], env=env,
                                stdout=subprocess.PIPE, text=True)
     counter.stdout.readline()  # 'ready'
+    fuzzing = None
+    if fuzz:
+        fuzzing = subprocess.Popen([sys.executable, __file__, '--fuzzer'], env=env,
+                                   stdout=subprocess.PIPE, text=True)
+        fuzzing.stdout.readline()
     wall0 = time.monotonic()
     node = subprocess.Popen(
         [sys.executable, '-m', 'ride7dof_ros.node', '--ros-args', '-p', f'rate_hz:={rate}',
@@ -103,6 +154,9 @@ def run_one(rate: float, strategy: str, seconds: float, env: dict) -> dict:
     _, status, usage = os.wait4(node.pid, 0)
     node.returncode = os.waitstatus_to_exitcode(status)
     wall = time.monotonic() - wall0
+    if fuzzing is not None:
+        fuzzing.send_signal(signal.SIGINT)
+        fuzzing.wait(30)
     out, _ = counter.communicate(timeout=120)
     data = json.loads(out)
     final = data['reports'][-1] if data['reports'] else {}
@@ -121,6 +175,9 @@ def run_one(rate: float, strategy: str, seconds: float, env: dict) -> dict:
         'late': int(final.get('late_steps', -1)), 'skipped': int(final.get('skipped_steps', -1)),
         'cpu': 100.0 * (usage.ru_utime + usage.ru_stime) / wall,
         'diag_cpu': float(final.get('cpu_percent', 'nan')),
+        'rejected': sum(int(v) for key, v in final.items()
+                        if key.startswith(('road/', 'actuator/')) and key.split('.')[-1]
+                        in ('empty', 'wrong_length', 'nan', 'inf', 'too_large')),
     }
 
 
@@ -130,16 +187,22 @@ def main() -> int:
     parser.add_argument('--rates', type=float, nargs='+', default=[500.0, 1000.0, 2000.0])
     parser.add_argument('--strategies', nargs='+', default=['sleep', 'hybrid', 'spin'])
     parser.add_argument('--domain', type=int, default=87, help='ROS_DOMAIN_ID to use')
+    parser.add_argument('--fuzz', action='store_true',
+                        help='also run a process that fuzzes both input topics in bursts')
     parser.add_argument('--subscriber', action='store_true', help=argparse.SUPPRESS)
+    parser.add_argument('--fuzzer', action='store_true', help=argparse.SUPPRESS)
     parser.add_argument('--timeout', type=float, default=120.0, help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.subscriber:
         return subscriber(args)
+    if args.fuzzer:
+        return fuzzer(args)
     env = dict(os.environ, ROS_DOMAIN_ID=str(args.domain),
                ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
     header = (f'{"rate":>6} {"wait":>6} {"achieved":>9} {"topic/s":>15} {"lost":>5} '
               f'{"speed/s":>7} {"drift ms":>8} {"p50 us":>7} {"p99 us":>7} {"max us":>8} '
-              f'{"late":>6} {"skip":>5} {"cpu %":>6} {"exit":>4}')
+              f'{"late":>6} {"skip":>5} {"cpu %":>6} {"exit":>4}'
+              + (f' {"rejected":>8}' if args.fuzz else ''))
     print(f'ride7dof_sim real-time benchmark, {args.seconds:g} s per run, {os.cpu_count()} CPUs, '
           f'load {os.getloadavg()[0]:.2f}')
     print('topic/s: samples per second of the least and the most received per-step topic '
@@ -148,12 +211,13 @@ def main() -> int:
     print(header)
     for rate in args.rates:
         for strategy in args.strategies:
-            r = run_one(rate, strategy, args.seconds, env)
+            r = run_one(rate, strategy, args.seconds, env, args.fuzz)
             print(f'{r["rate"]:>6g} {r["strategy"]:>6} {r["achieved"]:>9.2f} '
                   f'{r["per_topic_min"]:>7.1f}-{r["per_topic_max"]:<7.1f} {r["lost"]:>5d} '
                   f'{r["speed_hz"]:>7.2f} {r["drift_ms"]:>8.3f} {r["p50"]:>7.0f} '
                   f'{r["p99"]:>7.0f} {r["max"]:>8.0f} {r["late"]:>6d} {r["skipped"]:>5d} '
-                  f'{r["cpu"]:>6.1f} {r["exit"]:>4d}', flush=True)
+                  f'{r["cpu"]:>6.1f} {r["exit"]:>4d}'
+                  + (f' {r["rejected"]:>8d}' if args.fuzz else ''), flush=True)
     return 0
 
 

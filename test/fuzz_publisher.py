@@ -54,16 +54,16 @@ TOPICS = ('road/wheel_heights', 'actuator/forces')
 REASONS = ('empty', 'wrong_length', 'nan', 'inf', 'too_large')
 #: Wrong lengths to try (4 is the right one).
 LENGTHS = (0, 1, 3, 5, 100)
-#: Kinds of cases and their weights.
 #: Fast DDS profile of this process's writers: a heartbeat every 50 ms instead of 3 s, so that a
 #: message lost on a loaded machine is repaired, and acknowledged, within a tenth of a second.
-WRITER_PROFILE = '''<?xml version="1.0" encoding="UTF-8" ?>
+WRITER_PROFILE = """<?xml version="1.0" encoding="UTF-8" ?>
 <profiles xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
   <publisher profile_name="ride7dof_fuzzer" is_default_profile="true">
     <times><heartbeatPeriod><sec>0</sec><nanosec>50000000</nanosec></heartbeatPeriod></times>
   </publisher>
 </profiles>
-'''
+"""
+#: Kinds of cases and their weights.
 KINDS = {'valid': 6, 'length': 4, 'nan': 2, 'pinf': 2, 'ninf': 2, 'huge': 2, 'beyond': 2,
          'mixed': 2, 'negzero': 1, 'edge': 2}
 

@@ -358,7 +358,7 @@ def test_20khz_bursts_of_fuzzed_inputs_at_1khz(ros_env, tmp_path, monitor):
                         '--pause', '0.5')
     bursts = evidence['summary']['bursts']
     print('bursts: ' + ', '.join(f'{b["topic"]} {b["rate_hz"]:.0f} msg/s for '
-                                  f'{b["seconds"]:.2f} s' for b in bursts))
+                                 f'{b["seconds"]:.2f} s' for b in bursts))
     assert [b['topic'] for b in bursts] == list(INPUTS)
     rates = check_samples(evidence, decode_samples(monitor))
     check_timing(evidence, rates)

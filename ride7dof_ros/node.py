@@ -378,6 +378,7 @@ class SimNode(Node):
         zero = np.zeros(4)
         forces_active = False
         external_road = False
+        timeouts = 0
         speed_msg = Float64()
         clock_msg = Clock()
         diag_period_ns = int(cfg.diagnostics_period * 1e9)
@@ -406,6 +407,11 @@ class SimNode(Node):
             command = self.force_in.latest(now)
             if command is not None:
                 forces = forces + command
+            elif self.force_in.timeouts != timeouts:
+                timeouts = self.force_in.timeouts
+                self.get_logger().warning(
+                    f'no valid {topics.FORCES} command for {cfg.actuator_timeout:g} s: the '
+                    f'actuator forces drop to zero until the next one')
             forces_active = forces_active or bool(np.any(forces != 0.0))
             stepper.set_forces(forces)
             # Sample k.

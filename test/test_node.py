@@ -183,18 +183,25 @@ def test_force_at_one_corner_moves_the_right_channels_with_the_right_signs(
         peer.collect(Imu, topic)
     peer.collect(Float64MultiArray, 'actuator/forces')
     pub = peer.node.create_publisher(Float64MultiArray, 'actuator/forces', 10)
+    peer.collect(DiagnosticArray, '/diagnostics', depth=100)
     node = Node(ros_env, tmp_path, f'scenario:={flat}', 'noise:=false', 'rate_hz:=500',
-                'duration:=4.0', 'wait_for_subscribers:=10.0', NO_SKIP)
+                'duration:=4.0', 'wait_for_subscribers:=10.0', 'actuator_timeout:=0.3',
+                NO_SKIP)
     try:
         peer.wait_for('imu/body', 100)
-        publish_for(pub, [force, 0.0, 0.0, 0.0], 0.6)
-        time.sleep(0.3)
-        pub.publish(Float64MultiArray(data=[0.0, 0.0, 0.0, 0.0]))
+        publish_for(pub, [force, 0.0, 0.0, 0.0], 0.6)  # then silence: the command times out
         assert node.wait() == 0, node.stderr()
     finally:
         node.stop()
-    forces = [(t, v) for t, v in applied(peer.got('actuator/forces')) if v[0] != 0.0]
+    all_forces = applied(peer.got('actuator/forces'))
+    forces = [(t, v) for t, v in all_forces if v[0] != 0.0]
     assert forces, 'the node never applied the force'
+    # Without commands the force dropped to zero (after the timeout) and stayed there.
+    assert np.all(all_forces[-1][1] == 0.0)
+    values = diagnostics_values(peer.wait_for('/diagnostics'))
+    assert values['actuator_state'] == 'timed_out'
+    assert values['actuator/forces.timeouts'] == '1'
+    assert 'actuator forces drop to zero' in node.stderr() + node.out.read_text()
     onset = forces[0][0]
     np.testing.assert_array_equal(forces[0][1], [force, 0.0, 0.0, 0.0])
     sprung_fl = series(peer.got('accel/sprung/fl'))

@@ -52,10 +52,13 @@ def ns(stamp) -> int:
 class Node:
     """The simulator as a child process."""
 
-    def __init__(self, env: dict, tmp_path: Path, *params: str) -> None:
+    def __init__(self, env: dict, tmp_path: Path, *params: str,
+                 params_file: Path | None = None) -> None:
         self.out = tmp_path / 'node.out'
         self.err = tmp_path / 'node.err'
         args = [sys.executable, '-m', 'ride7dof_ros.node', '--ros-args']
+        if params_file is not None:
+            args += ['--params-file', str(params_file)]
         for param in params:
             args += ['-p', param]
         with open(self.out, 'w') as out, open(self.err, 'w') as err:
@@ -297,6 +300,15 @@ def test_bad_messages_are_counted_and_the_node_keeps_its_rate(ros_env, tmp_path,
     assert (stamps[-1] - stamps[0]) / 1e9 > 3.0
     assert int(values['steps']) == 2001
     assert values['rate_hz'] == '500'
+
+
+def test_params_file_and_an_integer_rate_override(ros_env, tmp_path):
+    params = Path(__file__).resolve().parents[1] / 'config' / 'ride7dof_sim.yaml'
+    node = Node(ros_env, tmp_path, 'rate_hz:=500', 'duration:=0.5', params_file=params)
+    assert node.wait() == 0, node.stderr()
+    log = node.stderr() + node.out.read_text()
+    assert 'running paper_pitch_test at 500 Hz' in log
+    assert 'stopped after 251 steps' in log
 
 
 @pytest.mark.parametrize('param, words', [

@@ -172,6 +172,7 @@ def run_one(rate: float, strategy: str, seconds: float, env: dict, fuzz: bool = 
         'p50': float(final.get('lag_p50_total_us', 'nan')),
         'p99': float(final.get('lag_p99_total_us', 'nan')),
         'max': float(final.get('lag_max_total_us', 'nan')),
+        'wake99': float(final.get('wake_lag_p99_total_us', 'nan')),
         'late': int(final.get('late_steps', -1)), 'skipped': int(final.get('skipped_steps', -1)),
         'cpu': 100.0 * (usage.ru_utime + usage.ru_stime) / wall,
         'diag_cpu': float(final.get('cpu_percent', 'nan')),
@@ -201,13 +202,16 @@ def main() -> int:
                ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
     header = (f'{"rate":>6} {"wait":>6} {"achieved":>9} {"topic/s":>15} {"lost":>5} '
               f'{"speed/s":>7} {"drift ms":>8} {"p50 us":>7} {"p99 us":>7} {"max us":>8} '
+              f'{"wake99":>7} '
               f'{"late":>6} {"skip":>5} {"cpu %":>6} {"exit":>4}'
               + (f' {"rejected":>8}' if args.fuzz else ''))
     print(f'ride7dof_sim real-time benchmark, {args.seconds:g} s per run, {os.cpu_count()} CPUs, '
           f'load {os.getloadavg()[0]:.2f}')
     print('topic/s: samples per second of the least and the most received per-step topic '
-          '(9 sensors + road); lost: samples of the least received one missing; lag: a '
-          "step's publication behind its deadline (node's /diagnostics); cpu: the node process")
+          '(9 sensors + road); lost: samples of the least received one missing; lag: end '
+          "of a step's publication (all its messages sent) behind its deadline, wake99: p99 of "
+          "its start (node's /diagnostics); drift: simulated minus wall time at the end; cpu: "
+          'the node process')
     print(header)
     for rate in args.rates:
         for strategy in args.strategies:
@@ -215,7 +219,8 @@ def main() -> int:
             print(f'{r["rate"]:>6g} {r["strategy"]:>6} {r["achieved"]:>9.2f} '
                   f'{r["per_topic_min"]:>7.1f}-{r["per_topic_max"]:<7.1f} {r["lost"]:>5d} '
                   f'{r["speed_hz"]:>7.2f} {r["drift_ms"]:>8.3f} {r["p50"]:>7.0f} '
-                  f'{r["p99"]:>7.0f} {r["max"]:>8.0f} {r["late"]:>6d} {r["skipped"]:>5d} '
+                  f'{r["p99"]:>7.0f} {r["max"]:>8.0f} {r["wake99"]:>7.0f} '
+                  f'{r["late"]:>6d} {r["skipped"]:>5d} '
                   f'{r["cpu"]:>6.1f} {r["exit"]:>4d}'
                   + (f' {r["rejected"]:>8d}' if args.fuzz else ''), flush=True)
     return 0

@@ -474,8 +474,8 @@ class SimNode(Node):
         cfg = self.config
         now = time.monotonic_ns()
         times = os.times()
-        window = pacer.window
-        lag = (window.percentile(50.0), window.percentile(99.0), window.max_ns / 1e3)
+        lag = [(h.percentile(50.0), h.percentile(99.0), h.max_ns / 1e3)
+               for h in (pacer.window, pacer.wake_window, pacer.total, pacer.wake_total)]
         wall, rate = pacer.reset_window()
         cpu = ((times.user + times.system) - (diag.times.user + diag.times.system))
         sim_window = (k - diag.k) / cfg.rate_hz
@@ -491,10 +491,13 @@ class SimNode(Node):
             'published_steps': pacer.published, 'late_steps': pacer.late,
             'skipped_steps': pacer.skipped, 'sim_time_s': sim_time, 'wall_time_s': elapsed,
             'drift_ms': drift * 1e3,
-            'lag_p50_us': lag[0], 'lag_p99_us': lag[1], 'lag_max_us': lag[2],
-            'lag_max_total_us': pacer.total.max_ns / 1e3,
-            'lag_p50_total_us': pacer.total.percentile(50.0),
-            'lag_p99_total_us': pacer.total.percentile(99.0),
+            'lag_p50_us': lag[0][0], 'lag_p99_us': lag[0][1], 'lag_max_us': lag[0][2],
+            'wake_lag_p50_us': lag[1][0], 'wake_lag_p99_us': lag[1][1],
+            'wake_lag_max_us': lag[1][2],
+            'lag_p50_total_us': lag[2][0], 'lag_p99_total_us': lag[2][1],
+            'lag_max_total_us': lag[2][2],
+            'wake_lag_p50_total_us': lag[3][0], 'wake_lag_p99_total_us': lag[3][1],
+            'wake_lag_max_total_us': lag[3][2],
             'cpu_percent': 100.0 * cpu / wall if wall > 0 else 0.0,
         }
         new_late = pacer.late - diag.late

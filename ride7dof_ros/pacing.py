@@ -90,7 +90,10 @@ class Pacer:
         Steps done, steps published, steps published more than one period after their
         deadline, steps skipped (not published).
     window, total : LagHistogram
-        Publication lag behind the deadline since :meth:`reset_window`, and over the run.
+        Lag behind the deadline of the end of a step's publication (all its messages sent),
+        since :meth:`reset_window` and over the run.
+    wake_window, wake_total : LagHistogram
+        The same for the end of the wait (when publication starts).
     """
 
     def __init__(self, rate_hz: float, real_time_factor: float = 1.0, strategy: str = 'hybrid',
@@ -120,6 +123,8 @@ class Pacer:
         self.skipped = 0
         self.window = LagHistogram()
         self.total = LagHistogram()
+        self.wake_window = LagHistogram()
+        self.wake_total = LagHistogram()
         self._window_start = (0, 0)
 
     def start(self) -> int:
@@ -161,6 +166,9 @@ class Pacer:
                 self._sleep((deadline - now - self.spin_margin_ns) * 1e-9)
             while self._clock() < deadline:
                 os.sched_yield()
+        wake = self._clock() - deadline
+        self.wake_window.add(wake)
+        self.wake_total.add(wake)
 
     def done(self, k: int) -> int:
         """Record that step ``k`` has been published; return its lag behind the deadline (ns)."""
@@ -193,6 +201,7 @@ class Pacer:
         rate = (self.published - published) / elapsed if elapsed > 0 else 0.0
         self._window_start = (now, self.published)
         self.window.reset()
+        self.wake_window.reset()
         return elapsed, rate
 
 

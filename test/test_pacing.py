@@ -54,6 +54,9 @@ def test_deadlines_are_absolute_whatever_the_work(strategy):
     assert np.all(starts >= expected)
     assert np.max(starts - expected) < 10_000
     assert pacer.late == 0 and pacer.skipped == 0 and pacer.published == 200
+    # The wake-up lags are those starts; the publication lags include the work.
+    assert pacer.wake_total.n == 200 and pacer.wake_total.max_ns == np.max(starts - expected)
+    assert pacer.total.max_ns > 0.5e6
 
 
 def test_late_steps_catch_up_without_waiting_and_are_counted():

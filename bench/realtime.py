@@ -63,7 +63,7 @@ def subscriber(args: argparse.Namespace) -> int:
                 return  # an external command (the fuzzer's), not the node's sample
             counts[topic] = counts.get(topic, 0) + 1
             last_seen[0] = time.monotonic()
-            if topic == 'imu/body':
+            if topic.startswith(('imu/', 'accel/')):
                 sec, nanosec = struct.unpack_from('<iI', raw, 4)
                 stamp = sec * 1_000_000_000 + nanosec
                 span = first_last.setdefault(topic, [stamp, stamp])
@@ -90,8 +90,7 @@ def subscriber(args: argparse.Namespace) -> int:
         executor.spin_once(timeout_sec=0.1)
         if counts and time.monotonic() - last_seen[0] > 2.0:
             break
-    json.dump({'counts': counts, 'imu_span': first_last.get('imu/body'), 'reports': reports},
-              sys.stdout)
+    json.dump({'counts': counts, 'spans': first_last, 'reports': reports}, sys.stdout)
     node.destroy_node()
     rclpy.try_shutdown()
     return 0
@@ -161,6 +160,12 @@ def run_one(rate: float, strategy: str, seconds: float, env: dict, fuzz: bool = 
     data = json.loads(out)
     final = data['reports'][-1] if data['reports'] else {}
     expected = int(round(seconds * rate)) + 1
+    spans = data['spans'].values()
+    if spans:  # samples a topic missed at the start, before its subscription matched
+        first = min(span[0] for span in spans)
+        late_start = max(round((span[0] - first) * rate / 1e9) for span in spans)
+    else:
+        late_start = -1
     counts = [data['counts'].get(topic, 0) for topic in STEP_TOPICS]
     speed = data['counts'].get('vehicle/speed', 0)
     return {
@@ -168,6 +173,7 @@ def run_one(rate: float, strategy: str, seconds: float, env: dict, fuzz: bool = 
         'achieved': float(final.get('published_steps', 0)) / float(final.get('wall_time_s', 1)),
         'per_topic_min': min(counts) / seconds, 'per_topic_max': max(counts) / seconds,
         'lost': expected - min(counts), 'speed_hz': speed / seconds,
+        'late_start': late_start,
         'drift_ms': float(final.get('drift_ms', 'nan')),
         'p50': float(final.get('lag_p50_total_us', 'nan')),
         'p99': float(final.get('lag_p99_total_us', 'nan')),
@@ -200,7 +206,7 @@ def main() -> int:
         return fuzzer(args)
     env = dict(os.environ, ROS_DOMAIN_ID=str(args.domain),
                ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
-    header = (f'{"rate":>6} {"wait":>6} {"achieved":>9} {"topic/s":>15} {"lost":>5} '
+    header = (f'{"rate":>6} {"wait":>6} {"achieved":>9} {"topic/s":>15} {"lost":>5} {"@start":>6} '
               f'{"speed/s":>7} {"drift ms":>8} {"p50 us":>7} {"p99 us":>7} {"max us":>8} '
               f'{"wake99":>7} '
               f'{"late":>6} {"skip":>5} {"cpu %":>6} {"exit":>4}'
@@ -208,7 +214,8 @@ def main() -> int:
     print(f'ride7dof_sim real-time benchmark, {args.seconds:g} s per run, {os.cpu_count()} CPUs, '
           f'load {os.getloadavg()[0]:.2f}')
     print('topic/s: samples per second of the least and the most received per-step topic '
-          '(9 sensors + road); lost: samples of the least received one missing; lag: end '
+          '(9 sensors + road); lost: samples of the least received one missing (@start: of '
+          'them, before its subscription matched); lag: end '
           "of a step's publication (all its messages sent) behind its deadline, wake99: p99 of "
           "its start (node's /diagnostics); drift: simulated minus wall time at the end; cpu: "
           'the node process')
@@ -218,6 +225,7 @@ def main() -> int:
             r = run_one(rate, strategy, args.seconds, env, args.fuzz)
             print(f'{r["rate"]:>6g} {r["strategy"]:>6} {r["achieved"]:>9.2f} '
                   f'{r["per_topic_min"]:>7.1f}-{r["per_topic_max"]:<7.1f} {r["lost"]:>5d} '
+                  f'{r["late_start"]:>6d} '
                   f'{r["speed_hz"]:>7.2f} {r["drift_ms"]:>8.3f} {r["p50"]:>7.0f} '
                   f'{r["p99"]:>7.0f} {r["max"]:>8.0f} {r["wake99"]:>7.0f} '
                   f'{r["late"]:>6d} {r["skipped"]:>5d} '

@@ -101,7 +101,7 @@ def describe(reason: str, data: Sequence[float], limit: float, size: int = 4) ->
         return f'{len(data)} values, expected {size} (corner order fl, fr, rl, rr)'
     if reason == 'too_large':
         return f'a value beyond +-{limit:g} ({np.array2string(np.asarray(data), precision=4)})'
-    return f'{reason.upper() if reason == "nan" else "Inf"} value'
+    return 'a NaN value' if reason == 'nan' else 'an infinite value'
 
 
 class WarnThrottle:

@@ -16,7 +16,8 @@ generator (:func:`make_case`), and writes what it sent, by expected outcome, to 
     rclpy publishes, ~20-25 kHz here), then a pause of ``--pause`` s.
 ``garbage``
     Bytes that are not a ``Float64MultiArray`` (truncated, random, impossible sequence
-    lengths) published raw; only payloads that rclpy itself cannot decode are sent.
+    lengths) published raw (:func:`garbage_payloads`); only payloads that rclpy itself cannot
+    decode are sent.
 ``flap``
     A publisher that appears and disappears: new publishers on the same node, new nodes, a new
     context (a new DDS participant), each matched, used and destroyed; and one publisher that
@@ -130,15 +131,20 @@ def make_case(rng: np.random.Generator, limit: float, sane: float) -> list[float
 
 
 def garbage_payloads(seed: int) -> list[bytes]:
-    """Return byte strings published raw as Float64MultiArray that rclpy cannot decode."""
+    """
+    Return byte strings, published raw as Float64MultiArray, that rclpy cannot decode.
+
+    They keep a CDR encapsulation header and a length that is a multiple of 4: Fast DDS itself
+    drops other payloads (unacknowledged) before any subscription sees them.
+    """
     valid = serialize_message(Float64MultiArray(data=[0.1, 0.2, 0.3, 0.4]))
+    head = valid[:4]
     rnd = random.Random(seed)
-    candidates = [b'', b'\x00', valid[:4], valid[:3], valid[:-1], valid[:-9],
-                  b'\x07\x07\x00\x00' + valid[4:],
-                  valid[:12] + struct.pack('<I', 0x7fffffff),
-                  valid[:12] + struct.pack('<I', 0x1fffffff) + b'\x00' * 8,
-                  valid[:4] + struct.pack('<I', 1) + struct.pack('<I', 0x7fffffff)]
-    candidates += [bytes(rnd.randrange(256) for _ in range(rnd.randrange(1, 80)))
+    candidates = [valid[:n] for n in range(4, len(valid), 4)]
+    candidates += [valid[:12] + struct.pack('<I', n) + valid[16:]
+                   for n in (5, 6, 100, 0x10000000, 0x7fffffff, 0xffffffff)]
+    candidates += [head + struct.pack('<I', n) + valid[8:] for n in (1, 2, 0x7fffffff)]
+    candidates += [head + bytes(rnd.randrange(256) for _ in range(4 * rnd.randrange(1, 20)))
                    for _ in range(30)]
     out = []
     for payload in candidates:

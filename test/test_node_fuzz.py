@@ -184,6 +184,12 @@ def run_fuzz(ros_env, tmp_path, monitor, duration: float, phases: str,
                    stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
     try:
         monitor.wait_for('imu/body', 20, timeout=40.0)
+        # Exact counts are owed because the node's input subscriptions are reliable.
+        for topic in INPUTS:
+            infos = [info for info in monitor.node.get_subscriptions_info_by_topic(topic)
+                     if info.node_name == 'ride7dof_sim']
+            assert [info.qos_profile.reliability for info in infos] == \
+                [ReliabilityPolicy.RELIABLE], (topic, infos)
         assert read_line(fuzzer, 30.0) == 'ready', (tmp_path / 'fuzz.err').read_text()
         fuzzer.stdin.write('go\n')
         fuzzer.stdin.flush()
@@ -345,11 +351,18 @@ def test_fuzzed_inputs_flapping_publishers_and_garbage_at_1khz(ros_env, tmp_path
     for topic in INPUTS:  # every outcome was exercised, on every topic
         assert all(counted[topic][outcome] > 0 for outcome in ('accepted',) + REASONS)
     check_warnings(evidence, counted)
-    # Undecodable bytes: the node goes on and counts none of them as a command (the exact
-    # counts above hold). DDS may not deliver them at all.
-    assert sum(summary['garbage'].values()) > 0
+    # Undecodable bytes: the node goes on, counts none of them as a command (the exact counts
+    # above hold) and says so in a throttled warning naming the topic.
+    garbage = sum(summary['garbage'].values())
+    decode_warnings = [line for line in evidence['log'].splitlines()
+                       if 'cannot decode a message on' in line]
     print(f'garbage: {summary["garbage"]} sent, acknowledged {summary["garbage_acked"]}, '
-          f'{evidence["log"].count("cannot decode a message on")} decode warnings')
+          f'{len(decode_warnings)} decode warnings; "sequence size exceeds remaining buffer" '
+          f'on stderr {evidence["stderr"].count("sequence size exceeds remaining buffer")} '
+          f'times')
+    assert garbage > 0 and summary['garbage_acked']
+    assert any(topic in line for line in decode_warnings for topic in INPUTS)
+    assert len(decode_warnings) < 0.1 * garbage
 
 
 def test_20khz_bursts_of_fuzzed_inputs_at_1khz(ros_env, tmp_path, monitor):

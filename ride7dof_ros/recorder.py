@@ -30,9 +30,10 @@ Contract (what the node and tests rely on)
   raised by 1 ns where needed so that they strictly increase. A message sent before any sensor
   sample is logged at the first sensor stamp; if no sensor sample ever comes, at the
   wall-clock receive time.
-* SIGINT and SIGTERM close the recording cleanly (queued messages are drained for up to
-  :data:`DRAIN_TIME` s first): ``metadata.yaml`` then matches the MCAP file. A second signal
-  skips the draining.
+* SIGINT and SIGTERM close the recording cleanly (queued messages are taken first, until none
+  came for :data:`DRAIN_QUIET` s, for at most :data:`DRAIN_TIME` s; a publisher that must lose
+  nothing calls ``wait_for_all_acked()`` before stopping the recorder): ``metadata.yaml``
+  then matches the MCAP file. A second signal skips the draining.
 * SIGKILL: the open MCAP chunk is closed and the file flushed to the operating system every
   :data:`FLUSH_PERIOD` s (rosbags' writer alone closes a chunk only every 1 MiB), so a killed
   recorder loses at most the last ``FLUSH_PERIOD`` s; ``ride7dof repair DIR`` rebuilds the
@@ -75,7 +76,10 @@ QUEUE_DEPTH = 1000
 FLUSH_PERIOD = 0.25
 
 #: Longest time spent taking queued messages after a stop signal (s).
-DRAIN_TIME = 2.0
+DRAIN_TIME = 5.0
+
+#: The draining after a stop signal ends when no message came for this long (s).
+DRAIN_QUIET = 0.3
 
 #: Least free disk space to start recording (bytes); about 40 s of uncompressed data at 1 kHz.
 MIN_FREE = 16 * 2 ** 20
@@ -483,11 +487,11 @@ def _run(args: argparse.Namespace, wanted: dict[str, str], argv: list[str]) -> i
                     print(f'ride7dof_recorder: the simulator (pid {parent}) is gone; closing '
                           f'{args.out}', file=sys.stderr, flush=True)
                     break
-        # drain what is queued: until nothing came for 0.1 s, at most DRAIN_TIME s
+        # drain what is queued: until nothing came for DRAIN_QUIET s, at most DRAIN_TIME s
         deadline = time.monotonic() + DRAIN_TIME
         quiet_since, seen = time.monotonic(), sink.total
         while not failure and stop['signals'] < 2 and time.monotonic() < deadline \
-                and time.monotonic() - quiet_since < 0.1:
+                and time.monotonic() - quiet_since < DRAIN_QUIET:
             executor.spin_once(timeout_sec=0.02)
             if sink.total != seen:
                 quiet_since, seen = time.monotonic(), sink.total

@@ -183,7 +183,9 @@ def test_clean_stop_gives_a_complete_recording(ros_env, namespace, monkeypatch, 
         recorder.wait_for('recorder: ready')
         with ros_publishers(ros_env, namespace, monkeypatch) as (_, pubs):
             published = _publish(pubs, 1000)
-            time.sleep(0.3)
+            # every message is in the recorder's queue (DDS acknowledged it) before the signal
+            from rclpy.duration import Duration
+            assert all(p.wait_for_all_acked(Duration(seconds=30)) for p in pubs.values())
             code = recorder.stop(signum)
     finally:
         recorder.kill()

@@ -29,6 +29,10 @@ matched publisher at a pace the simulator keeps up with, and acknowledged by its
 subscription) or as ``lossy`` (a burst, or not acknowledged: DDS may drop it, e.g. when a
 keep-last queue overflows). The simulator must count every ``exact`` message, and never more
 than ``exact + lossy``, under each outcome.
+
+This process's writers heartbeat every 50 ms (:data:`WRITER_PROFILE`, a Fast DDS profile for
+this process only) instead of every 3 s, so that a message lost on a loaded machine is repaired
+and acknowledged at once; the simulator's own QoS are untouched.
 """
 
 from __future__ import annotations
@@ -266,7 +270,7 @@ class Fuzzer:
     def _flap_once(self, node, kind: str) -> None:
         t0 = time.monotonic()
         pubs = {topic: self._publisher(node, topic) for topic in TOPICS}
-        matched = self._wait_matched(pubs.values())
+        matched = self._wait_matched(pubs.values(), timeout=5.0)
         # The writer has matched the reader; give the reader the time to match the writer, or
         # the first messages wait for the next heartbeat (3 s) to be repaired.
         time.sleep(0.3)

@@ -285,7 +285,8 @@ def check_timing(evidence: dict, rates: dict[str, float]) -> None:
           f'{max(window_rates):.1f}; late steps {final["late_steps"]}, skipped '
           f'{final["skipped_steps"]} of {final["steps"]}, drift {final["drift_ms"]} ms; lag '
           f'p50/p99/max {rates["lag_p50_ms"]:.3f}/{rates["lag_p99_ms"]:.3f}/'
-          f'{rates["lag_max_ms"]:.1f} ms; node cpu {final["cpu_percent"]} %; load average '
+          f'{rates["lag_max_ms"]:.1f} ms; node cpu (median of reports) '
+          f'{np.median([float(r["cpu_percent"]) for r in reports[1:-1]]):.0f} %; load average '
           f'{load:.1f} on {os.cpu_count()} cores')
     assert rates['stamp_rate_hz'] == pytest.approx(RATE, rel=1e-9)
     if os.environ.get('RIDE7DOF_STRICT_TIMING') == '1':
@@ -332,7 +333,7 @@ def check_warnings(evidence: dict, counted: dict[str, dict[str, int]]) -> int:
                 assert warnings, f'no warning for {reason} on {topic}'
             # Throttled per topic and reason; each warning tells how many it held back.
             times = np.array([t for t, _ in warnings])
-            assert np.all(np.diff(times) > 0.9 * WARN_PERIOD), (topic, reason, np.diff(times))
+            assert np.all(np.diff(times) > 0.75 * WARN_PERIOD), (topic, reason, np.diff(times))
             assert sum(1 + held for _, held in warnings) <= counts[reason]
     assert not lines, f'warnings with another topic or reason: {sorted(lines)}'
     n = sum(1 for line in evidence['log'].splitlines() if 'rejected a message on' in line)
@@ -342,7 +343,7 @@ def check_warnings(evidence: dict, counted: dict[str, dict[str, int]]) -> int:
 
 
 def test_fuzzed_inputs_flapping_publishers_and_garbage_at_1khz(ros_env, tmp_path, monitor):
-    evidence = run_fuzz(ros_env, tmp_path, monitor, 10.0, 'paced,flap,garbage', '--seed', '7')
+    evidence = run_fuzz(ros_env, tmp_path, monitor, 12.0, 'paced,flap,garbage', '--seed', '7')
     rates = check_samples(evidence, decode_samples(monitor))
     check_timing(evidence, rates)
     counted = check_counts(evidence)

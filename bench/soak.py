@@ -234,6 +234,9 @@ def main() -> int:
         return f'{(b - a) / 1024:+.1f} MiB' if a is not None and b is not None else 'n/a'
 
     rss = [r[2] for r in reports if r[2] is not None]
+    # after the warm-up (numba, DDS buffers): a steady growth from here on would be a leak
+    warm_at = first[0] + min(60.0, 0.25 * seconds)
+    warm = next((r for r in reports if r[0] >= warm_at), last)
     print(f'node exit code           {node.returncode} after {wall:.1f} s wall')
     print(f'simulated                {final.get("sim_time_s")} s in {final.get("wall_time_s")} s '
           f'of loop wall time')
@@ -245,8 +248,10 @@ def main() -> int:
           f'{final.get("lag_p99_total_us")} / {final.get("lag_max_total_us")} us (whole run)')
     print(f'node VmRSS               {mib(first[2])} at start, {mib(last[2])} at end '
           f'({growth(first[2], last[2])}; max {mib(max(rss) if rss else None)})')
+    print(f'node VmRSS after warm-up {mib(warm[2])} at {warm[0] - first[0]:.0f} s, growth to the '
+          f'end {growth(warm[2], last[2])}')
     print(f'recorder VmRSS           {mib(first[3])} at start, {mib(last[3])} at end '
-          f'({growth(first[3], last[3])})')
+          f'({growth(first[3], last[3])}; after warm-up {growth(warm[3], last[3])})')
     print(f'recording                {bag["size"] / 2**20:.1f} MiB, '
           f'{sum(bag["counts"].values())} messages, metadata.yaml matches the MCAP summary: '
           f'{bag["metadata_matches"]}')

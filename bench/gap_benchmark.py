@@ -7,9 +7,11 @@ diagnosis') records 2 train and 2 holdout tests with sensor noise and bias, writ
 recordings (MCAP) to a temporary folder with stamps at an arbitrary epoch and read back with
 :func:`ride7dof_ros.recording.read_recording`. What was hidden goes to a separate
 ``labels.json``; the diagnosis sees only the recordings, and the score is computed from the
-labels file. Prints one row per case (truth, verdict, top-1 correct, holdout NRMSE shrink,
-seconds) and then top-1 accuracy, false claims on the control, the median holdout shrink over
-the cases with a listed effect and the seconds per case.
+labels file. Prints one row per case (truth, verdict, top-1 correct, holdout NRMSE before >
+after and its shrink, the shrink of the part beyond the noise floor ``sqrt(max(E - E_n, 0))``
+(see :mod:`ride7dof_ros.diagnosis.selection`), seconds) and then top-1 accuracy, false claims
+on the control, the median holdout shrinks over the cases with a listed effect and the seconds
+per case.
 """
 
 from __future__ import annotations
@@ -129,8 +131,8 @@ def main() -> None:
             [read_recording(labels[names[0]]['holdout'][0])])
         recordings = {name: entry for name, entry in labels.items()}
         results = []
-        header = (f'{"case":24s} {"truth":34s} {"verdict":40s} {"top1":>4s} '
-                  f'{"shrink":>7s} {"s":>6s}')
+        header = (f'{"case":22s} {"truth":30s} {"verdict":34s} {"top1":>4s} '
+                  f'{"nrmse":>13s} {"shrink":>7s} {"gap":>6s} {"s":>6s}')
         print(header)
         print('-' * len(header))
         for name in names:
@@ -144,12 +146,15 @@ def main() -> None:
             ok = score(truth, diag.verdict_)
             overall = diag.errors_['overall']
             shrink = 1.0 - overall['holdout_after'] / overall['holdout_before']
+            gap_shrink = (1.0 - overall['holdout_excess_after'] / overall['holdout_excess_before']
+                          if overall['holdout_excess_before'] > 0 else 0.0)
             results.append({'case': name, 'truth': truth, 'verdict': diag.verdict_, 'ok': ok,
-                            'shrink': shrink, 'seconds': seconds,
+                            'shrink': shrink, 'gap_shrink': gap_shrink, 'seconds': seconds,
                             'all_found': set(truth) == set(diag.verdict_)})
-            print(f'{name:24s} {",".join(truth) or "[]":34s} '
-                  f'{",".join(diag.verdict_) or "[]":40s} {"yes" if ok else "NO":>4s} '
-                  f'{100 * shrink:6.1f}% {seconds:6.1f}', flush=True)
+            print(f'{name:22s} {",".join(truth) or "[]":30s} '
+                  f'{",".join(diag.verdict_) or "[]":34s} {"yes" if ok else "NO":>4s} '
+                  f'{overall["holdout_before"]:6.3f}>{overall["holdout_after"]:6.3f} '
+                  f'{100 * shrink:6.1f}% {100 * gap_shrink:5.1f}% {seconds:6.1f}', flush=True)
     listed = [r for r in results if r['truth'] and r['truth'] != ['unexplained']]
     controls = [r for r in results if not r['truth']]
     print('-' * len(header))
@@ -162,6 +167,8 @@ def main() -> None:
     if listed:
         print(f'median holdout NRMSE shrink (listed effects): '
               f'{100 * statistics.median(r["shrink"] for r in listed):.1f} %')
+        print(f'median holdout gap-beyond-noise shrink (listed effects): '
+              f'{100 * statistics.median(r["gap_shrink"] for r in listed):.1f} %')
     print(f'seconds per case: median {statistics.median(r["seconds"] for r in results):.1f}, '
           f'max {max(r["seconds"] for r in results):.1f}')
 

@@ -24,8 +24,9 @@ Method (the numbers are the :class:`GapDiagnosis` keyword defaults):
 6. Accept the best-ranked candidate (gain minus ``param_penalty`` per parameter) when its
    bootstrap lower bound exceeds ``min_gain_lo``, its gain exceeds ``min_gain`` and it also
    lowers the train energy. Then, with it included at its fitted values, repeat 2-6 for the
-   remaining candidates that had a positive gain, up to ``max_effects``; accepted effects are
-   re-fitted once in turn with the others in place at the end.
+   remaining candidates that had a gain above :data:`MIN_POOL_GAIN`, up to ``max_effects``;
+   accepted effects are refined once in turn (local search from their values) with the
+   others in place at the end.
 7. A gap and no accepted candidate: ``['unexplained']``.
 """
 
@@ -52,6 +53,8 @@ from ride7dof_ros.vehicle import VehicleParams
 BLOCK_SECONDS = 0.25
 #: Bootstrap resamples.
 BOOTSTRAP = 400
+#: Candidates whose gain in a round stays below this are not tried again in the next round.
+MIN_POOL_GAIN = 0.02
 
 
 _WORKER: dict = {}
@@ -147,7 +150,11 @@ class GapDiagnosis:
         ``excess`` , ``tried`` (name -> gain, gain_ci), ``accepted`` (name or None), ``reason``.
     errors_ : dict
         ``train`` and ``holdout``: per recording ``label``, ``nrmse_before``, ``nrmse_after``,
-        ``channels_before``, ``channels_after``; ``overall``: mean NRMSE before/after per role.
+        ``excess_before``, ``excess_after`` (the normalised RMS beyond the noise,
+        ``sqrt(max(E - E_n, 0))``), ``noise_nrmse`` (``sqrt(E_n)``), ``channels_before``,
+        ``channels_after``; ``overall``: means over the recordings of a role,
+        ``train_before``, ``train_after``, ``holdout_before``, ``holdout_after`` (NRMSE) and
+        ``train_excess_before`` ... ``holdout_excess_after``.
     unidentifiable_ : dict of str to str
         Effect -> why these recordings cannot reveal it.
     gap_beyond_noise_ : bool
@@ -199,8 +206,13 @@ class GapDiagnosis:
                   and excess > self.gap_floor)
         return bool(beyond), excess
 
-    def _fit(self, cand: Candidate, base: PlantConfig, train: Sequence[_Recording]):
-        """Return (values, choice, train_energy) minimising the train energy."""
+    def _fit(self, cand: Candidate, base: PlantConfig, train: Sequence[_Recording],
+             start: tuple | None = None):
+        """
+        Return (values, choice, train_energy) minimising the train energy.
+
+        ``start = (values, choice)`` refines from there only (no grid, the choice kept).
+        """
         weights = [1.0 / np.sqrt(len(rec.y) * max(int(rec.active.sum()), 1)) for rec in train]
 
         def vector(config: PlantConfig) -> np.ndarray:
@@ -212,6 +224,8 @@ class GapDiagnosis:
         choice_keys = list(cand.choices)
         combos = [dict(zip(choice_keys, vals))
                   for vals in itertools.product(*(cand.choices[k] for k in choice_keys))]
+        if start is not None:
+            combos = [dict(start[1])]
         for choice in combos or [{}]:
             p = len(cand.names)
             if p == 0:
@@ -221,11 +235,14 @@ class GapDiagnosis:
                 def fun(unit, choice=choice):
                     return vector(build(cand, base, cand.from_unit(unit), choice))
 
-                levels = {1: 9, 2: 5}.get(p, 3)
-                axis = np.linspace(0.0, 1.0, levels)
-                starts = [np.array(u) for u in itertools.product(axis, repeat=p)]
-                starts.append(cand.to_unit(cand.neutral))
-                starts.append(cand.to_unit(cand.strong))
+                if start is not None:
+                    starts = [cand.to_unit(start[0])]
+                else:
+                    levels = {1: 9, 2: 5}.get(p, 3)
+                    axis = np.linspace(0.0, 1.0, levels)
+                    starts = [np.array(u) for u in itertools.product(axis, repeat=p)]
+                    starts.append(cand.to_unit(cand.neutral))
+                    starts.append(cand.to_unit(cand.strong))
                 costs = [float(np.sum(fun(u) ** 2)) for u in starts]
                 order = np.argsort(costs)
                 cand_best = None
@@ -233,7 +250,8 @@ class GapDiagnosis:
                     try:
                         sol = scipy.optimize.least_squares(
                             fun, np.clip(starts[idx], 0.0, 1.0), bounds=(0.0, 1.0),
-                            diff_step=1e-3, max_nfev=20 * p, x_scale=1.0)
+                            diff_step=1e-3, max_nfev=10 + 5 * p, x_scale=1.0, ftol=1e-4,
+                            xtol=1e-4, gtol=1e-8)
                         unit, cost = sol.x, 2.0 * float(sol.cost)
                     except (ValueError, np.linalg.LinAlgError):
                         unit, cost = starts[idx], costs[idx]
@@ -416,7 +434,7 @@ class GapDiagnosis:
             accepted.append((best['_cand'], best['_values'], best['_choice']))
             config = build(best['_cand'], config, best['_values'], best['_choice'])
             out_cur, e_cur = best['_outs'], best['_energies']
-            pool = [r['_cand'] for r in results[1:] if r['gain'] > 0.0]
+            pool = [r['_cand'] for r in results[1:] if r['gain'] > MIN_POOL_GAIN]
             n_work = done + len(pool) * (rounds - rnd - 1)
 
         if len(accepted) > 1:
@@ -451,12 +469,12 @@ class GapDiagnosis:
     def _refit(self, accepted, nominal, train):
         """Re-fit each accepted effect once with the others in place."""
         accepted = list(accepted)
-        for i, (cand, _, _) in enumerate(accepted):
+        for i, (cand, values, choice) in enumerate(accepted):
             base = nominal
             for j, (c, v, ch) in enumerate(accepted):
                 if j != i:
                     base = build(c, base, v, ch)
-            values, choice, _ = self._fit(cand, base, train)
+            values, choice, _ = self._fit(cand, base, train, start=(values, choice))
             accepted[i] = (cand, values, choice)
         config = nominal
         for c, v, ch in accepted:
@@ -469,13 +487,21 @@ class GapDiagnosis:
         for rec, nom, fin in zip(tr + ho, out_nom, out_fin):
             before, ch_before = rec.nrmse(nom)
             after, ch_after = rec.nrmse(fin)
+            excess = [float(np.sqrt(max(float(np.mean(rec.sample_energy(o))) - rec.noise_energy,
+                                        0.0))) for o in (nom, fin)]
             out[rec.role].append({'index': rec.index, 'label': rec.label,
                                   'nrmse_before': before, 'nrmse_after': after,
+                                  'excess_before': excess[0], 'excess_after': excess[1],
+                                  'noise_nrmse': float(np.sqrt(rec.noise_energy)),
                                   'channels_before': ch_before, 'channels_after': ch_after})
         overall = {}
         for role in ('train', 'holdout'):
-            overall[f'{role}_before'] = float(np.mean([e['nrmse_before'] for e in out[role]]))
-            overall[f'{role}_after'] = float(np.mean([e['nrmse_after'] for e in out[role]]))
+            for key in ('nrmse', 'excess'):
+                name = role if key == 'nrmse' else f'{role}_excess'
+                overall[f'{name}_before'] = float(np.mean([e[f'{key}_before']
+                                                           for e in out[role]]))
+                overall[f'{name}_after'] = float(np.mean([e[f'{key}_after']
+                                                          for e in out[role]]))
         out['overall'] = overall
         return out
 

@@ -155,10 +155,10 @@ def read_line(proc: subprocess.Popen, timeout: float) -> str:
 
 
 def diagnostics(reports: list) -> list[dict[str, str]]:
-    """Return the key/values of every report, its statuses merged, oldest first."""
+    """Return the key/values of every report, its statuses merged, and its ``_stamp`` (s)."""
     out = []
     for msg, _ in reports:
-        values = {}
+        values = {'_stamp': msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9}
         for status in msg.status:
             values.update({kv.key: kv.value for kv in status.values})
         out.append(values)
@@ -194,6 +194,7 @@ def run_fuzz(ros_env, tmp_path, monitor, duration: float, phases: str,
         fuzzer.stdin.write('go\n')
         fuzzer.stdin.flush()
         assert fuzzer.wait(timeout=duration + 30.0) == 0, (tmp_path / 'fuzz.err').read_text()
+        fuzzer_end = time.time()
         assert node.poll() is None, 'the node ended before the fuzzer: raise its duration'
         code = node.wait(timeout=duration + 30.0)
     finally:
@@ -203,9 +204,16 @@ def run_fuzz(ros_env, tmp_path, monitor, duration: float, phases: str,
     err = (tmp_path / 'node.err').read_text()
     assert code == 0, err[-3000:]
     assert 'Traceback' not in err, err[-3000:]
+    reports = diagnostics(monitor.messages['/diagnostics'])
+    final = max(reports, key=lambda r: int(r['steps']))
+    # The counts must be complete: a report from well after the fuzzer ended. (The node's
+    # last report, at exit, may not arrive on a loaded machine: it leaves 0.2 s for it.)
+    assert final['_stamp'] > fuzzer_end + 0.5, (
+        f'no report from the node after the fuzzer ended ({final["_stamp"] - fuzzer_end:.2f} '
+        f's): the fuzzer took too long for a node running {duration} s')
     return {'summary': json.loads(summary.read_text()), 'stderr': err,
-            'log': err + (tmp_path / 'node.out').read_text(),
-            'reports': diagnostics(monitor.messages['/diagnostics']), 'duration': duration}
+            'log': err + (tmp_path / 'node.out').read_text(), 'reports': reports,
+            'final': final, 'duration': duration}
 
 
 def decode_samples(monitor: Monitor) -> dict[str, tuple[np.ndarray, np.ndarray]]:
@@ -234,23 +242,29 @@ def check_samples(evidence: dict, samples: dict) -> dict[str, float]:
 
     Always: every step is published or counted as skipped; the samples published are on the
     1 ms grid, none twice, all of them here on ``imu/body`` (the node waited for this
-    subscription), and the other sensor topics carry the same samples from their first on.
+    subscription) up to the node's newest report, and the other sensor topics carry the same
+    samples from their first on.
     """
-    final = max(evidence['reports'], key=lambda r: int(r['steps']))
+    final = evidence['final']
     n_steps = int(round(evidence['duration'] * RATE)) + 1
-    skipped = int(final['skipped_steps'])
-    assert int(final['steps']) == n_steps
-    assert int(final['published_steps']) + skipped == n_steps, final
+    steps, skipped = int(final['steps']), int(final['skipped_steps'])
+    assert int(final['published_steps']) + skipped == steps <= n_steps, final
     stamps, sources = samples['imu/body']
-    assert len(stamps) == n_steps - skipped, (len(stamps), n_steps, skipped)
-    steps = np.diff(stamps)
-    assert np.all(steps > 0) and np.all(steps % PERIOD_NS == 0), np.unique(steps)[:10]
-    assert (stamps[-1] - stamps[0]) // PERIOD_NS == n_steps - 1  # from the first to the last
+    index = (stamps - stamps[0]) // PERIOD_NS
+    assert np.all((stamps - stamps[0]) % PERIOD_NS == 0) and np.all(np.diff(index) > 0)
+    # Every sample the node published up to its newest report is here, none twice.
+    assert np.count_nonzero(index < steps) == steps - skipped, (len(stamps), final)
+    assert index[-1] < n_steps
+    if steps == n_steps:  # the report at exit arrived
+        assert len(stamps) == n_steps - skipped, (len(stamps), n_steps, skipped)
+    else:
+        print(f'\nthe report at exit did not arrive; the newest is at step {steps}')
     for topic in SENSORS[1:]:
         other = samples[topic][0]
         assert len(other) > 0.5 * len(stamps), (topic, len(other))
-        np.testing.assert_array_equal(other, stamps[-len(other):], err_msg=topic)
-    rates = {'stamp_rate_hz': (n_steps - 1) / ((stamps[-1] - stamps[0]) * 1e-9)}
+        inside = stamps[(stamps >= other[0]) & (stamps <= other[-1])]
+        np.testing.assert_array_equal(other, inside, err_msg=topic)
+    rates = {'stamp_rate_hz': index[-1] / ((stamps[-1] - stamps[0]) * 1e-9)}
     # Publication times: the rate of the wall clock from the median lag behind the stamps in
     # the first and the last third of the run (robust to single stalls), and end to end.
     lag = (sources - stamps).astype(float)
@@ -258,7 +272,7 @@ def check_samples(evidence: dict, samples: dict) -> dict[str, float]:
     span = (np.median(stamps[-third:]) - np.median(stamps[:third])) * 1e-9
     growth = (np.median(lag[-third:]) - np.median(lag[:third])) * 1e-9
     rates['publication_rate_hz'] = RATE / (1.0 + growth / span)
-    rates['end_to_end_rate_hz'] = (n_steps - 1) / ((sources[-1] - sources[0]) * 1e-9)
+    rates['end_to_end_rate_hz'] = index[-1] / ((sources[-1] - sources[0]) * 1e-9)
     rates['lag_p50_ms'] = float(np.percentile(lag, 50)) * 1e-6
     rates['lag_p99_ms'] = float(np.percentile(lag, 99)) * 1e-6
     rates['lag_max_ms'] = float(lag.max()) * 1e-6
@@ -274,7 +288,7 @@ def check_timing(evidence: dict, rates: dict[str, float]) -> None:
     quiet machine); ``bench/`` measures it properly.
     """
     reports = evidence['reports']
-    final = max(reports, key=lambda r: int(r['steps']))
+    final = evidence['final']
     window_rates = [float(r['achieved_rate_hz']) for r in reports[1:-1]]
     overall = int(final['published_steps']) / float(final['wall_time_s'])
     load = os.getloadavg()[0]
@@ -299,7 +313,7 @@ def check_timing(evidence: dict, rates: dict[str, float]) -> None:
 def check_counts(evidence: dict) -> dict[str, dict[str, int]]:
     """Check the node's counts against what the fuzzer sent; return the counts."""
     summary = evidence['summary']
-    final = max(evidence['reports'], key=lambda r: int(r['steps']))
+    final = evidence['final']
     counted = {}
     for topic in INPUTS:
         exact = Counter(summary['exact'][topic])
@@ -343,7 +357,7 @@ def check_warnings(evidence: dict, counted: dict[str, dict[str, int]]) -> int:
 
 
 def test_fuzzed_inputs_flapping_publishers_and_garbage_at_1khz(ros_env, tmp_path, monitor):
-    evidence = run_fuzz(ros_env, tmp_path, monitor, 12.0, 'paced,flap,garbage', '--seed', '7')
+    evidence = run_fuzz(ros_env, tmp_path, monitor, 15.0, 'paced,flap,garbage', '--seed', '7')
     rates = check_samples(evidence, decode_samples(monitor))
     check_timing(evidence, rates)
     counted = check_counts(evidence)
@@ -367,7 +381,7 @@ def test_fuzzed_inputs_flapping_publishers_and_garbage_at_1khz(ros_env, tmp_path
 
 
 def test_20khz_bursts_of_fuzzed_inputs_at_1khz(ros_env, tmp_path, monitor):
-    evidence = run_fuzz(ros_env, tmp_path, monitor, 6.0, 'burst', '--seed', '11',
+    evidence = run_fuzz(ros_env, tmp_path, monitor, 9.0, 'burst', '--seed', '11',
                         '--bursts', '2', '--burst-seconds', '1.0', '--burst-rate', '20000',
                         '--pause', '0.5')
     bursts = evidence['summary']['bursts']

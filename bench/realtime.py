@@ -39,12 +39,17 @@ TYPES = {'imu/body': 'sensor_msgs.msg.Imu', 'road/wheel_heights': 'std_msgs.msg.
 
 
 def subscriber(args: argparse.Namespace) -> int:
-    """Count raw samples per topic until the node has been silent for 2 s; print JSON."""
+    """
+    Count raw samples per topic until the node has been silent for 2 s; print JSON.
+
+    No executor: a loop takes the messages straight from the subscriptions (~1-2 us each), as
+    the node does with its inputs, so that counting 20 000 messages per second at 2 kHz does
+    not itself need a core (an executor pass costs ~100 us per message).
+    """
     import importlib
 
     import rclpy
     from diagnostic_msgs.msg import DiagnosticArray
-    from rclpy.executors import SingleThreadedExecutor
     from rclpy.qos import QoSProfile, ReliabilityPolicy
 
     from ride7dof_ros.inputs import is_applied_cdr
@@ -54,42 +59,49 @@ def subscriber(args: argparse.Namespace) -> int:
     counts: dict[str, int] = {}
     first_last: dict[str, list[int]] = {}
     reports: list[dict[str, str]] = []
-    last_seen = [time.monotonic()]
     qos = QoSProfile(depth=5000, reliability=ReliabilityPolicy.RELIABLE)
-
-    def counter(topic: str):
-        def count(raw: bytes) -> None:
-            if topic == 'road/wheel_heights' and not is_applied_cdr(raw):
-                return  # an external command (the fuzzer's), not the node's sample
-            counts[topic] = counts.get(topic, 0) + 1
-            last_seen[0] = time.monotonic()
-            if topic.startswith(('imu/', 'accel/')):
-                sec, nanosec = struct.unpack_from('<iI', raw, 4)
-                stamp = sec * 1_000_000_000 + nanosec
-                span = first_last.setdefault(topic, [stamp, stamp])
-                span[1] = stamp
-        return count
-
+    subs = []
     for topic in (*STEP_TOPICS, 'vehicle/speed'):
         module, name = TYPES.get(topic, TYPES['imu/body']).rsplit('.', 1)
         msg_type = getattr(importlib.import_module(module), name)
-        node.create_subscription(msg_type, topic, counter(topic), qos, raw=True)
-
-    def diagnostics(msg: DiagnosticArray) -> None:
-        values = {}
-        for status in msg.status:
-            values.update({kv.key: kv.value for kv in status.values})
-        reports.append(values)
-
-    node.create_subscription(DiagnosticArray, '/diagnostics', diagnostics, 100)
-    executor = SingleThreadedExecutor()
-    executor.add_node(node)
+        subs.append((topic, msg_type, node.create_subscription(msg_type, topic, print, qos,
+                                                               raw=True)))
+    diag_sub = node.create_subscription(DiagnosticArray, '/diagnostics', print, 100)
     print('ready', flush=True)
-    start = time.monotonic()
+    start = last_seen = time.monotonic()
     while time.monotonic() - start < args.timeout:
-        executor.spin_once(timeout_sec=0.1)
-        if counts and time.monotonic() - last_seen[0] > 2.0:
+        taken = 0
+        for topic, msg_type, sub in subs:
+            handle = sub.handle
+            while True:
+                with handle:
+                    got = handle.take_message(msg_type, True)
+                if got is None:
+                    break
+                taken += 1
+                raw = got[0]
+                if topic == 'road/wheel_heights' and not is_applied_cdr(raw):
+                    continue  # an external command (the fuzzer's), not the node's sample
+                counts[topic] = counts.get(topic, 0) + 1
+                if topic.startswith(('imu/', 'accel/')):
+                    sec, nanosec = struct.unpack_from('<iI', raw, 4)
+                    stamp = sec * 1_000_000_000 + nanosec
+                    span = first_last.setdefault(topic, [stamp, stamp])
+                    span[1] = stamp
+        with diag_sub.handle:
+            got = diag_sub.handle.take_message(DiagnosticArray, False)
+        if got is not None:
+            values = {}
+            for status in got[0].status:
+                values.update({kv.key: kv.value for kv in status.values})
+            reports.append(values)
+        now = time.monotonic()
+        if taken:
+            last_seen = now
+        elif counts and now - last_seen > 2.0:
             break
+        else:
+            time.sleep(0.001)
     json.dump({'counts': counts, 'spans': first_last, 'reports': reports}, sys.stdout)
     node.destroy_node()
     rclpy.try_shutdown()

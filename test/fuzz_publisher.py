@@ -207,6 +207,8 @@ class Fuzzer:
                 delay = t0 + i / rate - time.monotonic()
                 if delay > 0:
                     time.sleep(delay)
+                elif delay < -0.01:  # this process was held up: go on at the pace, no flood
+                    t0 -= delay
             for topic, pub in pubs.items():
                 values, outcome = self.case(topic)
                 pub.publish(Float64MultiArray(data=values))

@@ -13,7 +13,8 @@ Contract (what the node and tests rely on)
 * ``recorder: ready`` is printed on stdout (flushed) once every subscription exists. DDS
   discovery still takes a few tenths of a second after that: a publisher that must lose
   nothing waits until its ``get_subscription_count()`` is non-zero.
-* QoS: reliable, keep last :data:`QUEUE_DEPTH` (1000) messages per topic, volatile; matches the
+* QoS: reliable, keep last :data:`QUEUE_DEPTH` (5000: 5 s at 1 kHz, for a recorder that a loaded
+  machine stalls) messages per topic, volatile; matches the
   default publishers of rclpy. ``--best-effort`` subscribes best effort instead.
 * Topic names are stored fully resolved and absolute (``/imu/body``, ``/NS/imu/body``), as
   ``ros2 bag record`` stores them.
@@ -70,7 +71,7 @@ from ride7dof_ros.inputs import parse_applied_label
 from ride7dof_ros.recording import TYPESTORE, check_new, open_writer
 
 #: Depth of each subscription's queue (messages).
-QUEUE_DEPTH = 1000
+QUEUE_DEPTH = 5000
 
 #: Longest time between two flushes of the MCAP file to the operating system (s).
 FLUSH_PERIOD = 0.25

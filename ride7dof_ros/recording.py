@@ -26,17 +26,17 @@ A recoverable problem is reported and kept visible, never interpolated over:
 * non-finite ``road/wheel_heights``, ``vehicle/speed`` or ``actuator/forces`` messages are
   dropped (the road is linear in time between the remaining samples, the others hold).
 
+Each of these adds a line to ``trace.meta['warnings']``; the gaps are listed in
+``trace.meta['gaps']`` (``{'topic', 'start', 'end', 'samples'}``, times in s from the first
+sample) and ``trace.meta['missing']`` maps each channel to its count of NaN samples. Consumers
+mask the NaN samples (``numpy.isfinite``).
+
 Inputs the node applied: the simulator node republishes the road and forces it applied at each
 sample on ``road/wheel_heights`` and ``actuator/forces``, labelled with the sample stamp
 (:func:`ride7dof_ros.inputs.applied_label`); external commands on the same topics (a
 controller, a rig) are recorded too. When a topic holds applied messages, only those are read,
 at the stamp of their label, and the commands are counted in
 ``trace.meta['external_commands']``.
-
-Each of these adds a line to ``trace.meta['warnings']``; the gaps are listed in
-``trace.meta['gaps']`` (``{'topic', 'start', 'end', 'samples'}``, times in s from the first
-sample) and ``trace.meta['missing']`` maps each channel to its count of NaN samples. Consumers
-mask the NaN samples (``numpy.isfinite``).
 """
 
 from __future__ import annotations

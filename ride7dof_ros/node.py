@@ -32,6 +32,7 @@ published.
 from __future__ import annotations
 
 import array
+import math
 import os
 import signal
 import struct
@@ -53,7 +54,7 @@ from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message, serialize_message
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu
-from std_msgs.msg import Float64, Float64MultiArray, MultiArrayDimension
+from std_msgs.msg import Float64, Float64MultiArray
 
 from ride7dof_ros import topics
 from ride7dof_ros.config import PARAMETER_NAMES, PARAMETERS, SimConfig, config_from_parameters
@@ -78,17 +79,35 @@ INPUT_DEPTH = 100
 
 def state_problem(x: np.ndarray, road: np.ndarray) -> str | None:
     """Return what is wrong with state ``x`` on road heights ``road``, or None if it is sane."""
-    if not np.all(np.isfinite(x)):
+    v = x.tolist()  # plain floats: ~10x cheaper than numpy on 14 values
+    r = road.tolist()
+    if not all(map(math.isfinite, v)):
         return 'state is not finite'
-    heave = abs(x[0] - float(np.mean(road)))
-    if heave > MAX_TRAVEL:
-        return f'heave {x[0]:.3g} m is more than {MAX_TRAVEL} m from the road'
-    if abs(x[1]) > MAX_ANGLE or abs(x[2]) > MAX_ANGLE:
-        return f'roll {x[1]:.3g} rad or pitch {x[2]:.3g} rad beyond {MAX_ANGLE} rad'
-    travel = np.abs(x[3:7] - road)
-    if np.any(travel > MAX_TRAVEL):
-        return f'wheel travel {travel.max():.3g} m beyond {MAX_TRAVEL} m'
+    if abs(v[0] - sum(r) / 4.0) > MAX_TRAVEL:
+        return f'heave {v[0]:.3g} m is more than {MAX_TRAVEL} m from the road'
+    if abs(v[1]) > MAX_ANGLE or abs(v[2]) > MAX_ANGLE:
+        return f'roll {v[1]:.3g} rad or pitch {v[2]:.3g} rad beyond {MAX_ANGLE} rad'
+    travel = max(abs(v[3 + i] - r[i]) for i in range(4))
+    if travel > MAX_TRAVEL:
+        return f'wheel travel {travel:.3g} m beyond {MAX_TRAVEL} m'
     return None
+
+
+def array_bytes(label: str, values: list[float]) -> bytes:
+    """
+    Return a serialised ``std_msgs/msg/Float64MultiArray`` with one labelled dimension.
+
+    CDR, little endian: dimension count, the label (length with its NUL, bytes, padding to 4),
+    size and stride (``len(values)``), ``data_offset`` 0, the data's length, padding to 8 and the
+    doubles. rclpy's own serialisation differs only in the padding bytes.
+    """
+    text = label.encode() + b'\x00'
+    n = len(values)
+    head = struct.pack('<II', 1, len(text)) + text
+    head += b'\x00' * (-len(head) % 4)
+    head += struct.pack('<IIII', n, n, 0, n)
+    head += b'\x00' * (-len(head) % 8)
+    return b'\x00\x01\x00\x00' + head + struct.pack(f'<{n}d', *values)
 
 
 class ImuBytes:
@@ -253,10 +272,6 @@ class SimNode(Node):
             msg.angular_velocity_covariance = unavailable
             msg.linear_acceleration_covariance = np.diag([0.0, 0.0, accel_var]).ravel()
             self._axis_bytes.append(ImuBytes(msg))
-        self._road_msg = Float64MultiArray()
-        self._road_msg.layout.dim = [MultiArrayDimension(label='', size=4, stride=4)]
-        self._force_msg = Float64MultiArray()
-        self._force_msg.layout.dim = [MultiArrayDimension(label='', size=4, stride=4)]
 
     def _publish(self, stamp_ns: int, y: np.ndarray, quat: np.ndarray, road: np.ndarray,
                  forces: np.ndarray, forces_active: bool) -> None:
@@ -267,13 +282,9 @@ class SimNode(Node):
         for pub, msg, value in zip(self._axis_pubs, self._axis_bytes, values[6:]):
             pub.publish(msg.single_axis(sec, nanosec, value))
         label = applied_label(stamp_ns)
-        self._road_msg.layout.dim[0].label = label
-        self._road_msg.data = road.tolist()
-        self._road_pub.publish(self._road_msg)
+        self._road_pub.publish(array_bytes(label, road.tolist()))
         if forces_active:
-            self._force_msg.layout.dim[0].label = label
-            self._force_msg.data = forces.tolist()
-            self._force_pub.publish(self._force_msg)
+            self._force_pub.publish(array_bytes(label, forces.tolist()))
 
     # -- recorder and executor --------------------------------------------------------------
 
@@ -412,7 +423,7 @@ class SimNode(Node):
                 self.get_logger().warning(
                     f'no valid {topics.FORCES} command for {cfg.actuator_timeout:g} s: the '
                     f'actuator forces drop to zero until the next one')
-            forces_active = forces_active or bool(np.any(forces != 0.0))
+            forces_active = forces_active or bool(forces.any())
             stepper.set_forces(forces)
             # Sample k.
             problem = state_problem(stepper.x, stepper.road)

@@ -549,3 +549,16 @@ def test_fuzzed_inputs_bursts_and_a_flapping_publisher_never_stop_the_loop(
     stamps = np.array(sorted(ns(m.header.stamp) for m in peer.got('imu/body')))
     assert np.all(np.diff(stamps) % 2_000_000 == 0)
     assert int(values['steps']) == 2501
+
+
+@pytest.mark.parametrize('label', ['', 'a', 'abc', 'abcd',
+                                   'ride7dof_sim/applied@1797134449467609305'])
+def test_array_bytes_decode_to_the_values_written(label):
+    from rclpy.serialization import deserialize_message
+
+    from ride7dof_ros.node import array_bytes
+
+    msg = deserialize_message(array_bytes(label, [0.1, -0.0, 2.5, -1e-3]), Float64MultiArray)
+    assert list(msg.data) == [0.1, -0.0, 2.5, -1e-3]
+    assert len(msg.layout.dim) == 1 and msg.layout.dim[0].label == label
+    assert (msg.layout.dim[0].size, msg.layout.dim[0].stride, msg.layout.data_offset) == (4, 4, 0)

@@ -35,8 +35,8 @@ def _ledge(height: float, speed: float) -> Scenario:
 
 def _recordings(effects, kind='default', seed=0):
     if kind == 'liftoff':
-        train, holdout = [_ledge(-0.25, PAPER_SPEED), _bump()], [_ledge(-0.22, 4.0),
-                                                                  _bump('left')]
+        train = [_ledge(-0.25, PAPER_SPEED), _bump()]
+        holdout = [_ledge(-0.22, 4.0), _bump('left')]
     elif kind == 'symmetric':
         train, holdout = [_bump(), _bump()], [_bump(), _bump()]
     else:
@@ -103,8 +103,8 @@ def test_arbitrary_epoch_gives_the_same_result():
     first = GapDiagnosis(candidates=['sensor_delay', 'sensor_lowpass']).fit(train, holdout)
     shifted = [dataclasses.replace(t, start_ns=1_700_000_000_000_000_000 + 17 * i)
                for i, t in enumerate(train + holdout)]
-    second = GapDiagnosis(candidates=['sensor_delay', 'sensor_lowpass']).fit(shifted[:2],
-                                                                            shifted[2:])
+    second = GapDiagnosis(candidates=['sensor_delay', 'sensor_lowpass'])
+    second.fit(shifted[:2], shifted[2:])
     assert first.verdict_ == second.verdict_ == ['sensor_delay']
     assert first.ranking_[0]['params'] == second.ranking_[0]['params']
 

@@ -228,7 +228,7 @@ def _run(phi, gam, x0, road, forces, road_rate, tmap, cs, kt, tire_static, ct,
 
 @numba.njit(cache=True)
 def _sensors(x, qdd, g, imu, sprung):  # pragma: no cover - jitted
-    """The kinematics of :func:`ride7dof_ros.sensors.sensor_outputs`, compiled."""
+    """Compute the kinematics of :func:`ride7dof_ros.sensors.sensor_outputs`, compiled."""
     n = x.shape[0]
     out = np.empty((n, 14))
     pos = np.empty((5, 3))

@@ -16,7 +16,6 @@ import math
 from pathlib import Path
 
 import numpy as np
-import scipy.signal
 
 from ride7dof_ros.errors import ScenarioError
 
@@ -316,6 +315,8 @@ class Iso8608Road(SampledRoad):
         dn = n[1] - n[0]
         amplitude = np.sqrt(2.0 * gd0 * (n / 0.1) ** -2 * dn)
         distance = np.arange(0.0, length + resolution, resolution)
+        import scipy.signal  # here: ~1 s of start-up the real-time node need not pay
+
         rng = np.random.default_rng(self.seed)
         tracks = []
         for _ in range(2):

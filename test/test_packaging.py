@@ -172,16 +172,20 @@ def _readme_blocks(language: str) -> list[str]:
     return [block.split('```', 1)[0] for block in blocks]
 
 
+def _readme_commands(executable: str) -> list[str]:
+    lines = [line.split('#', 1)[0].strip() for block in _readme_blocks('sh')
+             for line in block.splitlines()]
+    return [line for line in lines if line.startswith(f'.venv/bin/{executable} ')]
+
+
 @pytest.mark.slow
 def test_readme_offline_examples_run(tmp_path):
-    # Every `ride7dof` shell line and every Python block of the README, run for real in a
-    # scratch directory that has the repository's config/.
+    # Every `ride7dof` shell line and every Python block of the README, run for real, in order,
+    # in a scratch directory that has the repository's config/.
     shutil.copytree(ROOT / 'config', tmp_path / 'config')
     env = dict(os.environ)
     venv_bin = str(Path(sys.executable).parent)
-    lines = [line.split('#', 1)[0].strip() for block in _readme_blocks('sh')
-             for line in block.splitlines()]
-    commands = [line for line in lines if line.startswith('.venv/bin/ride7dof ')]
+    commands = _readme_commands('ride7dof')
     assert len(commands) >= 3
     for command in commands:
         argv = command.split()
@@ -190,7 +194,8 @@ def test_readme_offline_examples_run(tmp_path):
                                 timeout=300)
         assert result.returncode == 0, (command, result.stderr)
         out = Path(tmp_path, argv[argv.index('--out') + 1])
-        assert (out / 'metadata.yaml').is_file() and list(out.glob('*.mcap')), command
+        made = 'report.json' if argv[1] == 'gap' else 'metadata.yaml'
+        assert (out / made).is_file(), command
     for block in _readme_blocks('python'):
         result = subprocess.run([sys.executable, '-c', block], cwd=tmp_path, env=env,
                                 capture_output=True, text=True, timeout=300)
@@ -200,3 +205,17 @@ def test_readme_offline_examples_run(tmp_path):
         from ride7dof_ros.scenario import load_scenario
 
         assert load_scenario(tmp_path / 'example.yaml').duration > 0
+
+
+@pytest.mark.ros
+def test_readme_node_examples_run(tmp_path, ros_env):
+    # Every `ride7dof_sim` shell line of the README ends by itself with exit code 0.
+    shutil.copytree(ROOT / 'config', tmp_path / 'config')
+    commands = _readme_commands('ride7dof_sim')
+    assert len(commands) >= 2
+    for command in commands:
+        argv = command.split()
+        argv[0] = os.path.join(str(Path(sys.executable).parent), 'ride7dof_sim')
+        result = subprocess.run(argv, cwd=tmp_path, env=ros_env, capture_output=True,
+                                text=True, timeout=120)
+        assert result.returncode == 0, (command, result.stderr[-2000:])

@@ -4,9 +4,11 @@ The node's external inputs: validation of four-value commands, their latest valu
 Every message's data go to :meth:`InputChannel.offer`, which validates them
 (:func:`check_values`), counts them by outcome and keeps the latest accepted value, read with
 :meth:`InputChannel.latest` (a lock guards the state, so producer and consumer may be different
-threads). A rejection's warning is throttled per topic *and* reason (:class:`WarnThrottle`), so a
-flood of one problem cannot hide another; rclpy's ``throttle_duration_sec`` would throttle per
-call site, across topics.
+threads). Bytes that cannot be decoded as the topic's type are counted and warned about the same
+way (:meth:`InputChannel.reject` with reason ``undecodable``; :func:`cdr_problem` checks their
+lengths before the type support sees them). A rejection's warning is throttled per topic *and*
+reason (:class:`WarnThrottle`), so a flood of one problem cannot hide another; rclpy's
+``throttle_duration_sec`` would throttle per call site, across topics.
 
 The node marks the input messages it publishes itself (the inputs it applied at each sample,
 for recordings) with a first layout dimension labelled ``ride7dof_sim/applied@<stamp ns>``
@@ -20,13 +22,15 @@ Nothing here imports rclpy.
 from __future__ import annotations
 
 import math
+import struct
 import threading
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
 import numpy as np
 
-#: Why an input is rejected.
-REASONS = ('empty', 'wrong_length', 'nan', 'inf', 'too_large')
+#: Why an input is rejected: the reasons of :func:`check_values`, then ``undecodable`` (bytes
+#: that are not a message of the topic's type).
+REASONS = ('empty', 'wrong_length', 'nan', 'inf', 'too_large', 'undecodable')
 
 APPLIED_PREFIX = 'ride7dof_sim/applied@'
 
@@ -60,6 +64,59 @@ def is_applied_cdr(raw: bytes) -> bool:
     return raw[12:12 + len(_APPLIED_CDR)] == _APPLIED_CDR and raw[4:8] != b'\x00\x00\x00\x00'
 
 
+def cdr_problem(raw: bytes) -> str | None:
+    """
+    Return why ``raw`` cannot be a CDR ``Float64MultiArray``, or None if its lengths fit.
+
+    Walks the layout without decoding values: the encapsulation header, the dimension count,
+    each dimension's label length (and its size and stride), ``data_offset`` and the data's
+    length, each checked against the bytes left (alignment is relative to the end of the 4-byte
+    header, as in CDR). A payload that passes may still fail to decode; one that fails would
+    make the type support refuse it too, after printing its own complaint on stderr. Only
+    plain CDR (little or big endian) is walked; any other encapsulation passes.
+    """
+    size = len(raw)
+    if size < 4:
+        return f'{size} bytes, shorter than the CDR header'
+    if raw[0] != 0 or raw[1] not in (0, 1):
+        return None  # not plain CDR: left to the type support
+    u32 = struct.Struct('<I' if raw[1] == 1 else '>I')
+    pos = 4
+
+    def take(what: str, align: int = 4) -> int:
+        nonlocal pos
+        pos += -(pos - 4) % align
+        if pos + 4 > size:
+            raise _Truncated(f'truncated before {what} at byte {pos} of {size}')
+        value = u32.unpack_from(raw, pos)[0]
+        pos += 4
+        return value
+
+    try:
+        dims = take('the dimension count')
+        if dims * 12 > size - pos:  # each dimension takes at least 12 bytes
+            return f'{dims} layout dimensions in {size} bytes'
+        for i in range(dims):
+            length = take(f'the label length of dimension {i}')
+            if length > size - pos:
+                return f'a label of {length} bytes with {size - pos} bytes left'
+            pos += length
+            take(f'the size of dimension {i}')
+            take(f'the stride of dimension {i}')
+        take('data_offset')
+        count = take('the data length')
+        pos += -(pos - 4) % 8  # doubles align to 8 (no padding needed when there are none)
+        if count and count * 8 > size - pos:
+            return f'{count} values with {max(size - pos, 0)} bytes left'
+    except _Truncated as err:
+        return str(err)
+    return None
+
+
+class _Truncated(Exception):
+    pass
+
+
 def check_values(data: Sequence[float], limit: float, size: int = 4) -> str | None:
     """
     Return why ``data`` is not a usable command, or None when it is.
@@ -76,7 +133,8 @@ def check_values(data: Sequence[float], limit: float, size: int = 4) -> str | No
     Returns
     -------
     str or None
-        One of :data:`REASONS` (the first that applies, in that order), or None.
+        One of :data:`REASONS` but ``undecodable`` (the first that applies, in that order), or
+        None.
     """
     n = len(data)
     if n == 0:
@@ -179,20 +237,41 @@ class InputChannel:
             rejection is counted but its warning is throttled.
         """
         reason = check_values(data, self.limit)
+        if reason is not None:
+            return self.reject(reason, now_ns, lambda: describe(reason, data, self.limit))
         with self._lock:
-            if reason is None:
-                self._value = np.array(data, dtype=float)
-                self._time_ns = now_ns
-                self._timed_out = False
-                self.accepted += 1
-                return None
+            self._value = np.array(data, dtype=float)
+            self._time_ns = now_ns
+            self._timed_out = False
+            self.accepted += 1
+        return None
+
+    def reject(self, reason: str, now_ns: int, detail: str | Callable[[], str]) -> str:
+        """
+        Count a message rejected for ``reason`` (one of :data:`REASONS`) at ``now_ns``.
+
+        Parameters
+        ----------
+        reason : str
+            Why, e.g. ``undecodable`` for bytes that are not a message of the topic's type.
+        now_ns : int
+            Time of arrival (ns, monotonic), for the warning's throttle.
+        detail : str or callable
+            What was wrong, for the warning (a callable is called only when it warns).
+
+        Returns
+        -------
+        str
+            A warning to log, or an empty string when its warning is throttled.
+        """
+        with self._lock:
             self.rejected[reason] += 1
             warn, held = self._throttle.should_warn(reason, now_ns)
         if not warn:
             return ''
         more = f' ({held} more since the last warning)' if held else ''
-        return (f'rejected a message on {self.topic}: {reason}: '
-                f'{describe(reason, data, self.limit)}{more}')
+        text = detail() if callable(detail) else detail
+        return f'rejected a message on {self.topic}: {reason}: {text}{more}'
 
     def latest(self, now_ns: int) -> np.ndarray | None:
         """Return the latest valid value, or None if none came (or it timed out)."""
@@ -228,4 +307,4 @@ class InputChannel:
 
 
 __all__ = ['APPLIED_PREFIX', 'InputChannel', 'REASONS', 'WarnThrottle', 'applied_label',
-           'check_values', 'describe', 'is_applied_cdr', 'parse_applied_label']
+           'cdr_problem', 'check_values', 'describe', 'is_applied_cdr', 'parse_applied_label']

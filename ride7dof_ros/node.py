@@ -59,7 +59,7 @@ from std_msgs.msg import Float64, Float64MultiArray
 from ride7dof_ros import topics
 from ride7dof_ros.config import PARAMETER_NAMES, PARAMETERS, SimConfig, config_from_parameters
 from ride7dof_ros.errors import ParameterError, Ride7dofError
-from ride7dof_ros.inputs import InputChannel, applied_label, is_applied_cdr
+from ride7dof_ros.inputs import InputChannel, applied_label, cdr_problem, is_applied_cdr
 from ride7dof_ros.pacing import Pacer
 from ride7dof_ros.sensors import orientation_quaternion
 from ride7dof_ros.simulation import Stepper
@@ -241,13 +241,18 @@ class SimNode(Node):
                 raw = taken[0]
                 if is_applied_cdr(raw):
                     continue  # the node's own record of an applied input
-                try:
-                    data = deserialize_message(raw, Float64MultiArray).data
-                except Exception as err:  # a foreign type on the topic: count it, go on
-                    self.get_logger().warning(f'cannot decode a message on {channel.topic}: '
-                                              f'{err}', throttle_duration_sec=2.0)
-                    continue
-                warning = channel.offer(data, time.monotonic_ns())
+                problem = cdr_problem(raw)  # before the type support, which would print on stderr
+                if problem is None:
+                    try:
+                        data = deserialize_message(raw, Float64MultiArray).data
+                    except Exception as err:  # a foreign type on the topic: count it, go on
+                        problem = f'{type(err).__name__}: {err}'
+                if problem is None:
+                    warning = channel.offer(data, time.monotonic_ns())
+                else:
+                    warning = channel.reject('undecodable', time.monotonic_ns(),
+                                             f'{len(raw)} bytes that are not a '
+                                             f'Float64MultiArray ({problem})')
                 if warning:
                     self.get_logger().warning(warning)
 

@@ -11,7 +11,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from ride7dof_ros.inputs import REASONS, InputChannel, WarnThrottle, applied_label, \
-    check_values, is_applied_cdr, parse_applied_label
+    cdr_problem, check_values, is_applied_cdr, parse_applied_label
 
 S = 1_000_000_000
 
@@ -110,6 +110,76 @@ def test_applied_label_round_trip():
     assert parse_applied_label('') is None
     assert parse_applied_label('corner') is None
     assert parse_applied_label('ride7dof_sim/applied@x') is None
+
+
+def _cdr(labels, data, big_endian: bool = False) -> bytes:
+    """Serialise a Float64MultiArray with rosbags (independent of the node's code)."""
+    from ride7dof_ros.recording import TYPESTORE
+    types = TYPESTORE.types
+    dims = [types['std_msgs/msg/MultiArrayDimension'](label=label, size=len(data), stride=1)
+            for label in labels]
+    layout = types['std_msgs/msg/MultiArrayLayout'](dim=dims, data_offset=0)
+    msg = types['std_msgs/msg/Float64MultiArray'](layout=layout,
+                                                  data=np.asarray(data, dtype=float))
+    return bytes(TYPESTORE.serialize_cdr(msg, 'std_msgs/msg/Float64MultiArray',
+                                         little_endian=not big_endian))
+
+
+def _decodes(raw: bytes) -> bool:
+    from ride7dof_ros.recording import TYPESTORE
+    try:
+        TYPESTORE.deserialize_cdr(raw, 'std_msgs/msg/Float64MultiArray')
+    except Exception:  # noqa: BLE001 - any failure means undecodable
+        return False
+    return True
+
+
+LABELS = st.lists(st.text(max_size=6), max_size=3)
+DATA = st.lists(st.floats(allow_nan=False), max_size=6)
+
+
+@given(LABELS, DATA)
+def test_cdr_problem_passes_every_valid_message(labels, data):
+    assert cdr_problem(_cdr(labels, data)) is None
+
+
+@given(LABELS, DATA, st.data())
+def test_cdr_problem_only_flags_what_cannot_decode(labels, data, draw):
+    raw = bytearray(_cdr(labels, data))
+    kind = draw.draw(st.sampled_from(['truncate', 'length', 'random']))
+    if kind == 'truncate':
+        raw = raw[:draw.draw(st.integers(0, len(raw) - 1))]
+    elif kind == 'length':  # overwrite one aligned word with a large count
+        i = 4 + 4 * draw.draw(st.integers(0, (len(raw) - 8) // 4))
+        raw[i:i + 4] = draw.draw(st.integers(len(raw), 2 ** 32 - 1)).to_bytes(4, 'little')
+    else:
+        raw = raw[:4] + bytearray(draw.draw(st.binary(max_size=64)))
+    problem = cdr_problem(bytes(raw))
+    if problem is not None:
+        assert not _decodes(bytes(raw)), problem
+
+
+def test_cdr_problem_names_the_length_that_does_not_fit():
+    valid = _cdr(['corner'], [0.1, 0.2, 0.3, 0.4])
+    assert cdr_problem(valid[:-8]) == '4 values with 24 bytes left'
+    assert 'label of 1000 bytes' in cdr_problem(valid[:8] + (1000).to_bytes(4, 'little')
+                                                + valid[12:])
+    assert 'dimensions' in cdr_problem(valid[:4] + (2 ** 31).to_bytes(4, 'little'))
+    assert 'shorter than the CDR header' in cdr_problem(b'\x00\x01')
+    assert cdr_problem(_cdr(['x'], [1.0, 2.0], big_endian=True)) is None
+    every = [cdr_problem(valid[:n]) for n in range(len(valid))]
+    assert all(every), every  # any truncation of a message that ends with its data
+
+
+def test_undecodable_bytes_are_counted_and_warned_per_topic_and_reason():
+    channel = InputChannel('actuator/forces', limit=1e5, warn_period=1.0)
+    warning = channel.reject('undecodable', 0, 'garbage')
+    assert warning == 'rejected a message on actuator/forces: undecodable: garbage'
+    assert channel.reject('undecodable', S // 10, lambda: 1 / 0) == ''  # held back, not built
+    assert channel.offer([math.nan] * 4, S // 5)  # another reason warns at once
+    assert '1 more since the last warning' in channel.reject('undecodable', 2 * S, 'x')
+    counts = channel.counts()
+    assert counts['undecodable'] == 3 and counts['nan'] == 1 and counts['accepted'] == 0
 
 
 def test_applied_messages_are_recognised_in_cdr_bytes_of_an_independent_serialiser():

@@ -18,8 +18,9 @@ that a thread of its own polls (:class:`Monitor`), so that no executor has to ke
 * never publish NaN or Inf on any sensor topic (every sample decoded);
 * count each rejection by reason on ``/diagnostics``: the node's inputs are reliable
   subscriptions (keep last 100), so every message the fuzzer sent at a sustainable pace and saw
-  acknowledged must be counted under the reason the fuzzer computed independently, and no
-  reason may count more than was sent (bursts may overflow the keep-last queue);
+  acknowledged must be counted under the reason the fuzzer computed independently (bytes that
+  do not decode under ``undecodable``), and no reason may count more than was sent (bursts may
+  overflow the keep-last queue);
 * log a throttled warning that names the topic and the reason: one at least for each topic and
   reason counted, never two for the same topic and reason closer than ``warn_period``.
 """
@@ -55,7 +56,7 @@ PERIOD_NS = 1_000_000
 SENSORS = ('imu/body',) + tuple(f'accel/{part}/{c}' for part in ('sprung', 'unsprung')
                                 for c in ('fl', 'fr', 'rl', 'rr'))
 INPUTS = ('road/wheel_heights', 'actuator/forces')
-REASONS = ('empty', 'wrong_length', 'nan', 'inf', 'too_large')
+REASONS = ('empty', 'wrong_length', 'nan', 'inf', 'too_large', 'undecodable')
 MAX_ROAD = 0.5
 MAX_FORCE = 20000.0
 WARN_PERIOD = 1.0
@@ -318,6 +319,9 @@ def check_counts(evidence: dict) -> dict[str, dict[str, int]]:
     for topic in INPUTS:
         exact = Counter(summary['exact'][topic])
         lossy = Counter(summary['lossy'][topic])
+        # Undecodable bytes sent at a sustainable pace: all of them once acknowledged.
+        garbage = summary.get('garbage', {}).get(topic, 0)
+        (exact if summary.get('garbage_acked') else lossy)['undecodable'] += garbage
         counted[topic] = {}
         for outcome in ('accepted',) + REASONS:
             got = int(final[f'{topic}.{outcome}'])
@@ -366,18 +370,12 @@ def test_fuzzed_inputs_flapping_publishers_and_garbage_at_1khz(ros_env, tmp_path
     for topic in INPUTS:  # every outcome was exercised, on every topic
         assert all(counted[topic][outcome] > 0 for outcome in ('accepted',) + REASONS)
     check_warnings(evidence, counted)
-    # Undecodable bytes: the node goes on, counts none of them as a command (the exact counts
-    # above hold) and says so in a throttled warning naming the topic.
-    garbage = sum(summary['garbage'].values())
-    decode_warnings = [line for line in evidence['log'].splitlines()
-                       if 'cannot decode a message on' in line]
-    print(f'garbage: {summary["garbage"]} sent, acknowledged {summary["garbage_acked"]}, '
-          f'{len(decode_warnings)} decode warnings; "sequence size exceeds remaining buffer" '
-          f'on stderr {evidence["stderr"].count("sequence size exceeds remaining buffer")} '
-          f'times')
-    assert garbage > 0 and summary['garbage_acked']
-    assert any(topic in line for line in decode_warnings for topic in INPUTS)
-    assert len(decode_warnings) < 0.1 * garbage
+    # Undecodable bytes: the node goes on and counts each of them under 'undecodable' (exact,
+    # above), with throttled warnings per topic (check_warnings); their lengths are checked
+    # before the type support sees them, so it prints nothing on stderr.
+    print(f'garbage: {summary["garbage"]} sent, acknowledged {summary["garbage_acked"]}')
+    assert sum(summary['garbage'].values()) > 0 and summary['garbage_acked']
+    assert 'sequence size exceeds remaining buffer' not in evidence['stderr']
 
 
 def test_20khz_bursts_of_fuzzed_inputs_at_1khz(ros_env, tmp_path, monitor):

@@ -73,8 +73,12 @@ MAX_TRAVEL = 1.0
 MAX_ANGLE = 0.5
 #: How long the node waits for a recorder to subscribe before it starts (s).
 RECORDER_WAIT = 15.0
-#: Queue depth of the input subscriptions (messages kept between two steps).
-INPUT_DEPTH = 100
+#: Queue depth of the input subscriptions: 50 ms of a 20 kHz stream, so a loop stalled for a few
+#: ms loses nothing (the queues allocate as they fill: no memory cost while they are empty).
+INPUT_DEPTH = 1000
+#: Most messages taken per input topic and step (~10 us each): a backlog after a stall drains
+#: over the next steps instead of delaying one step by up to ``INPUT_DEPTH`` messages.
+INPUT_BATCH = 50
 
 
 def state_problem(x: np.ndarray, road: np.ndarray) -> str | None:
@@ -230,10 +234,10 @@ class SimNode(Node):
         return SetParametersResult(successful=True)
 
     def _poll_inputs(self) -> None:
-        """Take every queued input message (without the executor), validate and store it."""
+        """Take queued input messages (without the executor), validate and store them."""
         for sub, channel in self._inputs:
             handle = sub.handle
-            for _ in range(INPUT_DEPTH):
+            for _ in range(INPUT_BATCH):
                 with handle:
                     taken = handle.take_message(Float64MultiArray, True)
                 if taken is None:

@@ -17,7 +17,7 @@ that a thread of its own polls (:class:`Monitor`), so that no executor has to ke
 * never raise: exit code 0 at the end of its ``duration``, no ``Traceback`` on stderr;
 * never publish NaN or Inf on any sensor topic (every sample decoded);
 * count each rejection by reason on ``/diagnostics``: the node's inputs are reliable
-  subscriptions (keep last 100), so every message the fuzzer sent at a sustainable pace and saw
+  subscriptions (keep last 1000), so every message the fuzzer sent at a sustainable pace and saw
   acknowledged must be counted under the reason the fuzzer computed independently (bytes that
   do not decode under ``undecodable``), and no reason may count more than was sent (bursts may
   overflow the keep-last queue);

@@ -42,6 +42,14 @@ import threading
 import time
 from pathlib import Path
 
+# One BLAS thread for the node (and the recorder it starts): OpenBLAS's threads only compete
+# with the loop for this machine's cores, and made small matrix products 20-40x slower under
+# load. OpenBLAS reads this once, when numpy first loads, so it must come before any import of
+# numpy; ``ride7dof_sim`` and ``python -m ride7dof_ros.node`` import this module first. An
+# explicit OPENBLAS_NUM_THREADS is kept.
+if 'OPENBLAS_NUM_THREADS' not in os.environ:
+    os.environ['OPENBLAS_NUM_THREADS'] = '1'
+
 import numpy as np
 import rclpy
 from builtin_interfaces.msg import Time

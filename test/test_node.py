@@ -404,6 +404,35 @@ def test_divergence_policy_stop_exits_non_zero(ros_env, tmp_path, peer, flat):
         node.stop()
 
 
+BLAS_THREADS = """
+import ctypes, glob, os, sys
+{first}
+import numpy
+libs = glob.glob(os.path.join(os.path.dirname(numpy.__file__), '..', 'numpy.libs', '*openblas*'))
+get = [getattr(ctypes.CDLL(lib), name, None) for lib in libs
+       for name in ('scipy_openblas_get_num_threads64_', 'openblas_get_num_threads64_',
+                    'openblas_get_num_threads')]
+get = [f for f in get if f is not None]
+print(get[0]() if get else 'none')
+"""
+
+
+@pytest.mark.skipif((os.cpu_count() or 1) < 2, reason='OpenBLAS uses one thread anyway')
+def test_the_node_process_runs_openblas_on_one_thread():
+    env = {k: v for k, v in os.environ.items() if k != 'OPENBLAS_NUM_THREADS'}
+
+    def threads(first: str) -> str:
+        return subprocess.run([sys.executable, '-c', BLAS_THREADS.format(first=first)],
+                              env=env, capture_output=True, text=True,
+                              check=True).stdout.split()[-1]
+
+    default = threads('')
+    if default == 'none':
+        pytest.skip('numpy is not linked with a bundled OpenBLAS')
+    assert int(default) > 1  # without the node: one thread per core
+    assert threads('import ride7dof_ros.node') == '1'
+
+
 def test_state_problem():
     x = np.zeros(14)
     road = np.zeros(4)

@@ -27,6 +27,11 @@ is reported on ``/diagnostics`` (ERROR) and in the log, and handled by ``on_dive
 ``reset`` puts the model back at rest on the current road, drops the actuator command (a new one
 must come) and goes on; ``stop`` ends the node with exit code :data:`EXIT_DIVERGED`. NaN is never
 published.
+
+Stopping: at the end of ``duration``, on SIGINT or SIGTERM (a second one stops at once) or on
+divergence with ``stop``, the node publishes a last ``/diagnostics`` report, waits until every
+subscriber has acknowledged every message (:data:`ACK_TIMEOUT` at most), then stops its recorder
+(SIGINT), so a recording holds every published sample.
 """
 
 from __future__ import annotations
@@ -56,10 +61,12 @@ from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 from rclpy.callback_groups import CallbackGroup
+from rclpy.duration import Duration
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message, serialize_message
+from rclpy.signals import SignalHandlerOptions
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu
 from std_msgs.msg import Float64, Float64MultiArray
@@ -81,6 +88,8 @@ MAX_TRAVEL = 1.0
 MAX_ANGLE = 0.5
 #: How long the node waits for a recorder to subscribe before it starts (s).
 RECORDER_WAIT = 15.0
+#: Longest wait at the end for every subscriber to acknowledge the last messages (s, in all).
+ACK_TIMEOUT = 2.0
 #: Queue depth of the input subscriptions: 50 ms of a 20 kHz stream, so a loop stalled for a few
 #: ms loses nothing (the queues allocate as they fill: no memory cost while they are empty).
 INPUT_DEPTH = 1000
@@ -180,12 +189,23 @@ class SimNode(Node):
     """
     The simulator node: parameters, publishers, subscriptions and the paced loop.
 
+    Parameters
+    ----------
+    stop : threading.Event, optional
+        Set (by :func:`main`'s SIGINT and SIGTERM handler) to end the loop cleanly: the last
+        report on ``/diagnostics``, every subscriber's acknowledgement of the last messages
+        (:data:`ACK_TIMEOUT` at most), then the recorder is stopped.
+    **kwargs
+        Passed to :class:`rclpy.node.Node`.
+
     Raises :class:`~ride7dof_ros.errors.Ride7dofError` from the constructor when a parameter
     is invalid.
     """
 
-    def __init__(self, **kwargs) -> None:
+    def __init__(self, stop: threading.Event | None = None, **kwargs) -> None:
         super().__init__(NODE_NAME, **kwargs)
+        self._stop = stop if stop is not None else threading.Event()
+        self._flushed = False
         for spec in PARAMETERS:
             self.declare_parameter(spec.name, spec.default, ParameterDescriptor(
                 description=spec.description, read_only=True, dynamic_typing=True))
@@ -314,7 +334,7 @@ class SimNode(Node):
         # the recorder after its last samples, with one signal.
         self._recorder = subprocess.Popen(cmd, env=dict(os.environ), process_group=0)
         pubs = [self._imu_pub, *self._axis_pubs, self._road_pub, self._speed_pub]
-        if not self._wait_for_subscribers(RECORDER_WAIT, pubs) and self.context.ok():
+        if not self._wait_for_subscribers(RECORDER_WAIT, pubs) and self._running():
             if self._recorder.poll() is not None:
                 self.get_logger().error(f'the recorder exited with code '
                                         f'{self._recorder.returncode}; running without a '
@@ -326,7 +346,7 @@ class SimNode(Node):
     def _wait_for_subscribers(self, timeout: float, pubs: list) -> bool:
         """Wait until every publisher of ``pubs`` has a subscriber; False on timeout or exit."""
         end = time.monotonic() + timeout
-        while time.monotonic() < end and self.context.ok():
+        while time.monotonic() < end and self._running():
             if self._recorder is not None and self._recorder.poll() is not None:
                 return False
             try:
@@ -339,11 +359,36 @@ class SimNode(Node):
             time.sleep(0.02)
         return False
 
+    def _running(self) -> bool:
+        return self.context.ok() and not self._stop.is_set()
+
+    def _all_publishers(self) -> list:
+        return [self._imu_pub, *self._axis_pubs, self._road_pub, self._force_pub,
+                self._speed_pub, self._diag_pub] + ([self._clock_pub] if self._clock_pub else [])
+
+    def _flush(self) -> None:
+        """Wait (once, :data:`ACK_TIMEOUT` at most) until every subscriber has every message."""
+        if self._flushed or not self.context.ok():
+            return
+        self._flushed = True
+        end = time.monotonic() + ACK_TIMEOUT
+        try:
+            acked = all(pub.wait_for_all_acked(Duration(
+                nanoseconds=int(max(0.0, end - time.monotonic()) * 1e9)))
+                for pub in self._all_publishers())
+        except Exception:  # rclpy's RCLError once the context is shut down
+            if self.context.ok():
+                raise
+            return
+        if not acked:
+            self.get_logger().warning(f'not every subscriber acknowledged the last messages '
+                                      f'within {ACK_TIMEOUT:g} s; they may miss them')
+
     def _stop_recorder(self) -> None:
         rec, self._recorder = self._recorder, None
         if rec is None or rec.poll() is not None:
             return
-        time.sleep(0.3)  # let the last samples reach it
+        self._flush()  # the recorder has the last samples before it is told to stop
         for sig, wait in ((signal.SIGINT, 20.0), (signal.SIGTERM, 5.0), (signal.SIGKILL, 5.0)):
             rec.send_signal(sig)
             try:
@@ -397,10 +442,10 @@ class SimNode(Node):
         if cfg.record_path:
             self._start_recorder()
         if cfg.wait_for_subscribers > 0 and not self._wait_for_subscribers(
-                cfg.wait_for_subscribers, [self._imu_pub]) and self.context.ok():
+                cfg.wait_for_subscribers, [self._imu_pub]) and self._running():
             self.get_logger().warning(f'{topics.IMU} has no subscriber after '
                                       f'{cfg.wait_for_subscribers:g} s; starting anyway')
-        if not self.context.ok():  # stopped by a signal while waiting
+        if not self._running():  # stopped by a signal while waiting
             return 0
         self._start_executor()
         zero = np.zeros(4)
@@ -421,7 +466,8 @@ class SimNode(Node):
         next_diag = t0 + diag_period_ns
         k = 0
         context = self.context
-        while context.ok() and (k_end is None or k <= k_end):
+        stop = self._stop
+        while context.ok() and not stop.is_set() and (k_end is None or k <= k_end):
             self._poll_inputs()
             now = time.monotonic_ns()
             # Inputs of the step k -> k+1.
@@ -484,14 +530,14 @@ class SimNode(Node):
                 if next_diag < now:
                     next_diag = now + diag_period_ns
             k += 1
-        if context.ok():
+        if context.ok():  # the last report, and every message to every subscriber
             self._publish_diagnostics(diag, pacer, k - 1, external_road)
-            time.sleep(0.2)  # let the last messages reach their subscribers
+            self._flush()
         summary = (f'stopped after {k} steps ({k / cfg.rate_hz:.3f} s simulated): late '
                    f'{pacer.late}, skipped {pacer.skipped}, divergences {self.divergences}')
         if context.ok():
             self.get_logger().info(summary)
-        else:  # stopped by a signal: rosout is gone
+        else:  # the context was shut down from outside: rosout is gone
             print(f'{NODE_NAME}: {summary}', file=sys.stderr)
         return code
 
@@ -614,16 +660,30 @@ def _status(name: str, level: bytes, message: str, values: dict) -> DiagnosticSt
 
 
 def main(args: list[str] | None = None) -> int:
-    """Run the ``ride7dof_sim`` node; return its exit code."""
+    """
+    Run the ``ride7dof_sim`` node; return its exit code.
+
+    SIGINT and SIGTERM end the loop cleanly (see :class:`SimNode`) with exit code 0; a second
+    one stops at once.
+    """
     try:
-        rclpy.init(args=args)
+        rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     except Exception as err:  # rclpy raises its own errors for bad --ros-args
         print(f'{NODE_NAME}: error: cannot initialise ROS: {err}', file=sys.stderr)
         return EXIT_CONFIG
+    stop = threading.Event()
+
+    def on_signal(signum, frame) -> None:
+        if stop.is_set():
+            raise KeyboardInterrupt
+        stop.set()
+
+    for signum in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(signum, on_signal)
     node = None
     code = 0
     try:
-        node = SimNode()
+        node = SimNode(stop)
         code = node.run()
     except Ride7dofError as err:
         print(f'{NODE_NAME}: error: {" ".join(str(err).split())}', file=sys.stderr)

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import math
 import os
+import signal
 import subprocess
 import sys
 import threading
@@ -445,6 +446,37 @@ def test_state_problem():
     tilted = x.copy()
     tilted[2] = 0.6
     assert 'pitch' in state_problem(tilted, road)
+
+
+@pytest.mark.parametrize('signum', [signal.SIGINT, signal.SIGTERM], ids=['SIGINT', 'SIGTERM'])
+def test_a_signal_stops_cleanly_with_a_last_report_and_every_sample_recorded(
+        ros_env, tmp_path, peer, flat, signum):
+    from ride7dof_ros.recording import read_recording
+
+    out = tmp_path / 'rec'
+    peer.collect(Imu, 'imu/body')
+    peer.collect(DiagnosticArray, '/diagnostics', depth=100)
+    node = Node(ros_env, tmp_path, f'scenario:={flat}', 'noise:=false', 'rate_hz:=200',
+                f'record_path:={out}', 'diagnostics_period:=100.0', NO_SKIP)
+    try:
+        peer.wait_for('imu/body', 100, timeout=30.0)
+        assert not peer.got('/diagnostics')  # the first periodic report is 100 s away
+        node.proc.send_signal(signum)
+        assert node.wait() == 0, node.stderr()
+    finally:
+        node.stop()
+    assert 'Traceback' not in node.stderr(), node.stderr()
+    # The report at exit arrived, and so did every sample it counts, here and in the bag.
+    values = diagnostics_values(peer.wait_for('/diagnostics', timeout=1.0))
+    published = int(values['published_steps'])
+    assert published == int(values['steps']) >= 100
+    trace = read_recording(out)
+    assert len(trace.time) == published
+    # This process may have subscribed later than the recorder and missed the first samples;
+    # from its first on it has every one, to the last.
+    stamps = np.array([ns(m.header.stamp) for m in peer.got('imu/body')])
+    assert stamps[-1] == trace.stamps_ns[-1], (len(stamps), published)
+    assert np.all(np.diff(stamps) == 5_000_000), (len(stamps), published)
 
 
 def test_imu_bytes_decode_to_the_values_written():

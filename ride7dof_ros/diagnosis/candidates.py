@@ -19,10 +19,10 @@ Families (parameters, bounds):
   footprint average length [0, 0.4] m.
 - ``tire_damping``: carcass dashpot [0, 3000] N s/m in series with a stiffness [1e4, 1e7] N/m
   (a Maxwell element; a plain dashpot when the stiffness is high).
-- ``anti_roll_bar``: front and rear rates [0, 80 000] N/m.
+- ``anti_roll_bar``: front and rear rates [0, 80 000] N/m, free play [0, 0.01] m.
 - ``imu_offset``: IMU position x, y, z from the CG, [-1.5, 1.5] x [-0.8, 0.8]^2 m.
 - ``sensor_lowpass``: Butterworth cutoff [1, 300] Hz and order 1-4 (a discrete choice).
-- ``sensor_delay``: delay [0, 0.1] s.
+- ``sensor_delay``: delay [1e-5, 0.1] s (searched on a log scale).
 """
 
 from __future__ import annotations
@@ -153,7 +153,7 @@ def _tire_damping(config, v):
 
 
 def _arb(config, v):
-    return config.replace(arb=(float(v[0]), float(v[1])))
+    return config.replace(arb=(float(v[0]), float(v[1])), arb_play=float(v[2]))
 
 
 def _imu(config, v):
@@ -194,8 +194,9 @@ def _catalogue() -> dict[str, Candidate]:
         Candidate('tire_damping', ('damping', 'series_stiffness'), (0.0, 1e4), (3000.0, 1e7),
                   (0.0, 1e7), (300.0, 1e6), (False, True), _tire_damping,
                   needs='wheel-hop motion'),
-        Candidate('anti_roll_bar', ('rate_front', 'rate_rear'), (0.0, 0.0), (8e4, 8e4),
-                  (0.0, 0.0), (2e4, 1e4), (False, False), _arb,
+        Candidate('anti_roll_bar', ('rate_front', 'rate_rear', 'play'), (0.0, 0.0, 0.0),
+                  (8e4, 8e4, 0.01), (0.0, 0.0, 0.0), (2e4, 1e4, 0.0), (False, False, False),
+                  _arb,
                   needs='roll: left and right wheels moving differently'),
         Candidate('imu_offset', ('x', 'y', 'z'), (-1.5, -0.8, -0.8), (1.5, 0.8, 0.8),
                   (0.0, 0.0, 0.0), (0.3, 0.2, 0.2), (False, False, False), _imu,
@@ -203,7 +204,7 @@ def _catalogue() -> dict[str, Candidate]:
         Candidate('sensor_lowpass', ('cutoff',), (1.0,), (300.0,), (300.0,), (30.0,),
                   (True,), _lowpass, choices={'order': (1, 2, 3, 4)},
                   needs='signal content near or above a plausible cutoff (30 Hz)'),
-        Candidate('sensor_delay', ('delay',), (0.0,), (0.1,), (0.0,), (0.005,), (False,),
+        Candidate('sensor_delay', ('delay',), (1e-5,), (0.1,), (1e-5,), (0.005,), (True,),
                   _delay, needs='signals that change within a few milliseconds'),
     ]
     return {c.name: c for c in cands}

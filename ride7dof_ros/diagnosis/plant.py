@@ -11,7 +11,9 @@ hold, forces zero-order hold), built from continuous matrices that linear effect
   ``k_2 / c_t`` rad/s) its force is four extra states ``dF/dt = k_2 (dz_r - dz_u) - k_2 F / c_t``;
 - an anti-roll bar per axle: corner forces ``F_l = -F_r = k_a (d_l - d_r)`` on the body (and
   the opposite on the wheels), ``d = z_u - z_s`` the suspension compression, moved into the
-  stiffness matrix.
+  stiffness matrix; with a free play ``p`` the bar acts only beyond it (``k_a sign(e)
+  max(|e| - p, 0)`` for ``e = d_l - d_r``): the bounded correction ``-k_a clip(e, -p, p)`` is
+  a nonlinear strut force of the stepping loop.
 
 Nonlinear forces are evaluated from the state at each sample and held over the step (at 1 kHz
 their explicit treatment is accurate for the bounded parameters of the candidates):
@@ -67,6 +69,8 @@ class PlantConfig:
         Stiffness in series with the carcass dashpot (N/m); 0 for a plain dashpot.
     arb : tuple of float
         Anti-roll bar rate, front and rear axle (N/m of left-right compression difference).
+    arb_play : float
+        Free play of the anti-roll bars (m of left-right compression difference).
     damper_asym : tuple of float
         Compression and rebound damping factors ``(k_c, k_r)``.
     digressive : tuple of float or None
@@ -92,6 +96,7 @@ class PlantConfig:
     tire_damping: float = 0.0
     tire_relaxation: float = 0.0
     arb: tuple[float, float] = (0.0, 0.0)
+    arb_play: float = 0.0
     damper_asym: tuple[float, float] = (1.0, 1.0)
     digressive: tuple[float, float] | None = None
     friction: tuple[float, float] = (0.0, 1e-3)
@@ -167,14 +172,27 @@ def _run(phi, gam, x0, road, forces, road_rate, tmap, cs, kt, tire_static, ct,
     new = np.zeros(nx)
     bristle = np.zeros(4)
     asym, digr, fric, bump, lift = flags[0], flags[1], flags[2], flags[3], flags[4]
+    bar = flags[5]
+    defl = np.zeros(4)
     for k in range(n):
         states[k] = x
+        if bar:
+            # Free play of the anti-roll bars: the linear bar (in the matrices) minus
+            # k_a clip(e, -play, play), so that F_l = -F_r = k_a sign(e) max(|e| - play, 0).
+            for i in range(4):
+                defl[i] = x[3 + i] - (tmap[i, 0] * x[0] + tmap[i, 1] * x[1]
+                                      + tmap[i, 2] * x[2])
+            for axle in range(2):
+                e = defl[2 * axle] - defl[2 * axle + 1]
+                g = min(max(e, -sp[12]), sp[12])
+                strut[k, 2 * axle] -= sp[10 + axle] * g
+                strut[k, 2 * axle + 1] += sp[10 + axle] * g
         for i in range(4):
             zs = tmap[i, 0] * x[0] + tmap[i, 1] * x[1] + tmap[i, 2] * x[2]
             vs = tmap[i, 0] * x[7] + tmap[i, 1] * x[8] + tmap[i, 2] * x[9]
             d = x[3 + i] - zs
             v = x[10 + i] - vs
-            f = 0.0
+            f = strut[k, i]
             if asym:
                 if v > 0.0:
                     f += cs[i] * (sp[0] - 1.0) * v
@@ -377,6 +395,7 @@ def simulate(trace: Trace, config: PlantConfig | None = None,
     road = envelope_road(road, speed, dt, config.envelope)
     params = config.params
     relax = float(config.tire_relaxation)
+    play = float(config.arb_play)
     a, b, phi, gam, eq, model = _matrices(params, float(config.tire_damping), relax,
                                           tuple(float(v) for v in config.arb), dt)
     ct = np.full(4, float(config.tire_damping) if relax <= 0.0 else 0.0)
@@ -384,8 +403,11 @@ def simulate(trace: Trace, config: PlantConfig | None = None,
     road_rate[:-1] = np.diff(road, axis=0) / dt
     road_rate[-1] = road_rate[-2] if n > 1 else 0.0
     flags = np.array([config.damper_asym != (1.0, 1.0), config.digressive is not None,
-                      config.friction[0] > 0.0, config.bump_stop is not None, config.liftoff])
-    sp = np.zeros(10)
+                      config.friction[0] > 0.0, config.bump_stop is not None, config.liftoff,
+                      play > 0.0 and any(v > 0.0 for v in config.arb)])
+    sp = np.zeros(13)
+    sp[10], sp[11] = config.arb
+    sp[12] = play
     sp[0], sp[1] = config.damper_asym
     if config.digressive is not None:
         sp[2], sp[3] = config.digressive

@@ -21,7 +21,9 @@ Method (the numbers are the :class:`GapDiagnosis` keyword defaults):
 5. Score: the *gain* is the share of the holdout excess energy (``E - E_n`` of the current
    model) the candidate removes; its uncertainty is a 5-95 % interval from a block bootstrap
    over 0.25 s windows of the holdout recordings (resampled within each recording).
-6. Accept the best-ranked candidate (gain minus ``param_penalty`` per parameter) when its
+6. Rank by gain minus ``param_penalty`` per parameter; a candidate with fewer parameters
+   whose gain ties with the best (within its bootstrap interval and :data:`TIE_GAIN`) goes
+   first (a delay and a high-cutoff low-pass explain the same data). Accept the first when its
    bootstrap lower bound exceeds ``min_gain_lo``, its gain exceeds ``min_gain`` and it also
    lowers the train energy. Then, with it included at its fitted values, repeat 2-6 for the
    remaining candidates that had a gain above :data:`MIN_POOL_GAIN`, up to ``max_effects``;
@@ -53,6 +55,8 @@ from ride7dof_ros.vehicle import VehicleParams
 BLOCK_SECONDS = 0.25
 #: Bootstrap resamples.
 BOOTSTRAP = 400
+#: Largest gain deficit (share of the excess) at which a simpler candidate ties with the best.
+TIE_GAIN = 0.03
 #: Candidates whose gain in a round stays below this are not tried again in the next round.
 MIN_POOL_GAIN = 0.02
 
@@ -417,6 +421,15 @@ class GapDiagnosis:
                 done += 1
             results.sort(key=lambda r: r['gain'] - self.param_penalty * r['n_params'],
                          reverse=True)
+            # Parsimony: a candidate with fewer parameters that ties with the best (its gain
+            # within the best's bootstrap interval and within TIE_GAIN) goes first.
+            top = results[0]
+            ties = [r for r in results if r['n_params'] < top['n_params']
+                    and r['gain'] >= max(top['gain_ci'][0], top['gain'] - TIE_GAIN)]
+            if ties:
+                simplest = min(ties, key=lambda r: (r['n_params'], -r['gain']))
+                results.remove(simplest)
+                results.insert(0, simplest)
             if rnd == 0:
                 ranking = results
             best = results[0]

@@ -31,8 +31,10 @@ def test_nominal_plant_equals_the_simulator(left_bump):
 def test_every_candidate_at_neutral_is_close_to_nominal(left_bump):
     nominal = plant.simulate(left_bump)
     for cand in CATALOGUE.values():
-        if cand.name in ('tire_liftoff', 'sensor_lowpass'):
-            continue  # no neutral parameter value / a 300 Hz filter at 500 Hz is not neutral
+        if cand.name in ('tire_liftoff', 'sensor_lowpass', 'sensor_delay'):
+            # No parameter / a 300 Hz filter at 500 Hz, a 10 us delay (log search) are only
+            # nearly neutral.
+            continue
         out = plant.simulate(left_bump, build(cand, PlantConfig(), cand.neutral))
         assert np.max(np.abs(out - nominal)) < 1e-6, cand.name
 

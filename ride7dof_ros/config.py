@@ -92,7 +92,10 @@ PARAMETERS: tuple[ParamSpec, ...] = (
     ParamSpec('warn_period', 2.0, 'at most one warning per topic and reason per period (s)'),
     ParamSpec('on_divergence', 'reset',
               'when the state leaves its physical range: reset (reset to rest on the current '
-              'road, zero the forces, go on) or stop (exit with code 3)'),
+              'road, zero the forces, go on) or stop (exit with code 3). The range: heave from '
+              'the mean road and each wheel from its road within 1 m, roll and pitch within '
+              '0.5 rad, each beyond the most that roads within max_road_height (or the '
+              "scenario's) can produce in the linear model; the limits are on /diagnostics"),
     ParamSpec('diagnostics_period', 1.0, 'period of /diagnostics (s, wall clock)'),
     ParamSpec('speed_period', 0.1, 'period of vehicle/speed (s, simulated time)'),
     ParamSpec('wait_for_subscribers', 0.0,

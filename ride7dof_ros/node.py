@@ -21,9 +21,10 @@ the sensor readings at sample ``k`` (the accelerations with the forces just afte
 offline simulator does), check the state; at the deadline publish; then advance the model.
 So an input applies from the step after the one being published when it arrived.
 
-Numerical health: a state outside its physical range (heave or wheel travel more than
-:data:`MAX_TRAVEL` from the road, roll or pitch beyond :data:`MAX_ANGLE`, anything not finite)
-is reported on ``/diagnostics`` (ERROR) and in the log, and handled by ``on_divergence``:
+Numerical health: a state outside its physical range (:func:`state_limits`: heave from the
+mean road, roll, pitch, each wheel from its road beyond what accepted roads can produce plus
+:data:`MAX_TRAVEL` or :data:`MAX_ANGLE`; anything not finite) is reported on ``/diagnostics``
+(ERROR) and in the log, and handled by ``on_divergence``:
 ``reset`` puts the model back at rest on the current road, drops the actuator command (a new one
 must come) and goes on; ``stop`` ends the node with exit code :data:`EXIT_DIVERGED`. NaN is never
 published.
@@ -75,17 +76,22 @@ from ride7dof_ros import topics
 from ride7dof_ros.config import PARAMETER_NAMES, PARAMETERS, SimConfig, config_from_parameters
 from ride7dof_ros.errors import ParameterError, Ride7dofError
 from ride7dof_ros.inputs import InputChannel, applied_label, cdr_problem, is_applied_cdr
+from ride7dof_ros.model import RideModel
 from ride7dof_ros.pacing import Pacer
 from ride7dof_ros.sensors import orientation_quaternion
 from ride7dof_ros.simulation import Stepper
+from ride7dof_ros.vehicle import CORNERS, VehicleParams
 
 NODE_NAME = 'ride7dof_sim'
 #: Exit codes: bad configuration, model diverged with ``on_divergence:=stop``.
 EXIT_CONFIG = 2
 EXIT_DIVERGED = 3
-#: Largest heave or wheel travel from the road (m) and roll or pitch (rad) taken as physical.
+#: Margins of the physical range beyond the most that roads in range can produce: heave and
+#: wheel travel (m), roll and pitch (rad) (:func:`state_limits`).
 MAX_TRAVEL = 1.0
 MAX_ANGLE = 0.5
+#: The quantities :func:`state_problem` checks, in the order of :func:`state_limits`.
+CHECKED = ('heave', 'roll', 'pitch') + tuple(f'wheel travel {c}' for c in CORNERS)
 #: How long the node waits for a recorder to subscribe before it starts (s).
 RECORDER_WAIT = 15.0
 #: Longest wait at the end for every subscriber to acknowledge the last messages (s, in all).
@@ -98,19 +104,73 @@ INPUT_DEPTH = 1000
 INPUT_BATCH = 50
 
 
-def state_problem(x: np.ndarray, road: np.ndarray) -> str | None:
-    """Return what is wrong with state ``x`` on road heights ``road``, or None if it is sane."""
+def road_gains(params: VehicleParams, dt: float = 1e-3) -> np.ndarray:
+    """
+    Return the most each :data:`CHECKED` quantity can move per metre of road height.
+
+    For a road whose four heights stay within +-1 m, in any way over time, a quantity ``y`` of
+    the linear model (heave minus the mean road height, roll, pitch, each wheel minus its road
+    height) stays within +-(sum over the four roads of ``|D| + integral of |h(t)| dt``), where
+    ``h`` is its impulse response to that road and ``D`` its direct part (-1/4 for heave, -1
+    for a wheel's own road): the peak-to-peak (L1) gain, reached by a road that switches
+    between its bounds with the sign of ``h``. The integral is summed with the trapezoidal rule
+    at step ``dt`` (s) until the response has decayed by 1e10.
+
+    Returns
+    -------
+    ndarray, shape (7,)
+        Gains in m/m (heave, wheel travel) and rad/m (roll, pitch), in the order of
+        :data:`CHECKED`.
+    """
+    model = RideModel(params)
+    c = np.zeros((len(CHECKED), model.a.shape[0]))
+    d = np.zeros((len(CHECKED), 4))
+    c[0, 0], d[0] = 1.0, -0.25
+    c[1, 1] = c[2, 2] = 1.0
+    for i in range(4):
+        c[3 + i, 3 + i], d[3 + i, i] = 1.0, -1.0
+    phi = model.discretize(dt).phi
+    x = model.b[:, :4].copy()  # the response to a unit impulse of each road height
+    total = 0.5 * np.abs(c @ x)
+    scale = np.abs(x).max()
+    for _ in range(int(600.0 / dt)):  # 10 minutes: far beyond any sane vehicle's decay
+        x = phi @ x
+        total += np.abs(c @ x)
+        if np.abs(x).max() < 1e-10 * scale:
+            break
+    return np.abs(d).sum(axis=1) + total.sum(axis=1) * dt
+
+
+def state_limits(params: VehicleParams, road_height: float) -> tuple[float, ...]:
+    """
+    Return the physical range of each :data:`CHECKED` quantity for roads within +-road_height.
+
+    The most that such roads can produce (:func:`road_gains`, 1 % above for the quadrature),
+    plus :data:`MAX_TRAVEL` (heave and wheel travel, m) or :data:`MAX_ANGLE` (roll and pitch,
+    rad): accepted road inputs never leave it, whatever their timing, while forces that would
+    move the vehicle by more than these margins do.
+    """
+    margins = (MAX_TRAVEL, MAX_ANGLE, MAX_ANGLE) + (MAX_TRAVEL,) * 4
+    return tuple(float(m + 1.01 * g * road_height)
+                 for m, g in zip(margins, road_gains(params)))
+
+
+def state_problem(x: np.ndarray, road: np.ndarray, limits: tuple[float, ...]) -> str | None:
+    """
+    Return what is wrong with state ``x`` on road heights ``road``, or None if it is sane.
+
+    ``limits`` are those of :func:`state_limits`.
+    """
     v = x.tolist()  # plain floats: ~10x cheaper than numpy on 14 values
     r = road.tolist()
     if not all(map(math.isfinite, v)):
         return 'state is not finite'
-    if abs(v[0] - sum(r) / 4.0) > MAX_TRAVEL:
-        return f'heave {v[0]:.3g} m is more than {MAX_TRAVEL} m from the road'
-    if abs(v[1]) > MAX_ANGLE or abs(v[2]) > MAX_ANGLE:
-        return f'roll {v[1]:.3g} rad or pitch {v[2]:.3g} rad beyond {MAX_ANGLE} rad'
-    travel = max(abs(v[3 + i] - r[i]) for i in range(4))
-    if travel > MAX_TRAVEL:
-        return f'wheel travel {travel:.3g} m beyond {MAX_TRAVEL} m'
+    values = (v[0] - sum(r) / 4.0, v[1], v[2]) + tuple(v[3 + i] - r[i] for i in range(4))
+    for name, value, limit in zip(CHECKED, values, limits):
+        if abs(value) > limit:
+            unit = 'rad' if name in ('roll', 'pitch') else 'm'
+            where = ' from the mean road' if name == 'heave' else ''
+            return f'{name} {value:.3g} {unit}{where} beyond +-{limit:.3g} {unit}'
     return None
 
 
@@ -247,6 +307,7 @@ class SimNode(Node):
         self._spin_thread: threading.Thread | None = None
         self.divergences = 0
         self.last_problem = ''
+        self.limits: tuple[float, ...] = ()
         self._closed = False
 
     # -- parameters and inputs -------------------------------------------------------------
@@ -433,6 +494,9 @@ class SimNode(Node):
         scn_road = np.atleast_2d(scenario.wheel_heights(t_scn, params.wheelbase))
         scn_forces = np.atleast_2d(scenario.forces(t_scn))
         stepper = Stepper(params, cfg.rate_hz, cfg.layout, scn_road[0])
+        # The scenario's own road may be higher than external ones may be.
+        self.limits = state_limits(params, max(cfg.max_road_height,
+                                               float(np.abs(scn_road).max())))
         noise = cfg.noise.generator() if cfg.noise is not None else None
         k_end = int(round(cfg.duration * cfg.rate_hz)) if cfg.duration > 0 else None
         speed_every = max(1, int(round(cfg.speed_period * cfg.rate_hz)))
@@ -489,7 +553,7 @@ class SimNode(Node):
             forces_active = forces_active or bool(forces.any())
             stepper.set_forces(forces)
             # Sample k.
-            problem = state_problem(stepper.x, stepper.road)
+            problem = state_problem(stepper.x, stepper.road, self.limits)
             if problem is not None:
                 self.divergences += 1
                 self.last_problem = f'{problem} at t = {k / cfg.rate_hz:.4f} s'
@@ -598,7 +662,9 @@ class SimNode(Node):
         new_div = self.divergences - diag.divergences
         diag.divergences = self.divergences
         health = {'divergences': self.divergences, 'last_problem': self.last_problem,
-                  'on_divergence': cfg.on_divergence}
+                  'on_divergence': cfg.on_divergence,
+                  'limits': ', '.join(f'{name} {limit:.3g}'
+                                      for name, limit in zip(CHECKED, self.limits))}
         array_msg = DiagnosticArray()
         array_msg.header.stamp = self.get_clock().now().to_msg()
         array_msg.status = [

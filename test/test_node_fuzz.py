@@ -207,8 +207,8 @@ def run_fuzz(ros_env, tmp_path, monitor, duration: float, phases: str,
     assert 'Traceback' not in err, err[-3000:]
     reports = diagnostics(monitor.messages['/diagnostics'])
     final = max(reports, key=lambda r: int(r['steps']))
-    # The counts must be complete: a report from well after the fuzzer ended. (The node's
-    # last report, at exit, may not arrive on a loaded machine: it leaves 0.2 s for it.)
+    # The counts must be complete: a report from well after the fuzzer ended. (The node waits
+    # for this process to acknowledge its last report, at exit, but 2 s at most.)
     assert final['_stamp'] > fuzzer_end + 0.5, (
         f'no report from the node after the fuzzer ended ({final["_stamp"] - fuzzer_end:.2f} '
         f's): the fuzzer took too long for a node running {duration} s')

@@ -196,7 +196,8 @@ def run_one(rate: float, strategy: str, seconds: float, env: dict, fuzz: bool = 
         'diag_cpu': float(final.get('cpu_percent', 'nan')),
         'rejected': sum(int(v) for key, v in final.items()
                         if key.startswith(('road/', 'actuator/')) and key.split('.')[-1]
-                        in ('empty', 'wrong_length', 'nan', 'inf', 'too_large')),
+                        in ('empty', 'wrong_length', 'nan', 'inf', 'too_large',
+                            'undecodable')),
     }
 
 

@@ -6,12 +6,13 @@ import dataclasses
 
 import numpy as np
 import pytest
+import scipy.signal
 
 from ride7dof_ros import road as roads
 from ride7dof_ros.diagnosis.selection import GapDiagnosis
 from ride7dof_ros.scenario import PAPER_SPEED, Scenario, scenario_from_mapping
 from ride7dof_ros.simulation import simulate
-from ride7dof_ros.testvehicle import LEDGE_DROP, emulate
+from ride7dof_ros.testvehicle import LEDGE_DROP, emulate, parse_effect
 
 RATE = 500.0
 DURATION = 3.0
@@ -86,6 +87,31 @@ def test_no_effect_control_gives_empty_verdict():
     # The final model is the nominal one: predict equals the nominal replay.
     np.testing.assert_allclose(diag.predict(holdout[0]).matrix(),
                                diag.predict_nominal(holdout[0]).matrix())
+
+
+def _coloured(trace, rng, std=0.05):
+    # Sensor noise no white-noise estimate sees in full: low-passed at 30 Hz plus a random walk
+    # of the bias, as an acquisition chain gives; gyros at 4 % of the accelerometers' level.
+    b, a = scipy.signal.butter(2, 30.0 / (0.5 * trace.rate_hz))
+    for name, values in trace.channels.items():
+        level = std * (0.04 if name.startswith('imu_w') else 1.0)
+        tone = scipy.signal.lfilter(b, a, rng.standard_normal(len(values)))
+        walk = np.cumsum(rng.standard_normal(len(values))) * 0.002 * level
+        trace.channels[name] = values + tone * level / tone.std() + walk
+    return trace
+
+
+@pytest.mark.parametrize('effects, expected', [([], []),
+                                               (['parameter:iyy:scale=1.3'], ['parameter:iyy'])])
+def test_coloured_noise_is_noise_not_a_gap(effects, expected):
+    # The first three recordings start at rest and show the noise's whole spectrum; the ISO
+    # road (excited from its first sample) borrows their noise colour.
+    rng = np.random.default_rng(7)
+    scenarios = [_bump(), _bump('left'), _bump(), _iso(5)]
+    traces = [_coloured(emulate(s, [parse_effect(e) for e in effects], rate_hz=RATE,
+                                seed=60 + i), rng) for i, s in enumerate(scenarios)]
+    diag = GapDiagnosis().fit(traces[:2], traces[2:])
+    assert diag.verdict_ == expected, diag.steps_
 
 
 def test_sim_vs_sim_gives_empty_verdict_at_any_epoch():

@@ -344,11 +344,11 @@ class _Energies:
 
 
 def _energies(measured: Trace, predicted: Trace, names: Sequence[str], bands: Sequence[Band],
-              windows: Sequence[Window]) -> _Energies:
+              windows: Sequence[Window], peers: Sequence[Trace] = ()) -> _Energies:
     names, res = metrics.residuals(measured, predicted, names)
     valid = np.isfinite(res)
     scale = metrics.scale_from(measured.matrix(names))
-    noise_var = (metrics.noise_std(measured.matrix(names)) / scale) ** 2
+    noise_var = (metrics.trace_noise(measured, names, peers) / scale) ** 2
     norm = np.where(valid, res, 0.0) / scale
     n = len(norm)
     time = measured.time
@@ -622,11 +622,12 @@ def localize(measured: Sequence[Trace], predicted: Sequence[Trace],
         sensors = [c for c in CHANNELS if c in meas.channels and c in pred.channels]
         if not sensors:
             raise DiagnosisError(f'{name}: measured and predicted traces share no channel')
-        cube = _energies(meas, pred, sensors, bands, windows)
+        cube = _energies(meas, pred, sensors, bands, windows, measured)
         body = None
         meas_b, pred_b = metrics.body_channels(meas, params), metrics.body_channels(pred, params)
         if all(c in meas_b.channels and c in pred_b.channels for c in metrics.BODY_CHANNELS):
-            body = _energies(meas_b, pred_b, metrics.BODY_CHANNELS, bands, windows)
+            body = _energies(meas_b, pred_b, metrics.BODY_CHANNELS, bands, windows,
+                             [metrics.body_channels(m, params) for m in measured])
         result = _finish(cube, body, bands, own_spans)
         entry = {'name': name}
         entry.update({k: v for k, v in result.to_dict().items()

@@ -17,7 +17,10 @@ channel scale
 noise floor
     ``n_c``: the white-noise standard deviation of the measured channel, from the median
     absolute deviation of its third differences (``var(diff^3 e) = 20 var(e)`` for white
-    ``e``), which the smooth 1 kHz vehicle motion hardly touches and transients cannot inflate.
+    ``e``), which the smooth 1 kHz vehicle motion hardly touches and transients cannot inflate;
+    raised to the channel's standard deviation while the vehicle is still at rest (the quiet
+    window before the road or the forces first change) where a recording has one, which
+    catches coloured noise and drift that differences miss (:func:`trace_noise`).
 NRMSE
     per channel ``RMS(r_c) / s_c``; overall the mean over the *active* channels, those whose
     dynamic RMS exceeds three noise floors (every channel when none is active). The same
@@ -46,6 +49,10 @@ BODY_CHANNELS = ('body_heave', 'body_roll', 'body_pitch')
 SCALE_FLOOR = 1e-3
 #: A channel is active when its dynamic RMS exceeds this many noise floors.
 ACTIVE_FACTOR = 3.0
+#: The quiet window ends this long before the road or the forces first change (s).
+QUIET_MARGIN = 0.05
+#: Shortest quiet window worth a noise estimate (s).
+QUIET_MIN = 0.3
 
 
 def common_channels(measured: Trace, predicted: Trace,
@@ -129,10 +136,71 @@ def noise_std(values: np.ndarray) -> np.ndarray:
     return out
 
 
+def quiet_slice(trace: Trace) -> slice | None:
+    """
+    Return the samples before the road or the actuator forces first change, or None.
+
+    None also when they never change: then nothing says the vehicle is at rest.
+
+    The replay starts the model at rest on the first road heights, so before anything excites
+    the vehicle the sensors see their noise only: its whole spectrum, coloured or not. The window
+    ends :data:`QUIET_MARGIN` before the first change and must last :data:`QUIET_MIN`.
+    """
+    moved = (np.any(np.abs(trace.road - trace.road[0]) > 1e-6, axis=1)
+             | np.any(trace.forces != trace.forces[0], axis=1))
+    if not moved.any():
+        return None  # nothing ever excites it: no sign that the vehicle is at rest
+    first = int(np.argmax(moved))
+    end = int(np.searchsorted(trace.time, trace.time[first] - QUIET_MARGIN))
+    if end < 2 or trace.time[end - 1] - trace.time[0] < QUIET_MIN:
+        return None
+    return slice(0, end)
+
+
+def _quiet_spread(trace: Trace, names: Sequence[str]) -> np.ndarray | None:
+    quiet = quiet_slice(trace)
+    if quiet is None:
+        return None
+    rest = trace.matrix(tuple(names))[quiet]
+    valid = np.isfinite(rest).sum(axis=0) >= 8
+    with np.errstate(invalid='ignore'):
+        return np.where(valid, np.nanstd(rest, axis=0), 0.0)
+
+
+def trace_noise(measured: Trace, names: Sequence[str],
+                peers: Sequence[Trace] = ()) -> np.ndarray:
+    """
+    Return the noise std of the named channels of a measured trace (channel units).
+
+    The white-noise estimate of :func:`noise_std`, raised to the standard deviation of the
+    channel over the quiet window of :func:`quiet_slice`, so that coloured noise and drift (an
+    acquisition filter, a wandering bias) count as noise too. A recording without a quiet window
+    (a random road from the first sample) borrows, per channel, the median ratio of quiet spread
+    to white estimate of the ``peers`` that have one: the same sensors, the same colour.
+    """
+    names = tuple(names)
+    noise = noise_std(measured.matrix(names))
+    spread = _quiet_spread(measured, names)
+    if spread is None:
+        ratios = []
+        for peer in peers:
+            if peer is measured or not all(name in peer.channels for name in names):
+                continue
+            peer_spread = _quiet_spread(peer, names)
+            if peer_spread is not None:
+                white = noise_std(peer.matrix(names))
+                ratios.append(np.where(white > 0, peer_spread / np.where(white > 0, white, 1),
+                                       1.0))
+        if not ratios:
+            return noise
+        spread = noise * np.median(ratios, axis=0)
+    return np.maximum(noise, spread)
+
+
 def noise_floor(measured: Trace, channels: Sequence[str] | None = None) -> dict[str, float]:
-    """Return the noise std estimate of each measured channel (channel units)."""
+    """Return the noise std estimate of each measured channel (channel units), see trace_noise."""
     names = tuple(channels) if channels is not None else tuple(measured.channels)
-    std = noise_std(measured.matrix(names))
+    std = trace_noise(measured, names)
     return {name: float(value) for name, value in zip(names, std)}
 
 
@@ -229,4 +297,5 @@ def body_channels(trace: Trace, params: VehicleParams | None = None) -> Trace:
 
 __all__ = ['ACTIVE_FACTOR', 'BODY_CHANNELS', 'SCALE_FLOOR', 'active_mask', 'body_channels',
            'body_matrix', 'channel_scale', 'common_channels', 'dynamic_rms', 'noise_floor',
-           'noise_std', 'nrmse', 'nrmse_matrix', 'residual_matrix', 'residuals', 'scale_from']
+           'noise_std', 'nrmse', 'nrmse_matrix', 'quiet_slice', 'residual_matrix', 'residuals',
+           'scale_from', 'trace_noise']

@@ -95,7 +95,8 @@ def jsonable(value: Any) -> Any:
     return str(value)
 
 
-def recording_errors(measured: Trace, nominal: Trace, fitted: Trace) -> dict[str, Any]:
+def recording_errors(measured: Trace, nominal: Trace, fitted: Trace,
+                     peers: Sequence[Trace] = ()) -> dict[str, Any]:
     """
     Return the NRMSE of the nominal and the fitted model on one recording.
 
@@ -113,7 +114,7 @@ def recording_errors(measured: Trace, nominal: Trace, fitted: Trace) -> dict[str
     after, per_after = metrics.nrmse(measured, fitted)
     names = [c for c in per_before if c in per_after]
     values = measured.matrix(names)
-    noise = metrics.noise_std(values)
+    noise = metrics.trace_noise(measured, names, peers)
     scale = metrics.scale_from(values, noise)
     active = metrics.active_mask(values, noise)
 
@@ -535,7 +536,7 @@ def build_report(diagnosis: Any, localization: Localization, train: Sequence[Tra
                                         fitted_holdout)):
         for name, m, p, f in zip(names, meas, nom, fit):
             entry = {'name': name}
-            entry.update(recording_errors(m, p, f))
+            entry.update(recording_errors(m, p, f, list(train) + list(holdout)))
             errors[key].append(entry)
         errors[f'{key}_pooled'] = _pooled(errors[key])
     floors = [metrics.noise_floor(m, [c for c in CHANNELS if c in m.channels]) for m in train]

@@ -76,7 +76,8 @@ def _worker_fit(task):
 class _Recording:
     """A measured trace prepared for fast scoring."""
 
-    def __init__(self, trace: Trace, role: str, index: int) -> None:
+    def __init__(self, trace: Trace, role: str, index: int,
+                 peers: Sequence[Trace] = ()) -> None:
         self.trace = trace
         self.role = role
         self.index = index
@@ -88,7 +89,7 @@ class _Recording:
         self.names = names
         self.cols = np.array([CHANNELS.index(c) for c in names])
         self.y = trace.matrix(names)
-        self.noise = metrics.noise_std(self.y)
+        self.noise = metrics.trace_noise(trace, names, peers)
         self.scale = metrics.scale_from(self.y, self.noise)
         self.active = metrics.active_mask(self.y, self.noise)
         self.noise_energy = float(np.mean((self.noise / self.scale)[self.active] ** 2))
@@ -334,8 +335,9 @@ class GapDiagnosis:
                                  'recording')
         t_start = _time.perf_counter()
         rng = np.random.default_rng(self.seed)
-        tr = [_Recording(t, 'train', i) for i, t in enumerate(train)]
-        ho = [_Recording(t, 'holdout', i) for i, t in enumerate(holdout)]
+        peers = list(train) + list(holdout)
+        tr = [_Recording(t, 'train', i, peers) for i, t in enumerate(train)]
+        ho = [_Recording(t, 'holdout', i, peers) for i, t in enumerate(holdout)]
         every = tr + ho
         nominal = PlantConfig(params=self.params, imu_position=self.layout.imu_position)
         self._report('replaying the nominal model', 0.0)

@@ -18,7 +18,7 @@ ride7dof_sim:
     spin_margin: 0.0007
     # lag behind the deadline (s) beyond which steps are computed but not published (counted as
     # skipped) until the loop is back on time
-    max_lag: 0.1
+    max_lag: 1.0
     # simulated time after which the node exits with 0 (s); 0 = run until stopped
     duration: 0.0
     # publish /clock also in real time (always when real_time_factor != 1)

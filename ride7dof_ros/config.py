@@ -77,7 +77,7 @@ PARAMETERS: tuple[ParamSpec, ...] = (
               'how the loop waits for a deadline: sleep, hybrid (sleep, then spin for the last '
               'spin_margin seconds) or spin'),
     ParamSpec('spin_margin', 0.0007, 'spin time before a deadline with wait_strategy hybrid (s)'),
-    ParamSpec('max_lag', 0.1,
+    ParamSpec('max_lag', 1.0,
               'lag behind the deadline (s) beyond which steps are computed but not published '
               '(counted as skipped) until the loop is back on time'),
     ParamSpec('duration', 0.0, 'simulated time after which the node exits with 0 (s); 0 = run '
@@ -177,7 +177,7 @@ class SimConfig:
     real_time_factor: float = 1.0
     wait_strategy: str = 'hybrid'
     spin_margin: float = 0.0007
-    max_lag: float = 0.1
+    max_lag: float = 1.0
     duration: float = 0.0
     publish_clock: bool = False
     noise: SensorNoise | None = None

@@ -97,7 +97,7 @@ class Pacer:
     """
 
     def __init__(self, rate_hz: float, real_time_factor: float = 1.0, strategy: str = 'hybrid',
-                 spin_margin: float = 0.0007, max_lag: float = 0.1,
+                 spin_margin: float = 0.0007, max_lag: float = 1.0,
                  clock: Callable[[], int] = time.monotonic_ns,
                  sleep: Callable[[float], None] = time.sleep) -> None:
         if strategy not in WAIT_STRATEGIES:

@@ -238,10 +238,13 @@ def nrmse_matrix(residual: np.ndarray, scale: np.ndarray,
     return float(np.mean(per[active])), per
 
 
-def nrmse(measured: Trace, predicted: Trace, channels: Sequence[str] | None = None
-          ) -> tuple[float, dict[str, float]]:
+def nrmse(measured: Trace, predicted: Trace, channels: Sequence[str] | None = None,
+          peers: Sequence[Trace] = ()) -> tuple[float, dict[str, float]]:
     """
     Return the normalised RMS error of ``predicted`` against ``measured``.
+
+    Scales and active channels use the noise of :func:`trace_noise` (``peers`` as there), the
+    same as the estimator's.
 
     Returns
     -------
@@ -252,7 +255,7 @@ def nrmse(measured: Trace, predicted: Trace, channels: Sequence[str] | None = No
     """
     names, res = residuals(measured, predicted, channels)
     values = measured.matrix(names)
-    noise = noise_std(values)
+    noise = trace_noise(measured, names, peers)
     overall, per = nrmse_matrix(res, scale_from(values, noise), active_mask(values, noise))
     return overall, {name: float(value) for name, value in zip(names, per)}
 

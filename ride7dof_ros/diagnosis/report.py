@@ -110,8 +110,8 @@ def recording_errors(measured: Trace, nominal: Trace, fitted: Trace,
         fitted model removes; None when the nominal model is within noise) and ``channels``:
         channel to ``{'before', 'after'}``.
     """
-    before, per_before = metrics.nrmse(measured, nominal)
-    after, per_after = metrics.nrmse(measured, fitted)
+    before, per_before = metrics.nrmse(measured, nominal, peers=peers)
+    after, per_after = metrics.nrmse(measured, fitted, peers=peers)
     names = [c for c in per_before if c in per_after]
     values = measured.matrix(names)
     noise = metrics.trace_noise(measured, names, peers)

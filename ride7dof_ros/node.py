@@ -18,8 +18,8 @@ factor and ``/clock`` carries them for ``use_sim_time`` subscribers.
 Each iteration ``k``, before the deadline of sample ``k``: read the latest inputs, which fix the
 forces held over ``[t_k, t_k+1]`` and the road reached at ``t_k+1`` (linear in between), compute
 the sensor readings at sample ``k`` (the accelerations with the forces just after ``t_k``, as the
-offline simulator does), check the state; at the deadline publish; then advance the model.
-So an input applies from the step after the one being published when it arrived.
+offline simulator does), check the state and serialise every message of the sample; at the
+deadline only hand them to DDS; then advance the model. So an input applies from the step after the one being published when it arrived.
 
 Numerical health: a state outside its physical range (:func:`state_limits`: heave from the
 mean road, roll, pitch, each wheel from its road beyond what accepted roads can produce plus
@@ -371,18 +371,26 @@ class SimNode(Node):
             msg.linear_acceleration_covariance = np.diag([0.0, 0.0, accel_var]).ravel()
             self._axis_bytes.append(ImuBytes(msg))
 
-    def _publish(self, stamp_ns: int, y: np.ndarray, quat: np.ndarray, road: np.ndarray,
-                 forces: np.ndarray, forces_active: bool) -> None:
+    def _frames(self, stamp_ns: int, y: np.ndarray, quat: np.ndarray, road: np.ndarray,
+                forces: np.ndarray, forces_active: bool) -> list[tuple[object, bytes]]:
+        """
+        Return the serialised messages of one sample, with their publishers, in publishing order.
+
+        Built before the sample's deadline, so that at the deadline only the hand-over to DDS
+        remains: the body IMU first, then the eight accelerometers, then the applied inputs.
+        """
         sec, nanosec = divmod(stamp_ns, 1_000_000_000)
         values = y.tolist()
-        self._imu_pub.publish(self._imu_bytes.imu(sec, nanosec, quat.tolist(), values[3:6],
-                                                  values[:3]))
-        for pub, msg, value in zip(self._axis_pubs, self._axis_bytes, values[6:]):
-            pub.publish(msg.single_axis(sec, nanosec, value))
+        frames: list[tuple[object, bytes]] = [
+            (self._imu_pub, self._imu_bytes.imu(sec, nanosec, quat.tolist(), values[3:6],
+                                                values[:3]))]
+        frames.extend((pub, msg.single_axis(sec, nanosec, value))
+                      for pub, msg, value in zip(self._axis_pubs, self._axis_bytes, values[6:]))
         label = applied_label(stamp_ns)
-        self._road_pub.publish(array_bytes(label, road.tolist()))
+        frames.append((self._road_pub, array_bytes(label, road.tolist())))
         if forces_active:
-            self._force_pub.publish(array_bytes(label, forces.tolist()))
+            frames.append((self._force_pub, array_bytes(label, forces.tolist())))
+        return frames
 
     # -- recorder and executor --------------------------------------------------------------
 
@@ -573,15 +581,17 @@ class SimNode(Node):
                 x = stepper.x
                 quat = orientation_quaternion(x[1], x[2])
                 stamp_ns = start_ns + int(round(k * step_ns))
+                frames = self._frames(stamp_ns, y, quat, stepper.road, forces, forces_active)
+                if k % speed_every == 0:
+                    speed_msg.data = 0.0 if external_road else float(scenario.speed)
+                    frames.append((self._speed_pub, speed_msg))
+                if self._clock_pub is not None:
+                    clock_msg.clock = _time(stamp_ns)
+                    frames.append((self._clock_pub, clock_msg))
                 pacer.wait(k)
                 try:
-                    self._publish(stamp_ns, y, quat, stepper.road, forces, forces_active)
-                    if k % speed_every == 0:
-                        speed_msg.data = 0.0 if external_road else float(scenario.speed)
-                        self._speed_pub.publish(speed_msg)
-                    if self._clock_pub is not None:
-                        clock_msg.clock = _time(stamp_ns)
-                        self._clock_pub.publish(clock_msg)
+                    for pub, data in frames:
+                        pub.publish(data)
                 except Exception:  # rclpy's RCLError once a signal has shut the context down
                     if context.ok():
                         raise

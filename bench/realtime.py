@@ -8,6 +8,12 @@ of every topic, and prints one table row: achieved rate, samples per second of e
 lag p50/p99/max of a step's publication behind its deadline, late and skipped steps (all from
 the node's own ``/diagnostics``), and the node's CPU (``os.wait4`` of the child).
 
+Each rate also runs a *bare* loop first, as the baseline of the platform: a process with the
+node's ten per-step publishers (same topics, QoS and message bytes) and nothing else, paced by
+the same :class:`~ride7dof_ros.pacing.Pacer` with ``spin``, publishing to the same counting
+subscriber. The ``/bare`` column divides each run's p99 lag by the bare loop's, measured in the
+same benchmark run: what the simulator adds over what rclpy and DDS alone cost here.
+
 Usage::
 
     .venv/bin/python bench/realtime.py [--seconds 20] [--rates 500 1000 2000]
@@ -24,6 +30,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import signal
 import struct
@@ -44,9 +51,13 @@ def subscriber(args: argparse.Namespace) -> int:
 
     No executor: a loop takes the messages straight from the subscriptions (~1-2 us each), as
     the node does with its inputs, so that counting 20 000 messages per second at 2 kHz does
-    not itself need a core (an executor pass costs ~100 us per message).
+    not itself need a core (an executor pass costs ~100 us per message). Should it hang, it
+    prints every thread's traceback and exits 30 s after ``--timeout``.
     """
+    import faulthandler
     import importlib
+
+    faulthandler.dump_traceback_later(args.timeout + 30.0, exit=True)
 
     import rclpy
     from diagnostic_msgs.msg import DiagnosticArray
@@ -110,8 +121,6 @@ def subscriber(args: argparse.Namespace) -> int:
 
 def fuzzer(args: argparse.Namespace) -> int:
     """Publish seeded bad and good commands on both input topics in bursts, until killed."""
-    import math
-
     import numpy as np
     import rclpy
     from std_msgs.msg import Float64MultiArray
@@ -145,8 +154,74 @@ def fuzzer(args: argparse.Namespace) -> int:
     return 0
 
 
-def run_one(rate: float, strategy: str, seconds: float, env: dict, fuzz: bool = False) -> dict:
-    """Run the node and the counter once; return the measured figures."""
+def bare_loop(args: argparse.Namespace) -> int:
+    """
+    Publish template samples on the node's per-step topics at ``--rate``; print the lags as JSON.
+
+    The baseline: the node's publishers and QoS and its message bytes (patched stamps, applied
+    road labels), serialised before each deadline as the node does, without the model, inputs,
+    diagnostics or executor.
+    """
+    import rclpy
+    from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+    from sensor_msgs.msg import Imu
+    from std_msgs.msg import Float64MultiArray
+
+    from ride7dof_ros import topics
+    from ride7dof_ros.inputs import applied_label
+    from ride7dof_ros.node import ImuBytes, array_bytes
+    from ride7dof_ros.pacing import Pacer
+
+    rclpy.init()
+    node = rclpy.create_node('ride7dof_bench_bare')
+    qos = QoSProfile(depth=max(10, int(args.rate)), reliability=ReliabilityPolicy.RELIABLE,
+                     history=HistoryPolicy.KEEP_LAST)
+    imu_pubs = [node.create_publisher(Imu, topic, qos)
+                for topic in (topics.IMU, *(name for name, _ in topics.SINGLE_AXIS))]
+    road_pub = node.create_publisher(Float64MultiArray, topics.ROAD, qos)
+    template = Imu()
+    template.orientation.w = 1.0
+    packers = [ImuBytes(template) for _ in imu_pubs]
+    end = time.monotonic() + 20.0
+    while time.monotonic() < end and not all(
+            pub.get_subscription_count() > 0 for pub in (*imu_pubs, road_pub)):
+        time.sleep(0.02)
+    pacer = Pacer(args.rate, strategy=args.strategy)
+    steps = int(round(args.seconds * args.rate)) + 1
+    step_ns = 1e9 / args.rate
+    start_ns = time.time_ns()
+    pacer.start()
+    for k in range(steps):
+        stamp_ns = start_ns + int(round(k * step_ns))
+        sec, nanosec = divmod(stamp_ns, 1_000_000_000)
+        frames = [(imu_pubs[0], packers[0].imu(sec, nanosec, (0.0, 0.0, 0.0, 1.0),
+                                               (0.0, 0.0, 0.0), (0.0, 0.0, 9.81)))]
+        frames.extend((pub, packer.single_axis(sec, nanosec, 9.81))
+                      for pub, packer in zip(imu_pubs[1:], packers[1:]))
+        frames.append((road_pub, array_bytes(applied_label(stamp_ns), [0.0] * 4)))
+        pacer.wait(k)
+        for pub, data in frames:
+            pub.publish(data)
+        pacer.done(k)
+    wall = (time.monotonic_ns() - pacer.t0) * 1e-9
+    drift = (steps - 1) / args.rate - wall
+    for pub in (*imu_pubs, road_pub):
+        pub.wait_for_all_acked()
+    total, wake = pacer.total, pacer.wake_total
+    json.dump({'published_steps': pacer.published, 'late_steps': pacer.late,
+               'skipped_steps': pacer.skipped, 'wall_time_s': wall, 'drift_ms': drift * 1e3,
+               'lag_p50_total_us': total.percentile(50.0),
+               'lag_p99_total_us': total.percentile(99.0),
+               'lag_max_total_us': total.max_ns / 1e3,
+               'wake_lag_p99_total_us': wake.percentile(99.0)}, sys.stdout)
+    node.destroy_node()
+    rclpy.try_shutdown()
+    return 0
+
+
+def run_one(rate: float, strategy: str, seconds: float, env: dict, fuzz: bool = False,
+            bare: bool = False) -> dict:
+    """Run the node (or the bare loop) and the counter once; return the measured figures."""
     counter = subprocess.Popen([sys.executable, __file__, '--subscriber',
                                 '--timeout', str(seconds + 60)], env=env,
                                stdout=subprocess.PIPE, text=True)
@@ -157,20 +232,32 @@ def run_one(rate: float, strategy: str, seconds: float, env: dict, fuzz: bool = 
                                    stdout=subprocess.PIPE, text=True)
         fuzzing.stdout.readline()
     wall0 = time.monotonic()
-    node = subprocess.Popen(
-        [sys.executable, '-m', 'ride7dof_ros.node', '--ros-args', '-p', f'rate_hz:={rate}',
-         '-p', f'wait_strategy:={strategy}', '-p', f'duration:={seconds}',
-         '-p', 'wait_for_subscribers:=20.0', '-p', 'diagnostics_period:=1.0'],
-        env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    if bare:
+        cmd = [sys.executable, __file__, '--bare', '--rate', str(rate), '--strategy', strategy,
+               '--seconds', str(seconds)]
+    else:
+        cmd = [sys.executable, '-m', 'ride7dof_ros.node', '--ros-args', '-p', f'rate_hz:={rate}',
+               '-p', f'wait_strategy:={strategy}', '-p', f'duration:={seconds}',
+               '-p', 'wait_for_subscribers:=20.0', '-p', 'diagnostics_period:=1.0']
+    node = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE if bare else subprocess.DEVNULL,
+                            stderr=subprocess.DEVNULL, text=True)
+    bare_out = node.stdout.read() if bare else ''
     _, status, usage = os.wait4(node.pid, 0)
     node.returncode = os.waitstatus_to_exitcode(status)
     wall = time.monotonic() - wall0
     if fuzzing is not None:
         fuzzing.send_signal(signal.SIGINT)
         fuzzing.wait(30)
-    out, _ = counter.communicate(timeout=120)
-    data = json.loads(out)
-    final = data['reports'][-1] if data['reports'] else {}
+    try:
+        out, _ = counter.communicate(timeout=seconds + 120)
+    except subprocess.TimeoutExpired:
+        counter.kill()
+        out, _ = counter.communicate()
+    data = json.loads(out) if out.strip() else {'counts': {}, 'spans': {}, 'reports': []}
+    if bare:
+        final = json.loads(bare_out) if bare_out else {}
+    else:
+        final = data['reports'][-1] if data['reports'] else {}
     expected = int(round(seconds * rate)) + 1
     spans = data['spans'].values()
     if spans:  # samples a topic missed at the start, before its subscription matched
@@ -181,7 +268,8 @@ def run_one(rate: float, strategy: str, seconds: float, env: dict, fuzz: bool = 
     counts = [data['counts'].get(topic, 0) for topic in STEP_TOPICS]
     speed = data['counts'].get('vehicle/speed', 0)
     return {
-        'rate': rate, 'strategy': strategy, 'exit': node.returncode,
+        'rate': rate, 'strategy': f'bare {strategy}' if bare else strategy,
+        'exit': node.returncode,
         'achieved': float(final.get('published_steps', 0)) / float(final.get('wall_time_s', 1)),
         'per_topic_min': min(counts) / seconds, 'per_topic_max': max(counts) / seconds,
         'lost': expected - min(counts), 'speed_hz': speed / seconds,
@@ -206,22 +294,29 @@ def main() -> int:
     parser.add_argument('--seconds', type=float, default=20.0, help='length of each run (s)')
     parser.add_argument('--rates', type=float, nargs='+', default=[500.0, 1000.0, 2000.0])
     parser.add_argument('--strategies', nargs='+', default=['sleep', 'hybrid', 'spin'])
-    parser.add_argument('--domain', type=int, default=87, help='ROS_DOMAIN_ID to use')
+    parser.add_argument('--domain', type=int, default=87,
+                        help='ROS_DOMAIN_ID of the first run (the next runs take the next ones)')
     parser.add_argument('--fuzz', action='store_true',
                         help='also run a process that fuzzes both input topics in bursts')
     parser.add_argument('--subscriber', action='store_true', help=argparse.SUPPRESS)
     parser.add_argument('--fuzzer', action='store_true', help=argparse.SUPPRESS)
     parser.add_argument('--timeout', type=float, default=120.0, help=argparse.SUPPRESS)
+    parser.add_argument('--bare', action='store_true', help=argparse.SUPPRESS)
+    parser.add_argument('--rate', type=float, default=1000.0, help=argparse.SUPPRESS)
+    parser.add_argument('--strategy', default='spin', help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.subscriber:
         return subscriber(args)
+    if args.bare:
+        return bare_loop(args)
     if args.fuzzer:
         return fuzzer(args)
-    env = dict(os.environ, ROS_DOMAIN_ID=str(args.domain),
-               ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
-    header = (f'{"rate":>6} {"wait":>6} {"achieved":>9} {"topic/s":>15} {"lost":>5} {"@start":>6} '
-              f'{"speed/s":>7} {"drift ms":>8} {"p50 us":>7} {"p99 us":>7} {"max us":>8} '
-              f'{"wake99":>7} '
+    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
+    # A domain of its own for every run, so a process left over from one cannot disturb the next.
+    domains = [args.domain + i for i in range(len(args.rates) * (len(args.strategies) + 1))]
+    header = (f'{"rate":>6} {"wait":>11} {"achieved":>9} {"topic/s":>15} {"lost":>5} '
+              f'{"@start":>6} {"speed/s":>7} {"drift ms":>8} {"p50 us":>7} {"p99 us":>7} '
+              f'{"max us":>8} {"/bare":>5} {"wake99":>7} '
               f'{"late":>6} {"skip":>5} {"cpu %":>6} {"exit":>4}'
               + (f' {"rejected":>8}' if args.fuzz else ''))
     print(f'ride7dof_sim real-time benchmark, {args.seconds:g} s per run, {os.cpu_count()} CPUs, '
@@ -230,17 +325,25 @@ def main() -> int:
           '(9 sensors + road); lost: samples of the least received one missing (@start: of '
           'them, before its subscription matched); lag: end '
           "of a step's publication (all its messages sent) behind its deadline, wake99: p99 of "
-          "its start (node's /diagnostics); drift: simulated minus wall time at the end; cpu: "
-          'the node process')
+          "its start (node's /diagnostics); /bare: p99 lag over the bare loop's at the same "
+          'rate (rclpy publishers alone, spin wait); drift: simulated minus wall time at the '
+          'end; cpu: the node process')
     print(header)
     for rate in args.rates:
-        for strategy in args.strategies:
-            r = run_one(rate, strategy, args.seconds, env, args.fuzz)
-            print(f'{r["rate"]:>6g} {r["strategy"]:>6} {r["achieved"]:>9.2f} '
+        baseline = None
+        for strategy in ('bare', *args.strategies):
+            env['ROS_DOMAIN_ID'] = str(domains.pop(0))
+            if strategy == 'bare':
+                r = baseline = run_one(rate, 'spin', args.seconds, env, args.fuzz, bare=True)
+            else:
+                r = run_one(rate, strategy, args.seconds, env, args.fuzz)
+            ratio = r['p99'] / baseline['p99'] if baseline['p99'] > 0 else math.nan
+            print(f'{r["rate"]:>6g} {r["strategy"]:>11} {r["achieved"]:>9.2f} '
                   f'{r["per_topic_min"]:>7.1f}-{r["per_topic_max"]:<7.1f} {r["lost"]:>5d} '
                   f'{r["late_start"]:>6d} '
                   f'{r["speed_hz"]:>7.2f} {r["drift_ms"]:>8.3f} {r["p50"]:>7.0f} '
-                  f'{r["p99"]:>7.0f} {r["max"]:>8.0f} {r["wake99"]:>7.0f} '
+                  f'{r["p99"]:>7.0f} {r["max"]:>8.0f} {ratio:>5.2f} '
+                  f'{r["wake99"]:>7.0f} '
                   f'{r["late"]:>6d} {r["skipped"]:>5d} '
                   f'{r["cpu"]:>6.1f} {r["exit"]:>4d}'
                   + (f' {r["rejected"]:>8d}' if args.fuzz else ''), flush=True)

@@ -7,7 +7,10 @@ spawns :mod:`ride7dof_ros.recorder`), while a publisher process sends small actu
 domain. It prints:
 
 * drift of simulated time behind wall time at the end, late and skipped steps, achieved rate
-  (from the node's own ``/diagnostics``);
+  (from the node's own ``/diagnostics``); a report's drift includes the lag of the step just
+  published, so the drift target is judged on its trend: the median over the last 30 reports
+  minus the median over the first 30 after the warm-up, which a loop falling behind its
+  schedule would make grow and a single late step does not;
 * resident memory (``VmRSS`` of ``/proc/PID/status``) of the node and of the recorder at the
   first and at the last diagnostics report, and the growth;
 * the recording's size, and whether every sample is in the bag: per topic the messages in the
@@ -31,6 +34,7 @@ import math
 import os
 import shutil
 import signal
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -240,7 +244,10 @@ def main() -> int:
     print(f'node exit code           {node.returncode} after {wall:.1f} s wall')
     print(f'simulated                {final.get("sim_time_s")} s in {final.get("wall_time_s")} s '
           f'of loop wall time')
-    print(f'drift (sim - wall)       {final.get("drift_ms")} ms')
+    drifts = [float(r[1].get('drift_ms', 'nan')) for r in reports if r[0] >= warm[0]]
+    drift_growth = statistics.median(drifts[-30:]) - statistics.median(drifts[:30])
+    print(f'drift (sim - wall)       {final.get("drift_ms")} ms at the end; median of the last '
+          f'30 reports minus the first 30 after the warm-up {drift_growth:+.3f} ms')
     print(f'achieved rate            {final.get("achieved_rate_hz")} Hz (last window)')
     print(f'steps                    {final.get("steps")} steps, {published} published, late '
           f'{final.get("late_steps")}, skipped {final.get("skipped_steps")}')
@@ -262,7 +269,7 @@ def main() -> int:
     print(f'actuator/forces          {bag["forces_applied"]} applied samples, '
           f'{bag["forces_external"]} external commands (of {published_commands} sent over the '
           f'whole run, also before the recorder started and after it stopped)')
-    ok_drift = abs(float(final.get('drift_ms', 'nan'))) < 1.0
+    ok_drift = abs(drift_growth) < 1.0
     ok_mem = first[2] is not None and last[2] is not None and last[2] - first[2] < 10 * 1024
     # every published sample is in the bag; the only holes are the steps the node skipped
     ok_bag = all(v == 0 for v in missing.values()) and bag['imu_holes'] == skipped \

@@ -19,7 +19,8 @@ Each iteration ``k``, before the deadline of sample ``k``: read the latest input
 forces held over ``[t_k, t_k+1]`` and the road reached at ``t_k+1`` (linear in between), compute
 the sensor readings at sample ``k`` (the accelerations with the forces just after ``t_k``, as the
 offline simulator does), check the state and serialise every message of the sample; at the
-deadline only hand them to DDS; then advance the model. So an input applies from the step after the one being published when it arrived.
+deadline only hand them to DDS; then advance the model. So an input applies from the step after
+the one being published when it arrived.
 
 Numerical health: a state outside its physical range (:func:`state_limits`: heave from the
 mean road, roll, pitch, each wheel from its road beyond what accepted roads can produce plus

@@ -140,11 +140,11 @@ def quiet_slice(trace: Trace) -> slice | None:
     """
     Return the samples before the road or the actuator forces first change, or None.
 
-    None also when they never change: then nothing says the vehicle is at rest.
-
     The replay starts the model at rest on the first road heights, so before anything excites
     the vehicle the sensors see their noise only: its whole spectrum, coloured or not. The window
-    ends :data:`QUIET_MARGIN` before the first change and must last :data:`QUIET_MIN`.
+    ends :data:`QUIET_MARGIN` before the first change and must last :data:`QUIET_MIN`, else the
+    result is None. None also when the inputs never change: then nothing says the vehicle is at
+    rest.
     """
     moved = (np.any(np.abs(trace.road - trace.road[0]) > 1e-6, axis=1)
              | np.any(trace.forces != trace.forces[0], axis=1))

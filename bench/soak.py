@@ -248,7 +248,9 @@ def main() -> int:
     drift_growth = statistics.median(drifts[-30:]) - statistics.median(drifts[:30])
     print(f'drift (sim - wall)       {final.get("drift_ms")} ms at the end; median of the last '
           f'30 reports minus the first 30 after the warm-up {drift_growth:+.3f} ms')
-    print(f'achieved rate            {final.get("achieved_rate_hz")} Hz (last window)')
+    loop_wall = float(final.get('wall_time_s', 'nan'))
+    print(f'achieved rate            {published / loop_wall:.3f} Hz published over the run '
+          f'({final.get("achieved_rate_hz")} Hz in the last, partial report window)')
     print(f'steps                    {final.get("steps")} steps, {published} published, late '
           f'{final.get("late_steps")}, skipped {final.get("skipped_steps")}')
     print(f'lag p50/p99/max          {final.get("lag_p50_total_us")} / '

@@ -160,9 +160,15 @@ def bare_loop(args: argparse.Namespace) -> int:
 
     The baseline: the node's publishers and QoS and its message bytes (patched stamps, applied
     road labels), serialised before each deadline as the node does, without the model, inputs,
-    diagnostics or executor.
+    diagnostics or executor. Like the counter, it exits with its threads' tracebacks should it
+    hang (60 s after the run should have ended).
     """
+    import faulthandler
+
+    faulthandler.dump_traceback_later(args.seconds + 60.0, exit=True)
+
     import rclpy
+    from rclpy.duration import Duration
     from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
     from sensor_msgs.msg import Imu
     from std_msgs.msg import Float64MultiArray
@@ -206,7 +212,7 @@ def bare_loop(args: argparse.Namespace) -> int:
     wall = (time.monotonic_ns() - pacer.t0) * 1e-9
     drift = (steps - 1) / args.rate - wall
     for pub in (*imu_pubs, road_pub):
-        pub.wait_for_all_acked()
+        pub.wait_for_all_acked(Duration(seconds=5))
     total, wake = pacer.total, pacer.wake_total
     json.dump({'published_steps': pacer.published, 'late_steps': pacer.late,
                'skipped_steps': pacer.skipped, 'wall_time_s': wall, 'drift_ms': drift * 1e3,
@@ -214,6 +220,7 @@ def bare_loop(args: argparse.Namespace) -> int:
                'lag_p99_total_us': total.percentile(99.0),
                'lag_max_total_us': total.max_ns / 1e3,
                'wake_lag_p99_total_us': wake.percentile(99.0)}, sys.stdout)
+    print(flush=True)
     node.destroy_node()
     rclpy.try_shutdown()
     return 0
@@ -241,7 +248,7 @@ def run_one(rate: float, strategy: str, seconds: float, env: dict, fuzz: bool = 
                '-p', 'wait_for_subscribers:=20.0', '-p', 'diagnostics_period:=1.0']
     node = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE if bare else subprocess.DEVNULL,
                             stderr=subprocess.DEVNULL, text=True)
-    bare_out = node.stdout.read() if bare else ''
+    bare_out = node.stdout.readline() if bare else ''
     _, status, usage = os.wait4(node.pid, 0)
     node.returncode = os.waitstatus_to_exitcode(status)
     wall = time.monotonic() - wall0

@@ -96,7 +96,11 @@ CHECKED = ('heave', 'roll', 'pitch') + tuple(f'wheel travel {c}' for c in CORNER
 #: How long the node waits for a recorder to subscribe before it starts (s).
 RECORDER_WAIT = 15.0
 #: Longest wait at the end for every subscriber to acknowledge the last messages (s, in all).
-ACK_TIMEOUT = 2.0
+#: A sample lost on a loaded machine is repaired only after the writer's next heartbeat, which
+#: Fast DDS sends every 3 s by default: the wait must outlast a few of them.
+ACK_TIMEOUT = 10.0
+#: The wait goes in slices this long (s), so that a second stop signal still ends it at once.
+ACK_SLICE = 0.1
 #: Queue depth of the input subscriptions: 50 ms of a 20 kHz stream, so a loop stalled for a few
 #: ms loses nothing (the queues allocate as they fill: no memory cost while they are empty).
 INPUT_DEPTH = 1000
@@ -441,18 +445,20 @@ class SimNode(Node):
         if self._flushed or not self.context.ok():
             return
         self._flushed = True
+        pending = self._all_publishers()
         end = time.monotonic() + ACK_TIMEOUT
+        piece = Duration(nanoseconds=int(ACK_SLICE * 1e9))
         try:
-            acked = all(pub.wait_for_all_acked(Duration(
-                nanoseconds=int(max(0.0, end - time.monotonic()) * 1e9)))
-                for pub in self._all_publishers())
+            while pending and time.monotonic() < end:
+                pending = [pub for pub in pending if not pub.wait_for_all_acked(piece)]
         except Exception:  # rclpy's RCLError once the context is shut down
             if self.context.ok():
                 raise
             return
-        if not acked:
-            self.get_logger().warning(f'not every subscriber acknowledged the last messages '
-                                      f'within {ACK_TIMEOUT:g} s; they may miss them')
+        if pending:
+            self.get_logger().warning(
+                f'not every subscriber acknowledged the last messages within {ACK_TIMEOUT:g} s '
+                f'on {", ".join(pub.topic_name for pub in pending)}; they may miss them')
 
     def _stop_recorder(self) -> None:
         rec, self._recorder = self._recorder, None

@@ -47,6 +47,7 @@ from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
 from rclpy.serialization import deserialize_message  # noqa: E402
 from sensor_msgs.msg import Imu  # noqa: E402
+from waiting import until_quiet  # noqa: E402
 
 pytestmark = pytest.mark.ros
 
@@ -105,15 +106,7 @@ class Monitor:
 
     def wait_quiet(self, quiet: float = 0.3, timeout: float = 10.0) -> None:
         """Wait until nothing arrived for ``quiet`` s."""
-        end = time.monotonic() + timeout
-        seen, since = -1, time.monotonic()
-        while time.monotonic() < end:
-            total = sum(len(v) for v in self.messages.values())
-            if total != seen:
-                seen, since = total, time.monotonic()
-            elif time.monotonic() - since > quiet:
-                return
-            time.sleep(0.02)
+        until_quiet(lambda: sum(len(v) for v in self.messages.values()), quiet, timeout)
 
     def close(self) -> None:
         self._stop.set()
@@ -208,7 +201,7 @@ def run_fuzz(ros_env, tmp_path, monitor, duration: float, phases: str,
     reports = diagnostics(monitor.messages['/diagnostics'])
     final = max(reports, key=lambda r: int(r['steps']))
     # The counts must be complete: a report from well after the fuzzer ended. (The node waits
-    # for this process to acknowledge its last report, at exit, but 2 s at most.)
+    # for this process to acknowledge its last report, at exit, but ACK_TIMEOUT at most.)
     assert final['_stamp'] > fuzzer_end + 0.5, (
         f'no report from the node after the fuzzer ended ({final["_stamp"] - fuzzer_end:.2f} '
         f's): the fuzzer took too long for a node running {duration} s')

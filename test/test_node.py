@@ -36,6 +36,7 @@ from std_msgs.msg import Float64MultiArray  # noqa: E402
 from ride7dof_ros.inputs import parse_applied_label  # noqa: E402
 from ride7dof_ros.node import state_problem  # noqa: E402
 from ride7dof_ros.vehicle import VehicleParams  # noqa: E402
+from waiting import until_quiet  # noqa: E402
 
 pytestmark = pytest.mark.ros
 
@@ -125,6 +126,15 @@ class Peer:
             time.sleep(0.02)
         raise AssertionError(f'fewer than {count} messages on {topic} within {timeout} s')
 
+    def settle(self, quiet: float = 1.0, timeout: float = 30.0) -> None:
+        """Wait, once the node has exited, until this side has collected all it sent."""
+        def count() -> int:
+            with self.lock:
+                return sum(len(msgs) for msgs in self.messages.values())
+
+        if not until_quiet(count, quiet, timeout):
+            raise AssertionError(f'messages still arriving {timeout} s after the node exited')
+
     def close(self) -> None:
         self.executor.shutdown(timeout_sec=1.0)
         self.node.destroy_node()
@@ -197,6 +207,7 @@ def test_force_at_one_corner_moves_the_right_channels_with_the_right_signs(
         assert node.wait() == 0, node.stderr()
     finally:
         node.stop()
+    peer.settle()
     all_forces = applied(peer.got('actuator/forces'))
     forces = [(t, v) for t, v in all_forces if v[0] != 0.0]
     assert forces, 'the node never applied the force'
@@ -249,6 +260,7 @@ def test_front_road_step_moves_the_front_wheels_first(ros_env, tmp_path, peer, f
         assert node.wait() == 0, node.stderr()
     finally:
         node.stop()
+    peer.settle()
     road = applied(peer.got('road/wheel_heights'))
     onset = next(t for t, v in road if v[0] != 0.0)
     np.testing.assert_array_equal(dict(road)[onset], [step, step, 0.0, 0.0])
@@ -284,6 +296,7 @@ def test_bad_messages_are_counted_and_the_node_keeps_its_rate(ros_env, tmp_path,
         assert code == 0, node.stderr()
     finally:
         node.stop()
+    peer.settle()
     values = diagnostics_values(peer.wait_for('/diagnostics'))
     for topic in ('road/wheel_heights', 'actuator/forces'):
         for reason in bad:
@@ -362,7 +375,7 @@ def test_fast_mode_publishes_clock_and_duration_ends_it(ros_env, tmp_path, peer)
         assert node.wait() == 0, node.stderr()
     finally:
         node.stop()
-    time.sleep(0.3)
+    peer.settle()
     clocks = np.array([ns(m.clock) for m in peer.got('/clock')])
     assert len(clocks) > 10
     assert np.all(np.diff(clocks) > 0) and np.all(np.diff(clocks) % 5_000_000 == 0)
@@ -384,6 +397,7 @@ def test_absurd_force_is_caught_reset_and_never_published_as_nan(
         assert node.wait() == 0, node.stderr()
     finally:
         node.stop()
+    peer.settle()
     reports = peer.wait_for('/diagnostics')
     levels = [max(int.from_bytes(s.level, 'little') for s in r.status) for r in reports]
     assert 2 in levels  # an ERROR report
@@ -538,6 +552,7 @@ def test_a_signal_stops_cleanly_with_a_last_report_and_every_sample_recorded(
         assert node.wait() == 0, node.stderr()
     finally:
         node.stop()
+    peer.settle()
     assert 'Traceback' not in node.stderr(), node.stderr()
     # The report at exit arrived, and so did every sample it counts, here and in the bag.
     values = diagnostics_values(peer.wait_for('/diagnostics', timeout=1.0))

@@ -14,7 +14,6 @@ setup(
         ('share/ament_index/resource_index/packages', [f'resource/{PACKAGE}']),
         (f'share/{PACKAGE}', ['package.xml']),
         (f'share/{PACKAGE}/config', glob('config/*.yaml')),
-        (f'share/{PACKAGE}/scenarios', glob('scenarios/*')),
     ],
     install_requires=['setuptools'],
     zip_safe=True,
@@ -25,8 +24,8 @@ setup(
     tests_require=['pytest'],
     entry_points={
         'console_scripts': [
-            'ride7dof_sim = ride7dof_ros.node:main',
-            'ride7dof_recorder = ride7dof_ros.recorder:main',
+            'ride7dof_sim = ride7dof_ros.ros.node:main',
+            'ride7dof_recorder = ride7dof_ros.ros.recorder:main',
             'ride7dof = ride7dof_ros.cli:main',
         ],
     },

@@ -14,9 +14,14 @@ import time
 
 import numpy as np
 
-from ride7dof_ros.scenario import BUILTIN, load_scenario, scenario_from_mapping
-from ride7dof_ros.sensors import CHANNELS
-from ride7dof_ros.testvehicle import DEFAULT_NOISE, EFFECTS, LEDGE_DROP, emulate
+from ride7dof_ros.core.scenario import BUILTIN, load_scenario, scenario_from_mapping
+from ride7dof_ros.core.sensors import CHANNELS
+from ride7dof_ros.emulator import (
+    DEFAULT_NOISE,
+    EFFECTS,
+    LEDGE_DROP,
+    emulate,
+)
 
 EXTRA = ('parameter:iyy:scale=1.2', 'parameter:mass:scale=1.1', 'parameter:kt:scale=0.8',
          'parameter:cs:scale=0.8', 'parameter:l_f=1.2')

@@ -2,10 +2,10 @@
 Benchmark of the gap diagnosis on emulated test vehicles with hidden effects.
 
 Run ``python bench/gap_benchmark.py [--quick] [--keep DIR] [--case NAME ...]``. For every case
-the test vehicle of :mod:`ride7dof_ros.testvehicle` (its own physical forms, not the
+the test vehicle of :mod:`ride7dof_ros.emulator.testvehicle` (its own physical forms, not the
 diagnosis') records 2 train and 2 holdout tests with sensor noise and bias, written as real
 recordings (MCAP) to a temporary folder with stamps at an arbitrary epoch and read back with
-:func:`ride7dof_ros.recording.read_recording`. What was hidden goes to a separate
+:func:`ride7dof_ros.io.recording.read_recording`. What was hidden goes to a separate
 ``labels.json``; the diagnosis sees only the recordings, and the score is computed from the
 labels file. Prints one row per case (truth, verdict, top-1 correct, holdout NRMSE before >
 after and its shrink, the shrink of the part beyond the noise floor ``sqrt(max(E - E_n, 0))``
@@ -23,11 +23,11 @@ import tempfile
 import time
 from pathlib import Path
 
-from ride7dof_ros import road as roads
+from ride7dof_ros.core import road as roads
+from ride7dof_ros.core.scenario import Scenario, load_scenario, scenario_from_mapping
 from ride7dof_ros.diagnosis.selection import GapDiagnosis
-from ride7dof_ros.recording import read_recording, write_recording
-from ride7dof_ros.scenario import Scenario, load_scenario, scenario_from_mapping
-from ride7dof_ros.testvehicle import LEDGE_DROP, emulate, parse_effect
+from ride7dof_ros.emulator import LEDGE_DROP, emulate, parse_effect
+from ride7dof_ros.io.recording import read_recording, write_recording
 
 #: An arbitrary epoch for the first stamp (ns), as a real logger would give.
 EPOCH_NS = 1_700_000_000_123_456_789

@@ -1,8 +1,8 @@
 """
 Offline simulator against scipy's ``solve_ivp`` on the same ISO 8608 road.
 
-Runs the exact-discretisation simulator (:func:`ride7dof_ros.simulation.propagate` and the
-whole :func:`ride7dof_ros.simulation.simulate_inputs`, states plus sensors) and scipy's RK45
+Runs the exact-discretisation simulator (:func:`ride7dof_ros.core.simulation.propagate` and the
+whole :func:`ride7dof_ros.core.simulation.simulate_inputs`, states plus sensors) and scipy's RK45
 (rtol 1e-9) on the same sampled road, linear between samples (first-order hold), in the same
 process, and prints the real-time factor, the speed ratio and the largest differences of the
 states and the sensor outputs. numba's compile (or cache load) time is measured on a first
@@ -27,11 +27,11 @@ for _name in ('OPENBLAS_NUM_THREADS', 'OMP_NUM_THREADS', 'MKL_NUM_THREADS'):
 import numpy as np  # noqa: E402
 from scipy.integrate import solve_ivp  # noqa: E402
 
-from ride7dof_ros.model import RideModel  # noqa: E402
-from ride7dof_ros.road import Iso8608Road  # noqa: E402
-from ride7dof_ros.sensors import CHANNELS, SensorLayout, sensor_outputs  # noqa: E402
-from ride7dof_ros.simulation import propagate, simulate_inputs  # noqa: E402
-from ride7dof_ros.vehicle import VehicleParams  # noqa: E402
+from ride7dof_ros.core.model import RideModel  # noqa: E402
+from ride7dof_ros.core.road import Iso8608Road  # noqa: E402
+from ride7dof_ros.core.sensors import CHANNELS, SensorLayout, sensor_outputs  # noqa: E402
+from ride7dof_ros.core.simulation import propagate, simulate_inputs  # noqa: E402
+from ride7dof_ros.core.vehicle import VehicleParams  # noqa: E402
 
 
 def _best_of(repeats: int, func) -> tuple[float, object]:

@@ -10,7 +10,7 @@ the node's own ``/diagnostics``), and the node's CPU (``os.wait4`` of the child)
 
 Each rate also runs a *bare* loop first, as the baseline of the platform: a process with the
 node's ten per-step publishers (same topics, QoS and message bytes) and nothing else, paced by
-the same :class:`~ride7dof_ros.pacing.Pacer` with ``spin``, publishing to the same counting
+the same :class:`~ride7dof_ros.ros.pacing.Pacer` with ``spin``, publishing to the same counting
 subscriber. The ``/bare`` column divides each run's p99 lag by the bare loop's, measured in the
 same benchmark run: what the simulator adds over what rclpy and DDS alone cost here.
 
@@ -63,7 +63,7 @@ def subscriber(args: argparse.Namespace) -> int:
     from diagnostic_msgs.msg import DiagnosticArray
     from rclpy.qos import QoSProfile, ReliabilityPolicy
 
-    from ride7dof_ros.inputs import is_applied_cdr
+    from ride7dof_ros.io.cdr import is_applied_cdr
 
     rclpy.init()
     node = rclpy.create_node('ride7dof_bench_counter')
@@ -170,13 +170,13 @@ def bare_loop(args: argparse.Namespace) -> int:
     import rclpy
     from rclpy.duration import Duration
     from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+    from rclpy.serialization import serialize_message
     from sensor_msgs.msg import Imu
     from std_msgs.msg import Float64MultiArray
 
-    from ride7dof_ros import topics
-    from ride7dof_ros.inputs import applied_label
-    from ride7dof_ros.node import ImuBytes, array_bytes
-    from ride7dof_ros.pacing import Pacer
+    from ride7dof_ros.io import topics
+    from ride7dof_ros.io.cdr import ImuBytes, applied_label, array_bytes
+    from ride7dof_ros.ros.pacing import Pacer
 
     rclpy.init()
     node = rclpy.create_node('ride7dof_bench_bare')
@@ -187,7 +187,7 @@ def bare_loop(args: argparse.Namespace) -> int:
     road_pub = node.create_publisher(Float64MultiArray, topics.ROAD, qos)
     template = Imu()
     template.orientation.w = 1.0
-    packers = [ImuBytes(template) for _ in imu_pubs]
+    packers = [ImuBytes(serialize_message(template)) for _ in imu_pubs]
     end = time.monotonic() + 20.0
     while time.monotonic() < end and not all(
             pub.get_subscription_count() > 0 for pub in (*imu_pubs, road_pub)):
@@ -243,8 +243,9 @@ def run_one(rate: float, strategy: str, seconds: float, env: dict, fuzz: bool = 
         cmd = [sys.executable, __file__, '--bare', '--rate', str(rate), '--strategy', strategy,
                '--seconds', str(seconds)]
     else:
-        cmd = [sys.executable, '-m', 'ride7dof_ros.node', '--ros-args', '-p', f'rate_hz:={rate}',
-               '-p', f'wait_strategy:={strategy}', '-p', f'duration:={seconds}',
+        cmd = [sys.executable, '-m', 'ride7dof_ros.ros.node', '--ros-args',
+               '-p', f'rate_hz:={rate}', '-p', f'wait_strategy:={strategy}',
+               '-p', f'duration:={seconds}',
                '-p', 'wait_for_subscribers:=20.0', '-p', 'diagnostics_period:=1.0']
     node = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE if bare else subprocess.DEVNULL,
                             stderr=subprocess.DEVNULL, text=True)

@@ -2,8 +2,8 @@
 Soak test of the ``ride7dof_sim`` node with its recorder and an external actuator publisher.
 
 Runs the node at ``--rate`` Hz (1000) for ``--minutes`` (10) with ``record_path`` set (the node
-spawns :mod:`ride7dof_ros.recorder`), while a publisher process sends small actuator commands on
-``actuator/forces`` at ``--actuator-rate`` Hz. Everything runs in a fresh namespace and ROS
+spawns :mod:`ride7dof_ros.ros.recorder`), while a publisher process sends small actuator commands
+on ``actuator/forces`` at ``--actuator-rate`` Hz. Everything runs in a fresh namespace and ROS
 domain. It prints:
 
 * drift of simulated time behind wall time at the end, late and skipped steps, achieved rate
@@ -107,7 +107,7 @@ def check_bag(folder: Path, namespace: str, rate: float) -> dict:
     import yaml
     from mcap.reader import make_reader
 
-    from ride7dof_ros.recorder import applied_stamp_ns
+    from ride7dof_ros.io.cdr import applied_stamp_ns
 
     info = yaml.safe_load((folder / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
     meta_counts = {t['topic_metadata']['name']: t['message_count']
@@ -199,7 +199,7 @@ def main() -> int:
     pub.stdout.readline()  # 'ready'
     wall0 = time.monotonic()
     node = subprocess.Popen(
-        [sys.executable, '-m', 'ride7dof_ros.node', '--ros-args', '-r', f'__ns:={namespace}',
+        [sys.executable, '-m', 'ride7dof_ros.ros.node', '--ros-args', '-r', f'__ns:={namespace}',
          '-p', f'rate_hz:={args.rate}', '-p', f'duration:={seconds}',
          '-p', f'record_path:={out}', '-p', f'wait_strategy:={args.wait_strategy}',
          '-p', 'diagnostics_period:=1.0'],

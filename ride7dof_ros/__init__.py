@@ -1,10 +1,16 @@
 """
 Real-time 7-DOF full-vehicle ride simulator for ROS 2 and a sim-to-real gap diagnosis.
 
-The model core (:mod:`ride7dof_ros.vehicle`, :mod:`ride7dof_ros.model`,
-:mod:`ride7dof_ros.road`, :mod:`ride7dof_ros.sensors`, :mod:`ride7dof_ros.simulation`,
-:mod:`ride7dof_ros.recording`) never imports rclpy; only :mod:`ride7dof_ros.node` and
-:mod:`ride7dof_ros.recorder` do.
+Layers, lowest first (``test/test_architecture.py`` enforces the directions):
+
+- :mod:`ride7dof_ros.core`: the model, roads, scenarios, sensors, offline simulation;
+- :mod:`ride7dof_ros.io`: topics, CDR wire details, recordings (read, write, repair);
+- :mod:`ride7dof_ros.ros`: the node, its configuration, pacing, inputs, the recorder (the only
+  layer that imports rclpy);
+- :mod:`ride7dof_ros.emulator`: independent test vehicles (never the model they test);
+- :mod:`ride7dof_ros.diagnosis`: the sim-to-real gap diagnosis;
+- :mod:`ride7dof_ros.cli`, :mod:`ride7dof_ros.commands`, :mod:`ride7dof_ros.demo`: the
+  command line.
 """
 
 __version__ = '0.1.0'

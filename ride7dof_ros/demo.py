@@ -1,7 +1,7 @@
 """
 ``make demo``: the paper's pitch test through the real ROS 2 node, then a gap diagnosis.
 
-1. Starts the simulator node ``ride7dof_ros.node`` as a child process on an isolated ROS
+1. Starts the simulator node ``ride7dof_ros.ros.node`` as a child process on an isolated ROS
    domain (localhost discovery only) for 6 s of the paper's pitch test (75 mm bump at
    20 km/h), recording to ``out/demo-<time>/pitch_test``; reads the recording back and prints
    the peaks, the impact times found from the recorded road and the ISO 2631-1 comfort figures
@@ -29,16 +29,16 @@ import numpy as np
 import scipy.integrate
 
 from ride7dof_ros import cli
-from ride7dof_ros.comfort import comfort_summary
+from ride7dof_ros.core.comfort import comfort_summary
+from ride7dof_ros.core.sensors import SPRUNG_CHANNELS, UNSPRUNG_CHANNELS
+from ride7dof_ros.core.simulation import replay
+from ride7dof_ros.core.trace import Trace
+from ride7dof_ros.core.vehicle import VehicleParams
 from ride7dof_ros.diagnosis.localization import detect_events
 from ride7dof_ros.diagnosis.metrics import body_channels
+from ride7dof_ros.emulator import parse_effect
 from ride7dof_ros.errors import Ride7dofError
-from ride7dof_ros.recording import read_recording
-from ride7dof_ros.sensors import SPRUNG_CHANNELS, UNSPRUNG_CHANNELS
-from ride7dof_ros.simulation import replay
-from ride7dof_ros.testvehicle import parse_effect
-from ride7dof_ros.trace import Trace
-from ride7dof_ros.vehicle import VehicleParams
+from ride7dof_ros.io.recording import read_recording
 
 #: Simulated seconds the node runs (the scenario lasts 5 s; the last second is at rest).
 NODE_DURATION = 6.0
@@ -86,7 +86,7 @@ def run_node(recording: Path, log: Path) -> float:
     """
     # max_lag: on a busy machine publish late steps rather than skip them (a complete
     # recording matters more here than strict real time; the node reports the late count).
-    cmd = [sys.executable, '-m', 'ride7dof_ros.node', '--ros-args',
+    cmd = [sys.executable, '-m', 'ride7dof_ros.ros.node', '--ros-args',
            '-p', 'scenario:=paper_pitch_test', '-p', f'duration:={NODE_DURATION}',
            '-p', f'max_lag:={MAX_LAG}', '-p', f'record_path:={recording}']
     start = time.monotonic()
@@ -135,7 +135,7 @@ def pitch_test_figures(trace: Trace, params: VehicleParams | None = None) -> dic
     Heave is reconstructed from the four corner accelerometers (least squares, minus the rest
     level before the front impact) integrated twice, and compared with the nominal model
     replayed on the recorded road; peaks are taken about the rest level before the front
-    impact. Comfort figures are those of :func:`ride7dof_ros.comfort.comfort_summary`.
+    impact. Comfort figures are those of :func:`ride7dof_ros.core.comfort.comfort_summary`.
     """
     params = params if params is not None else VehicleParams()
     events = detect_events(trace)

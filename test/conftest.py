@@ -20,11 +20,14 @@ def ros_env() -> dict[str, str]:
     """
     Return an environment for a child ROS 2 process that no other test can see.
 
-    Each call gets its own ``ROS_DOMAIN_ID`` (by xdist worker and a counter) and discovery is
-    limited to this machine. The environment is a copy of this process's, so it keeps the
-    ``LD_LIBRARY_PATH`` the ROS wheels set up together with their bootstrap flag.
+    Each call gets its own ``ROS_DOMAIN_ID`` (by xdist worker and a counter, from
+    ``RIDE7DOF_TEST_DOMAIN_BASE``, 10 by default, so that two test runs on one machine can be
+    kept apart) and discovery is limited to this machine. The environment is a copy of this
+    process's, so it keeps the ``LD_LIBRARY_PATH`` the ROS wheels set up together with their
+    bootstrap flag.
     """
-    domain = 10 + (_worker_index() * 40 + next(_COUNTER) % 40) % 90
+    base = int(os.environ.get('RIDE7DOF_TEST_DOMAIN_BASE', '10'))
+    domain = base + (_worker_index() * 20 + next(_COUNTER) % 20) % 40  # 40 per run
     env = dict(os.environ)
     env['ROS_DOMAIN_ID'] = str(domain)
     env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'

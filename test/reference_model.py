@@ -1,7 +1,7 @@
 """
 An independent reference of the 7-DOF ride model, derived with Lagrange's equations.
 
-The tests compare :mod:`ride7dof_ros.model` against the matrices derived here from the kinetic
+The tests compare :mod:`ride7dof_ros.core.model` against the matrices derived here from the kinetic
 energy, the potential energy of the springs and tires and Rayleigh's dissipation function,
 with the body corner heights taken from the exact rotation ``R = Ry(theta) Rx(phi)`` (x
 forward, y left, z up; theta nose down +) and linearised by differentiation at rest. Nothing
@@ -60,7 +60,7 @@ def matrices(p) -> dict[str, np.ndarray]:
     """
     Return ``M, K, C, Br, Bu`` of ``M qdd + C qd + K q = Br z_r + Bu u`` for vehicle ``p``.
 
-    ``p`` is a :class:`ride7dof_ros.vehicle.VehicleParams`; only its scalar fields are read.
+    ``p`` is a :class:`ride7dof_ros.core.vehicle.VehicleParams`; only its scalar fields are read.
     """
     front = (p.mu_front, p.mu_front, p.mu_rear, p.mu_rear)
     values = ((p.mass, p.ixx, p.iyy, p.l_f, p.wheelbase - p.l_f, p.track / 2) + front

@@ -22,13 +22,19 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from rosbags.rosbag2 import StoragePlugin, Writer
 
-from ride7dof_ros import cli, topics
+from ride7dof_ros import cli
+from ride7dof_ros.core.scenario import load_scenario
+from ride7dof_ros.core.simulation import simulate
 from ride7dof_ros.errors import RecordingError
-from ride7dof_ros.recording import (TYPESTORE, imu_message, read_recording,
-                                    single_axis_message, write_recording)
-from ride7dof_ros.repair import repair
-from ride7dof_ros.scenario import load_scenario
-from ride7dof_ros.simulation import simulate
+from ride7dof_ros.io import topics
+from ride7dof_ros.io.recording import (
+    TYPESTORE,
+    imu_message,
+    read_recording,
+    single_axis_message,
+    write_recording,
+)
+from ride7dof_ros.io.repair import repair
 
 SETTINGS = settings(max_examples=30, deadline=None,
                     suppress_health_check=[HealthCheck.too_slow])

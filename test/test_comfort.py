@@ -13,11 +13,11 @@ import numpy as np
 import pytest
 from scipy import signal
 
-from ride7dof_ros import comfort
+from ride7dof_ros.core import comfort
+from ride7dof_ros.core.scenario import load_scenario
+from ride7dof_ros.core.simulation import simulate
+from ride7dof_ros.core.trace import Trace
 from ride7dof_ros.errors import ParameterError
-from ride7dof_ros.scenario import load_scenario
-from ride7dof_ros.simulation import simulate
-from ride7dof_ros.trace import Trace
 
 BANDS = [0.1, 0.125, 0.16, 0.2, 0.25, 0.315, 0.4, 0.5, 0.63, 0.8, 1.0, 1.25, 1.6, 2.0, 2.5,
          3.15, 4.0, 5.0, 6.3, 8.0, 10.0, 12.5, 16.0, 20.0, 25.0, 31.5, 40.0, 50.0, 63.0, 80.0]

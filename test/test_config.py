@@ -7,9 +7,9 @@ from pathlib import Path
 import pytest
 import yaml
 
-from ride7dof_ros.config import PARAMETERS, config_from_parameters, defaults
+from ride7dof_ros.core.vehicle import FIELD_NAMES, VehicleParams
 from ride7dof_ros.errors import ParameterError, ScenarioError
-from ride7dof_ros.vehicle import FIELD_NAMES, VehicleParams
+from ride7dof_ros.ros.config import PARAMETERS, config_from_parameters, defaults
 
 PARAMS_FILE = Path(__file__).resolve().parents[1] / 'config' / 'ride7dof_sim.yaml'
 

@@ -7,13 +7,13 @@ import dataclasses
 import numpy as np
 import pytest
 
+from ride7dof_ros.core.model import RideModel
+from ride7dof_ros.core.scenario import load_scenario
+from ride7dof_ros.core.sensors import CHANNELS
+from ride7dof_ros.core.simulation import simulate
+from ride7dof_ros.core.trace import Trace
 from ride7dof_ros.diagnosis import metrics
 from ride7dof_ros.errors import DiagnosisError
-from ride7dof_ros.model import RideModel
-from ride7dof_ros.scenario import load_scenario
-from ride7dof_ros.sensors import CHANNELS
-from ride7dof_ros.simulation import simulate
-from ride7dof_ros.trace import Trace
 
 
 def _trace(channels: dict[str, np.ndarray], start_ns: int = 0) -> Trace:

@@ -7,15 +7,15 @@ import pytest
 import scipy.integrate
 import scipy.signal
 
-from ride7dof_ros import road as roads
+from ride7dof_ros.core import road as roads
+from ride7dof_ros.core.model import RideModel
+from ride7dof_ros.core.scenario import PAPER_SPEED, Scenario, load_scenario
+from ride7dof_ros.core.sensors import CHANNELS, SensorLayout, sensor_outputs
+from ride7dof_ros.core.simulation import simulate
+from ride7dof_ros.core.vehicle import VehicleParams
 from ride7dof_ros.diagnosis import plant
 from ride7dof_ros.diagnosis.candidates import CATALOGUE, build
 from ride7dof_ros.diagnosis.plant import PlantConfig
-from ride7dof_ros.model import RideModel
-from ride7dof_ros.scenario import PAPER_SPEED, Scenario, load_scenario
-from ride7dof_ros.sensors import CHANNELS, SensorLayout, sensor_outputs
-from ride7dof_ros.simulation import simulate
-from ride7dof_ros.vehicle import VehicleParams
 
 
 @pytest.fixture(scope='module')

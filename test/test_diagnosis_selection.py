@@ -8,11 +8,11 @@ import numpy as np
 import pytest
 import scipy.signal
 
-from ride7dof_ros import road as roads
+from ride7dof_ros.core import road as roads
+from ride7dof_ros.core.scenario import PAPER_SPEED, Scenario, scenario_from_mapping
+from ride7dof_ros.core.simulation import simulate
 from ride7dof_ros.diagnosis.selection import GapDiagnosis
-from ride7dof_ros.scenario import PAPER_SPEED, Scenario, scenario_from_mapping
-from ride7dof_ros.simulation import simulate
-from ride7dof_ros.testvehicle import LEDGE_DROP, emulate, parse_effect
+from ride7dof_ros.emulator import LEDGE_DROP, emulate, parse_effect
 
 RATE = 500.0
 DURATION = 3.0

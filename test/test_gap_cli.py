@@ -9,9 +9,9 @@ import sys
 import pytest
 
 from ride7dof_ros import cli
-from ride7dof_ros.recording import write_recording
-from ride7dof_ros.scenario import load_scenario
-from ride7dof_ros.testvehicle import emulate
+from ride7dof_ros.core.scenario import load_scenario
+from ride7dof_ros.emulator import emulate
+from ride7dof_ros.io.recording import write_recording
 
 OFFLINE_MODULES = ('ride7dof_ros.cli', 'ride7dof_ros.commands.gap',
                    'ride7dof_ros.diagnosis.metrics', 'ride7dof_ros.diagnosis.plant',
@@ -96,9 +96,9 @@ def test_gap_end_to_end_on_small_recordings(tmp_path, capsys):
 
 def test_demo_pitch_test_figures_match_the_simulated_states():
     """The demo's peaks and impact times, from sensors and road only, match the true states."""
+    from ride7dof_ros.core.sensors import SensorNoise
+    from ride7dof_ros.core.simulation import simulate
     from ride7dof_ros.demo import pitch_test_figures
-    from ride7dof_ros.sensors import SensorNoise
-    from ride7dof_ros.simulation import simulate
 
     scenario = load_scenario('paper_pitch_test')
     trace = simulate(scenario, noise=SensorNoise(seed=7))

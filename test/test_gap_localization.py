@@ -8,14 +8,21 @@ import numpy as np
 import pytest
 import scipy.signal
 
-from ride7dof_ros import road as roads
-from ride7dof_ros.diagnosis.localization import (DECAY, FRONT, REAR, detect_events, localize,
-                                                 mode_bands, time_windows)
-from ride7dof_ros.model import RideModel
-from ride7dof_ros.scenario import Scenario, load_scenario
-from ride7dof_ros.sensors import CHANNELS, SensorNoise
-from ride7dof_ros.simulation import replay, simulate
-from ride7dof_ros.vehicle import VehicleParams
+from ride7dof_ros.core import road as roads
+from ride7dof_ros.core.model import RideModel
+from ride7dof_ros.core.scenario import Scenario, load_scenario
+from ride7dof_ros.core.sensors import CHANNELS, SensorNoise
+from ride7dof_ros.core.simulation import replay, simulate
+from ride7dof_ros.core.vehicle import VehicleParams
+from ride7dof_ros.diagnosis.localization import (
+    DECAY,
+    FRONT,
+    REAR,
+    detect_events,
+    localize,
+    mode_bands,
+    time_windows,
+)
 
 NOMINAL = VehicleParams()
 
@@ -146,7 +153,7 @@ def test_recordings_at_different_rates_share_one_set_of_bands(pitch_test):
 def test_imu_offset_of_the_test_vehicle_shows_in_the_imu_accelerometer(pitch_test):
     """An IMU away from the CG (independent test-vehicle model) only changes the IMU readings."""
     from ride7dof_ros.diagnosis import plant
-    from ride7dof_ros.testvehicle import emulate
+    from ride7dof_ros.emulator import emulate
 
     measured = emulate(pitch_test, ['imu_offset'], seed=3)
     loc = localize([measured], [plant.predict(measured)], NOMINAL)

@@ -9,14 +9,14 @@ import types
 
 import pytest
 
+from ride7dof_ros.core.scenario import load_scenario
+from ride7dof_ros.core.sensors import CHANNELS, SensorNoise
+from ride7dof_ros.core.simulation import simulate
+from ride7dof_ros.core.vehicle import VehicleParams
 from ride7dof_ros.diagnosis import plant
 from ride7dof_ros.diagnosis.localization import localize
 from ride7dof_ros.diagnosis.report import jsonable, write_report
 from ride7dof_ros.errors import DiagnosisError
-from ride7dof_ros.scenario import load_scenario
-from ride7dof_ros.sensors import CHANNELS, SensorNoise
-from ride7dof_ros.simulation import simulate
-from ride7dof_ros.vehicle import VehicleParams
 
 NOMINAL = VehicleParams()
 TRUE = NOMINAL.with_changes(iyy=4300.0)

@@ -10,8 +10,13 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from ride7dof_ros.inputs import REASONS, InputChannel, WarnThrottle, applied_label, \
-    cdr_problem, check_values, is_applied_cdr, parse_applied_label
+from ride7dof_ros.io.cdr import (
+    applied_label,
+    cdr_problem,
+    is_applied_cdr,
+    parse_applied_label,
+)
+from ride7dof_ros.ros.inputs import REASONS, InputChannel, WarnThrottle, check_values
 
 S = 1_000_000_000
 
@@ -114,7 +119,7 @@ def test_applied_label_round_trip():
 
 def _cdr(labels, data, big_endian: bool = False) -> bytes:
     """Serialise a Float64MultiArray with rosbags (independent of the node's code)."""
-    from ride7dof_ros.recording import TYPESTORE
+    from ride7dof_ros.io.recording import TYPESTORE
     types = TYPESTORE.types
     dims = [types['std_msgs/msg/MultiArrayDimension'](label=label, size=len(data), stride=1)
             for label in labels]
@@ -126,7 +131,7 @@ def _cdr(labels, data, big_endian: bool = False) -> bytes:
 
 
 def _decodes(raw: bytes) -> bool:
-    from ride7dof_ros.recording import TYPESTORE
+    from ride7dof_ros.io.recording import TYPESTORE
     try:
         TYPESTORE.deserialize_cdr(raw, 'std_msgs/msg/Float64MultiArray')
     except Exception:  # noqa: BLE001 - any failure means undecodable
@@ -183,7 +188,7 @@ def test_undecodable_bytes_are_counted_and_warned_per_topic_and_reason():
 
 
 def test_applied_messages_are_recognised_in_cdr_bytes_of_an_independent_serialiser():
-    from ride7dof_ros.recording import TYPESTORE
+    from ride7dof_ros.io.recording import TYPESTORE
     types = TYPESTORE.types
 
     def cdr(labels):

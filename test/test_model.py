@@ -16,9 +16,9 @@ import pytest
 import reference_model as ref
 import scipy.linalg
 
-from ride7dof_ros.model import N_X, RideModel
-from ride7dof_ros.simulation import propagate
-from ride7dof_ros.vehicle import VehicleParams
+from ride7dof_ros.core.model import N_X, RideModel
+from ride7dof_ros.core.simulation import propagate
+from ride7dof_ros.core.vehicle import VehicleParams
 
 NOMINAL = VehicleParams()
 

@@ -32,11 +32,10 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy  # noqa: E402
 from rosgraph_msgs.msg import Clock  # noqa: E402
 from sensor_msgs.msg import Imu  # noqa: E402
 from std_msgs.msg import Float64MultiArray  # noqa: E402
-
-from ride7dof_ros.inputs import parse_applied_label  # noqa: E402
-from ride7dof_ros.node import state_problem  # noqa: E402
-from ride7dof_ros.vehicle import VehicleParams  # noqa: E402
 from waiting import until_quiet  # noqa: E402
+
+from ride7dof_ros.core.vehicle import VehicleParams  # noqa: E402
+from ride7dof_ros.io.cdr import parse_applied_label  # noqa: E402
 
 pytestmark = pytest.mark.ros
 
@@ -58,7 +57,7 @@ class Node:
                  params_file: Path | None = None) -> None:
         self.out = tmp_path / 'node.out'
         self.err = tmp_path / 'node.err'
-        args = [sys.executable, '-m', 'ride7dof_ros.node', '--ros-args']
+        args = [sys.executable, '-m', 'ride7dof_ros.ros.node', '--ros-args']
         if params_file is not None:
             args += ['--params-file', str(params_file)]
         for param in params:
@@ -447,98 +446,13 @@ def test_the_node_process_runs_openblas_on_one_thread():
     if default == 'none':
         pytest.skip('numpy is not linked with a bundled OpenBLAS')
     assert int(default) > 1  # without the node: one thread per core
-    assert threads('import ride7dof_ros.node') == '1'
-
-
-#: Limits as the node had them before they took the road range into account.
-LIMITS = (1.0, 0.5, 0.5, 1.0, 1.0, 1.0, 1.0)
-
-
-def test_state_problem():
-    x = np.zeros(14)
-    road = np.zeros(4)
-    assert state_problem(x, road, LIMITS) is None
-    assert 'finite' in state_problem(np.full(14, np.nan), road, LIMITS)
-    big = x.copy()
-    big[0] = 1.5
-    assert 'heave 1.5 m from the mean road' in state_problem(big, road, LIMITS)
-    assert state_problem(big, np.full(4, 1.0), LIMITS) is None  # on a raised road it is fine
-    tilted = x.copy()
-    tilted[2] = 0.6
-    assert 'pitch' in state_problem(tilted, road, LIMITS)
-    low = x.copy()
-    low[5] = -1.2
-    assert 'wheel travel rl -1.2 m' in state_problem(low, road, LIMITS)
-    assert state_problem(low, np.array([0.0, 0.0, -0.5, 0.0]), LIMITS) is None
-
-
-def _checked(states: np.ndarray, road: np.ndarray) -> np.ndarray:
-    """Heave from the mean road, roll, pitch, wheels from their roads, at every sample."""
-    return np.column_stack([states[:, 0] - road.mean(axis=1), states[:, 1], states[:, 2],
-                            states[:, 3:7] - road])
-
-
-def _assert_in_range(states: np.ndarray, road: np.ndarray, limits) -> np.ndarray:
-    ratio = np.abs(_checked(states, road)) / np.array(limits)
-    worst = int(np.argmax(ratio.max(axis=1)))
-    assert state_problem(states[worst], road[worst], limits) is None
-    assert ratio.max() <= 1.0
-    return np.abs(_checked(states, road)).max(axis=0)
-
-
-PATTERNS = {'heave': (1, 1, 1, 1), 'roll': (1, -1, 1, -1), 'pitch': (1, 1, -1, -1),
-            'warp': (1, -1, -1, 1), 'one corner': (1, 0, 0, 0)}
-
-
-@pytest.mark.parametrize('height', [1.0, 0.1])
-def test_roads_within_max_road_height_never_leave_the_physical_range(height):
-    from ride7dof_ros.node import state_limits
-    from ride7dof_ros.simulation import propagate
-
-    params = VehicleParams()
-    limits = state_limits(params, height)
-    n, dt = 8000, 1e-3
-    k = np.arange(n)
-    # Square waves of +-height from a sign change every step (the case that once tripped the
-    # check: 0.5 m to -0.5 m and back) to 4 s periods, through the body and wheel resonances.
-    for half in (1, 2, 5, 10, 25, 35, 50, 100, 250, 350, 500, 1000, 2000):
-        wave = height * np.where((k // half) % 2 == 0, 1.0, -1.0)
-        for signs in PATTERNS.values():
-            road = np.outer(wave, signs)
-            _assert_in_range(propagate(params, dt, road, np.zeros((n, 4))), road, limits)
-    # The worst roads: each height switching between its bounds with the sign of the response
-    # of the quantity to it, read backwards, drive that quantity close to its limit, not beyond.
-    impulse = np.zeros((n, 4, 7))
-    for j in range(4):
-        road = np.zeros((n, 4))
-        road[0, j] = 1.0
-        impulse[:, j] = _checked(propagate(params, dt, road, np.zeros((n, 4)), np.zeros(14)),
-                                 road)
-    margins = np.array([1.0, 0.5, 0.5, 1.0, 1.0, 1.0, 1.0])
-    for q in range(7):
-        road = height * np.where(impulse[::-1, :, q] >= 0.0, 1.0, -1.0)
-        peak = _assert_in_range(propagate(params, dt, road, np.zeros((n, 4))), road, limits)
-        assert peak[q] > 0.97 * (limits[q] - margins[q]), (q, peak[q], limits[q])
-
-
-@pytest.mark.parametrize('force, height', [(9.9e4, 0.1), (1e6, 1.0)])
-def test_an_absurd_force_leaves_the_physical_range(force, height):
-    from ride7dof_ros.node import state_limits
-    from ride7dof_ros.simulation import propagate
-
-    params = VehicleParams()
-    limits = state_limits(params, height)
-    n = 3000
-    forces = np.tile([force, 0.0, 0.0, 0.0], (n, 1))
-    states = propagate(params, 1e-3, np.zeros((n, 4)), forces, np.zeros(14))
-    problems = [state_problem(x, np.zeros(4), limits) for x in states]
-    assert any(problems), np.abs(_checked(states, np.zeros((n, 4)))).max(axis=0)
+    assert threads('import ride7dof_ros.ros.node') == '1'
 
 
 @pytest.mark.parametrize('signum', [signal.SIGINT, signal.SIGTERM], ids=['SIGINT', 'SIGTERM'])
 def test_a_signal_stops_cleanly_with_a_last_report_and_every_sample_recorded(
         ros_env, tmp_path, peer, flat, signum):
-    from ride7dof_ros.recording import read_recording
+    from ride7dof_ros.io.recording import read_recording
 
     out = tmp_path / 'rec'
     peer.collect(Imu, 'imu/body')
@@ -567,36 +481,9 @@ def test_a_signal_stops_cleanly_with_a_last_report_and_every_sample_recorded(
     assert np.all(np.diff(stamps) == 5_000_000), (len(stamps), published)
 
 
-def test_imu_bytes_decode_to_the_values_written():
-    from rclpy.serialization import deserialize_message
-
-    from ride7dof_ros.node import ImuBytes
-
-    template = Imu()
-    template.header.frame_id = 'accel_sprung_fl'
-    template.orientation_covariance[0] = -1.0
-    template.linear_acceleration_covariance[8] = 0.0025
-    packer = ImuBytes(template)
-    msg = deserialize_message(packer.imu(1_797_000_000, 999_999_999, [0.1, 0.2, 0.3, 0.9],
-                                         [1.0, 2.0, 3.0], [4.0, 5.0, 9.81]), Imu)
-    assert (msg.header.stamp.sec, msg.header.stamp.nanosec) == (1_797_000_000, 999_999_999)
-    assert msg.header.frame_id == 'accel_sprung_fl'
-    assert [msg.orientation.x, msg.orientation.y, msg.orientation.z, msg.orientation.w] == \
-        [0.1, 0.2, 0.3, 0.9]
-    assert [msg.angular_velocity.x, msg.angular_velocity.y, msg.angular_velocity.z] == \
-        [1.0, 2.0, 3.0]
-    assert [msg.linear_acceleration.x, msg.linear_acceleration.y,
-            msg.linear_acceleration.z] == [4.0, 5.0, 9.81]
-    assert msg.orientation_covariance[0] == -1.0
-    assert msg.linear_acceleration_covariance[8] == 0.0025
-    single = deserialize_message(ImuBytes(template).single_axis(3, 4, 7.5), Imu)
-    assert single.linear_acceleration.z == 7.5 and single.header.stamp.nanosec == 4
-    assert single.orientation.x == 0.0 and single.linear_acceleration.x == 0.0
-
-
 def test_recording_holds_every_sample_and_the_inputs_that_replay_it(ros_env, tmp_path, peer):
-    from ride7dof_ros.recording import read_recording
-    from ride7dof_ros.simulation import replay
+    from ride7dof_ros.core.simulation import replay
+    from ride7dof_ros.io.recording import read_recording
 
     out = tmp_path / 'rec'
     peer.collect(Imu, 'imu/body')
@@ -620,16 +507,3 @@ def test_recording_holds_every_sample_and_the_inputs_that_replay_it(ros_env, tmp
     for name, values in trace.channels.items():
         np.testing.assert_allclose(again.channels[name], values, rtol=0, atol=1e-9,
                                    err_msg=name)
-
-
-@pytest.mark.parametrize('label', ['', 'a', 'abc', 'abcd',
-                                   'ride7dof_sim/applied@1797134449467609305'])
-def test_array_bytes_decode_to_the_values_written(label):
-    from rclpy.serialization import deserialize_message
-
-    from ride7dof_ros.node import array_bytes
-
-    msg = deserialize_message(array_bytes(label, [0.1, -0.0, 2.5, -1e-3]), Float64MultiArray)
-    assert list(msg.data) == [0.1, -0.0, 2.5, -1e-3]
-    assert len(msg.layout.dim) == 1 and msg.layout.dim[0].label == label
-    assert (msg.layout.dim[0].size, msg.layout.dim[0].stride, msg.layout.data_offset) == (4, 4, 0)

@@ -2,7 +2,7 @@
 The simulator node under bad input and load (issue 4): fuzzed inputs from another process.
 
 Three processes per test, in an isolated ROS domain (``ros_env``): the node at 1 kHz
-(``python -m ride7dof_ros.node``), the fuzzer (``test/fuzz_publisher.py``, seeded), and this
+(``python -m ride7dof_ros.ros.node``), the fuzzer (``test/fuzz_publisher.py``, seeded), and this
 test process, which watches every sensor topic and ``/diagnostics`` through raw subscriptions
 that a thread of its own polls (:class:`Monitor`), so that no executor has to keep up with
 9 kHz of samples. What the node must do, checked here:
@@ -165,7 +165,7 @@ def run_fuzz(ros_env, tmp_path, monitor, duration: float, phases: str,
     scenario = tmp_path / 'flat.yaml'
     scenario.write_text(FLAT)
     summary = tmp_path / 'fuzz.json'
-    node = start([sys.executable, '-m', 'ride7dof_ros.node', '--ros-args',
+    node = start([sys.executable, '-m', 'ride7dof_ros.ros.node', '--ros-args',
                   '-p', f'scenario:={scenario}', '-p', 'rate_hz:=1000', '-p', 'noise:=false',
                   '-p', f'duration:={duration}', '-p', 'diagnostics_period:=0.5',
                   '-p', f'max_road_height:={MAX_ROAD}', '-p', f'max_force:={MAX_FORCE}',

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from ride7dof_ros.errors import ParameterError
-from ride7dof_ros.pacing import LagHistogram, Pacer
+from ride7dof_ros.ros.pacing import LagHistogram, Pacer
 
 
 class FakeTime:

@@ -22,7 +22,7 @@ PACKAGE = 'ride7dof_ros'
 EXECUTABLES = ('ride7dof_sim', 'ride7dof', 'ride7dof_recorder')
 COLCON = Path(sys.executable).with_name('colcon')
 #: Modules that talk to ROS 2 on purpose; every other module must not pull rclpy in.
-ROS_MODULES = {f'{PACKAGE}.node', f'{PACKAGE}.recorder', f'{PACKAGE}.demo'}
+ROS_MODULES = {f'{PACKAGE}.ros.node', f'{PACKAGE}.ros.recorder', f'{PACKAGE}.demo'}
 #: Top-level Python modules the package imports and the package.xml keys that provide them.
 DEPENDENCY_KEYS = {
     'rclpy': 'rclpy', 'sensor_msgs': 'sensor_msgs', 'std_msgs': 'std_msgs',
@@ -38,7 +38,7 @@ DEPENDENCY_KEYS = {
 
 
 def _copy_source(destination: Path) -> None:
-    for name in ('package.xml', 'setup.py', 'setup.cfg', 'resource', 'config', 'scenarios',
+    for name in ('package.xml', 'setup.py', 'setup.cfg', 'resource', 'config',
                  PACKAGE):
         source = ROOT / name
         if source.is_dir():
@@ -148,8 +148,9 @@ def _offline_modules() -> list[str]:
 
 def test_offline_modules_import_without_rclpy():
     modules = _offline_modules()
-    for needed in ('vehicle', 'model', 'road', 'scenario', 'sensors', 'simulation', 'trace',
-                   'recording', 'comfort', 'cli', 'commands.simulate'):
+    for needed in ('core.vehicle', 'core.model', 'core.road', 'core.scenario', 'core.sensors',
+                   'core.simulation', 'core.trace', 'core.limits', 'io.recording', 'io.cdr',
+                   'core.comfort', 'cli', 'commands.simulate'):
         assert f'{PACKAGE}.{needed}' in modules
     code = (
         'import importlib, json, sys\n'
@@ -202,7 +203,7 @@ def test_readme_offline_examples_run(tmp_path):
         assert result.returncode == 0, (block, result.stderr)
     for block in _readme_blocks('yaml'):
         (tmp_path / 'example.yaml').write_text(block)
-        from ride7dof_ros.scenario import load_scenario
+        from ride7dof_ros.core.scenario import load_scenario
 
         assert load_scenario(tmp_path / 'example.yaml').duration > 0
 

@@ -1,7 +1,7 @@
 """
 Tests of the recorder process: clean stops, SIGKILL and repair, refusals, write errors.
 
-The recorder runs as its own process (``python -m ride7dof_ros.recorder``) in an isolated
+The recorder runs as its own process (``python -m ride7dof_ros.ros.recorder``) in an isolated
 ROS domain; this test process publishes INTERFACE messages to it with rclpy, under a namespace
 of its own so that no other program's messages can land in the recording. Recordings are
 checked with the independent ``mcap`` reader, then with ``rosbags`` and :func:`read_recording`.
@@ -27,8 +27,9 @@ import pytest
 import yaml
 from mcap.reader import NonSeekingReader, make_reader
 
-from ride7dof_ros import cli, topics
-from ride7dof_ros.recording import read_recording
+from ride7dof_ros import cli
+from ride7dof_ros.io import topics
+from ride7dof_ros.io.recording import read_recording
 
 SENSORS = (topics.IMU,) + topics.SPRUNG + topics.UNSPRUNG
 RATE = 1000.0
@@ -42,7 +43,7 @@ class RecorderProcess:
     def __init__(self, env: dict[str, str], out: Path, *extra: str, preexec_fn=None) -> None:
         """Start the recorder writing to ``out`` with the arguments ``extra``."""
         self.proc = subprocess.Popen(
-            [sys.executable, '-m', 'ride7dof_ros.recorder', '--out', str(out), *extra],
+            [sys.executable, '-m', 'ride7dof_ros.ros.recorder', '--out', str(out), *extra],
             env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
             preexec_fn=preexec_fn)
         self.lines: queue.Queue[str] = queue.Queue()
@@ -246,7 +247,7 @@ def test_sigkill_loses_at_most_a_second_and_repair_restores(ros_env, namespace, 
 
 
 def _run_recorder(env, *args) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, '-m', 'ride7dof_ros.recorder', *args], env=env,
+    return subprocess.run([sys.executable, '-m', 'ride7dof_ros.ros.recorder', *args], env=env,
                           capture_output=True, text=True, timeout=60)
 
 
@@ -299,12 +300,12 @@ def test_write_error_is_reported_and_the_rest_repairable(ros_env, namespace, mon
 
 @pytest.mark.ros
 def test_node_with_record_path(ros_env, namespace, tmp_path):
-    from ride7dof_ros.scenario import load_scenario
-    from ride7dof_ros.vehicle import VehicleParams
+    from ride7dof_ros.core.scenario import load_scenario
+    from ride7dof_ros.core.vehicle import VehicleParams
 
     out = tmp_path / 'rec'
     done = subprocess.run(
-        [sys.executable, '-m', 'ride7dof_ros.node', '--ros-args', '-r', f'__ns:={namespace}',
+        [sys.executable, '-m', 'ride7dof_ros.ros.node', '--ros-args', '-r', f'__ns:={namespace}',
          '-p', 'rate_hz:=200', '-p', 'duration:=1.5', '-p', f'record_path:={out}'],
         env=ros_env, capture_output=True, text=True, timeout=120)
     assert done.returncode == 0, done.stderr
@@ -341,7 +342,7 @@ def _alive(pid: int) -> bool:
 def test_recorder_closes_when_the_node_is_killed(ros_env, namespace, tmp_path):
     out = tmp_path / 'rec'
     node = subprocess.Popen(
-        [sys.executable, '-m', 'ride7dof_ros.node', '--ros-args', '-r', f'__ns:={namespace}',
+        [sys.executable, '-m', 'ride7dof_ros.ros.node', '--ros-args', '-r', f'__ns:={namespace}',
          '-p', 'rate_hz:=200', '-p', f'record_path:={out}'],
         env=ros_env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     recorder = None
@@ -369,7 +370,7 @@ def test_recorder_closes_when_the_node_is_killed(ros_env, namespace, tmp_path):
 
 
 def test_full_disk_refused_at_start(tmp_path, monkeypatch, capsys):
-    from ride7dof_ros import recorder
+    from ride7dof_ros.ros import recorder
 
     usage = shutil.disk_usage(tmp_path)._replace(free=1_000_000)
     monkeypatch.setattr(recorder.shutil, 'disk_usage', lambda path: usage)

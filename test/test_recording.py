@@ -18,13 +18,20 @@ from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 from rosbags.rosbag2 import StoragePlugin, Writer
 
-from ride7dof_ros import cli, topics
+from ride7dof_ros import cli
+from ride7dof_ros.core.scenario import load_scenario
+from ride7dof_ros.core.sensors import IMU_CHANNELS
+from ride7dof_ros.core.simulation import simulate
 from ride7dof_ros.errors import RecordingError
-from ride7dof_ros.recording import (SENSOR_TOPICS, TYPESTORE, imu_message, read_recording,
-                                    single_axis_message, write_recording)
-from ride7dof_ros.scenario import load_scenario
-from ride7dof_ros.sensors import IMU_CHANNELS
-from ride7dof_ros.simulation import simulate
+from ride7dof_ros.io import topics
+from ride7dof_ros.io.recording import (
+    SENSOR_TOPICS,
+    TYPESTORE,
+    imu_message,
+    read_recording,
+    single_axis_message,
+    write_recording,
+)
 
 RATE = 500.0
 EPOCH = 1_765_000_000_123_456_789  # an arbitrary epoch, not a whole second

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from scipy import signal
 
-from ride7dof_ros import road as roads
+from ride7dof_ros.core import road as roads
 from ride7dof_ros.errors import ScenarioError
 
 # ISO 8608:2016 Table F.1 (and 1995 Table 1): geometric mean of the displacement PSD of each

@@ -7,9 +7,9 @@ import textwrap
 import numpy as np
 import pytest
 
-from ride7dof_ros import road as roads
+from ride7dof_ros.core import road as roads
+from ride7dof_ros.core.scenario import BUILTIN, ForcePulse, Scenario, load_scenario
 from ride7dof_ros.errors import ScenarioError
-from ride7dof_ros.scenario import BUILTIN, ForcePulse, Scenario, load_scenario
 
 NEEDED = ('paper_pitch_test', 'left_bump', 'iso8608_c', 'sine', 'swept_sine', 'step',
           'actuator_pulse')

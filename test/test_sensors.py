@@ -12,12 +12,17 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from ride7dof_ros.model import N_X, RideModel
-from ride7dof_ros.scenario import load_scenario
-from ride7dof_ros.sensors import (CHANNELS, SensorLayout, SensorNoise, orientation_quaternion,
-                                  sensor_outputs)
-from ride7dof_ros.simulation import simulate
-from ride7dof_ros.vehicle import VehicleParams
+from ride7dof_ros.core.model import N_X, RideModel
+from ride7dof_ros.core.scenario import load_scenario
+from ride7dof_ros.core.sensors import (
+    CHANNELS,
+    SensorLayout,
+    SensorNoise,
+    orientation_quaternion,
+    sensor_outputs,
+)
+from ride7dof_ros.core.simulation import simulate
+from ride7dof_ros.core.vehicle import VehicleParams
 
 NOMINAL = VehicleParams()
 G = 9.81

@@ -12,12 +12,18 @@ import pytest
 import reference_model as ref
 from scipy.integrate import solve_ivp
 
-from ride7dof_ros import road as roads
-from ride7dof_ros.model import N_X
-from ride7dof_ros.scenario import PAPER_SPEED, ForcePulse, Scenario, load_scenario
-from ride7dof_ros.sensors import CHANNELS, SensorNoise
-from ride7dof_ros.simulation import Stepper, propagate, replay, simulate, simulate_inputs
-from ride7dof_ros.vehicle import VehicleParams
+from ride7dof_ros.core import road as roads
+from ride7dof_ros.core.model import N_X
+from ride7dof_ros.core.scenario import PAPER_SPEED, ForcePulse, Scenario, load_scenario
+from ride7dof_ros.core.sensors import CHANNELS, SensorNoise
+from ride7dof_ros.core.simulation import (
+    Stepper,
+    propagate,
+    replay,
+    simulate,
+    simulate_inputs,
+)
+from ride7dof_ros.core.vehicle import VehicleParams
 
 NOMINAL = VehicleParams()
 

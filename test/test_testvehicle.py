@@ -9,14 +9,22 @@ import pytest
 import scipy.signal
 
 from ride7dof_ros import cli
+from ride7dof_ros.core.scenario import load_scenario, scenario_from_mapping
+from ride7dof_ros.core.sensors import CHANNELS
+from ride7dof_ros.core.simulation import simulate
+from ride7dof_ros.core.vehicle import VehicleParams
+from ride7dof_ros.emulator import (
+    DEFAULT_NOISE,
+    EFFECTS,
+    LEDGE_DROP,
+    Effect,
+    emulate,
+    labels,
+    parse_effect,
+    visibility,
+)
 from ride7dof_ros.errors import ParameterError
-from ride7dof_ros.recording import read_recording
-from ride7dof_ros.scenario import load_scenario, scenario_from_mapping
-from ride7dof_ros.sensors import CHANNELS
-from ride7dof_ros.simulation import simulate
-from ride7dof_ros.testvehicle import (DEFAULT_NOISE, EFFECTS, LEDGE_DROP, Effect, emulate,
-                                      labels, parse_effect, visibility)
-from ride7dof_ros.vehicle import VehicleParams
+from ride7dof_ros.io.recording import read_recording
 
 NOMINAL = VehicleParams()
 SPRUNG = [CHANNELS.index(f'sprung_{c}') for c in ('fl', 'fr', 'rl', 'rr')]
@@ -475,7 +483,7 @@ def test_cli_refuses_to_overwrite(tmp_path, capsys):
 @pytest.mark.parametrize('scenario', ['paper_pitch_test', 'ledge_drop'])
 def test_integration_has_converged(monkeypatch, scenario):
     """Every effect together gives the same recording at four times the internal rate."""
-    from ride7dof_ros import testvehicle
+    from ride7dof_ros.emulator import testvehicle
 
     scenario = (scenario_from_mapping(LEDGE_DROP) if scenario == 'ledge_drop'
                 else load_scenario(scenario))

@@ -11,11 +11,17 @@ import argparse
 import json
 from pathlib import Path
 
+from ride7dof_ros.core.scenario import load_scenario
+from ride7dof_ros.core.vehicle import VehicleParams
+from ride7dof_ros.emulator import (
+    DEFAULT_NOISE,
+    EFFECTS,
+    emulate,
+    labels,
+    parse_effect,
+)
 from ride7dof_ros.errors import RecordingError
-from ride7dof_ros.recording import write_recording
-from ride7dof_ros.scenario import load_scenario
-from ride7dof_ros.testvehicle import DEFAULT_NOISE, EFFECTS, emulate, labels, parse_effect
-from ride7dof_ros.vehicle import VehicleParams
+from ride7dof_ros.io.recording import write_recording
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:

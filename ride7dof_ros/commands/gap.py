@@ -18,10 +18,10 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
+from ride7dof_ros.core.trace import Trace
+from ride7dof_ros.core.vehicle import VehicleParams
 from ride7dof_ros.errors import DiagnosisError
-from ride7dof_ros.recording import read_recording
-from ride7dof_ros.trace import Trace
-from ride7dof_ros.vehicle import VehicleParams
+from ride7dof_ros.io.recording import read_recording
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:

@@ -4,7 +4,7 @@
 Reads what the MCAP file of ``DIR`` still holds (up to the first cut-off record) and writes a
 complete MCAP file and ``metadata.yaml``. In place by default, keeping the original file as
 ``<name>.mcap.orig``; with ``--out`` into a new folder, leaving ``DIR`` untouched. Prints how
-many messages per topic were recovered. See :mod:`ride7dof_ros.repair`.
+many messages per topic were recovered. See :mod:`ride7dof_ros.io.repair`.
 """
 
 from __future__ import annotations
@@ -12,7 +12,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from ride7dof_ros.repair import repair
+from ride7dof_ros.io.repair import repair
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:

@@ -9,12 +9,12 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from ride7dof_ros.core.scenario import load_scenario
+from ride7dof_ros.core.sensors import SensorNoise
+from ride7dof_ros.core.simulation import simulate
+from ride7dof_ros.core.vehicle import VehicleParams
 from ride7dof_ros.errors import RecordingError
-from ride7dof_ros.recording import write_recording
-from ride7dof_ros.scenario import load_scenario
-from ride7dof_ros.sensors import SensorNoise
-from ride7dof_ros.simulation import simulate
-from ride7dof_ros.vehicle import VehicleParams
+from ride7dof_ros.io.recording import write_recording
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:

@@ -15,7 +15,7 @@ beyond noise the raw energies are used and :attr:`Localization.beyond_noise` is 
 Each grouping is normalised to shares that sum to 1:
 
 ``channels``
-    the 14 sensor channels of :data:`ride7dof_ros.sensors.CHANNELS`;
+    the 14 sensor channels of :data:`ride7dof_ros.core.sensors.CHANNELS`;
 ``groups``
     the same summed by sensor group (IMU accelerometer, IMU gyro, body corner and wheel
     accelerometers);
@@ -44,12 +44,17 @@ from typing import Any
 
 import numpy as np
 
+from ride7dof_ros.core.model import RideModel
+from ride7dof_ros.core.sensors import (
+    CHANNELS,
+    IMU_CHANNELS,
+    SPRUNG_CHANNELS,
+    UNSPRUNG_CHANNELS,
+)
+from ride7dof_ros.core.trace import Trace
+from ride7dof_ros.core.vehicle import VehicleParams
 from ride7dof_ros.diagnosis import metrics
 from ride7dof_ros.errors import DiagnosisError
-from ride7dof_ros.model import RideModel
-from ride7dof_ros.sensors import CHANNELS, IMU_CHANNELS, SPRUNG_CHANNELS, UNSPRUNG_CHANNELS
-from ride7dof_ros.trace import Trace
-from ride7dof_ros.vehicle import VehicleParams
 
 #: Sensor groups of the channels, in display order: label to channels.
 GROUPS = {
@@ -586,7 +591,7 @@ def localize(measured: Sequence[Trace], predicted: Sequence[Trace],
         Recordings.
     predicted : sequence of Trace
         The nominal model's replay of each recording (same samples), such as
-        :func:`ride7dof_ros.simulation.replay` gives.
+        :func:`ride7dof_ros.core.simulation.replay` gives.
     params : VehicleParams, optional
         The nominal vehicle, for the mode-based bands and the body reconstruction.
     names : sequence of str, optional

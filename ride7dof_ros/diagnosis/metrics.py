@@ -37,11 +37,11 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from ride7dof_ros.core.model import RideModel
+from ride7dof_ros.core.sensors import CHANNELS, SPRUNG_CHANNELS
+from ride7dof_ros.core.trace import Trace
+from ride7dof_ros.core.vehicle import VehicleParams
 from ride7dof_ros.errors import DiagnosisError
-from ride7dof_ros.model import RideModel
-from ride7dof_ros.sensors import CHANNELS, SPRUNG_CHANNELS
-from ride7dof_ros.trace import Trace
-from ride7dof_ros.vehicle import VehicleParams
 
 #: Names of the reconstructed body channels of :func:`body_channels`.
 BODY_CHANNELS = ('body_heave', 'body_roll', 'body_pitch')

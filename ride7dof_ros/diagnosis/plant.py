@@ -1,7 +1,7 @@
 """
 A fast simulator of the nominal model plus candidate effects, on a recording's own inputs.
 
-The linear part is the exact discretisation of :mod:`ride7dof_ros.model` (road first-order
+The linear part is the exact discretisation of :mod:`ride7dof_ros.core.model` (road first-order
 hold, forces zero-order hold), built from continuous matrices that linear effects modify:
 
 - parameter errors: a different :class:`VehicleParams`;
@@ -44,11 +44,11 @@ import numba
 import numpy as np
 import scipy.signal
 
+from ride7dof_ros.core.model import N_Q, DiscreteModel, RideModel
+from ride7dof_ros.core.sensors import CHANNELS, SensorLayout
+from ride7dof_ros.core.trace import Trace
+from ride7dof_ros.core.vehicle import VehicleParams
 from ride7dof_ros.errors import DiagnosisError
-from ride7dof_ros.model import N_Q, DiscreteModel, RideModel
-from ride7dof_ros.sensors import CHANNELS, SensorLayout
-from ride7dof_ros.trace import Trace
-from ride7dof_ros.vehicle import VehicleParams
 
 #: Reference compression of the bump-stop law (m).
 BUMP_REF = 0.01
@@ -246,7 +246,7 @@ def _run(phi, gam, x0, road, forces, road_rate, tmap, cs, kt, tire_static, ct,
 
 @numba.njit(cache=True)
 def _sensors(x, qdd, g, imu, sprung):  # pragma: no cover - jitted
-    """Compute the kinematics of :func:`ride7dof_ros.sensors.sensor_outputs`, compiled."""
+    """Compute the kinematics of :func:`ride7dof_ros.core.sensors.sensor_outputs`, compiled."""
     n = x.shape[0]
     out = np.empty((n, 14))
     pos = np.empty((5, 3))
@@ -281,7 +281,7 @@ def _sensors(x, qdd, g, imu, sprung):  # pragma: no cover - jitted
 
 def fast_sensor_outputs(params: VehicleParams, layout: SensorLayout, x: np.ndarray,
                         qdd: np.ndarray) -> np.ndarray:
-    """Return :func:`ride7dof_ros.sensors.sensor_outputs` for (N, 14) states, compiled."""
+    """Return :func:`ride7dof_ros.core.sensors.sensor_outputs` for (N, 14) states, compiled."""
     return _sensors(np.ascontiguousarray(x, dtype=float), np.ascontiguousarray(qdd, dtype=float),
                     float(params.gravity), np.asarray(layout.imu_position, dtype=float),
                     np.ascontiguousarray(layout.sprung_array(params), dtype=float))

@@ -37,12 +37,17 @@ import numpy as np
 import scipy.signal
 
 from ride7dof_ros import __version__
+from ride7dof_ros.core.sensors import CHANNELS
+from ride7dof_ros.core.trace import Trace
+from ride7dof_ros.core.vehicle import VehicleParams
 from ride7dof_ros.diagnosis import metrics
-from ride7dof_ros.diagnosis.localization import Localization, detect_events, group_of, localize
+from ride7dof_ros.diagnosis.localization import (
+    Localization,
+    detect_events,
+    group_of,
+    localize,
+)
 from ride7dof_ros.errors import DiagnosisError
-from ride7dof_ros.sensors import CHANNELS
-from ride7dof_ros.trace import Trace
-from ride7dof_ros.vehicle import VehicleParams
 
 #: Channel units for axis labels.
 UNITS = {c: ('rad/s' if c.startswith('imu_w') else 'm/s^2') for c in CHANNELS}

@@ -43,13 +43,13 @@ from collections.abc import Callable, Sequence
 import numpy as np
 import scipy.optimize
 
+from ride7dof_ros.core.sensors import CHANNELS, SensorLayout
+from ride7dof_ros.core.trace import Trace
+from ride7dof_ros.core.vehicle import VehicleParams
 from ride7dof_ros.diagnosis import metrics, plant
 from ride7dof_ros.diagnosis.candidates import Candidate, build, get_candidates
 from ride7dof_ros.diagnosis.plant import PlantConfig
 from ride7dof_ros.errors import DiagnosisError
-from ride7dof_ros.sensors import CHANNELS, SensorLayout
-from ride7dof_ros.trace import Trace
-from ride7dof_ros.vehicle import VehicleParams
 
 #: Length of a bootstrap window (s).
 BLOCK_SECONDS = 0.25

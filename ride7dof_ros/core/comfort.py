@@ -230,7 +230,7 @@ def comfort_summary(trace: Any) -> dict[str, Any]:
     Parameters
     ----------
     trace : Trace
-        A :class:`ride7dof_ros.trace.Trace` with the channels ``imu_ax``, ``imu_ay``,
+        A :class:`ride7dof_ros.core.trace.Trace` with the channels ``imu_ax``, ``imu_ay``,
         ``imu_az``.
 
     Returns

@@ -28,8 +28,8 @@ import dataclasses
 import numpy as np
 import scipy.linalg
 
+from ride7dof_ros.core.vehicle import CORNERS, VehicleParams
 from ride7dof_ros.errors import ParameterError
-from ride7dof_ros.vehicle import CORNERS, VehicleParams
 
 #: Names of the generalised coordinates, in state order.
 COORDINATES = ('z_b', 'phi', 'theta') + tuple(f'z_u_{c}' for c in CORNERS)

@@ -1,7 +1,7 @@
 """
 Running the ride model at a fixed step: one step at a time (the node) or a whole test (offline).
 
-Both paths use the exact discretisation of :class:`ride7dof_ros.model.DiscreteModel`: road
+Both paths use the exact discretisation of :class:`ride7dof_ros.core.model.DiscreteModel`: road
 heights are linear in time between samples (first-order hold, INTERFACE.md) and actuator forces
 are held over a step (zero-order hold, as a forward-command controller sends them). For the
 linear model the discrete states at the sample instants are therefore exact up to the round-off
@@ -14,21 +14,19 @@ from __future__ import annotations
 import numba
 import numpy as np
 
+from ride7dof_ros.core.model import N_Q, N_X, RideModel
+from ride7dof_ros.core.scenario import Scenario
+from ride7dof_ros.core.sensors import (
+    CHANNELS,
+    SensorLayout,
+    SensorNoise,
+    orientation_quaternion,
+    sensor_outputs,
+)
+from ride7dof_ros.core.timebase import check_rate
+from ride7dof_ros.core.trace import Trace
+from ride7dof_ros.core.vehicle import VehicleParams
 from ride7dof_ros.errors import ParameterError
-from ride7dof_ros.model import N_Q, N_X, RideModel
-from ride7dof_ros.scenario import Scenario
-from ride7dof_ros.sensors import CHANNELS, SensorLayout, SensorNoise, sensor_outputs
-from ride7dof_ros.sensors import orientation_quaternion
-from ride7dof_ros.trace import Trace
-from ride7dof_ros.vehicle import VehicleParams
-
-
-def check_rate(rate_hz: float) -> float:
-    """Return ``rate_hz`` as a float, or raise :class:`ParameterError` if it is not usable."""
-    if isinstance(rate_hz, bool) or not isinstance(rate_hz, (int, float)) \
-            or not np.isfinite(rate_hz) or not 1.0 <= rate_hz <= 100000.0:
-        raise ParameterError(f'rate_hz must be a number from 1 to 100000 Hz, got {rate_hz!r}')
-    return float(rate_hz)
 
 
 class Stepper:
@@ -229,5 +227,5 @@ def replay(trace: Trace, params: VehicleParams | None = None, *,
                            layout=layout, start_ns=trace.start_ns, meta=trace.meta)
 
 
-__all__ = ['N_Q', 'N_X', 'Stepper', 'check_rate', 'propagate', 'replay', 'simulate',
+__all__ = ['N_Q', 'N_X', 'Stepper', 'propagate', 'replay', 'simulate',
            'simulate_inputs']

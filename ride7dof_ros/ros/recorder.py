@@ -1,7 +1,7 @@
 """
 The recorder process: INTERFACE topics to a rosbag2/MCAP recording, outside the simulator loop.
 
-``python -m ride7dof_ros.recorder --out DIR [--namespace NS] [--topics T ...]`` (console script
+``python -m ride7dof_ros.ros.recorder --out DIR [--namespace NS] [--topics T ...]`` (console script
 ``ride7dof_recorder``) subscribes with raw (undecoded) subscriptions to the INTERFACE topics
 and writes the bytes as they arrive with the ``rosbags`` rosbag2 writer (version 9, MCAP
 storage, zstd chunks), so the simulator's loop never pays for serialisation or file writes.
@@ -20,7 +20,7 @@ Contract (what the node and tests rely on)
   ``ros2 bag record`` stores them.
 * Log times are sample times: a message with a header (``sensor_msgs/msg/Imu``) is logged at its
   header stamp, and an input the node applied (``Float64MultiArray`` whose first layout
-  dimension is labelled ``ride7dof_sim/applied@<stamp ns>``, see :mod:`ride7dof_ros.inputs`) at
+  dimension is labelled ``ride7dof_sim/applied@<stamp ns>``, see :mod:`ride7dof_ros.ros.inputs`) at
   the stamp of its label. Any other message (``Float64MultiArray``, ``Float64``, and
   ``/diagnostics``, whose stamps may use another clock) is logged at the header stamp of the
   newest sensor sample *published before it*: the recorder keeps the DDS source timestamps of
@@ -45,9 +45,10 @@ Contract (what the node and tests rely on)
   is left as far as it got (``ride7dof repair`` reads it) and the recorder exits with code 1;
   the simulator, another process, goes on.
 * When the recorder was started by the simulator node (its parent process runs
-  ``ride7dof_sim`` or ``ride7dof_ros.node``) and that process dies without stopping it (the node
-  was killed), the recorder notices within :data:`PARENT_CHECK` s and closes the recording
-  cleanly instead of recording nothing forever. ``--stop-with-parent yes|no`` forces the choice.
+  ``ride7dof_sim`` or ``ride7dof_ros.ros.node``) and that process dies without stopping it
+  (the node was killed), the recorder notices within :data:`PARENT_CHECK` s and closes the
+  recording cleanly instead of recording nothing forever. ``--stop-with-parent yes|no`` forces
+  the choice.
 * Exit codes: 0 after a clean stop, 1 after a write error, 2 for a bad command line or path.
 """
 
@@ -59,16 +60,15 @@ import collections
 import os
 import shutil
 import signal
-import struct
 import sys
 import time
 from collections.abc import Sequence
 from pathlib import Path
 
-from ride7dof_ros import topics
 from ride7dof_ros.errors import RecordingError
-from ride7dof_ros.inputs import parse_applied_label
-from ride7dof_ros.recording import TYPESTORE, check_new, open_writer
+from ride7dof_ros.io import topics
+from ride7dof_ros.io.cdr import applied_stamp_ns, header_stamp_ns
+from ride7dof_ros.io.recording import TYPESTORE, check_new, open_writer
 
 #: Depth of each subscription's queue (messages).
 QUEUE_DEPTH = 5000
@@ -89,7 +89,7 @@ MIN_FREE = 16 * 2 ** 20
 PARENT_CHECK = 0.5
 
 #: Words in a parent's command line that make the recorder stop when the parent dies.
-PARENT_NAMES = ('ride7dof_sim', 'ride7dof_ros.node')
+PARENT_NAMES = ('ride7dof_sim', 'ride7dof_ros.ros.node')
 
 #: Most messages without a header waiting for their sensor sample (more are dropped).
 MAX_PENDING = 100_000
@@ -106,46 +106,6 @@ KNOWN_TYPES = {**DEFAULT_TOPICS, topics.DIAGNOSTICS: 'diagnostic_msgs/msg/Diagno
 
 #: Message types whose header stamp is the sample time.
 STAMPED_TYPES = frozenset({topics.IMU_TYPE})
-
-_LE = struct.Struct('<iI')
-_BE = struct.Struct('>iI')
-
-
-def header_stamp_ns(data: bytes | memoryview) -> int:
-    """
-    Return the header stamp (ns) of a CDR-serialised message that begins with a std_msgs Header.
-
-    Raises
-    ------
-    ValueError
-        When ``data`` is too short or its encapsulation is not plain CDR.
-    """
-    if len(data) < 12 or data[0] != 0 or data[1] not in (0, 1):
-        raise ValueError(f'not a CDR message with a header ({len(data)} bytes)')
-    sec, nanosec = (_LE if data[1] == 1 else _BE).unpack_from(data, 4)
-    return sec * 1_000_000_000 + nanosec
-
-
-def applied_stamp_ns(data: bytes | memoryview) -> int | None:
-    """
-    Return the stamp of a serialised ``Float64MultiArray`` the node applied, or None.
-
-    The node labels the first layout dimension of the inputs it applied with their sample stamp
-    (:func:`ride7dof_ros.inputs.applied_label`); any other message gives None.
-    """
-    try:
-        if len(data) < 16 or data[0] != 0 or data[1] not in (0, 1):
-            return None
-        order = '<' if data[1] == 1 else '>'
-        (dims,) = struct.unpack_from(f'{order}I', data, 4)
-        if dims < 1:
-            return None
-        (size,) = struct.unpack_from(f'{order}I', data, 8)
-        if not 1 <= size <= 64:
-            return None
-        return parse_applied_label(bytes(data[12:12 + size - 1]).decode('ascii'))
-    except (struct.error, UnicodeDecodeError):
-        return None
 
 
 class RecordingSink:

@@ -25,9 +25,9 @@ from typing import Any
 import numpy as np
 import yaml
 
-from ride7dof_ros import road as roads
+from ride7dof_ros.core import road as roads
+from ride7dof_ros.core.vehicle import CORNERS
 from ride7dof_ros.errors import ScenarioError
-from ride7dof_ros.vehicle import CORNERS
 
 #: 20 km/h, the seed paper's test speed (m/s).
 PAPER_SPEED = 20.0 / 3.6

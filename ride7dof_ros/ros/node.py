@@ -2,13 +2,13 @@
 The real-time ride simulator node ``ride7dof_sim``.
 
 The main thread runs the model at a fixed step locked to absolute deadlines
-(:class:`~ride7dof_ros.pacing.Pacer`) and publishes every sample. An executor spins in its own
+(:class:`~ride7dof_ros.ros.pacing.Pacer`) and publishes every sample. An executor spins in its own
 thread for the node's services (parameters). The two input subscriptions are left out of it
 (:class:`_PolledGroup`): at every step the loop takes whatever they have queued, validates it and
-keeps the latest value (:class:`~ride7dof_ros.inputs.InputChannel`), which costs about a
+keeps the latest value (:class:`~ride7dof_ros.ros.inputs.InputChannel`), which costs about a
 microsecond when nothing came, so no input is lost and no executor pass (~150 us, one message
 each) runs inside the loop. Parameters are read once into a
-:class:`~ride7dof_ros.config.SimConfig`.
+:class:`~ride7dof_ros.ros.config.SimConfig`.
 
 Time: sample ``k`` is stamped ``start + k * dt``, where ``start`` is the wall-clock time
 (``time.time_ns()``) when the loop starts. In real time (``real_time_factor`` 1) the stamps
@@ -22,10 +22,10 @@ offline simulator does), check the state and serialise every message of the samp
 deadline only hand them to DDS; then advance the model. So an input applies from the step after
 the one being published when it arrived.
 
-Numerical health: a state outside its physical range (:func:`state_limits`: heave from the
-mean road, roll, pitch, each wheel from its road beyond what accepted roads can produce plus
-:data:`MAX_TRAVEL` or :data:`MAX_ANGLE`; anything not finite) is reported on ``/diagnostics``
-(ERROR) and in the log, and handled by ``on_divergence``:
+Numerical health: a state outside its physical range
+(:func:`~ride7dof_ros.core.limits.state_limits`: heave from the mean road, roll, pitch, each wheel
+from its road beyond what accepted roads can produce plus a margin; anything not finite) is
+reported on ``/diagnostics`` (ERROR) and in the log, and handled by ``on_divergence``:
 ``reset`` puts the model back at rest on the current road, drops the actuator command (a new one
 must come) and goes on; ``stop`` ends the node with exit code :data:`EXIT_DIVERGED`. NaN is never
 published.
@@ -39,10 +39,8 @@ subscriber has acknowledged every message (:data:`ACK_TIMEOUT` at most), then st
 from __future__ import annotations
 
 import array
-import math
 import os
 import signal
-import struct
 import subprocess
 import sys
 import threading
@@ -52,7 +50,7 @@ from pathlib import Path
 # One BLAS thread for the node (and the recorder it starts): OpenBLAS's threads only compete
 # with the loop for this machine's cores, and made small matrix products 20-40x slower under
 # load. OpenBLAS reads this once, when numpy first loads, so it must come before any import of
-# numpy; ``ride7dof_sim`` and ``python -m ride7dof_ros.node`` import this module first. An
+# numpy; ``ride7dof_sim`` and ``python -m ride7dof_ros.ros.node`` import this module first. An
 # explicit OPENBLAS_NUM_THREADS is kept.
 if 'OPENBLAS_NUM_THREADS' not in os.environ:
     os.environ['OPENBLAS_NUM_THREADS'] = '1'
@@ -73,26 +71,31 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu
 from std_msgs.msg import Float64, Float64MultiArray
 
-from ride7dof_ros import topics
-from ride7dof_ros.config import PARAMETER_NAMES, PARAMETERS, SimConfig, config_from_parameters
+from ride7dof_ros.core.limits import CHECKED, state_limits, state_problem
+from ride7dof_ros.core.sensors import orientation_quaternion
+from ride7dof_ros.core.simulation import Stepper
 from ride7dof_ros.errors import ParameterError, Ride7dofError
-from ride7dof_ros.inputs import InputChannel, applied_label, cdr_problem, is_applied_cdr
-from ride7dof_ros.model import RideModel
-from ride7dof_ros.pacing import Pacer
-from ride7dof_ros.sensors import orientation_quaternion
-from ride7dof_ros.simulation import Stepper
-from ride7dof_ros.vehicle import CORNERS, VehicleParams
+from ride7dof_ros.io import topics
+from ride7dof_ros.io.cdr import (
+    ImuBytes,
+    applied_label,
+    array_bytes,
+    cdr_problem,
+    is_applied_cdr,
+)
+from ride7dof_ros.ros.config import (
+    PARAMETER_NAMES,
+    PARAMETERS,
+    SimConfig,
+    config_from_parameters,
+)
+from ride7dof_ros.ros.inputs import InputChannel
+from ride7dof_ros.ros.pacing import Pacer
 
 NODE_NAME = 'ride7dof_sim'
 #: Exit codes: bad configuration, model diverged with ``on_divergence:=stop``.
 EXIT_CONFIG = 2
 EXIT_DIVERGED = 3
-#: Margins of the physical range beyond the most that roads in range can produce: heave and
-#: wheel travel (m), roll and pitch (rad) (:func:`state_limits`).
-MAX_TRAVEL = 1.0
-MAX_ANGLE = 0.5
-#: The quantities :func:`state_problem` checks, in the order of :func:`state_limits`.
-CHECKED = ('heave', 'roll', 'pitch') + tuple(f'wheel travel {c}' for c in CORNERS)
 #: How long the node waits for a recorder to subscribe before it starts (s).
 RECORDER_WAIT = 15.0
 #: Longest wait at the end for every subscriber to acknowledge the last messages (s, in all).
@@ -107,139 +110,6 @@ INPUT_DEPTH = 1000
 #: Most messages taken per input topic and step (~10 us each): a backlog after a stall drains
 #: over the next steps instead of delaying one step by up to ``INPUT_DEPTH`` messages.
 INPUT_BATCH = 50
-
-
-def road_gains(params: VehicleParams, dt: float = 1e-3) -> np.ndarray:
-    """
-    Return the most each :data:`CHECKED` quantity can move per metre of road height.
-
-    For a road whose four heights stay within +-1 m, in any way over time, a quantity ``y`` of
-    the linear model (heave minus the mean road height, roll, pitch, each wheel minus its road
-    height) stays within +-(sum over the four roads of ``|D| + integral of |h(t)| dt``), where
-    ``h`` is its impulse response to that road and ``D`` its direct part (-1/4 for heave, -1
-    for a wheel's own road): the peak-to-peak (L1) gain, reached by a road that switches
-    between its bounds with the sign of ``h``. The integral is summed with the trapezoidal rule
-    at step ``dt`` (s) until the response has decayed by 1e10.
-
-    Returns
-    -------
-    ndarray, shape (7,)
-        Gains in m/m (heave, wheel travel) and rad/m (roll, pitch), in the order of
-        :data:`CHECKED`.
-    """
-    model = RideModel(params)
-    c = np.zeros((len(CHECKED), model.a.shape[0]))
-    d = np.zeros((len(CHECKED), 4))
-    c[0, 0], d[0] = 1.0, -0.25
-    c[1, 1] = c[2, 2] = 1.0
-    for i in range(4):
-        c[3 + i, 3 + i], d[3 + i, i] = 1.0, -1.0
-    phi = model.discretize(dt).phi
-    x = model.b[:, :4].copy()  # the response to a unit impulse of each road height
-    total = 0.5 * np.abs(c @ x)
-    scale = np.abs(x).max()
-    for _ in range(int(600.0 / dt)):  # 10 minutes: far beyond any sane vehicle's decay
-        x = phi @ x
-        total += np.abs(c @ x)
-        if np.abs(x).max() < 1e-10 * scale:
-            break
-    return np.abs(d).sum(axis=1) + total.sum(axis=1) * dt
-
-
-def state_limits(params: VehicleParams, road_height: float) -> tuple[float, ...]:
-    """
-    Return the physical range of each :data:`CHECKED` quantity for roads within +-road_height.
-
-    The most that such roads can produce (:func:`road_gains`, 1 % above for the quadrature),
-    plus :data:`MAX_TRAVEL` (heave and wheel travel, m) or :data:`MAX_ANGLE` (roll and pitch,
-    rad): accepted road inputs never leave it, whatever their timing, while forces that would
-    move the vehicle by more than these margins do.
-    """
-    margins = (MAX_TRAVEL, MAX_ANGLE, MAX_ANGLE) + (MAX_TRAVEL,) * 4
-    return tuple(float(m + 1.01 * g * road_height)
-                 for m, g in zip(margins, road_gains(params)))
-
-
-def state_problem(x: np.ndarray, road: np.ndarray, limits: tuple[float, ...]) -> str | None:
-    """
-    Return what is wrong with state ``x`` on road heights ``road``, or None if it is sane.
-
-    ``limits`` are those of :func:`state_limits`.
-    """
-    v = x.tolist()  # plain floats: ~10x cheaper than numpy on 14 values
-    r = road.tolist()
-    if not all(map(math.isfinite, v)):
-        return 'state is not finite'
-    values = (v[0] - sum(r) / 4.0, v[1], v[2]) + tuple(v[3 + i] - r[i] for i in range(4))
-    for name, value, limit in zip(CHECKED, values, limits):
-        if abs(value) > limit:
-            unit = 'rad' if name in ('roll', 'pitch') else 'm'
-            where = ' from the mean road' if name == 'heave' else ''
-            return f'{name} {value:.3g} {unit}{where} beyond +-{limit:.3g} {unit}'
-    return None
-
-
-def array_bytes(label: str, values: list[float]) -> bytes:
-    """
-    Return a serialised ``std_msgs/msg/Float64MultiArray`` with one labelled dimension.
-
-    CDR, little endian: dimension count, the label (length with its NUL, bytes, padding to 4),
-    size and stride (``len(values)``), ``data_offset`` 0, the data's length, padding to 8 and the
-    doubles. rclpy's own serialisation differs only in the padding bytes.
-    """
-    text = label.encode() + b'\x00'
-    n = len(values)
-    head = struct.pack('<II', 1, len(text)) + text
-    head += b'\x00' * (-len(head) % 4)
-    head += struct.pack('<IIII', n, n, 0, n)
-    head += b'\x00' * (-len(head) % 8)
-    return b'\x00\x01\x00\x00' + head + struct.pack(f'<{n}d', *values)
-
-
-class ImuBytes:
-    """
-    A serialised ``sensor_msgs/msg/Imu`` whose stamp and vectors are written in place.
-
-    Publishing bytes skips rclpy's conversion of a Python message (~6 us per message). The
-    offsets come from serialising the template with a probe value in ``orientation.x``; after it
-    the message is 25 doubles in a row (CDR, little endian): orientation (4), its covariance
-    (9), angular velocity (3), covariance (9), linear acceleration (3), covariance (9).
-    """
-
-    _PROBE = -1.2345678901234567e-289
-
-    def __init__(self, template: Imu) -> None:
-        template = deserialize_message(serialize_message(template), Imu)  # a copy
-        saved = template.orientation.x
-        template.orientation.x = self._PROBE
-        raw = serialize_message(template)
-        self._q = raw.index(struct.pack('<d', self._PROBE))
-        template.orientation.x = saved
-        self._buf = bytearray(serialize_message(template))
-        self._w = self._q + 13 * 8
-        self._a = self._q + 25 * 8
-
-    def imu(self, sec: int, nanosec: int, quat, rate, accel) -> bytes:
-        """Return the message with this stamp, orientation (x, y, z, w), rates, accelerations."""
-        buf = self._buf
-        _STAMP.pack_into(buf, 4, sec, nanosec)
-        _VEC4.pack_into(buf, self._q, *quat)
-        _VEC3.pack_into(buf, self._w, *rate)
-        _VEC3.pack_into(buf, self._a, *accel)
-        return bytes(buf)
-
-    def single_axis(self, sec: int, nanosec: int, value: float) -> bytes:
-        """Return the message with this stamp and ``linear_acceleration.z``."""
-        buf = self._buf
-        _STAMP.pack_into(buf, 4, sec, nanosec)
-        _DOUBLE.pack_into(buf, self._a + 16, value)
-        return bytes(buf)
-
-
-_STAMP = struct.Struct('<iI')
-_DOUBLE = struct.Struct('<d')
-_VEC3 = struct.Struct('<3d')
-_VEC4 = struct.Struct('<4d')
 
 
 def _time(ns: int) -> Time:
@@ -364,7 +234,7 @@ class SimNode(Node):
         imu.header.frame_id = topics.IMU_FRAME
         imu.linear_acceleration_covariance = np.diag([accel_var] * 3).ravel()
         imu.angular_velocity_covariance = np.diag([gyro_var] * 3).ravel()
-        self._imu_bytes = ImuBytes(imu)
+        self._imu_bytes = ImuBytes(serialize_message(imu))
         unavailable = np.array([-1.0] + [0.0] * 8)
         self._axis_bytes = []
         for _, frame in topics.SINGLE_AXIS:
@@ -374,7 +244,7 @@ class SimNode(Node):
             msg.orientation_covariance = unavailable
             msg.angular_velocity_covariance = unavailable
             msg.linear_acceleration_covariance = np.diag([0.0, 0.0, accel_var]).ravel()
-            self._axis_bytes.append(ImuBytes(msg))
+            self._axis_bytes.append(ImuBytes(serialize_message(msg)))
 
     def _frames(self, stamp_ns: int, y: np.ndarray, quat: np.ndarray, road: np.ndarray,
                 forces: np.ndarray, forces_active: bool) -> list[tuple[object, bytes]]:
@@ -401,7 +271,7 @@ class SimNode(Node):
 
     def _start_recorder(self) -> None:
         path = str(Path(self.config.record_path).absolute())
-        cmd = [sys.executable, '-m', 'ride7dof_ros.recorder', '--out', path,
+        cmd = [sys.executable, '-m', 'ride7dof_ros.ros.recorder', '--out', path,
                '--namespace', self.get_namespace()]
         self.get_logger().info(f'recording to {path}')
         # Its own process group: a Ctrl-C at the terminal reaches only the node, which stops

@@ -1,7 +1,7 @@
 """
 A time series of one test: sensor channels and the inputs that excited them.
 
-A :class:`Trace` is what a recording holds (see :mod:`ride7dof_ros.recording`) and what the
+A :class:`Trace` is what a recording holds (see :mod:`ride7dof_ros.io.recording`) and what the
 offline simulator and the gap diagnosis work on.
 """
 
@@ -12,8 +12,8 @@ from typing import Any
 
 import numpy as np
 
+from ride7dof_ros.core.sensors import CHANNELS
 from ride7dof_ros.errors import RecordingError
-from ride7dof_ros.sensors import CHANNELS
 
 
 @dataclasses.dataclass
@@ -28,7 +28,7 @@ class Trace:
     start_ns : int
         Absolute stamp of the first sample (ns since the epoch the source used).
     channels : dict of str to ndarray
-        Sensor readings by channel name (:data:`ride7dof_ros.sensors.CHANNELS`), each (N,).
+        Sensor readings by channel name (:data:`ride7dof_ros.core.sensors.CHANNELS`), each (N,).
     road : ndarray, shape (N, 4)
         Road heights under the tires, corner order (m).
     speed : ndarray, shape (N,)

@@ -16,14 +16,14 @@ import math
 from collections.abc import Mapping
 from typing import Any
 
+from ride7dof_ros.core.scenario import Scenario, load_scenario
+from ride7dof_ros.core.sensors import SensorLayout, SensorNoise
+from ride7dof_ros.core.timebase import check_rate
+from ride7dof_ros.core.vehicle import FIELD_NAMES, VehicleParams
 from ride7dof_ros.errors import ParameterError
-from ride7dof_ros.scenario import Scenario, load_scenario
-from ride7dof_ros.sensors import SensorLayout, SensorNoise
-from ride7dof_ros.simulation import check_rate
-from ride7dof_ros.vehicle import FIELD_NAMES, VehicleParams
+from ride7dof_ros.ros.pacing import WAIT_STRATEGIES
 
-#: Wait strategies of :class:`ride7dof_ros.pacing.Pacer`.
-WAIT_STRATEGIES = ('sleep', 'hybrid', 'spin')
+#: Wait strategies of :class:`ride7dof_ros.ros.pacing.Pacer`.
 #: What the node does when the model's state leaves its physical range.
 DIVERGENCE_POLICIES = ('reset', 'stop')
 
@@ -317,4 +317,4 @@ def config_from_parameters(values: Mapping[str, Any]) -> SimConfig:
 
 
 __all__ = ['DIVERGENCE_POLICIES', 'PARAMETERS', 'PARAMETER_NAMES', 'ParamSpec', 'SimConfig',
-           'WAIT_STRATEGIES', 'config_from_parameters', 'defaults']
+           'config_from_parameters', 'defaults']

@@ -6,7 +6,7 @@ Names are relative, so a node's namespace or a remap moves them; recordings stor
 
 from __future__ import annotations
 
-from ride7dof_ros.vehicle import CORNERS
+from ride7dof_ros.core.vehicle import CORNERS
 
 IMU = 'imu/body'
 IMU_FRAME = 'imu_link'

@@ -21,8 +21,8 @@ import math
 
 import numpy as np
 
+from ride7dof_ros.core.vehicle import CORNERS, VehicleParams
 from ride7dof_ros.errors import ParameterError
-from ride7dof_ros.vehicle import CORNERS, VehicleParams
 
 IMU_CHANNELS = ('imu_ax', 'imu_ay', 'imu_az', 'imu_wx', 'imu_wy', 'imu_wz')
 SPRUNG_CHANNELS = tuple(f'sprung_{c}' for c in CORNERS)
@@ -155,7 +155,7 @@ def sensor_outputs(params: VehicleParams, layout: SensorLayout, x: np.ndarray,
     layout : SensorLayout
         Where the sensors sit.
     x : ndarray, shape (..., 14)
-        States, as in :data:`ride7dof_ros.model.STATES`.
+        States, as in :data:`ride7dof_ros.core.model.STATES`.
     qdd : ndarray, shape (..., 7)
         Accelerations of the coordinates.
 

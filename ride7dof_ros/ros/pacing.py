@@ -24,8 +24,10 @@ from collections.abc import Callable
 
 import numpy as np
 
-from ride7dof_ros.config import WAIT_STRATEGIES
 from ride7dof_ros.errors import ParameterError
+
+#: How the loop waits for a deadline (see :class:`Pacer`).
+WAIT_STRATEGIES = ('sleep', 'hybrid', 'spin')
 
 
 class LagHistogram:
@@ -205,4 +207,4 @@ class Pacer:
         return elapsed, rate
 
 
-__all__ = ['LagHistogram', 'Pacer']
+__all__ = ['LagHistogram', 'Pacer', 'WAIT_STRATEGIES']

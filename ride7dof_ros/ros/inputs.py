@@ -5,16 +5,14 @@ Every message's data go to :meth:`InputChannel.offer`, which validates them
 (:func:`check_values`), counts them by outcome and keeps the latest accepted value, read with
 :meth:`InputChannel.latest` (a lock guards the state, so producer and consumer may be different
 threads). Bytes that cannot be decoded as the topic's type are counted and warned about the same
-way (:meth:`InputChannel.reject` with reason ``undecodable``; :func:`cdr_problem` checks their
-lengths before the type support sees them). A rejection's warning is throttled per topic *and*
+way (:meth:`InputChannel.reject` with reason ``undecodable``;
+:func:`~ride7dof_ros.io.cdr.cdr_problem` checks their lengths before the type support sees
+them). A rejection's warning is throttled per topic *and*
 reason (:class:`WarnThrottle`), so a flood of one problem cannot hide another; rclpy's
 ``throttle_duration_sec`` would throttle per call site, across topics.
 
-The node marks the input messages it publishes itself (the inputs it applied at each sample,
-for recordings) with a first layout dimension labelled ``ride7dof_sim/applied@<stamp ns>``
-(:func:`applied_label`); its subscriptions skip such messages (:func:`is_applied_cdr` on the raw
-bytes), and a recorder can use the label (:func:`parse_applied_label`) to tell them from
-external commands and to stamp them.
+The wire conventions (the applied-input label, the CDR length check) are in
+:mod:`ride7dof_ros.io.cdr`.
 
 Nothing here imports rclpy.
 """
@@ -22,7 +20,6 @@ Nothing here imports rclpy.
 from __future__ import annotations
 
 import math
-import struct
 import threading
 from collections.abc import Callable, Sequence
 
@@ -31,90 +28,6 @@ import numpy as np
 #: Why an input is rejected: the reasons of :func:`check_values`, then ``undecodable`` (bytes
 #: that are not a message of the topic's type).
 REASONS = ('empty', 'wrong_length', 'nan', 'inf', 'too_large', 'undecodable')
-
-APPLIED_PREFIX = 'ride7dof_sim/applied@'
-
-
-def applied_label(stamp_ns: int) -> str:
-    """Return the layout label of an input message the node applied at ``stamp_ns``."""
-    return f'{APPLIED_PREFIX}{int(stamp_ns)}'
-
-
-def parse_applied_label(label: str) -> int | None:
-    """Return the sample stamp (ns) of an applied-input label, or None for any other label."""
-    if not label.startswith(APPLIED_PREFIX):
-        return None
-    try:
-        return int(label[len(APPLIED_PREFIX):])
-    except ValueError:
-        return None
-
-
-_APPLIED_CDR = APPLIED_PREFIX.encode()
-
-
-def is_applied_cdr(raw: bytes) -> bool:
-    """
-    Return whether a CDR-serialised ``Float64MultiArray`` is one of the node's applied inputs.
-
-    Checks without decoding: the first layout dimension's label (bytes 12 on, after the 4-byte
-    encapsulation header, the dimension count and the label's length) starts with
-    :data:`APPLIED_PREFIX`.
-    """
-    return raw[12:12 + len(_APPLIED_CDR)] == _APPLIED_CDR and raw[4:8] != b'\x00\x00\x00\x00'
-
-
-def cdr_problem(raw: bytes) -> str | None:
-    """
-    Return why ``raw`` cannot be a CDR ``Float64MultiArray``, or None if its lengths fit.
-
-    Walks the layout without decoding values: the encapsulation header, the dimension count,
-    each dimension's label length (and its size and stride), ``data_offset`` and the data's
-    length, each checked against the bytes left (alignment is relative to the end of the 4-byte
-    header, as in CDR). A payload that passes may still fail to decode; one that fails would
-    make the type support refuse it too, after printing its own complaint on stderr. Only
-    plain CDR (little or big endian) is walked; any other encapsulation passes.
-    """
-    size = len(raw)
-    if size < 4:
-        return f'{size} bytes, shorter than the CDR header'
-    if raw[0] != 0 or raw[1] not in (0, 1):
-        return None  # not plain CDR: left to the type support
-    u32 = struct.Struct('<I' if raw[1] == 1 else '>I')
-    pos = 4
-
-    def take(what: str, align: int = 4) -> int:
-        nonlocal pos
-        pos += -(pos - 4) % align
-        if pos + 4 > size:
-            raise _Truncated(f'truncated before {what} at byte {pos} of {size}')
-        value = u32.unpack_from(raw, pos)[0]
-        pos += 4
-        return value
-
-    try:
-        dims = take('the dimension count')
-        if dims * 12 > size - pos:  # each dimension takes at least 12 bytes
-            return f'{dims} layout dimensions in {size} bytes'
-        for i in range(dims):
-            length = take(f'the label length of dimension {i}')
-            if length > size - pos:
-                return f'a label of {length} bytes with {size - pos} bytes left'
-            pos += length
-            take(f'the size of dimension {i}')
-            take(f'the stride of dimension {i}')
-        take('data_offset')
-        count = take('the data length')
-        pos += -(pos - 4) % 8  # doubles align to 8 (no padding needed when there are none)
-        if count and count * 8 > size - pos:
-            return f'{count} values with {max(size - pos, 0)} bytes left'
-    except _Truncated as err:
-        return str(err)
-    return None
-
-
-class _Truncated(Exception):
-    pass
 
 
 def check_values(data: Sequence[float], limit: float, size: int = 4) -> str | None:
@@ -306,5 +219,4 @@ class InputChannel:
             return {'accepted': self.accepted, **self.rejected, 'timeouts': self.timeouts}
 
 
-__all__ = ['APPLIED_PREFIX', 'InputChannel', 'REASONS', 'WarnThrottle', 'applied_label',
-           'cdr_problem', 'check_values', 'describe', 'is_applied_cdr', 'parse_applied_label']
+__all__ = ['InputChannel', 'REASONS', 'WarnThrottle', 'check_values', 'describe']

@@ -1,7 +1,7 @@
 """
 Recordings: rosbag2 directories with one MCAP file, in the layout of INTERFACE.md.
 
-:func:`write_recording` writes a :class:`~ride7dof_ros.trace.Trace` with the ``rosbags``
+:func:`write_recording` writes a :class:`~ride7dof_ros.core.trace.Trace` with the ``rosbags``
 library (CDR serialisation, zstd-compressed MCAP chunks, stamps equal to log times, topics
 stored absolute); :func:`read_recording` reads any recording of that layout, whichever program
 wrote it. Neither imports rclpy.
@@ -33,7 +33,7 @@ mask the NaN samples (``numpy.isfinite``).
 
 Inputs the node applied: the simulator node republishes the road and forces it applied at each
 sample on ``road/wheel_heights`` and ``actuator/forces``, labelled with the sample stamp
-(:func:`ride7dof_ros.inputs.applied_label`); external commands on the same topics (a
+(:func:`ride7dof_ros.io.cdr.applied_label`); external commands on the same topics (a
 controller, a rig) are recorded too. When a topic holds applied messages, only those are read,
 at the stamp of their label, and the commands are counted in
 ``trace.meta['external_commands']``.
@@ -47,11 +47,16 @@ import numpy as np
 from rosbags.rosbag2 import CompressionFormat, CompressionMode, StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
 
-from ride7dof_ros import topics
+from ride7dof_ros.core.sensors import (
+    CHANNELS,
+    IMU_CHANNELS,
+    SPRUNG_CHANNELS,
+    UNSPRUNG_CHANNELS,
+)
+from ride7dof_ros.core.trace import Trace
 from ride7dof_ros.errors import RecordingError
-from ride7dof_ros.inputs import parse_applied_label
-from ride7dof_ros.sensors import CHANNELS, IMU_CHANNELS, SPRUNG_CHANNELS, UNSPRUNG_CHANNELS
-from ride7dof_ros.trace import Trace
+from ride7dof_ros.io import topics
+from ride7dof_ros.io.cdr import parse_applied_label
 
 TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
 

@@ -28,7 +28,7 @@ import shutil
 from pathlib import Path
 
 from ride7dof_ros.errors import RecordingError
-from ride7dof_ros.recording import TYPESTORE, check_new, open_writer
+from ride7dof_ros.io.recording import TYPESTORE, check_new, open_writer
 
 #: Largest MCAP record read (bytes); a corrupt length field beyond it ends the read.
 RECORD_SIZE_LIMIT = 1 << 28

@@ -30,6 +30,7 @@
   <exec_depend>python3-mcap-pip</exec_depend>
   <exec_depend>python3-h5py</exec_depend>
   <exec_depend>python3-asammdf-pip</exec_depend>
+  <exec_depend>python3-mujoco-pip</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
   <test_depend>python3-hypothesis</test_depend>

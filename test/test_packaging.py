@@ -34,7 +34,7 @@ DEPENDENCY_KEYS = {
     'rosbags': 'python3-rosbags-pip', 'mcap': 'python3-mcap-pip',
     'mcap_ros2': 'python3-mcap-ros2-support-pip', 'psutil': 'python3-psutil',
     'zstandard': 'python3-zstandard', 'lz4': 'python3-lz4',
-    'h5py': 'python3-h5py', 'asammdf': 'python3-asammdf-pip',
+    'h5py': 'python3-h5py', 'asammdf': 'python3-asammdf-pip', 'mujoco': 'python3-mujoco-pip',
 }
 
 

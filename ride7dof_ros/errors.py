@@ -24,3 +24,7 @@ class RecordingError(Ride7dofError):
 
 class DiagnosisError(Ride7dofError):
     """The gap diagnosis cannot run on the given inputs."""
+
+
+class ImportDataError(Ride7dofError, ValueError):
+    """A measured file or an import map (``ride7dof import``) cannot be turned into a recording."""

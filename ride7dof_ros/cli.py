@@ -26,6 +26,8 @@ COMMANDS = {
             'diagnose the gap between recordings and the model'),
     'repair': ('ride7dof_ros.commands.repair',
                "rebuild a killed recording's metadata so that rosbags reads it"),
+    'figures': ('ride7dof_ros.commands.figures',
+                "draw the seed's Figs. 2-5 (pitch test) from recordings, with the paper's axes"),
 }
 
 

@@ -254,9 +254,26 @@ def test_duplicated_stamps(tmp_path):
 
 
 def test_mismatched_rate(tmp_path):
-    rows = _rows(GOOD, accel_stamps=GOOD[::2])
-    with pytest.raises(RecordingError, match='accel/sprung/fl is sampled at 500 Hz.*1000 Hz'):
+    # 1.5 periods: not a whole multiple (a topic at every m-th grid point is read, see below)
+    rows = _rows(GOOD, accel_stamps=EPOCH + np.arange(130) * (3 * MS // 2))
+    with pytest.raises(RecordingError, match='accel/sprung/fl is sampled at 666.667 Hz.*1000 Hz'):
         read_recording(_write(tmp_path / 'rec', rows))
+
+
+def test_topic_at_a_whole_fraction_of_the_rate(tmp_path):
+    # accelerometer at every 5th grid point (200 Hz beside a 1 kHz IMU), one of its samples lost
+    accel = np.delete(GOOD[::5], 10)
+    trace = read_recording(_write(tmp_path / 'rec', _rows(GOOD, accel_stamps=accel,
+                                                          road_stamps=GOOD)))
+    assert len(trace.time) == len(GOOD) - 4  # up to the slow topic's last sample
+    assert trace.meta['sample_every'] == {'/accel/sprung/fl': 5}
+    values = trace.channels['sprung_fl']
+    assert np.all(np.isfinite(values[::5][:10])) and np.all(np.isfinite(values[::5][11:]))
+    assert np.all(np.isnan(np.delete(values, np.arange(0, len(values), 5))))
+    assert trace.meta['gaps'] == [{'topic': '/accel/sprung/fl', 'start': 0.05, 'end': 0.05,
+                                   'samples': 1}]
+    assert trace.meta['missing'] == {'sprung_fl': 1}
+    assert np.all(np.isfinite(trace.channels['imu_az']))
 
 
 def test_off_grid_stamps(tmp_path):

@@ -373,13 +373,15 @@ def _grid(path: Path, stamps: dict[str, np.ndarray], warnings: list[str],
     if len(union) < 2:
         raise RecordingError(f'recording {path}: fewer than two sensor samples')
     periods = {topic: float(np.median(np.diff(own))) for topic, own in stamps.items()}
-    ref = next(iter(periods))
+    # the grid is the fastest topic's; a slower one must sample every m-th of its points
+    ref = min(periods, key=periods.get)
     period = periods[ref]
     for topic, own_period in periods.items():
-        if abs(own_period / period - 1.0) > 0.01:
+        every = max(round(own_period / period), 1)
+        if abs(own_period / (every * period) - 1.0) > 0.01:
             raise RecordingError(f'recording {path}: topic /{topic} is sampled at '
                                  f'{1e9 / own_period:.6g} Hz, /{ref} at {1e9 / period:.6g} Hz '
-                                 f'(mismatched sample rates)')
+                                 f'(mismatched sample rates: not a whole multiple)')
     step = np.diff(union)
     ratio = step / period
     whole = np.rint(ratio)
@@ -549,19 +551,30 @@ def _assemble(path: Path, series: dict[str, list], max_missing: float) -> Trace:
     channels: dict[str, np.ndarray] = {}
     orientation = None
     gaps = []
+    sample_every: dict[str, int] = {}
+    grid_period = float(np.median(np.diff(grid)))
+    expected: dict[str, np.ndarray] = {}  # per topic, the grid points it samples
     for topic, chans in present:
         arr = np.array(series[topic], dtype=float)
         pos = positions[topic]
         keep = pos >= 0
+        every = max(int(np.rint(np.median(np.diff(stamps[topic])) / grid_period)), 1)
+        own = np.zeros(n, dtype=bool)
+        own[int(pos[keep][0]) % every::every] = True
+        expected[topic] = own
+        if every > 1:
+            sample_every[topics.absolute(topic)] = every
         have = np.zeros(n, dtype=bool)
         have[pos[keep]] = True
-        for first, last in _runs(~have):
+        runs = [(int(np.flatnonzero(own)[a]), int(np.flatnonzero(own)[b]))
+                for a, b in _runs(~have[own])]
+        for first, last in runs:
             gaps.append({'topic': topics.absolute(topic), 'start': float(time[first]),
-                         'end': float(time[last]), 'samples': int(last - first + 1)})
-        if not np.all(have):
-            runs = _runs(~have)
-            warnings.append(f'/{topic}: {int(np.sum(~have))} samples missing in {len(runs)} '
-                            f'gap(s), the first at {time[runs[0][0]]:.4f} s; kept as NaN')
+                         'end': float(time[last]), 'samples': int((last - first) // every + 1)})
+        if runs:
+            warnings.append(f'/{topic}: {int(np.sum(own & ~have))} samples missing in '
+                            f'{len(runs)} gap(s), the first at {time[runs[0][0]]:.4f} s; kept '
+                            f'as NaN')
         columns = range(1, 7) if topic == topics.IMU else (3,)
         names = IMU_CHANNELS if topic == topics.IMU else chans
         for col, name in zip(columns, names):
@@ -572,7 +585,10 @@ def _assemble(path: Path, series: dict[str, list], max_missing: float) -> Trace:
         if topic == topics.IMU and np.all(arr[keep, 11] != -1.0):
             orientation = np.full((n, 4), np.nan)
             orientation[pos[keep]] = arr[keep, 7:11]
-    missing = {name: int(np.sum(np.isnan(values))) for name, values in channels.items()}
+    own_points = {name: expected[topic] for topic, chans in present
+                  for name in (IMU_CHANNELS if topic == topics.IMU else chans)}
+    missing = {name: int(np.sum(np.isnan(values[own_points[name]])))
+               for name, values in channels.items()}
     gap_count = {}
     for gap in gaps:
         gap_count[gap['topic']] = gap_count.get(gap['topic'], 0) + gap['samples']
@@ -583,9 +599,10 @@ def _assemble(path: Path, series: dict[str, list], max_missing: float) -> Trace:
             if bad:
                 warnings.append(f'/{topic}: channel {name} has {bad} NaN or Inf samples; '
                                 f'kept as NaN')
-            if missing[name] > max_missing * n:
+            if missing[name] > max_missing * int(np.sum(own_points[name])):
                 raise RecordingError(f'recording {path}: topic /{topic}: channel {name} lacks '
-                                     f'{missing[name]} of {n} samples (gaps, NaN or Inf), more '
+                                     f'{missing[name]} of {int(np.sum(own_points[name]))} '
+                                     f'samples (gaps, NaN or Inf), more '
                                      f'than {max_missing:.0%}')
     road_t, road_v = _input_series(path, topics.ROAD, series[topics.ROAD], 4, warnings, True)
     if len(road_t) == 0:
@@ -619,5 +636,7 @@ def _assemble(path: Path, series: dict[str, list], max_missing: float) -> Trace:
     ordered = {name: channels[name] for name in CHANNELS if name in channels}
     meta = {'source': str(path), 'warnings': warnings, 'gaps': gaps,
             'missing': {name: count for name, count in missing.items() if count}}
+    if sample_every:  # topics sampled at every m-th grid point only (NaN in between)
+        meta['sample_every'] = sample_every
     return Trace(time=time, start_ns=start_ns, channels=ordered, road=road, speed=speed,
                  forces=forces, orientation=orientation, meta=meta)

@@ -44,6 +44,18 @@ ride7dof_sim:
     wait_for_subscribers: 0.0
     # record every published topic to this new rosbag2/MCAP directory (empty: no recording)
     record_path: ''
+    # record /diagnostics too (with record_path)
+    record_diagnostics: false
+    # publication rate of imu/body (Hz): rate_hz divided by a whole number, stamps on the
+    # integration grid; 0 = rate_hz
+    imu_rate_hz: 0.0
+    # publication rate of accel/sprung/* (Hz), as imu_rate_hz; 0 = rate_hz
+    sprung_rate_hz: 0.0
+    # publication rate of accel/unsprung/* (Hz), as imu_rate_hz; 0 = rate_hz
+    unsprung_rate_hz: 0.0
+    # run the loop thread with SCHED_FIFO at this priority (1-99) where the system permits it (a
+    # log line says whether it does); 0 = the normal scheduler
+    realtime_priority: 0
     # add sensor noise and bias (noise.* parameters)
     noise: true
     # accelerometer white noise per sample (m/s^2)

@@ -16,7 +16,14 @@ from ride7dof_ros.io.cdr import (
     is_applied_cdr,
     parse_applied_label,
 )
-from ride7dof_ros.ros.inputs import REASONS, InputChannel, WarnThrottle, check_values
+from ride7dof_ros.ros.inputs import (
+    REASONS,
+    InputChannel,
+    SequenceGaps,
+    WarnThrottle,
+    check_values,
+    plain_array,
+)
 
 S = 1_000_000_000
 
@@ -203,3 +210,60 @@ def test_applied_messages_are_recognised_in_cdr_bytes_of_an_independent_serialis
     assert not is_applied_cdr(cdr(['corner']))
     assert not is_applied_cdr(cdr(['x', applied_label(5)]))
     assert not is_applied_cdr(b'')
+
+
+def _array_cdr(values, labels=()):
+    """CDR bytes of a Float64MultiArray from rosbags, a serialiser independent of the node."""
+    from ride7dof_ros.io.recording import TYPESTORE
+    types = TYPESTORE.types
+    dims = [types['std_msgs/msg/MultiArrayDimension'](label=label, size=4, stride=4)
+            for label in labels]
+    layout = types['std_msgs/msg/MultiArrayLayout'](dim=dims, data_offset=0)
+    msg = types['std_msgs/msg/Float64MultiArray'](layout=layout,
+                                                  data=np.asarray(values, dtype=float))
+    return bytes(TYPESTORE.serialize_cdr(msg, 'std_msgs/msg/Float64MultiArray'))
+
+
+@given(st.lists(st.floats(allow_nan=True, allow_infinity=True), max_size=12))
+def test_plain_array_reads_what_an_independent_serialiser_wrote(values):
+    got = plain_array(_array_cdr(values))
+    assert got is not None and len(got) == len(values)
+    np.testing.assert_array_equal(np.array(got), np.array(values, dtype=float))
+
+
+def test_plain_array_leaves_everything_else_to_the_full_decoder():
+    assert plain_array(_array_cdr([1.0] * 4, labels=['x'])) is None  # a layout
+    raw = _array_cdr([1.0] * 4)
+    assert plain_array(raw[:-8]) is None  # a value short
+    assert plain_array(raw[:12]) is None
+    assert plain_array(b'\x00\x07' + raw[2:]) is None  # not plain CDR
+    big = b'\x00\x00\x00\x00' + bytes(8) + (4).to_bytes(4, 'big') + bytes(4) + \
+        np.array([1.0, -2.0, 3.0, 4.5], dtype='>f8').tobytes()
+    assert plain_array(big) == (1.0, -2.0, 3.0, 4.5)
+    assert plain_array(_array_cdr([])) == ()
+
+
+def test_sequence_gaps_of_one_publisher_are_exact():
+    gaps = SequenceGaps()
+    assert [gaps.add(n) for n in (1, 2, 5, 6, 10)] == [0, 0, 2, 0, 3]
+    assert gaps.dropped == 5
+    assert gaps.add(None) == 0 and gaps.add(0) == 0 and gaps.dropped == 5
+
+
+def test_sequence_gaps_tell_interleaved_publishers_apart():
+    gaps = SequenceGaps()
+    # publisher A far ahead, publisher B starting: A 500, B 1, A 501, B 2, A 503, B 5
+    assert [gaps.add(n) for n in (500, 1, 501, 2, 503, 5)] == [0, 0, 0, 0, 1, 2]
+    assert gaps.dropped == 3
+    for n in range(1000, 1000 + 3 * SequenceGaps.MAX_STREAMS, 3):  # many publishers: bounded
+        gaps.add(n)
+    assert len(gaps._last) <= SequenceGaps.MAX_STREAMS
+
+
+def test_dropped_messages_are_counted_apart_from_rejections():
+    channel = InputChannel('actuator/forces', limit=1e5, warn_period=1.0)
+    channel.drop(3)
+    channel.drop(2)
+    counts = channel.counts()
+    assert counts['dropped'] == 5 and counts['accepted'] == 0
+    assert all(counts[reason] == 0 for reason in REASONS)

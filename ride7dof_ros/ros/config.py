@@ -23,7 +23,9 @@ from ride7dof_ros.core.vehicle import FIELD_NAMES, VehicleParams
 from ride7dof_ros.errors import ParameterError
 from ride7dof_ros.ros.pacing import WAIT_STRATEGIES
 
-#: Wait strategies of :class:`ride7dof_ros.ros.pacing.Pacer`.
+#: Sensor groups with a publication rate of their own: ``imu/body``, ``accel/sprung/*``,
+#: ``accel/unsprung/*``.
+SENSOR_GROUPS = ('imu', 'sprung', 'unsprung')
 #: What the node does when the model's state leaves its physical range.
 DIVERGENCE_POLICIES = ('reset', 'stop')
 
@@ -104,6 +106,17 @@ PARAMETERS: tuple[ParamSpec, ...] = (
     ParamSpec('record_path', '',
               'record every published topic to this new rosbag2/MCAP directory (empty: no '
               'recording)'),
+    ParamSpec('record_diagnostics', False, 'record /diagnostics too (with record_path)'),
+    ParamSpec('imu_rate_hz', 0.0,
+              'publication rate of imu/body (Hz): rate_hz divided by a whole number, stamps on '
+              'the integration grid; 0 = rate_hz'),
+    ParamSpec('sprung_rate_hz', 0.0,
+              'publication rate of accel/sprung/* (Hz), as imu_rate_hz; 0 = rate_hz'),
+    ParamSpec('unsprung_rate_hz', 0.0,
+              'publication rate of accel/unsprung/* (Hz), as imu_rate_hz; 0 = rate_hz'),
+    ParamSpec('realtime_priority', 0,
+              'run the loop thread with SCHED_FIFO at this priority (1-99) where the system '
+              'permits it (a log line says whether it does); 0 = the normal scheduler'),
     ParamSpec('noise', True, 'add sensor noise and bias (noise.* parameters)'),
     ParamSpec('noise.accel_std', _NOISE.accel_std, 'accelerometer white noise per sample (m/s^2)'),
     ParamSpec('noise.gyro_std', _NOISE.gyro_std, 'gyro white noise per sample (rad/s)'),
@@ -169,6 +182,13 @@ class SimConfig:
         Longest wait for a subscriber on ``imu/body`` before starting (s).
     record_path : str
         Recording directory, or empty for none.
+    record_diagnostics : bool
+        Whether the recording holds ``/diagnostics`` too.
+    imu_rate_hz, sprung_rate_hz, unsprung_rate_hz : float
+        Publication rate of each sensor group (Hz): ``rate_hz`` divided by a whole number; 0
+        publishes at every step.
+    realtime_priority : int
+        SCHED_FIFO priority of the loop thread (1-99), or 0 for the normal scheduler.
     """
 
     scenario: Scenario
@@ -191,6 +211,20 @@ class SimConfig:
     speed_period: float = 0.1
     wait_for_subscribers: float = 0.0
     record_path: str = ''
+    record_diagnostics: bool = False
+    imu_rate_hz: float = 0.0
+    sprung_rate_hz: float = 0.0
+    unsprung_rate_hz: float = 0.0
+    realtime_priority: int = 0
+
+    def __post_init__(self) -> None:
+        """Check that every sensor group's rate divides the step rate."""
+        for name in SENSOR_GROUPS:
+            _every(f'{name}_rate_hz', getattr(self, f'{name}_rate_hz'), self.rate_hz)
+
+    def every(self, group: str) -> int:
+        """Return after how many steps sensor ``group`` (one of SENSOR_GROUPS) publishes."""
+        return _every(f'{group}_rate_hz', getattr(self, f'{group}_rate_hz'), self.rate_hz)
 
     @property
     def dt(self) -> float:
@@ -201,6 +235,17 @@ class SimConfig:
     def clock_published(self) -> bool:
         """Whether ``/clock`` is published."""
         return self.publish_clock or self.real_time_factor != 1.0
+
+
+def _every(name: str, rate: float, step_rate: float) -> int:
+    if rate == 0.0:
+        return 1
+    ratio = step_rate / rate if rate > 0 else 0.0
+    every = round(ratio)
+    if every < 1 or abs(ratio - every) > 1e-9 * ratio:
+        raise ParameterError(f'parameter {name!r} must be rate_hz ({step_rate:g} Hz) divided by '
+                             f'a whole number, got {rate!r} Hz')
+    return every
 
 
 def defaults() -> dict[str, Any]:
@@ -287,6 +332,16 @@ def config_from_parameters(values: Mapping[str, Any]) -> SimConfig:
     sprung = tuple(tuple(float(c + d) for c, d in zip(corner, offsets[3 * i:3 * i + 3]))
                    for i, corner in enumerate(corners))
     layout = SensorLayout(imu_position=imu, sprung_positions=None if not any(offsets) else sprung)
+    group_rates = {}
+    for group in SENSOR_GROUPS:
+        name = f'{group}_rate_hz'
+        rate = _number(name, v[name], non_negative=True)
+        _every(name, rate, rate_hz)
+        group_rates[name] = rate_hz if rate == 0.0 else rate
+    priority = v['realtime_priority']
+    if isinstance(priority, bool) or not isinstance(priority, int) or not 0 <= priority <= 99:
+        raise ParameterError(f"parameter 'realtime_priority' must be an integer from 0 to 99, "
+                             f'got {priority!r}')
     if not isinstance(v['record_path'], str):
         raise ParameterError(f"parameter 'record_path' must be a path, got "
                              f'{v["record_path"]!r}')
@@ -313,8 +368,11 @@ def config_from_parameters(values: Mapping[str, Any]) -> SimConfig:
         wait_for_subscribers=_number('wait_for_subscribers', v['wait_for_subscribers'],
                                      non_negative=True),
         record_path=v['record_path'],
+        record_diagnostics=_flag('record_diagnostics', v['record_diagnostics']),
+        realtime_priority=priority,
+        **group_rates,
     )
 
 
-__all__ = ['DIVERGENCE_POLICIES', 'PARAMETERS', 'PARAMETER_NAMES', 'ParamSpec', 'SimConfig',
-           'config_from_parameters', 'defaults']
+__all__ = ['DIVERGENCE_POLICIES', 'PARAMETERS', 'PARAMETER_NAMES', 'ParamSpec', 'SENSOR_GROUPS',
+           'SimConfig', 'config_from_parameters', 'defaults']

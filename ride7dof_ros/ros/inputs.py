@@ -12,14 +12,19 @@ reason (:class:`WarnThrottle`), so a flood of one problem cannot hide another; r
 ``throttle_duration_sec`` would throttle per call site, across topics.
 
 The wire conventions (the applied-input label, the CDR length check) are in
-:mod:`ride7dof_ros.io.cdr`.
+:mod:`ride7dof_ros.io.cdr`. :func:`plain_array` is the drain's fast path: it reads the values of
+the usual command (a ``Float64MultiArray`` with an empty layout) straight from the CDR bytes, in
+about a microsecond, where rclpy's type support takes ten; anything else goes to the full decoder.
+:class:`SequenceGaps` counts the messages a keep-last queue dropped before the loop took them.
 
 Nothing here imports rclpy.
 """
 
 from __future__ import annotations
 
+import bisect
 import math
+import struct
 import threading
 from collections.abc import Callable, Sequence
 
@@ -75,6 +80,70 @@ def describe(reason: str, data: Sequence[float], limit: float, size: int = 4) ->
     return 'a NaN value' if reason == 'nan' else 'an infinite value'
 
 
+_HEADS = {0: struct.Struct('>3I'), 1: struct.Struct('<3I')}
+
+
+def plain_array(raw: bytes) -> tuple[float, ...] | None:
+    """
+    Return the values of a CDR ``Float64MultiArray`` with an empty layout, or None.
+
+    None for anything else (layout dimensions, an encapsulation other than plain CDR, too few
+    bytes): the caller then decodes ``raw`` in full, which decides whether it is a message at all.
+    The bytes are: the 4-byte encapsulation header, the dimension count (0), ``data_offset``, the
+    value count, padding to 8 bytes (relative to the end of the header), the doubles.
+    """
+    if len(raw) < 16 or raw[0] != 0 or raw[1] not in (0, 1):
+        return None
+    dims, _, count = _HEADS[raw[1]].unpack_from(raw, 4)
+    if dims != 0:
+        return None
+    if count == 0:
+        return ()
+    if 20 + 8 * count > len(raw):
+        return None
+    return struct.unpack_from(('<' if raw[1] else '>') + 'd' * count, raw, 20)
+
+
+class SequenceGaps:
+    """
+    The messages of one topic that were never taken, from the publishers' sequence numbers.
+
+    A publisher numbers its messages 1, 2, 3, ...; a jump from ``n`` to ``n + j`` means that
+    ``j - 1`` of its messages were dropped (overwritten in the subscription's keep-last queue
+    before the loop took them, or lost on the way). A message does not name its publisher, so a
+    number is attributed to the stream (at most :attr:`MAX_STREAMS`) whose last number lies
+    closest below it, and a number at or below every stream's last starts a new stream: exact
+    for one publisher per topic, an estimate with several.
+
+    Attributes
+    ----------
+    dropped : int
+        Messages dropped so far.
+    """
+
+    #: Publishers tracked at once; the stream with the lowest last number is forgotten first.
+    MAX_STREAMS = 16
+
+    def __init__(self) -> None:
+        self.dropped = 0
+        self._last: list[int] = []
+
+    def add(self, seq: int | None) -> int:
+        """Account for a message numbered ``seq`` (None: unknown); return the new drops."""
+        if not seq or seq < 0:
+            return 0
+        last = self._last
+        i = bisect.bisect_left(last, seq) - 1
+        gap = 0
+        if i >= 0:
+            gap = seq - last.pop(i) - 1
+            self.dropped += gap
+        elif len(last) >= self.MAX_STREAMS:
+            last.pop(0)
+        bisect.insort(last, seq)
+        return gap
+
+
 class WarnThrottle:
     """
     Decides whether to warn about a problem: at most once per ``period`` per key.
@@ -123,6 +192,8 @@ class InputChannel:
         Rejected messages by reason (every reason of :data:`REASONS`).
     timeouts : int
         How many times the value timed out.
+    dropped : int
+        Messages never taken (:meth:`drop`).
     """
 
     def __init__(self, topic: str, limit: float, warn_period: float,
@@ -133,6 +204,7 @@ class InputChannel:
         self.accepted = 0
         self.rejected = dict.fromkeys(REASONS, 0)
         self.timeouts = 0
+        self.dropped = 0
         self._throttle = WarnThrottle(warn_period)
         self._lock = threading.Lock()
         self._value: np.ndarray | None = None
@@ -186,6 +258,11 @@ class InputChannel:
         text = detail() if callable(detail) else detail
         return f'rejected a message on {self.topic}: {reason}: {text}{more}'
 
+    def drop(self, count: int) -> None:
+        """Count ``count`` messages that were dropped before they could be validated."""
+        with self._lock:
+            self.dropped += count
+
     def latest(self, now_ns: int) -> np.ndarray | None:
         """Return the latest valid value, or None if none came (or it timed out)."""
         with self._lock:
@@ -216,7 +293,9 @@ class InputChannel:
     def counts(self) -> dict[str, int]:
         """Return a snapshot of the accepted and rejected counts."""
         with self._lock:
-            return {'accepted': self.accepted, **self.rejected, 'timeouts': self.timeouts}
+            return {'accepted': self.accepted, **self.rejected, 'timeouts': self.timeouts,
+                    'dropped': self.dropped}
 
 
-__all__ = ['InputChannel', 'REASONS', 'WarnThrottle', 'check_values', 'describe']
+__all__ = ['InputChannel', 'REASONS', 'SequenceGaps', 'WarnThrottle', 'check_values',
+           'describe', 'plain_array']

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from ride7dof_ros.errors import ParameterError
-from ride7dof_ros.ros.pacing import LagHistogram, Pacer
+from ride7dof_ros.ros.pacing import CALM_SECONDS, LagHistogram, Pacer
 
 
 class FakeTime:
@@ -116,6 +116,25 @@ def test_hybrid_sleeps_until_the_margin_then_spins():
     assert fake.sleeps[0] == pytest.approx(0.001 - 0.0007 - (before - pacer.deadline(0)) * 1e-9,
                                            abs=2e-6)
     assert fake.now >= pacer.deadline(1)
+
+
+def test_hybrid_only_sleeps_for_a_while_after_a_late_step():
+    fake = FakeTime(tick=20_000)  # 20 us per clock read: spinning takes few reads
+    pacer = Pacer(1000.0, 1.0, 'hybrid', 0.0007, clock=fake.clock, sleep=fake.sleep)
+    pacer.start()
+    for k in range(int(2 * CALM_SECONDS * 1000)):
+        pacer.wait(k)
+        if k == 10:
+            fake.work(0.003)  # held back by another process: steps 10 to 12 are late
+        pacer.done(k)
+    assert pacer.late == 3
+    # From step 13 on, each wait sleeps right to the deadline: one sleep and no spinning,
+    # for CALM_SECONDS after the last late step; then it spins again.
+    calm = int(CALM_SECONDS * 1000)
+    assert pacer.calm_waits == pytest.approx(calm - 1, abs=2)
+    sleeps_to_deadline = [s for s in fake.sleeps if s > 0.0009]
+    assert len(sleeps_to_deadline) == pytest.approx(calm - 1, abs=2)
+    assert sum(1 for s in fake.sleeps if 0.0002 < s < 0.00035) > calm - 20  # hybrid again
 
 
 def test_spin_never_sleeps():

@@ -12,6 +12,9 @@ Three wait strategies trade CPU for wake-up precision: ``sleep`` (one ``time.sle
 deadline; the OS wakes it some 0.1-1 ms late), ``hybrid`` (sleep to ``spin_margin`` before the
 deadline, then spin) and ``spin`` (spin the whole time). Spinning yields the processor on every
 turn (``os.sched_yield``), which also releases Python's GIL to the node's executor thread.
+``hybrid`` spins only while the loop keeps time: after a late step it only sleeps, for
+:data:`CALM_SECONDS`, so that a loop that other processes hold back does not also burn the CPU
+they need (its wake-ups are then the OS's, some 0.1 ms late, instead of a few µs).
 
 Nothing here imports rclpy.
 """
@@ -28,6 +31,9 @@ from ride7dof_ros.errors import ParameterError
 
 #: How the loop waits for a deadline (see :class:`Pacer`).
 WAIT_STRATEGIES = ('sleep', 'hybrid', 'spin')
+
+#: After a late step, ``hybrid`` only sleeps for this long (s of wall time).
+CALM_SECONDS = 1.0
 
 
 class LagHistogram:
@@ -91,6 +97,9 @@ class Pacer:
     steps, published, late, skipped : int
         Steps done, steps published, steps published more than one period after their
         deadline, steps skipped (not published).
+    calm_waits : int
+        Waits of ``hybrid`` that only slept because a step was late less than
+        :data:`CALM_SECONDS` before.
     window, total : LagHistogram
         Lag behind the deadline of the end of a step's publication (all its messages sent),
         since :meth:`reset_window` and over the run.
@@ -123,6 +132,9 @@ class Pacer:
         self.published = 0
         self.late = 0
         self.skipped = 0
+        self.calm_waits = 0
+        self._calm_until = 0
+        self._calm_ns = int(CALM_SECONDS * 1e9)
         self.window = LagHistogram()
         self.total = LagHistogram()
         self.wake_window = LagHistogram()
@@ -163,6 +175,12 @@ class Pacer:
             while now < deadline:
                 self._sleep((deadline - now) * 1e-9)
                 now = self._clock()
+        elif self.strategy == 'hybrid' and now < self._calm_until:
+            if now < deadline:
+                self.calm_waits += 1
+            while now < deadline:
+                self._sleep((deadline - now) * 1e-9)
+                now = self._clock()
         else:
             if self.strategy == 'hybrid' and deadline - now > self.spin_margin_ns:
                 self._sleep((deadline - now - self.spin_margin_ns) * 1e-9)
@@ -178,9 +196,11 @@ class Pacer:
         self.published += 1
         if not self.paced:
             return 0
-        lag = self._clock() - self.deadline(k)
+        now = self._clock()
+        lag = now - self.deadline(k)
         if lag > self.period_ns:
             self.late += 1
+            self._calm_until = now + self._calm_ns
         self.window.add(lag)
         self.total.add(lag)
         return lag
@@ -207,4 +227,4 @@ class Pacer:
         return elapsed, rate
 
 
-__all__ = ['LagHistogram', 'Pacer', 'WAIT_STRATEGIES']
+__all__ = ['CALM_SECONDS', 'LagHistogram', 'Pacer', 'WAIT_STRATEGIES']

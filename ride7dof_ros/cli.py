@@ -28,6 +28,8 @@ COMMANDS = {
                "rebuild a killed recording's metadata so that rosbags reads it"),
     'figures': ('ride7dof_ros.commands.figures',
                 "draw the seed's Figs. 2-5 (pitch test) from recordings, with the paper's axes"),
+    'import': ('ride7dof_ros.commands.imports',
+               'turn measured files (CSV, LVM, MAT, MDF4) into a recording, by an import map'),
 }
 
 

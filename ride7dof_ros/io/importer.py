@@ -1,0 +1,753 @@
+"""
+``ride7dof import``: measured files in, one recording of the INTERFACE layout out.
+
+An import map (YAML, schema in INTERFACE.md "Import map") names the vehicle (its layout names
+the corners), the sources (files, each with a time column and channel columns, ``value = scale *
+column + offset``) and optionally the rate. :func:`load_map` validates it, :func:`import_map`
+reads every source with :mod:`ride7dof_ros.io.readers` and brings every channel onto one sample
+grid, :func:`to_trace` and :func:`write_import` turn the result into a recording.
+
+Bringing the sources onto one grid
+----------------------------------
+The grid runs at the map's ``rate`` (else the fastest channel's, from its median sample
+interval, to six significant digits) over the span every channel covers; it is anchored on the
+first channel sampled at that rate, whose samples are then copied unchanged. Each channel is cut
+into *segments* at its gaps (a sample interval over 1.5 times its median) and at its NaN
+samples, and each segment is resampled on its own, so nothing is ever interpolated across a gap
+or a NaN: grid points between two segments stay NaN and are reported.
+
+* **Faster than the grid (decimation).** An anti-alias low-pass comes first, else content above
+  the grid's Nyquist frequency would fold onto the band the model is fitted in. The segment is
+  resampled with :func:`scipy.signal.resample_poly` by the closest ratio ``up/down`` not above
+  ``grid rate / channel rate`` (``down`` at most :data:`MAX_DOWN`), with a linear-phase Kaiser
+  FIR designed here rather than resample_poly's default (whose -6 dB point sits at the
+  Nyquist frequency): flat to 0.1 % up to 0.8 times the grid's Nyquist frequency and about 60
+  dB down from the Nyquist frequency on (measured: 59.3 dB for 1000 to 500 Hz), so what folds
+  back is attenuated about 1000-fold. Linear phase: no delay, no
+  phase distortion. The filter's ends are padded with the segment's line fit (``padtype='line'``)
+  so offsets and ramps (displacements) do not ring at the segment's ends. The output samples'
+  times are taken from the channel's own time stamps (so a slightly fast or drifting DAQ clock
+  is honoured), then they are placed on the grid as below.
+* **At the grid rate or slower, or off the grid.** Interpolation, which cannot alias: a sensor
+  channel with a not-a-knot cubic spline (measured: shifting a sine at a tenth of the sample
+  rate by half a sample errs by 0.045 % of its amplitude, linear interpolation by 4.9 %);
+  inputs (road, force, speed) linearly, as a recording's road is first-order hold between
+  samples (INTERFACE.md). Samples already on the grid (within 0.1 % of a period) are copied.
+
+Positions
+---------
+``disp_*``, ``travel_*`` and ``road_*`` are measured from where the recording starts
+(INTERFACE.md), so their first finite value is subtracted (a channel's ``zero: false`` keeps
+the mapped value as is); the subtracted value, in the map's frame (``scale * column + offset``),
+is kept in the recording's metadata as ``initial_<channel>`` (m).
+
+A free response
+---------------
+With ``no_road: true`` the map has no ``road_*`` channel: the road (rig base) is written as zero
+and the recording's metadata (``metadata.yaml`` custom data, read back into ``trace.meta``) says
+``no_road: 'true'`` and ``initial_state: 'measured'``: the model is to start from the state the
+measured channels show at the first sample, not from rest. With each position's map offset put
+at static equilibrium, ``initial_<channel>`` is that position's deviation from equilibrium.
+
+Bad maps and files raise :class:`~ride7dof_ros.errors.ImportDataError`, one line naming the map
+key or the file and column, and the problem.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Mapping
+from fractions import Fraction
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+
+from ride7dof_ros.errors import ImportDataError, Ride7dofError
+from ride7dof_ros.io.readers import FORMATS, Column, open_measured, split_unit
+
+#: Largest ``down`` of the polyphase decimation ratio.
+MAX_DOWN = 64
+
+#: A sample interval longer than this many median intervals is a gap.
+GAP_FACTOR = 1.5
+
+#: Relative tolerance of "the same rate" and "on the grid" (share of a period).
+RATE_TOLERANCE = 1e-3
+
+#: Attenuation (dB) of the anti-alias filter's stopband and its passband edge (share of Nyquist).
+STOPBAND_DB = 60.0
+PASSBAND_EDGE = 0.8
+
+#: Time units a header may state, and their factor to seconds.
+TIME_UNITS = {'s': 1.0, 'sec': 1.0, 'secs': 1.0, 'seconds': 1.0, 'ms': 1e-3, 'msec': 1e-3,
+              'us': 1e-6, 'µs': 1e-6, 'μs': 1e-6, 'ns': 1e-9, 'min': 60.0}
+
+#: Units a value column may state, per SI unit of a channel, and their factor to it.
+VALUE_UNITS = {'m': {'m': 1.0, 'mm': 1e-3, 'cm': 1e-2, 'um': 1e-6, 'µm': 1e-6, 'in': 0.0254},
+               'm/s^2': {'m/s^2': 1.0, 'm/s²': 1.0, 'm/s2': 1.0, 'g': 9.80665,
+                         'mm/s^2': 1e-3},
+               'rad/s': {'rad/s': 1.0, 'deg/s': math.pi / 180, '°/s': math.pi / 180,
+                         'dps': math.pi / 180},
+               'N': {'n': 1.0, 'kn': 1e3}, 'm/s': {'m/s': 1.0, 'km/h': 1 / 3.6}}
+
+_IMU = ('imu_ax', 'imu_ay', 'imu_az', 'imu_wx', 'imu_wy', 'imu_wz')
+_CORNER_KINDS = ('sprung', 'unsprung', 'disp_sprung', 'disp_unsprung', 'travel', 'road',
+                 'force')
+_SOURCE_KEYS = {'file', 'time', 'channels', 'format', 'delimiter', 'decimal', 'time_scale',
+                'time_offset'}
+_CHANNEL_KEYS = {'column', 'scale', 'offset', 'time', 'zero'}
+_MAP_KEYS = {'vehicle', 'rate', 'no_road', 'speed', 'sources'}
+
+
+def channel_unit(name: str) -> str:
+    """Return the SI unit of channel ``name`` (INTERFACE.md "Channels")."""
+    if name.startswith('imu_w'):
+        return 'rad/s'
+    if name.startswith(('imu_a', 'sprung_', 'unsprung_')):
+        return 'm/s^2'
+    if name.startswith(('disp_', 'travel_', 'road_')):
+        return 'm'
+    return 'N' if name.startswith('force_') else 'm/s'
+
+
+def is_input(name: str) -> bool:
+    """Whether channel ``name`` is an input (road, force, speed) rather than a sensor."""
+    return name.startswith(('road_', 'force_')) or name == 'speed'
+
+
+def is_position(name: str) -> bool:
+    """Whether channel ``name`` is a position measured from where the recording starts."""
+    return name.startswith(('disp_', 'travel_', 'road_'))
+
+
+def layout_channels(corners: tuple[str, ...]) -> tuple[str, ...]:
+    """Return every channel name an import map may use for a layout with ``corners``."""
+    return _IMU + tuple(f'{kind}_{c}' for kind in _CORNER_KINDS for c in corners) + ('speed',)
+
+
+@dataclasses.dataclass(frozen=True)
+class ChannelMap:
+    """
+    One mapped channel: ``value = scale * column + offset``.
+
+    Attributes
+    ----------
+    name : str
+        The channel (INTERFACE.md "Channels").
+    column : int or str
+        0-based column index or exact header / variable / signal name.
+    scale : float
+        Factor to the channel's SI unit (e.g. 0.001 for mm to m).
+    offset : float
+        Added after scaling, in the channel's SI unit.
+    time : int or str or None
+        This channel's own time column, instead of its source's.
+    zero : bool
+        Subtract the first finite value (positions: default True).
+    """
+
+    name: str
+    column: int | str
+    scale: float = 1.0
+    offset: float = 0.0
+    time: int | str | None = None
+    zero: bool = False
+    scale_given: bool = False
+
+
+@dataclasses.dataclass(frozen=True)
+class SourceMap:
+    """
+    One measured file and its channels.
+
+    Attributes
+    ----------
+    file : Path
+        The file (resolved against the map's folder).
+    time : int or str or None
+        Its time column (s); None where the format gives each column its time (LVM, MDF).
+    channels : tuple of ChannelMap
+        The channels it provides.
+    format : str or None
+        ``text``, ``lvm``, ``mat`` or ``mdf``; None: from the suffix.
+    delimiter, decimal : str or None
+        Of delimited text; None: found from the data.
+    time_scale : float or None
+        Factor of the time column to seconds; None: from the header's unit, else 1.
+    time_offset : float
+        Added to the scaled time (s), to put the sources on a common start.
+    """
+
+    file: Path
+    time: int | str | None
+    channels: tuple[ChannelMap, ...]
+    format: str | None = None
+    delimiter: str | None = None
+    decimal: str | None = None
+    time_scale: float | None = None
+    time_offset: float = 0.0
+
+
+@dataclasses.dataclass(frozen=True)
+class ImportMap:
+    """
+    A validated import map.
+
+    Attributes
+    ----------
+    path : Path
+        The map file.
+    vehicle : Path or None
+        The vehicle YAML (None: the nominal full car).
+    layout : str
+        The vehicle's layout.
+    corners : tuple of str
+        Its corners.
+    rate : float or None
+        Sample rate of the recording (Hz); None: the fastest channel's.
+    no_road : bool
+        A free response: no road channel, the model starts from the measured state.
+    speed : float
+        Constant forward speed (m/s) unless a ``speed`` channel is mapped.
+    sources : tuple of SourceMap
+        The measured files.
+    """
+
+    path: Path
+    vehicle: Path | None
+    layout: str
+    corners: tuple[str, ...]
+    rate: float | None
+    no_road: bool
+    speed: float
+    sources: tuple[SourceMap, ...]
+
+
+def _fail(where: str, problem: str) -> ImportDataError:
+    return ImportDataError(f'{where}: {problem}')
+
+
+def _number(where: str, value: Any, positive: bool = False) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(
+            value) or (positive and value <= 0):
+        kind = 'a positive number' if positive else 'a finite number'
+        raise _fail(where, f'must be {kind}, got {value!r}')
+    return float(value)
+
+
+def _column_key(where: str, value: Any) -> int | str:
+    if isinstance(value, bool) or not isinstance(value, (int, str)) or (
+            isinstance(value, int) and value < 0) or (isinstance(value, str)
+                                                      and not value.strip()):
+        raise _fail(where, f'must be a 0-based column index or a column name, got {value!r}')
+    return value
+
+
+def _keys(where: str, mapping: Any, allowed: set[str]) -> Mapping:
+    if not isinstance(mapping, Mapping):
+        raise _fail(where, f'must be a mapping, got {mapping!r}')
+    unknown = sorted(str(k) for k in mapping if k not in allowed)
+    if unknown:
+        raise _fail(where, f'unknown key(s) {", ".join(unknown)}; known: '
+                           f'{", ".join(sorted(allowed))}')
+    return mapping
+
+
+def _vehicle_layout(where: str, path: Path) -> tuple[str, tuple[str, ...]]:
+    """Return the layout name and corners of the vehicle YAML at ``path``."""
+    from ride7dof_ros.core.layout import get_layout
+
+    try:
+        data = yaml.safe_load(path.read_text())
+    except (OSError, yaml.YAMLError) as err:
+        raise _fail(where, f'cannot read vehicle file {path}: '
+                           f'{" ".join(str(err).split())}') from err
+    if isinstance(data, Mapping) and isinstance(data.get('vehicle'), Mapping):
+        data = data['vehicle']
+    name = data.get('layout', 'full') if isinstance(data, Mapping) else 'full'
+    try:
+        layout = get_layout(name)
+    except Ride7dofError as err:
+        raise _fail(where, f'vehicle file {path}: {err}') from err
+    return layout.name, tuple(layout.corners)
+
+
+def load_map(path: str | Path) -> ImportMap:
+    """
+    Read and validate an import map.
+
+    Parameters
+    ----------
+    path : str or Path
+        The map YAML; the files it names are relative to its folder.
+
+    Returns
+    -------
+    ImportMap
+        The validated map (the files themselves are read by :func:`import_map`).
+
+    Raises
+    ------
+    ImportDataError
+        Naming the map, the key and the problem.
+    """
+    path = Path(path)
+    try:
+        data = yaml.safe_load(path.read_text())
+    except OSError as err:
+        raise _fail(str(path), f'cannot read the import map: {err.strerror or err}') from err
+    except yaml.YAMLError as err:
+        raise _fail(str(path), f'not valid YAML: {" ".join(str(err).split())}') from err
+    where = str(path)
+    data = _keys(where, data, _MAP_KEYS)
+    base = path.parent
+    vehicle = None
+    layout, corners = 'full', ('fl', 'fr', 'rl', 'rr')
+    if data.get('vehicle') is not None:
+        if not isinstance(data['vehicle'], str):
+            raise _fail(f'{where}: vehicle', f'must be a file name, got {data["vehicle"]!r}')
+        vehicle = base / data['vehicle']
+        layout, corners = _vehicle_layout(f'{where}: vehicle', vehicle)
+    rate = data.get('rate')
+    if rate is not None:
+        rate = _number(f'{where}: rate', rate, positive=True)
+    no_road = data.get('no_road', False)
+    if not isinstance(no_road, bool):
+        raise _fail(f'{where}: no_road', f'must be true or false, got {no_road!r}')
+    speed = _number(f'{where}: speed', data.get('speed', 0.0))
+    raw_sources = data.get('sources')
+    if not isinstance(raw_sources, list) or not raw_sources:
+        raise _fail(f'{where}: sources', f'must be a non-empty list of files, got '
+                                         f'{raw_sources!r}')
+    known = layout_channels(corners)
+    sources, seen = [], {}
+    for i, raw in enumerate(raw_sources):
+        at = f'{where}: sources[{i}]'
+        raw = _keys(at, raw, _SOURCE_KEYS)
+        if not isinstance(raw.get('file'), str) or not raw['file'].strip():
+            raise _fail(f'{at}.file', f'must be a file name, got {raw.get("file")!r}')
+        fmt = raw.get('format')
+        if fmt is not None and fmt not in set(FORMATS.values()):
+            names = ', '.join(sorted(set(FORMATS.values())))
+            raise _fail(f'{at}.format', f'must be one of {names}, got {fmt!r}')
+        time = raw.get('time')
+        if time is not None:
+            time = _column_key(f'{at}.time', time)
+        chans = _keys(f'{at}.channels', raw.get('channels'), set(known))
+        if not chans:
+            raise _fail(f'{at}.channels', 'maps no channel')
+        channels = []
+        for name, spec in chans.items():
+            cat = f'{at}.channels.{name}'
+            if name in seen:
+                raise _fail(cat, f'is mapped twice (also in sources[{seen[name]}])')
+            seen[name] = i
+            if isinstance(spec, (int, str)) and not isinstance(spec, bool):
+                spec = {'column': spec}
+            spec = _keys(cat, spec, _CHANNEL_KEYS)
+            if 'column' not in spec:
+                raise _fail(cat, 'lacks its column')
+            zero = spec.get('zero', is_position(name))
+            if not isinstance(zero, bool):
+                raise _fail(f'{cat}.zero', f'must be true or false, got {zero!r}')
+            channel_time = spec.get('time')
+            if channel_time is not None:
+                channel_time = _column_key(f'{cat}.time', channel_time)
+            channels.append(ChannelMap(
+                name=name, column=_column_key(f'{cat}.column', spec['column']),
+                scale=_number(f'{cat}.scale', spec.get('scale', 1.0)),
+                offset=_number(f'{cat}.offset', spec.get('offset', 0.0)),
+                time=channel_time, zero=zero, scale_given='scale' in spec))
+        time_scale = raw.get('time_scale')
+        if time_scale is not None:
+            time_scale = _number(f'{at}.time_scale', time_scale, positive=True)
+        for key in ('delimiter', 'decimal'):
+            if raw.get(key) is not None and not isinstance(raw[key], str):
+                raise _fail(f'{at}.{key}', f'must be a string, got {raw[key]!r}')
+        sources.append(SourceMap(
+            file=base / raw['file'], time=time, channels=tuple(channels), format=fmt,
+            delimiter=raw.get('delimiter'), decimal=raw.get('decimal'),
+            time_scale=time_scale,
+            time_offset=_number(f'{at}.time_offset', raw.get('time_offset', 0.0))))
+    roads = [f'road_{c}' for c in corners]
+    mapped_roads = [r for r in roads if r in seen]
+    if no_road and mapped_roads:
+        raise _fail(f'{where}: no_road', f'is true but the map gives {", ".join(mapped_roads)}')
+    if not no_road and len(mapped_roads) < len(roads):
+        missing = [r for r in roads if r not in seen]
+        raise _fail(f'{where}: sources', f'map no {", ".join(missing)}: the road under every '
+                                         f'tire is needed (set no_road: true for a free '
+                                         f'response such as a drop test)')
+    if not any(not is_input(name) for name in seen):
+        raise _fail(f'{where}: sources', 'map no sensor channel (only inputs)')
+    if 'speed' in seen and 'speed' in data:
+        raise _fail(f'{where}: speed', 'is given as a constant and mapped as a channel')
+    return ImportMap(path=path, vehicle=vehicle, layout=layout, corners=corners, rate=rate,
+                     no_road=no_road, speed=speed, sources=tuple(sources))
+
+
+@dataclasses.dataclass
+class Series:
+    """
+    One channel as measured: time stamps and values, before the grid.
+
+    Attributes
+    ----------
+    name : str
+        The channel.
+    where : str
+        ``file: column 'key'``, for messages.
+    time : ndarray
+        Time stamps (s), finite and strictly increasing.
+    values : ndarray
+        Values in the channel's SI unit, NaN kept.
+    """
+
+    name: str
+    where: str
+    time: np.ndarray
+    values: np.ndarray
+
+    @property
+    def period(self) -> float:
+        """Median sample interval (s)."""
+        return float(np.median(np.diff(self.time)))
+
+
+@dataclasses.dataclass
+class Imported:
+    """
+    Every channel on one grid.
+
+    Attributes
+    ----------
+    time : ndarray, shape (N,)
+        Grid times from its first point (s).
+    origin : float
+        Time of the first grid point in the sources' clock (s).
+    rate : float
+        Grid rate (Hz).
+    channels : dict of str to ndarray
+        Channel values on the grid, NaN where none was measured.
+    warnings : list of str
+        What was found and kept visible (gaps, NaN, cut spans, units).
+    gaps : list of dict
+        ``{'channel', 'start', 'end', 'samples'}`` of each run of NaN grid points (s from the
+        first grid point).
+    initial : dict of str to float
+        The value subtracted from each zeroed position channel (m).
+    resampling : dict of str to str
+        How each channel came onto the grid.
+    """
+
+    time: np.ndarray
+    origin: float
+    rate: float
+    channels: dict[str, np.ndarray]
+    warnings: list[str]
+    gaps: list[dict]
+    initial: dict[str, float]
+    resampling: dict[str, str]
+
+
+def _time_scale(source: SourceMap, column: Column, where: str,
+                warnings: list[str]) -> float:
+    if source.time_scale is not None:
+        return source.time_scale
+    unit = column.unit or split_unit(column.name)[1]
+    if unit and unit.strip().lower() in TIME_UNITS:
+        return TIME_UNITS[unit.strip().lower()]
+    if unit:
+        warnings.append(f'{where}: time unit {unit!r} not known; taken as seconds (set '
+                        f'time_scale)')
+    return 1.0
+
+
+def _unit_check(chan: ChannelMap, column: Column, where: str, warnings: list[str]) -> None:
+    unit = (column.unit or split_unit(column.name)[1]).strip()
+    si = channel_unit(chan.name)
+    factors = VALUE_UNITS[si]
+    factor = factors.get(unit.lower()) if unit else None
+    if factor is not None and factor != 1.0 and not chan.scale_given:
+        warnings.append(f'{where}: column is in {unit} but {chan.name} is in {si} and no scale '
+                        f'is given; set scale: {factor:.6g}')
+
+
+def read_series(source: SourceMap, warnings: list[str]) -> list[Series]:
+    """
+    Read the channels of one source as time stamps and scaled values.
+
+    Drops samples without a finite time (reported), refuses time that goes backwards or
+    repeats.
+    """
+    options = {k: v for k, v in (('delimiter', source.delimiter),
+                                 ('decimal', source.decimal)) if v is not None}
+    measured = open_measured(source.file, source.format, **options)
+    out = []
+    for chan in source.channels:
+        column = measured.column(chan.column)
+        where = f'{source.file}: column {chan.column!r}'
+        key = chan.time if chan.time is not None else source.time
+        time_raw = measured.time_of(column, key)
+        time_column = measured.column(key) if key is not None else column
+        scale = _time_scale(source, time_column, f'{source.file}: time column {key!r}',
+                            warnings)
+        time = np.asarray(time_raw, dtype=float) * scale + source.time_offset
+        values = chan.scale * np.asarray(column.values, dtype=float) + chan.offset
+        _unit_check(chan, column, where, warnings)
+        values[~np.isfinite(values)] = np.nan
+        good = np.isfinite(time)
+        if not np.all(good):
+            lost = int(np.sum(~good & np.isfinite(values)))
+            if lost:
+                warnings.append(f'{where}: {lost} values without a time stamp (time column '
+                                f'{key!r} empty or NaN) dropped')
+            time, values = time[good], values[good]
+        if len(time) < 2:
+            raise ImportDataError(f'{where}: fewer than two samples with a time stamp')
+        step = np.diff(time)
+        bad = np.flatnonzero(step <= 0)
+        if len(bad):
+            k = int(bad[0])
+            problem = 'repeats' if step[k] == 0 else 'goes backwards'
+            raise ImportDataError(f'{where}: time ({key!r}) {problem} at sample {k + 1} '
+                                  f'({time[k]:.9g} s then {time[k + 1]:.9g} s)')
+        if not np.any(np.isfinite(values)):
+            raise ImportDataError(f'{where}: holds no finite value')
+        out.append(Series(name=chan.name, where=where, time=time, values=values))
+    return out
+
+
+def _round_rate(rate: float) -> float:
+    return float(f'{rate:.6g}')
+
+
+def decimation_ratio(ratio: float, max_down: int = MAX_DOWN) -> tuple[int, int]:
+    """Return ``(up, down)``, the largest fraction not above ``ratio`` (< 1), down <= max."""
+    best = Fraction(0)
+    for down in range(1, max_down + 1):
+        up = math.floor(ratio * down * (1 + 1e-12))
+        if up >= 1 and Fraction(up, down) > best and up / down <= ratio * (1 + 1e-9):
+            best = Fraction(up, down)
+    if best == 0:
+        raise ImportDataError(f'cannot decimate by {1 / ratio:.6g}: more than {max_down}')
+    return best.numerator, best.denominator
+
+
+def antialias_filter(up: int, down: int) -> np.ndarray:
+    """
+    Return the FIR of the polyphase resampler (unit DC gain, odd length, linear phase).
+
+    At the upsampled rate the grid's Nyquist frequency is ``1/down`` of the Nyquist frequency:
+    passband to :data:`PASSBAND_EDGE` of it, :data:`STOPBAND_DB` dB down from it on.
+    """
+    from scipy.signal import firwin, kaiserord
+
+    nyquist = 1.0 / max(up, down)
+    numtaps, beta = kaiserord(STOPBAND_DB, (1.0 - PASSBAND_EDGE) * nyquist)
+    numtaps |= 1
+    return firwin(numtaps, 0.5 * (1.0 + PASSBAND_EDGE) * nyquist, window=('kaiser', beta))
+
+
+def _segments(series: Series) -> list[tuple[int, int]]:
+    """Return (first, last) index of each run of finite values without a gap in time."""
+    finite = np.isfinite(series.values)
+    link = finite[1:] & finite[:-1] & (np.diff(series.time) <= GAP_FACTOR * series.period)
+    starts = np.flatnonzero(finite & ~np.concatenate([[False], link]))
+    ends = np.flatnonzero(finite & ~np.concatenate([link, [False]]))
+    return [(int(a), int(b)) for a, b in zip(starts, ends)]
+
+
+def _place(t: np.ndarray, v: np.ndarray, grid: np.ndarray, out: np.ndarray, kind: str,
+           dt: float) -> str:
+    """Put the gap-free samples ``(t, v)`` on the grid points they span; return how."""
+    from scipy.interpolate import CubicSpline
+
+    inside = np.flatnonzero((grid >= t[0] - RATE_TOLERANCE * dt)
+                            & (grid <= t[-1] + RATE_TOLERANCE * dt))
+    if len(inside) == 0:
+        return 'none'
+    if len(t) == 1:
+        out[inside] = v[0]
+        return 'copied'
+    within = (t >= grid[0] - RATE_TOLERANCE * dt) & (t <= grid[-1] + RATE_TOLERANCE * dt)
+    index = np.rint((t[within] - grid[0]) / dt).astype(np.int64)
+    own_dt = float(np.median(np.diff(t)))
+    if (abs(own_dt / dt - 1.0) < RATE_TOLERANCE and len(index)
+            and np.all(np.abs(grid[index] - t[within]) < RATE_TOLERANCE * dt)):
+        out[index] = v[within]
+        return 'copied'
+    tq = np.clip(grid[inside], t[0], t[-1])
+    if kind == 'cubic' and len(t) >= 4:
+        out[inside] = CubicSpline(t, v)(tq)
+        return 'cubic spline'
+    out[inside] = np.interp(tq, t, v)
+    return 'linear'
+
+
+def resample_series(series: Series, grid: np.ndarray, rate: float) -> tuple[np.ndarray, str]:
+    """
+    Return ``series`` on ``grid`` (NaN where it has no samples) and how it was resampled.
+
+    See the module docstring: decimation with an anti-alias polyphase filter, else cubic
+    (sensors) or linear (inputs) interpolation, segment by segment.
+    """
+    from scipy.signal import resample_poly
+
+    dt = 1.0 / rate
+    out = np.full(len(grid), np.nan)
+    kind = 'linear' if is_input(series.name) else 'cubic'
+    src_rate = 1.0 / series.period
+    how = set()
+    decimate = src_rate > rate * (1.0 + RATE_TOLERANCE)
+    if decimate:
+        up, down = decimation_ratio(rate / src_rate)
+        taps = antialias_filter(up, down)
+    for first, last in _segments(series):
+        t = series.time[first:last + 1]
+        v = series.values[first:last + 1]
+        if decimate and len(t) > 1:
+            y = resample_poly(v, up, down, window=taps, padtype='line')
+            position = np.arange(len(y)) * (down / up)
+            keep = position <= len(t) - 1
+            y, position = y[keep], position[keep]
+            t = np.interp(position, np.arange(len(t)), t)
+            v = y
+            how.add(f'anti-alias polyphase {up}/{down}')
+        how.add(_place(t, v, grid, out, kind, dt))
+    how.discard('none')
+    return out, ' + '.join(sorted(how)) or 'none'
+
+
+def _runs(missing: np.ndarray) -> list[tuple[int, int]]:
+    edges = np.diff(np.concatenate([[0], missing.astype(np.int8), [0]]))
+    return list(zip(np.flatnonzero(edges == 1), np.flatnonzero(edges == -1) - 1))
+
+
+def import_map(spec: ImportMap | str | Path) -> Imported:
+    """
+    Read every source of an import map and bring its channels onto one grid.
+
+    Parameters
+    ----------
+    spec : ImportMap or str or Path
+        A validated map or the path of its YAML.
+
+    Returns
+    -------
+    Imported
+        The channels on the grid, with what was reported.
+
+    Raises
+    ------
+    ImportDataError
+        Naming the file, column and problem.
+    """
+    if not isinstance(spec, ImportMap):
+        spec = load_map(spec)
+    warnings: list[str] = []
+    series = [s for source in spec.sources for s in read_series(source, warnings)]
+    rate = spec.rate or _round_rate(max(1.0 / s.period for s in series))
+    start = max(float(s.time[0]) for s in series)
+    end = min(float(s.time[-1]) for s in series)
+    if end <= start:
+        spans = ', '.join(f'{s.where} {s.time[0]:.6g}..{s.time[-1]:.6g} s' for s in series)
+        raise ImportDataError(f'{spec.path}: the sources do not overlap in time ({spans}); '
+                              f'is every time in seconds from a common start (time_offset, '
+                              f'time_scale)?')
+    dt = 1.0 / rate
+    anchor = next((s for s in series if abs(s.period * rate - 1.0) < RATE_TOLERANCE), None)
+    origin = start
+    if anchor is not None:
+        origin = float(anchor.time[np.searchsorted(anchor.time, start - RATE_TOLERANCE * dt)])
+    n = int(math.floor((end - origin) * rate + RATE_TOLERANCE)) + 1
+    if n < 2:
+        raise ImportDataError(f'{spec.path}: the span every source covers ({start:.6g} to '
+                              f'{end:.6g} s) holds fewer than two samples at {rate:.6g} Hz')
+    grid = origin + np.arange(n) * dt
+    for s in series:
+        cut = [what for what, amount in (('start', origin - s.time[0]),
+                                         ('end', s.time[-1] - grid[-1])) if amount > 1.5 * dt]
+        if cut:
+            warnings.append(f'{s.where}: {" and ".join(cut)} outside the span every source '
+                            f'covers ({origin:.6g} to {grid[-1]:.6g} s) dropped')
+    channels, resampling, gaps, initial = {}, {}, [], {}
+    time = grid - origin
+    zero = {c.name: c.zero for source in spec.sources for c in source.channels}
+    for s in series:
+        values, how = resample_series(s, grid, rate)
+        resampling[s.name] = how
+        missing = ~np.isfinite(values)
+        if np.all(missing):
+            raise ImportDataError(f'{s.where}: no finite value inside the span every source '
+                                  f'covers ({origin:.6g} to {grid[-1]:.6g} s)')
+        runs = _runs(missing)
+        for first, last in runs:
+            gaps.append({'channel': s.name, 'start': float(time[first]),
+                         'end': float(time[last]), 'samples': int(last - first + 1)})
+        if runs:
+            warnings.append(f'{s.where}: {s.name} has {int(np.sum(missing))} of {n} grid '
+                            f'samples without data in {len(runs)} run(s), the first at '
+                            f'{time[runs[0][0]]:.4f} s (gaps or NaN); kept as NaN')
+        if zero[s.name]:
+            first = float(values[np.flatnonzero(~missing)[0]])
+            initial[s.name] = first
+            values = values - first
+        channels[s.name] = values
+    return Imported(time=time, origin=origin, rate=rate, channels=channels, warnings=warnings,
+                    gaps=gaps, initial=initial, resampling=resampling)
+
+
+def to_trace(spec: ImportMap, data: Imported):
+    """
+    Return the :class:`~ride7dof_ros.core.trace.Trace` of an import, in the map's layout.
+
+    Unmapped forces are zero, an unmapped speed is the map's constant; with ``no_road`` the road
+    is zero. ``meta`` holds what :func:`write_recording` stores as ``ride7dof.*`` custom data
+    (module docstring: ``no_road``, ``initial_state``, ``initial_<channel>``) and the lists
+    ``warnings`` and ``gaps``.
+    """
+    from ride7dof_ros.core.trace import Trace
+
+    n = len(data.time)
+    zeros = np.zeros(n)
+    corners = spec.corners
+    road = np.column_stack([data.channels.get(f'road_{c}', zeros) for c in corners])
+    forces = np.column_stack([data.channels.get(f'force_{c}', zeros) for c in corners])
+    speed = data.channels.get('speed', np.full(n, spec.speed))
+    order = layout_channels(corners)
+    sensors = {name: data.channels[name] for name in order
+               if name in data.channels and not is_input(name)}
+    meta: dict[str, Any] = {
+        'scenario': f'import of {spec.path.name}', 'source': f'ride7dof import {spec.path}',
+        'import_map': str(spec.path), 'layout': spec.layout, 'rate_hz': data.rate,
+        'vehicle': str(spec.vehicle) if spec.vehicle else 'nominal',
+        'no_road': 'true' if spec.no_road else 'false',
+        'initial_state': 'measured' if spec.no_road else 'rest',
+        'source_start_s': data.origin,
+        'resampling': '; '.join(f'{k}: {v}' for k, v in data.resampling.items()),
+        'import_warnings': ' | '.join(data.warnings) if data.warnings else 'none',
+        'warnings': list(data.warnings), 'gaps': list(data.gaps)}
+    for name, value in data.initial.items():
+        meta[f'initial_{name}'] = value
+    return Trace(time=data.time, start_ns=0, channels=sensors, road=road, speed=speed,
+                 forces=forces, meta=meta, layout=spec.layout)
+
+
+def write_import(map_path: str | Path, out: str | Path):
+    """
+    Import the files of the map at ``map_path`` and write the recording ``out``.
+
+    Returns ``(trace, imported)``. Raises :class:`ImportDataError` for a bad map or file and
+    :class:`~ride7dof_ros.errors.RecordingError` when the recording cannot be written.
+    """
+    from ride7dof_ros.io.recording import write_recording
+
+    spec = load_map(map_path)
+    data = import_map(spec)
+    trace = to_trace(spec, data)
+    write_recording(trace, out)
+    return trace, data

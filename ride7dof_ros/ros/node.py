@@ -6,9 +6,20 @@ The main thread runs the model at a fixed step locked to absolute deadlines
 thread for the node's services (parameters). The two input subscriptions are left out of it
 (:class:`_PolledGroup`): at every step the loop takes whatever they have queued, validates it and
 keeps the latest value (:class:`~ride7dof_ros.ros.inputs.InputChannel`), which costs about a
-microsecond when nothing came, so no input is lost and no executor pass (~150 us, one message
-each) runs inside the loop. Parameters are read once into a
-:class:`~ride7dof_ros.ros.config.SimConfig`.
+microsecond when nothing came, and no executor pass (~150 us, one message each) runs inside the
+loop. Parameters are read once into a :class:`~ride7dof_ros.ros.config.SimConfig`.
+
+Load shedding: input can never cost more than a bounded share of a step. The input
+subscriptions keep the last :data:`INPUT_DEPTH` messages per topic (reliable, keep last): a
+flood beyond what the loop takes is overwritten inside DDS, where it costs no Python time; the
+loop takes at most :data:`INPUT_BATCH` per topic and step, a usual command's values are read
+straight from its CDR bytes (:func:`~ride7dof_ros.ros.inputs.plain_array`), and the messages
+that were overwritten are counted from the publishers' sequence numbers
+(:class:`~ride7dof_ros.ros.inputs.SequenceGaps`) as ``<topic>.dropped`` on ``/diagnostics``.
+Only the newest valid value per topic and step is applied anyway. Each sensor group (IMU, body
+accelerometers, wheel accelerometers) publishes every ``rate_hz / <group>_rate_hz``-th step,
+stamped on the integration grid. ``realtime_priority`` runs the loop thread with SCHED_FIFO
+where the system permits it (the log says whether it does).
 
 Time: sample ``k`` is stamped ``start + k * dt``, where ``start`` is the wall-clock time
 (``time.time_ns()``) when the loop starts. In real time (``real_time_factor`` 1) the stamps
@@ -39,6 +50,7 @@ subscriber has acknowledged every message (:data:`ACK_TIMEOUT` at most), then st
 from __future__ import annotations
 
 import array
+import dataclasses
 import os
 import signal
 import subprocess
@@ -86,10 +98,11 @@ from ride7dof_ros.io.cdr import (
 from ride7dof_ros.ros.config import (
     PARAMETER_NAMES,
     PARAMETERS,
+    SENSOR_GROUPS,
     SimConfig,
     config_from_parameters,
 )
-from ride7dof_ros.ros.inputs import InputChannel
+from ride7dof_ros.ros.inputs import InputChannel, SequenceGaps, plain_array
 from ride7dof_ros.ros.pacing import Pacer
 
 NODE_NAME = 'ride7dof_sim'
@@ -104,12 +117,12 @@ RECORDER_WAIT = 15.0
 ACK_TIMEOUT = 10.0
 #: The wait goes in slices this long (s), so that a second stop signal still ends it at once.
 ACK_SLICE = 0.1
-#: Queue depth of the input subscriptions: 50 ms of a 20 kHz stream, so a loop stalled for a few
-#: ms loses nothing (the queues allocate as they fill: no memory cost while they are empty).
-INPUT_DEPTH = 1000
-#: Most messages taken per input topic and step (~10 us each): a backlog after a stall drains
-#: over the next steps instead of delaying one step by up to ``INPUT_DEPTH`` messages.
-INPUT_BATCH = 50
+#: Queue depth of the input subscriptions (keep last): 40 ms of a 500 Hz command stream, so a loop
+#: stalled that long still counts every command; older messages of a flood are overwritten inside
+#: DDS, which costs no time in the loop, and counted as dropped.
+INPUT_DEPTH = 20
+#: Most messages taken per input topic and step (a few us each): a whole queue.
+INPUT_BATCH = INPUT_DEPTH
 
 
 def _time(ns: int) -> Time:
@@ -172,9 +185,11 @@ class SimNode(Node):
         self.force_in = InputChannel(topics.FORCES, cfg.max_force, cfg.warn_period,
                                      timeout=cfg.actuator_timeout)
         polled = _PolledGroup()
+        input_qos = QoSProfile(depth=INPUT_DEPTH, reliability=ReliabilityPolicy.RELIABLE,
+                               history=HistoryPolicy.KEEP_LAST)
         self._inputs = [
-            (self.create_subscription(Float64MultiArray, topic, _never_called, INPUT_DEPTH,
-                                      callback_group=polled, raw=True), channel)
+            (self.create_subscription(Float64MultiArray, topic, _never_called, input_qos,
+                                      callback_group=polled, raw=True), channel, SequenceGaps())
             for topic, channel in ((topics.ROAD, self.road_in), (topics.FORCES, self.force_in))]
         self._build_messages()
         self._recorder: subprocess.Popen | None = None
@@ -199,28 +214,22 @@ class SimNode(Node):
 
     def _poll_inputs(self) -> None:
         """Take queued input messages (without the executor), validate and store them."""
-        for sub, channel in self._inputs:
+        for sub, channel, gaps in self._inputs:
             handle = sub.handle
+            now = 0
             for _ in range(INPUT_BATCH):
                 with handle:
                     taken = handle.take_message(Float64MultiArray, True)
                 if taken is None:
                     break
-                raw = taken[0]
+                raw, info = taken
                 if is_applied_cdr(raw):
                     continue  # the node's own record of an applied input
-                problem = cdr_problem(raw)  # before the type support, which would print on stderr
-                if problem is None:
-                    try:
-                        data = deserialize_message(raw, Float64MultiArray).data
-                    except Exception as err:  # a foreign type on the topic: count it, go on
-                        problem = f'{type(err).__name__}: {err}'
-                if problem is None:
-                    warning = channel.offer(data, time.monotonic_ns())
-                else:
-                    warning = channel.reject('undecodable', time.monotonic_ns(),
-                                             f'{len(raw)} bytes that are not a '
-                                             f'Float64MultiArray ({problem})')
+                now = now or time.monotonic_ns()
+                lost = gaps.add(info.get('publication_sequence_number'))
+                if lost:
+                    channel.drop(lost)
+                warning = _offer(channel, raw, now)
                 if warning:
                     self.get_logger().warning(warning)
 
@@ -246,21 +255,30 @@ class SimNode(Node):
             msg.linear_acceleration_covariance = np.diag([0.0, 0.0, accel_var]).ravel()
             self._axis_bytes.append(ImuBytes(serialize_message(msg)))
 
-    def _frames(self, stamp_ns: int, y: np.ndarray, quat: np.ndarray, road: np.ndarray,
-                forces: np.ndarray, forces_active: bool) -> list[tuple[object, bytes]]:
+    def _frames(self, stamp_ns: int, due: tuple[bool, bool, bool], y: np.ndarray | None,
+                quat: np.ndarray | None, road: np.ndarray, forces: np.ndarray,
+                forces_active: bool) -> list[tuple[object, bytes]]:
         """
         Return the serialised messages of one sample, with their publishers, in publishing order.
 
         Built before the sample's deadline, so that at the deadline only the hand-over to DDS
         remains: the body IMU first, then the eight accelerometers, then the applied inputs.
+        ``due`` says which sensor groups (IMU, body, wheel accelerometers) publish at this step;
+        ``y`` and ``quat`` may be None when none does.
         """
         sec, nanosec = divmod(stamp_ns, 1_000_000_000)
-        values = y.tolist()
-        frames: list[tuple[object, bytes]] = [
-            (self._imu_pub, self._imu_bytes.imu(sec, nanosec, quat.tolist(), values[3:6],
-                                                values[:3]))]
-        frames.extend((pub, msg.single_axis(sec, nanosec, value))
-                      for pub, msg, value in zip(self._axis_pubs, self._axis_bytes, values[6:]))
+        frames: list[tuple[object, bytes]] = []
+        if y is not None:
+            values = y.tolist()
+            if due[0]:
+                frames.append((self._imu_pub, self._imu_bytes.imu(
+                    sec, nanosec, quat.tolist(), values[3:6], values[:3])))
+            for group, first in ((1, 0), (2, 4)):
+                if due[group]:
+                    frames.extend((pub, msg.single_axis(sec, nanosec, value)) for pub, msg, value
+                                  in zip(self._axis_pubs[first:first + 4],
+                                         self._axis_bytes[first:first + 4],
+                                         values[6 + first:10 + first]))
         label = applied_label(stamp_ns)
         frames.append((self._road_pub, array_bytes(label, road.tolist())))
         if forces_active:
@@ -273,6 +291,8 @@ class SimNode(Node):
         path = str(Path(self.config.record_path).absolute())
         cmd = [sys.executable, '-m', 'ride7dof_ros.ros.recorder', '--out', path,
                '--namespace', self.get_namespace()]
+        if self.config.record_diagnostics:
+            cmd.append('--diagnostics')
         self.get_logger().info(f'recording to {path}')
         # Its own process group: a Ctrl-C at the terminal reaches only the node, which stops
         # the recorder after its last samples, with one signal.
@@ -371,126 +391,198 @@ class SimNode(Node):
 
     def run(self) -> int:
         """Run the simulation until stopped or ``duration``; return the exit code."""
+        run = self._prepare_run()
+        if not self._start_outputs():
+            return 0  # stopped by a signal while waiting
+        self._start_executor()
+        self._set_priority()
+        self._log_start(run)
+        code = self._loop(run)
+        self._finish(run)
+        return code
+
+    def _prepare_run(self) -> _Run:
+        """Tabulate the scenario; build the model, its limits, the noise and the pacer."""
         cfg = self.config
         params = cfg.vehicle
-        scenario = cfg.scenario
-        n_scn = int(round(scenario.duration * cfg.rate_hz)) + 1
+        n_scn = int(round(cfg.scenario.duration * cfg.rate_hz)) + 1
         t_scn = np.arange(n_scn) / cfg.rate_hz
-        scn_road = np.atleast_2d(scenario.wheel_heights(t_scn, params.wheelbase))
-        scn_forces = np.atleast_2d(scenario.forces(t_scn))
-        stepper = Stepper(params, cfg.rate_hz, cfg.layout, scn_road[0])
+        scn_road = np.atleast_2d(cfg.scenario.wheel_heights(t_scn, params.wheelbase))
         # The scenario's own road may be higher than external ones may be.
         self.limits = state_limits(params, max(cfg.max_road_height,
                                                float(np.abs(scn_road).max())))
-        noise = cfg.noise.generator() if cfg.noise is not None else None
-        k_end = int(round(cfg.duration * cfg.rate_hz)) if cfg.duration > 0 else None
-        speed_every = max(1, int(round(cfg.speed_period * cfg.rate_hz)))
-        step_ns = 1e9 / cfg.rate_hz
-        pacer = Pacer(cfg.rate_hz, cfg.real_time_factor, cfg.wait_strategy, cfg.spin_margin,
-                      cfg.max_lag)
+        return _Run(
+            scn_road=scn_road, scn_forces=np.atleast_2d(cfg.scenario.forces(t_scn)),
+            stepper=Stepper(params, cfg.rate_hz, cfg.layout, scn_road[0]),
+            pacer=Pacer(cfg.rate_hz, cfg.real_time_factor, cfg.wait_strategy, cfg.spin_margin,
+                        cfg.max_lag),
+            noise=cfg.noise.generator() if cfg.noise is not None else None,
+            k_end=int(round(cfg.duration * cfg.rate_hz)) if cfg.duration > 0 else None,
+            speed_every=max(1, int(round(cfg.speed_period * cfg.rate_hz))),
+            step_ns=1e9 / cfg.rate_hz,
+            every=tuple(cfg.every(group) for group in SENSOR_GROUPS),
+            diag_period_ns=int(cfg.diagnostics_period * 1e9))
+
+    def _start_outputs(self) -> bool:
+        """Start the recorder and wait for subscribers as configured; False when stopped."""
+        cfg = self.config
         if cfg.record_path:
             self._start_recorder()
         if cfg.wait_for_subscribers > 0 and not self._wait_for_subscribers(
                 cfg.wait_for_subscribers, [self._imu_pub]) and self._running():
             self.get_logger().warning(f'{topics.IMU} has no subscriber after '
                                       f'{cfg.wait_for_subscribers:g} s; starting anyway')
-        if not self._running():  # stopped by a signal while waiting
-            return 0
-        self._start_executor()
-        zero = np.zeros(4)
-        forces_active = False
-        external_road = False
-        timeouts = 0
-        speed_msg = Float64()
-        clock_msg = Clock()
-        diag_period_ns = int(cfg.diagnostics_period * 1e9)
-        code = 0
+        return self._running()
+
+    def _set_priority(self) -> None:
+        """Run this (the loop's) thread with SCHED_FIFO when asked and permitted; log either."""
+        priority = self.config.realtime_priority
+        if not priority:
+            return
+        try:
+            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
+        except (OSError, AttributeError) as err:  # EPERM without CAP_SYS_NICE or rtprio limit
+            self.get_logger().warning(
+                f'realtime_priority {priority}: this system does not permit SCHED_FIFO for the '
+                f'loop ({err}); running with the normal scheduler (allow it with an rtprio '
+                f'limit in /etc/security/limits.conf or CAP_SYS_NICE)')
+        else:
+            self.get_logger().info(f'the loop thread runs with SCHED_FIFO priority {priority}')
+
+    def _log_start(self, run: _Run) -> None:
+        cfg = self.config
+        rates = ''
+        if run.every != (1, 1, 1):
+            rates = '; publishing ' + ', '.join(
+                f'{group} at {cfg.rate_hz / every:g} Hz'
+                for group, every in zip(SENSOR_GROUPS, run.every))
         self.get_logger().info(
-            f'running {scenario.name} at {cfg.rate_hz:g} Hz, real-time factor '
+            f'running {cfg.scenario.name} at {cfg.rate_hz:g} Hz, real-time factor '
             f'{cfg.real_time_factor:g}, wait {cfg.wait_strategy}'
-            + (f', for {cfg.duration:g} s' if k_end is not None else ''))
-        start_ns = time.time_ns()
-        t0 = pacer.start()
-        diag = _DiagnosticsState(t0, os.times())
-        next_diag = t0 + diag_period_ns
+            + (f', for {cfg.duration:g} s' if run.k_end is not None else '') + rates)
+
+    def _loop(self, run: _Run) -> int:
+        """Step, publish and report until the end, a stop or a divergence; return the code."""
+        run.start_ns = time.time_ns()
+        t0 = run.pacer.start()
+        run.diag = _DiagnosticsState(t0, os.times())
+        run.next_diag = t0 + run.diag_period_ns
+        code = 0
         k = 0
         context = self.context
         stop = self._stop
+        k_end = run.k_end
+        stepper = run.stepper
         while context.ok() and not stop.is_set() and (k_end is None or k <= k_end):
             self._poll_inputs()
             now = time.monotonic_ns()
-            # Inputs of the step k -> k+1.
-            ext_road = self.road_in.latest(now)
-            if ext_road is not None:
-                external_road = True
-                road_next = ext_road
-            else:
-                road_next = scn_road[min(k + 1, n_scn - 1)]
-            forces = scn_forces[k] if k < n_scn else zero
-            command = self.force_in.latest(now)
-            if command is not None:
-                forces = forces + command
-            elif self.force_in.timeouts != timeouts:
-                timeouts = self.force_in.timeouts
-                self.get_logger().warning(
-                    f'no valid {topics.FORCES} command for {cfg.actuator_timeout:g} s: the '
-                    f'actuator forces drop to zero until the next one')
-            forces_active = forces_active or bool(forces.any())
-            stepper.set_forces(forces)
-            # Sample k.
-            problem = state_problem(stepper.x, stepper.road, self.limits)
-            if problem is not None:
-                self.divergences += 1
-                self.last_problem = f'{problem} at t = {k / cfg.rate_hz:.4f} s'
-                self.get_logger().error(
-                    f'model left its physical range: {self.last_problem}; '
-                    f'on_divergence={cfg.on_divergence}', throttle_duration_sec=1.0)
-                if cfg.on_divergence == 'stop':
-                    code = EXIT_DIVERGED
-                    break
-                stepper.reset()
-                self.force_in.clear()
-                forces = zero
-            if not pacer.skip(k):
-                y = stepper.outputs()
-                if noise is not None:
-                    y = y + noise.sample()
+            road_next, forces = self._step_inputs(run, k, now)
+            forces, diverged = self._check_state(run, k, forces)
+            if diverged:
+                code = EXIT_DIVERGED
+                break
+            if not run.pacer.skip(k) and not self._publish_sample(run, k, forces):
+                break  # the context was shut down while publishing
+            stepper.step(road_next)
+            if now >= run.next_diag:
+                self._report(run, k, now)
+            k += 1
+        run.k = k
+        return code
+
+    def _step_inputs(self, run: _Run, k: int, now: int) -> tuple[np.ndarray, np.ndarray]:
+        """Return the road reached at step ``k + 1`` and the forces held over the step."""
+        ext_road = self.road_in.latest(now)
+        if ext_road is not None:
+            run.external_road = True
+            road_next = ext_road
+        else:
+            road_next = run.scn_road[min(k + 1, len(run.scn_road) - 1)]
+        forces = run.scn_forces[k] if k < len(run.scn_forces) else _ZERO
+        command = self.force_in.latest(now)
+        if command is not None:
+            forces = forces + command
+        elif self.force_in.timeouts != run.timeouts:
+            run.timeouts = self.force_in.timeouts
+            self.get_logger().warning(
+                f'no valid {topics.FORCES} command for {self.config.actuator_timeout:g} s: the '
+                f'actuator forces drop to zero until the next one')
+        run.forces_active = run.forces_active or bool(forces.any())
+        run.stepper.set_forces(forces)
+        return road_next, forces
+
+    def _check_state(self, run: _Run, k: int, forces: np.ndarray) -> tuple[np.ndarray, bool]:
+        """Handle a state outside its physical range; return the forces and whether to stop."""
+        stepper = run.stepper
+        problem = state_problem(stepper.x, stepper.road, self.limits)
+        if problem is None:
+            return forces, False
+        cfg = self.config
+        self.divergences += 1
+        self.last_problem = f'{problem} at t = {k / cfg.rate_hz:.4f} s'
+        self.get_logger().error(
+            f'model left its physical range: {self.last_problem}; '
+            f'on_divergence={cfg.on_divergence}', throttle_duration_sec=1.0)
+        if cfg.on_divergence == 'stop':
+            return forces, True
+        stepper.reset()
+        self.force_in.clear()
+        return _ZERO, False
+
+    def _publish_sample(self, run: _Run, k: int, forces: np.ndarray) -> bool:
+        """Build sample ``k``, wait for its deadline, publish it; False if ROS was shut down."""
+        stepper = run.stepper
+        every = run.every
+        due = (k % every[0] == 0, k % every[1] == 0, k % every[2] == 0)
+        y = quat = None
+        if due[0] or due[1] or due[2]:
+            y = stepper.outputs()
+            if run.noise is not None:
+                y = y + run.noise.sample()
+            if due[0]:
                 x = stepper.x
                 quat = orientation_quaternion(x[1], x[2])
-                stamp_ns = start_ns + int(round(k * step_ns))
-                frames = self._frames(stamp_ns, y, quat, stepper.road, forces, forces_active)
-                if k % speed_every == 0:
-                    speed_msg.data = 0.0 if external_road else float(scenario.speed)
-                    frames.append((self._speed_pub, speed_msg))
-                if self._clock_pub is not None:
-                    clock_msg.clock = _time(stamp_ns)
-                    frames.append((self._clock_pub, clock_msg))
-                pacer.wait(k)
-                try:
-                    for pub, data in frames:
-                        pub.publish(data)
-                except Exception:  # rclpy's RCLError once a signal has shut the context down
-                    if context.ok():
-                        raise
-                    break
-                pacer.done(k)
-            stepper.step(road_next)
-            if now >= next_diag:
-                self._publish_diagnostics(diag, pacer, k, external_road)
-                next_diag += diag_period_ns
-                if next_diag < now:
-                    next_diag = now + diag_period_ns
-            k += 1
-        if context.ok():  # the last report, and every message to every subscriber
-            self._publish_diagnostics(diag, pacer, k - 1, external_road)
+        stamp_ns = run.start_ns + int(round(k * run.step_ns))
+        frames = self._frames(stamp_ns, due, y, quat, stepper.road, forces, run.forces_active)
+        if k % run.speed_every == 0:
+            run.speed_msg.data = 0.0 if run.external_road else float(self.config.scenario.speed)
+            frames.append((self._speed_pub, run.speed_msg))
+        if self._clock_pub is not None:
+            run.clock_msg.clock = _time(stamp_ns)
+            frames.append((self._clock_pub, run.clock_msg))
+        run.pacer.wait(k)
+        try:
+            for pub, data in frames:
+                pub.publish(data)
+        except Exception:  # rclpy's RCLError once a signal has shut the context down
+            if self.context.ok():
+                raise
+            return False
+        run.pacer.done(k)
+        return True
+
+    def _report(self, run: _Run, k: int, now: int) -> None:
+        """Publish the periodic /diagnostics report and schedule the next one."""
+        self._publish_diagnostics(run.diag, run.pacer, k, run.external_road)
+        run.next_diag += run.diag_period_ns
+        if run.next_diag < now:
+            run.next_diag = now + run.diag_period_ns
+
+    def _finish(self, run: _Run) -> None:
+        """Publish the last report, wait for every subscriber's acknowledgement, log a summary."""
+        k, pacer = run.k, run.pacer
+        if self.context.ok():  # the last report, and every message to every subscriber
+            self._publish_diagnostics(run.diag, pacer, k - 1, run.external_road)
             self._flush()
-        summary = (f'stopped after {k} steps ({k / cfg.rate_hz:.3f} s simulated): late '
+        summary = (f'stopped after {k} steps ({k / self.config.rate_hz:.3f} s simulated): late '
                    f'{pacer.late}, skipped {pacer.skipped}, divergences {self.divergences}')
-        if context.ok():
+        dropped = self.road_in.dropped + self.force_in.dropped
+        if dropped:
+            summary += f', input messages dropped {dropped}'
+        if self.context.ok():
             self.get_logger().info(summary)
         else:  # the context was shut down from outside: rosout is gone
             print(f'{NODE_NAME}: {summary}', file=sys.stderr)
-        return code
 
     # -- diagnostics ------------------------------------------------------------------------
 
@@ -524,6 +616,7 @@ class SimNode(Node):
             'wake_lag_p50_total_us': lag[3][0], 'wake_lag_p99_total_us': lag[3][1],
             'wake_lag_max_total_us': lag[3][2],
             'cpu_percent': 100.0 * cpu / wall if wall > 0 else 0.0,
+            'calm_waits': pacer.calm_waits,
         }
         new_late = pacer.late - diag.late
         new_skipped = pacer.skipped - diag.skipped
@@ -533,14 +626,18 @@ class SimNode(Node):
             f'{new_late} late and {new_skipped} skipped steps since the last report'
         inputs: dict[str, object] = {'road_source': 'external' if external_road else 'scenario',
                                      'actuator_state': self.force_in.state(now)}
-        rejected = 0
+        rejected = dropped = 0
         for channel in (self.road_in, self.force_in):
             for key, count in channel.counts().items():
-                if key not in ('accepted', 'timeouts'):
+                if key == 'dropped':
+                    dropped += count
+                elif key not in ('accepted', 'timeouts'):
                     rejected += count
                 inputs[f'{channel.topic}.{key}'] = count
+        inputs['dropped'] = dropped
         new_rejected = rejected - diag.rejected
-        diag.rejected = rejected
+        new_dropped = dropped - diag.dropped
+        diag.rejected, diag.dropped = rejected, dropped
         recorder = 'off'
         if self._recorder is not None:
             recorder = 'running' if self._recorder.poll() is None else \
@@ -556,9 +653,10 @@ class SimNode(Node):
         array_msg.header.stamp = self.get_clock().now().to_msg()
         array_msg.status = [
             _status('timing', level, msg_timing, timing),
-            _status('inputs', DiagnosticStatus.WARN if new_rejected or recorder.startswith(
-                'exited') else DiagnosticStatus.OK,
-                f'{new_rejected} inputs rejected since the last report', inputs),
+            _status('inputs', DiagnosticStatus.WARN if new_rejected or new_dropped
+                    or recorder.startswith('exited') else DiagnosticStatus.OK,
+                    f'{new_rejected} inputs rejected and {new_dropped} dropped since the last '
+                    f'report', inputs),
             _status('model', DiagnosticStatus.ERROR if new_div else DiagnosticStatus.OK,
                     f'{new_div} divergences since the last report' if new_div else 'healthy',
                     health),
@@ -601,7 +699,54 @@ class _DiagnosticsState:
         self.late = 0
         self.skipped = 0
         self.rejected = 0
+        self.dropped = 0
         self.divergences = 0
+
+
+@dataclasses.dataclass(eq=False)
+class _Run:
+    """The state of one run of the loop: what :meth:`SimNode.run` sets up, and its counters."""
+
+    scn_road: np.ndarray
+    scn_forces: np.ndarray
+    stepper: Stepper
+    pacer: Pacer
+    noise: object
+    k_end: int | None
+    speed_every: int
+    step_ns: float
+    every: tuple[int, ...]
+    diag_period_ns: int
+    start_ns: int = 0
+    diag: _DiagnosticsState | None = None
+    next_diag: int = 0
+    k: int = 0
+    forces_active: bool = False
+    external_road: bool = False
+    timeouts: int = 0
+    speed_msg: Float64 = dataclasses.field(default_factory=Float64)
+    clock_msg: Clock = dataclasses.field(default_factory=Clock)
+
+
+_ZERO = np.zeros(4)
+_ZERO.flags.writeable = False
+
+
+def _offer(channel: InputChannel, raw: bytes, now: int) -> str | None:
+    """Validate one input message's bytes into ``channel``; return its warning, if any."""
+    data = plain_array(raw)  # the usual command, without the type support
+    if data is not None:
+        return channel.offer(data, now)
+    problem = cdr_problem(raw)  # before the type support, which would print on stderr
+    if problem is None:
+        try:
+            data = deserialize_message(raw, Float64MultiArray).data
+        except Exception as err:  # a foreign type on the topic: count it, go on
+            problem = f'{type(err).__name__}: {err}'
+        else:
+            return channel.offer(data, now)
+    return channel.reject('undecodable', now, f'{len(raw)} bytes that are not a '
+                                              f'Float64MultiArray ({problem})')
 
 
 def _status(name: str, level: bytes, message: str, values: dict) -> DiagnosticStatus:

@@ -246,7 +246,8 @@ def test_nominal_vehicle_is_the_interface_table():
     # shared/INTERFACE.md "Nominal vehicle", written out here.
     table = dict(mass=1250.0, mu_front=50.0, mu_rear=50.0, track=1.5, wheelbase=2.6, l_f=1.04,
                  ixx=289.0, iyy=3300.0, ks_front=17900.0, ks_rear=17900.0, cs_front=3100.0,
-                 cs_rear=3100.0, kt_front=23000.0, kt_rear=23000.0, gravity=9.81)
+                 cs_rear=3100.0, kt_front=23000.0, kt_rear=23000.0, gravity=9.81,
+                 ct_front=0.0, ct_rear=0.0, layout='full')
     assert NOMINAL.as_dict() == table
     assert NOMINAL.l_r == pytest.approx(1.56)
     config = Path(__file__).resolve().parents[1] / 'config' / 'vehicle_nominal.yaml'

@@ -19,9 +19,11 @@ from mcap_ros2.decoder import DecoderFactory
 from rosbags.rosbag2 import StoragePlugin, Writer
 
 from ride7dof_ros import cli
+from ride7dof_ros.core.layout import LAYOUTS
 from ride7dof_ros.core.scenario import load_scenario
-from ride7dof_ros.core.sensors import IMU_CHANNELS
+from ride7dof_ros.core.sensors import DISPLACEMENT_CHANNELS, IMU_CHANNELS
 from ride7dof_ros.core.simulation import simulate
+from ride7dof_ros.core.trace import Trace
 from ride7dof_ros.errors import RecordingError
 from ride7dof_ros.io import topics
 from ride7dof_ros.io.recording import (
@@ -337,3 +339,132 @@ def test_applied_inputs_win_over_external_commands(tmp_path):
     trace = read_recording(_write(tmp_path / 'rec', sorted(rows, key=lambda r: r[2])))
     assert np.allclose(trace.road[:, 2], np.arange(len(GOOD)) * 1e-3)
     assert trace.meta['external_commands'] == {'/road/wheel_heights': 20}
+
+
+# --- displacement sensors, reduced layouts and subsets of channels --------------------------
+
+def _with_displacements(trace):
+    """Return the fixture's trace plus every displacement channel (distinct values each)."""
+    channels = dict(trace.channels)
+    for i, name in enumerate(DISPLACEMENT_CHANNELS):
+        channels[name] = 1e-3 * (i + 1) * np.sin(2 * np.pi * (i + 1) * trace.time)
+    return dataclasses.replace(trace, channels=channels)
+
+
+def test_displacements_are_joint_states_an_independent_reader_decodes(trace, tmp_path):
+    full = _with_displacements(trace)
+    folder = write_recording(full, tmp_path / 'rec')
+    messages = _mcap_messages(folder)
+    assert set(messages) == ({topics.absolute(t) for t in topics.RECORDING_TYPES}
+                             | {'/displacement/sprung', '/displacement/unsprung',
+                                '/suspension/travel'})
+    for topic, kind in topics.JOINT_TOPICS:
+        rows = messages[topics.absolute(topic)]
+        names = [f'{kind}_{c}' for c in ('fl', 'fr', 'rl', 'rr')]
+        assert [t for t, _ in rows] == list(full.stamps_ns)
+        assert all(list(m.name) == names for _, m in rows)
+        assert all(m.header.stamp.sec * 10**9 + m.header.stamp.nanosec == t for t, m in rows)
+        assert np.array_equal([list(m.position) for _, m in rows],
+                              np.column_stack([full.channels[n] for n in names]))
+    back = read_recording(folder)
+    assert set(back.channels) == set(full.channels)
+    for name, values in full.channels.items():
+        assert np.array_equal(back.channels[name], values), name
+    assert back.meta['warnings'] == []
+
+
+def test_any_subset_of_channels_is_written_and_read(trace, tmp_path):
+    keep = ('sprung_rr', 'travel_fl', 'disp_unsprung_rl')
+    full = _with_displacements(trace)
+    subset = dataclasses.replace(full, channels={c: full.channels[c] for c in keep},
+                                 orientation=None)
+    folder = write_recording(subset, tmp_path / 'rec')
+    assert set(_mcap_messages(folder)) == {'/accel/sprung/rr', '/suspension/travel',
+                                           '/displacement/unsprung', '/road/wheel_heights',
+                                           '/actuator/forces', '/vehicle/speed'}
+    back = read_recording(folder)
+    assert tuple(back.channels) == ('sprung_rr', 'disp_unsprung_rl', 'travel_fl')
+    for name in keep:
+        assert np.array_equal(back.channels[name], subset.channels[name])
+    assert back.layout == 'full' and back.road.shape == (len(trace.time), 4)
+    assert back.matrix().shape == (len(trace.time), 3)
+
+
+def _reduced_trace(layout, n=300, channels=None):
+    corners = LAYOUTS[layout].corners
+    t = np.arange(n) / RATE
+    names = channels or [f'{k}_{c}' for k in ('sprung', 'disp_sprung', 'travel')
+                         for c in corners]
+    data = {name: np.cos((i + 1) * t) for i, name in enumerate(names)}
+    road = 1e-3 * np.outer(t, np.arange(1, len(corners) + 1))
+    return Trace(time=t, start_ns=EPOCH, channels=data, road=road, speed=np.zeros(n),
+                 forces=np.zeros((n, len(corners))), layout=layout)
+
+
+@pytest.mark.parametrize('layout', ['quarter', 'half_pitch', 'half_roll'])
+def test_reduced_layout_round_trip(layout, tmp_path):
+    trace = _reduced_trace(layout)
+    folder = write_recording(trace, tmp_path / 'rec')
+    info = yaml.safe_load((folder / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
+    assert info['custom_data']['ride7dof.layout'] == layout
+    corner = LAYOUTS[layout].corners[0]
+    assert f'/accel/sprung/{corner}' in _mcap_messages(folder)
+    back = read_recording(folder)
+    assert back.layout == layout and back.corners == LAYOUTS[layout].corners
+    assert np.array_equal(back.road, trace.road)
+    assert set(back.channels) == set(trace.channels)
+    for name, values in trace.channels.items():
+        assert np.array_equal(back.channels[name], values), name
+
+
+def _joint_rows(stamps, kind, corners, width):
+    t = TYPESTORE.types
+    rows = []
+    for k, ns in enumerate(stamps):
+        header = t['std_msgs/msg/Header'](stamp=t['builtin_interfaces/msg/Time'](
+            sec=int(ns // 10**9), nanosec=int(ns % 10**9)), frame_id='')
+        msg = t['sensor_msgs/msg/JointState'](
+            header=header, name=[f'{kind}_{c}' for c in corners],
+            position=np.full(len(corners), 1e-3 * k), velocity=np.zeros(0), effort=np.zeros(0))
+        rows.append(('/suspension/travel', topics.JOINT_TYPE, int(ns), msg))
+        rows.append(('/road/wheel_heights', topics.ARRAY_TYPE, int(ns), _array([0.0] * width)))
+    return rows
+
+
+def test_layout_is_told_by_corner_names_or_named(tmp_path):
+    # written by another program, without the custom data: the corners tell quarter and the
+    # half-pitch car; "r" alone fits both half cars
+    back = read_recording(_write(tmp_path / 'q', _joint_rows(GOOD, 'travel', ('q',), 1)))
+    assert back.layout == 'quarter' and np.allclose(back.channels['travel_q'],
+                                                    1e-3 * np.arange(len(GOOD)))
+    back = read_recording(_write(tmp_path / 'hp', _joint_rows(GOOD, 'travel', ('f', 'r'), 2)))
+    assert back.layout == 'half_pitch'
+    ambiguous = _write(tmp_path / 'r', _joint_rows(GOOD, 'travel', ('r',), 2))
+    with pytest.raises(RecordingError, match='cannot tell its layout.*half_pitch, half_roll'):
+        read_recording(ambiguous)
+    assert read_recording(ambiguous, layout='half_roll').layout == 'half_roll'
+    with pytest.raises(RecordingError, match='corner layout half_pitch does not have'):
+        read_recording(_write(tmp_path / 'l', _joint_rows(GOOD, 'travel', ('l',), 2)),
+                       layout='half_pitch')
+
+
+def test_bad_joint_names_and_widths_are_refused(tmp_path):
+    rows = _joint_rows(GOOD, 'disp', ('q',), 1)
+    with pytest.raises(RecordingError, match='suspension/travel names joints disp_q'):
+        read_recording(_write(tmp_path / 'names', rows))
+    rows = _joint_rows(GOOD, 'travel', ('q',), 1)
+    rows[-1] = ('/road/wheel_heights', topics.ARRAY_TYPE, int(GOOD[-1]), _array([0.0] * 4))
+    with pytest.raises(RecordingError, match=r'wheel_heights .* holds 4 values, expected 1'):
+        read_recording(_write(tmp_path / 'width', rows))
+
+
+def test_free_response_without_road(tmp_path):
+    trace = _reduced_trace('quarter', channels=['disp_sprung_q', 'disp_unsprung_q'])
+    trace.meta['no_road'] = True
+    folder = write_recording(trace, tmp_path / 'rec')
+    assert '/road/wheel_heights' not in _mcap_messages(folder)
+    back = read_recording(folder)
+    assert back.meta['no_road'] is True and np.array_equal(back.road, np.zeros((300, 1)))
+    rows = [r for r in _joint_rows(GOOD, 'travel', ('q',), 1) if r[0] != '/road/wheel_heights']
+    with pytest.raises(RecordingError, match='lacks /road/wheel_heights'):
+        read_recording(_write(tmp_path / 'unmarked', rows))

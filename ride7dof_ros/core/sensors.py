@@ -1,5 +1,5 @@
 """
-The sensors of the seed's pitch test: a body IMU and eight single-axis accelerometers.
+The sensors: a body IMU, single-axis accelerometers, displacement and suspension travel sensors.
 
 Accelerometers sense specific force (acceleration minus gravity) along their own axes, so at
 rest the body IMU reads ``(0, 0, +g)`` and a pitched body (nose down, ``theta > 0``) reads
@@ -12,6 +12,19 @@ with ``R = Ry(theta) Rx(phi)`` (yaw zero), ``a_cg = (0, 0, zdd_b)`` (the model's
 vertically), ``omega = (dphi, cos(phi) dtheta, -sin(phi) dtheta)`` and ``alpha`` its derivative.
 The sprung accelerometers read the z component at their corner; the unsprung ones, on the wheel
 hubs, read ``zdd_u + g``.
+
+Displacement sensors (rig plate encoders, LVDTs, string pots) read the absolute vertical
+displacement of the body point above a corner (``disp_sprung_<c>``, the model's linear corner
+height ``z_s = z_b + y phi - x theta``) and of a wheel (``disp_unsprung_<c>``, ``z_u``), and
+the suspension travel ``travel_<c> = z_u - z_s`` (compression +); all in metres, up +, from
+where the recording starts (the value at its first sample is subtracted).
+
+Every layout (:mod:`ride7dof_ros.core.layout`) has the same sensors at its own corners: a
+reduced state is expanded to the full car's coordinates (``q_full = S q``) and read with the
+full kinematics, so a half car's IMU is the full car's IMU in the half car's motion.
+:data:`CHANNELS` are the full car's accelerometer and gyro channels, the default set of
+:func:`sensor_outputs` and of the full layout; :func:`layout_channels` lists what a layout can
+carry and :func:`sensor_readings` reads any subset of it.
 """
 
 from __future__ import annotations
@@ -21,16 +34,95 @@ import math
 
 import numpy as np
 
+from ride7dof_ros.core.layout import LAYOUT_NAMES, LAYOUTS
 from ride7dof_ros.core.vehicle import CORNERS, VehicleParams
 from ride7dof_ros.errors import ParameterError
 
 IMU_CHANNELS = ('imu_ax', 'imu_ay', 'imu_az', 'imu_wx', 'imu_wy', 'imu_wz')
 SPRUNG_CHANNELS = tuple(f'sprung_{c}' for c in CORNERS)
 UNSPRUNG_CHANNELS = tuple(f'unsprung_{c}' for c in CORNERS)
-#: Every sensor channel, in the order of :func:`sensor_outputs`' columns.
+#: The full car's accelerometer and gyro channels, in the order of :func:`sensor_outputs`.
 CHANNELS = IMU_CHANNELS + SPRUNG_CHANNELS + UNSPRUNG_CHANNELS
 #: Channels that are specific forces (m/s^2); the others are angular rates (rad/s).
 ACCEL_CHANNELS = tuple(c for c in CHANNELS if not c.startswith('imu_w'))
+
+#: Per-corner channel kinds, in canonical order: ``<kind>_<corner>``.
+CORNER_KINDS = ('sprung', 'unsprung', 'disp_sprung', 'disp_unsprung', 'travel')
+#: Kinds that are displacements (m).
+DISPLACEMENT_KINDS = ('disp_sprung', 'disp_unsprung', 'travel')
+DISP_SPRUNG_CHANNELS = tuple(f'disp_sprung_{c}' for c in CORNERS)
+DISP_UNSPRUNG_CHANNELS = tuple(f'disp_unsprung_{c}' for c in CORNERS)
+TRAVEL_CHANNELS = tuple(f'travel_{c}' for c in CORNERS)
+#: The full car's displacement channels (m).
+DISPLACEMENT_CHANNELS = DISP_SPRUNG_CHANNELS + DISP_UNSPRUNG_CHANNELS + TRAVEL_CHANNELS
+
+
+def corner_channels(kind: str, layout: str = 'full') -> tuple[str, ...]:
+    """Return the channels of one kind (``sprung``, ``travel``, ...) at a layout's corners."""
+    if kind not in CORNER_KINDS:
+        raise ParameterError(f'unknown channel kind {kind!r}; known: {", ".join(CORNER_KINDS)}')
+    return tuple(f'{kind}_{c}' for c in LAYOUTS[layout].corners)
+
+
+def layout_channels(layout: str = 'full') -> tuple[str, ...]:
+    """
+    Return every channel a layout can carry, in canonical order.
+
+    The IMU, then per kind of :data:`CORNER_KINDS` one channel per corner.
+    """
+    return IMU_CHANNELS + tuple(name for kind in CORNER_KINDS
+                                for name in corner_channels(kind, layout))
+
+
+def default_channels(layout: str = 'full') -> tuple[str, ...]:
+    """
+    Return the channels simulated unless others are asked for: the accelerometers and gyro.
+
+    :data:`CHANNELS` for the full car; the IMU and both accelerometers per corner for a half
+    car; the two accelerometers for a quarter car (its body does not rotate).
+    """
+    if layout == 'full':
+        return CHANNELS
+    imu = () if layout == 'quarter' else IMU_CHANNELS
+    return imu + corner_channels('sprung', layout) + corner_channels('unsprung', layout)
+
+
+#: Every channel name of any layout (readers accept them all).
+ALL_CHANNELS = tuple(dict.fromkeys(name for layout in LAYOUT_NAMES
+                                   for name in layout_channels(layout)))
+
+
+def channel_kind(name: str) -> str:
+    """Return ``accel`` (m/s^2), ``gyro`` (rad/s) or ``displacement`` (m) for a channel."""
+    if name.startswith('imu_w'):
+        return 'gyro'
+    if name.startswith(DISPLACEMENT_KINDS):
+        return 'displacement'
+    if name in ALL_CHANNELS:
+        return 'accel'
+    raise ParameterError(f'unknown sensor channel {name!r}')
+
+
+def check_channels(names: object, layout: str = 'full') -> tuple[str, ...]:
+    """
+    Return ``names`` as a tuple of channels of ``layout``, in canonical order.
+
+    Raises :class:`ParameterError` naming a channel the layout does not have or a repeated one.
+    """
+    if isinstance(names, str):
+        names = (names,)
+    try:
+        names = tuple(names)  # type: ignore[arg-type]
+    except TypeError as err:
+        raise ParameterError(f'sensor channels must be a list of names, got {names!r}') from err
+    known = layout_channels(layout)
+    for name in names:
+        if name not in known:
+            raise ParameterError(f'layout {layout} has no sensor channel {name!r}; known: '
+                                 f'{", ".join(known)}')
+    if len(set(names)) != len(names):
+        raise ParameterError(f'sensor channels repeat a name: {", ".join(names)}')
+    return tuple(name for name in known if name in names)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -43,27 +135,50 @@ class SensorLayout:
     imu_position : tuple of float
         Body IMU position (x, y, z) from the sprung-mass CG, body frame (m).
     sprung_positions : tuple of tuple of float or None
-        Positions (x, y, z) from the CG of the four body accelerometers, corner order (m);
-        ``None`` puts them at the corner points of :class:`VehicleParams`.
+        Positions (x, y, z) from the CG of the body accelerometers, one per corner of the
+        vehicle's layout, corner order (m); ``None`` puts them at the corner points of
+        :class:`VehicleParams`.
+    channels : tuple of str or None
+        The channels to simulate (:func:`layout_channels`); ``None`` gives
+        :func:`default_channels` of the vehicle's layout.
     """
 
     imu_position: tuple[float, float, float] = (0.0, 0.0, 0.0)
     sprung_positions: tuple[tuple[float, float, float], ...] | None = None
+    channels: tuple[str, ...] | None = None
 
     def __post_init__(self) -> None:
         _check_vector('imu_position', self.imu_position)
         if self.sprung_positions is not None:
-            if len(self.sprung_positions) != 4:
-                raise ParameterError(f'sprung_positions needs four (x, y, z) positions, got '
-                                     f'{self.sprung_positions!r}')
+            if not 1 <= len(self.sprung_positions) <= 4:
+                raise ParameterError(f'sprung_positions needs one (x, y, z) position per '
+                                     f'corner, got {self.sprung_positions!r}')
             for position in self.sprung_positions:
                 _check_vector('sprung_positions', position)
+        if self.channels is not None:
+            if isinstance(self.channels, str):
+                raise ParameterError(f'sensor channels must be a list of names, got '
+                                     f'{self.channels!r}')
+            unknown = [name for name in self.channels if name not in ALL_CHANNELS]
+            if unknown:
+                raise ParameterError(f'unknown sensor channels {", ".join(map(repr, unknown))}')
+            object.__setattr__(self, 'channels', tuple(self.channels))
 
     def sprung_array(self, params: VehicleParams) -> np.ndarray:
-        """Return the four body accelerometer positions, shape (4, 3) (m)."""
+        """Return the body accelerometer positions, shape (n_corners, 3) (m)."""
+        n = len(params.corners)
         if self.sprung_positions is None:
-            return np.column_stack([params.corner_x, params.corner_y, np.zeros(4)])
+            return np.column_stack([params.corner_x, params.corner_y, np.zeros(n)])
+        if len(self.sprung_positions) != n:
+            raise ParameterError(f'sprung_positions holds {len(self.sprung_positions)} '
+                                 f'positions; layout {params.layout} has {n} corners')
         return np.asarray(self.sprung_positions, dtype=float)
+
+    def channel_names(self, layout: str = 'full') -> tuple[str, ...]:
+        """Return the channels to simulate for ``layout``, in canonical order."""
+        if self.channels is None:
+            return default_channels(layout)
+        return check_channels(self.channels, layout)
 
 
 def _check_vector(name: str, value: object) -> None:
@@ -92,6 +207,10 @@ class SensorNoise:
         Standard deviation of the constant gyro bias, drawn once per channel (rad/s).
     seed : int
         Seed of the generator.
+    disp_std : float
+        Standard deviation of displacement and travel noise per sample (m).
+    disp_bias_std : float
+        Standard deviation of the constant displacement offset, drawn once per channel (m).
     """
 
     accel_std: float = 0.05
@@ -99,9 +218,12 @@ class SensorNoise:
     accel_bias_std: float = 0.02
     gyro_bias_std: float = 0.001
     seed: int = 0
+    disp_std: float = 1e-4
+    disp_bias_std: float = 2e-4
 
     def __post_init__(self) -> None:
-        for name in ('accel_std', 'gyro_std', 'accel_bias_std', 'gyro_bias_std'):
+        for name in ('accel_std', 'gyro_std', 'accel_bias_std', 'gyro_bias_std', 'disp_std',
+                     'disp_bias_std'):
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0):
                 raise ParameterError(f'sensor noise {name} must be a non-negative number, '
@@ -110,37 +232,58 @@ class SensorNoise:
     @classmethod
     def off(cls) -> SensorNoise:
         """Return noise-free sensors."""
-        return cls(0.0, 0.0, 0.0, 0.0)
+        return cls(0.0, 0.0, 0.0, 0.0, disp_std=0.0, disp_bias_std=0.0)
 
     @property
     def is_off(self) -> bool:
         """Whether every noise and bias level is zero."""
         return not (self.accel_std or self.gyro_std or self.accel_bias_std
-                    or self.gyro_bias_std)
+                    or self.gyro_bias_std or self.disp_std or self.disp_bias_std)
 
-    def _scales(self) -> tuple[np.ndarray, np.ndarray]:
-        gyro = np.array([c.startswith('imu_w') for c in CHANNELS])
-        std = np.where(gyro, self.gyro_std, self.accel_std)
-        bias_std = np.where(gyro, self.gyro_bias_std, self.accel_bias_std)
-        return std, bias_std
+    def _scales(self, channels: tuple[str, ...]) -> tuple[np.ndarray, np.ndarray]:
+        std = {'accel': self.accel_std, 'gyro': self.gyro_std, 'displacement': self.disp_std}
+        bias = {'accel': self.accel_bias_std, 'gyro': self.gyro_bias_std,
+                'displacement': self.disp_bias_std}
+        kinds = [channel_kind(c) for c in channels]
+        return (np.array([std[k] for k in kinds], dtype=float),
+                np.array([bias[k] for k in kinds], dtype=float))
 
-    def generator(self) -> NoiseGenerator:
-        """Return a stateful generator of noise samples for :data:`CHANNELS`."""
-        return NoiseGenerator(self)
+    def generator(self, channels: tuple[str, ...] = CHANNELS) -> NoiseGenerator:
+        """Return a stateful generator of noise samples for ``channels``."""
+        return NoiseGenerator(self, channels)
 
 
 class NoiseGenerator:
-    """Draws the bias once and a fresh noise sample per call, for :data:`CHANNELS`."""
+    """
+    Draws the bias once and a fresh noise sample per call, for a tuple of channels.
 
-    def __init__(self, noise: SensorNoise) -> None:
-        self._rng = np.random.default_rng(noise.seed)
-        self._std, bias_std = noise._scales()
-        self.bias = self._rng.standard_normal(len(CHANNELS)) * bias_std
+    Accelerometer and gyro channels draw from one generator seeded with ``seed`` and
+    displacement channels from a second one seeded with ``(seed, 1)``, so adding displacement
+    sensors leaves the accelerometers' noise as it was; for :data:`CHANNELS` the draws are
+    those of a single ``numpy.random.default_rng(seed)``.
+    """
+
+    def __init__(self, noise: SensorNoise, channels: tuple[str, ...] = CHANNELS) -> None:
+        self.channels = tuple(channels)
+        std, bias_std = noise._scales(self.channels)
+        disp = np.array([channel_kind(c) == 'displacement' for c in self.channels], dtype=bool)
+        self._groups = [(np.flatnonzero(~disp), np.random.default_rng(noise.seed)),
+                        (np.flatnonzero(disp), np.random.default_rng([noise.seed, 1]))]
+        self._groups = [(index, rng) for index, rng in self._groups if len(index)]
+        self._std = std
+        self.bias = np.zeros(len(self.channels))
+        for index, rng in self._groups:
+            self.bias[index] = rng.standard_normal(len(index)) * bias_std[index]
 
     def sample(self, n: int | None = None) -> np.ndarray:
-        """Return bias plus noise, shape ``(len(CHANNELS),)`` or ``(n, len(CHANNELS))``."""
-        shape = (len(CHANNELS),) if n is None else (n, len(CHANNELS))
-        return self.bias + self._rng.standard_normal(shape) * self._std
+        """Return bias plus noise, shape ``(len(channels),)`` or ``(n, len(channels))``."""
+        shape = (len(self.channels),) if n is None else (n, len(self.channels))
+        if len(self._groups) == 1 and len(self._groups[0][0]) == shape[-1]:
+            return self.bias + self._groups[0][1].standard_normal(shape) * self._std
+        draw = np.empty(shape)
+        for index, rng in self._groups:
+            draw[..., index] = rng.standard_normal(shape[:-1] + (len(index),))
+        return self.bias + draw * self._std
 
 
 def sensor_outputs(params: VehicleParams, layout: SensorLayout, x: np.ndarray,
@@ -191,6 +334,110 @@ def sensor_outputs(params: VehicleParams, layout: SensorLayout, x: np.ndarray,
         wr = w0 * rx + w1 * ry + w2 * rz
         out[..., 6 + i] = f2 + a0 * ry - a1 * rx + w2 * wr - rz * ww
     out[..., 10:14] = qdd[..., 3:7] + g
+    return out
+
+
+def full_coordinates(params: VehicleParams, x: np.ndarray,
+                     qdd: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray | None]:
+    """
+    Return the full car's states (..., 14) and accelerations (..., 7) of a layout's ones.
+
+    ``q_full = S q`` (:attr:`ride7dof_ros.core.layout.Layout.selection`); the full layout's are
+    returned as they are.
+    """
+    x = np.asarray(x, dtype=float)
+    if params.layout == 'full':
+        return x, None if qdd is None else np.asarray(qdd, dtype=float)
+    sel = params.layout_spec.selection
+    n = sel.shape[1]
+    full = np.concatenate([x[..., :n] @ sel.T, x[..., n:2 * n] @ sel.T], axis=-1)
+    return full, None if qdd is None else np.asarray(qdd, dtype=float) @ sel.T
+
+
+def _full_sensors(params: VehicleParams, layout: SensorLayout) -> SensorLayout:
+    """Return the sensor layout of :meth:`VehicleParams.full_car` (one at every member)."""
+    if params.layout == 'full':
+        return layout
+    if layout.sprung_positions is None:
+        return SensorLayout(imu_position=layout.imu_position)
+    positions = layout.sprung_array(params)
+    full = [None] * len(CORNERS)
+    for position, members in zip(positions, params.layout_spec.members):
+        for corner in members:
+            full[CORNERS.index(corner)] = tuple(position)
+    return SensorLayout(imu_position=layout.imu_position, sprung_positions=tuple(full))
+
+
+def _displacements(params: VehicleParams, x_full: np.ndarray) -> dict[str, np.ndarray]:
+    """Corner heights ``z_s``, wheel heights ``z_u`` and travel at the layout's corners."""
+    full = params.full_car()
+    rep = list(params.layout_spec.representatives)
+    zs = (x_full[..., :1] + full.corner_y[rep] * x_full[..., 1:2]
+          - full.corner_x[rep] * x_full[..., 2:3])
+    zu = x_full[..., 3:7][..., rep]
+    return {'disp_sprung': zs, 'disp_unsprung': zu, 'travel': zu - zs}
+
+
+def sensor_readings(params: VehicleParams, layout: SensorLayout, x: np.ndarray,
+                    qdd: np.ndarray, channels: tuple[str, ...] | None = None,
+                    origin: np.ndarray | None = None) -> np.ndarray:
+    """
+    Return the noise-free readings of any channels of any layout.
+
+    Parameters
+    ----------
+    params : VehicleParams
+        The vehicle; its layout fixes the corners and the state size.
+    layout : SensorLayout
+        Where the sensors sit.
+    x : ndarray, shape (..., n_x)
+        States of the layout (:attr:`ride7dof_ros.core.layout.Layout.states`).
+    qdd : ndarray, shape (..., n_q)
+        Accelerations of the coordinates.
+    channels : tuple of str, optional
+        Channels of :func:`layout_channels`; by default ``layout.channel_names``.
+    origin : ndarray, shape (n_x,), optional
+        The state at the start of the recording: displacement and travel channels read from
+        there. By default from the static equilibrium on a road at zero (the zero state).
+
+    Returns
+    -------
+    ndarray, shape (..., len(channels))
+        Readings in the order of ``channels``: specific forces (m/s^2), angular rates (rad/s),
+        displacements (m).
+    """
+    names = layout.channel_names(params.layout) if channels is None else tuple(channels)
+    known = layout_channels(params.layout)
+    for name in names:
+        if name not in known:
+            raise ParameterError(f'layout {params.layout} has no sensor channel {name!r}; '
+                                 f'known: {", ".join(known)}')
+    if params.layout == 'full' and names == CHANNELS:
+        return sensor_outputs(params, layout, x, qdd)
+    x_full, qdd_full = full_coordinates(params, x, qdd)
+    corners = params.layout_spec.corners
+    rep = params.layout_spec.representatives
+    out = np.empty(np.shape(x_full)[:-1] + (len(names),))
+    if any(name in IMU_CHANNELS or name.startswith(('sprung_', 'unsprung_')) for name in names):
+        accel = sensor_outputs(params.full_car(), _full_sensors(params, layout), x_full,
+                               qdd_full)
+    if any(channel_kind(name) == 'displacement' for name in names):
+        disp = _displacements(params, x_full)
+        if origin is not None:
+            zero = _displacements(params, full_coordinates(params, origin)[0])
+            disp = {kind: values - zero[kind] for kind, values in disp.items()}
+    for i, name in enumerate(names):
+        if name in IMU_CHANNELS:
+            out[..., i] = accel[..., IMU_CHANNELS.index(name)]
+            continue
+        kind, corner = name.rsplit('_', 1)
+        j = corners.index(corner)
+        if kind == 'sprung':
+            out[..., i] = accel[..., len(IMU_CHANNELS) + rep[j]]
+        elif kind == 'unsprung':
+            out[..., i] = accel[..., len(IMU_CHANNELS) + len(CORNERS) + rep[j]]
+        else:
+            out[..., i] = disp[kind][..., j]
     return out
 
 

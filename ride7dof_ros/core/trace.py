@@ -12,7 +12,7 @@ from typing import Any
 
 import numpy as np
 
-from ride7dof_ros.core.sensors import CHANNELS
+from ride7dof_ros.core.layout import LAYOUTS
 from ride7dof_ros.errors import RecordingError
 
 
@@ -28,19 +28,23 @@ class Trace:
     start_ns : int
         Absolute stamp of the first sample (ns since the epoch the source used).
     channels : dict of str to ndarray
-        Sensor readings by channel name (:data:`ride7dof_ros.core.sensors.CHANNELS`), each (N,).
-    road : ndarray, shape (N, 4)
-        Road heights under the tires, corner order (m).
+        Sensor readings by channel name, each (N,): any subset of the layout's channels
+        (:func:`ride7dof_ros.core.sensors.layout_channels`), in canonical order, and channels a
+        consumer derives from them.
+    road : ndarray, shape (N, n_corners)
+        Road heights under the tires, corner order of the layout (m).
     speed : ndarray, shape (N,)
         Forward speed (m/s).
-    forces : ndarray, shape (N, 4)
+    forces : ndarray, shape (N, n_corners)
         Actuator forces, corner order (N); zeros for a passive test.
     orientation : ndarray, shape (N, 4) or None
         Body orientation quaternion (x, y, z, w) when the IMU gave one.
-    states : ndarray, shape (N, 14) or None
-        Model states when the trace was simulated.
+    states : ndarray, shape (N, n_x) or None
+        Model states when the trace was simulated (14 for the full car).
     meta : dict
         Free-form description (scenario name, events, rate).
+    layout : str
+        The vehicle layout whose corners the channels and inputs name (``full`` ...).
     """
 
     time: np.ndarray
@@ -52,19 +56,24 @@ class Trace:
     orientation: np.ndarray | None = None
     states: np.ndarray | None = None
     meta: dict[str, Any] = dataclasses.field(default_factory=dict)
+    layout: str = 'full'
 
     def __post_init__(self) -> None:
         n = len(self.time)
         if n < 2:
             raise RecordingError(f'a trace needs at least two samples, got {n}')
+        if self.layout not in LAYOUTS:
+            raise RecordingError(f'unknown trace layout {self.layout!r}; known: '
+                                 f'{", ".join(LAYOUTS)}')
         for name, values in self.channels.items():
             if np.shape(values) != (n,):
                 raise RecordingError(f'channel {name!r} has shape {np.shape(values)}, '
                                      f'expected ({n},)')
+        nc = LAYOUTS[self.layout].n_corners
         for name in ('road', 'forces'):
-            if np.shape(getattr(self, name)) != (n, 4):
+            if np.shape(getattr(self, name)) != (n, nc):
                 raise RecordingError(f'{name} has shape {np.shape(getattr(self, name))}, '
-                                     f'expected ({n}, 4)')
+                                     f'expected ({n}, {nc}) for layout {self.layout}')
         if np.shape(self.speed) != (n,):
             raise RecordingError(f'speed has shape {np.shape(self.speed)}, expected ({n},)')
 
@@ -83,8 +92,19 @@ class Trace:
         """Absolute sample stamps (ns)."""
         return self.start_ns + np.round(self.time * 1e9).astype(np.int64)
 
-    def matrix(self, names: tuple[str, ...] = CHANNELS) -> np.ndarray:
-        """Return the named channels as columns, shape (N, len(names))."""
+    @property
+    def corners(self) -> tuple[str, ...]:
+        """Corner names of the layout, in the order of the road and force columns."""
+        return LAYOUTS[self.layout].corners
+
+    @property
+    def channel_names(self) -> tuple[str, ...]:
+        """Names of the channels the trace holds."""
+        return tuple(self.channels)
+
+    def matrix(self, names: tuple[str, ...] | None = None) -> np.ndarray:
+        """Return the named channels (by default all the trace holds) as columns (N, k)."""
+        names = self.channel_names if names is None else names
         missing = [name for name in names if name not in self.channels]
         if missing:
             raise RecordingError(f'trace lacks channels {", ".join(missing)}')

@@ -47,11 +47,12 @@ import numpy as np
 from rosbags.rosbag2 import CompressionFormat, CompressionMode, StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
 
+from ride7dof_ros.core.layout import LAYOUTS
 from ride7dof_ros.core.sensors import (
-    CHANNELS,
     IMU_CHANNELS,
     SPRUNG_CHANNELS,
     UNSPRUNG_CHANNELS,
+    layout_channels,
 )
 from ride7dof_ros.core.trace import Trace
 from ride7dof_ros.errors import RecordingError
@@ -125,6 +126,24 @@ def single_axis_message(ns: int, frame: str, value: float, accel_var: float = 0.
                linear_acceleration_covariance=np.diag([0.0, 0.0, accel_var]).ravel())
 
 
+def joint_message(ns: int, names: tuple[str, ...], positions: np.ndarray):
+    """Return a rosbags ``sensor_msgs/msg/JointState`` of displacement channels (m)."""
+    state = _T['sensor_msgs/msg/JointState']
+    return state(header=_header(ns, ''), name=list(names),
+                 position=np.asarray(positions, dtype=np.float64),
+                 velocity=np.zeros(0), effort=np.zeros(0))
+
+
+def _sensor_topics(layout: str) -> tuple[tuple[str, str, tuple[str, ...]], ...]:
+    """Return ``(topic, frame, channels it may carry)`` of every sensor topic of ``layout``."""
+    corners = LAYOUTS[layout].corners
+    return (((topics.IMU, topics.IMU_FRAME, IMU_CHANNELS),)
+            + tuple((topic, frame, (channel,))
+                    for topic, frame, channel in topics.single_axis(layout))
+            + tuple((topic, '', tuple(f'{kind}_{c}' for c in corners))
+                    for topic, kind in topics.JOINT_TOPICS))
+
+
 def check_new(path: str | Path) -> Path:
     """
     Return ``path`` if a new recording can be created there, else raise :class:`RecordingError`.
@@ -169,9 +188,13 @@ def write_recording(trace: Trace, path: str | Path, *, accel_var: float = 0.0,
     """
     Write ``trace`` as a rosbag2/MCAP recording at ``path`` (a new directory).
 
-    Writes every sensor channel the trace has, ``road/wheel_heights`` at every sample,
-    ``vehicle/speed`` every :data:`SPEED_PERIOD` seconds and ``actuator/forces`` at every
-    sample when any force is non-zero. Refuses to overwrite an existing path.
+    Writes every sensor channel of the trace's layout that the trace has (the IMU when it has
+    all six ``imu_*`` channels, a JointState topic per displacement kind with the channels of
+    that kind it has), ``road/wheel_heights`` at every sample (unless ``trace.meta['no_road']``
+    is true: a free response), ``vehicle/speed`` every :data:`SPEED_PERIOD` seconds and
+    ``actuator/forces`` at every sample when any force is non-zero. A layout other than
+    ``full`` is stored as the custom data ``ride7dof.layout``. Refuses to overwrite an existing
+    path.
 
     Parameters
     ----------
@@ -202,16 +225,28 @@ def write_recording(trace: Trace, path: str | Path, *, accel_var: float = 0.0,
         for key, value in trace.meta.items():
             if isinstance(value, (str, int, float)):
                 writer.set_custom_data(f'ride7dof.{key}', str(value))
+        if trace.layout != 'full':
+            writer.set_custom_data('ride7dof.layout', trace.layout)
+        no_road = bool(trace.meta.get('no_road', False))
+        sensor_topics = _sensor_topics(trace.layout)
+        have = {}
+        for topic, _, chans in sensor_topics:
+            if topic in dict(topics.JOINT_TOPICS):
+                have[topic] = tuple(c for c in chans if c in trace.channels)
+            else:
+                have[topic] = chans if all(c in trace.channels for c in chans) else ()
+        types = topics.recording_types(trace.layout)
         conns = {}
-        for topic, msgtype in topics.RECORDING_TYPES.items():
-            if topic == topics.FORCES and not active_forces:
+        for topic, msgtype in types.items():
+            if ((topic == topics.FORCES and not active_forces)
+                    or (topic == topics.ROAD and no_road) or (topic in have and not have[topic])):
                 continue
             conns[topic] = writer.add_connection(topics.absolute(topic), msgtype,
                                                  typestore=TYPESTORE)
         quats = trace.orientation
-        have = {topic: all(c in trace.channels for c in chans)
-                for topic, _, chans in SENSOR_TOPICS}
         data = {name: np.asarray(values) for name, values in trace.channels.items()}
+        joints = [(topic, have[topic], np.column_stack([data[c] for c in have[topic]]))
+                  for topic, _ in topics.JOINT_TOPICS if have[topic]]
         next_speed = -np.inf
         for k, ns in enumerate(stamps):
             ns = int(ns)
@@ -222,11 +257,16 @@ def write_recording(trace: Trace, path: str | Path, *, accel_var: float = 0.0,
                 msg = imu_message(ns, accel, rate, None if quats is None else quats[k],
                                   accel_var, gyro_var)
                 writer.write(conns[topics.IMU], ns, ser(msg, topics.IMU_TYPE))
-            for topic, frame, (channel,) in SENSOR_TOPICS[1:]:
-                if have[topic]:
-                    msg = single_axis_message(ns, frame, data[channel][k], accel_var)
+            for topic, frame, chans in sensor_topics[1:]:
+                if have[topic] and types[topic] == topics.IMU_TYPE:
+                    msg = single_axis_message(ns, frame, data[chans[0]][k], accel_var)
                     writer.write(conns[topic], ns, ser(msg, topics.IMU_TYPE))
-            writer.write(conns[topics.ROAD], ns, ser(_array(trace.road[k]), topics.ARRAY_TYPE))
+            for topic, names, values in joints:
+                writer.write(conns[topic], ns,
+                             ser(joint_message(ns, names, values[k]), topics.JOINT_TYPE))
+            if not no_road:
+                writer.write(conns[topics.ROAD], ns,
+                             ser(_array(trace.road[k]), topics.ARRAY_TYPE))
             if active_forces:
                 writer.write(conns[topics.FORCES], ns,
                              ser(_array(trace.forces[k]), topics.ARRAY_TYPE))
@@ -431,15 +471,18 @@ def _input_series(path: Path, topic: str, rows: list, width: int, warnings: list
 
 
 def read_recording(path: str | Path, *,
-                   max_missing: float = MAX_MISSING_FRACTION) -> Trace:
+                   max_missing: float = MAX_MISSING_FRACTION,
+                   layout: str | None = None) -> Trace:
     """
     Read a recording of the INTERFACE layout into a :class:`Trace`.
 
     The time axis is the sensor topics' header stamps, on one regular grid (see the module
     docstring for gaps, NaN and the other problems that are reported rather than refused).
-    ``road/wheel_heights`` is required and is interpolated linearly in time (by log time) onto
-    the sensor stamps; ``vehicle/speed`` and ``actuator/forces`` hold their latest value
-    (``vehicle/speed`` its first value before it, the forces zero).
+    ``road/wheel_heights`` is required (unless the custom data ``ride7dof.no_road`` is true: a
+    free response, read with a road at zero) and is interpolated linearly in time (by log time)
+    onto the sensor stamps; ``vehicle/speed`` and ``actuator/forces`` hold their latest value
+    (``vehicle/speed`` its first value before it, the forces zero). Any subset of the layout's
+    sensor channels may be present.
 
     Parameters
     ----------
@@ -447,6 +490,9 @@ def read_recording(path: str | Path, *,
         The rosbag2 directory (or its ``.mcap`` file).
     max_missing : float
         Largest share of a channel's samples that may be missing or not finite.
+    layout : str, optional
+        The vehicle layout; by default the custom data ``ride7dof.layout``, else the one the
+        corner names and the input width tell (four corners: ``full``).
 
     Returns
     -------
@@ -461,11 +507,18 @@ def read_recording(path: str | Path, *,
         When the recording cannot be used; the message names the file, topic and problem.
     """
     path = Path(path)
+    custom = _custom_data(path)
+    layout = layout if layout is not None else custom.get('layout')
+    if layout is not None and layout not in LAYOUTS:
+        raise RecordingError(f'recording {path}: unknown layout {layout!r}; known: '
+                             f'{", ".join(LAYOUTS)}')
+    width = None if layout is None else LAYOUTS[layout].n_corners
     series: dict[str, list] = {}
+    joint_names: dict[str, tuple[str, ...]] = {}
     applied_topics: set[str] = set()
     external: dict[str, int] = {}
-    for topic, msgtype, ns, msg in read_messages(path, set(topics.RECORDING_TYPES)):
-        expected = topics.RECORDING_TYPES[topic]
+    for topic, msgtype, ns, msg in read_messages(path, set(topics.READABLE_TYPES)):
+        expected = topics.READABLE_TYPES[topic]
         if msgtype != expected:
             raise RecordingError(f'recording {path}: topic /{topic} has type {msgtype}, '
                                  f'expected {expected}')
@@ -474,6 +527,18 @@ def read_recording(path: str | Path, *,
                 la, av, q = msg.linear_acceleration, msg.angular_velocity, msg.orientation
                 row = (_stamp_ns(msg.header.stamp), la.x, la.y, la.z, av.x, av.y, av.z,
                        q.x, q.y, q.z, q.w, msg.orientation_covariance[0])
+            elif expected == topics.JOINT_TYPE:
+                names = tuple(str(name) for name in msg.name)
+                known = joint_names.setdefault(topic, _joint_channels(path, topic, names))
+                if names != known:
+                    raise RecordingError(f'recording {path}: topic /{topic} at {ns} ns names '
+                                         f'{", ".join(names) or "no joint"}, its first message '
+                                         f'{", ".join(known)}')
+                position = np.asarray(msg.position, dtype=float)
+                if position.shape != (len(names),):
+                    raise RecordingError(f'recording {path}: topic /{topic} at {ns} ns holds '
+                                         f'{position.size} positions for {len(names)} names')
+                row = (_stamp_ns(msg.header.stamp), *position)
             elif expected == topics.ARRAY_TYPE:
                 data = np.asarray(msg.data, dtype=float)
                 dims = msg.layout.dim
@@ -481,9 +546,12 @@ def read_recording(path: str | Path, *,
                 if applied is None and topic in applied_topics:
                     external[topic] = external.get(topic, 0) + 1
                     continue
-                if data.shape != (4,):
+                if width is None and data.ndim == 1 and data.size in (1, 2, 4):
+                    width = data.size  # the layout, unless named, follows the first input
+                if data.shape != (width,):
                     raise RecordingError(f'recording {path}: topic /{topic} at {ns} ns holds '
-                                         f'{data.size} values, expected 4 (corner order)')
+                                         f'{data.size} values, expected {width or 4} (corner '
+                                         f'order)')
                 if applied is not None and topic not in applied_topics:
                     # the node's record of the inputs it applied: only those count from now on
                     applied_topics.add(topic)
@@ -503,13 +571,47 @@ def read_recording(path: str | Path, *,
     for topic in applied_topics:  # stamps from the labels: sort them, as log times are
         series[topic] = [row[:-1] for row in sorted(series[topic], key=lambda r: r[0])]
     for topic in set(series) - applied_topics:
-        if topics.RECORDING_TYPES[topic] == topics.ARRAY_TYPE:
+        if topics.READABLE_TYPES[topic] == topics.ARRAY_TYPE:
             series[topic] = [row[:-1] for row in series[topic]]
-    trace = _assemble(path, series, max_missing)
+    if layout is None:
+        layout = _infer_layout(path, series, width, joint_names)
+    no_road = custom.get('no_road', '').lower() in ('true', '1', 'yes')
+    trace = _assemble(path, series, max_missing, layout, joint_names, no_road)
     trace.meta['external_commands'] = {topics.absolute(t): n for t, n in external.items()}
-    for key, value in _custom_data(path).items():
+    for key, value in custom.items():
         trace.meta.setdefault(key, value)
+    if no_road:
+        trace.meta['no_road'] = True
     return trace
+
+
+def _joint_channels(path: Path, topic: str, names: tuple[str, ...]) -> tuple[str, ...]:
+    """Check the joint names of a displacement topic's first message: its channel names."""
+    kind = dict(topics.JOINT_TOPICS)[topic]
+    allowed = {f'{kind}_{c}' for c in topics.ALL_CORNERS}
+    bad = [name for name in names if name not in allowed]
+    if bad or not names or len(set(names)) != len(names):
+        raise RecordingError(f'recording {path}: topic /{topic} names joints '
+                             f'{", ".join(names) or "(none)"}; expected distinct channel names '
+                             f'{kind}_<corner>')
+    return names
+
+
+def _infer_layout(path: Path, series: dict[str, list], width: int | None,
+                  joint_names: dict[str, tuple[str, ...]]) -> str:
+    """Return the layout the recording's corner names and input width tell."""
+    corners = {topic.rsplit('/', 1)[1] for topic in series if topic.startswith('accel/')}
+    corners |= {name.rsplit('_', 1)[1] for names in joint_names.values() for name in names}
+    fits = [name for name, spec in LAYOUTS.items()
+            if corners <= set(spec.corners) and width in (None, spec.n_corners)]
+    if len(fits) > 1 and width is None and not corners:
+        fits = ['full']  # only the IMU and no input: the full car, as before layouts
+    if len(fits) != 1:
+        raise RecordingError(f'recording {path}: cannot tell its layout from the corners '
+                             f'{", ".join(sorted(corners)) or "(none)"} and inputs of '
+                             f'{width} values ({", ".join(fits) or "no layout"} fit); name it '
+                             f'(custom data ride7dof.layout or read_recording(layout=...))')
+    return fits[0]
 
 
 def _custom_data(path: Path) -> dict[str, str]:
@@ -526,14 +628,30 @@ def _custom_data(path: Path) -> dict[str, str]:
         return {}
 
 
-def _assemble(path: Path, series: dict[str, list], max_missing: float) -> Trace:
+def _assemble(path: Path, series: dict[str, list], max_missing: float, layout: str = 'full',
+              joint_names: dict[str, tuple[str, ...]] | None = None,
+              no_road: bool = False) -> Trace:
     """Build the Trace of :func:`read_recording` from the rows of each topic."""
     warnings: list[str] = []
-    present = [(topic, chans) for topic, _, chans in SENSOR_TOPICS if topic in series]
+    joint_names = joint_names or {}
+    spec = LAYOUTS[layout]
+    for topic in series:
+        corner = topic.rsplit('/', 1)[1]
+        if topic.startswith('accel/') and corner not in spec.corners:
+            raise RecordingError(f'recording {path}: topic /{topic} names corner {corner!r}; '
+                                 f'layout {layout} has corners {", ".join(spec.corners)}')
+    for topic, names in joint_names.items():
+        for name in names:
+            if name.rsplit('_', 1)[1] not in spec.corners:
+                raise RecordingError(f'recording {path}: topic /{topic}: joint {name} names a '
+                                     f'corner layout {layout} does not have '
+                                     f'({", ".join(spec.corners)})')
+    present = [(topic, joint_names[topic] if topic in joint_names else chans)
+               for topic, _, chans in _sensor_topics(layout) if topic in series]
     if not present:
         raise RecordingError(f'recording {path} holds no sensor topic (expected /{topics.IMU} '
                              f'or the accelerometers)')
-    if topics.ROAD not in series:
+    if topics.ROAD not in series and not no_road:
         raise RecordingError(f'recording {path} lacks /{topics.ROAD}: the road that excited '
                              f'the test is needed to replay it')
     stamps = {}
@@ -575,7 +693,10 @@ def _assemble(path: Path, series: dict[str, list], max_missing: float) -> Trace:
             warnings.append(f'/{topic}: {int(np.sum(own & ~have))} samples missing in '
                             f'{len(runs)} gap(s), the first at {time[runs[0][0]]:.4f} s; kept '
                             f'as NaN')
-        columns = range(1, 7) if topic == topics.IMU else (3,)
+        if topic in joint_names:
+            columns: range | tuple[int, ...] = range(1, 1 + len(chans))
+        else:
+            columns = range(1, 7) if topic == topics.IMU else (3,)
         names = IMU_CHANNELS if topic == topics.IMU else chans
         for col, name in zip(columns, names):
             values = np.full(n, np.nan)
@@ -604,21 +725,25 @@ def _assemble(path: Path, series: dict[str, list], max_missing: float) -> Trace:
                                      f'{missing[name]} of {int(np.sum(own_points[name]))} '
                                      f'samples (gaps, NaN or Inf), more '
                                      f'than {max_missing:.0%}')
-    road_t, road_v = _input_series(path, topics.ROAD, series[topics.ROAD], 4, warnings, True)
-    if len(road_t) == 0:
-        raise RecordingError(f'recording {path}: topic /{topics.ROAD} holds no finite sample')
-    if road_t[0] > grid[-1] or road_t[-1] < grid[0]:
-        raise RecordingError(f'recording {path}: topic /{topics.ROAD} ({road_t[0]}..'
-                             f'{road_t[-1]} ns) does not overlap the sensor samples '
-                             f'({grid[0]}..{grid[-1]} ns); were they stamped by different '
-                             f'clocks?')
-    period = (grid[-1] - grid[0]) / max(n - 1, 1)
-    if road_t[0] > grid[0] + 2 * period or road_t[-1] < grid[-1] - 2 * period:
-        warnings.append(f'/{topics.ROAD}: covers {(road_t[0] - start_ns) * 1e-9:.4f} to '
-                        f'{(road_t[-1] - start_ns) * 1e-9:.4f} s of the sensor span '
-                        f'0 to {time[-1]:.4f} s; held at its end values outside')
-    road_s = (road_t - start_ns) * 1e-9
-    road = np.column_stack([np.interp(time, road_s, road_v[:, i]) for i in range(4)])
+    nc = spec.n_corners
+    if no_road and topics.ROAD not in series:
+        road = np.zeros((n, nc))
+    else:
+        road_t, road_v = _input_series(path, topics.ROAD, series[topics.ROAD], nc, warnings, True)
+        if len(road_t) == 0:
+            raise RecordingError(f'recording {path}: topic /{topics.ROAD} holds no finite sample')
+        if road_t[0] > grid[-1] or road_t[-1] < grid[0]:
+            raise RecordingError(f'recording {path}: topic /{topics.ROAD} ({road_t[0]}..'
+                                 f'{road_t[-1]} ns) does not overlap the sensor samples '
+                                 f'({grid[0]}..{grid[-1]} ns); were they stamped by different '
+                                 f'clocks?')
+        period = (grid[-1] - grid[0]) / max(n - 1, 1)
+        if road_t[0] > grid[0] + 2 * period or road_t[-1] < grid[-1] - 2 * period:
+            warnings.append(f'/{topics.ROAD}: covers {(road_t[0] - start_ns) * 1e-9:.4f} to '
+                            f'{(road_t[-1] - start_ns) * 1e-9:.4f} s of the sensor span '
+                            f'0 to {time[-1]:.4f} s; held at its end values outside')
+        road_s = (road_t - start_ns) * 1e-9
+        road = np.column_stack([np.interp(time, road_s, road_v[:, i]) for i in range(nc)])
     if topics.SPEED in series:
         speed_t, speed_v = _input_series(path, topics.SPEED, series[topics.SPEED], 1, warnings,
                                          False)
@@ -628,15 +753,15 @@ def _assemble(path: Path, series: dict[str, list], max_missing: float) -> Trace:
     speed = _hold((speed_t - start_ns) * 1e-9, speed_v[:, 0], time,
                   np.array(speed_v[0, 0] if len(speed_v) else 0.0))
     if topics.FORCES in series:
-        force_t, force_v = _input_series(path, topics.FORCES, series[topics.FORCES], 4,
+        force_t, force_v = _input_series(path, topics.FORCES, series[topics.FORCES], nc,
                                          warnings, False)
     else:
-        force_t, force_v = np.zeros(0, np.int64), np.zeros((0, 4))
-    forces = _hold((force_t - start_ns) * 1e-9, force_v, time, np.zeros(4))
-    ordered = {name: channels[name] for name in CHANNELS if name in channels}
+        force_t, force_v = np.zeros(0, np.int64), np.zeros((0, nc))
+    forces = _hold((force_t - start_ns) * 1e-9, force_v, time, np.zeros(nc))
+    ordered = {name: channels[name] for name in layout_channels(layout) if name in channels}
     meta = {'source': str(path), 'warnings': warnings, 'gaps': gaps,
             'missing': {name: count for name, count in missing.items() if count}}
     if sample_every:  # topics sampled at every m-th grid point only (NaN in between)
         meta['sample_every'] = sample_every
     return Trace(time=time, start_ns=start_ns, channels=ordered, road=road, speed=speed,
-                 forces=forces, orientation=orientation, meta=meta)
+                 forces=forces, orientation=orientation, meta=meta, layout=layout)

@@ -2,10 +2,28 @@
 Topic names, message types and frame ids of INTERFACE.md, and how channels map onto them.
 
 Names are relative, so a node's namespace or a remap moves them; recordings store them absolute.
+
+Sensor topics, for the corners ``<c>`` of the vehicle's layout:
+
+* ``imu/body`` (``sensor_msgs/msg/Imu``, frame ``imu_link``): channels ``imu_*``;
+* ``accel/sprung/<c>``, ``accel/unsprung/<c>`` (``sensor_msgs/msg/Imu``, frame
+  ``accel_sprung_<c>`` / ``accel_unsprung_<c>``): one single-axis accelerometer each, in
+  ``linear_acceleration.z`` (REP-145: orientation and angular velocity marked unavailable);
+* ``displacement/sprung``, ``displacement/unsprung`` and ``suspension/travel``
+  (``sensor_msgs/msg/JointState``, empty frame id): the displacement sensors as prismatic
+  joints, the way ``joint_state_broadcaster`` publishes a rig's linear encoders. Each message
+  holds the channels of its kind that are fitted, ``name[i]`` the channel name
+  (``disp_sprung_<c>``, ``disp_unsprung_<c>``, ``travel_<c>``) and ``position[i]`` its value
+  (m; absolute vertical displacement up +, or travel ``z_u - z_s`` with compression +, from
+  where the recording starts); ``velocity`` and ``effort`` are empty.
+
+Inputs: ``road/wheel_heights`` and ``actuator/forces`` (``std_msgs/msg/Float64MultiArray``,
+one value per corner of the layout, corner order), ``vehicle/speed`` (``std_msgs/msg/Float64``).
 """
 
 from __future__ import annotations
 
+from ride7dof_ros.core.layout import LAYOUTS
 from ride7dof_ros.core.vehicle import CORNERS
 
 IMU = 'imu/body'
@@ -14,6 +32,9 @@ SPRUNG = tuple(f'accel/sprung/{c}' for c in CORNERS)
 UNSPRUNG = tuple(f'accel/unsprung/{c}' for c in CORNERS)
 SPRUNG_FRAMES = tuple(f'accel_sprung_{c}' for c in CORNERS)
 UNSPRUNG_FRAMES = tuple(f'accel_unsprung_{c}' for c in CORNERS)
+DISP_SPRUNG = 'displacement/sprung'
+DISP_UNSPRUNG = 'displacement/unsprung'
+TRAVEL = 'suspension/travel'
 ROAD = 'road/wheel_heights'
 FORCES = 'actuator/forces'
 SPEED = 'vehicle/speed'
@@ -21,15 +42,43 @@ DIAGNOSTICS = '/diagnostics'
 CLOCK = '/clock'
 
 IMU_TYPE = 'sensor_msgs/msg/Imu'
+JOINT_TYPE = 'sensor_msgs/msg/JointState'
 ARRAY_TYPE = 'std_msgs/msg/Float64MultiArray'
 SPEED_TYPE = 'std_msgs/msg/Float64'
 
-#: Every topic a recording of a test may hold, with its message type.
+#: Every topic a recording of a full-car test of accelerometers and gyro holds, with its type.
 RECORDING_TYPES = {IMU: IMU_TYPE, **{t: IMU_TYPE for t in SPRUNG + UNSPRUNG},
                    ROAD: ARRAY_TYPE, FORCES: ARRAY_TYPE, SPEED: SPEED_TYPE}
 
 #: Single-axis accelerometer topics and their frames, in the order of their channels.
 SINGLE_AXIS = tuple(zip(SPRUNG + UNSPRUNG, SPRUNG_FRAMES + UNSPRUNG_FRAMES))
+
+#: Displacement topics (JointState) and the channel kind each carries.
+JOINT_TOPICS = ((DISP_SPRUNG, 'disp_sprung'), (DISP_UNSPRUNG, 'disp_unsprung'),
+                (TRAVEL, 'travel'))
+
+#: Corner names of every layout (``r`` is the half-pitch car's rear and the half-roll car's
+#: right wheel: a recording's layout tells them apart).
+ALL_CORNERS = tuple(dict.fromkeys(c for layout in LAYOUTS.values() for c in layout.corners))
+
+
+def single_axis(layout: str = 'full') -> tuple[tuple[str, str, str], ...]:
+    """Return ``(topic, frame, channel)`` of a layout's accelerometers, in channel order."""
+    corners = LAYOUTS[layout].corners
+    return tuple((f'accel/{part}/{c}', f'accel_{part}_{c}', f'{part}_{c}')
+                 for part in ('sprung', 'unsprung') for c in corners)
+
+
+def recording_types(layout: str = 'full') -> dict[str, str]:
+    """Return every topic a recording of ``layout`` may hold, with its type, in write order."""
+    return {IMU: IMU_TYPE, **{topic: IMU_TYPE for topic, _, _ in single_axis(layout)},
+            **{topic: JOINT_TYPE for topic, _ in JOINT_TOPICS},
+            ROAD: ARRAY_TYPE, FORCES: ARRAY_TYPE, SPEED: SPEED_TYPE}
+
+
+#: Every topic a recording of any layout may hold, with its type (what readers look for).
+READABLE_TYPES = {topic: msgtype for layout in LAYOUTS
+                  for topic, msgtype in recording_types(layout).items()}
 
 
 def absolute(topic: str) -> str:

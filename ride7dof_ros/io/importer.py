@@ -24,8 +24,11 @@ or a NaN: grid points between two segments stay NaN and are reported.
   Nyquist frequency): flat to 0.1 % up to 0.8 times the grid's Nyquist frequency and about 60
   dB down from the Nyquist frequency on (measured: 59.3 dB for 1000 to 500 Hz), so what folds
   back is attenuated about 1000-fold. Linear phase: no delay, no
-  phase distortion. The filter's ends are padded with the segment's line fit (``padtype='line'``)
-  so offsets and ramps (displacements) do not ring at the segment's ends. The output samples'
+  phase distortion. The segment is extended past its ends by its odd reflection
+  (``padtype='antireflect'``, as :func:`scipy.signal.filtfilt` pads), which keeps value and
+  slope continuous, so offsets and ramps (displacements) do not ring at the ends (measured: a
+  4 mm, 1.3 Hz sine on a 3 mm offset, 1 kHz to 500 Hz, is off by 1e-9 m at its first sample
+  with it, by 6e-6 m with ``padtype='line'``). The output samples'
   times are taken from the channel's own time stamps (so a slightly fast or drifting DAQ clock
   is honoured), then they are placed on the grid as below.
 * **At the grid rate or slower, or off the grid.** Interpolation, which cannot alias: a sensor
@@ -453,11 +456,9 @@ class Imported:
     resampling: dict[str, str]
 
 
-def _time_scale(source: SourceMap, column: Column, where: str,
-                warnings: list[str]) -> float:
+def _time_scale(source: SourceMap, unit: str, where: str, warnings: list[str]) -> float:
     if source.time_scale is not None:
         return source.time_scale
-    unit = column.unit or split_unit(column.name)[1]
     if unit and unit.strip().lower() in TIME_UNITS:
         return TIME_UNITS[unit.strip().lower()]
     if unit:
@@ -492,9 +493,8 @@ def read_series(source: SourceMap, warnings: list[str]) -> list[Series]:
         where = f'{source.file}: column {chan.column!r}'
         key = chan.time if chan.time is not None else source.time
         time_raw = measured.time_of(column, key)
-        time_column = measured.column(key) if key is not None else column
-        scale = _time_scale(source, time_column, f'{source.file}: time column {key!r}',
-                            warnings)
+        scale = _time_scale(source, measured.time_unit(column, key),
+                            f'{source.file}: time column {key!r}', warnings)
         time = np.asarray(time_raw, dtype=float) * scale + source.time_offset
         values = chan.scale * np.asarray(column.values, dtype=float) + chan.offset
         _unit_check(chan, column, where, warnings)
@@ -526,11 +526,18 @@ def _round_rate(rate: float) -> float:
 
 
 def decimation_ratio(ratio: float, max_down: int = MAX_DOWN) -> tuple[int, int]:
-    """Return ``(up, down)``, the largest fraction not above ``ratio`` (< 1), down <= max."""
+    """
+    Return ``(up, down)``: the largest fraction not above ``ratio`` (< 1), ``down <= max_down``.
+
+    A fraction up to :data:`RATE_TOLERANCE` above ``ratio`` counts as not above: what it lets
+    fold back lies within that share of the Nyquist frequency below it, far above the filter's
+    passband edge (:data:`PASSBAND_EDGE`).
+    """
     best = Fraction(0)
+    limit = ratio * (1.0 + RATE_TOLERANCE)
     for down in range(1, max_down + 1):
-        up = math.floor(ratio * down * (1 + 1e-12))
-        if up >= 1 and Fraction(up, down) > best and up / down <= ratio * (1 + 1e-9):
+        up = math.floor(limit * down)
+        if up >= 1 and Fraction(up, down) > best:
             best = Fraction(up, down)
     if best == 0:
         raise ImportDataError(f'cannot decimate by {1 / ratio:.6g}: more than {max_down}')
@@ -610,7 +617,7 @@ def resample_series(series: Series, grid: np.ndarray, rate: float) -> tuple[np.n
         t = series.time[first:last + 1]
         v = series.values[first:last + 1]
         if decimate and len(t) > 1:
-            y = resample_poly(v, up, down, window=taps, padtype='line')
+            y = resample_poly(v, up, down, window=taps, padtype='antireflect')
             position = np.arange(len(y)) * (down / up)
             keep = position <= len(t) - 1
             y, position = y[keep], position[keep]

@@ -117,6 +117,13 @@ class MeasuredFile:
         """Return the column ``key`` (a 0-based index or a name)."""
         raise NotImplementedError
 
+    def time_unit(self, column: Column, key: int | str | None) -> str:
+        """Return the unit the file states for the time of ``column`` ('' when none)."""
+        if key is None:
+            return 's'  # a format's own time base (LVM X values, MDF masters) is in seconds
+        time = self.column(key)
+        return time.unit or split_unit(time.name)[1]
+
     def time_of(self, column: Column, key: int | str | None) -> np.ndarray:
         """
         Return the time values of ``column``: the column ``key``, or its own time base.
@@ -395,6 +402,10 @@ class LvmFile(MeasuredFile):
             raise self.fail(f'line {first + 1}: empty data segment')
         names_line, data = body[0], body[1:]
         names = [c.strip() for c in names_line[1].split(self.sep)]
+        while names and not names[-1]:
+            names.pop()
+        if names and names[-1] == 'Comment':
+            names.pop()  # free text after the channels, never a number
         if names[0] != 'X_Value' and self.x_columns != 'No':
             raise self.fail(f'line {names_line[0]}: the column names should start with '
                             f"'X_Value', got {names[0]!r}")
@@ -407,17 +418,13 @@ class LvmFile(MeasuredFile):
                 raise self.fail(f'line {number}: cannot read {cells[0].strip()!r} as a '
                                 f'number', names[0])
             row = []
-            for j, cell in enumerate(cells):
+            for j, cell in enumerate(cells[:len(names)]):
                 value = _number(cell, self.decimal)
                 if value is None:
-                    if j == len(names) - 1 and names[j] == 'Comment':
-                        continue
                     raise self.fail(f'line {number}: cannot read {cell.strip()!r} as a number',
-                                    names[j] if j < len(names) else j)
+                                    names[j])
                 row.append(value)
             numbers.append(row)
-        if names and names[-1] == 'Comment':
-            names = names[:-1]
         table = np.full((len(numbers), len(names)), np.nan)
         for i, row in enumerate(numbers):
             table[i, :min(len(row), len(names))] = row[:len(names)]
@@ -610,6 +617,15 @@ class MdfFile(MeasuredFile):
             raise self.fail(f'holds samples of shape {values.shape[1:]}, not scalars', key)
         return Column(key=key, name=key, unit=str(signal.unit or ''), values=values,
                       time=np.asarray(signal.timestamps, dtype=float))
+
+    def time_unit(self, column: Column, key: int | str | None) -> str:
+        """Return ``'s'`` for the master channel, else the named channel's unit."""
+        if key is None:
+            return 's'
+        group = self._get(column.key).group_index
+        if key == self._master_name(group):
+            return 's'
+        return str(self._get(str(key), group).unit or '')
 
     def time_of(self, column: Column, key: int | str | None) -> np.ndarray:
         """Return the master time stamps, or the samples of another channel of its group."""

@@ -1,0 +1,489 @@
+"""
+Tests of ``ride7dof import``: every format round-tripped, the sample grid, a quarter-car rig.
+
+Each format's file is written by the format's own library (``csv``, ``scipy.io.savemat``,
+``h5py``, ``asammdf``; LVM, a text format without a Python writer, by hand after NI's
+specification of LabVIEW's *Write to Measurement File*), imported, and compared with the values
+written. The rig case emulates a quarter-car rig (its own ODE here, not the package's model),
+writes its CSV files the way a rig's software does, imports them and reads the recording back
+with the independent ``mcap`` + ``mcap_ros2`` readers.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import csv
+import io
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from ride7dof_ros import cli
+from ride7dof_ros.errors import ImportDataError
+from ride7dof_ros.io.importer import import_map, load_map
+from ride7dof_ros.io.readers import open_measured
+
+RATE = 500.0
+
+
+def _write_map(folder: Path, sources: list, **top) -> Path:
+    (folder / 'rig.yaml').write_text(yaml.safe_dump({'vehicle': {'layout': 'quarter'}}))
+    data = {'vehicle': 'rig.yaml', **top, 'sources': sources}
+    path = folder / 'map.yaml'
+    path.write_text(yaml.safe_dump(data, sort_keys=False))
+    return path
+
+
+def _signals(t: np.ndarray) -> dict[str, np.ndarray]:
+    """Smooth test signals (m, N) of a quarter car's channels at times ``t``."""
+    return {'road_q': 0.004 * np.sin(2 * np.pi * 1.3 * t),
+            'disp_unsprung_q': 0.003 * np.sin(2 * np.pi * 2.1 * t + 0.3),
+            'disp_sprung_q': 0.002 * np.sin(2 * np.pi * 0.7 * t + 1.0),
+            'force_q': 0.8 * np.cos(2 * np.pi * 3.0 * t)}
+
+
+def _check(imported, truth_at, tol: float, names=None) -> None:
+    """Every channel equals ``truth_at(t)`` minus its first value, within ``tol``."""
+    t = imported.time + imported.origin
+    truth = truth_at(t)
+    for name in names or imported.channels:
+        expected = truth[name] - (truth[name][0] if name in imported.initial else 0.0)
+        got = imported.channels[name]
+        assert np.all(np.isfinite(got)), name
+        np.testing.assert_allclose(got, expected, atol=tol, err_msg=name)
+
+
+# -- delimited text ---------------------------------------------------------------------------
+
+def _csv_text(rows, header, delimiter=',', decimal='.', quoting=csv.QUOTE_MINIMAL,
+              preamble=()):
+    out = io.StringIO()
+    writer = csv.writer(out, delimiter=delimiter, quoting=quoting, lineterminator='\n')
+    for line in preamble:
+        writer.writerow(line)
+    writer.writerow(header)
+    for row in rows:
+        cells = ['' if (isinstance(v, float) and math.isnan(v)) else f'{v:.9g}' for v in row]
+        if decimal == ',':
+            cells = [c.replace('.', ',') for c in cells]
+        writer.writerow(cells)
+    return out.getvalue()
+
+
+@pytest.mark.parametrize('delimiter,decimal,suffix', [
+    (',', '.', 'csv'), ('\t', '.', 'tsv'), (';', ',', 'csv'), (' ', '.', 'txt'),
+    ('|', '.', 'txt')])
+def test_delimited_text_round_trip(tmp_path, delimiter, decimal, suffix):
+    t = np.arange(0, 2.0, 1 / RATE)
+    sig = _signals(t)
+    header = ['Time (s)', 'Road (m)', 'Wheel (m)', 'Body (m)', 'Force (N)']
+    if delimiter == ' ':
+        header = ['time', 'road', 'wheel', 'body', 'force']
+    rows = np.column_stack([t, sig['road_q'], sig['disp_unsprung_q'], sig['disp_sprung_q'],
+                            sig['force_q']])
+    text = _csv_text(rows, header, delimiter, decimal, preamble=[['Rig 3', 'run 7']])
+    if delimiter == ' ':
+        text = '\n'.join('  '.join(line.split(' ')) for line in text.splitlines())
+    (tmp_path / f'run.{suffix}').write_text(text)
+    sources = [{'file': f'run.{suffix}', 'time': 0,
+                'channels': {'road_q': {'column': 1}, 'disp_unsprung_q': {'column': header[2]},
+                             'disp_sprung_q': 3, 'force_q': {'column': 4}}}]
+    imported = import_map(_write_map(tmp_path, sources))
+    assert imported.rate == RATE
+    assert set(imported.resampling.values()) == {'copied'}
+    assert imported.warnings == []
+    _check(imported, _signals, 1e-9)
+
+
+def test_quoted_headers_with_commas_units_and_three_time_columns(tmp_path):
+    """Three time/value pairs, each with its own (offset) time column, and quoted headers."""
+    n = 1000
+    times = [np.arange(n) / RATE + shift for shift in (0.0, 0.0004, 0.0011)]
+    sig = [_signals(times[0])['road_q'], _signals(times[1])['disp_unsprung_q'],
+           _signals(times[2])['disp_sprung_q']]
+    header = ['Time (s)', 'Road plate, absolute (mm)', 'Time (s)',
+              'Tire plate, absolute (mm)', 'Time (s)', 'Body, absolute (mm)']
+    rows = np.column_stack([times[0], 1e3 * sig[0] + 12.0, times[1], 1e3 * sig[1] + 40.0,
+                            times[2], 1e3 * sig[2] + 95.0])
+    (tmp_path / 'pos.csv').write_text(_csv_text(rows, header, quoting=csv.QUOTE_ALL))
+    m = _write_map(tmp_path, [{'file': 'pos.csv', 'time': 0, 'channels': {
+        'road_q': {'column': 'Road plate, absolute (mm)', 'scale': 0.001},
+        'disp_unsprung_q': {'column': 'Tire plate, absolute', 'scale': 0.001, 'time': 2},
+        'disp_sprung_q': {'column': 5, 'scale': 0.001, 'time': 4}}}])
+    imported = import_map(m)
+    assert imported.resampling == {'road_q': 'copied', 'disp_unsprung_q': 'cubic spline',
+                                   'disp_sprung_q': 'cubic spline'}
+    assert imported.origin == pytest.approx(0.002)  # the road's first sample in every span
+    assert imported.initial['road_q'] == pytest.approx(
+        0.012 + _signals(np.array([0.002]))['road_q'][0])
+    _check(imported, _signals, 2e-7)
+    # the same header three times is refused by name, with the columns it could mean
+    with pytest.raises(ImportDataError, match=r"pos.csv: column 'Time \(s\)': the header names "
+                                              r'3 columns \(0, 2, 4\)'):
+        open_measured(tmp_path / 'pos.csv').column('Time (s)')
+
+
+def test_a_header_in_mm_without_a_scale_is_warned_about(tmp_path):
+    t = np.arange(0, 1, 1 / RATE)
+    rows = np.column_stack([t, 1e3 * _signals(t)['disp_sprung_q']])
+    (tmp_path / 'a.csv').write_text(_csv_text(rows, ['t (ms)', 'Body (mm)']))
+    m = _write_map(tmp_path, [{'file': 'a.csv', 'time': 0,
+                               'channels': {'disp_sprung_q': {'column': 1}}}], no_road=True)
+    imported = import_map(m)
+    assert any('Body (mm)' not in w and 'set scale: 0.001' in w for w in imported.warnings)
+    # the time column says ms: 1000 times faster than the numbers alone
+    assert imported.rate == pytest.approx(RATE * 1000)
+
+
+# -- LabVIEW LVM ------------------------------------------------------------------------------
+
+def _lvm(t: np.ndarray, columns: dict[str, np.ndarray], x_columns: str = 'One',
+         decimal: str = '.', segments: int = 1) -> str:
+    """Return a LabVIEW measurement file as Write to Measurement File writes it (tabs)."""
+    names = list(columns)
+    k = len(names)
+
+    def row(*cells):
+        return '\t'.join(cells) + '\t'
+
+    def num(v):
+        text = f'{v:.9f}'
+        return text.replace('.', ',') if decimal == ',' else text
+
+    lines = ['LabVIEW Measurement\t', row('Writer_Version', '2'), row('Reader_Version', '2'),
+             row('Separator', 'Tab'), row('Decimal_Separator', decimal),
+             row('Multi_Headings', 'Yes'), row('X_Columns', x_columns),
+             row('Time_Pref', 'Relative'), row('Operator', 'rig'),
+             row('Description', 'quarter-car rig, run 4'), row('Date', '2024/03/05'),
+             row('Time', '14:03:12.5160000000000000'), '***End_of_Header***\t', '']
+    for part in np.array_split(np.arange(len(t)), segments):
+        dt = t[1] - t[0]
+        lines += [row('Channels', str(k)), row('Samples', *[str(len(part))] * k),
+                  row('Date', *['2024/03/05'] * k),
+                  row('Time', *['14:03:12.5160000000000000'] * k),
+                  row('Y_Unit_Label', *['m'] * k), row('X_Dimension', *['Time'] * k),
+                  row('X0', *[f'{t[part[0]]:.16E}'] * k), row('Delta_X', *[num(dt)] * k),
+                  '***End_of_Header***\t']
+        if x_columns == 'One':
+            lines.append(row('X_Value', *names, 'Comment'))
+        elif x_columns == 'Multi':
+            lines.append(row(*[c for n in names for c in ('X_Value', n)], 'Comment'))
+        else:
+            lines.append(row(*names, 'Comment'))
+        for i in part:
+            values = [num(columns[n][i]) for n in names]
+            if x_columns == 'One':
+                lines.append(row(num(t[i]), *values))
+            elif x_columns == 'Multi':
+                lines.append(row(*[c for v in values for c in (num(t[i]), v)]))
+            else:
+                lines.append(row(*values))
+        lines.append('')
+    return '\r\n'.join(lines) + '\r\n'
+
+
+@pytest.mark.parametrize('x_columns,decimal,segments', [
+    ('One', '.', 1), ('Multi', '.', 1), ('No', '.', 1), ('One', ',', 2)])
+def test_lvm_round_trip(tmp_path, x_columns, decimal, segments):
+    t = np.arange(0, 2.0, 1 / RATE)
+    sig = _signals(t)
+    (tmp_path / 'run.lvm').write_text(_lvm(t, {'Road': sig['road_q'],
+                                               'Body': sig['disp_sprung_q']},
+                                           x_columns, decimal, segments))
+    imported = import_map(_write_map(tmp_path, [{'file': 'run.lvm', 'channels': {
+        'road_q': 'Road', 'disp_sprung_q': 'Body'}}]))
+    assert imported.rate == RATE
+    _check(imported, _signals, 1e-8)
+    measured = open_measured(tmp_path / 'run.lvm')
+    assert measured.column('Body').unit == 'm'
+
+
+# -- MATLAB MAT -------------------------------------------------------------------------------
+
+def test_mat_v5_round_trip(tmp_path):
+    from scipy.io import savemat
+
+    t = np.arange(0, 2.0, 1 / RATE)
+    sig = _signals(t)
+    savemat(tmp_path / 'run.mat', {
+        't': t[:, None], 'road': sig['road_q'],
+        'data': np.column_stack([t, sig['disp_unsprung_q'], sig['force_q']]),
+        'run1': {'body': sig['disp_sprung_q'], 'time': t}})
+    imported = import_map(_write_map(tmp_path, [
+        {'file': 'run.mat', 'time': 't', 'channels': {'road_q': 'road',
+                                                      'disp_unsprung_q': 'data[:, 1]',
+                                                      'force_q': 'data[:, 2]'}},
+        {'file': 'run.mat', 'time': 'run1.time', 'channels': {'disp_sprung_q': 'run1.body'}}]))
+    _check(imported, _signals, 1e-12)
+    with pytest.raises(ImportDataError, match=r"run.mat: column 'data': has shape \(1000, 3\), "
+                                              r'not a vector'):
+        open_measured(tmp_path / 'run.mat').column('data')
+
+
+def test_mat_v73_round_trip(tmp_path):
+    """A v7.3 file as MATLAB writes it: HDF5 with a 512-byte header, arrays column-major."""
+    import h5py
+
+    t = np.arange(0, 2.0, 1 / RATE)
+    sig = _signals(t)
+    path = tmp_path / 'run73.mat'
+    with h5py.File(path, 'w', userblock_size=512) as f:
+        for name, value in (('t', t), ('road', sig['road_q'])):
+            ds = f.create_dataset(name, data=value[None, :])  # MATLAB's N x 1 is (1, N) here
+            ds.attrs['MATLAB_class'] = np.bytes_('double')
+        ds = f.create_dataset('data', data=np.column_stack(
+            [sig['disp_unsprung_q'], sig['disp_sprung_q']]).T)  # MATLAB N x 2
+        ds.attrs['MATLAB_class'] = np.bytes_('double')
+        group = f.create_group('run1')
+        group.attrs['MATLAB_class'] = np.bytes_('struct')
+        ds = group.create_dataset('force', data=sig['force_q'][None, :])
+        ds.attrs['MATLAB_class'] = np.bytes_('double')
+    header = b'MATLAB 7.3 MAT-file, Platform: GLNXA64, Created on: Tue Mar  5 14:03:12 2024 HDF5'
+    with path.open('r+b') as f:
+        f.write(header.ljust(116) + b'\x00' * 8 + b'\x00\x02IM')
+    imported = import_map(_write_map(tmp_path, [{'file': 'run73.mat', 'time': 't', 'channels': {
+        'road_q': 'road', 'disp_unsprung_q': 'data[:, 0]', 'disp_sprung_q': 'data[:, 1]',
+        'force_q': 'run1.force'}}]))
+    _check(imported, _signals, 1e-12)
+    with pytest.raises(ImportDataError, match="run73.mat: column 'run1': is a struct"):
+        open_measured(path).column('run1')
+
+
+# -- ASAM MDF4 --------------------------------------------------------------------------------
+
+def test_mdf4_round_trip_at_two_rates(tmp_path):
+    """Positions at 1 kHz, the force at 500 Hz: the positions are decimated onto 500 Hz."""
+    from asammdf import MDF, Signal
+
+    fast = np.arange(0, 3.0, 1 / 1000.0)
+    slow = np.arange(0, 3.0, 1 / RATE)
+    sig_fast, sig_slow = _signals(fast), _signals(slow)
+    mdf = MDF(version='4.10')
+    mdf.append([Signal(sig_fast['road_q'], fast, name='RoadPlate', unit='m'),
+                Signal(sig_fast['disp_sprung_q'], fast, name='BodyPos', unit='m')],
+               comment='positions')
+    mdf.append([Signal(sig_slow['force_q'], slow, name='ForceCmd', unit='N')], comment='cmd')
+    mdf.save(tmp_path / 'run.mf4', overwrite=True)
+    mdf.close()
+    imported = import_map(_write_map(tmp_path, [{'file': 'run.mf4', 'channels': {
+        'road_q': 'RoadPlate', 'disp_sprung_q': 'BodyPos',
+        'force_q': {'column': 'ForceCmd', 'time': 'time'}}}]))
+    assert imported.rate == 1000.0
+    # the map may set the rate below the fastest source's
+    imported = import_map(_write_map(tmp_path, [{'file': 'run.mf4', 'channels': {
+        'road_q': 'RoadPlate', 'disp_sprung_q': 'BodyPos', 'force_q': 'ForceCmd'}}],
+        rate=RATE))
+    assert imported.resampling['road_q'] == 'anti-alias polyphase 1/2 + copied'
+    assert imported.resampling['force_q'] == 'copied'
+    t = imported.time + imported.origin
+    for name in ('road_q', 'disp_sprung_q'):  # to the ends: the filter pads by odd reflection
+        expected = _signals(t)[name] - _signals(t)[name][0]
+        np.testing.assert_allclose(imported.channels[name], expected, atol=2e-7)
+
+
+# -- the grid ---------------------------------------------------------------------------------
+
+def test_decimation_does_not_alias(tmp_path):
+    """
+    A 900 Hz tone at 4 kHz folds to 100 Hz when every 8th sample is taken; the import removes it.
+
+    The test checks its own power to fail: plain subsampling keeps the 100 Hz alias.
+    """
+    t = np.arange(0, 4.0, 1 / 4000.0)
+    wanted = 0.002 * np.sin(2 * np.pi * 10.0 * t)
+    tone = 0.001 * np.sin(2 * np.pi * 900.0 * t)
+    fast = np.column_stack([t, wanted + tone])
+    slow_t = np.arange(0, 4.0, 1 / RATE)
+    (tmp_path / 'fast.csv').write_text(_csv_text(fast, ['t', 'body']))
+    (tmp_path / 'slow.csv').write_text(_csv_text(np.column_stack([slow_t, 0 * slow_t]),
+                                                 ['t', 'road']))
+    imported = import_map(_write_map(tmp_path, [
+        {'file': 'slow.csv', 'time': 0, 'channels': {'road_q': 1}},
+        {'file': 'fast.csv', 'time': 0, 'channels': {'disp_sprung_q': {'column': 1,
+                                                                       'zero': False}}}]))
+    assert imported.rate == 4000.0  # the fastest source, unless the map says otherwise
+    imported = import_map(_write_map(tmp_path, [
+        {'file': 'slow.csv', 'time': 0, 'channels': {'road_q': 1}},
+        {'file': 'fast.csv', 'time': 0, 'channels': {'disp_sprung_q': {'column': 1,
+                                                                       'zero': False}}}],
+        rate=RATE))
+    got = imported.channels['disp_sprung_q']
+    assert imported.resampling['disp_sprung_q'] == 'anti-alias polyphase 1/8 + copied'
+
+    def alias_amplitude(x):
+        spectrum = np.abs(np.fft.rfft(x[200:-200] * np.hanning(len(x) - 400)))
+        freqs = np.fft.rfftfreq(len(x) - 400, 1 / RATE)
+        band = (freqs > 90) & (freqs < 110)
+        return spectrum[band].max() / spectrum[(freqs > 5) & (freqs < 15)].max() * 0.002
+
+    plain = (wanted + tone)[::8]
+    assert alias_amplitude(plain) > 5e-4  # plain subsampling: the tone at full size, at 100 Hz
+    assert alias_amplitude(got) < 2e-6  # 60 dB down
+    inner = slice(100, -100)
+    np.testing.assert_allclose(got[inner], (0.002 * np.sin(2 * np.pi * 10.0 * slow_t))[inner],
+                               atol=5e-6)
+
+
+def test_a_drifting_clock_is_followed(tmp_path):
+    """A DAQ whose 1 kHz clock runs 0.05 % fast: decimated by its own stamps, no phase drift."""
+    t = np.arange(0, 20.0, 1 / 1000.5)
+    body = 0.002 * np.sin(2 * np.pi * 2.0 * t)
+    road_t = np.arange(0, 20.0, 1 / RATE)
+    (tmp_path / 'body.csv').write_text(_csv_text(np.column_stack([t, body]), ['t', 'z']))
+    (tmp_path / 'road.csv').write_text(_csv_text(np.column_stack([road_t, 0 * road_t]),
+                                                 ['t', 'z']))
+    imported = import_map(_write_map(tmp_path, [
+        {'file': 'road.csv', 'time': 0, 'channels': {'road_q': 1}},
+        {'file': 'body.csv', 'time': 0, 'channels': {'disp_sprung_q': {'column': 1,
+                                                                       'zero': False}}}],
+        rate=RATE))
+    assert imported.resampling['disp_sprung_q'] == 'anti-alias polyphase 1/2 + cubic spline'
+    truth = 0.002 * np.sin(2 * np.pi * 2.0 * (imported.time + imported.origin))
+    np.testing.assert_allclose(imported.channels['disp_sprung_q'][100:-100], truth[100:-100],
+                               atol=2e-6)
+
+
+def test_gaps_and_nan_stay_visible(tmp_path):
+    """Missing rows and a NaN cell are NaN on the grid, reported, never interpolated across."""
+    t = np.arange(0, 2.0, 1 / RATE)
+    sig = _signals(t)
+    rows = np.column_stack([t, sig['road_q'], sig['disp_sprung_q']])
+    rows[300, 2] = np.nan
+    rows = np.delete(rows, np.arange(500, 520), axis=0)  # 20 rows lost: a gap in time
+    (tmp_path / 'g.csv').write_text(_csv_text(rows, ['t', 'road', 'body']))
+    # the other source (and so the grid) is offset by 0.7 samples: interpolated, still NaN
+    shifted = t + 0.7 / RATE
+    rows2 = np.column_stack([shifted, _signals(shifted)['force_q']])
+    (tmp_path / 'f.csv').write_text(_csv_text(rows2, ['t', 'force']))
+    for first in ('g.csv', 'f.csv'):
+        sources = [{'file': 'g.csv', 'time': 0, 'channels': {'road_q': 1, 'disp_sprung_q': 2}},
+                   {'file': 'f.csv', 'time': 0, 'channels': {'force_q': 1}}]
+        if first == 'f.csv':
+            sources.reverse()
+        imported = import_map(_write_map(tmp_path, sources))
+        body = imported.channels['disp_sprung_q']
+        grid_t = imported.time + imported.origin
+        nan_t = grid_t[np.isnan(body)]
+        # nothing between the samples around the NaN and around the 20 lost rows
+        near_nan = (nan_t > t[299]) & (nan_t < t[301])
+        in_gap = (nan_t > t[499]) & (nan_t < t[520])
+        assert np.all(near_nan | in_gap)
+        expected_nan = np.sum((grid_t > t[499]) & (grid_t < t[520])) + np.sum(
+            (grid_t > t[299]) & (grid_t < t[301]))
+        assert np.sum(np.isnan(body)) == expected_nan >= 21
+        gaps = [g for g in imported.gaps if g['channel'] == 'disp_sprung_q']
+        assert len(gaps) == 2 and sum(g['samples'] for g in gaps) == expected_nan
+        assert any('disp_sprung_q has' in w and 'kept as NaN' in w for w in imported.warnings)
+        assert np.all(np.isfinite(imported.channels['force_q']))
+
+
+def test_cubic_interpolation_of_an_offset_grid(tmp_path):
+    """Half a sample off: a 50 Hz sine (a tenth of the rate) within 0.05 % of its amplitude."""
+    t = np.arange(0, 2.0, 1 / RATE)
+    half = t + 0.5 / RATE
+    (tmp_path / 'a.csv').write_text(_csv_text(np.column_stack([t, 0 * t]), ['t', 'road']))
+    (tmp_path / 'b.csv').write_text(_csv_text(
+        np.column_stack([half, np.sin(2 * np.pi * 50 * half)]), ['t', 'acc']))
+    imported = import_map(_write_map(tmp_path, [
+        {'file': 'a.csv', 'time': 0, 'channels': {'road_q': 1}},
+        {'file': 'b.csv', 'time': 0, 'channels': {'sprung_q': 1}}]))
+    grid_t = imported.time + imported.origin
+    err = imported.channels['sprung_q'] - np.sin(2 * np.pi * 50 * grid_t)
+    assert imported.resampling['sprung_q'] == 'cubic spline'
+    assert np.max(np.abs(err[5:-5])) < 5e-4
+    assert np.max(np.abs(err[5:-5])) > 1e-6  # interpolated, not copied
+
+
+# -- errors -----------------------------------------------------------------------------------
+
+@pytest.mark.parametrize('change,message', [
+    ({'channels': {'road_q': 1, 'disp_sprung_q': 9}},
+     r'run.csv: column 9: no such column: the file has 3 columns \(0 to 2\)'),
+    ({'channels': {'road_q': 1, 'disp_sprung_q': 'Bdy'}},
+     r"run.csv: column 'Bdy': no column has this header; headers: 'Body \(m\)', 'Road \(m\)', "
+     r"'Time \(s\)'"),
+    ({'channels': {'road_q': 1, 'sprung_fl': 2}},
+     r'map.yaml: sources\[0\].channels: unknown key\(s\) sprung_fl'),
+    ({'channels': {'disp_sprung_q': 2}},
+     r'map.yaml: sources: map no road_q: the road under every tire is needed \(set no_road'),
+    ({'channels': {'road_q': 1}}, r'map.yaml: sources: map no sensor channel'),
+    ({'time': 'Tme'}, r"run.csv: column 'Tme': no column has this header"),
+    ({'channels': {'road_q': 1, 'disp_sprung_q': {'column': 2, 'scale': 'x'}}},
+     r"sources\[0\].channels.disp_sprung_q.scale: must be a finite number, got 'x'"),
+    ({'file': 'none.csv'}, r'none.csv: no such file'),
+    ({'file': 'run.xlsx'}, r"run.xlsx: unknown file format '.xlsx'"),
+])
+def test_bad_maps_name_the_key_or_file_and_column(tmp_path, change, message):
+    t = np.arange(0, 1, 1 / RATE)
+    rows = np.column_stack([t, _signals(t)['road_q'], _signals(t)['disp_sprung_q']])
+    (tmp_path / 'run.csv').write_text(_csv_text(rows, ['Time (s)', 'Road (m)', 'Body (m)']))
+    (tmp_path / 'run.xlsx').write_text('x')
+    source = {'file': 'run.csv', 'time': 0, 'channels': {'road_q': 1, 'disp_sprung_q': 2}}
+    source.update(change)
+    m = _write_map(tmp_path, [source])
+    with pytest.raises(ImportDataError, match=message):
+        import_map(m)
+    err = io.StringIO()
+    with contextlib.redirect_stderr(err):
+        code = cli.main(['import', str(m), '--out', str(tmp_path / 'rec')])
+    assert code == 2
+    lines = err.getvalue().splitlines()
+    assert len(lines) == 1 and lines[0].startswith('ride7dof import: error: ')
+    assert not (tmp_path / 'rec').exists()
+
+
+def test_bad_files_name_file_line_and_column(tmp_path):
+    good = 'Time (s),Road (m),Body (m)\n0,0,0\n0.002,0.1,0.2\n0.004,0.2,0.3\n'
+    cases = {
+        'text.csv': (good.replace('0.1,0.2', '0.1,abc'),
+                     r"text.csv: column 'Body \(m\)': line 3: cannot read 'abc' as a number"),
+        'back.csv': (good.replace('0.004', '0.001'),
+                     r'back.csv: column 1: time \(0\) goes backwards at sample 2'),
+        'rep.csv': (good.replace('0.004', '0.002'), r'rep.csv: column 1: time \(0\) repeats'),
+        'empty.csv': ('', r'empty.csv: the file is empty'),
+        'words.csv': ('just, words\nand, more\n', r'words.csv: no data lines'),
+    }
+    for name, (text, message) in cases.items():
+        (tmp_path / name).write_text(text)
+        m = _write_map(tmp_path, [{'file': name, 'time': 0,
+                                   'channels': {'road_q': 1, 'disp_sprung_q': 2}}])
+        with pytest.raises(ImportDataError, match=message):
+            import_map(m)
+    (tmp_path / 'late.csv').write_text('t,f\n5,1\n6,2\n')
+    (tmp_path / 'ok.csv').write_text(good)
+    m = _write_map(tmp_path, [{'file': 'ok.csv', 'time': 0,
+                               'channels': {'road_q': 1, 'disp_sprung_q': 2}},
+                              {'file': 'late.csv', 'time': 0, 'channels': {'force_q': 1}}])
+    with pytest.raises(ImportDataError, match=r'map.yaml: the sources do not overlap in time'):
+        import_map(m)
+
+
+def test_map_validation(tmp_path):
+    m = _write_map(tmp_path, [{'file': 'a.csv', 'time': 0, 'channels': {'road_q': 1}}],
+                   no_road=True)
+    with pytest.raises(ImportDataError, match=r'no_road: is true but the map gives road_q'):
+        load_map(m)
+    (tmp_path / 'rig.yaml').write_text('vehicle: {layout: bicycle}\n')
+    (tmp_path / 'm2.yaml').write_text('vehicle: rig.yaml\nsources: [{file: a.csv, time: 0, '
+                                      'channels: {disp_sprung_q: 1}}]\nno_road: true\n')
+    with pytest.raises(ImportDataError, match=r'm2.yaml: vehicle: vehicle file .*rig.yaml: '
+                                              r"unknown vehicle layout 'bicycle'"):
+        load_map(tmp_path / 'm2.yaml')
+    (tmp_path / 'm3.yaml').write_text('sources: [{file: a.csv, time: 0, channels: '
+                                      '{disp_sprung_fl: 1, disp_sprung_q: 2}}]\nno_road: true\n')
+    with pytest.raises(ImportDataError, match=r'unknown key\(s\) disp_sprung_q'):
+        load_map(tmp_path / 'm3.yaml')  # no vehicle: the full car's corners
+    (tmp_path / 'm4.yaml').write_text('sources: [{file: a.csv, time: 0, channels: {}}]\n'
+                                      'rate: -5\n')
+    with pytest.raises(ImportDataError, match=r'm4.yaml: rate: must be a positive number, '
+                                              r'got -5'):
+        load_map(tmp_path / 'm4.yaml')
+    (tmp_path / 'm5.yaml').write_text('sources: [{file: a.csv, time: 0, chanels: {}}]\n')
+    with pytest.raises(ImportDataError, match=r'sources\[0\]: unknown key\(s\) chanels'):
+        load_map(tmp_path / 'm5.yaml')
+    (tmp_path / 'm6.yaml').write_text('sources: [{file: a.csv\n')
+    with pytest.raises(ImportDataError, match=r'm6.yaml: not valid YAML'):
+        load_map(tmp_path / 'm6.yaml')

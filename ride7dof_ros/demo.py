@@ -1,17 +1,24 @@
 """
-``make demo``: the paper's pitch test through the real ROS 2 node, then a gap diagnosis.
+``make demo``: the seed's own figures through the real ROS 2 node, then its own sim-to-real gap.
 
-1. Starts the simulator node ``ride7dof_ros.ros.node`` as a child process on an isolated ROS
+1. Runs the simulator node ``ride7dof_ros.ros.node`` as a child process on an isolated ROS
    domain (localhost discovery only) for 6 s of the paper's pitch test (75 mm bump at
-   20 km/h), recording to ``out/demo-<time>/pitch_test``; reads the recording back and prints
-   the peaks, the impact times found from the recorded road and the ISO 2631-1 comfort figures
-   at the body IMU.
-2. Emulates a test vehicle with a hidden effect (``ride7dof emulate``) on two train and two
-   holdout tests, diagnoses it (``ride7dof gap``) and prints the verdict, where the report is,
-   and only then what the hidden effect was.
+   20 km/h), twice: with the published vehicle (Table 1, ``config/vehicle_nominal.yaml``) and
+   with the paper-figures vehicle (``config/vehicle_paper_figures.yaml``: K_t 230 kN/m), each
+   recording to ``out/demo-<time>/pitch_test_<vehicle>``. Reads the recordings back, prints
+   the peaks, impact times and ISO 2631-1 comfort figures, and draws the seed's Figs. 2-5 from
+   both (``paper_figures.png``) with the peaks beside the paper's axis ranges
+   (docs/paper_figures.md).
+2. The headline gap case: a car with the realistic tire (K_t 230 kN/m, emulated, two train and
+   two holdout tests) diagnosed against the published nominal (``ride7dof gap``); prints the
+   verdict and the fitted K_t, and draws the figures of the recording against the nominal
+   model (``gap_before.png``) and against the model with the accepted effects
+   (``gap_after.png``).
+3. A test vehicle with a hidden effect (``--effect``), diagnosed the same way; prints the
+   verdict and only then what the hidden effect was.
 
-Run as ``python -m ride7dof_ros.demo [--out DIR] [--effect TEXT] [--skip-node]``. The demo
-itself never imports rclpy; only the child node does.
+Run as ``python -m ride7dof_ros.demo [--out DIR] [--effect TEXT] [--skip-node]
+[--skip-hidden]``. The demo itself never imports rclpy; only the child node does.
 """
 
 from __future__ import annotations
@@ -29,15 +36,19 @@ import numpy as np
 import scipy.integrate
 
 from ride7dof_ros import cli
+from ride7dof_ros.commands.figures import draw_paper_figures
 from ride7dof_ros.core.comfort import comfort_summary
+from ride7dof_ros.core.paper import PaperSignals, paper_signals, peak_table
 from ride7dof_ros.core.sensors import SPRUNG_CHANNELS, UNSPRUNG_CHANNELS
 from ride7dof_ros.core.simulation import replay
 from ride7dof_ros.core.trace import Trace
-from ride7dof_ros.core.vehicle import VehicleParams
+from ride7dof_ros.core.vehicle import FIELD_NAMES, VehicleParams
+from ride7dof_ros.diagnosis.candidates import build, get_candidates
 from ride7dof_ros.diagnosis.localization import detect_events
 from ride7dof_ros.diagnosis.metrics import body_channels
+from ride7dof_ros.diagnosis.plant import PlantConfig, predict
 from ride7dof_ros.emulator import parse_effect
-from ride7dof_ros.errors import Ride7dofError
+from ride7dof_ros.errors import DiagnosisError, Ride7dofError
 from ride7dof_ros.io.recording import read_recording
 
 #: Simulated seconds the node runs (the scenario lasts 5 s; the last second is at rest).
@@ -58,6 +69,13 @@ road: {type: bump, height: 0.075, length: 0.4, ramp: 0.02, start: 8.333, tracks:
 #: (role, scenario, noise seed) of the emulated recordings.
 EMULATED = (('train', 'paper_pitch_test', 11), ('train', 'left_bump', 12),
             ('holdout', 'step', 13), ('holdout', 'bump_30kmh.yaml', 14))
+#: The package's config folder (source tree or installed share).
+CONFIG = Path(__file__).resolve().parents[1] / 'config'
+#: The two vehicles of the paper's figures: label, YAML file name.
+PAPER_VEHICLES = (('published', 'Table 1 as published (K_t 23 kN/m)', 'vehicle_nominal.yaml'),
+                  ('kt230', 'K_t 230 kN/m, all else Table 1', 'vehicle_paper_figures.yaml'))
+#: The realistic tire of the headline gap case, as a hidden parameter error.
+KT_EFFECT = 'parameter:kt=230000'
 
 
 def ros_environment() -> dict[str, str]:
@@ -75,9 +93,44 @@ def ros_environment() -> dict[str, str]:
     return env
 
 
-def run_node(recording: Path, log: Path) -> float:
+def config_file(name: str) -> Path:
+    """
+    Return a file of the package's config folder (the source tree's, else the installed one).
+
+    Raises
+    ------
+    Ride7dofError
+        When neither has it.
+    """
+    if (CONFIG / name).is_file():
+        return CONFIG / name
+    looked = [str(CONFIG)]
+    try:
+        from ament_index_python.packages import get_package_share_directory
+        share = Path(get_package_share_directory('ride7dof_ros')) / 'config'
+        if (share / name).is_file():
+            return share / name
+        looked.append(str(share))
+    except (ImportError, LookupError, OSError, ValueError) as err:
+        # Not installed through colcon (PackageNotFoundError is a KeyError, a missing
+        # AMENT_PREFIX_PATH an EnvironmentError).
+        looked.append(f'no installed share folder: {err}')
+    raise Ride7dofError(f'cannot find config/{name} (looked in {"; ".join(looked)})')
+
+
+def vehicle_arguments(params: VehicleParams) -> list[str]:
+    """Return the node's ``-p vehicle.<name>:=<value>`` arguments for a vehicle."""
+    out = []
+    for name in FIELD_NAMES:
+        out += ['-p', f'vehicle.{name}:={float(getattr(params, name))!r}']
+    return out
+
+
+def run_node(recording: Path, log: Path, params: VehicleParams | None = None) -> float:
     """
     Run the pitch test through the ROS 2 node into ``recording``; return the wall time (s).
+
+    ``params`` (nominal by default) go to the node as its ``vehicle.*`` parameters.
 
     Raises
     ------
@@ -88,7 +141,8 @@ def run_node(recording: Path, log: Path) -> float:
     # recording matters more here than strict real time; the node reports the late count).
     cmd = [sys.executable, '-m', 'ride7dof_ros.ros.node', '--ros-args',
            '-p', 'scenario:=paper_pitch_test', '-p', f'duration:={NODE_DURATION}',
-           '-p', f'max_lag:={MAX_LAG}', '-p', f'record_path:={recording}']
+           '-p', f'max_lag:={MAX_LAG}', '-p', f'record_path:={recording}',
+           *vehicle_arguments(params if params is not None else VehicleParams())]
     start = time.monotonic()
     with open(log, 'w') as out:
         proc = subprocess.Popen(cmd, stdout=out, stderr=subprocess.STDOUT, env=ros_environment())
@@ -183,10 +237,17 @@ def print_summary(recording: Path, trace: Trace, figures: dict) -> None:
           f'm/s^1.75')
 
 
-def emulate_and_diagnose(out: Path, effect: str) -> dict:
-    """Emulate the hidden-effect recordings, run ``ride7dof gap`` and return the report."""
+def emulate_and_diagnose(out: Path, effect: str,
+                         vehicle: Path | None = None) -> tuple[dict, dict[str, list[str]]]:
+    """
+    Emulate the recordings of a test vehicle with ``effect``, run ``ride7dof gap`` on them.
+
+    Returns the report and the recording folders by role (``train``, ``holdout``).
+    """
+    out.mkdir(parents=True, exist_ok=True)
     (out / 'bump_30kmh.yaml').write_text(BUMP_30_YAML)
     dirs: dict[str, list[str]] = {'train': [], 'holdout': []}
+    extra = ['--vehicle', str(vehicle)] if vehicle is not None else []
     for i, (role, scenario, seed) in enumerate(EMULATED):
         scenario_arg = str(out / scenario) if scenario.endswith('.yaml') else scenario
         target = out / 'test_vehicle' / f'{role}{i + 1}_{Path(scenario).stem}'
@@ -194,7 +255,7 @@ def emulate_and_diagnose(out: Path, effect: str) -> dict:
         labels = out / 'labels' / f'{target.name}.labels.json'
         labels.parent.mkdir(parents=True, exist_ok=True)
         code = cli.main(['emulate', scenario_arg, '--effect', effect, '--seed', str(seed),
-                         '--out', str(target), '--labels', str(labels)])
+                         '--out', str(target), '--labels', str(labels), *extra])
         if code != 0:
             raise Ride7dofError(f'ride7dof emulate {scenario} failed (exit {code})')
         dirs[role].append(str(target))
@@ -202,10 +263,131 @@ def emulate_and_diagnose(out: Path, effect: str) -> dict:
     print(f'diagnosing: ride7dof gap --train {" ".join(dirs["train"])} --holdout '
           f'{" ".join(dirs["holdout"])} --out {report_dir}', flush=True)
     code = cli.main(['gap', '--train', *dirs['train'], '--holdout', *dirs['holdout'],
-                     '--out', str(report_dir)])
+                     '--out', str(report_dir), *extra])
     if code != 0:
         raise Ride7dofError(f'ride7dof gap failed (exit {code})')
-    return json.loads((report_dir / 'report.json').read_text())
+    return json.loads((report_dir / 'report.json').read_text()), dirs
+
+
+def accepted_model(report: dict, params: VehicleParams) -> PlantConfig:
+    """
+    Return the nominal model with the report's accepted effects at their fitted values.
+
+    Raises
+    ------
+    DiagnosisError
+        When an accepted effect or one of its parameters is unknown to this version.
+    """
+    config = PlantConfig(params=params)
+    for name in report['verdict']:
+        if name == 'unexplained':
+            continue
+        fitted = report['effect_params'].get(name, {})
+        candidate = get_candidates([name])[0]
+        try:
+            values = [float(fitted[key]) for key in candidate.names]
+            choice = {key: _number(fitted[key]) for key in candidate.choices}
+        except KeyError as err:
+            raise DiagnosisError(f'the report gives no fitted {err} for {name}') from err
+        config = build(candidate, config, values, choice)
+    return config
+
+
+def _number(value: float) -> float | int:
+    """Return an integral float as an int (a discrete choice such as a filter order)."""
+    return int(value) if float(value).is_integer() else float(value)
+
+
+def kt_finding(report: dict, nominal: VehicleParams) -> str:
+    """Say what the diagnosis made of the tire: accepted or not, the fitted K_t and its rank."""
+    ranking = report['ranking']
+    rows = [(i, row) for i, row in enumerate(ranking) if row['effect'] == 'parameter:kt']
+    accepted = 'parameter:kt' in report['verdict']
+    if accepted:
+        fitted = report['effect_params']['parameter:kt']
+    elif rows:
+        fitted = rows[0][1]['params']
+    else:
+        return 'parameter:kt was not among the candidates tried'
+    value = fitted.get('kt')
+    rank = f'ranked {rows[0][0] + 1} of {len(ranking)}' if rows else 'not ranked'
+    state = 'ACCEPTED' if accepted else 'not accepted'
+    if value is None:
+        return f'parameter:kt {state} ({rank}): {fitted}'
+    return (f'parameter:kt {state} ({rank}): fitted K_t {value:.0f} N/m = '
+            f'{value / nominal.kt_front:.2f} x Table 1 (the emulated car has 230000 N/m)')
+
+
+def paper_vehicle_figures(out: Path, skip_node: bool) -> tuple[int, dict[str, PaperSignals]]:
+    """
+    Part 1: the pitch test of both paper vehicles, through the node, and the seed's Figs. 2-5.
+
+    Returns an exit code (1 when a node run failed) and the panels by vehicle label.
+    """
+    code = 0
+    rows: dict[str, PaperSignals] = {}
+    for key, label, yaml_name in PAPER_VEHICLES:
+        params = VehicleParams.from_yaml(config_file(yaml_name))
+        recording = out / f'pitch_test_{key}'
+        try:
+            if skip_node:
+                if cli.main(['simulate', 'paper_pitch_test', '--vehicle',
+                             str(config_file(yaml_name)), '--out', str(recording)]) != 0:
+                    raise Ride7dofError('ride7dof simulate failed')
+            else:
+                log = out / f'node_{key}.log'
+                print(f'-- {label}: ride7dof_ros.ros.node, {yaml_name}', flush=True)
+                wall = run_node(recording, log, params)
+                print(f'node finished in {wall:.1f} s{node_counts(log)} (log: {log})')
+            trace = read_recording(recording)
+            print_summary(recording, trace, pitch_test_figures(trace, params))
+            rows[label] = paper_signals(trace, params)
+        except (Ride7dofError, OSError) as err:
+            print(f'demo: error with the {label} vehicle: {err}', file=sys.stderr)
+            code = 1
+    if rows:
+        png = out / 'paper_figures.png'
+        source = 'offline simulator' if skip_node else 'ROS 2 node'
+        draw_paper_figures(list(rows.items()), png,
+                           title=f"The seed's Figs. 2-5 (pitch test, 75 mm bump at 20 km/h) "
+                                 f"from the {source}'s recordings")
+        print("\npeaks beside the paper's axis ranges (Figs. 2-5):")
+        print(peak_table(rows))
+        print(f'figures: {png}')
+    return code, rows
+
+
+def kt_gap_case(out: Path) -> int:
+    """Part 2: the realistic tire diagnosed against the published nominal; before and after."""
+    nominal = VehicleParams.from_yaml(config_file('vehicle_nominal.yaml'))
+    report, dirs = emulate_and_diagnose(out, KT_EFFECT, config_file('vehicle_nominal.yaml'))
+    print(f'verdict: {json.dumps(report["verdict"])}; fitted: '
+          f'{json.dumps(report["effect_params"])}')
+    print(kt_finding(report, nominal))
+    trace = read_recording(dirs['train'][0])
+    measured = 'recording: the K_t 230 kN/m car (emulated)'
+    rows = {measured: paper_signals(trace, nominal),
+            'nominal model (Table 1, K_t 23 kN/m)':
+                paper_signals(replay(trace, nominal), nominal)}
+    draw_paper_figures(list(rows.items()), out / 'gap_before.png', dashed=list(rows)[1:],
+                       title='Before: the recording against the published nominal model')
+    print(peak_table(rows))
+    try:
+        config = accepted_model(report, nominal)
+    except (Ride7dofError, IndexError) as err:
+        print(f'demo: cannot rebuild the accepted model ({err}); no after figure',
+              file=sys.stderr)
+        return 1
+    verdict = ', '.join(report['verdict']) or 'no effect'
+    after = f'model + verdict ({verdict}), K_t {config.params.kt_front:.0f} N/m'
+    rows = {measured: rows[measured],
+            after: paper_signals(predict(trace, config), config.params)}
+    draw_paper_figures(list(rows.items()), out / 'gap_after.png', dashed=[after],
+                       title='After: the recording against the model with the accepted effects')
+    print(peak_table(rows))
+    print(f'figures: {out / "gap_before.png"}, {out / "gap_after.png"}; report: '
+          f'{out / "gap_report"}')
+    return 0
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -216,41 +398,48 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument('--effect', default=DEFAULT_EFFECT,
                         help=f'hidden effect of the test vehicle (default {DEFAULT_EFFECT})')
     parser.add_argument('--skip-node', action='store_true',
-                        help='skip the ROS 2 node part (no ROS needed)')
+                        help='record the pitch tests with the offline simulator instead of the '
+                             'ROS 2 node (no ROS needed)')
+    parser.add_argument('--skip-hidden', action='store_true',
+                        help='skip part 3, the hidden-effect diagnosis')
     args = parser.parse_args(argv)
     out = args.out or Path('out') / f'demo-{time.strftime("%Y%m%d-%H%M%S")}'
     started = time.monotonic()
-    code = 0
     try:
         hidden = parse_effect(args.effect).name
         out.mkdir(parents=True, exist_ok=False)
     except (Ride7dofError, OSError) as err:
         print(f'demo: error: {err}', file=sys.stderr)
         return 2
-    if not args.skip_node:
-        print(f"== 1. the paper's pitch test through the ROS 2 node ({NODE_DURATION:g} s, "
-              f'real time)', flush=True)
-        recording = out / 'pitch_test'
-        try:
-            wall = run_node(recording, out / 'node.log')
-            trace = read_recording(recording)
-            print(f'node finished in {wall:.1f} s{node_counts(out / "node.log")} '
-                  f'(log: {out / "node.log"})')
-            print_summary(recording, trace, pitch_test_figures(trace))
-        except (Ride7dofError, OSError) as err:
-            # Go on with the offline part, which needs no ROS.
-            print(f'demo: error in the node part: {err}', file=sys.stderr)
-            code = 1
-    print('\n== 2. a test vehicle with a hidden effect: 2 train + 2 holdout recordings, '
-          'gap diagnosis', flush=True)
+    how = ('offline simulator' if args.skip_node
+           else f'ROS 2 node, {NODE_DURATION:g} s real time each')
+    print(f"== 1. the seed's Figs. 2-5: the pitch test of the published and the K_t 230 kN/m "
+          f'vehicle ({how})', flush=True)
+    code = 0
     try:
-        report = emulate_and_diagnose(out, args.effect)
-        found = hidden in report['verdict']
-        print(f'hidden effect (labels in {out / "labels"}): {hidden} -> '
-              f'{"found" if found else "NOT found"} (verdict {json.dumps(report["verdict"])})')
+        code, _ = paper_vehicle_figures(out, args.skip_node)
     except (Ride7dofError, OSError) as err:
-        print(f'demo: error: {err}', file=sys.stderr)
-        return 2
+        print(f'demo: error in part 1: {err}', file=sys.stderr)
+        code = 1
+    print("\n== 2. the seed's own sim-to-real gap: a car with K_t 230 kN/m against the "
+          'published nominal (2 train + 2 holdout recordings)', flush=True)
+    try:
+        code = max(code, kt_gap_case(out / 'kt_gap'))
+    except (Ride7dofError, OSError) as err:
+        print(f'demo: error in part 2: {err}', file=sys.stderr)
+        code = 1
+    if not args.skip_hidden:
+        print('\n== 3. a test vehicle with a hidden effect: 2 train + 2 holdout recordings, '
+              'gap diagnosis', flush=True)
+        try:
+            report, _ = emulate_and_diagnose(out / 'hidden', args.effect)
+            found = hidden in report['verdict']
+            print(f'hidden effect (labels in {out / "hidden" / "labels"}): {hidden} -> '
+                  f'{"found" if found else "NOT found"} '
+                  f'(verdict {json.dumps(report["verdict"])})')
+        except (Ride7dofError, OSError) as err:
+            print(f'demo: error: {err}', file=sys.stderr)
+            return 2
     print(f'\ndemo done in {time.monotonic() - started:.0f} s; everything is in {out}')
     return code
 

@@ -76,6 +76,7 @@ def draw_paper_figures(rows: Sequence[tuple[str, PaperSignals]], out: Path, *,
     import matplotlib
     matplotlib.use('Agg', force=True)
     import matplotlib.pyplot as plt
+    from matplotlib.offsetbox import AnchoredOffsetbox, TextArea, VPacker
 
     t0, t1 = PAPER_TIME_RANGE
     fig, axes = plt.subplots(2, 2, figsize=(11.0, 7.6), dpi=90)
@@ -84,7 +85,7 @@ def draw_paper_figures(rows: Sequence[tuple[str, PaperSignals]], out: Path, *,
         scale, unit = _DISPLAY.get(panel.key, (1.0, panel.unit))
         low, high = panel.low * scale, panel.high * scale
         data_low, data_high = low, high
-        notes = [f'paper axis: {low:g} ... {high:g}']
+        notes = [(f'paper axis: {low:g} ... {high:g}', 'black')]
         for i, (label, signals) in enumerate(rows):
             values = getattr(signals, panel.key) * scale
             shown = (signals.time >= t0) & (signals.time <= t1)
@@ -96,8 +97,8 @@ def draw_paper_figures(rows: Sequence[tuple[str, PaperSignals]], out: Path, *,
             if panel is PAPER_PANELS[0]:
                 handles.append(line)
             top, bottom = (v * scale for v in signals.peaks()[panel.key])
-            notes.append(f'{_short(label)}: {_fmt(panel.key, top)} / '
-                         f'{_fmt(panel.key, bottom)}')
+            notes.append((f'{_short(label)}: {_fmt(panel.key, top)} / '
+                          f'{_fmt(panel.key, bottom)}', COLOURS[i % len(COLOURS)]))
         pad = 0.04 * (data_high - data_low)
         view = (data_low - pad if data_low < low else low, data_high + pad
                 if data_high > high else high)
@@ -110,9 +111,14 @@ def draw_paper_figures(rows: Sequence[tuple[str, PaperSignals]], out: Path, *,
         ax.set_title(f'Fig. {panel.figure}: {panel.quantity}', fontsize=11)
         ax.set_xlabel('time (s)')
         ax.set_ylabel(f'{panel.quantity} ({unit})')
-        ax.text(0.985, 0.97, '\n'.join(notes), transform=ax.transAxes, ha='right', va='top',
-                fontsize=8, family='monospace',
-                bbox={'boxstyle': 'round', 'fc': 'white', 'ec': '0.7', 'alpha': 0.9})
+        width = max(len(text) for text, _ in notes)
+        box = VPacker(children=[TextArea(text.rjust(width), textprops={
+            'color': colour, 'fontsize': 8, 'family': 'monospace'}) for text, colour in notes],
+            align='right', pad=0, sep=1)
+        anchored = AnchoredOffsetbox(loc='upper right', child=box, pad=0.3, borderpad=0.4,
+                                     frameon=True)
+        anchored.patch.set(boxstyle='round', facecolor='white', edgecolor='0.7', alpha=0.9)
+        ax.add_artist(anchored)
     fig.legend(handles=handles, loc='upper center', ncol=min(3, len(handles)), fontsize=9,
                frameon=False, bbox_to_anchor=(0.5, 0.965 if title else 0.995))
     if title:
@@ -132,8 +138,10 @@ def draw_paper_figures(rows: Sequence[tuple[str, PaperSignals]], out: Path, *,
 
 
 def _short(label: str) -> str:
-    """Return a label cut to fit the peak box."""
-    return label if len(label) <= 26 else label[:25] + '~'
+    """Return a label's head for the peak box: up to its first ``:``, `` (`` or ``,``."""
+    cuts = [label.find(mark) for mark in (':', ' (', ',') if label.find(mark) > 0]
+    head = label[:min(cuts)] if cuts else label
+    return head if len(head) <= 24 else head[:23] + '~'
 
 
 def _fmt(key: str, value: float) -> str:

@@ -43,6 +43,9 @@ a simulated test are drawn the same way:
 - **Pitch rate** (Fig. 5): the body IMU's ``imu_wy`` minus its rest level; nose down is
   positive (INTERFACE.md).
 
+Missing samples (NaN: a sensor published at a fraction of the rate, a lost message) are
+interpolated linearly in time first.
+
 Peaks are taken over the whole trace. Nothing here imports rclpy, io or the diagnosis.
 """
 
@@ -209,6 +212,22 @@ def _last_move(trace: Trace) -> float | None:
     return float(trace.time[index[-1]]) if index.size else None
 
 
+def _filled(time: np.ndarray, values: np.ndarray, name: str) -> np.ndarray:
+    """
+    Return a channel with its missing (NaN) samples interpolated linearly in time.
+
+    A recording reads a sensor published at a fraction of the fastest rate, or a lost message,
+    as NaN between its samples.
+    """
+    values = np.asarray(values, dtype=float)
+    good = np.isfinite(values)
+    if good.all():
+        return values
+    if good.sum() < 2:
+        raise RecordingError(f'channel {name} has fewer than two finite samples')
+    return np.interp(time, time[good], values[good])
+
+
 def _zero_phase_lowpass(values: np.ndarray, cutoff_hz: float, rate_hz: float,
                         order: int) -> np.ndarray:
     """Return ``values`` through a zero-phase Butterworth low-pass."""
@@ -274,9 +293,7 @@ def paper_signals(trace: Trace, params: VehicleParams | None = None,
                              f'{", ".join(PAPER_CHANNELS)}; the trace lacks '
                              f'{", ".join(missing)}')
     time = np.asarray(trace.time, dtype=float)
-    az = np.asarray(trace.channels['imu_az'], dtype=float)
-    wx = np.asarray(trace.channels['imu_wx'], dtype=float)
-    wy = np.asarray(trace.channels['imu_wy'], dtype=float)
+    az, wx, wy = (_filled(time, trace.channels[name], name) for name in PAPER_CHANNELS)
 
     first = _first_move(trace)
     rest_until = None
@@ -302,8 +319,8 @@ def paper_signals(trace: Trace, params: VehicleParams | None = None,
     # longitudinal forces are small in a ride test; the x and y axes are used when recorded).
     roll = scipy.integrate.cumulative_trapezoid(wx - rest_level(wx, 0.0), time, initial=0.0)
     pitch = scipy.integrate.cumulative_trapezoid(pitch_rate, time, initial=0.0)
-    fx = trace.channels.get('imu_ax', np.zeros_like(az))
-    fy = trace.channels.get('imu_ay', np.zeros_like(az))
+    fx, fy = (_filled(time, trace.channels[name], name) if name in trace.channels
+              else np.zeros_like(az) for name in ('imu_ax', 'imu_ay'))
     world = (-np.sin(pitch) * fx + np.cos(pitch) * np.sin(roll) * fy
              + np.cos(pitch) * np.cos(roll) * az)
     world_acc = world - rest_level(world, params.gravity)
@@ -338,13 +355,14 @@ def peak_table(rows: dict[str, PaperSignals]) -> str:
     """
     names = {'jerk': 'jerk', 'vertical_acceleration': 'vert. accel.',
              'heave': 'vert. displ.', 'pitch_rate': 'pitch rate'}
-    lines = [f'{"":28s}' + ''.join(f'{f"Fig. {p.figure} {names[p.key]} ({p.unit})":>30s}'
+    width = min(max([len('paper axis range')] + [len(label) for label in rows]), 48) + 2
+    lines = [' ' * width + ''.join(f'{f"Fig. {p.figure} {names[p.key]} ({p.unit})":>30s}'
                                    for p in PAPER_PANELS),
-             f'{"paper axis range":28s}' + ''.join(
+             f'{"paper axis range":{width}s}' + ''.join(
                  f'{_fmt_pair(p.key, p.high, p.low):>30s}' for p in PAPER_PANELS)]
     for label, signals in rows.items():
         peaks = signals.peaks()
-        lines.append(f'{label[:28]:28s}' + ''.join(
+        lines.append(f'{label[:width - 2]:{width}s}' + ''.join(
             f'{_fmt_pair(p.key, *peaks[p.key]):>30s}' for p in PAPER_PANELS))
     return '\n'.join(lines)
 

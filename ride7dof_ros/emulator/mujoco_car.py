@@ -1,0 +1,802 @@
+"""
+A second test vehicle on an independent physics engine: a multibody car in MuJoCo.
+
+The car is a MuJoCo model built from :class:`~ride7dof_ros.core.vehicle.VehicleParams`: a free
+sprung body (6 DOF, its inertia about its CG), four wheels on prismatic suspension joints along
+the body's z axis with MuJoCo's joint springs (``stiffness``, ``springref`` set so the static
+equilibrium is the built geometry) and dampers, and each wheel a sphere of finite radius
+(:data:`WHEEL_RADIUS`) touching its own road plate through MuJoCo's compliant frictionless
+contact (``condim 1``), which is the tire: ``solref = (-stiffness, -damping)`` with a constant
+impedance (``solimp``) makes the contact force linear in the penetration, and the stiffness is
+scaled by MuJoCo's own approximation of the contact's inverse inertia so that it equals ``K_t``
+in N/m. So the engine, not our equations, gives the multibody dynamics with large-angle
+kinematics (strut axes tilting with the body, the wheels' horizontal motion, gyroscopic
+coupling, the body free in surge, sway and yaw), the unilateral contact (a tire that unloads
+leaves the road), the contact compliance and damping, and the sensors (MuJoCo's accelerometer
+and gyro sites read specific force including gravity and angular rate in their own frames).
+
+Why road plates and not one shared road surface: the nominal tire rate (23 kN/m) deflects
+0.18 m under the static load, more than the paper's 0.075 m bump is high. A penetration-based
+contact of a wheel with one road surface then also touches the ground beside a bump (and a
+height field, made of narrow prisms, gives one contact per prism: 10 to 50 contacts, with sideways
+normals once the sphere is buried), so the total force would not be the tire's linear law. Each
+wheel therefore has its own road plate, a body on a vertical slide joint whose height and vertical
+velocity are set at every step to the road under the wheel's actual horizontal position (the
+engine's kinematics move it), as a four-post rig moves its posts; the plate's velocity enters the
+contact damping. The road under a plate is the surveyed point road joined linearly between
+samples, as INTERFACE.md defines it; with ``tire_enveloping`` it is the road seen through the
+tire's cams.
+
+Effects MuJoCo has no native form for are forces added in a passive-force callback
+(``mjcb_passive``, evaluated at every Runge-Kutta stage) on the suspension joints, with forms of
+their own where the catalogue leaves room (:data:`ENGINE_FORMS`); the native ones change the
+model (masses, inertias, springs, dampers, tire stiffness and damping, the IMU site, an engine
+body on mounts). The sensor chain effects act on the signals, sampled on the internal grid.
+
+This module must not use the model it tests (``.importlinter``): nothing here comes from
+:mod:`ride7dof_ros.core.model` or :mod:`ride7dof_ros.core.simulation`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+import mujoco
+import numpy as np
+import scipy.signal
+
+from ride7dof_ros.core.scenario import Scenario
+from ride7dof_ros.core.sensors import CHANNELS, IMU_CHANNELS, SensorNoise
+from ride7dof_ros.core.timebase import check_rate
+from ride7dof_ros.core.trace import Trace
+from ride7dof_ros.core.vehicle import VehicleParams
+from ride7dof_ros.emulator.effects import EFFECTS, Effect, as_effects, true_params
+from ride7dof_ros.emulator.testvehicle import DEFAULT_NOISE
+from ride7dof_ros.errors import ParameterError, ScenarioError
+
+#: Radius of the wheel spheres (m): a passenger-car tire. On a level plate the contact point lies
+#: straight below the wheel centre whatever the radius.
+WHEEL_RADIUS = 0.3
+#: Constant contact impedance (MuJoCo's ``solimp`` d): small, so that the contact behaves as a
+#: spring and damper on the wheel rather than a constraint that also cancels a share ``d`` of the
+#: other forces on it (the share is the relative error of the tire force).
+CONTACT_IMPEDANCE = 1e-4
+#: Internal steps per recording sample without stiff effects (MuJoCo's RK4 at 2 kHz for 1 kHz).
+NOMINAL_SUBSTEPS = 1
+#: Internal rate the sensor chain effects are computed at (Hz), like the analog chain it stands
+#: for.
+SENSOR_CHAIN_RATE_HZ = 8000.0
+#: Highest internal rate a stiff effect may ask for (Hz).
+MAX_INTERNAL_RATE_HZ = 100000.0
+#: Solid stiffness of a bump stop beyond its stroke (N/m).
+SOLID = 1e6
+_PLATE_MASS = 1e6   # kg, with gravity compensated: the contact barely moves it within a step.
+
+#: How this emulator realises each effect it supports (the forms differ from the first test
+#: vehicle's where the catalogue's words leave room).
+ENGINE_FORMS: dict[str, str] = {
+    'damper_asymmetry': 'piecewise-linear damper force on the suspension joint (passive '
+                        'callback): rebound and compression rates per axle',
+    'damper_digressive': 'smooth blow-off: F = c knee (ratio u + (1 - ratio) tanh u), '
+                         'u = v / knee (nominal slope below the knee, ratio * nominal above)',
+    'strut_friction': 'elasto-plastic (Dahl-limit) strut friction: a bristle of stiffness '
+                      'force/presliding, clipped at the Stribeck limit '
+                      'force (1 + (breakaway - 1) exp(-(v/width)^2)), updated every step',
+    'bump_stop': 'quadratic jounce and rebound bumpers beyond their clearances, going solid '
+                 '(1 MN/m more) after the stroke, as forces on the suspension joint',
+    'tire_liftoff': 'MuJoCo contact, unilateral in every run; with this effect the tire load '
+                    'also cannot fall below min_force and fades to it over softness * kt '
+                    '(softplus of the contact load, added on the wheel)',
+    'tire_enveloping': 'tandem elliptical cams: the road plate under each wheel follows the mean '
+                       'of two cams spacing apart, each |u/a|^c + (w/b)^c = 1 swept over the '
+                       'road, at the wheel\'s actual position',
+    'tire_damping': 'MuJoCo contact damping (Kelvin-Voigt, in parallel with the tire spring, '
+                    'rate damping; the catalogue\'s series stiffness is not used)',
+    'anti_roll_bar': 'torsion bar on the left-right travel difference with a hard backlash of '
+                     '+-play (no force inside it)',
+    'imu_offset': 'the IMU site of the MuJoCo body moved to (x, y, z)',
+    'sensor_lowpass': 'Butterworth low-pass of the given order and -3 dB cutoff on every '
+                      'channel, at the internal rate, starting at rest',
+    'sensor_delay': 'every channel lags by delay, the body IMU by delay + imu_extra (linear '
+                    'interpolation on the internal grid)',
+    'unlisted:engine_mount': 'an engine body (out of the sprung mass) on a vertical slide joint '
+                             'with MuJoCo joint spring and damper, ahead of the CG',
+}
+#: Names of the effects this emulator supports (besides ``parameter:<name>``).
+ENGINE_EFFECTS = tuple(name for name in EFFECTS if name in ENGINE_FORMS)
+
+#: What the engine adds by itself, in every recording (it goes to the labels).
+ENGINE_NATIVE = {
+    'engine': f'MuJoCo {mujoco.__version__}',
+    'integrator': 'RK4',
+    'tire': 'compliant frictionless MuJoCo contact (condim 1), linear: '
+            f'solref=(-kt*invweight, -ct*invweight), constant solimp d={CONTACT_IMPEDANCE}',
+    'tire_liftoff': 'native: the contact is unilateral, a tire that unloads leaves the road '
+                    '(only when the dynamic load exceeds the static one)',
+    'wheel': f'sphere of radius {WHEEL_RADIUS} m on a level plate at the point road height '
+             'under its centre: no enveloping, a point contact',
+    'kinematics': 'large angles: strut axes along the body z axis, the wheel position on the '
+                  'road from the engine, the body free in surge, sway and yaw',
+    'sensors': 'MuJoCo accelerometer and gyro sites; unsprung accelerometers along the strut '
+               '(body z) axis',
+}
+
+
+@dataclasses.dataclass
+class _Car:
+    """The compiled model and what the stepping loop needs."""
+
+    model: Any
+    data: Any
+    params: VehicleParams
+    plate_qadr: np.ndarray
+    plate_dadr: np.ndarray
+    susp_qadr: np.ndarray
+    susp_dadr: np.ndarray
+    plate_bodies: list[int]
+    kt: np.ndarray
+    sensor_slices: dict[str, slice]
+    wheel_bodies: list[int]
+    body_id: int
+    forces: Mapping[str, Mapping[str, float]]
+
+
+def _xml(p: VehicleParams, effects: Mapping[str, Effect], timestep: float) -> str:
+    g = p.gravity
+    x, y = p.corner_x, p.corner_y
+    mu = p.unsprung_mass
+    front = p.mass * g * p.l_r / p.wheelbase / 2.0
+    rear = p.mass * g * p.l_f / p.wheelbase / 2.0
+    spring_load = np.array([front, front, rear, rear])
+    tire_load = spring_load + mu * g
+    kt = p.kt
+    deflection = tire_load / kt
+    # The body CG at height H, the wheel centres at the CG height, so the road plates' tops sit
+    # at H - R + static tire deflection.
+    height = 1.0
+    body_mass, body_cg, ixx, iyy = p.mass, 0.0, p.ixx, p.iyy
+    engine = ''
+    if 'unlisted:engine_mount' in effects:
+        q = effects['unlisted:engine_mount'].params
+        me, xe = q['mass'], q['x']
+        rest = p.mass - me
+        body_cg = -me * xe / rest if rest > 0 else 0.0
+        iyy = p.iyy - me * xe ** 2 - rest * body_cg ** 2
+        if rest <= 0 or iyy <= 0:
+            raise ParameterError(f'effect unlisted:engine_mount: an engine of {me} kg at x={xe} m '
+                                 f'does not fit in the sprung mass {p.mass} kg and I_yy {p.iyy}')
+        body_mass = rest
+        omega = 2 * math.pi * q['frequency']
+        stiffness = me * omega ** 2
+        damping = 2 * q['damping_ratio'] * me * omega
+        engine = (f'<body name="engine" pos="{_f(xe)} 0 0"><joint name="mount" type="slide" '
+                  f'axis="0 0 1" stiffness="{_f(stiffness)}" damping="{_f(damping)}" '
+                  f'springref="{_f(me * g / stiffness)}"/><inertial pos="0 0 0" mass="{_f(me)}" '
+                  f'diaginertia="1e-3 1e-3 1e-3"/></body>')
+    imu = (0.0, 0.0, 0.0)
+    if 'imu_offset' in effects:
+        q = effects['imu_offset'].params
+        imu = (q['x'], q['y'], q['z'])
+    native_damping = not ({'damper_asymmetry', 'damper_digressive'} & set(effects))
+    cs = p.cs if native_damping else np.zeros(4)
+    ct = np.array([_tire_damping(p, i) for i in range(4)])
+    if 'tire_damping' in effects:
+        ct = ct + effects['tire_damping'].params['damping']
+    izz = p.ixx + p.iyy
+    wheels, plates, pairs, sensors = [], [], [], []
+    names = ('fl', 'fr', 'rl', 'rr')
+    for i, c in enumerate(names):
+        ks = p.ks[i]
+        ref = -spring_load[i] / ks if ks > 0 else 0.0
+        wheels.append(
+            f'<body name="wheel_{c}" pos="{_f(x[i])} {_f(y[i])} 0">'
+            f'<joint name="susp_{c}" type="slide" axis="0 0 1" stiffness="{_f(ks)}" '
+            f'damping="{_f(cs[i])}" springref="{_f(ref)}"/>'
+            f'<inertial pos="0 0 0" mass="{_f(mu[i])}" diaginertia="1e-4 1e-4 1e-4"/>'
+            f'<geom name="tire_{c}" type="sphere" size="{_f(WHEEL_RADIUS)}" contype="0" '
+            f'conaffinity="0" mass="0"/>'
+            f'<site name="hub_{c}" pos="0 0 0"/></body>')
+        top = height - WHEEL_RADIUS + deflection[i]
+        plates.append(
+            f'<body name="plate_{c}" pos="{_f(x[i])} {_f(y[i])} {_f(top - 0.5)}" gravcomp="1">'
+            f'<joint name="plate_{c}" type="slide" axis="0 0 1"/>'
+            f'<geom name="road_{c}" type="box" size="1 0.4 0.5" contype="0" conaffinity="0" '
+            f'mass="{_f(_PLATE_MASS)}"/></body>')
+        pairs.append(f'<pair name="contact_{c}" geom1="tire_{c}" geom2="road_{c}" condim="1" '
+                     f'solref="-1 0" solimp="{_f(CONTACT_IMPEDANCE)} '
+                     f'{_f(CONTACT_IMPEDANCE)} 0.001 0.5 2"/>')
+        sensors.append(f'<accelerometer name="sprung_{c}" site="sprung_{c}"/>'
+                       f'<accelerometer name="unsprung_{c}" site="hub_{c}"/>'
+                       f'<framepos name="pos_{c}" objtype="body" objname="wheel_{c}"/>'
+                       f'<framelinvel name="vel_{c}" objtype="body" objname="wheel_{c}"/>')
+    corner_sites = ''.join(f'<site name="sprung_{c}" pos="{_f(x[i])} {_f(y[i])} 0"/>'
+                           for i, c in enumerate(names))
+    xml = f'''<mujoco model="ride7dof_car">
+  <compiler angle="radian" autolimits="true"/>
+  <option timestep="{_f(timestep)}" integrator="RK4" gravity="0 0 {_f(-g)}"/>
+  <worldbody>
+    {''.join(plates)}
+    <body name="body" pos="0 0 {_f(height)}">
+      <freejoint name="body"/>
+      <inertial pos="{_f(body_cg)} 0 0" mass="{_f(body_mass)}"
+                diaginertia="{_f(ixx)} {_f(iyy)} {_f(izz)}"/>
+      <site name="imu" pos="{_f(imu[0])} {_f(imu[1])} {_f(imu[2])}"/>
+      {corner_sites}
+      {''.join(wheels)}
+      {engine}
+    </body>
+  </worldbody>
+  <contact>{''.join(pairs)}</contact>
+  <sensor>
+    <accelerometer name="imu_acc" site="imu"/>
+    <gyro name="imu_gyro" site="imu"/>
+    {''.join(sensors)}
+    <framepos name="body_pos" objtype="body" objname="body"/>
+    <framequat name="body_quat" objtype="body" objname="body"/>
+    <framelinvel name="body_vel" objtype="body" objname="body"/>
+    <frameangvel name="body_angvel" objtype="body" objname="body"/>
+  </sensor>
+</mujoco>'''
+    return xml
+
+
+def _f(value: float) -> str:
+    """Return a number as MuJoCo XML text, exactly."""
+    return f'{float(value):.17g}'
+
+
+def _tire_damping(p: VehicleParams, corner: int) -> float:
+    """Return the nominal tire damping of a corner (N s/m; 0 when the vehicle has none)."""
+    name = 'ct_front' if corner < 2 else 'ct_rear'
+    return float(getattr(p, name, 0.0))
+
+
+def _body(m: Any, name: str) -> int:
+    return mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, name)
+
+
+def _joint(m: Any, name: str) -> tuple[int, int]:
+    jid = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, name)
+    return int(m.jnt_qposadr[jid]), int(m.jnt_dofadr[jid])
+
+
+def _build(effects: Mapping[str, Effect], p: VehicleParams, timestep: float) -> _Car:
+    """Compile the car and set the tire contacts' stiffness and damping in N/m and N s/m."""
+    try:
+        model = mujoco.MjModel.from_xml_string(_xml(p, effects, timestep))
+    except ValueError as err:
+        raise ParameterError(f'MuJoCo rejects the car built from these parameters: {err}') \
+            from err
+    corners = ('fl', 'fr', 'rl', 'rr')
+    wheels = [_body(model, f'wheel_{c}') for c in corners]
+    plates = [_body(model, f'plate_{c}') for c in corners]
+    # MuJoCo's soft contact force is (stiffness * penetration + damping * rate) over its
+    # approximation of the contact's inverse inertia (the bodies' translational invweight0),
+    # less a share d of the other forces; dividing that out leaves the tire rate in N/m.
+    inverse = np.array([model.body_invweight0[w][0] + model.body_invweight0[q][0]
+                        for w, q in zip(wheels, plates)]) * (1.0 - CONTACT_IMPEDANCE)
+    kt = p.kt
+    ct = np.array([_tire_damping(p, i) for i in range(4)])
+    if 'tire_damping' in effects:
+        ct = ct + effects['tire_damping'].params['damping']
+    for i, c in enumerate(corners):
+        pair = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_PAIR, f'contact_{c}')
+        model.pair_solref[pair] = (-kt[i] * inverse[i], -ct[i] * inverse[i])
+    plate = [_joint(model, f'plate_{c}') for c in corners]
+    susp = [_joint(model, f'susp_{c}') for c in corners]
+    slices = {}
+    for sid in range(model.nsensor):
+        name = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_SENSOR, sid)
+        adr, dim = int(model.sensor_adr[sid]), int(model.sensor_dim[sid])
+        slices[name] = slice(adr, adr + dim)
+    return _Car(model=model, data=mujoco.MjData(model), params=p,
+                plate_qadr=np.array([a for a, _ in plate]),
+                plate_dadr=np.array([b for _, b in plate]),
+                susp_qadr=np.array([a for a, _ in susp]), susp_dadr=np.array([b for _, b in susp]),
+                plate_bodies=plates, kt=kt, sensor_slices=slices, wheel_bodies=wheels,
+                body_id=_body(model, 'body'), forces={})
+
+
+class _Forces:
+    """
+    The effect forces on the suspension joints, for MuJoCo's passive-force callback.
+
+    Travel ``d`` is the joint position from the static equilibrium (compression +), ``v`` its
+    rate; a force ``F`` on the body (up +) is a generalised force ``-F`` on the joint.
+    """
+
+    def __init__(self, car: _Car, effects: Mapping[str, Effect]) -> None:
+        p = car.params
+        self.car = car
+        self.d_eq = np.zeros(4)
+        self.cs = p.cs
+        self.reb = self.comp = None
+        if 'damper_asymmetry' in effects:
+            q = effects['damper_asymmetry'].params
+            self.reb = np.array([q['rebound']] * 2 + [q['rear_rebound']] * 2)
+            self.comp = np.array([q['compression']] * 2 + [q['rear_compression']] * 2)
+        self.digressive = None
+        if 'damper_digressive' in effects:
+            q = effects['damper_digressive'].params
+            self.digressive = (q['knee'], q['ratio'])
+        self.native_damping = self.reb is None and self.digressive is None
+        self.stop = None
+        if 'bump_stop' in effects:
+            q = effects['bump_stop'].params
+            self.stop = (q['clearance'], q['stiffness'], q['stroke'], q['rebound_clearance'])
+        self.friction = None
+        self.bristle = np.zeros(4)
+        self.d0 = np.zeros(4)
+        if 'strut_friction' in effects and effects['strut_friction'].params['force'] > 0:
+            q = effects['strut_friction'].params
+            self.friction = (q['force'] / q['presliding'], q['force'], q['breakaway'],
+                             q['width'])
+        self.arb = None
+        if 'anti_roll_bar' in effects:
+            q = effects['anti_roll_bar'].params
+            self.arb = (q['front'], q['rear'], q['play'])
+        self.liftoff = None
+        if 'tire_liftoff' in effects:
+            q = effects['tire_liftoff'].params
+            self.liftoff = (q['min_force'], q['softness'])
+        self.active = not self.native_damping or any(
+            item is not None for item in (self.stop, self.friction, self.arb, self.liftoff))
+
+    def _limits(self, v: np.ndarray) -> np.ndarray:
+        sigma, force, breakaway, width = self.friction
+        return force * (1.0 + (breakaway - 1.0) * np.exp(-(v / width) ** 2)) / sigma
+
+    def body_forces(self, d: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """Return the effect forces on the body at the four corners (N, up +)."""
+        out = np.zeros(4)
+        if self.reb is not None:
+            out += self.cs * v * np.where(v > 0, self.comp, self.reb)
+        elif self.digressive is not None:
+            knee, ratio = self.digressive
+            u = v / knee
+            out += self.cs * knee * (ratio * u + (1.0 - ratio) * np.tanh(u))
+        if self.stop is not None:
+            clearance, k, stroke, rebound = self.stop
+            out += _stop(d - clearance, k, stroke) - _stop(-d - rebound, k, stroke)
+        if self.friction is not None:
+            limit = self._limits(v)
+            out += self.friction[0] * np.clip(self.bristle + d - self.d0, -limit, limit)
+        if self.arb is not None:
+            play = self.arb[2]
+            for axle in range(2):
+                e = d[2 * axle] - d[2 * axle + 1]
+                e = math.copysign(max(abs(e) - play, 0.0), e)
+                out[2 * axle] += self.arb[axle] * e
+                out[2 * axle + 1] -= self.arb[axle] * e
+        return out
+
+    def end_step(self) -> None:
+        """Advance the friction bristles to the state at the end of a step."""
+        if self.friction is None:
+            return
+        data, car = self.car.data, self.car
+        d = data.qpos[car.susp_qadr] - self.d_eq
+        v = data.qvel[car.susp_dadr]
+        limit = self._limits(v)
+        self.bristle = np.clip(self.bristle + d - self.d0, -limit, limit)
+        self.d0 = d
+
+    def __call__(self, m: Any, data: Any) -> None:
+        """Add the effect forces to ``qfrc_passive`` (MuJoCo's ``mjcb_passive``)."""
+        if data is not self.car.data:
+            return
+        car = self.car
+        d = data.qpos[car.susp_qadr] - self.d_eq
+        v = data.qvel[car.susp_dadr]
+        data.qfrc_passive[car.susp_dadr] -= self.body_forces(d, v)
+        if self.liftoff is not None:
+            fmin, softness = self.liftoff
+            for i, wheel in enumerate(car.wheel_bodies):
+                contact = car.kt[i] * max(_penetration(car, i), 0.0)
+                excess = contact - fmin
+                band = softness * car.kt[i]
+                load = max(excess, 0.0)
+                if band > 0.0:
+                    load += band * math.log1p(math.exp(-abs(excess) / band))
+                extra = fmin + load - contact
+                if extra != 0.0:
+                    mujoco.mj_applyFT(m, data, np.array([0.0, 0.0, extra]), np.zeros(3),
+                                      data.xpos[wheel], wheel, data.qfrc_passive)
+
+
+def _stop(pen: np.ndarray, k: float, stroke: float) -> np.ndarray:
+    pen = np.maximum(pen, 0.0)
+    inside = np.minimum(pen, stroke)
+    over = pen - inside
+    return k * inside ** 2 + (2.0 * k * stroke + SOLID) * over
+
+
+def _penetration(car: _Car, corner: int) -> float:
+    """Return how deep a wheel sphere reaches into its road plate (m, > 0 in contact)."""
+    data = car.data
+    top = data.xpos[car.plate_bodies[corner]][2] + 0.5
+    return float(top - (data.xpos[car.wheel_bodies[corner]][2] - WHEEL_RADIUS))
+
+
+def _internal_rate(p: VehicleParams, effects: Mapping[str, Effect], rate_hz: float) -> float:
+    """Return the internal rate that keeps RK4 accurate on the stiffest element (Hz)."""
+    rates = [NOMINAL_SUBSTEPS * rate_hz]
+    if 'sensor_lowpass' in effects or 'sensor_delay' in effects:
+        rates.append(SENSOR_CHAIN_RATE_HZ)
+    spring = p.ks + p.kt
+    if 'bump_stop' in effects:
+        q = effects['bump_stop'].params
+        spring = spring + 2 * q['stiffness'] * q['stroke'] + SOLID
+    if 'strut_friction' in effects and effects['strut_friction'].params['force'] > 0:
+        q = effects['strut_friction'].params
+        spring = spring + q['force'] * q['breakaway'] / q['presliding']
+    if 'anti_roll_bar' in effects:
+        q = effects['anti_roll_bar'].params
+        spring = spring + 2 * max(q['front'], q['rear'])
+    omega = float(np.max(np.sqrt(spring / p.unsprung_mass)))
+    if 'unlisted:engine_mount' in effects:
+        q = effects['unlisted:engine_mount'].params
+        omega = max(omega, 2 * math.pi * q['frequency']
+                    * math.sqrt(1 + q['mass'] / max(p.mass - q['mass'], 1e-9)))
+    damping = p.cs.max() + (effects['tire_damping'].params['damping']
+                            if 'tire_damping' in effects else 0.0)
+    omega = max(omega, 2 * damping / p.unsprung_mass.min())
+    rates.append(omega / 0.3)
+    rate = max(rates)
+    if rate > MAX_INTERNAL_RATE_HZ:
+        raise ParameterError(f'the effects are too stiff to emulate: they need an internal rate '
+                             f'of {rate:.3g} Hz, above {MAX_INTERNAL_RATE_HZ:.3g} Hz (raise '
+                             f'presliding or lower stiffness or damping)')
+    return rate
+
+
+def _rest(car: _Car, road: np.ndarray, forces: np.ndarray, passive: _Forces | None) -> None:
+    """Move the car (in place) to rest on plates at ``road`` under ``forces``."""
+    m, data = car.model, car.data
+    data.qvel[:] = 0.0
+    data.qpos[car.plate_qadr] = road
+    data.qfrc_applied[:] = 0.0
+    data.qfrc_applied[car.susp_dadr] = -forces
+    # Unknowns: heave, roll and pitch of the body (dofs 2..4 of the free joint), the joints.
+    start = _joint(m, 'body')[1]
+    free = [start + 2, start + 3, start + 4]
+    dofs = free + [int(m.jnt_dofadr[j]) for j in range(m.njnt)
+                   if m.jnt_type[j] == mujoco.mjtJoint.mjJNT_SLIDE
+                   and int(m.jnt_dofadr[j]) not in car.plate_dadr]
+    def residual(step: np.ndarray | None = None) -> np.ndarray:
+        if step is not None:
+            dq = np.zeros(m.nv)
+            dq[dofs] = step
+            mujoco.mj_integratePos(m, data.qpos, dq, 1.0)
+        mujoco.mj_forward(m, data)
+        return data.qacc[dofs].copy()
+
+    r = residual()
+    for _ in range(30):
+        if np.max(np.abs(r)) < 1e-9:
+            return
+        base = data.qpos.copy()
+        jac = np.empty((len(dofs), len(dofs)))
+        for j in range(len(dofs)):
+            e = np.zeros(len(dofs))
+            e[j] = 1e-6
+            data.qpos[:] = base
+            jac[:, j] = (residual(e) - r) / 1e-6
+        data.qpos[:] = base
+        r = residual(-np.linalg.solve(jac, r))
+    raise ParameterError(f'the MuJoCo car finds no rest state on the road '
+                         f'{np.round(road, 4).tolist()} m (residual {np.max(np.abs(r)):.3g} '
+                         f'm/s^2)')
+
+
+def _euler(quat: np.ndarray, omega_world: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Return roll and pitch (yaw-pitch-roll order) and their rates, from MuJoCo's body state."""
+    w, x, y, z = quat.T
+    phi = np.arctan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
+    theta = np.arcsin(np.clip(2 * (w * y - z * x), -1.0, 1.0))
+    psi = np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
+    # Body-frame angular velocity, then the Euler angle rates.
+    rot = np.empty((len(w), 3, 3))
+    for k in range(len(w)):
+        mujoco.mju_quat2Mat(rot[k].reshape(9), quat[k])
+    body = np.einsum('kji,kj->ki', rot, omega_world)
+    del psi
+    sp, cp = np.sin(phi), np.cos(phi)
+    dtheta = body[:, 1] * cp - body[:, 2] * sp
+    dphi = body[:, 0] + (body[:, 1] * sp + body[:, 2] * cp) * np.tan(theta)
+    return np.column_stack([phi, theta]), np.column_stack([dphi, dtheta])
+
+
+def _cam_road(s: np.ndarray, z: np.ndarray, q: Mapping[str, float]) -> np.ndarray:
+    """Return the road seen through tandem superelliptic cams, on the uniform grid ``s``."""
+    ds = s[1] - s[0]
+    a, b, c = q['half_length'], q['height'], q['exponent']
+    offsets = np.arange(-int(math.ceil(a / ds)), int(math.ceil(a / ds)) + 1) * ds
+    u = np.minimum(np.abs(offsets) / a, 1.0)
+    drop = b * (1.0 - (1.0 - u ** c) ** (1.0 / c))
+    cam = np.max(np.stack([np.interp(s + off, s, z) - dz for off, dz in zip(offsets, drop)]),
+                 axis=0)
+    half = 0.5 * q['spacing']
+    return 0.5 * (np.interp(s - half, s, cam) + np.interp(s + half, s, cam))
+
+
+class _Uniform:
+    """Linear interpolation of columns given on a uniform grid, held beyond its ends."""
+
+    def __init__(self, start: float, step: float, values: np.ndarray) -> None:
+        self.start, self.step = start, step
+        self.values = np.asarray(values, dtype=float)
+        self.last = self.values.shape[0] - 1
+        self.columns = np.arange(self.values.shape[1])
+
+    def __call__(self, where: np.ndarray) -> np.ndarray:
+        """Return column ``i`` at ``where[i]``."""
+        u = np.clip((where - self.start) / self.step, 0.0, self.last)
+        k = np.minimum(u.astype(int), self.last - 1)
+        w = u - k
+        lo = self.values[k, self.columns]
+        return lo + w * (self.values[k + 1, self.columns] - lo)
+
+
+class _Road:
+    """The road under each plate as a function of time and the wheel's shift along the road."""
+
+    def __init__(self, scenario: Scenario, p: VehicleParams, time: np.ndarray,
+                 samples: np.ndarray, enveloping: Mapping[str, float] | None) -> None:
+        self.speed = float(scenario.speed)
+        self.s0 = float(scenario.distance(0.0))
+        self.offsets = np.array([0.0, 0.0, -p.wheelbase, -p.wheelbase])
+        dt = float(time[1] - time[0])
+        if enveloping is not None:
+            # The cams sweep the true profile, sampled finely in distance.
+            margin = enveloping['half_length'] + enveloping['spacing'] + 0.2
+            lo = self.s0 - p.wheelbase - margin
+            hi = float(scenario.distance(time[-1])) + margin
+            ds = 0.002
+            grid = lo + ds * np.arange(int(math.ceil((hi - lo) / ds)) + 1)
+            left, right = scenario.road.heights(grid)
+            left, right = (_cam_road(grid, np.asarray(side, dtype=float), enveloping)
+                           for side in (left, right))
+            self.mode = 'space'
+            self.table = _Uniform(lo, ds, np.column_stack([left, right, left, right]))
+        elif self.speed > 0:
+            # The surveyed samples lie speed * dt apart along the road under each wheel.
+            self.mode = 'samples'
+            self.offsets = np.zeros(4)
+            self.table = _Uniform(self.s0, self.speed * dt, samples)
+        else:
+            self.mode = 'time'
+            self.table = _Uniform(0.0, dt, samples)
+
+    def heights(self, t: float, shift: np.ndarray) -> np.ndarray:
+        """Return the plate heights at time ``t`` for wheels shifted by ``shift`` (m)."""
+        if self.mode == 'time':
+            return self.table(np.full(4, t))
+        return self.table(self.s0 + self.speed * t + self.offsets + shift)
+
+
+def _sensor_chain(signals: np.ndarray, fs: float, effects: Mapping[str, Effect]) -> np.ndarray:
+    """Apply the low-pass and the delay to signals sampled at ``fs`` (columns)."""
+    out = signals
+    if 'sensor_lowpass' in effects:
+        q = effects['sensor_lowpass'].params
+        cutoff, order = q['cutoff'], int(round(q['order']))
+        if cutoff >= 0.5 * fs:
+            raise ParameterError(f'effect sensor_lowpass: cutoff {cutoff} Hz must lie below '
+                                 f'half the internal rate ({0.5 * fs:.0f} Hz)')
+        sos = scipy.signal.butter(order, cutoff, btype='low', fs=fs, output='sos')
+        zi = scipy.signal.sosfilt_zi(sos)
+        out = np.column_stack([scipy.signal.sosfilt(sos, out[:, i], zi=zi * out[0, i])[0]
+                               for i in range(out.shape[1])])
+    if 'sensor_delay' in effects:
+        q = effects['sensor_delay'].params
+        t = np.arange(out.shape[0]) / fs
+        lags = [q['delay'] + (q['imu_extra'] if i < len(IMU_CHANNELS) or i >= len(CHANNELS)
+                              else 0.0) for i in range(out.shape[1])]
+        out = np.column_stack([np.interp(t - lag, t, out[:, i]) for i, lag in enumerate(lags)])
+    return out
+
+
+@dataclasses.dataclass
+class _Run:
+    """What one emulation produced, besides the trace: the truth the labels need."""
+
+    trace: Trace
+    penetration: np.ndarray   # (N, 4) tire deflection at the samples (m); <= 0: airborne
+
+
+def _check(effects: list[Effect]) -> dict[str, Effect]:
+    out = {}
+    for effect in effects:
+        if not effect.name.startswith('parameter:') and effect.name not in ENGINE_FORMS:
+            raise ParameterError(f'the MuJoCo car has no form for effect {effect.name!r}; it '
+                                 f'supports {", ".join(ENGINE_EFFECTS)} and parameter:<name>')
+        out[effect.name] = effect
+    return out
+
+
+def _run(scenario: Scenario, effects: Sequence[Effect | str], params: VehicleParams | None,
+         rate_hz: float, noise: SensorNoise | None, seed: int, start_ns: int) -> _Run:
+    if not isinstance(scenario, Scenario):
+        raise ScenarioError(f'emulate needs a Scenario, got {scenario!r}')
+    for label, value in (('seed', seed), ('start_ns', start_ns)):
+        if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 0:
+            raise ParameterError(f'{label} must be a non-negative integer, got {value!r}')
+    listed = as_effects(effects)
+    chosen = _check(listed)
+    nominal = params if params is not None else VehicleParams()
+    real = true_params(listed, nominal)
+    rate_hz = check_rate(rate_hz)
+    n = int(round(scenario.duration * rate_hz)) + 1
+    dt = 1.0 / rate_hz
+    nsub = max(1, int(math.ceil(_internal_rate(real, chosen, rate_hz) / rate_hz - 1e-9)))
+    h = dt / nsub
+    car = _build(chosen, real, h)
+    passive = _Forces(car, chosen)
+    time = np.arange(n) / rate_hz
+    samples = scenario.wheel_heights(time, real.wheelbase)
+    forces = np.ascontiguousarray(scenario.forces(time), dtype=float)
+    road = _Road(scenario, real, time, samples,
+                 chosen['tire_enveloping'].params if 'tire_enveloping' in chosen else None)
+    m, data = car.model, car.data
+    previous = mujoco.get_mjcb_passive()
+    mujoco.set_mjcb_passive(passive if passive.active else None)
+    try:
+        # The static equilibrium on a level road is the reference of the states and travel.
+        _rest(car, np.zeros(4), np.zeros(4), passive)
+        passive.d_eq = data.qpos[car.susp_qadr].copy()
+        passive.d0 = np.zeros(4)
+        body_ref = data.xpos[car.body_id].copy()
+        wheel_ref = np.array([data.xpos[w] for w in car.wheel_bodies])
+        first = road.heights(0.0, np.zeros(4))
+        if np.any(first != 0.0) or np.any(forces[0] != 0.0):
+            _rest(car, first, forces[0], passive)
+            passive.d0 = data.qpos[car.susp_qadr] - passive.d_eq
+        chain = 'sensor_lowpass' in chosen or 'sensor_delay' in chosen
+        keep = 1 if chain else nsub
+        total = (n - 1) * nsub + 1
+        stored = (total - 1) // keep + 1
+        record = np.empty((stored, m.nsensordata))
+        pen = np.empty((stored, 4))
+        plate_q, plate_d = car.plate_qadr, car.plate_dadr
+        susp_d = car.susp_dadr
+        wheels = car.wheel_bodies
+        slot = 0
+        for step in range(total):
+            t = step * h
+            shift = np.array([data.xpos[w][0] for w in wheels]) - wheel_ref[:, 0]
+            now = road.heights(t, shift)
+            data.qpos[plate_q] = now
+            data.qvel[plate_d] = (road.heights(t + h, shift) - now) / h
+            data.qfrc_applied[susp_d] = -forces[min(step // nsub, n - 1)]
+            mujoco.mj_step(m, data)
+            if step % keep == 0:
+                # The step's first stage evaluated the sensors at time t.
+                record[slot] = data.sensordata
+                pen[slot] = now
+                slot += 1
+            passive.end_step()
+    finally:
+        mujoco.set_mjcb_passive(previous)
+    return _assemble(car, scenario, real, chosen, time, samples, forces, record, pen, keep,
+                     nsub, rate_hz, body_ref, wheel_ref, noise, seed, start_ns)
+
+
+def _assemble(car: _Car, scenario: Scenario, real: VehicleParams,
+              chosen: Mapping[str, Effect], time: np.ndarray, samples: np.ndarray,
+              forces: np.ndarray, record: np.ndarray, plates: np.ndarray, keep: int, nsub: int,
+              rate_hz: float, body_ref: np.ndarray, wheel_ref: np.ndarray,
+              noise: SensorNoise | None, seed: int, start_ns: int) -> _Run:
+    sl = car.sensor_slices
+    corners = ('fl', 'fr', 'rl', 'rr')
+    readings = np.column_stack(
+        [record[:, sl['imu_acc']], record[:, sl['imu_gyro']]]
+        + [record[:, sl[f'sprung_{c}']][:, 2] for c in corners]
+        + [record[:, sl[f'unsprung_{c}']][:, 2] for c in corners])
+    angles, rates = _euler(record[:, sl['body_quat']], record[:, sl['body_angvel']])
+    wheel_z = np.column_stack([record[:, sl[f'pos_{c}']][:, 2] for c in corners])
+    wheel_dz = np.column_stack([record[:, sl[f'vel_{c}']][:, 2] for c in corners])
+    states = np.column_stack([record[:, sl['body_pos']][:, 2] - body_ref[2], angles,
+                              wheel_z - wheel_ref[:, 2], record[:, sl['body_vel']][:, 2], rates,
+                              wheel_dz])
+    top0 = np.array([car.model.body_pos[b][2] + 0.5 for b in car.plate_bodies])
+    penetration = top0 + plates - (wheel_z - WHEEL_RADIUS)
+    quat = record[:, sl['body_quat']]
+    if keep == 1 and nsub > 1:
+        chained = _sensor_chain(np.hstack([readings, quat]), rate_hz * nsub, chosen)
+        readings, quat = chained[::nsub, :len(CHANNELS)], chained[::nsub, len(CHANNELS):]
+        quat = quat / np.linalg.norm(quat, axis=1, keepdims=True)
+        states, penetration = states[::nsub], penetration[::nsub]
+    elif 'sensor_lowpass' in chosen or 'sensor_delay' in chosen:
+        chained = _sensor_chain(np.hstack([readings, quat]), rate_hz, chosen)
+        readings, quat = chained[:, :len(CHANNELS)], chained[:, len(CHANNELS):]
+        quat = quat / np.linalg.norm(quat, axis=1, keepdims=True)
+    n = len(time)
+    if noise is not None:
+        noise = dataclasses.replace(noise, seed=int(seed))
+        if not noise.is_off:
+            readings = readings + noise.generator().sample(n)
+    channels = {name: np.ascontiguousarray(readings[:, i]) for i, name in enumerate(CHANNELS)}
+    meta: dict[str, Any] = {'scenario': scenario.name, 'rate_hz': rate_hz,
+                            'events': scenario.events(real.wheelbase)}
+    trace = Trace(time=time, start_ns=int(start_ns), channels=channels, road=samples,
+                  speed=np.full(n, float(scenario.speed)), forces=forces,
+                  orientation=np.ascontiguousarray(quat[:, [1, 2, 3, 0]]), states=states,
+                  meta=meta)
+    return _Run(trace=trace, penetration=penetration)
+
+
+def emulate(scenario: Scenario, effects: Sequence[Effect | str] = (),
+            params: VehicleParams | None = None, *, rate_hz: float = 1000.0,
+            noise: SensorNoise | None = DEFAULT_NOISE, seed: int = 0,
+            start_ns: int = 0) -> Trace:
+    """
+    Drive the MuJoCo car through a scenario and return what its sensors recorded.
+
+    The same meaning as :func:`ride7dof_ros.emulator.testvehicle.emulate` (the tires roll over
+    the surveyed road samples joined linearly, INTERFACE.md's road between samples).
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The test (road, speed, duration, actuator pulses).
+    effects : sequence of Effect or str
+        Hidden effects, among :data:`ENGINE_EFFECTS` and ``parameter:<name>``.
+    params : VehicleParams, optional
+        The nominal vehicle the parameter effects start from; the INTERFACE nominal by default.
+    rate_hz : float
+        Recording sample rate (Hz).
+    noise : SensorNoise or None
+        Sensor noise and bias levels (:data:`DEFAULT_NOISE` by default), ``None`` for exact
+        sensors; its own seed is replaced by ``seed``.
+    seed : int
+        Seed of the noise and bias.
+    start_ns : int
+        Absolute stamp of the first sample (ns).
+
+    Returns
+    -------
+    Trace
+        Sensor channels, the surveyed point road under the tires at the samples, speed and
+        actuator forces; ``states`` holds the true heave, roll, pitch and wheel heights from the
+        static equilibrium and their rates (the order of the 7-DOF model's states); ``meta``
+        only what a real recording would carry (scenario name, rate, events).
+
+    Raises
+    ------
+    ParameterError
+        For an effect this emulator has no form for, or parameters it cannot build a car from.
+    ScenarioError
+        When ``scenario`` is not a Scenario.
+    """
+    return _run(scenario, effects, params, rate_hz, noise, seed, start_ns).trace
+
+
+def native_events(scenario: Scenario, effects: Sequence[Effect | str] = (),
+                  params: VehicleParams | None = None, *, rate_hz: float = 1000.0
+                  ) -> dict[str, Any]:
+    """
+    Return what the engine did by itself in a noise-free run: least tire deflection, lift-off.
+
+    Returns
+    -------
+    dict
+        ``min_deflection`` per corner (m; negative: the wheel was that far above its road),
+        ``airborne_s`` per corner (time without contact, s) and ``liftoff`` (whether any
+        wheel left the road).
+    """
+    run = _run(scenario, effects, params, rate_hz, None, 0, 0)
+    corners = ('fl', 'fr', 'rl', 'rr')
+    dt = 1.0 / run.trace.rate_hz
+    airborne = {c: float(np.sum(run.penetration[:, i] <= 0.0) * dt)
+                for i, c in enumerate(corners)}
+    return {'min_deflection': {c: float(run.penetration[:, i].min())
+                               for i, c in enumerate(corners)},
+            'airborne_s': airborne, 'liftoff': any(value > 0 for value in airborne.values())}
+
+
+__all__ = ['CONTACT_IMPEDANCE', 'DEFAULT_NOISE', 'ENGINE_EFFECTS', 'ENGINE_FORMS', 'ENGINE_NATIVE',
+           'MAX_INTERNAL_RATE_HZ', 'WHEEL_RADIUS', 'emulate', 'native_events']

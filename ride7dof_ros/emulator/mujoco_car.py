@@ -92,9 +92,9 @@ ENGINE_FORMS: dict[str, str] = {
                     '(softplus of the contact load, added on the wheel)',
     'tire_enveloping': 'tandem elliptical cams: the road plate under each wheel follows the mean '
                        'of two cams spacing apart, each |u/a|^c + (w/b)^c = 1 swept over the '
-                       'road, at the wheel\'s actual position',
+                       'road, at the wheel position the engine gives',
     'tire_damping': 'MuJoCo contact damping (Kelvin-Voigt, in parallel with the tire spring, '
-                    'rate damping; the catalogue\'s series stiffness is not used)',
+                    'rate damping; the series stiffness of the catalogue form is not used)',
     'anti_roll_bar': 'torsion bar on the left-right travel difference with a hard backlash of '
                      '+-play (no force inside it)',
     'imu_offset': 'the IMU site of the MuJoCo body moved to (x, y, z)',
@@ -214,7 +214,7 @@ def _xml(p: VehicleParams, effects: Mapping[str, Effect], timestep: float) -> st
                        f'<framelinvel name="vel_{c}" objtype="body" objname="wheel_{c}"/>')
     corner_sites = ''.join(f'<site name="sprung_{c}" pos="{_f(x[i])} {_f(y[i])} 0"/>'
                            for i, c in enumerate(names))
-    xml = f'''<mujoco model="ride7dof_car">
+    xml = f"""<mujoco model="ride7dof_car">
   <compiler angle="radian" autolimits="true"/>
   <option timestep="{_f(timestep)}" integrator="RK4" gravity="0 0 {_f(-g)}"/>
   <worldbody>
@@ -239,7 +239,7 @@ def _xml(p: VehicleParams, effects: Mapping[str, Effect], timestep: float) -> st
     <framelinvel name="body_vel" objtype="body" objname="body"/>
     <frameangvel name="body_angvel" objtype="body" objname="body"/>
   </sensor>
-</mujoco>'''
+</mujoco>"""
     return xml
 
 
@@ -453,8 +453,8 @@ def _internal_rate(p: VehicleParams, effects: Mapping[str, Effect], rate_hz: flo
     return rate
 
 
-def _rest(car: _Car, road: np.ndarray, forces: np.ndarray, passive: _Forces | None) -> None:
-    """Move the car (in place) to rest on plates at ``road`` under ``forces``."""
+def _rest(car: _Car, road: np.ndarray, forces: np.ndarray) -> None:
+    """Move the car (in place) to rest on plates at ``road`` under ``forces`` (effects on)."""
     m, data = car.model, car.data
     data.qvel[:] = 0.0
     data.qpos[car.plate_qadr] = road
@@ -466,6 +466,7 @@ def _rest(car: _Car, road: np.ndarray, forces: np.ndarray, passive: _Forces | No
     dofs = free + [int(m.jnt_dofadr[j]) for j in range(m.njnt)
                    if m.jnt_type[j] == mujoco.mjtJoint.mjJNT_SLIDE
                    and int(m.jnt_dofadr[j]) not in car.plate_dadr]
+
     def residual(step: np.ndarray | None = None) -> np.ndarray:
         if step is not None:
             dq = np.zeros(m.nv)
@@ -646,14 +647,14 @@ def _run(scenario: Scenario, effects: Sequence[Effect | str], params: VehiclePar
     mujoco.set_mjcb_passive(passive if passive.active else None)
     try:
         # The static equilibrium on a level road is the reference of the states and travel.
-        _rest(car, np.zeros(4), np.zeros(4), passive)
+        _rest(car, np.zeros(4), np.zeros(4))
         passive.d_eq = data.qpos[car.susp_qadr].copy()
         passive.d0 = np.zeros(4)
         body_ref = data.xpos[car.body_id].copy()
         wheel_ref = np.array([data.xpos[w] for w in car.wheel_bodies])
         first = road.heights(0.0, np.zeros(4))
         if np.any(first != 0.0) or np.any(forces[0] != 0.0):
-            _rest(car, first, forces[0], passive)
+            _rest(car, first, forces[0])
             passive.d0 = data.qpos[car.susp_qadr] - passive.d_eq
         chain = 'sensor_lowpass' in chosen or 'sensor_delay' in chosen
         keep = 1 if chain else nsub

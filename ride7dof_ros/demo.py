@@ -38,7 +38,7 @@ import scipy.integrate
 from ride7dof_ros import cli
 from ride7dof_ros.commands.figures import draw_paper_figures
 from ride7dof_ros.core.comfort import comfort_summary
-from ride7dof_ros.core.paper import PaperSignals, paper_signals, peak_table
+from ride7dof_ros.core.paper import PaperSignals, paper_signals, peak_table, plausibility
 from ride7dof_ros.core.sensors import SPRUNG_CHANNELS, UNSPRUNG_CHANNELS
 from ride7dof_ros.core.simulation import replay
 from ride7dof_ros.core.trace import Trace
@@ -341,6 +341,12 @@ def paper_vehicle_figures(out: Path, skip_node: bool) -> tuple[int, dict[str, Pa
                 print(f'node finished in {wall:.1f} s{node_counts(log)} (log: {log})')
             trace = read_recording(recording)
             print_summary(recording, trace, pitch_test_figures(trace, params))
+            check = plausibility(params)
+            print(f'  plausibility (front corner): static tire deflection '
+                  f'{1000 * check["tire_sag_m"]:.0f} mm, wheel hop {check["wheel_hop_hz"]:.1f} '
+                  f'Hz, body {check["body_hz"]:.2f} Hz with damping ratio '
+                  f'{check["body_damping_ratio"]:.2f}; pitch dynamic index '
+                  f'{check["dynamic_index"]:.2f}')
             rows[label] = paper_signals(trace, params)
         except (Ride7dofError, OSError) as err:
             print(f'demo: error with the {label} vehicle: {err}', file=sys.stderr)

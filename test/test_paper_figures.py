@@ -10,7 +10,14 @@ import numpy as np
 import pytest
 
 from ride7dof_ros import cli
-from ride7dof_ros.core.paper import PAPER_PANELS, PaperSettings, paper_signals, peak_table
+from ride7dof_ros.core.model import RideModel
+from ride7dof_ros.core.paper import (
+    PAPER_PANELS,
+    PaperSettings,
+    paper_signals,
+    peak_table,
+    plausibility,
+)
 from ride7dof_ros.core.scenario import load_scenario
 from ride7dof_ros.core.sensors import SensorNoise
 from ride7dof_ros.core.simulation import simulate
@@ -57,6 +64,21 @@ def test_paper_vehicle_is_table1_with_ten_times_kt():
     assert nominal == VehicleParams()
     assert paper.kt_front == paper.kt_rear == 230000.0
     assert paper == nominal.with_changes(kt=10.0 * nominal.kt_front)
+
+
+def test_plausibility_of_table1_and_the_paper_vehicle():
+    """Table 1's K_t sags a tire 18 cm under the car; ten times K_t gives a car's 1.8 cm."""
+    published = plausibility(VehicleParams())
+    paper = plausibility(VehicleParams.from_yaml(PAPER_YAML))
+    corner_load = 1250.0 * 9.81 * 0.6 / 2.0 + 50.0 * 9.81  # N, 60 % on the front axle
+    assert published['tire_sag_m'] == pytest.approx(corner_load / 23000.0, rel=1e-3)
+    assert published['tire_sag_m'] == pytest.approx(
+        RideModel(VehicleParams()).static_loads()['tire_sag'][0])
+    assert paper['tire_sag_m'] == pytest.approx(published['tire_sag_m'] / 10.0)
+    assert published['wheel_hop_hz'] == pytest.approx(np.sqrt(40900.0 / 50.0) / 2 / np.pi)
+    assert published['wheel_hop_hz'] < 5.0 < 10.0 < paper['wheel_hop_hz'] < 15.0
+    assert 1.0 < paper['body_hz'] < 1.5
+    assert published['dynamic_index'] == pytest.approx(3300.0 / (1250.0 * 1.04 * 1.56))
 
 
 @pytest.mark.parametrize('vehicle', sorted(ISSUE_TABLE))

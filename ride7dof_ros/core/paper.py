@@ -344,6 +344,36 @@ def paper_signals(trace: Trace, params: VehicleParams | None = None,
                         rest_until=rest_until, heave_anchored=bool(anchored))
 
 
+def plausibility(params: VehicleParams) -> dict[str, float]:
+    """
+    Return the figures that tell a plausible passenger car's parameters from a misprint.
+
+    Per front corner (its static load from the CG position): ``tire_sag_m``, the static tire
+    deflection under the corner's weight (m; 0.01-0.03 for a car tire); ``wheel_hop_hz``, the
+    wheel's frequency on spring and tire with the body held, ``sqrt((K_s + K_t) / m_u) / 2 pi``
+    (Hz; 10-15 for a car); ``body_hz``, the body's on the spring and tire in series with the
+    corner's share of the sprung mass (Hz; 1-1.5); ``body_damping_ratio``, ``C_s / (2 sqrt(k m))``
+    with that series rate ``k``. For the whole body: ``dynamic_index``, ``I_yy / (M l_f l_r)``
+    (about 1 for a car: front and rear then move nearly independently).
+
+    Parameters
+    ----------
+    params : VehicleParams
+        The vehicle.
+    """
+    loads = RideModel(params).static_loads()
+    corner_mass = params.mass * params.l_r / params.wheelbase / 2.0
+    series = params.ks_front * params.kt_front / (params.ks_front + params.kt_front)
+    return {
+        'tire_sag_m': float(loads['tire_sag'][0]),
+        'wheel_hop_hz': math.sqrt((params.ks_front + params.kt_front) / params.mu_front)
+        / (2.0 * math.pi),
+        'body_hz': math.sqrt(series / corner_mass) / (2.0 * math.pi),
+        'body_damping_ratio': params.cs_front / (2.0 * math.sqrt(series * corner_mass)),
+        'dynamic_index': params.iyy / (params.mass * params.l_f * params.l_r),
+    }
+
+
 def peak_table(rows: dict[str, PaperSignals]) -> str:
     """
     Return a plain-text table of each trace's peaks beside the paper's axis ranges.
@@ -374,4 +404,4 @@ def _fmt_pair(key: str, high: float, low: float) -> str:
 
 
 __all__ = ['PAPER_CHANNELS', 'PAPER_PANELS', 'PAPER_TIME_RANGE', 'PaperPanel', 'PaperSettings',
-           'PaperSignals', 'paper_signals', 'peak_table']
+           'PaperSignals', 'paper_signals', 'peak_table', 'plausibility']

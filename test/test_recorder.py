@@ -378,3 +378,17 @@ def test_full_disk_refused_at_start(tmp_path, monkeypatch, capsys):
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and 'MiB free on its disk' in err[0]
     assert not (tmp_path / 'rec').exists()
+
+
+def test_input_shedder_records_up_to_its_rate_and_counts_the_rest():
+    from ride7dof_ros.ros.recorder import InputShedder
+    shedder = InputShedder(rate=100.0, burst=0.5)
+    # 10 000 messages in 1 s on one topic: the burst (50) plus 100 per second pass
+    kept = sum(shedder.allow('/actuator/forces', i * 1e-4) for i in range(10_000))
+    assert kept == pytest.approx(150, abs=2)
+    assert shedder.dropped == {'/actuator/forces': 10_000 - kept}
+    # another topic has a bucket of its own; a quiet second refills one
+    assert shedder.allow('/road/wheel_heights', 1.0)
+    assert all(shedder.allow('/actuator/forces', 3.0 + i * 0.02) for i in range(40))
+    assert shedder.total == 10_000 - kept
+    assert not any(InputShedder(rate=0.0).allow('/x', t) for t in (0.0, 1.0, 2.0))

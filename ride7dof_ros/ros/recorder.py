@@ -40,6 +40,13 @@ Contract (what the node and tests rely on)
   recorder loses at most the last ``FLUSH_PERIOD`` s; ``ride7dof repair DIR`` rebuilds the
   rest into a complete recording. (The data are in the OS page cache, not on disk: a power cut
   can lose more.)
+* Load shedding: a third party that floods an input topic (``road/wheel_heights``,
+  ``actuator/forces``) must not make the recorder lose sensor samples. The node's own applied
+  inputs are always recorded; other messages on those topics are recorded up to
+  ``--max-input-rate`` per topic (:class:`InputShedder`, a token bucket), the rest are counted
+  and named in the closing line (``N external input messages beyond ... not recorded``) and in
+  one line on stderr when the shedding starts. One executor callback takes at most
+  :data:`TAKE_BATCH` messages, so a flooded topic cannot keep the sensor topics waiting.
 * Less than :data:`MIN_FREE` free on the disk refuses the start (exit 2). A write error later
   (full disk, file size limit) is logged as one line on stderr, the recording
   is left as far as it got (``ride7dof repair`` reads it) and the recorder exits with code 1;
@@ -67,7 +74,7 @@ from pathlib import Path
 
 from ride7dof_ros.errors import RecordingError
 from ride7dof_ros.io import topics
-from ride7dof_ros.io.cdr import applied_stamp_ns, header_stamp_ns
+from ride7dof_ros.io.cdr import applied_stamp_ns, header_stamp_ns, is_applied_cdr
 from ride7dof_ros.io.recording import TYPESTORE, check_new, open_writer
 
 #: Depth of each subscription's queue (messages).
@@ -93,6 +100,12 @@ PARENT_NAMES = ('ride7dof_sim', 'ride7dof_ros.ros.node')
 
 #: Most messages without a header waiting for their sensor sample (more are dropped).
 MAX_PENDING = 100_000
+
+#: Most external (not the node's applied) messages recorded per input topic and second.
+MAX_INPUT_RATE = 2000.0
+
+#: Most messages one executor callback takes from its subscription before the next topic's turn.
+TAKE_BATCH = 500
 
 #: Topics recorded by default (relative names) and their types; sensor topics first.
 DEFAULT_TOPICS = {topics.IMU: topics.IMU_TYPE,
@@ -277,6 +290,46 @@ class RecordingSink:
         return sum(self.counts.values())
 
 
+class InputShedder:
+    """
+    Token bucket per input topic: which external messages to record, and how many were not.
+
+    Parameters
+    ----------
+    rate : float
+        Messages recorded per topic and second in the long run (0: none).
+    burst : float
+        Messages recorded at once after a quiet time (s of ``rate``).
+
+    Attributes
+    ----------
+    dropped : dict
+        Messages not recorded, by topic.
+    """
+
+    def __init__(self, rate: float = MAX_INPUT_RATE, burst: float = 0.5) -> None:
+        self.rate = float(rate)
+        self.capacity = max(self.rate * burst, 1.0) if self.rate > 0 else 0.0
+        self.dropped: dict[str, int] = {}
+        self._tokens: dict[str, tuple[float, float]] = {}
+
+    def allow(self, topic: str, now: float) -> bool:
+        """Return whether to record an external message of ``topic`` arriving at ``now`` (s)."""
+        tokens, last = self._tokens.get(topic, (self.capacity, now))
+        tokens = min(self.capacity, tokens + (now - last) * self.rate)
+        if tokens >= 1.0:
+            self._tokens[topic] = (tokens - 1.0, now)
+            return True
+        self._tokens[topic] = (tokens, now)
+        self.dropped[topic] = self.dropped.get(topic, 0) + 1
+        return False
+
+    @property
+    def total(self) -> int:
+        """Messages not recorded, over every topic."""
+        return sum(self.dropped.values())
+
+
 def build_parser() -> argparse.ArgumentParser:
     """Return the recorder's argument parser."""
     parser = argparse.ArgumentParser(
@@ -297,6 +350,9 @@ def build_parser() -> argparse.ArgumentParser:
                              'the parent is the simulator node)')
     parser.add_argument('--flush-period', type=float, default=FLUSH_PERIOD,
                         help='longest time between flushes to the OS (s)')
+    parser.add_argument('--max-input-rate', type=float, default=MAX_INPUT_RATE,
+                        help='most external messages recorded per input topic and second (the '
+                             "node's applied inputs are always recorded)")
     return parser
 
 
@@ -351,6 +407,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         if free < MIN_FREE:
             raise RecordingError(f'cannot record to {args.out}: only {free / 2**20:.1f} MiB '
                                  f'free on its disk (at least {MIN_FREE // 2**20} MiB needed)')
+        if not args.max_input_rate >= 0.0:
+            raise RecordingError(f'--max-input-rate must not be negative, got '
+                                 f'{args.max_input_rate}')
         if not 0.01 <= args.flush_period <= 10.0:
             raise RecordingError(f'--flush-period must be from 0.01 to 10 s, got '
                                  f'{args.flush_period}')
@@ -403,32 +462,52 @@ def _run(args: argparse.Namespace, wanted: dict[str, str], argv: list[str]) -> i
                      reliability=reliability)
     failure: list[RecordingError] = []
     subs = []
+    names: list[str] = []
+    shedder = InputShedder(args.max_input_rate)
 
     def make_callback(index: int, msgtype: str):
+        is_input = msgtype == topics.ARRAY_TYPE
+
+        def keep(topic: str, data: bytes) -> bool:
+            if not is_input or is_applied_cdr(data):
+                return True
+            if shedder.allow(topic, time.monotonic()):
+                return True
+            if shedder.dropped[topic] == 1:
+                print(f'ride7dof_recorder: {topic}: external messages beyond '
+                      f'{args.max_input_rate:g}/s are not recorded (counted)', file=sys.stderr,
+                      flush=True)
+            return False
+
         def callback(data: bytes, info) -> None:
             if failure:
                 return
-            sub = subs[index]
+            sub, topic = subs[index], names[index]
             try:
-                sink.write(sub.topic_name, msgtype, data, _source_ns(info))
+                if keep(topic, data):
+                    sink.write(topic, msgtype, data, _source_ns(info))
                 # take what else is queued now: one executor wait per message is too slow
-                # for ~10 topics at 1-2 kHz
-                with sub.handle:
-                    while True:
-                        more = sub.handle.take_message(sub.msg_type, True)
-                        if more is None:
-                            break
-                        sink.write(sub.topic_name, msgtype, more[0], _source_ns(more[1]))
+                # for ~10 topics at 1-2 kHz; at most TAKE_BATCH, so that a flooded topic does
+                # not keep the others waiting
+                handle = sub.handle
+                for _ in range(TAKE_BATCH):
+                    with handle:
+                        more = handle.take_message(sub.msg_type, True)
+                    if more is None:
+                        break
+                    if keep(topic, more[0]):
+                        sink.write(topic, msgtype, more[0], _source_ns(more[1]))
             except RecordingError as err:
                 failure.append(err)
             except Exception as err:  # noqa: BLE001 - never leave the recording unclosed
-                failure.append(RecordingError(f'recording {args.out}: topic {sub.topic_name}: '
+                failure.append(RecordingError(f'recording {args.out}: topic {topic}: '
                                               f'{type(err).__name__}: {err}'))
         return callback
 
     for index, (topic, msgtype) in enumerate(wanted.items()):
         subs.append(node.create_subscription(_message_class(msgtype), topic,
                                              make_callback(index, msgtype), qos, raw=True))
+        names.append(subs[-1].topic_name)
     executor = SingleThreadedExecutor()
     executor.add_node(node)
     print(f'recorder: ready {args.out} ({len(subs)} topics: '
@@ -469,8 +548,12 @@ def _run(args: argparse.Namespace, wanted: dict[str, str], argv: list[str]) -> i
             code = 1
         else:
             counts = ', '.join(f'{t} {n}' for t, n in sink.counts.items())
+            shed = ', '.join(f'{t} {n}' for t, n in shedder.dropped.items())
             print(f'recorder: closed {args.out}: {sink.total} messages ({counts})'
-                  + (f'; {sink.dropped} dropped' if sink.dropped else ''), flush=True)
+                  + (f'; {sink.dropped} dropped' if sink.dropped else '')
+                  + (f'; {shedder.total} external input messages beyond '
+                     f'{args.max_input_rate:g}/s not recorded ({shed})' if shedder.total else ''),
+                  flush=True)
     finally:
         executor.shutdown(timeout_sec=0.1)
         node.destroy_node()

@@ -45,6 +45,7 @@ from collections.abc import Mapping, Sequence
 from typing import Any
 
 import mujoco
+import numba
 import numpy as np
 import scipy.signal
 
@@ -68,7 +69,7 @@ CONTACT_IMPEDANCE = 1e-4
 NOMINAL_SUBSTEPS = 1
 #: Internal rate the sensor chain effects are computed at (Hz), like the analog chain it stands
 #: for.
-SENSOR_CHAIN_RATE_HZ = 8000.0
+SENSOR_CHAIN_RATE_HZ = 4000.0
 #: Highest internal rate a stiff effect may ask for (Hz).
 MAX_INTERNAL_RATE_HZ = 100000.0
 #: Solid stiffness of a bump stop beyond its stroke (N/m).
@@ -185,7 +186,7 @@ def _xml(p: VehicleParams, effects: Mapping[str, Effect], timestep: float) -> st
     ct = np.array([_tire_damping(p, i) for i in range(4)])
     if 'tire_damping' in effects:
         ct = ct + effects['tire_damping'].params['damping']
-    izz = p.ixx + p.iyy
+    izz = ixx + iyy
     wheels, plates, pairs, sensors = [], [], [], []
     names = ('fl', 'fr', 'rl', 'rr')
     for i, c in enumerate(names):
@@ -300,6 +301,62 @@ def _build(effects: Mapping[str, Effect], p: VehicleParams, timestep: float) -> 
                 body_id=_body(model, 'body'), forces={})
 
 
+# Columns of the effect configuration vector of _effect_forces.
+(_ASYM, _DIG, _KNEE, _RATIO, _STOP, _BSC, _BSK, _BSS, _RBC, _FRIC, _SIGMA, _FC, _BREAK, _VS,
+ _ARB, _ARB_F, _ARB_R, _PLAY) = range(18)
+_NCFG = 18
+
+
+@numba.njit(cache=True)
+def _friction_limit(v, cfg):  # pragma: no cover - jitted
+    ratio = v / cfg[_VS]
+    return cfg[_FC] * (1.0 + (cfg[_BREAK] - 1.0) * math.exp(-ratio * ratio)) / cfg[_SIGMA]
+
+
+@numba.njit(cache=True)
+def _stop_force(pen, k, stroke):  # pragma: no cover - jitted
+    if pen <= 0.0:
+        return 0.0
+    if pen <= stroke:
+        return k * pen * pen
+    return k * stroke * stroke + (2.0 * k * stroke + SOLID) * (pen - stroke)
+
+
+@numba.njit(cache=True)
+def _effect_forces(d, v, bristle, d0, cs, reb, comp, cfg, out):  # pragma: no cover - jitted
+    for i in range(4):
+        f = 0.0
+        if cfg[_ASYM] > 0.0:
+            f += cs[i] * v[i] * (comp[i] if v[i] > 0.0 else reb[i])
+        elif cfg[_DIG] > 0.0:
+            knee, ratio = cfg[_KNEE], cfg[_RATIO]
+            u = v[i] / knee
+            f += cs[i] * knee * (ratio * u + (1.0 - ratio) * math.tanh(u))
+        if cfg[_STOP] > 0.0:
+            f += _stop_force(d[i] - cfg[_BSC], cfg[_BSK], cfg[_BSS])
+            f -= _stop_force(-d[i] - cfg[_RBC], cfg[_BSK], cfg[_BSS])
+        if cfg[_FRIC] > 0.0:
+            limit = _friction_limit(v[i], cfg)
+            f += cfg[_SIGMA] * min(max(bristle[i] + d[i] - d0[i], -limit), limit)
+        out[i] = f
+    if cfg[_ARB] > 0.0:
+        play = cfg[_PLAY]
+        for axle in range(2):
+            e = d[2 * axle] - d[2 * axle + 1]
+            e = math.copysign(max(abs(e) - play, 0.0), e)
+            k = cfg[_ARB_F + axle]
+            out[2 * axle] += k * e
+            out[2 * axle + 1] -= k * e
+
+
+@numba.njit(cache=True)
+def _advance_bristles(d, v, bristle, d0, cfg):  # pragma: no cover - jitted
+    for i in range(4):
+        limit = _friction_limit(v[i], cfg)
+        bristle[i] = min(max(bristle[i] + d[i] - d0[i], -limit), limit)
+        d0[i] = d[i]
+
+
 class _Forces:
     """
     The effect forces on the suspension joints, for MuJoCo's passive-force callback.
@@ -312,77 +369,56 @@ class _Forces:
         p = car.params
         self.car = car
         self.d_eq = np.zeros(4)
-        self.cs = p.cs
-        self.reb = self.comp = None
+        self.cs = np.ascontiguousarray(p.cs)
+        self.reb = np.ones(4)
+        self.comp = np.ones(4)
+        cfg = np.zeros(_NCFG)
+        cfg[_VS] = cfg[_SIGMA] = 1.0
         if 'damper_asymmetry' in effects:
             q = effects['damper_asymmetry'].params
+            cfg[_ASYM] = 1.0
             self.reb = np.array([q['rebound']] * 2 + [q['rear_rebound']] * 2)
             self.comp = np.array([q['compression']] * 2 + [q['rear_compression']] * 2)
-        self.digressive = None
         if 'damper_digressive' in effects:
             q = effects['damper_digressive'].params
-            self.digressive = (q['knee'], q['ratio'])
-        self.native_damping = self.reb is None and self.digressive is None
-        self.stop = None
+            cfg[_DIG], cfg[_KNEE], cfg[_RATIO] = 1.0, q['knee'], q['ratio']
         if 'bump_stop' in effects:
             q = effects['bump_stop'].params
-            self.stop = (q['clearance'], q['stiffness'], q['stroke'], q['rebound_clearance'])
-        self.friction = None
-        self.bristle = np.zeros(4)
-        self.d0 = np.zeros(4)
+            cfg[_STOP], cfg[_BSC], cfg[_BSK] = 1.0, q['clearance'], q['stiffness']
+            cfg[_BSS], cfg[_RBC] = q['stroke'], q['rebound_clearance']
         if 'strut_friction' in effects and effects['strut_friction'].params['force'] > 0:
             q = effects['strut_friction'].params
-            self.friction = (q['force'] / q['presliding'], q['force'], q['breakaway'],
-                             q['width'])
-        self.arb = None
+            cfg[_FRIC], cfg[_SIGMA], cfg[_FC] = 1.0, q['force'] / q['presliding'], q['force']
+            cfg[_BREAK], cfg[_VS] = q['breakaway'], q['width']
         if 'anti_roll_bar' in effects:
             q = effects['anti_roll_bar'].params
-            self.arb = (q['front'], q['rear'], q['play'])
+            cfg[_ARB], cfg[_ARB_F], cfg[_ARB_R], cfg[_PLAY] = 1.0, q['front'], q['rear'], q['play']
+        self.cfg = cfg
         self.liftoff = None
         if 'tire_liftoff' in effects:
             q = effects['tire_liftoff'].params
             self.liftoff = (q['min_force'], q['softness'])
-        self.active = not self.native_damping or any(
-            item is not None for item in (self.stop, self.friction, self.arb, self.liftoff))
-
-    def _limits(self, v: np.ndarray) -> np.ndarray:
-        sigma, force, breakaway, width = self.friction
-        return force * (1.0 + (breakaway - 1.0) * np.exp(-(v / width) ** 2)) / sigma
+        self.native_damping = not (cfg[_ASYM] or cfg[_DIG])
+        self.friction = bool(cfg[_FRIC])
+        self.bristle = np.zeros(4)
+        self.d0 = np.zeros(4)
+        self.out = np.zeros(4)
+        self.active = bool(cfg[_ASYM] or cfg[_DIG] or cfg[_STOP] or cfg[_FRIC] or cfg[_ARB]
+                           or self.liftoff is not None)
 
     def body_forces(self, d: np.ndarray, v: np.ndarray) -> np.ndarray:
         """Return the effect forces on the body at the four corners (N, up +)."""
-        out = np.zeros(4)
-        if self.reb is not None:
-            out += self.cs * v * np.where(v > 0, self.comp, self.reb)
-        elif self.digressive is not None:
-            knee, ratio = self.digressive
-            u = v / knee
-            out += self.cs * knee * (ratio * u + (1.0 - ratio) * np.tanh(u))
-        if self.stop is not None:
-            clearance, k, stroke, rebound = self.stop
-            out += _stop(d - clearance, k, stroke) - _stop(-d - rebound, k, stroke)
-        if self.friction is not None:
-            limit = self._limits(v)
-            out += self.friction[0] * np.clip(self.bristle + d - self.d0, -limit, limit)
-        if self.arb is not None:
-            play = self.arb[2]
-            for axle in range(2):
-                e = d[2 * axle] - d[2 * axle + 1]
-                e = math.copysign(max(abs(e) - play, 0.0), e)
-                out[2 * axle] += self.arb[axle] * e
-                out[2 * axle + 1] -= self.arb[axle] * e
-        return out
+        _effect_forces(d, v, self.bristle, self.d0, self.cs, self.reb, self.comp, self.cfg,
+                       self.out)
+        return self.out
 
     def end_step(self) -> None:
         """Advance the friction bristles to the state at the end of a step."""
-        if self.friction is None:
+        if not self.friction:
             return
         data, car = self.car.data, self.car
-        d = data.qpos[car.susp_qadr] - self.d_eq
-        v = data.qvel[car.susp_dadr]
-        limit = self._limits(v)
-        self.bristle = np.clip(self.bristle + d - self.d0, -limit, limit)
-        self.d0 = d
+        _advance_bristles(data.qpos[car.susp_qadr] - self.d_eq, data.qvel[car.susp_dadr],
+                          self.bristle, self.d0, self.cfg)
 
     def __call__(self, m: Any, data: Any) -> None:
         """Add the effect forces to ``qfrc_passive`` (MuJoCo's ``mjcb_passive``)."""
@@ -402,16 +438,9 @@ class _Forces:
                 if band > 0.0:
                     load += band * math.log1p(math.exp(-abs(excess) / band))
                 extra = fmin + load - contact
-                if extra != 0.0:
+                if abs(extra) > 1e-9:
                     mujoco.mj_applyFT(m, data, np.array([0.0, 0.0, extra]), np.zeros(3),
                                       data.xpos[wheel], wheel, data.qfrc_passive)
-
-
-def _stop(pen: np.ndarray, k: float, stroke: float) -> np.ndarray:
-    pen = np.maximum(pen, 0.0)
-    inside = np.minimum(pen, stroke)
-    over = pen - inside
-    return k * inside ** 2 + (2.0 * k * stroke + SOLID) * over
 
 
 def _penetration(car: _Car, corner: int) -> float:
@@ -524,22 +553,30 @@ def _cam_road(s: np.ndarray, z: np.ndarray, q: Mapping[str, float]) -> np.ndarra
     return 0.5 * (np.interp(s - half, s, cam) + np.interp(s + half, s, cam))
 
 
+@numba.njit(cache=True)
+def _lerp_columns(start, step, values, where, out):  # pragma: no cover - jitted
+    last = values.shape[0] - 1
+    for i in range(where.shape[0]):
+        u = min(max((where[i] - start) / step, 0.0), float(last))
+        k = min(int(u), last - 1)
+        w = u - k
+        out[i] = values[k, i] + w * (values[k + 1, i] - values[k, i])
+
+
 class _Uniform:
     """Linear interpolation of columns given on a uniform grid, held beyond its ends."""
 
     def __init__(self, start: float, step: float, values: np.ndarray) -> None:
-        self.start, self.step = start, step
-        self.values = np.asarray(values, dtype=float)
-        self.last = self.values.shape[0] - 1
-        self.columns = np.arange(self.values.shape[1])
+        self.start, self.step = float(start), float(step)
+        self.values = np.ascontiguousarray(values, dtype=float)
+        if self.values.shape[0] < 2:
+            self.values = np.vstack([self.values, self.values])
 
     def __call__(self, where: np.ndarray) -> np.ndarray:
         """Return column ``i`` at ``where[i]``."""
-        u = np.clip((where - self.start) / self.step, 0.0, self.last)
-        k = np.minimum(u.astype(int), self.last - 1)
-        w = u - k
-        lo = self.values[k, self.columns]
-        return lo + w * (self.values[k + 1, self.columns] - lo)
+        out = np.empty(4)
+        _lerp_columns(self.start, self.step, self.values, np.asarray(where, dtype=float), out)
+        return out
 
 
 class _Road:
@@ -668,7 +705,7 @@ def _run(scenario: Scenario, effects: Sequence[Effect | str], params: VehiclePar
         slot = 0
         for step in range(total):
             t = step * h
-            shift = np.array([data.xpos[w][0] for w in wheels]) - wheel_ref[:, 0]
+            shift = data.xpos[wheels, 0] - wheel_ref[:, 0]
             now = road.heights(t, shift)
             data.qpos[plate_q] = now
             data.qvel[plate_d] = (road.heights(t + h, shift) - now) / h

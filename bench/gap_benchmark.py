@@ -1,177 +1,583 @@
 """
-Benchmark of the gap diagnosis on emulated test vehicles with hidden effects.
+Benchmark of the gap diagnosis on drawn cases: effects and magnitudes from physical ranges.
 
-Run ``python bench/gap_benchmark.py [--quick] [--keep DIR] [--case NAME ...]``. For every case
-the test vehicle of :mod:`ride7dof_ros.emulator.testvehicle` (its own physical forms, not the
-diagnosis') records 2 train and 2 holdout tests with sensor noise and bias, written as real
-recordings (MCAP) to a temporary folder with stamps at an arbitrary epoch and read back with
-:func:`ride7dof_ros.io.recording.read_recording`. What was hidden goes to a separate
-``labels.json``; the diagnosis sees only the recordings, and the score is computed from the
-labels file. Prints one row per case (truth, verdict, top-1 correct, holdout NRMSE before >
-after and its shrink, the shrink of the part beyond the noise floor ``sqrt(max(E - E_n, 0))``
-(see :mod:`ride7dof_ros.diagnosis.selection`), seconds) and then top-1 accuracy, false claims
-on the control, the median holdout shrinks over the cases with a listed effect and the seconds
-per case.
+Run ``python bench/gap_benchmark.py [--seed N] [--quick | --cases N] [--engine NAME]
+[--jobs N] [--out FILE.json] [--keep DIR] [--case INDEX ...]``. A new seed is drawn each run
+unless ``--seed`` is given, and printed first: the same seed gives the same cases.
+
+Every case (:mod:`cases` beside this file) hides one or two effects, a parameter error (kt at
+4-12 times nominal, a payload changing mass, inertias and CG together, ...), an effect outside
+the catalogue or nothing (controls: white noise only; coloured noise and a drifting bias), with
+magnitudes drawn from physical ranges, and is recorded as a user would test a car: the same
+bump at two speeds, a bump under one track and an ISO 8608 road, two of them for training and
+two held out. A case is emulated on every engine that can emulate its effects: the test vehicle
+(:mod:`ride7dof_ros.emulator.testvehicle`) and, when it exists, the MuJoCo car
+(:mod:`ride7dof_ros.emulator.mujoco_car`). The recordings (MCAP, stamps at an arbitrary epoch)
+are diagnosed by ``ride7dof gap`` (run in-process through :func:`ride7dof_ros.cli.main`,
+exactly as a user runs it) from ``report.json`` alone; the truth stays in a separate labels file.
+
+A case whose hidden items the recordings cannot show (visibility below
+:data:`cases.VISIBLE` in every train or every holdout recording, after
+:data:`cases.REDRAWS` redraws) is reported as invisible and not scored.
+
+Per case and engine it prints the truth, the verdict, the points (1 exact, 0.5 for an honest
+ambiguity that contains the truth and names nothing false, 0 otherwise), false claims, the
+fitted magnitude of a parameter error against the truth, the holdout shrink of the error
+beyond noise (``errors.holdout_pooled.excess_shrink`` of the report), the smallest visibility
+and the seconds of the diagnosis; then per engine the totals against issue 12's targets. All of
+it goes to the JSON file of ``--out``.
 """
 
 from __future__ import annotations
 
 import argparse
+import concurrent.futures
+import contextlib
+import dataclasses
+import datetime
+import importlib
+import io
 import json
+import math
+import os
+import secrets
 import statistics
+import sys
 import tempfile
 import time
+from collections.abc import Callable, Sequence
 from pathlib import Path
+from typing import Any
 
-from ride7dof_ros.core import road as roads
-from ride7dof_ros.core.scenario import Scenario, load_scenario, scenario_from_mapping
-from ride7dof_ros.diagnosis.selection import GapDiagnosis
-from ride7dof_ros.emulator import LEDGE_DROP, emulate, parse_effect
-from ride7dof_ros.io.recording import read_recording, write_recording
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+import cases as drawn  # noqa: E402 (beside this script, not a package)
+
+from ride7dof_ros.core.scenario import scenario_from_mapping  # noqa: E402
+from ride7dof_ros.core.sensors import CHANNELS, SensorNoise  # noqa: E402
 
 #: An arbitrary epoch for the first stamp (ns), as a real logger would give.
 EPOCH_NS = 1_700_000_000_123_456_789
 
+#: Recording rate (Hz), as the emulators' default and a typical logger.
+RATE_HZ = 1000.0
 
-def _iso(seed: int, speed: float = 10.0, duration: float = 5.0) -> Scenario:
-    road = roads.Iso8608Road('C', length=speed * duration + 20.0, seed=seed)
-    return Scenario(f'iso8608_c_seed{seed}', road, speed=speed, duration=duration)
+#: Engines in the order they run.
+ENGINES = ('testvehicle', 'mujoco')
 
-
-def _ledge(height: float, speed: float) -> Scenario:
-    spec = dict(LEDGE_DROP)
-    spec.update(name=f'ledge_drop_{-height:.2f}m_{speed:.1f}mps', speed=speed,
-                road={'type': 'step', 'height': height, 'start': speed})
-    return scenario_from_mapping(spec)
+#: Issue 12's targets.
+TARGET_POINTS, TARGET_MAGNITUDE, TARGET_SHRINK = 0.95, 0.15, 0.90
+TARGET_MEDIAN_S, TARGET_MAX_S = 30.0, 120.0
 
 
-def scenarios(kind: str) -> tuple[list[Scenario], list[Scenario]]:
-    """Return the (train, holdout) scenarios of a case kind."""
-    if kind == 'liftoff':
-        return ([_ledge(-0.25, 20.0 / 3.6), load_scenario('paper_pitch_test')],
-                [_ledge(-0.22, 4.0), load_scenario('left_bump')])
-    return ([load_scenario('paper_pitch_test'), _iso(1)],
-            [load_scenario('left_bump'), _iso(2)])
+@dataclasses.dataclass(frozen=True)
+class Engine:
+    """
+    An emulator the benchmark drives.
+
+    Attributes
+    ----------
+    name : str
+        ``'testvehicle'`` or ``'mujoco'``.
+    emulate : callable
+        ``emulate(scenario, effects, *, rate_hz, noise, seed, start_ns) -> Trace``.
+    noise : SensorNoise
+        The engine's default sensor noise (the visibility's scale).
+    supported : callable
+        ``supported(effect_name) -> bool``.
+    native_events : callable or None
+        ``native_events(scenario, effects, *, rate_hz) -> dict`` of what the engine does by
+        itself (a ``liftoff`` flag), when it has such.
+    """
+
+    name: str
+    emulate: Callable[..., Any]
+    noise: SensorNoise
+    supported: Callable[[str], bool]
+    native_events: Callable[..., dict] | None = None
 
 
-#: Cases: name -> (effects as emulator text, expected verdict names, scenario kind).
-CASES = {
-    'control': ([], [], 'default'),
-    'damper_asymmetry': (['damper_asymmetry'], ['damper_asymmetry'], 'default'),
-    'damper_digressive': (['damper_digressive'], ['damper_digressive'], 'default'),
-    'strut_friction': (['strut_friction'], ['strut_friction'], 'default'),
-    'bump_stop': (['bump_stop'], ['bump_stop'], 'default'),
-    'tire_liftoff': (['tire_liftoff'], ['tire_liftoff'], 'liftoff'),
-    'tire_enveloping': (['tire_enveloping'], ['tire_enveloping'], 'default'),
-    'tire_damping': (['tire_damping'], ['tire_damping'], 'default'),
-    'anti_roll_bar': (['anti_roll_bar'], ['anti_roll_bar'], 'default'),
-    'imu_offset': (['imu_offset'], ['imu_offset'], 'default'),
-    'sensor_lowpass': (['sensor_lowpass'], ['sensor_lowpass'], 'default'),
-    'sensor_delay': (['sensor_delay'], ['sensor_delay'], 'default'),
-    'iyy+30%': (['parameter:iyy:scale=1.3'], ['parameter:iyy'], 'default'),
-    'ks_rear-20%': (['parameter:ks_rear:scale=0.8'], ['parameter:ks_rear'], 'default'),
-    'mass+15%': (['parameter:mass:scale=1.15'], ['parameter:mass'], 'default'),
-    'cs_front-30%': (['parameter:cs_front:scale=0.7'], ['parameter:cs_front'], 'default'),
-    'friction+lowpass': (['strut_friction', 'sensor_lowpass'],
-                         ['strut_friction', 'sensor_lowpass'], 'default'),
-    'asymmetry+imu_offset': (['damper_asymmetry', 'imu_offset'],
-                             ['damper_asymmetry', 'imu_offset'], 'default'),
-    'iyy+bump_stop': (['parameter:iyy:scale=1.3', 'bump_stop'],
-                      ['parameter:iyy', 'bump_stop'], 'default'),
-    'unlisted:engine_mount': (['unlisted:engine_mount'], ['unexplained'], 'default'),
-    'unlisted:body_bending': (['unlisted:body_bending'], ['unexplained'], 'default'),
-}
-QUICK = ('control', 'strut_friction', 'sensor_lowpass', 'iyy+30%', 'anti_roll_bar',
-         'friction+lowpass', 'unlisted:engine_mount')
+def load_engine(name: str) -> tuple[Engine | None, str]:
+    """Return an engine (None when it cannot be loaded) and a line saying what it is."""
+    from ride7dof_ros.emulator import effects as catalogue
+
+    def listed(effect: str) -> bool:
+        if effect.startswith('parameter:'):
+            return effect.split(':', 1)[1] in catalogue.PARAMETER_TARGETS
+        return effect in catalogue.EFFECTS
+
+    if name == 'testvehicle':
+        from ride7dof_ros.emulator import testvehicle
+
+        return (Engine(name, testvehicle.emulate, testvehicle.DEFAULT_NOISE, listed),
+                'testvehicle: ride7dof_ros.emulator.testvehicle.emulate')
+    try:
+        module = importlib.import_module('ride7dof_ros.emulator.mujoco_car')
+        effects = frozenset(module.ENGINE_EFFECTS)
+        emulate = module.emulate
+    except (ImportError, AttributeError) as err:
+        return None, (f'mujoco: not available ({type(err).__name__}: {err}); running the '
+                      f'testvehicle engine only')
+    noise = getattr(module, 'DEFAULT_NOISE', None)
+    if not isinstance(noise, SensorNoise):
+        from ride7dof_ros.emulator.testvehicle import DEFAULT_NOISE as noise
+    lists_parameters = any(e.startswith('parameter') for e in effects)
+
+    def supported(effect: str) -> bool:
+        if effect in effects:
+            return True
+        if effect.startswith('parameter:'):
+            # Vehicle parameters are emulate's params: taken as supported unless the engine
+            # lists parameter effects of its own.
+            return listed(effect) and (not lists_parameters or 'parameter' in effects
+                                       or 'parameter:*' in effects)
+        return False
+
+    return (Engine(name, emulate, noise, supported, getattr(module, 'native_events', None)),
+            f'mujoco: ride7dof_ros.emulator.mujoco_car.emulate ({len(effects)} engine effects)')
 
 
-def make_case(folder: Path, name: str, index: int) -> dict:
-    """Write a case's recordings under ``folder`` and return its labels entry."""
-    effects, truth, kind = CASES[name]
-    parsed = [parse_effect(text) for text in effects]
-    train, holdout = scenarios(kind)
-    entry = {'effects': [e.text() for e in parsed], 'truth': truth, 'train': [],
-             'holdout': []}
-    for role, group in (('train', train), ('holdout', holdout)):
-        for j, scenario in enumerate(group):
-            seed = 1000 * index + (0 if role == 'train' else 10) + j
-            trace = emulate(scenario, parsed, seed=seed)
-            trace.start_ns = EPOCH_NS + seed * 1_000_000_000
-            path = folder / f'case{index:02d}_{role}{j}'
-            write_recording(trace, path)
-            entry[role].append(str(path))
-    return entry
+# ----------------------------------------------------------------------------------------------
+# Visibility, recordings, diagnosis
 
 
-def score(truth: list[str], verdict: list[str]) -> bool:
-    """Top-1 correct: the first verdict name is a true one (or both are empty)."""
-    if not truth:
-        return verdict == []
-    return bool(verdict) and verdict[0] in truth
+def effect_size(with_items: Any, without: Any, noise: SensorNoise) -> float:
+    """
+    Return the largest over the channels of ``rms(with - without) / noise std``.
+
+    The formula of :func:`ride7dof_ros.emulator.visibility` (gyro channels on ``gyro_std``,
+    the others on ``accel_std``), on two noise-free traces.
+    """
+    out = 0.0
+    for name in CHANNELS:
+        if name not in with_items.channels or name not in without.channels:
+            continue
+        std = noise.gyro_std if name.startswith('imu_w') else noise.accel_std
+        diff = np.asarray(with_items.channels[name]) - np.asarray(without.channels[name])
+        out = max(out, float(np.sqrt(np.mean(diff ** 2)) / std) if std > 0 else math.inf)
+    return out
 
 
-def main() -> None:
-    """Build the cases, diagnose them from the recordings, print the table."""
-    parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
-    parser.add_argument('--quick', action='store_true', help=f'only {", ".join(QUICK)}')
-    parser.add_argument('--case', action='append', help='run only these cases')
-    parser.add_argument('--keep', type=Path, help='keep recordings and labels in this folder')
-    args = parser.parse_args()
-    names = args.case or (list(QUICK) if args.quick else list(CASES))
+def measure_visibility(engine: Engine, case: drawn.Case) -> list[list[float]]:
+    """Return per truth item its visibility in each recording of the case on an engine."""
+    out: list[list[float]] = [[] for _ in case.truths]
+    for rec in case.recordings:
+        scenario = scenario_from_mapping(rec.scenario)
+        cache: dict[tuple[str, ...], Any] = {}
+
+        def run(effects: tuple[str, ...]) -> Any:
+            if effects not in cache:
+                cache[effects] = engine.emulate(scenario, list(effects), rate_hz=RATE_HZ,
+                                                noise=None)
+            return cache[effects]
+
+        every = run(case.effects)
+        for i, _ in enumerate(case.truths):
+            others = tuple(e for j, t in enumerate(case.truths) if j != i for e in t.effects)
+            out[i].append(effect_size(every, run(others), engine.noise))
+    return out
+
+
+def native_names(engine: Engine, case: drawn.Case) -> list[str]:
+    """
+    Return effect names the engine produced by itself in the case's recordings.
+
+    MuJoCo's contact is unilateral: a wheel that unloads leaves the road whatever the drawn
+    effects (its ``native_events``). Then ``tire_liftoff`` is true of the recordings, and a
+    diagnosis naming it makes no false claim.
+    """
+    if engine.native_events is None or 'tire_liftoff' in case.expected:
+        return []
+    for rec in case.recordings:
+        events = engine.native_events(scenario_from_mapping(rec.scenario), list(case.effects),
+                                      rate_hz=RATE_HZ)
+        if events.get('liftoff'):
+            return ['tire_liftoff']
+    return []
+
+
+def write_recordings(engine: Engine, case: drawn.Case, folder: Path) -> dict[str, list[str]]:
+    """Emulate and write the case's recordings under ``folder``; return train/holdout paths."""
+    from ride7dof_ros.io.recording import write_recording
+
+    paths: dict[str, list[str]] = {'train': [], 'holdout': []}
+    noise = engine.noise
+    for j, rec in enumerate(case.recordings):
+        scenario = scenario_from_mapping(rec.scenario)
+        trace = engine.emulate(scenario, list(case.effects), rate_hz=RATE_HZ, noise=noise,
+                               seed=rec.seed, start_ns=EPOCH_NS + j * 600_000_000_000)
+        if case.noise:
+            spec = dict(case.noise, seed=int(case.noise['seed']) + j)
+            names = [c for c in CHANNELS if c in trace.channels]
+            extra = drawn.coloured_noise(len(trace.time), trace.rate_hz, names, spec,
+                                         noise.accel_std, noise.gyro_std)
+            for name in names:
+                trace.channels[name] = np.asarray(trace.channels[name]) + extra[name]
+        path = folder / f'{rec.role}{j}_{rec.kind}'
+        write_recording(trace, path, accel_var=noise.accel_std ** 2,
+                        gyro_var=noise.gyro_std ** 2)
+        paths[rec.role].append(str(path))
+    return paths
+
+
+def diagnose(paths: dict[str, list[str]], out: Path) -> tuple[dict[str, Any] | None, str, float]:
+    """Run ``ride7dof gap`` in-process; return the report (None on failure), its output, s."""
+    from ride7dof_ros.cli import main
+
+    argv = ['gap', '--train', *paths['train'], '--holdout', *paths['holdout'],
+            '--out', str(out), '--quiet']
+    buffer = io.StringIO()
+    t0 = time.perf_counter()
+    with contextlib.redirect_stdout(buffer), contextlib.redirect_stderr(buffer):
+        try:
+            code = main(argv)
+        except Exception as err:  # a crash of the diagnosis is a result, not the end of the run
+            code = -1
+            print(f'{type(err).__name__}: {err}')
+    seconds = time.perf_counter() - t0
+    report_file = out / 'report.json'
+    if code != 0 or not report_file.exists():
+        return None, buffer.getvalue().strip(), seconds
+    return json.loads(report_file.read_text()), buffer.getvalue().strip(), seconds
+
+
+def run_case(case: drawn.Case, engine: Engine, folder: Path) -> dict[str, Any]:
+    """Emulate a case on an engine, diagnose it and score the report."""
+    result: dict[str, Any] = {'case': case.name, 'index': case.index, 'family': case.family,
+                              'group': case.group, 'engine': engine.name,
+                              'truth': [t.label for t in case.truths],
+                              'expected': case.expected, 'effects': list(case.effects)}
+    folder.mkdir(parents=True, exist_ok=True)
+    t0 = time.perf_counter()
+    try:
+        if engine.name == 'testvehicle' or not case.truths:
+            visibility = [list(v) for v in case.visibility]
+        else:
+            visibility = measure_visibility(engine, case)
+        paths = write_recordings(engine, case, folder)
+        native = native_names(engine, case)
+    except Exception as err:  # the engine failed on this draw: reported, never dropped
+        result.update(error=f'emulation: {type(err).__name__}: {err}', points=0.0,
+                      visible=None, seconds=None)
+        return result
+    result['emulate_seconds'] = time.perf_counter() - t0
+    result['native'] = native
+    visible = drawn.is_visible(case, visibility)
+    result.update(visibility=visibility, visible=visible,
+                  min_visibility=(min(max(v) for v in visibility) if visibility else None))
+    (folder / 'labels.json').write_text(json.dumps(dict(case.to_dict(), engine=engine.name),
+                                                   indent=1) + '\n')
+    report, output, seconds = diagnose(paths, folder / 'report')
+    result['seconds'] = seconds
+    if report is None:
+        result.update(error=f'diagnosis: {output.splitlines()[-1] if output else "failed"}',
+                      points=0.0, exact=False, half=False, false_claims=[])
+        return result
+    result.update(drawn.score(case, report, also=native))
+    pooled = (report.get('errors') or {}).get('holdout_pooled') or {}
+    result.update(holdout_before=pooled.get('before'), holdout_after=pooled.get('after'),
+                  excess_shrink=pooled.get('excess_shrink'),
+                  gap_beyond_noise=report.get('gap_beyond_noise'),
+                  diagnosis_seconds=report.get('diagnosis_seconds'))
+    return result
+
+
+# ----------------------------------------------------------------------------------------------
+# Workers
+
+
+_STATE: dict[str, Any] = {}
+
+
+def _init_worker(engine_names: Sequence[str], warm: bool) -> None:
+    """Load the engines in this process and compile the diagnosis once (not timed per case)."""
+    _STATE['engines'] = {name: load_engine(name)[0] for name in engine_names}
+    _STATE['reference'] = load_engine('testvehicle')[0]
+    if warm:
+        _warm_up(_STATE['reference'])
+
+
+def _warm_up(engine: Engine) -> float:
+    """Diagnose one short pair of recordings so that compiled code is ready; return s."""
+    t0 = time.perf_counter()
+    spec = {'name': 'warm_up', 'speed': 5.556, 'duration': 3.0,
+            'road': {'type': 'bump', 'height': 0.075, 'length': 0.4, 'ramp': 0.02,
+                     'start': 5.556}}
+    recs = (drawn.Recording('train', 'bump', spec, 1), drawn.Recording('holdout', 'bump', spec, 2))
+    case = drawn.Case(0, 'control:none', 'control', (), recs)
     with tempfile.TemporaryDirectory() as tmp:
-        folder = args.keep if args.keep else Path(tmp)
-        folder.mkdir(parents=True, exist_ok=True)
-        labels = {name: make_case(folder, name, i) for i, name in enumerate(names)}
-        label_file = folder / 'labels.json'
-        label_file.write_text(json.dumps(labels, indent=2))
-        print(f'{len(names)} cases, 2 train + 2 holdout recordings each, labels in {label_file}')
-        # Warm the compiled code so that the first case's time is comparable.
-        GapDiagnosis(candidates=['tire_damping']).fit(
-            [read_recording(labels[names[0]]['train'][0])],
-            [read_recording(labels[names[0]]['holdout'][0])])
-        recordings = {name: entry for name, entry in labels.items()}
-        results = []
-        header = (f'{"case":22s} {"truth":30s} {"verdict":34s} {"top1":>4s} '
-                  f'{"nrmse":>13s} {"shrink":>7s} {"gap":>6s} {"s":>6s}')
-        print(header)
-        print('-' * len(header))
+        paths = write_recordings(engine, case, Path(tmp))
+        diagnose(paths, Path(tmp) / 'report')
+    return time.perf_counter() - t0
+
+
+def _task(seed: int, index: int, family: str, available: dict[str, str],
+          folder: str) -> tuple[dict[str, Any], list[dict[str, Any]]]:
+    """Draw case ``index`` (visible on the test vehicle) and run it on every engine it fits."""
+    engines = _STATE['engines']
+    reference = _STATE['reference']
+    case = drawn.draw_visible_case(seed, index, family, available,
+                                   lambda c: measure_visibility(reference, c))
+    results = []
+    for name, engine in engines.items():
+        if engine is None:
+            continue
+        if not all(engine.supported(_effect_name(e)) for e in case.effects):
+            results.append({'case': case.name, 'index': index, 'family': family,
+                            'group': case.group, 'engine': name, 'skipped': 'effects the '
+                            'engine does not emulate', 'effects': list(case.effects)})
+            continue
+        results.append(run_case(case, engine, Path(folder) / case.name.replace(':', '-')
+                                / name))
+    return case.to_dict(), results
+
+
+def _effect_name(text: str) -> str:
+    from ride7dof_ros.emulator.effects import parse_effect
+
+    return parse_effect(text).name
+
+
+# ----------------------------------------------------------------------------------------------
+# Output
+
+
+def _short(values: Sequence[str], width: int) -> str:
+    text = ','.join(v.replace('parameter:', 'p:') for v in values) or '[]'
+    return text if len(text) <= width else text[:width - 1] + '~'
+
+
+def _row(r: dict[str, Any]) -> str:
+    if r.get('skipped'):
+        return f'{r["case"]:30s} {r["engine"]:11s} skipped: {r["skipped"]}'
+    mags = [m for m in r.get('magnitudes') or [] if m.get('primary')
+            and m.get('error') is not None]
+    mag = f'{100 * mags[0]["error"]:+6.1f}%' if mags else '      -'
+    shrink = r.get('excess_shrink')
+    shrink_text = f'{100 * shrink:5.0f}%' if shrink is not None else '     -'
+    vis = r.get('min_visibility')
+    vis_text = f'{vis:7.1f}' if vis is not None else '      -'
+    points = r.get('points', 0.0)
+    mark = '' if r.get('visible', True) else ' (invisible)'
+    if r.get('error'):
+        mark += f' ERROR {r["error"][:60]}'
+    seconds = r.get('seconds')
+    return (f'{r["case"]:30s} {r["engine"]:11s} {_short(r.get("expected", []), 26):26s} '
+            f'{_short(r.get("verdict", []), 30):30s} {points:3.1f} '
+            f'{len(r.get("false_claims") or []):2d} {mag} {shrink_text} {vis_text} '
+            f'{seconds if seconds is not None else float("nan"):6.1f}{mark}')
+
+
+HEADER = (f'{"case":30s} {"engine":11s} {"truth":26s} {"verdict":30s} pts fc '
+          f'{"fit":>7s} {"shrink":>6s} {"min_vis":>7s} {"s":>6s}')
+
+
+def summarize(results: Sequence[dict[str, Any]]) -> dict[str, Any]:
+    """Return the totals of one engine's results against issue 12's targets."""
+    ran = [r for r in results if not r.get('skipped')]
+    scored = [r for r in ran if r.get('visible') is not False]
+    invisible = [r['case'] for r in ran if r.get('visible') is False]
+    controls = [r for r in scored if r['group'] == 'control']
+    unlisted = [r for r in scored if r['group'] == 'unlisted']
+    listed = [r for r in scored if r['group'] not in ('control', 'unlisted')]
+    # The primary field of each parameter item (kt, the payload mass, ...).
+    primary = [dict(m, case=r['case']) for r in scored for m in r.get('magnitudes') or []
+               if m.get('primary')]
+    fitted = [m for m in primary if m['error'] is not None]
+    shrinks = [r['excess_shrink'] for r in listed if r.get('excess_shrink') is not None]
+    seconds = [r['seconds'] for r in ran if r.get('seconds') is not None]
+    groups = {}
+    for group in drawn.GROUPS:
+        members = [r for r in scored if r['group'] == group]
+        if members:
+            groups[group] = {'cases': len(members),
+                             'points': sum(r.get('points', 0.0) for r in members)}
+    n = len(scored)
+    points = sum(r.get('points', 0.0) for r in scored)
+    return {
+        'cases_run': len(ran), 'cases_scored': n, 'invisible': invisible,
+        'skipped': [r['case'] for r in results if r.get('skipped')],
+        'errors': [f'{r["case"]}: {r["error"]}' for r in ran if r.get('error')],
+        'points': points, 'score': points / n if n else None,
+        'exact': sum(bool(r.get('exact')) for r in scored),
+        'half': sum(bool(r.get('half')) for r in scored),
+        'false_claims_total': sum(len(r.get('false_claims') or []) for r in scored),
+        'cases_with_false_claims': sum(bool(r.get('false_claims')) for r in scored),
+        'controls': len(controls),
+        'false_claims_on_controls': sum(bool(r.get('verdict')) for r in controls),
+        'unlisted': len(unlisted),
+        'unlisted_unexplained': sum(r.get('verdict') == ['unexplained'] for r in unlisted),
+        'parameter_items': len(primary), 'parameter_fitted': len(fitted),
+        'parameter_within_15pct': sum(abs(m['error']) <= TARGET_MAGNITUDE for m in fitted),
+        'parameter_median_abs_error': (statistics.median(abs(m['error']) for m in fitted)
+                                       if fitted else None),
+        'median_excess_shrink': statistics.median(shrinks) if shrinks else None,
+        'excess_shrink_cases': len(shrinks), 'listed_cases': len(listed),
+        'median_seconds': statistics.median(seconds) if seconds else None,
+        'max_seconds': max(seconds) if seconds else None,
+        'over_120s': sum(s > TARGET_MAX_S for s in seconds),
+        'groups': groups,
+    }
+
+
+def _pct(value: float | None) -> str:
+    return '-' if value is None else f'{100 * value:.1f} %'
+
+
+def summary_lines(name: str, s: dict[str, Any]) -> list[str]:
+    """Return the printed totals of one engine."""
+    def target(ok: bool) -> str:
+        return 'meets' if ok else 'MISSES'
+
+    n = s['cases_scored']
+    lines = [f'== {name}: {s["cases_run"]} cases run, {n} scored '
+             f'({len(s["invisible"])} invisible, {len(s["skipped"])} skipped, '
+             f'{len(s["errors"])} errors)']
+    if not n:
+        return lines
+    lines += [
+        f'verdict points: {s["points"]:.1f}/{n} = {_pct(s["score"])} ({s["exact"]} exact, '
+        f'{s["half"]} half) -- {target(s["score"] >= TARGET_POINTS)} >= 95 %',
+        f'false claims on controls: {s["false_claims_on_controls"]}/{s["controls"]} -- '
+        f'{target(s["false_claims_on_controls"] == 0)} 0; false names in all verdicts: '
+        f'{s["false_claims_total"]} in {s["cases_with_false_claims"]} cases',
+        f'unlisted -> ["unexplained"]: {s["unlisted_unexplained"]}/{s["unlisted"]} -- '
+        f'{target(s["unlisted_unexplained"] == s["unlisted"])} all',
+        f'parameter magnitudes within 15 %: {s["parameter_within_15pct"]}/'
+        f'{s["parameter_items"]} ({s["parameter_fitted"]} fitted; median |error| '
+        f'{_pct(s["parameter_median_abs_error"])}) -- '
+        f'{target(s["parameter_within_15pct"] == s["parameter_items"])} all',
+        f'median holdout shrink beyond noise: {_pct(s["median_excess_shrink"])} over '
+        f'{s["excess_shrink_cases"]}/{s["listed_cases"]} listed cases -- '
+        f'{target((s["median_excess_shrink"] or 0) >= TARGET_SHRINK)} >= 90 %',
+        f'seconds per diagnosis: median {s["median_seconds"]:.1f}, max {s["max_seconds"]:.1f}, '
+        f'{s["over_120s"]} over 120 -- '
+        f'{target(s["median_seconds"] < TARGET_MEDIAN_S and s["over_120s"] == 0)} '
+        f'< 30 median, none > 120',
+        'per group: ' + ', '.join(f'{g} {v["points"]:.1f}/{v["cases"]}'
+                                  for g, v in s['groups'].items()),
+    ]
+    if s['invisible']:
+        lines.append(f'invisible (not scored): {", ".join(s["invisible"])}')
+    lines += [f'error: {e}' for e in s['errors']]
+    return lines
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Draw the cases, emulate, diagnose and score them; print the table and write the JSON."""
+    parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
+    parser.add_argument('--seed', type=int, help='seed of the draw (default: a new one)')
+    parser.add_argument('--quick', action='store_true', help='12 cases instead of 60')
+    parser.add_argument('--cases', type=int, help='number of cases (default 60, 12 quick)')
+    parser.add_argument('--case', type=int, action='append', metavar='INDEX',
+                        help='run only these case indices of the drawn plan')
+    parser.add_argument('--engine', action='append', choices=ENGINES,
+                        help='engines to run (default: every one that loads)')
+    parser.add_argument('--jobs', type=int, default=1, help='cases in parallel (default 1)')
+    parser.add_argument('--out', type=Path, help='JSON of all results (default: in the '
+                        'temporary folder, path printed)')
+    parser.add_argument('--keep', type=Path, help='keep recordings, labels, reports here')
+    args = parser.parse_args(argv)
+    seed = args.seed if args.seed is not None else secrets.randbelow(2 ** 31)
+    count = args.cases or (12 if args.quick else 60)
+    started = datetime.datetime.now(datetime.timezone.utc)
+    load_start = os.getloadavg()
+    print(f'seed {seed} (rerun: --seed {seed}{" --quick" if args.quick else ""}'
+          f'{f" --cases {count}" if args.cases else ""}); {started:%Y-%m-%d %H:%M} UTC, '
+          f'load average {load_start[0]:.2f} {load_start[1]:.2f} {load_start[2]:.2f}, '
+          f'{os.cpu_count()} CPUs', flush=True)
+    engines: dict[str, Engine | None] = {}
+    for name in args.engine or ENGINES:
+        engine, line = load_engine(name)
+        print(line)
+        if engine is not None:
+            engines[name] = engine
+    if not engines:
+        parser.error('no engine can run')
+    if 'testvehicle' not in engines:
+        print('testvehicle: the reference of the visibility when drawing (not run)')
+
+    def supported(effect: str) -> bool:
+        return any(e.supported(effect) for e in engines.values() if e is not None)
+
+    available = drawn.families(supported)
+    missing = sorted(set(drawn.families()) - set(available))
+    if missing:
+        print(f'families no engine emulates (not drawn): {", ".join(missing)}')
+    unranged = [f for f in drawn.UNRANGED if f in available]
+    if unranged:
+        print(f'drawn at the emulator defaults (no physical range in cases.py): '
+              f'{", ".join(unranged)}')
+    families = drawn.plan(seed, count, available)
+    indices = args.case or list(range(count))
+    bad = [i for i in indices if not 0 <= i < count]
+    if bad:
+        parser.error(f'--case {bad[0]} is outside 0..{count - 1}')
+    print(f'{len(indices)} cases, each 2 train + 2 holdout recordings, visible when every '
+          f'hidden item reaches {drawn.VISIBLE:g} x noise in a train and a holdout recording '
+          f'(up to {drawn.REDRAWS} redraws)', flush=True)
+    with contextlib.ExitStack() as stack:
+        if args.keep:
+            folder = args.keep
+            folder.mkdir(parents=True, exist_ok=True)
+        else:
+            folder = Path(stack.enter_context(tempfile.TemporaryDirectory()))
+        out_file = args.out or Path(tempfile.gettempdir()) / f'gap_benchmark_seed{seed}.json'
+        names = [n for n in ENGINES if engines.get(n) is not None]
+        jobs = max(1, int(args.jobs))
+        t0 = time.perf_counter()
+        tasks = [(seed, i, families[i], available, str(folder)) for i in indices]
+        case_dicts, results = [], []
+        print(HEADER)
+        print('-' * len(HEADER), flush=True)
+        if jobs == 1:
+            _init_worker(names, warm=False)
+            print(f'warm-up (compiling the diagnosis once): '
+                  f'{_warm_up(_STATE["reference"]):.1f} s', flush=True)
+            outcomes = (_task(*task) for task in tasks)
+        else:
+            pool = stack.enter_context(concurrent.futures.ProcessPoolExecutor(
+                jobs, initializer=_init_worker, initargs=(names, True)))
+            futures = [pool.submit(_task, *task) for task in tasks]
+            outcomes = (f.result() for f in concurrent.futures.as_completed(futures))
+        for case_dict, case_results in outcomes:
+            case_dicts.append(case_dict)
+            for r in case_results:
+                results.append(r)
+                print(_row(r), flush=True)
+        wall = time.perf_counter() - t0
+        print('-' * len(HEADER))
+        summaries = {}
         for name in names:
-            entry = recordings[name]
-            train = [read_recording(p) for p in entry['train']]
-            holdout = [read_recording(p) for p in entry['holdout']]
-            t0 = time.perf_counter()
-            diag = GapDiagnosis().fit(train, holdout)
-            seconds = time.perf_counter() - t0
-            truth = json.loads(label_file.read_text())[name]['truth']
-            ok = score(truth, diag.verdict_)
-            overall = diag.errors_['overall']
-            shrink = 1.0 - overall['holdout_after'] / overall['holdout_before']
-            gap_shrink = (1.0 - overall['holdout_excess_after'] / overall['holdout_excess_before']
-                          if overall['holdout_excess_before'] > 0 else 0.0)
-            results.append({'case': name, 'truth': truth, 'verdict': diag.verdict_, 'ok': ok,
-                            'shrink': shrink, 'gap_shrink': gap_shrink, 'seconds': seconds,
-                            'all_found': set(truth) == set(diag.verdict_)})
-            print(f'{name:22s} {",".join(truth) or "[]":30s} '
-                  f'{",".join(diag.verdict_) or "[]":34s} {"yes" if ok else "NO":>4s} '
-                  f'{overall["holdout_before"]:6.3f}>{overall["holdout_after"]:6.3f} '
-                  f'{100 * shrink:6.1f}% {100 * gap_shrink:5.1f}% {seconds:6.1f}', flush=True)
-    listed = [r for r in results if r['truth'] and r['truth'] != ['unexplained']]
-    controls = [r for r in results if not r['truth']]
-    print('-' * len(header))
-    print(f'top-1 accuracy: {sum(r["ok"] for r in results)}/{len(results)} '
-          f'({100 * sum(r["ok"] for r in results) / len(results):.0f} %)')
-    print(f'every true effect named, nothing else: '
-          f'{sum(r["all_found"] for r in results)}/{len(results)}')
-    print(f'false claims on the control: {sum(bool(r["verdict"]) for r in controls)}'
-          f'/{len(controls)}')
-    if listed:
-        print(f'median holdout NRMSE shrink (listed effects): '
-              f'{100 * statistics.median(r["shrink"] for r in listed):.1f} %')
-        print(f'median holdout gap-beyond-noise shrink (listed effects): '
-              f'{100 * statistics.median(r["gap_shrink"] for r in listed):.1f} %')
-    print(f'seconds per case: median {statistics.median(r["seconds"] for r in results):.1f}, '
-          f'max {max(r["seconds"] for r in results):.1f}')
+            mine = [r for r in results if r['engine'] == name]
+            summaries[name] = summarize(mine)
+            print('\n'.join(summary_lines(name, summaries[name])))
+        load_end = os.getloadavg()
+        print(f'wall time {wall:.0f} s with {jobs} job(s); load average at the end '
+              f'{load_end[0]:.2f} {load_end[1]:.2f} {load_end[2]:.2f}')
+        data = {'seed': seed, 'started': started.isoformat(timespec='seconds'),
+                'load_average_start': load_start, 'load_average_end': load_end,
+                'cpus': os.cpu_count(), 'jobs': jobs, 'wall_seconds': wall,
+                'count': count, 'indices': indices, 'engines': names, 'plan': families,
+                'visible_threshold': drawn.VISIBLE, 'redraws': drawn.REDRAWS,
+                'not_drawn': missing,
+                'ranges': {f: {k: dataclasses.asdict(r) for k, r in rs.items()}
+                           for f, rs in drawn.RANGES.items()},
+                'cases': sorted(case_dicts, key=lambda c: c['index']),
+                'results': sorted(results, key=lambda r: (r['index'], r['engine'])),
+                'summary': summaries}
+        out_file.parent.mkdir(parents=True, exist_ok=True)
+        out_file.write_text(json.dumps(data, indent=1, default=_jsonable) + '\n')
+        print(f'results: {out_file}')
+    return 0
+
+
+def _jsonable(value: Any) -> Any:
+    if isinstance(value, (np.floating, np.integer)):
+        return value.item()
+    return str(value)
 
 
 if __name__ == '__main__':
-    main()
+    sys.exit(main())

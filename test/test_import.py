@@ -23,7 +23,7 @@ import yaml
 
 from ride7dof_ros import cli
 from ride7dof_ros.errors import ImportDataError
-from ride7dof_ros.io.importer import import_map, load_map
+from ride7dof_ros.io.importer import import_map, load_map, write_import
 from ride7dof_ros.io.readers import open_measured
 
 RATE = 500.0
@@ -469,8 +469,8 @@ def test_map_validation(tmp_path):
     (tmp_path / 'rig.yaml').write_text('vehicle: {layout: bicycle}\n')
     (tmp_path / 'm2.yaml').write_text('vehicle: rig.yaml\nsources: [{file: a.csv, time: 0, '
                                       'channels: {disp_sprung_q: 1}}]\nno_road: true\n')
-    with pytest.raises(ImportDataError, match=r'm2.yaml: vehicle: vehicle file .*rig.yaml: '
-                                              r"unknown vehicle layout 'bicycle'"):
+    with pytest.raises(ImportDataError, match=r'm2.yaml: vehicle: .*rig.yaml: unknown '
+                                              r"vehicle layout 'bicycle'"):
         load_map(tmp_path / 'm2.yaml')
     (tmp_path / 'm3.yaml').write_text('sources: [{file: a.csv, time: 0, channels: '
                                       '{disp_sprung_fl: 1, disp_sprung_q: 2}}]\nno_road: true\n')
@@ -487,3 +487,165 @@ def test_map_validation(tmp_path):
     (tmp_path / 'm6.yaml').write_text('sources: [{file: a.csv\n')
     with pytest.raises(ImportDataError, match=r'm6.yaml: not valid YAML'):
         load_map(tmp_path / 'm6.yaml')
+
+
+# -- an emulated quarter-car rig, imported end to end ----------------------------------------
+
+#: The manufacturer's nominal rig of issue 9: body, tire plate, suspension and tire.
+RIG = {'mass': 2.45, 'mu': 1.0, 'ks': 900.0, 'cs': 7.5, 'kt': 1250.0, 'ct': 5.0}
+#: Home positions of the rig's plates (mm): what its encoders read at static equilibrium.
+HOME = {'road': 12.0, 'tire': 40.0, 'body': 95.0}
+
+
+def _rig_run(duration: float, lift: float = 0.0, excite: bool = True):
+    """
+    Return ``(t, positions)`` of a quarter-car rig, integrated finely (its own ODE).
+
+    The base plate moves by a ramped multi-sine and the actuator (between body and tire plate)
+    pushes with another, unless ``excite`` is False; ``lift`` starts the body that far above
+    equilibrium (m) and lets it drop. Positions are deviations from equilibrium (m).
+    """
+    from scipy.integrate import solve_ivp
+
+    def ramp(t):
+        return np.where(t < 0.5, 0.5 * (1 - np.cos(np.pi * np.clip(t, 0, 0.5) / 0.5)), 1.0)
+
+    def road(t):
+        return excite * ramp(t) * 0.005 * (np.sin(2 * np.pi * 1.7 * t)
+                                           + 0.5 * np.sin(2 * np.pi * 6.1 * t))
+
+    def force(t):
+        return excite * ramp(t) * 1.5 * np.sin(2 * np.pi * 3.3 * t + 0.4)
+
+    def rhs(t, x):
+        zb, zu, vb, vu = x
+        h = 1e-6
+        vr = (road(t + h) - road(t - h)) / (2 * h)
+        suspension = RIG['ks'] * (zu - zb) + RIG['cs'] * (vu - vb) + force(t)
+        tire = RIG['kt'] * (road(t) - zu) + RIG['ct'] * (vr - vu)
+        return [vb, vu, suspension / RIG['mass'], (tire - suspension) / RIG['mu']]
+
+    sol = solve_ivp(rhs, (0, duration), [lift, 0.0, 0.0, 0.0], method='DOP853', rtol=1e-10,
+                    atol=1e-12, dense_output=True, max_step=1e-3)
+    t = np.arange(0, duration, 1 / RATE)
+    zb, zu = sol.sol(t)[:2]
+    return t, {'road': road(t), 'tire': zu, 'body': zb, 'force': force(t)}
+
+
+def _write_rig_files(folder: Path, t: np.ndarray, pos: dict, prefix: str = 'run1') -> None:
+    """Write the rig software's files: positions as three time/value pairs (mm), a force."""
+    header = ['Time (s)', 'Road plate position, absolute (mm)', 'Time (s)',
+              'Tire plate position, absolute (mm)', 'Time (s)',
+              'Body position, absolute (mm)']
+    with (folder / f'{prefix}_positions.csv').open('w', newline='') as stream:
+        writer = csv.writer(stream, quoting=csv.QUOTE_NONNUMERIC, lineterminator='\r\n')
+        writer.writerow(header)
+        for k, tk in enumerate(t):
+            writer.writerow([round(tk, 6), round(1e3 * pos['road'][k] + HOME['road'], 6),
+                             round(tk, 6), round(1e3 * pos['tire'][k] + HOME['tire'], 6),
+                             round(tk, 6), round(1e3 * pos['body'][k] + HOME['body'], 6)])
+    with (folder / f'{prefix}_force.csv').open('w', newline='') as stream:
+        writer = csv.writer(stream, quoting=csv.QUOTE_NONNUMERIC, lineterminator='\r\n')
+        writer.writerow(['Time (s)', 'Commanded force (N)'])
+        for k, tk in enumerate(t):
+            writer.writerow([round(tk, 6), round(pos['force'][k], 6)])
+
+
+def _rig_map(folder: Path, prefix: str = 'run1', no_road: bool = False) -> Path:
+    """Write the map (INTERFACE.md "Import map") of the rig's files."""
+    (folder / 'rig.yaml').write_text(yaml.safe_dump(
+        {'vehicle': {'layout': 'quarter', **RIG}}))
+    positions = {'disp_unsprung_q': {'column': 3, 'scale': 0.001},
+                 'disp_sprung_q': {'column': 5, 'scale': 0.001}}
+    if no_road:  # offsets put zero at equilibrium: the initial values are the lift
+        positions = {name: {**spec, 'offset': -0.001 * HOME[part]}
+                     for (name, spec), part in zip(positions.items(), ('tire', 'body'))}
+    else:
+        positions = {'road_q': {'column': 1, 'scale': 0.001}, **positions}
+    sources = [{'file': f'{prefix}_positions.csv', 'time': 0, 'channels': positions}]
+    if not no_road:
+        sources.append({'file': f'{prefix}_force.csv', 'time': 0,
+                        'channels': {'force_q': {'column': 1}}})
+    data = {'vehicle': 'rig.yaml', 'rate': 500, 'no_road': no_road, 'speed': 0.0,
+            'sources': sources}
+    path = folder / f'{prefix}_map.yaml'
+    path.write_text(yaml.safe_dump(data, sort_keys=False))
+    return path
+
+
+def _mcap_values(folder: Path) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    """Every channel of a recording, decoded by mcap_ros2 (not rosbags): (stamps s, values)."""
+    from mcap.reader import make_reader
+    from mcap_ros2.decoder import DecoderFactory
+
+    (mcap_file,) = folder.glob('*.mcap')
+    series: dict[str, list] = {}
+    with mcap_file.open('rb') as stream:
+        reader = make_reader(stream, decoder_factories=[DecoderFactory()])
+        for schema, channel, message, msg in reader.iter_decoded_messages(log_time_order=True):
+            topic, stamp = channel.topic, message.log_time * 1e-9
+            if schema.name == 'sensor_msgs/msg/JointState':
+                for name, value in zip(msg.name, msg.position):
+                    series.setdefault(name, []).append((stamp, value))
+            elif topic == '/road/wheel_heights':
+                series.setdefault('road_q', []).append((stamp, msg.data[0]))
+            elif topic == '/actuator/forces':
+                series.setdefault('force_q', []).append((stamp, msg.data[0]))
+            elif schema.name == 'sensor_msgs/msg/Imu':
+                series.setdefault(topic, []).append((stamp, msg.linear_acceleration.z))
+    return {name: (np.array([r[0] for r in rows]), np.array([r[1] for r in rows]))
+            for name, rows in series.items()}
+
+
+def test_quarter_car_rig_csv_imported_end_to_end(tmp_path):
+    """Issue 9's acceptance case: a rig's 500 Hz CSV files in, a quarter-car recording out."""
+    from ride7dof_ros.io.recording import read_recording
+
+    t, pos = _rig_run(6.0)
+    _write_rig_files(tmp_path, t, pos)
+    out = io.StringIO()
+    with contextlib.redirect_stdout(out):
+        code = cli.main(['import', str(_rig_map(tmp_path)), '--out', str(tmp_path / 'rec')])
+    assert code == 0
+    assert 'wrote' in out.getvalue() and 'quarter' in out.getvalue()
+    assert 'warning' not in out.getvalue()
+    got = _mcap_values(tmp_path / 'rec')
+    assert set(got) == {'road_q', 'force_q', 'disp_sprung_q', 'disp_unsprung_q'}
+    truth = {'road_q': pos['road'], 'disp_unsprung_q': pos['tire'],
+             'disp_sprung_q': pos['body'], 'force_q': pos['force']}
+    for name, values in truth.items():
+        stamps, recorded = got[name]
+        np.testing.assert_allclose(stamps, t, atol=1e-9, err_msg=name)
+        # 6 decimals in the file: mm to 1e-9 m, N to 1e-6 N; the positions start at rest (0)
+        is_force = name == 'force_q'
+        np.testing.assert_allclose(recorded, values - (0 if is_force else values[0]),
+                                   atol=6e-7 if is_force else 2e-9, err_msg=name)
+    trace = read_recording(tmp_path / 'rec')
+    assert trace.layout == 'quarter'
+    assert set(trace.channels) == {'disp_sprung_q', 'disp_unsprung_q'}
+    assert trace.meta['initial_state'] == 'rest'
+    assert float(trace.meta['initial_disp_sprung_q']) == pytest.approx(HOME['body'] * 1e-3)
+    assert float(trace.meta['rate_hz']) == RATE
+    np.testing.assert_allclose(trace.forces[:, 0], pos['force'], atol=2e-6)
+    assert not trace.meta.get('no_road')
+    # the rig moved: a test that cannot fail on zeros
+    assert np.ptp(trace.channels['disp_sprung_q']) > 5e-3
+
+
+def test_drop_test_without_a_road(tmp_path):
+    """A free response from a lifted body: no road topic, the measured initial state kept."""
+    from ride7dof_ros.io.recording import read_recording
+
+    lift = 0.02
+    t, pos = _rig_run(3.0, lift=lift, excite=False)
+    _write_rig_files(tmp_path, t, pos, prefix='drop')
+    trace, imported = write_import(_rig_map(tmp_path, 'drop', no_road=True), tmp_path / 'rec')
+    got = _mcap_values(tmp_path / 'rec')
+    assert 'road_q' not in got and 'force_q' not in got
+    back = read_recording(tmp_path / 'rec')
+    assert back.meta['no_road'] is True and back.meta['initial_state'] == 'measured'
+    assert float(back.meta['initial_disp_sprung_q']) == pytest.approx(lift, abs=1e-8)
+    assert float(back.meta['initial_disp_unsprung_q']) == pytest.approx(0.0, abs=1e-8)
+    np.testing.assert_allclose(back.channels['disp_sprung_q'], pos['body'] - lift, atol=2e-9)
+    # it settles 2 cm below where it started: at equilibrium
+    assert back.channels['disp_sprung_q'][-1] == pytest.approx(-lift, abs=1e-3)

@@ -29,7 +29,7 @@ def run(args: argparse.Namespace) -> int:
     except OSError as err:
         raise RecordingError(f'cannot create the folder of {args.out}: {err}') from err
     trace, data = write_import(args.map, args.out)
-    free = ', no road: a free response' if trace.meta['no_road'] == 'true' else ''
+    free = ', no road: a free response' if trace.meta.get('no_road') else ''
     print(f'wrote {args.out} ({trace.layout}, {len(trace.time)} samples, {trace.time[-1]:.3f} s '
           f'at {data.rate:.6g} Hz{free})')
     for name, how in data.resampling.items():

@@ -47,9 +47,11 @@ is kept in the recording's metadata as ``initial_<channel>`` (m).
 A free response
 ---------------
 With ``no_road: true`` the map has no ``road_*`` channel: the road (rig base) is written as zero
-and the recording's metadata (``metadata.yaml`` custom data, read back into ``trace.meta``) says
-``no_road: 'true'`` and ``initial_state: 'measured'``: the model is to start from the state the
-measured channels show at the first sample, not from rest. With each position's map offset put
+(no ``road/wheel_heights`` topic) and the recording's metadata says so: custom data
+``ride7dof.no_road: 'True'`` (:func:`~ride7dof_ros.io.recording.read_recording` then sets
+``trace.meta['no_road'] = True``) and ``ride7dof.initial_state: measured`` (``rest``
+otherwise): the model is to start from the state the measured channels show at the first
+sample, not from rest. With each position's map offset put
 at static equilibrium, ``initial_<channel>`` is that position's deviation from equilibrium.
 
 Bad maps and files raise :class:`~ride7dof_ros.errors.ImportDataError`, one line naming the map
@@ -96,9 +98,6 @@ VALUE_UNITS = {'m': {'m': 1.0, 'mm': 1e-3, 'cm': 1e-2, 'um': 1e-6, 'µm': 1e-6, 
                          'dps': math.pi / 180},
                'N': {'n': 1.0, 'kn': 1e3}, 'm/s': {'m/s': 1.0, 'km/h': 1 / 3.6}}
 
-_IMU = ('imu_ax', 'imu_ay', 'imu_az', 'imu_wx', 'imu_wy', 'imu_wz')
-_CORNER_KINDS = ('sprung', 'unsprung', 'disp_sprung', 'disp_unsprung', 'travel', 'road',
-                 'force')
 _SOURCE_KEYS = {'file', 'time', 'channels', 'format', 'delimiter', 'decimal', 'time_scale',
                 'time_offset'}
 _CHANNEL_KEYS = {'column', 'scale', 'offset', 'time', 'zero'}
@@ -126,9 +125,14 @@ def is_position(name: str) -> bool:
     return name.startswith(('disp_', 'travel_', 'road_'))
 
 
-def layout_channels(corners: tuple[str, ...]) -> tuple[str, ...]:
-    """Return every channel name an import map may use for a layout with ``corners``."""
-    return _IMU + tuple(f'{kind}_{c}' for kind in _CORNER_KINDS for c in corners) + ('speed',)
+def layout_channels(layout: str) -> tuple[str, ...]:
+    """Return every channel an import map may name for ``layout``: sensors, then inputs."""
+    from ride7dof_ros.core.layout import LAYOUTS
+    from ride7dof_ros.core.sensors import layout_channels as sensor_channels
+
+    corners = LAYOUTS[layout].corners
+    return (sensor_channels(layout) + tuple(f'{kind}_{c}' for kind in ('road', 'force')
+                                            for c in corners) + ('speed',))
 
 
 @dataclasses.dataclass(frozen=True)
@@ -260,22 +264,15 @@ def _keys(where: str, mapping: Any, allowed: set[str]) -> Mapping:
 
 
 def _vehicle_layout(where: str, path: Path) -> tuple[str, tuple[str, ...]]:
-    """Return the layout name and corners of the vehicle YAML at ``path``."""
-    from ride7dof_ros.core.layout import get_layout
+    """Return the layout name and corners of the vehicle YAML at ``path`` (validated)."""
+    from ride7dof_ros.core.vehicle import VehicleParams
 
     try:
-        data = yaml.safe_load(path.read_text())
-    except (OSError, yaml.YAMLError) as err:
-        raise _fail(where, f'cannot read vehicle file {path}: '
-                           f'{" ".join(str(err).split())}') from err
-    if isinstance(data, Mapping) and isinstance(data.get('vehicle'), Mapping):
-        data = data['vehicle']
-    name = data.get('layout', 'full') if isinstance(data, Mapping) else 'full'
-    try:
-        layout = get_layout(name)
+        params = VehicleParams.from_yaml(path)
     except Ride7dofError as err:
-        raise _fail(where, f'vehicle file {path}: {err}') from err
-    return layout.name, tuple(layout.corners)
+        message = ' '.join(str(err).split())
+        raise _fail(where, message if str(path) in message else f'{path}: {message}') from err
+    return params.layout, tuple(params.corners)
 
 
 def load_map(path: str | Path) -> ImportMap:
@@ -325,7 +322,7 @@ def load_map(path: str | Path) -> ImportMap:
     if not isinstance(raw_sources, list) or not raw_sources:
         raise _fail(f'{where}: sources', f'must be a non-empty list of files, got '
                                          f'{raw_sources!r}')
-    known = layout_channels(corners)
+    known = layout_channels(layout)
     sources, seen = [], {}
     for i, raw in enumerate(raw_sources):
         at = f'{where}: sources[{i}]'
@@ -725,19 +722,20 @@ def to_trace(spec: ImportMap, data: Imported):
     road = np.column_stack([data.channels.get(f'road_{c}', zeros) for c in corners])
     forces = np.column_stack([data.channels.get(f'force_{c}', zeros) for c in corners])
     speed = data.channels.get('speed', np.full(n, spec.speed))
-    order = layout_channels(corners)
+    order = layout_channels(spec.layout)
     sensors = {name: data.channels[name] for name in order
                if name in data.channels and not is_input(name)}
     meta: dict[str, Any] = {
         'scenario': f'import of {spec.path.name}', 'source': f'ride7dof import {spec.path}',
-        'import_map': str(spec.path), 'layout': spec.layout, 'rate_hz': data.rate,
+        'import_map': str(spec.path), 'rate_hz': data.rate,
         'vehicle': str(spec.vehicle) if spec.vehicle else 'nominal',
-        'no_road': 'true' if spec.no_road else 'false',
         'initial_state': 'measured' if spec.no_road else 'rest',
         'source_start_s': data.origin,
         'resampling': '; '.join(f'{k}: {v}' for k, v in data.resampling.items()),
         'import_warnings': ' | '.join(data.warnings) if data.warnings else 'none',
         'warnings': list(data.warnings), 'gaps': list(data.gaps)}
+    if spec.no_road:  # only then: the custom data string 'False' would read as true
+        meta['no_road'] = True
     for name, value in data.initial.items():
         meta[f'initial_{name}'] = value
     return Trace(time=data.time, start_ns=0, channels=sensors, road=road, speed=speed,

@@ -386,10 +386,12 @@ def kt_gap_case(out: Path) -> int:
         return 1
     verdict = ', '.join(report['verdict']) or 'no effect'
     after = f'model + verdict ({verdict}), K_t {config.params.kt_front:.0f} N/m'
-    rows = {measured: rows[measured],
+    nominal_label = list(rows)[1]
+    rows = {measured: rows[measured], nominal_label: rows[nominal_label],
             after: paper_signals(predict(trace, config), config.params)}
-    draw_paper_figures(list(rows.items()), out / 'gap_after.png', dashed=[after],
-                       title='After: the recording against the model with the accepted effects')
+    draw_paper_figures(list(rows.items()), out / 'gap_after.png', dashed=list(rows)[1:],
+                       title='After: the recording against the nominal and the model with the '
+                             'accepted effects')
     print(peak_table(rows))
     print(f'figures: {out / "gap_before.png"}, {out / "gap_after.png"}; report: '
           f'{out / "gap_report"}')

@@ -3,6 +3,9 @@
 
 The recording (INTERFACE layout) carries no trace of the effects; what was hidden goes to a
 separate labels JSON file, by default ``DIR.labels.json`` beside the recording directory.
+``--engine`` chooses the emulator: ``testvehicle`` (default, the nonlinear model of
+:mod:`ride7dof_ros.emulator.testvehicle`) or ``mujoco`` (the multibody car of
+:mod:`ride7dof_ros.emulator.mujoco_car`).
 """
 
 from __future__ import annotations
@@ -13,14 +16,9 @@ from pathlib import Path
 
 from ride7dof_ros.core.scenario import load_scenario
 from ride7dof_ros.core.vehicle import VehicleParams
-from ride7dof_ros.emulator import (
-    DEFAULT_NOISE,
-    EFFECTS,
-    emulate,
-    labels,
-    parse_effect,
-)
-from ride7dof_ros.errors import RecordingError
+from ride7dof_ros.emulator import DEFAULT_NOISE, EFFECTS, labels, parse_effect
+from ride7dof_ros.emulator.labels import ENGINES, emulator
+from ride7dof_ros.errors import ParameterError, RecordingError
 from ride7dof_ros.io.recording import write_recording
 
 
@@ -42,6 +40,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              'recorded samples joined linearly')
     parser.add_argument('--start-ns', type=int, default=0,
                         help='stamp of the first sample (ns since the epoch; default 0)')
+    parser.add_argument('--engine', choices=ENGINES, default='testvehicle',
+                        help='emulator: testvehicle (default) or mujoco (a multibody car on the '
+                             'MuJoCo physics engine)')
 
 
 def run(args: argparse.Namespace) -> int:
@@ -56,11 +57,17 @@ def run(args: argparse.Namespace) -> int:
         raise RecordingError(f'labels file {label_path} must not lie inside the recording {out}')
     if out.exists():
         raise RecordingError(f'recording {out} already exists; refusing to overwrite it')
-    trace = emulate(scenario, effects, params, rate_hz=args.rate, noise=noise, seed=args.seed,
-                    start_ns=args.start_ns,
-                    road_input='continuous' if args.continuous_road else 'sampled')
+    engine = getattr(args, 'engine', 'testvehicle')
+    options = {}
+    if engine == 'testvehicle':
+        options['road_input'] = 'continuous' if args.continuous_road else 'sampled'
+    elif args.continuous_road:
+        raise ParameterError('--continuous-road is an option of the testvehicle engine; the '
+                             'mujoco car rolls over the recorded road samples')
+    trace = emulator(engine)(scenario, effects, params, rate_hz=args.rate, noise=noise,
+                             seed=args.seed, start_ns=args.start_ns, **options)
     info = labels(effects, scenario, args.seed, params=params, rate_hz=args.rate, noise=noise,
-                  recording=str(out), measure=True)
+                  recording=str(out), measure=True, engine=engine)
     accel_var = 0.0 if noise is None else noise.accel_std ** 2
     gyro_var = 0.0 if noise is None else noise.gyro_std ** 2
     for folder in (out.parent, label_path.parent):
@@ -74,6 +81,6 @@ def run(args: argparse.Namespace) -> int:
     except OSError as err:
         raise RecordingError(f'cannot write labels file {label_path}: {err}') from err
     names = ', '.join(effect.name for effect in effects) or 'no effect'
-    print(f'wrote {out} ({scenario.name}, {trace.time[-1]:.2f} s at {trace.rate_hz:.0f} Hz) '
-          f'and its labels {label_path} ({names})')
+    print(f'wrote {out} ({scenario.name}, {trace.time[-1]:.2f} s at {trace.rate_hz:.0f} Hz, '
+          f'{engine}) and its labels {label_path} ({names})')
     return 0

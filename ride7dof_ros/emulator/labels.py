@@ -1,13 +1,17 @@
 """
 The labels of an emulated recording: its effects, their true values and how visible each is.
 
-Labels go to a file of their own, so that a diagnosis never sees them.
+Labels go to a file of their own, so that a diagnosis never sees them. Two emulators can make a
+recording (:data:`ENGINES`): ``testvehicle`` (:mod:`ride7dof_ros.emulator.testvehicle`) and
+``mujoco`` (:mod:`ride7dof_ros.emulator.mujoco_car`); the labels name the one used, and for
+MuJoCo also what the engine added by itself (a wheel that left the road is a ``tire_liftoff``
+a correct diagnosis names, whether or not it was asked for).
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import Any
 
 import numpy as np
@@ -17,7 +21,29 @@ from ride7dof_ros.core.sensors import CHANNELS, SensorNoise
 from ride7dof_ros.core.trace import Trace
 from ride7dof_ros.core.vehicle import VehicleParams
 from ride7dof_ros.emulator.effects import EFFECTS, Effect, as_effects, true_params
-from ride7dof_ros.emulator.testvehicle import DEFAULT_NOISE, emulate
+from ride7dof_ros.emulator.testvehicle import DEFAULT_NOISE
+from ride7dof_ros.emulator.testvehicle import emulate as _testvehicle_emulate
+from ride7dof_ros.errors import ParameterError
+
+#: The emulators that can make a recording.
+ENGINES = ('testvehicle', 'mujoco')
+
+
+def emulator(engine: str = 'testvehicle') -> Callable[..., Trace]:
+    """
+    Return the ``emulate`` function of an engine of :data:`ENGINES`.
+
+    Raises
+    ------
+    ParameterError
+        For an unknown engine name.
+    """
+    if engine == 'testvehicle':
+        return _testvehicle_emulate
+    if engine == 'mujoco':
+        from ride7dof_ros.emulator import mujoco_car
+        return mujoco_car.emulate
+    raise ParameterError(f'unknown emulator engine {engine!r}; known: {", ".join(ENGINES)}')
 
 
 def _effect_size(with_effect: Trace, without: Trace, noise: SensorNoise) -> dict[str, float]:
@@ -32,15 +58,16 @@ def _effect_size(with_effect: Trace, without: Trace, noise: SensorNoise) -> dict
 
 def visibility(effects: Sequence[Effect | str], scenario: Scenario,
                params: VehicleParams | None = None, *, rate_hz: float = 1000.0,
-               noise: SensorNoise | None = None) -> float:
+               noise: SensorNoise | None = None, engine: str = 'testvehicle') -> float:
     """
     Return how visible effects are in a scenario against the sensor noise.
 
     The largest over the channels of ``rms(with the effects - without) / noise std``, both
-    emulated noise-free; ``noise`` gives the levels (:data:`DEFAULT_NOISE` by default). Well
-    below 1 the scenario can hardly reveal the effects; an anti-roll bar on a symmetric bump
-    gives exactly 0.
+    emulated noise-free by ``engine`` (:data:`ENGINES`); ``noise`` gives the levels
+    (:data:`DEFAULT_NOISE` by default). Well below 1 the scenario can hardly reveal the effects;
+    an anti-roll bar on a symmetric bump gives exactly 0.
     """
+    emulate = emulator(engine)
     levels = noise if noise is not None and not noise.is_off else DEFAULT_NOISE
     effects = as_effects(effects)
     if not effects:
@@ -53,7 +80,7 @@ def visibility(effects: Sequence[Effect | str], scenario: Scenario,
 def labels(effects: Sequence[Effect | str], scenario: Scenario, seed: int, *,
            params: VehicleParams | None = None, rate_hz: float = 1000.0,
            noise: SensorNoise | None = DEFAULT_NOISE, recording: str | None = None,
-           measure: bool = False) -> dict[str, Any]:
+           measure: bool = False, engine: str = 'testvehicle') -> dict[str, Any]:
     """
     Return a JSON-able description of what the test vehicle hides in a recording.
 
@@ -80,6 +107,8 @@ def labels(effects: Sequence[Effect | str], scenario: Scenario, seed: int, *,
         ``rms(with the effect alone - without) / noise std`` (noise levels of ``noise``, or of
         :data:`DEFAULT_NOISE` when there is none). Well below 1, this scenario can hardly
         reveal the effect (an anti-roll bar on a symmetric bump gives 0).
+    engine : str
+        The emulator that made the recording (:data:`ENGINES`).
 
     Returns
     -------
@@ -87,8 +116,12 @@ def labels(effects: Sequence[Effect | str], scenario: Scenario, seed: int, *,
         ``effects`` (name, params, text, expected verdict name, form), ``expected_verdict``
         (what a correct diagnosis says: ``[]`` without effects, unlisted effects as a final
         ``'unexplained'``), ``scenario``, ``seed``, ``rate_hz``, ``noise``, ``vehicle``
-        (nominal and true parameters), and with ``measure`` the effect sizes.
+        (nominal and true parameters), ``engine`` (its name; for ``mujoco`` also ``native``,
+        what the engine adds in every run, and ``events``, what it did in this one: least tire
+        deflection, time airborne, lift-off), and with ``measure`` the effect sizes. Each
+        effect's ``form`` is the law this engine used.
     """
+    emulate = emulator(engine)
     effects = as_effects(effects)
     nominal_params = params if params is not None else VehicleParams()
     expected: list[str] = []
@@ -99,15 +132,25 @@ def labels(effects: Sequence[Effect | str], scenario: Scenario, seed: int, *,
         # An effect outside the catalogue is what the diagnosis cannot name; whatever it names
         # for the others, the gap is not fully explained.
         expected = [name for name in expected if name != 'unexplained'] + ['unexplained']
+    engine_info: dict[str, Any] = {'name': engine}
+    forms = {name: form.form for name, form in EFFECTS.items()}
+    if engine == 'mujoco':
+        from ride7dof_ros.emulator import mujoco_car
+        forms = dict(mujoco_car.ENGINE_FORMS)
+        events = mujoco_car.native_events(scenario, effects, nominal_params, rate_hz=rate_hz)
+        engine_info.update(native=dict(mujoco_car.ENGINE_NATIVE), events=events)
+        if events['liftoff'] and 'tire_liftoff' not in expected:
+            # The engine's contact is unilateral: a wheel that flew is a lift-off to name.
+            expected.insert(len([n for n in expected if n != 'unexplained']), 'tire_liftoff')
     entries = [{'name': effect.name, 'params': dict(effect.params), 'expected': effect.expected,
                 'text': effect.text(),
-                'form': (EFFECTS[effect.name].form if effect.name in EFFECTS
-                         else 'vehicle parameter differs from the nominal value')}
+                'form': forms.get(effect.name, 'vehicle parameter differs from the nominal value')}
                for effect in effects]
     out: dict[str, Any] = {
         'effects': entries,
         'expected_verdict': expected,
         'scenario': scenario.name,
+        'engine': engine_info,
         'seed': int(seed),
         'rate_hz': float(rate_hz),
         'noise': None if noise is None else {
@@ -132,4 +175,4 @@ def labels(effects: Sequence[Effect | str], scenario: Scenario, seed: int, *,
     return out
 
 
-__all__ = ['labels', 'visibility']
+__all__ = ['ENGINES', 'emulator', 'labels', 'visibility']

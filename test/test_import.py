@@ -499,37 +499,34 @@ HOME = {'road': 12.0, 'tire': 40.0, 'body': 95.0}
 
 def _rig_run(duration: float, lift: float = 0.0, excite: bool = True):
     """
-    Return ``(t, positions)`` of a quarter-car rig, integrated finely (its own ODE).
+    Return ``(t, positions)`` of a quarter-car rig at 500 Hz (its own linear model, not ours).
 
     The base plate moves by a ramped multi-sine and the actuator (between body and tire plate)
     pushes with another, unless ``excite`` is False; ``lift`` starts the body that far above
-    equilibrium (m) and lets it drop. Positions are deviations from equilibrium (m).
+    equilibrium (m) and lets it drop. Positions are deviations from equilibrium (m). Integrated
+    by :func:`scipy.signal.lsim` (exact for inputs linear between its 5 kHz samples).
     """
-    from scipy.integrate import solve_ivp
+    from scipy.signal import lsim
 
-    def ramp(t):
-        return np.where(t < 0.5, 0.5 * (1 - np.cos(np.pi * np.clip(t, 0, 0.5) / 0.5)), 1.0)
-
-    def road(t):
-        return excite * ramp(t) * 0.005 * (np.sin(2 * np.pi * 1.7 * t)
-                                           + 0.5 * np.sin(2 * np.pi * 6.1 * t))
-
-    def force(t):
-        return excite * ramp(t) * 1.5 * np.sin(2 * np.pi * 3.3 * t + 0.4)
-
-    def rhs(t, x):
-        zb, zu, vb, vu = x
-        h = 1e-6
-        vr = (road(t + h) - road(t - h)) / (2 * h)
-        suspension = RIG['ks'] * (zu - zb) + RIG['cs'] * (vu - vb) + force(t)
-        tire = RIG['kt'] * (road(t) - zu) + RIG['ct'] * (vr - vu)
-        return [vb, vu, suspension / RIG['mass'], (tire - suspension) / RIG['mu']]
-
-    sol = solve_ivp(rhs, (0, duration), [lift, 0.0, 0.0, 0.0], method='DOP853', rtol=1e-10,
-                    atol=1e-12, dense_output=True, max_step=1e-3)
-    t = np.arange(0, duration, 1 / RATE)
-    zb, zu = sol.sol(t)[:2]
-    return t, {'road': road(t), 'tire': zu, 'body': zb, 'force': force(t)}
+    m, mu, ks, cs, kt, ct = (RIG[k] for k in ('mass', 'mu', 'ks', 'cs', 'kt', 'ct'))
+    # x = (z_b, z_u, v_b, v_u); inputs (z_r, dz_r, u)
+    a = np.array([[0, 0, 1, 0], [0, 0, 0, 1], [-ks / m, ks / m, -cs / m, cs / m],
+                  [ks / mu, -(ks + kt) / mu, cs / mu, -(cs + ct) / mu]])
+    b = np.array([[0, 0, 0], [0, 0, 0], [0, 0, 1 / m], [kt / mu, ct / mu, -1 / mu]])
+    fine = np.arange(0, duration, 1 / 5000.0)
+    ramp = np.where(fine < 0.5, 0.5 * (1 - np.cos(2 * np.pi * fine)), 1.0)
+    dramp = np.where(fine < 0.5, np.pi * np.sin(2 * np.pi * fine), 0.0)
+    w1, w2 = 2 * np.pi * 1.7, 2 * np.pi * 6.1
+    wave = 0.005 * (np.sin(w1 * fine) + 0.5 * np.sin(w2 * fine))
+    dwave = 0.005 * (w1 * np.cos(w1 * fine) + 0.5 * w2 * np.cos(w2 * fine))
+    road = excite * ramp * wave
+    droad = excite * (dramp * wave + ramp * dwave)
+    force = excite * ramp * 1.5 * np.sin(2 * np.pi * 3.3 * fine + 0.4)
+    _, _, x = lsim((a, b, np.eye(4), np.zeros((4, 3))), np.column_stack([road, droad, force]),
+                   fine, X0=[lift, 0.0, 0.0, 0.0])
+    every = slice(None, None, 10)
+    return fine[every], {'road': road[every], 'tire': x[every, 1], 'body': x[every, 0],
+                         'force': force[every]}
 
 
 def _write_rig_files(folder: Path, t: np.ndarray, pos: dict, prefix: str = 'run1') -> None:

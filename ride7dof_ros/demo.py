@@ -126,11 +126,13 @@ def vehicle_arguments(params: VehicleParams) -> list[str]:
     return out
 
 
-def run_node(recording: Path, log: Path, params: VehicleParams | None = None) -> float:
+def run_node(recording: Path, log: Path, params: VehicleParams | None = None, *,
+             duration: float = NODE_DURATION, env: dict[str, str] | None = None) -> float:
     """
     Run the pitch test through the ROS 2 node into ``recording``; return the wall time (s).
 
-    ``params`` (nominal by default) go to the node as its ``vehicle.*`` parameters.
+    ``params`` (nominal by default) go to the node as its ``vehicle.*`` parameters; the node
+    runs ``duration`` simulated seconds in ``env`` (by default :func:`ros_environment`).
 
     Raises
     ------
@@ -140,12 +142,13 @@ def run_node(recording: Path, log: Path, params: VehicleParams | None = None) ->
     # max_lag: on a busy machine publish late steps rather than skip them (a complete
     # recording matters more here than strict real time; the node reports the late count).
     cmd = [sys.executable, '-m', 'ride7dof_ros.ros.node', '--ros-args',
-           '-p', 'scenario:=paper_pitch_test', '-p', f'duration:={NODE_DURATION}',
+           '-p', 'scenario:=paper_pitch_test', '-p', f'duration:={float(duration)}',
            '-p', f'max_lag:={MAX_LAG}', '-p', f'record_path:={recording}',
            *vehicle_arguments(params if params is not None else VehicleParams())]
     start = time.monotonic()
     with open(log, 'w') as out:
-        proc = subprocess.Popen(cmd, stdout=out, stderr=subprocess.STDOUT, env=ros_environment())
+        proc = subprocess.Popen(cmd, stdout=out, stderr=subprocess.STDOUT,
+                                env=env if env is not None else ros_environment())
         try:
             code = proc.wait(timeout=NODE_TIMEOUT)
         except subprocess.TimeoutExpired:

@@ -201,3 +201,46 @@ def test_figures_command_errors(tmp_path, capsys):
     assert cli.main(['figures', str(tmp_path / 'none'), '--out', str(tmp_path / 'f.png')]) == 2
     assert 'figures: error' in capsys.readouterr().err
     assert not (tmp_path / 'f.png').exists()
+
+
+def test_demo_accepted_model_and_kt_finding():
+    """The demo rebuilds the accepted model from a report and says what it made of K_t."""
+    from ride7dof_ros.demo import accepted_model, kt_finding
+
+    report = {'verdict': ['parameter:kt'],
+              'effect_params': {'parameter:kt': {'kt': 230000.0, 'scale': 10.0}},
+              'ranking': [{'effect': 'parameter:kt', 'params': {'kt': 230000.0}}]}
+    config = accepted_model(report, VehicleParams())
+    assert config.params == VehicleParams.from_yaml(PAPER_YAML)
+    assert 'ACCEPTED (ranked 1 of 1): fitted K_t 230000 N/m = 10.00 x' in kt_finding(
+        report, VehicleParams())
+    missed = {'verdict': ['tire_damping'], 'effect_params': {},
+              'ranking': [{'effect': 'tire_damping', 'params': {}},
+                          {'effect': 'parameter:kt', 'params': {'kt': 46000.0}}]}
+    assert 'not accepted (ranked 2 of 2): fitted K_t 46000 N/m = 2.00 x' in kt_finding(
+        missed, VehicleParams())
+
+
+def test_demo_vehicle_arguments_are_valid_node_parameters():
+    """The demo's -p vehicle.* arguments are the node's parameters and carry the YAML's K_t."""
+    from ride7dof_ros.demo import vehicle_arguments
+    from ride7dof_ros.ros.config import config_from_parameters
+
+    args = vehicle_arguments(VehicleParams.from_yaml(PAPER_YAML))
+    values = dict(item.split(':=') for item in args[1::2])
+    assert args[0::2] == ['-p'] * len(values)
+    config = config_from_parameters({k: float(v) for k, v in values.items()})
+    assert config.vehicle == VehicleParams.from_yaml(PAPER_YAML)
+
+
+@pytest.mark.slow
+def test_demo_node_records_the_paper_vehicle(tmp_path, ros_env):
+    """The node, given the paper vehicle by the demo, records its -17.8 m/s^2 acceleration."""
+    from ride7dof_ros.demo import run_node
+
+    params = VehicleParams.from_yaml(PAPER_YAML)
+    recording = tmp_path / 'rec'
+    run_node(recording, tmp_path / 'node.log', params, duration=2.0, env=ros_env)
+    signals = paper_signals(read_recording(recording), params)
+    low = signals.peaks()['vertical_acceleration'][1]
+    assert low == pytest.approx(-17.8, rel=0.05)

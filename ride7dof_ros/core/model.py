@@ -19,6 +19,18 @@ z_u)`` (eqs. 4-7), so::
 with ``M = diag(M_b, I_xx, I_yy, m_u)``, ``K = [[T' Ks T, -T' Ks], [-Ks T, Ks + Kt]]``, ``C``
 of the same shape with ``Cs`` and no tire term, ``B_r = [0; Kt]`` and ``B_u = [T'; -I]``.
 The state is ``x = [q, qd]`` (14 states) and the input ``w = [z_r (4), u (4)]``.
+
+Tire damping ``ct`` adds ``ct_i (dz_r_i - dz_u_i)`` to the tire force: ``Ct`` joins the wheel
+block of ``C`` and the road rate enters through ``B_d = [0; Ct]``, so that ``dx/dt = a x + b w
++ e dw/dt`` with ``e = [0; M^-1 B_d | 0]``. With ``ct = 0`` (the default) ``e`` is zero and
+nothing changes.
+
+Reduced layouts (:mod:`ride7dof_ros.core.layout`) are the same equations restricted to a
+subspace: with ``q_full = S q`` and the corner selection ``P`` (inputs ``z_r_full = P z_r``,
+``u_full = P u``), Galerkin projection of the full car :meth:`VehicleParams.full_car` gives
+``M = S' M_full S / n``, likewise ``C`` and ``K``, and ``B = S' B_full P / n`` for the ``n``
+copies of the layout in the full car. The full car's subspace is invariant under inputs equal
+at every member corner, so the reduced model is exact there, not an approximation.
 """
 
 from __future__ import annotations
@@ -44,54 +56,92 @@ N_W = len(INPUTS)
 
 class RideModel:
     """
-    Continuous-time linear 7-DOF ride model built from :class:`VehicleParams`.
+    Continuous-time linear ride model built from :class:`VehicleParams`, in its layout.
 
     Parameters
     ----------
     params : VehicleParams
-        The vehicle.
+        The vehicle; its ``layout`` fixes the coordinates and corners.
 
     Attributes
     ----------
-    mass_matrix, damping_matrix, stiffness_matrix : ndarray, shape (7, 7)
-        ``M``, ``C`` and ``K`` of ``M qdd + C qd + K q = B_r z_r + B_u u``.
-    road_matrix, actuator_matrix : ndarray, shape (7, 4)
-        ``B_r`` and ``B_u``.
-    corner_map : ndarray, shape (4, 3)
-        ``T``: body corner heights ``z_s = T [z_b, phi, theta]``.
-    a, b : ndarray
-        State-space matrices of ``dx/dt = a x + b w`` (14 x 14, 14 x 8).
+    coordinates, states, inputs, corners : tuple of str
+        Names, in order (:data:`COORDINATES`, :data:`STATES`, :data:`INPUTS` for the full car).
+    n_q, n_x, n_w : int
+        Numbers of coordinates, states and inputs (7, 14, 8 for the full car).
+    mass_matrix, damping_matrix, stiffness_matrix : ndarray, shape (n_q, n_q)
+        ``M``, ``C`` and ``K`` of ``M qdd + C qd + K q = B_r z_r + B_d dz_r + B_u u``.
+    road_matrix, road_rate_matrix, actuator_matrix : ndarray, shape (n_q, n_corners)
+        ``B_r``, ``B_d`` (tire damping) and ``B_u``.
+    corner_map : ndarray, shape (n_corners, n_body)
+        ``T``: body corner heights ``z_s = T q_body`` (``[1, y, -x]`` for the full car).
+    a, b, e : ndarray
+        State-space matrices of ``dx/dt = a x + b w + e dw/dt`` (n_x x n_x, n_x x n_w twice).
     """
 
     def __init__(self, params: VehicleParams | None = None) -> None:
         self.params = params if params is not None else VehicleParams()
-        p = self.params
-        t_map = np.column_stack([np.ones(4), p.corner_y, -p.corner_x])
-        ks, cs, kt = np.diag(p.ks), np.diag(p.cs), np.diag(p.kt)
+        spec = self.params.layout_spec
+        full = self.params.full_car()
+        t_map = np.column_stack([np.ones(4), full.corner_y, -full.corner_x])
+        ks, cs, kt, ct = (np.diag(full.ks), np.diag(full.cs), np.diag(full.kt),
+                          np.diag(full.ct))
+        mass = np.diag(np.concatenate([[full.mass, full.ixx, full.iyy], full.unsprung_mass]))
+        stiffness = np.block([[t_map.T @ ks @ t_map, -t_map.T @ ks], [-ks @ t_map, ks + kt]])
+        damping = np.block([[t_map.T @ cs @ t_map, -t_map.T @ cs], [-cs @ t_map, cs + ct]])
+        road = np.vstack([np.zeros((3, 4)), kt])
+        road_rate = np.vstack([np.zeros((3, 4)), ct])
+        actuator = np.vstack([t_map.T, -np.eye(4)])
+        if spec.name != 'full':
+            sel, corners, n = spec.selection, spec.corner_selection, spec.copies
+            mass, stiffness, damping = (sel.T @ m @ sel / n for m in (mass, stiffness, damping))
+            road, road_rate, actuator = (sel.T @ m @ corners / n
+                                         for m in (road, road_rate, actuator))
+            t_map = t_map[list(spec.representatives)] @ spec.body_selection
+        self.layout = spec
+        self.coordinates, self.states, self.inputs = spec.coordinates, spec.states, spec.inputs
+        self.corners = spec.corners
+        self.n_q, self.n_x, self.n_w = len(spec.coordinates), len(spec.states), len(spec.inputs)
         self.corner_map = t_map
-        self.mass_matrix = np.diag(np.concatenate([[p.mass, p.ixx, p.iyy], p.unsprung_mass]))
-        self.stiffness_matrix = np.block([[t_map.T @ ks @ t_map, -t_map.T @ ks],
-                                          [-ks @ t_map, ks + kt]])
-        self.damping_matrix = np.block([[t_map.T @ cs @ t_map, -t_map.T @ cs],
-                                        [-cs @ t_map, cs]])
-        self.road_matrix = np.vstack([np.zeros((3, 4)), kt])
-        self.actuator_matrix = np.vstack([t_map.T, -np.eye(4)])
+        self.mass_matrix = mass
+        self.stiffness_matrix = stiffness
+        self.damping_matrix = damping
+        self.road_matrix = road
+        self.road_rate_matrix = road_rate
+        self.actuator_matrix = actuator
+        n_q, n_w = self.n_q, self.n_w
         m_inv = np.diag(1.0 / np.diag(self.mass_matrix))
-        self.a = np.block([[np.zeros((N_Q, N_Q)), np.eye(N_Q)],
+        self.a = np.block([[np.zeros((n_q, n_q)), np.eye(n_q)],
                            [-m_inv @ self.stiffness_matrix, -m_inv @ self.damping_matrix]])
-        self.b = np.vstack([np.zeros((N_Q, N_W)),
+        self.b = np.vstack([np.zeros((n_q, n_w)),
                             m_inv @ np.hstack([self.road_matrix, self.actuator_matrix])])
-        # Accelerations qdd = acc_x @ x + acc_w @ w, the lower half of a and b.
-        self.acc_x = self.a[N_Q:]
-        self.acc_w = self.b[N_Q:]
+        self.e = np.zeros((self.n_x, n_w))
+        self.e[n_q:, :n_w // 2] = m_inv @ self.road_rate_matrix
+        # qdd = acc_x @ x + acc_w @ w (+ acc_dw @ dw/dt): the lower halves of a, b and e.
+        self.acc_x = self.a[n_q:]
+        self.acc_w = self.b[n_q:]
+        self.acc_dw = self.e[n_q:]
 
-    def update(self, x: np.ndarray, w: np.ndarray) -> np.ndarray:
-        """Return ``dx/dt`` for states ``x`` (..., 14) and inputs ``w`` (..., 8)."""
-        return x @ self.a.T + w @ self.b.T
+    @property
+    def has_tire_damping(self) -> bool:
+        """Whether any tire damping ``ct`` is set (the road rate then acts)."""
+        return bool(np.any(self.e))
 
-    def accelerations(self, x: np.ndarray, w: np.ndarray) -> np.ndarray:
-        """Return ``qdd`` (..., 7) for states ``x`` (..., 14) and inputs ``w`` (..., 8)."""
-        return x @ self.acc_x.T + w @ self.acc_w.T
+    def update(self, x: np.ndarray, w: np.ndarray, dw: np.ndarray | None = None) -> np.ndarray:
+        """Return ``dx/dt`` for states ``x`` (..., n_x), inputs ``w`` and their rates ``dw``."""
+        out = x @ self.a.T + w @ self.b.T
+        return out if dw is None or not self.has_tire_damping else out + dw @ self.e.T
+
+    def accelerations(self, x: np.ndarray, w: np.ndarray,
+                      dw: np.ndarray | None = None) -> np.ndarray:
+        """
+        Return ``qdd`` (..., n_q) for states ``x``, inputs ``w`` and input rates ``dw``.
+
+        ``dw`` (the inputs' rate of change: the road's acts through tire damping) may be omitted,
+        and is then taken as zero.
+        """
+        out = x @ self.acc_x.T + w @ self.acc_w.T
+        return out if dw is None or not self.has_tire_damping else out + dw @ self.acc_dw.T
 
     def equilibrium(self, road: np.ndarray, forces: np.ndarray | None = None) -> np.ndarray:
         """
@@ -100,27 +150,33 @@ class RideModel:
         With a flat road at zero and no force this is the zero state (states are deviations from
         static equilibrium under gravity).
         """
-        forces = np.zeros(4) if forces is None else np.asarray(forces, dtype=float)
+        forces = (np.zeros(len(self.corners)) if forces is None
+                  else np.asarray(forces, dtype=float))
         rhs = self.road_matrix @ np.asarray(road, dtype=float) + self.actuator_matrix @ forces
         q = np.linalg.solve(self.stiffness_matrix, rhs)
-        return np.concatenate([q, np.zeros(N_Q)])
+        return np.concatenate([q, np.zeros(self.n_q)])
 
     def static_loads(self) -> dict[str, np.ndarray]:
         """
         Return the static loads and deflections under gravity, per corner.
 
         Keys: ``spring_force`` (N, on each suspension spring), ``tire_force`` (N),
-        ``spring_sag`` and ``tire_sag`` (m, compression from the unloaded length).
+        ``spring_sag`` and ``tire_sag`` (m, compression from the unloaded length). A reduced
+        layout's corner carries what each of its member corners carries in
+        :meth:`VehicleParams.full_car`.
         """
-        p = self.params
+        p = self.params.full_car()
         g = p.gravity
         # Static axle loads from the moment balance about the CG (60/40 for the nominal car).
         front = p.mass * g * p.l_r / p.wheelbase / 2.0
         rear = p.mass * g * p.l_f / p.wheelbase / 2.0
         spring = np.array([front, front, rear, rear])
         tire = spring + p.unsprung_mass * g
+        if self.layout.name != 'full':
+            rep = list(self.layout.representatives)
+            spring, tire = spring[rep], tire[rep]
         return {'spring_force': spring, 'tire_force': tire,
-                'spring_sag': spring / p.ks, 'tire_sag': tire / p.kt}
+                'spring_sag': spring / self.params.ks, 'tire_sag': tire / self.params.kt}
 
     def modes(self) -> tuple[np.ndarray, np.ndarray]:
         """
@@ -133,7 +189,8 @@ class RideModel:
 
     def discretize(self, dt: float) -> DiscreteModel:
         """Return the exact discretisation for a step ``dt`` (s), see :class:`DiscreteModel`."""
-        return DiscreteModel.from_continuous(self.a, self.b, dt)
+        return DiscreteModel.from_continuous(self.a, self.b, dt,
+                                             self.e if self.has_tire_damping else None)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -146,12 +203,17 @@ class DiscreteModel:
     input held constant over the step (zero-order hold: an actuator command) is the special case
     ``w[k+1] = w[k]``. The only error is the round-off of the matrix exponential.
 
+    With an input-rate term (``dx/dt = a x + b w + e dw/dt``, tire damping) the state ``xi = x
+    - e w`` obeys ``dxi/dt = a xi + (b + a e) w``; discretising that and substituting back keeps
+    the same recursion in ``x`` with ``gamma0 = G0 - phi e`` and ``gamma1 = G1 + e``, exact for
+    the same piecewise-linear inputs.
+
     Attributes
     ----------
     dt : float
         Step (s).
-    phi : ndarray, shape (14, 14)
-    gamma0, gamma1 : ndarray, shape (14, 8)
+    phi : ndarray, shape (n_x, n_x)
+    gamma0, gamma1 : ndarray, shape (n_x, n_w)
     """
 
     dt: float
@@ -160,10 +222,18 @@ class DiscreteModel:
     gamma1: np.ndarray
 
     @classmethod
-    def from_continuous(cls, a: np.ndarray, b: np.ndarray, dt: float) -> DiscreteModel:
-        """Discretise with the block matrix exponential of ``[[a, b, 0], [0, 0, I/dt], 0]``."""
+    def from_continuous(cls, a: np.ndarray, b: np.ndarray, dt: float,
+                        e: np.ndarray | None = None) -> DiscreteModel:
+        """
+        Discretise with the block matrix exponential of ``[[a, b, 0], [0, 0, I/dt], 0]``.
+
+        ``e`` is the input-rate matrix (``dx/dt = a x + b w + e dw/dt``), none by default.
+        """
         if not (isinstance(dt, (int, float)) and np.isfinite(dt) and dt > 0.0):
             raise ParameterError(f'time step must be a positive number of seconds, got {dt!r}')
+        if e is not None:
+            plain = cls.from_continuous(a, b + a @ e, dt)
+            return cls(plain.dt, plain.phi, plain.gamma0 - plain.phi @ e, plain.gamma1 + e)
         n, m = b.shape
         block = np.zeros((n + 2 * m, n + 2 * m))
         block[:n, :n] = a

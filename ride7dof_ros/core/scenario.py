@@ -26,11 +26,15 @@ import numpy as np
 import yaml
 
 from ride7dof_ros.core import road as roads
+from ride7dof_ros.core.layout import LAYOUTS, get_layout
 from ride7dof_ros.core.vehicle import CORNERS
 from ride7dof_ros.errors import ScenarioError
 
 #: 20 km/h, the seed paper's test speed (m/s).
 PAPER_SPEED = 20.0 / 3.6
+
+#: Corner names of every layout, as an actuator pulse may name them.
+PULSE_CORNERS = tuple(dict.fromkeys(c for layout in LAYOUTS.values() for c in layout.corners))
 
 
 @dataclasses.dataclass(frozen=True)
@@ -41,7 +45,8 @@ class ForcePulse:
     Attributes
     ----------
     corner : str
-        One of ``fl``, ``fr``, ``rl``, ``rr``.
+        A corner of the vehicle's layout: ``fl``, ``fr``, ``rl``, ``rr`` (full), ``f``, ``r``
+        (half_pitch), ``l``, ``r`` (half_roll) or ``q`` (quarter).
     start : float
         Start time (s).
     duration : float
@@ -56,8 +61,8 @@ class ForcePulse:
     force: float
 
     def __post_init__(self) -> None:
-        if self.corner not in CORNERS:
-            raise ScenarioError(f'actuator pulse: corner must be one of {CORNERS}, '
+        if self.corner not in PULSE_CORNERS:
+            raise ScenarioError(f'actuator pulse: corner must be one of {PULSE_CORNERS}, '
                                 f'got {self.corner!r}')
         for name in ('start', 'duration', 'force'):
             value = getattr(self, name)
@@ -114,17 +119,37 @@ class Scenario:
         """Return the front axle's distance along the road at times ``t`` (m)."""
         return self.start + self.speed * np.asarray(t, dtype=float)
 
-    def wheel_heights(self, t: np.ndarray, wheelbase: float) -> np.ndarray:
-        """Return road heights under the four tires at times ``t``, shape ``(..., 4)`` (m)."""
-        return self.road.wheel_heights(self.distance(t), wheelbase)
+    def wheel_heights(self, t: np.ndarray, wheelbase: float,
+                      layout: str = 'full') -> np.ndarray:
+        """
+        Return road heights under the tires at times ``t``, shape ``(..., n_corners)`` (m).
 
-    def forces(self, t: np.ndarray) -> np.ndarray:
-        """Return actuator forces at times ``t``, shape ``(..., 4)`` (N)."""
+        A reduced layout's corner sees the road under its first member corner: the quarter car
+        the front-left track, the half-roll car the front axle's two tracks, the half-pitch car
+        the left track at both axles.
+        """
+        heights = self.road.wheel_heights(self.distance(t), wheelbase)
+        if layout == 'full':
+            return heights
+        return heights[..., list(get_layout(layout).representatives)]
+
+    def forces(self, t: np.ndarray, layout: str = 'full') -> np.ndarray:
+        """
+        Return actuator forces at times ``t``, shape ``(..., n_corners)`` (N).
+
+        Columns are the corners of the vehicle's ``layout``; a pulse at a corner the layout
+        does not have is refused.
+        """
+        corners = get_layout(layout).corners if layout != 'full' else CORNERS
         t = np.asarray(t, dtype=float)
-        out = np.zeros(t.shape + (4,))
+        out = np.zeros(t.shape + (len(corners),))
         for pulse in self.actuator:
+            if pulse.corner not in corners:
+                raise ScenarioError(f'scenario {self.name!r}: actuator pulse at corner '
+                                    f'{pulse.corner!r}, but a {layout} vehicle has corners '
+                                    f'{", ".join(corners)}')
             on = (t >= pulse.start) & (t < pulse.start + pulse.duration)
-            out[..., CORNERS.index(pulse.corner)] += np.where(on, pulse.force, 0.0)
+            out[..., corners.index(pulse.corner)] += np.where(on, pulse.force, 0.0)
         return out
 
     def events(self, wheelbase: float) -> dict[str, float]:

@@ -168,56 +168,84 @@ def test_offline_modules_import_without_rclpy():
     assert report == {'culprits': [], 'rclpy': False}, report
 
 
-def _readme_blocks(language: str) -> list[str]:
-    text = (ROOT / 'README.md').read_text()
+#: Pages whose examples run in the tests, each in a scratch directory of its own.
+EXAMPLE_PAGES = ('README.md', 'docs/model.md', 'docs/node.md', 'docs/recordings.md',
+                 'docs/diagnosis.md', 'docs/architecture.md', 'docs/testing.md',
+                 'docs/benchmarks.md')
+
+
+def _blocks(page: str, language: str) -> list[str]:
+    text = (ROOT / page).read_text()
     blocks = text.split(f'```{language}\n')[1:]
     return [block.split('```', 1)[0] for block in blocks]
 
 
-def _readme_commands(executable: str) -> list[str]:
-    lines = [line.split('#', 1)[0].strip() for block in _readme_blocks('sh')
+def _commands(page: str, executable: str) -> list[str]:
+    lines = [line.split('#', 1)[0].strip() for block in _blocks(page, 'sh')
              for line in block.splitlines()]
     return [line for line in lines if line.startswith(f'.venv/bin/{executable} ')]
 
 
+def _scratch(tmp_path: Path, page: str) -> Path:
+    folder = tmp_path / Path(page).stem
+    folder.mkdir()
+    shutil.copytree(ROOT / 'config', folder / 'config')
+    return folder
+
+
 @pytest.mark.slow
 def test_readme_offline_examples_run(tmp_path):
-    # Every `ride7dof` shell line and every Python block of the README, run for real, in order,
-    # in a scratch directory that has the repository's config/.
-    shutil.copytree(ROOT / 'config', tmp_path / 'config')
+    # Every `ride7dof` shell line and every Python block of README.md and the docs pages, run
+    # for real, in order, in a scratch directory per page that has the repository's config/;
+    # every scenario YAML block loads.
+    from ride7dof_ros.core.scenario import load_scenario
+
     env = dict(os.environ)
     venv_bin = str(Path(sys.executable).parent)
-    commands = _readme_commands('ride7dof')
-    assert len(commands) >= 3
-    for command in commands:
-        argv = command.split()
-        argv[0] = os.path.join(venv_bin, 'ride7dof')
-        result = subprocess.run(argv, cwd=tmp_path, env=env, capture_output=True, text=True,
-                                timeout=300)
-        assert result.returncode == 0, (command, result.stderr)
-        out = Path(tmp_path, argv[argv.index('--out') + 1])
-        made = 'report.json' if argv[1] == 'gap' else 'metadata.yaml'
-        assert (out / made).is_file(), command
-    for block in _readme_blocks('python'):
-        result = subprocess.run([sys.executable, '-c', block], cwd=tmp_path, env=env,
-                                capture_output=True, text=True, timeout=300)
-        assert result.returncode == 0, (block, result.stderr)
-    for block in _readme_blocks('yaml'):
-        (tmp_path / 'example.yaml').write_text(block)
-        from ride7dof_ros.core.scenario import load_scenario
-
-        assert load_scenario(tmp_path / 'example.yaml').duration > 0
+    assert len(_commands('README.md', 'ride7dof')) >= 3
+    assert _blocks('README.md', 'python')
+    ran = 0
+    for page in EXAMPLE_PAGES:
+        folder = _scratch(tmp_path, page)
+        for command in _commands(page, 'ride7dof'):
+            argv = command.split()
+            argv[0] = os.path.join(venv_bin, 'ride7dof')
+            result = subprocess.run(argv, cwd=folder, env=env, capture_output=True, text=True,
+                                    timeout=300)
+            assert result.returncode == 0, (page, command, result.stderr)
+            out = Path(folder, argv[argv.index('--out') + 1])
+            made = out if out.suffix else out / ('report.json' if argv[1] == 'gap'
+                                                 else 'metadata.yaml')
+            assert made.is_file(), (page, command)
+            ran += 1
+        for block in _blocks(page, 'python'):
+            result = subprocess.run([sys.executable, '-c', block], cwd=folder, env=env,
+                                    capture_output=True, text=True, timeout=300)
+            assert result.returncode == 0, (page, block, result.stderr)
+            ran += 1
+        for block in _blocks(page, 'yaml'):
+            (folder / 'example.yaml').write_text(block)
+            assert load_scenario(folder / 'example.yaml').duration > 0, (page, block)
+            ran += 1
+    assert ran >= 10
 
 
 @pytest.mark.ros
 def test_readme_node_examples_run(tmp_path, ros_env):
-    # Every `ride7dof_sim` shell line of the README ends by itself with exit code 0.
-    shutil.copytree(ROOT / 'config', tmp_path / 'config')
-    commands = _readme_commands('ride7dof_sim')
-    assert len(commands) >= 2
-    for command in commands:
-        argv = command.split()
-        argv[0] = os.path.join(str(Path(sys.executable).parent), 'ride7dof_sim')
-        result = subprocess.run(argv, cwd=tmp_path, env=ros_env, capture_output=True,
-                                text=True, timeout=120)
-        assert result.returncode == 0, (command, result.stderr[-2000:])
+    # Every `ride7dof_sim` shell line of README.md and the docs pages ends by itself with exit
+    # code 0, and a `record_path` it names is a recording that reads back.
+    from ride7dof_ros.io.recording import read_recording
+
+    assert len(_commands('README.md', 'ride7dof_sim')) >= 2
+    for page in EXAMPLE_PAGES:
+        folder = _scratch(tmp_path, page)
+        for command in _commands(page, 'ride7dof_sim'):
+            argv = command.split()
+            argv[0] = os.path.join(str(Path(sys.executable).parent), 'ride7dof_sim')
+            result = subprocess.run(argv, cwd=folder, env=ros_env, capture_output=True,
+                                    text=True, timeout=120)
+            assert result.returncode == 0, (page, command, result.stderr[-2000:])
+            for arg in argv:
+                if arg.startswith('record_path:='):
+                    trace = read_recording(folder / arg.split(':=', 1)[1])
+                    assert trace.time[-1] > 0, (page, command)

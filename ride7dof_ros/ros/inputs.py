@@ -113,7 +113,8 @@ class SequenceGaps:
     before the loop took them, or lost on the way). A message does not name its publisher, so a
     number is attributed to the stream (at most :attr:`MAX_STREAMS`) whose last number lies
     closest below it, and a number at or below every stream's last starts a new stream: exact
-    for one publisher per topic, an estimate with several.
+    for one publisher per topic, an estimate with several. The messages of a publisher before
+    the first one taken are not counted (it may have published long before the node started).
 
     Attributes
     ----------

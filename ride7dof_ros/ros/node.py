@@ -308,9 +308,15 @@ class SimNode(Node):
                                           'yet; starting anyway')
 
     def _wait_for_subscribers(self, timeout: float, pubs: list) -> bool:
-        """Wait until every publisher of ``pubs`` has a subscriber; False on timeout or exit."""
+        """
+        Wait until every publisher of ``pubs`` has a subscriber; False on timeout or exit.
+
+        The inputs are taken meanwhile, so that what a publisher sends before the loop starts is
+        counted too (a message is counted as dropped only after one of its publisher's came).
+        """
         end = time.monotonic() + timeout
         while time.monotonic() < end and self._running():
+            self._poll_inputs()
             if self._recorder is not None and self._recorder.poll() is not None:
                 return False
             try:

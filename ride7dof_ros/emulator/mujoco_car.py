@@ -105,6 +105,11 @@ ENGINE_FORMS: dict[str, str] = {
                     'interpolation on the internal grid)',
     'unlisted:engine_mount': 'an engine body (out of the sprung mass) on a vertical slide joint '
                              'with MuJoCo joint spring and damper, ahead of the CG',
+    'unlisted:body_bending': 'a two-mass body: a shell of modal_mass carrying the suspension '
+                             'mounts and the corner accelerometers, on a vertical elastic mode '
+                             '(MuJoCo joint spring and damper, free-free frequency and damping '
+                             'ratio as given) against the core with the IMU; the mode shape '
+                             'follows from the two masses (centre is not used)',
 }
 #: Names of the effects this emulator supports (besides ``parameter:<name>``).
 ENGINE_EFFECTS = tuple(name for name in EFFECTS if name in ENGINE_FORMS)
@@ -177,6 +182,25 @@ def _xml(p: VehicleParams, effects: Mapping[str, Effect], timestep: float) -> st
                   f'axis="0 0 1" stiffness="{_f(stiffness)}" damping="{_f(damping)}" '
                   f'springref="{_f(me * g / stiffness)}"/><inertial pos="0 0 0" mass="{_f(me)}" '
                   f'diaginertia="1e-3 1e-3 1e-3"/></body>')
+    shell_open = shell_close = ''
+    if 'unlisted:body_bending' in effects:
+        q = effects['unlisted:body_bending'].params
+        shell = q['modal_mass']
+        core = body_mass - shell
+        if core <= 0:
+            raise ParameterError(f'effect unlisted:body_bending: a modal mass of {shell} kg '
+                                 f'does not fit in the sprung mass {body_mass} kg')
+        # The free-free frequency of shell and core on the mode spring, with its damping ratio.
+        reduced = shell * core / (shell + core)
+        omega = 2 * math.pi * q['frequency']
+        stiffness = reduced * omega ** 2
+        damping = 2 * q['damping_ratio'] * reduced * omega
+        body_mass = core
+        shell_open = (f'<body name="shell" pos="0 0 0"><joint name="bending" type="slide" '
+                      f'axis="0 0 1" stiffness="{_f(stiffness)}" damping="{_f(damping)}" '
+                      f'springref="{_f(-core * g / stiffness)}"/><inertial pos="0 0 0" '
+                      f'mass="{_f(shell)}" diaginertia="1e-3 1e-3 1e-3"/>')
+        shell_close = '</body>'
     imu = (0.0, 0.0, 0.0)
     if 'imu_offset' in effects:
         q = effects['imu_offset'].params
@@ -225,8 +249,10 @@ def _xml(p: VehicleParams, effects: Mapping[str, Effect], timestep: float) -> st
       <inertial pos="{_f(body_cg)} 0 0" mass="{_f(body_mass)}"
                 diaginertia="{_f(ixx)} {_f(iyy)} {_f(izz)}"/>
       <site name="imu" pos="{_f(imu[0])} {_f(imu[1])} {_f(imu[2])}"/>
+      {shell_open}
       {corner_sites}
       {''.join(wheels)}
+      {shell_close}
       {engine}
     </body>
   </worldbody>
@@ -470,6 +496,9 @@ def _internal_rate(p: VehicleParams, effects: Mapping[str, Effect], rate_hz: flo
         q = effects['unlisted:engine_mount'].params
         omega = max(omega, 2 * math.pi * q['frequency']
                     * math.sqrt(1 + q['mass'] / max(p.mass - q['mass'], 1e-9)))
+    if 'unlisted:body_bending' in effects:
+        q = effects['unlisted:body_bending'].params
+        omega = max(omega, 2 * math.pi * q['frequency'])
     damping = p.cs.max() + (effects['tire_damping'].params['damping']
                             if 'tire_damping' in effects else 0.0)
     omega = max(omega, 2 * damping / p.unsprung_mass.min())

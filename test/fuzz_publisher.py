@@ -313,7 +313,7 @@ class Fuzzer:
                 'lossy': {t: dict(c) for t, c in self.lossy.items()},
                 'garbage': dict(self.garbage), 'garbage_acked': self.garbage_acked,
                 'bursts': self.bursts, 'flaps': dict(self.flaps),
-                'limits': self.limits, 'seed': self.args.seed}
+                'limits': self.limits, 'seed': self.args.seed, 'rate': self.args.rate}
 
     def close(self) -> None:
         self.node.destroy_node()

@@ -17,10 +17,11 @@ that a thread of its own polls (:class:`Monitor`), so that no executor has to ke
 * never raise: exit code 0 at the end of its ``duration``, no ``Traceback`` on stderr;
 * never publish NaN or Inf on any sensor topic (every sample decoded);
 * count each rejection by reason on ``/diagnostics``: the node's inputs are reliable
-  subscriptions (keep last 1000), so every message the fuzzer sent at a sustainable pace and saw
+  subscriptions (keep last 100), so every message the fuzzer sent at a sustainable pace and saw
   acknowledged must be counted under the reason the fuzzer computed independently (bytes that
-  do not decode under ``undecodable``), and no reason may count more than was sent (bursts may
-  overflow the keep-last queue);
+  do not decode under ``undecodable``) or, when the loop was held back longer than its queue
+  lasts, as dropped (``<topic>.dropped``, from the publishers' sequence numbers); no reason may
+  count more than was sent, and with ``RIDE7DOF_STRICT_TIMING=1`` nothing paced may be dropped;
 * log a throttled warning that names the topic and the reason: one at least for each topic and
   reason counted, never two for the same topic and reason closer than ``warn_period``.
 """
@@ -48,6 +49,8 @@ from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
 from rclpy.serialization import deserialize_message  # noqa: E402
 from sensor_msgs.msg import Imu  # noqa: E402
 from waiting import until_quiet  # noqa: E402
+
+from ride7dof_ros.ros.node import INPUT_DEPTH as QUEUE_DEPTH  # noqa: E402
 
 pytestmark = pytest.mark.ros
 
@@ -316,13 +319,30 @@ def check_counts(evidence: dict) -> dict[str, dict[str, int]]:
         garbage = summary.get('garbage', {}).get(topic, 0)
         (exact if summary.get('garbage_acked') else lossy)['undecodable'] += garbage
         counted[topic] = {}
+        dropped = int(final[f'{topic}.dropped'])
+        # The drops are counted from sequence numbers, exact for one publisher; with the
+        # flapping ones they are an estimate, which a queue that overflowed makes visible: the
+        # lower bound holds only when the loop was never held back longer than its queue lasts.
+        held_ms = float(final['lag_max_total_us']) * 1e-3
+        queue_ms = 1e3 * QUEUE_DEPTH / summary['rate']
         for outcome in ('accepted',) + REASONS:
             got = int(final[f'{topic}.{outcome}'])
             counted[topic][outcome] = got
-            assert exact[outcome] <= got <= exact[outcome] + lossy[outcome], (
+            assert got <= exact[outcome] + lossy[outcome], (
                 topic, outcome, got, exact[outcome], lossy[outcome])
+            if held_ms < queue_ms:
+                assert exact[outcome] - dropped <= got, (topic, outcome, got, exact[outcome],
+                                                         dropped)
+        if held_ms >= queue_ms:
+            print(f'{topic}: the loop was held back {held_ms:.0f} ms, longer than its input '
+                  f'queue lasts ({queue_ms:.0f} ms): every count is checked against what was '
+                  f'sent from above only')
         sent = exact + lossy
-        print(f'{topic}: counted {counted[topic]}; sent {dict(sent)} '
+        # what was counted and what was dropped never exceeds what was sent
+        assert sum(counted[topic].values()) + dropped <= sum(sent.values()), (topic, dropped)
+        if not sum(lossy.values()) and os.environ.get('RIDE7DOF_STRICT_TIMING') == '1':
+            assert dropped == 0, (topic, dropped)
+        print(f'{topic}: counted {counted[topic]}, dropped {dropped}; sent {dict(sent)} '
               f'({sum(counted[topic].values())} of {sum(sent.values())} received)')
     return counted
 

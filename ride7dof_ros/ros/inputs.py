@@ -13,8 +13,10 @@ reason (:class:`WarnThrottle`), so a flood of one problem cannot hide another; r
 
 The wire conventions (the applied-input label, the CDR length check) are in
 :mod:`ride7dof_ros.io.cdr`. :func:`plain_array` is the drain's fast path: it reads the values of
-the usual command (a ``Float64MultiArray`` with an empty layout) straight from the CDR bytes, in
-about a microsecond, where rclpy's type support takes ten; anything else goes to the full decoder.
+the usual command (a ``Float64MultiArray`` with an empty layout) straight from the CDR bytes
+(validated and counted in 4-8 us, against 27-34 us through the length check and rclpy's type
+support, measured on the 2-core development machine under load); anything else goes to the full
+decoder.
 :class:`SequenceGaps` counts the messages a keep-last queue dropped before the loop took them.
 
 Nothing here imports rclpy.

@@ -117,11 +117,12 @@ RECORDER_WAIT = 15.0
 ACK_TIMEOUT = 10.0
 #: The wait goes in slices this long (s), so that a second stop signal still ends it at once.
 ACK_SLICE = 0.1
-#: Queue depth of the input subscriptions (keep last): 40 ms of a 500 Hz command stream, so a loop
+#: Queue depth of the input subscriptions (keep last): 0.2 s of a 500 Hz command stream, so a loop
 #: stalled that long still counts every command; older messages of a flood are overwritten inside
 #: DDS, which costs no time in the loop, and counted as dropped.
-INPUT_DEPTH = 20
-#: Most messages taken per input topic and step (a few us each): a whole queue.
+INPUT_DEPTH = 100
+#: Most messages taken per input topic and step (4-8 us each): a whole queue. In a steady flood
+#: a step takes what came since the last one, so the cost follows the rate the loop can take.
 INPUT_BATCH = INPUT_DEPTH
 
 

@@ -244,3 +244,22 @@ def test_demo_node_records_the_paper_vehicle(tmp_path, ros_env):
     signals = paper_signals(read_recording(recording), params)
     low = signals.peaks()['vertical_acceleration'][1]
     assert low == pytest.approx(-17.8, rel=0.05)
+
+
+@pytest.mark.slow
+def test_kt_gap_case_is_found_as_parameter_kt(tmp_path, capsys):
+    """The headline gap: a K_t 230 kN/m car against the published nominal is parameter:kt."""
+    dirs = []
+    for scenario, seed in (('paper_pitch_test', 11), ('step', 13)):
+        out = tmp_path / scenario
+        assert cli.main(['emulate', scenario, '--effect', 'parameter:kt=230000', '--seed',
+                         str(seed), '--out', str(out), '--vehicle', str(NOMINAL_YAML)]) == 0
+        dirs.append(str(out))
+    report_dir = tmp_path / 'report'
+    assert cli.main(['gap', '--train', dirs[0], '--holdout', dirs[1], '--vehicle',
+                     str(NOMINAL_YAML), '--candidates', 'parameter:kt', 'tire_damping',
+                     'parameter:ks_front', 'parameter:mass', '--out', str(report_dir),
+                     '--quiet']) == 0
+    report = json.loads((report_dir / 'report.json').read_text())
+    assert report['verdict'] == ['parameter:kt'], capsys.readouterr().out
+    assert report['effect_params']['parameter:kt']['kt'] == pytest.approx(230000.0, rel=0.02)

@@ -103,3 +103,21 @@ def test_noise_off_and_seeded():
 
 def test_defaults_mapping_matches_the_table():
     assert defaults() == {spec.name: spec.default for spec in PARAMETERS}
+
+
+def test_sensor_group_rates_must_divide_the_step_rate():
+    cfg = config_from_parameters({'rate_hz': 1000, 'imu_rate_hz': 200.0,
+                                  'unsprung_rate_hz': 500})
+    assert (cfg.every('imu'), cfg.every('sprung'), cfg.every('unsprung')) == (5, 1, 2)
+    assert cfg.imu_rate_hz == 200.0 and cfg.sprung_rate_hz == 1000.0
+    for name, value in (('imu_rate_hz', 300.0), ('sprung_rate_hz', 2000.0),
+                        ('unsprung_rate_hz', -1.0)):
+        with pytest.raises(ParameterError, match=name):
+            config_from_parameters({name: value})
+
+
+@pytest.mark.parametrize('value', [-1, 100, 1.5, True, 'high'])
+def test_realtime_priority_is_an_integer_from_0_to_99(value):
+    with pytest.raises(ParameterError, match='realtime_priority'):
+        config_from_parameters({'realtime_priority': value})
+    assert config_from_parameters({'realtime_priority': 50}).realtime_priority == 50

@@ -155,6 +155,23 @@ def test_bad_settings_and_missing_channels_are_refused(noise_free):
         paper_signals(lacking, params)
 
 
+def test_missing_samples_are_interpolated(noise_free):
+    """
+    A body IMU read at every second sample (NaN between) gives nearly the same peaks.
+
+    Within 2 %, and 5 % for the jerk: linear interpolation between 500 Hz samples is itself a
+    low-pass (measured: 1351 against 1382 m/s^3).
+    """
+    params, trace = noise_free['kt230']
+    holes = {name: np.where(np.arange(len(values)) % 2 == 1, np.nan, values)
+             for name, values in trace.channels.items()}
+    sparse = paper_signals(dataclasses.replace(trace, channels=holes), params).peaks()
+    for key, (high, low) in paper_signals(trace, params).peaks().items():
+        rel = 0.05 if key == 'jerk' else 0.02
+        assert sparse[key][0] == pytest.approx(high, rel=rel), key
+        assert sparse[key][1] == pytest.approx(low, rel=rel), key
+
+
 def test_peak_table_lists_the_paper_ranges(noise_free):
     """The printed table has the paper's ranges and one row per trace."""
     rows = {name: paper_signals(trace, params) for name, (params, trace) in noise_free.items()}

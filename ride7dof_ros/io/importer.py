@@ -71,10 +71,13 @@ import numpy as np
 import yaml
 
 from ride7dof_ros.errors import ImportDataError, Ride7dofError
-from ride7dof_ros.io.readers import FORMATS, Column, open_measured, split_unit
+from ride7dof_ros.io.readers import FORMATS, Column, MeasuredFile, open_measured, split_unit
 
 #: Largest ``down`` of the polyphase decimation ratio.
 MAX_DOWN = 64
+
+#: Most samples a recording's grid may hold (10 kHz for 2 hours).
+MAX_SAMPLES = 72_000_000
 
 #: A sample interval longer than this many median intervals is a gap.
 GAP_FACTOR = 1.5
@@ -234,7 +237,7 @@ class ImportMap:
 
 
 def _fail(where: str, problem: str) -> ImportDataError:
-    return ImportDataError(f'{where}: {problem}')
+    return ImportDataError(f'{where}: {" ".join(problem.split())}')
 
 
 def _number(where: str, value: Any, positive: bool = False) -> float:
@@ -483,39 +486,42 @@ def read_series(source: SourceMap, warnings: list[str]) -> list[Series]:
     """
     options = {k: v for k, v in (('delimiter', source.delimiter),
                                  ('decimal', source.decimal)) if v is not None}
-    measured = open_measured(source.file, source.format, **options)
-    out = []
-    for chan in source.channels:
-        column = measured.column(chan.column)
-        where = f'{source.file}: column {chan.column!r}'
-        key = chan.time if chan.time is not None else source.time
-        time_raw = measured.time_of(column, key)
-        scale = _time_scale(source, measured.time_unit(column, key),
-                            f'{source.file}: time column {key!r}', warnings)
-        time = np.asarray(time_raw, dtype=float) * scale + source.time_offset
-        values = chan.scale * np.asarray(column.values, dtype=float) + chan.offset
-        _unit_check(chan, column, where, warnings)
-        values[~np.isfinite(values)] = np.nan
-        good = np.isfinite(time)
-        if not np.all(good):
-            lost = int(np.sum(~good & np.isfinite(values)))
-            if lost:
-                warnings.append(f'{where}: {lost} values without a time stamp (time column '
-                                f'{key!r} empty or NaN) dropped')
-            time, values = time[good], values[good]
-        if len(time) < 2:
-            raise ImportDataError(f'{where}: fewer than two samples with a time stamp')
-        step = np.diff(time)
-        bad = np.flatnonzero(step <= 0)
-        if len(bad):
-            k = int(bad[0])
-            problem = 'repeats' if step[k] == 0 else 'goes backwards'
-            raise ImportDataError(f'{where}: time ({key!r}) {problem} at sample {k + 1} '
-                                  f'({time[k]:.9g} s then {time[k + 1]:.9g} s)')
-        if not np.any(np.isfinite(values)):
-            raise ImportDataError(f'{where}: holds no finite value')
-        out.append(Series(name=chan.name, where=where, time=time, values=values))
-    return out
+    with open_measured(source.file, source.format, **options) as measured:
+        return [_read_channel(source, measured, chan, warnings) for chan in source.channels]
+
+
+def _read_channel(source: SourceMap, measured: MeasuredFile, chan: ChannelMap,
+                  warnings: list[str]) -> Series:
+    """Return one mapped channel of an open file as a :class:`Series`."""
+    column = measured.column(chan.column)
+    where = f'{source.file}: column {chan.column!r}'
+    key = chan.time if chan.time is not None else source.time
+    time_raw = measured.time_of(column, key)
+    scale = _time_scale(source, measured.time_unit(column, key),
+                        f'{source.file}: time column {key!r}', warnings)
+    time = np.asarray(time_raw, dtype=float) * scale + source.time_offset
+    values = chan.scale * np.asarray(column.values, dtype=float) + chan.offset
+    _unit_check(chan, column, where, warnings)
+    values[~np.isfinite(values)] = np.nan
+    good = np.isfinite(time)
+    if not np.all(good):
+        lost = int(np.sum(~good & np.isfinite(values)))
+        if lost:
+            warnings.append(f'{where}: {lost} values without a time stamp (time column '
+                            f'{key!r} empty or NaN) dropped')
+        time, values = time[good], values[good]
+    if len(time) < 2:
+        raise ImportDataError(f'{where}: fewer than two samples with a time stamp')
+    step = np.diff(time)
+    bad = np.flatnonzero(step <= 0)
+    if len(bad):
+        k = int(bad[0])
+        problem = 'repeats' if step[k] == 0 else 'goes backwards'
+        raise ImportDataError(f'{where}: time ({key!r}) {problem} at sample {k + 1} '
+                              f'({time[k]:.9g} s then {time[k + 1]:.9g} s)')
+    if not np.any(np.isfinite(values)):
+        raise ImportDataError(f'{where}: holds no finite value')
+    return Series(name=chan.name, where=where, time=time, values=values)
 
 
 def _round_rate(rate: float) -> float:
@@ -585,7 +591,7 @@ def _place(t: np.ndarray, v: np.ndarray, grid: np.ndarray, out: np.ndarray, kind
         out[index] = v[within]
         return 'copied'
     tq = np.clip(grid[inside], t[0], t[-1])
-    if kind == 'cubic' and len(t) >= 4:
+    if kind == 'cubic' and len(t) >= 4 and np.all(np.diff(t) > 0):
         out[inside] = CubicSpline(t, v)(tq)
         return 'cubic spline'
     out[inside] = np.interp(tq, t, v)
@@ -608,7 +614,11 @@ def resample_series(series: Series, grid: np.ndarray, rate: float) -> tuple[np.n
     how = set()
     decimate = src_rate > rate * (1.0 + RATE_TOLERANCE)
     if decimate:
-        up, down = decimation_ratio(rate / src_rate)
+        try:
+            up, down = decimation_ratio(rate / src_rate)
+        except ImportDataError as err:
+            raise ImportDataError(f'{series.where}: {src_rate:.6g} Hz onto {rate:.6g} Hz: '
+                                  f'{err}; set the rate in the map') from err
         taps = antialias_filter(up, down)
     for first, last in _segments(series):
         t = series.time[first:last + 1]
@@ -662,6 +672,13 @@ def import_map(spec: ImportMap | str | Path) -> Imported:
         raise ImportDataError(f'{spec.path}: the sources do not overlap in time ({spans}); '
                               f'is every time in seconds from a common start (time_offset, '
                               f'time_scale)?')
+    if not math.isfinite(rate):
+        raise ImportDataError(f'{spec.path}: the fastest channel has a sample rate of {rate} '
+                              f'Hz; set the rate in the map')
+    if (end - start) * rate > MAX_SAMPLES:
+        raise ImportDataError(f'{spec.path}: {end - start:.6g} s at {rate:.6g} Hz would be '
+                              f'{(end - start) * rate:.3g} samples, more than {MAX_SAMPLES}; '
+                              f'check the time columns (time_scale) or set the rate in the map')
     dt = 1.0 / rate
     anchor = next((s for s in series if abs(s.period * rate - 1.0) < RATE_TOLERANCE), None)
     origin = start

@@ -92,6 +92,12 @@ class Column:
     time: np.ndarray | None = None
 
 
+def shown(value: object, limit: int = 60) -> str:
+    """Return ``repr(value)`` for a message: one line, at most ``limit`` characters."""
+    text = repr(value)
+    return text if len(text) <= limit else text[:limit - 3] + '...'
+
+
 def split_unit(header: str) -> tuple[str, str]:
     """Return ``(name, unit)`` of a header such as ``'Body (mm)'`` or ``'Force [N]'``."""
     match = _UNIT.match(header.strip())
@@ -110,12 +116,21 @@ class MeasuredFile:
 
     def fail(self, problem: str, column: object = None) -> ImportDataError:
         """Return an ImportDataError naming this file, ``column`` and ``problem``."""
-        where = f'{self.path}: ' if column is None else f'{self.path}: column {column!r}: '
-        return ImportDataError(where + problem)
+        where = f'{self.path}: ' if column is None else f'{self.path}: column {shown(column)}: '
+        return ImportDataError(where + ' '.join(problem.split()))
 
     def column(self, key: int | str) -> Column:
         """Return the column ``key`` (a 0-based index or a name)."""
         raise NotImplementedError
+
+    def close(self) -> None:
+        """Release the file (binary formats keep it open while their columns are read)."""
+
+    def __enter__(self) -> MeasuredFile:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
 
     def time_unit(self, column: Column, key: int | str | None) -> str:
         """Return the unit the file states for the time of ``column`` ('' when none)."""
@@ -283,7 +298,7 @@ class TextFile(MeasuredFile):
                     value = _number(cell, self.decimal)
                     if value is None:
                         name = self._header_name(header, j)
-                        raise self.fail(f'line {number}: cannot read {cell.strip()!r} as a '
+                        raise self.fail(f'line {number}: cannot read {shown(cell.strip())} as a '
                                         f'number', name or j)
                     values[i, j] = value
         # a trailing delimiter on every line makes an empty last column: drop it
@@ -334,7 +349,7 @@ class TextFile(MeasuredFile):
                                 f'({", ".join(map(str, hits))}); give a 0-based index', key)
         known = sorted({n for names in self.names for n in names if n})
         raise self.fail('no column has this header; headers: '
-                        + (', '.join(repr(n) for n in known) if known else 'none'), key)
+                        + (', '.join(shown(n) for n in known) if known else 'none'), key)
 
     def column(self, key: int | str) -> Column:
         """Return column ``key``; a text file gives no time base of its own."""
@@ -415,14 +430,14 @@ class LvmFile(MeasuredFile):
             if cells and _number(cells[0], self.decimal) is None:
                 if cells[0].strip() in ('Channels', 'Samples', 'Date', 'Time', 'X0'):
                     break  # the next segment's header
-                raise self.fail(f'line {number}: cannot read {cells[0].strip()!r} as a '
+                raise self.fail(f'line {number}: cannot read {shown(cells[0].strip())} as a '
                                 f'number', names[0])
             row = []
             for j, cell in enumerate(cells[:len(names)]):
                 value = _number(cell, self.decimal)
                 if value is None:
-                    raise self.fail(f'line {number}: cannot read {cell.strip()!r} as a number',
-                                    names[j])
+                    raise self.fail(f'line {number}: cannot read {shown(cell.strip())} as a '
+                                    f'number', names[j])
                 row.append(value)
             numbers.append(row)
         table = np.full((len(numbers), len(names)), np.nan)
@@ -475,7 +490,7 @@ class LvmFile(MeasuredFile):
             if len(hits) != 1:
                 raise self.fail((f'{len(hits)} columns have this name; give a 0-based index'
                                  if hits else 'no column has this name; names: '
-                                 + ', '.join(repr(n) for n in self.names)), key)
+                                 + ', '.join(shown(n) for n in self.names)), key)
             j = hits[0]
         time = self.own_time[j]
         if time is None and self.names[j] != 'X_Value':
@@ -513,12 +528,20 @@ class MatFile(MeasuredFile):
                             f'{err}') from err
         self.version = '5'
 
+    def close(self) -> None:
+        """Close the HDF5 file of a v7.3 file."""
+        if self._h5 is not None:
+            self._h5.close()
+
     def _names(self) -> list[str]:
         if self._h5 is not None:
             found: list[str] = []
-            self._h5.visititems(lambda name, obj: found.append(name.replace('/', '.'))
-                                if hasattr(obj, 'shape') and not name.startswith('#')
-                                else None)
+            try:
+                self._h5.visititems(lambda name, obj: found.append(name.replace('/', '.'))
+                                    if hasattr(obj, 'shape') and not name.startswith('#')
+                                    else None)
+            except (KeyError, OSError, RuntimeError, ValueError):  # a damaged file
+                found.append('(the rest cannot be read)')
             return found
         return [k for k in self._vars if not k.startswith('__')]
 
@@ -538,11 +561,15 @@ class MatFile(MeasuredFile):
             for part in parts:
                 obj = obj[part]
             return obj
+        except ImportDataError:
+            raise
+        except (OSError, RuntimeError, ValueError) as err:  # h5py on a damaged file
+            raise self.fail(f'cannot read: {type(err).__name__}: {err}', key) from err
         except (KeyError, TypeError, IndexError) as err:
             names = self._names()
             raise self.fail('no such variable; variables: '
-                            + ', '.join(names[:20]) + (' ...' if len(names) > 20 else ''),
-                            key) from err
+                            + ', '.join(shown(n) for n in names[:20])
+                            + (' ...' if len(names) > 20 else ''), key) from err
 
     def column(self, key: int | str) -> Column:
         """Return variable ``key`` (``name``, ``name[:, k]`` or ``name[k, :]``) as a column."""
@@ -584,6 +611,11 @@ class MdfFile(MeasuredFile):
                 self._mdf = MDF(path)
         except Exception as err:  # asammdf raises MdfException, OSError, struct errors...
             raise self.fail(f'cannot read the MDF file: {type(err).__name__}: {err}') from err
+
+    def close(self) -> None:
+        """Close the MDF file."""
+        with _quiet('asammdf'):
+            self._mdf.close()
 
     def _get(self, key: str, group: int | None = None):
         try:

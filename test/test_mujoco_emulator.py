@@ -18,7 +18,7 @@ from ride7dof_ros.core.scenario import load_scenario, scenario_from_mapping
 from ride7dof_ros.core.sensors import CHANNELS
 from ride7dof_ros.core.simulation import simulate
 from ride7dof_ros.core.vehicle import VehicleParams
-from ride7dof_ros.emulator import DEFAULT_NOISE, LEDGE_DROP, testvehicle
+from ride7dof_ros.emulator import DEFAULT_NOISE, EFFECTS, LEDGE_DROP, testvehicle
 from ride7dof_ros.emulator.labels import labels, visibility
 from ride7dof_ros.emulator.mujoco_car import ENGINE_EFFECTS, ENGINE_FORMS, emulate, native_events
 from ride7dof_ros.errors import ParameterError
@@ -182,3 +182,25 @@ def test_cli_refuses_the_continuous_road_with_mujoco(tmp_path, capsys):
     assert code == 2
     assert '--continuous-road' in capsys.readouterr().err
     assert not (tmp_path / 'x').exists()
+
+
+def test_with_a_real_tire_rate_the_wheels_fly_and_both_emulators_agree(pitch):
+    # 230 kN/m (a passenger-car tire, 10x Table 1) launches the wheels off the bump's far edge:
+    # MuJoCo's unilateral contact does it by itself, the first test vehicle with its hard
+    # lift-off effect; the linear model keeps pulling the wheels down.
+    stiff = ['parameter:kt=230000']
+    events = native_events(pitch, stiff)
+    assert events['liftoff'] and min(events['airborne_s'].values()) > 0.03
+    mujoco_run = emulate(pitch, stiff, noise=None)
+    first = testvehicle.emulate(pitch, stiff + ['tire_liftoff:softness=0'], noise=None)
+    assert np.all(_rms(mujoco_run, first) < 0.25 * NOISE_STD)
+    linear = simulate(pitch, VehicleParams(kt_front=230000.0, kt_rear=230000.0))
+    assert np.max(_rms(mujoco_run, linear) / NOISE_STD) > 50
+    assert labels(stiff, pitch, 0, engine='mujoco')['expected_verdict'] == [
+        'parameter:kt', 'tire_liftoff']
+
+
+def test_every_supported_effect_has_an_engine_form():
+    assert set(ENGINE_EFFECTS) == set(ENGINE_FORMS)
+    assert {'unlisted:engine_mount', 'unlisted:body_bending'} <= set(ENGINE_EFFECTS)
+    assert set(ENGINE_EFFECTS) <= set(EFFECTS)

@@ -2,7 +2,12 @@
 # (2014), with l_f from an assumed 60/40 front/rear split of the sprung weight.
 # Read by `ride7dof simulate --vehicle config/vehicle_nominal.yaml` (VehicleParams.from_yaml);
 # parameters left out keep these values. SI units.
+# `layout` picks full (7 DOF), half_pitch, half_roll or quarter; a reduced layout's file starts
+# from the nominal car's share (half: 625 kg body, quarter: 312.5 kg) and takes only the names
+# its layout uses (shared/INTERFACE.md "Layouts"), e.g. for a quarter-car rig:
+#   vehicle: {layout: quarter, mass: 2.45, mu: 1.0, ks: 900, cs: 7.5, kt: 1250, ct: 5}
 vehicle:
+  layout: full
   mass: 1250.0        # sprung mass M_b (kg)
   ixx: 289.0          # roll inertia about the CG (kg m^2)
   iyy: 3300.0         # pitch inertia about the CG (kg m^2)
@@ -17,4 +22,6 @@ vehicle:
   cs_rear: 3100.0
   kt_front: 23000.0   # tire stiffness per corner (N/m), low for a tire; kept as published
   kt_rear: 23000.0
+  ct_front: 0.0       # tire damping per corner (N s/m); the seed's model has none
+  ct_rear: 0.0
   gravity: 9.81       # (m/s^2)

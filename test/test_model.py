@@ -252,3 +252,35 @@ def test_nominal_vehicle_is_the_interface_table():
     assert NOMINAL.l_r == pytest.approx(1.56)
     config = Path(__file__).resolve().parents[1] / 'config' / 'vehicle_nominal.yaml'
     assert VehicleParams.from_yaml(config) == NOMINAL
+
+
+@pytest.mark.parametrize('params', VEHICLES[1:], ids=['random1', 'random2', 'random3'])
+def test_tire_damping_equals_lagrange_derivation(params):
+    params = params.with_changes(ct_front=150.0, ct_rear=80.0)
+    model = RideModel(params)
+    expected = ref.matrices(params)
+    np.testing.assert_allclose(model.damping_matrix, expected['C'], rtol=0,
+                               atol=1e-12 * np.abs(expected['C']).max())
+    np.testing.assert_allclose(model.road_rate_matrix, expected['Bd'], rtol=0, atol=1e-12)
+    assert model.road_rate_matrix[3:].diagonal().tolist() == [150.0, 150.0, 80.0, 80.0]
+    a, b, e = ref.state_space_e(params)
+    np.testing.assert_allclose(model.e, e, rtol=1e-12, atol=1e-12)
+    # ct = 0 gives back the model without tire damping, exactly
+    plain = RideModel(params.with_changes(ct=0.0))
+    assert not plain.has_tire_damping and not np.any(plain.e)
+    added = model.damping_matrix - plain.damping_matrix
+    assert np.array_equal(added, np.diag([0, 0, 0, 150.0, 150.0, 80.0, 80.0]))
+
+
+def test_tire_damping_dissipates_energy_of_the_wheel_hop():
+    x0 = np.zeros(N_X)
+    x0[3:7] = 0.01  # the wheels lifted, the body at rest: mostly wheel hop
+    n = 300
+    free = propagate(NOMINAL.with_changes(cs=0.0), 1e-3, np.zeros((n, 4)), np.zeros((n, 4)), x0)
+    damped = propagate(NOMINAL.with_changes(cs=0.0, ct=300.0), 1e-3, np.zeros((n, 4)),
+                       np.zeros((n, 4)), x0)
+    energy_free = ref.energy(NOMINAL, free)
+    energy_damped = ref.energy(NOMINAL, damped)
+    np.testing.assert_allclose(energy_free, energy_free[0], rtol=1e-9)
+    assert np.all(np.diff(energy_damped) <= 1e-12 * energy_damped[0])
+    assert energy_damped[-1] < 0.5 * energy_damped[0]

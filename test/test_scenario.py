@@ -110,3 +110,29 @@ def test_unknown_scenario_name_lists_the_builtins():
     with pytest.raises(ScenarioError) as info:
         load_scenario('no_such_test')
     assert 'no_such_test' in str(info.value) and 'paper_pitch_test' in str(info.value)
+
+
+def test_reduced_layouts_see_the_road_under_their_first_member():
+    scenario = load_scenario('left_bump')
+    t = np.arange(0, scenario.duration, 1e-3)
+    full = scenario.wheel_heights(t, 2.6)
+    np.testing.assert_array_equal(scenario.wheel_heights(t, 2.6, 'quarter'), full[:, [0]])
+    np.testing.assert_array_equal(scenario.wheel_heights(t, 2.6, 'half_roll'), full[:, [0, 1]])
+    np.testing.assert_array_equal(scenario.wheel_heights(t, 2.6, 'half_pitch'), full[:, [0, 2]])
+    # the left bump: the half-roll car's left wheel climbs it, its right one does not
+    half_roll = scenario.wheel_heights(t, 2.6, 'half_roll')
+    assert half_roll[:, 0].max() == pytest.approx(0.075) and half_roll[:, 1].max() == 0.0
+
+
+def test_pulses_name_the_layouts_corners():
+    pulse = Scenario('q', roads.Flat(), speed=0.0, duration=2.0,
+                     actuator=(ForcePulse('q', 0.5, 0.5, 3.0),))
+    t = np.array([0.4, 0.6, 1.1])
+    np.testing.assert_array_equal(pulse.forces(t, 'quarter'), [[0.0], [3.0], [0.0]])
+    with pytest.raises(ScenarioError, match="pulse at corner 'q', but a full vehicle has"):
+        pulse.forces(t)
+    rear = Scenario('r', roads.Flat(), actuator=(ForcePulse('r', 0.5, 0.5, 9.0),))
+    assert rear.forces(t, 'half_pitch')[1].tolist() == [0.0, 9.0]
+    assert rear.forces(t, 'half_roll')[1].tolist() == [0.0, 9.0]
+    with pytest.raises(ScenarioError, match="corner must be one of.*got 'x'"):
+        ForcePulse('x', 0.0, 1.0, 1.0)

@@ -10,14 +10,19 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+import reference_model as ref
 from scipy.spatial.transform import Rotation
 
+from ride7dof_ros.core import road as roads
 from ride7dof_ros.core.model import N_X, RideModel
-from ride7dof_ros.core.scenario import load_scenario
+from ride7dof_ros.core.scenario import PAPER_SPEED, Scenario, load_scenario
 from ride7dof_ros.core.sensors import (
     CHANNELS,
+    DISPLACEMENT_CHANNELS,
     SensorLayout,
     SensorNoise,
+    default_channels,
+    layout_channels,
     orientation_quaternion,
     sensor_outputs,
 )
@@ -180,3 +185,74 @@ def test_bad_layout_names_the_value(bad):
 def test_negative_noise_names_the_value():
     with pytest.raises(ValueError, match='accel_std.*-1'):
         SensorNoise(accel_std=-1.0)
+
+
+# --- displacement and travel sensors ---------------------------------------------------------
+
+def test_displacements_follow_the_corner_kinematics_from_the_start():
+    sensors = SensorLayout(channels=CHANNELS + DISPLACEMENT_CHANNELS)
+    # the front wheels start on top of a step the rear ones climb later: a pitched start
+    scenario = Scenario('offset', roads.Step(height=0.02, start=-1.0), speed=PAPER_SPEED,
+                        duration=2.0)
+    trace = simulate(scenario, NOMINAL, rate_hz=500, layout=sensors)
+    assert np.abs(trace.states[0, [0, 2, 3, 4]]).min() > 1e-3  # heave, pitch, front wheels
+    _check_displacements(trace)
+    trace = simulate(load_scenario('left_bump'), NOMINAL, rate_hz=500, layout=sensors)
+    plain = simulate(load_scenario('left_bump'), NOMINAL, rate_hz=500)
+    _check_displacements(trace)
+    for name in CHANNELS:  # the accelerometers are those of a trace without displacements
+        np.testing.assert_array_equal(trace.channels[name], plain.channels[name])
+    # the bump on the left track: the left wheels rise most, and compress their suspension
+    left, right = trace.channels['disp_unsprung_fl'], trace.channels['disp_unsprung_fr']
+    assert left.max() > 0.03 > right.max()
+    assert trace.channels['travel_fl'].max() > 0.01 > -trace.channels['travel_fl'].min()
+
+
+def _check_displacements(trace):
+    q = trace.states[:, :7]
+    z_s = ref.corner_heights(NOMINAL, q)  # the reference's small-angle corner heights
+    z_u = q[:, 3:]
+    for i, c in enumerate(('fl', 'fr', 'rl', 'rr')):
+        np.testing.assert_allclose(trace.channels[f'disp_sprung_{c}'], z_s[:, i] - z_s[0, i],
+                                   rtol=0, atol=1e-15)
+        np.testing.assert_allclose(trace.channels[f'disp_unsprung_{c}'], z_u[:, i] - z_u[0, i],
+                                   rtol=0, atol=1e-15)
+        travel = trace.channels[f'travel_{c}']
+        np.testing.assert_allclose(travel, trace.channels[f'disp_unsprung_{c}']
+                                   - trace.channels[f'disp_sprung_{c}'], rtol=0, atol=1e-15)
+        assert travel[0] == 0.0
+
+
+def test_displacement_noise_has_its_own_spread_and_stream():
+    noise = SensorNoise(accel_std=0.1, gyro_std=0.01, accel_bias_std=0.0, gyro_bias_std=0.0,
+                        seed=3, disp_std=2e-4, disp_bias_std=0.0)
+    names = CHANNELS + DISPLACEMENT_CHANNELS
+    both = noise.generator(names).sample(20000)
+    np.testing.assert_array_equal(both[:, :len(CHANNELS)], noise.generator().sample(20000))
+    np.testing.assert_allclose(both[:, len(CHANNELS):].std(axis=0), 2e-4, rtol=0.05)
+    corr = np.corrcoef(both[:, len(CHANNELS):].T)
+    assert np.abs(corr - np.eye(len(DISPLACEMENT_CHANNELS))).max() < 0.05
+    biased = SensorNoise.off().generator(('travel_fl',))
+    assert np.all(biased.sample(4) == 0.0)
+    offset = SensorNoise(0.0, 0.0, 0.0, 0.0, disp_std=0.0, disp_bias_std=1e-3, seed=5)
+    draws = offset.generator(('travel_fl', 'disp_sprung_rr')).sample(3)
+    assert np.all(draws == draws[0]) and np.all(draws[0] != 0.0)
+    with pytest.raises(ValueError, match='disp_std.*-1'):
+        SensorNoise(disp_std=-1.0)
+
+
+def test_channel_names_are_checked_against_the_layout():
+    with pytest.raises(ValueError, match="unknown sensor channels 'travel_x'"):
+        SensorLayout(channels=('travel_x',))
+    with pytest.raises(ValueError, match='must be a list of names'):
+        SensorLayout(channels='travel_fl')
+    assert SensorLayout(channels=('travel_fl', 'imu_ax')).channel_names() == ('imu_ax',
+                                                                              'travel_fl')
+    with pytest.raises(ValueError, match="layout quarter has no sensor channel 'travel_fl'"):
+        SensorLayout(channels=('travel_fl',)).channel_names('quarter')
+    assert default_channels('full') == CHANNELS
+    assert default_channels('quarter') == ('sprung_q', 'unsprung_q')
+    assert len(layout_channels('half_roll')) == 6 + 5 * 2
+    with pytest.raises(ValueError, match='sprung_positions holds 4 positions; layout quarter'):
+        SensorLayout(sprung_positions=((0, 0, 0),) * 4).sprung_array(
+            VehicleParams.nominal('quarter'))

@@ -15,7 +15,7 @@ from scipy.integrate import solve_ivp
 from ride7dof_ros.core import road as roads
 from ride7dof_ros.core.model import N_X
 from ride7dof_ros.core.scenario import PAPER_SPEED, ForcePulse, Scenario, load_scenario
-from ride7dof_ros.core.sensors import CHANNELS, SensorNoise
+from ride7dof_ros.core.sensors import CHANNELS, DISPLACEMENT_CHANNELS, SensorLayout, SensorNoise
 from ride7dof_ros.core.simulation import (
     Stepper,
     propagate,
@@ -187,3 +187,50 @@ def test_simulate_inputs_rejects_uneven_time():
     time = np.array([0.0, 0.001, 0.003, 0.004])
     with pytest.raises(ValueError, match='evenly spaced'):
         simulate_inputs(NOMINAL, time, np.zeros((4, 4)), np.zeros((4, 4)))
+
+
+def test_tire_damping_discretisation_matches_solve_ivp():
+    params = NOMINAL.with_changes(ct_front=250.0, ct_rear=400.0)
+    rate = 200.0
+    time = np.arange(0, 1.2 + 1e-9, 1 / rate)
+    scenario = Scenario('ivp', roads.Bump(start=PAPER_SPEED * 0.2, tracks='left'),
+                        speed=PAPER_SPEED, duration=1.2,
+                        actuator=(ForcePulse('rr', 0.3, 0.25, 600.0),))
+    road = scenario.wheel_heights(time, params.wheelbase)
+    forces = scenario.forces(time)
+    a, b, e = ref.state_space_e(params)
+    dt = 1 / rate
+
+    def rhs(t, x, k):
+        slope = (road[k + 1] - road[k]) / dt
+        w = np.concatenate([road[k] + (t - time[k]) * slope, forces[k]])
+        return a @ x + b @ w + e @ np.concatenate([slope, np.zeros(4)])
+
+    expected = [np.zeros(N_X)]
+    for k in range(len(time) - 1):
+        sol = solve_ivp(rhs, (time[k], time[k + 1]), expected[-1], args=(k,), method='DOP853',
+                        rtol=1e-10, atol=1e-14)
+        expected.append(sol.y[:, -1])
+    expected = np.array(expected)
+    states = propagate(params, dt, road, forces, x0=np.zeros(N_X))
+    scale = np.abs(expected).max(axis=0)
+    assert (np.abs(states - expected).max(axis=0) / scale).max() < 1e-8
+    without = propagate(NOMINAL, dt, road, forces, x0=np.zeros(N_X))
+    assert (np.abs(without - expected).max(axis=0) / scale).max() > 1e-3
+
+
+def test_stepper_equals_simulate_with_tire_damping_and_displacements():
+    params = NOMINAL.with_changes(ct=300.0)
+    sensors = SensorLayout(channels=CHANNELS + DISPLACEMENT_CHANNELS)
+    trace = simulate(load_scenario('left_bump'), params, rate_hz=500, layout=sensors)
+    stepper = Stepper(params, 500, layout=sensors, road0=trace.road[0])
+    outputs = [stepper.outputs()]
+    for k in range(1, len(trace.time)):
+        stepper.step(trace.road[k], trace.forces[k])
+        outputs.append(stepper.outputs())
+    scale = np.maximum(np.abs(trace.matrix()).max(axis=0), 1e-3)
+    np.testing.assert_allclose(np.array(outputs) / scale, trace.matrix() / scale, rtol=0,
+                               atol=1e-10)
+    # the road rate reaches the wheels' accelerometers through the tire damper
+    plain = simulate(load_scenario('left_bump'), NOMINAL, rate_hz=500)
+    assert np.abs(trace.channels['unsprung_fl'] - plain.channels['unsprung_fl']).max() > 1.0

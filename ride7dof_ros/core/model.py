@@ -121,11 +121,8 @@ class RideModel:
         self.acc_x = self.a[n_q:]
         self.acc_w = self.b[n_q:]
         self.acc_dw = self.e[n_q:]
-
-    @property
-    def has_tire_damping(self) -> bool:
-        """Whether any tire damping ``ct`` is set (the road rate then acts)."""
-        return bool(np.any(self.e))
+        #: Whether any tire damping ``ct`` is set (the road rate then acts).
+        self.has_tire_damping = bool(np.any(self.e))
 
     def update(self, x: np.ndarray, w: np.ndarray, dw: np.ndarray | None = None) -> np.ndarray:
         """Return ``dx/dt`` for states ``x`` (..., n_x), inputs ``w`` and their rates ``dw``."""

@@ -120,6 +120,14 @@ def test_quoted_headers_with_commas_units_and_three_time_columns(tmp_path):
     assert imported.initial['road_q'] == pytest.approx(
         0.012 + _signals(np.array([0.002]))['road_q'][0])
     _check(imported, _signals, 2e-7)
+    # mapped with the first time column only (the INTERFACE example's form), it is warned of
+    m = _write_map(tmp_path, [{'file': 'pos.csv', 'time': 0, 'channels': {
+        'road_q': {'column': 1, 'scale': 0.001}, 'disp_unsprung_q': {'column': 3, 'scale': 1e-3},
+        'disp_sprung_q': {'column': 5, 'scale': 0.001}}}])
+    hints = [w for w in import_map(m).warnings if 'follows time column' in w]
+    assert len(hints) == 2
+    assert 'set time: 2 on disp_unsprung_q' in hints[0] and 'up to 0.0004' in hints[0]
+    assert 'set time: 4 on disp_sprung_q' in hints[1]
     # the same header three times is refused by name, with the columns it could mean
     with pytest.raises(ImportDataError, match=r"pos.csv: column 'Time \(s\)': the header names "
                                               r'3 columns \(0, 2, 4\)'):

@@ -71,7 +71,15 @@ import numpy as np
 import yaml
 
 from ride7dof_ros.errors import ImportDataError, Ride7dofError
-from ride7dof_ros.io.readers import FORMATS, Column, MeasuredFile, open_measured, split_unit
+from ride7dof_ros.io.readers import (
+    FORMATS,
+    Column,
+    MeasuredFile,
+    TextFile,
+    open_measured,
+    shown,
+    split_unit,
+)
 
 #: Largest ``down`` of the polyphase decimation ratio.
 MAX_DOWN = 64
@@ -477,6 +485,40 @@ def _unit_check(chan: ChannelMap, column: Column, where: str, warnings: list[str
                         f'is given; set scale: {factor:.6g}')
 
 
+#: Header names (case-insensitive, without the unit) of a time column.
+TIME_NAMES = frozenset({'t', 'time', 'times', 'timestamp', 'zeit', 'x_value', 'sec', 'seconds'})
+
+
+def _pair_check(measured: MeasuredFile, chan: ChannelMap, key: int | str | None,
+                time: np.ndarray, where: str, warnings: list[str]) -> None:
+    """
+    Warn when a text column follows a time column other than the one it is given.
+
+    Files of time/value pairs (a rig's scopes) give each value column its own time; when the
+    column just before ``chan``'s is a time column that differs from ``key``'s by more than 1 %
+    of a sample interval, the map likely needs ``time:`` on this channel.
+    """
+    if not isinstance(measured, TextFile) or key is None:
+        return
+    j, k = measured.find(chan.column), measured.find(key)
+    if j == 0 or j - 1 == k:
+        return
+    left = measured.column(j - 1)
+    name, unit = split_unit(left.name)
+    if name.casefold() not in TIME_NAMES and unit.lower() not in TIME_UNITS:
+        return
+    both = np.isfinite(left.values) & np.isfinite(time)
+    if np.sum(both) < 2:
+        return
+    period = float(np.median(np.abs(np.diff(time[both])))) or 1.0
+    off = float(np.max(np.abs(left.values[both] - time[both])))
+    if off > 0.01 * period:
+        warnings.append(f'{where}: follows time column {j - 1} ({shown(left.name)}), which '
+                        f'differs from the time column {key!r} it is given by up to {off:.6g} '
+                        f'(file units); if that is the time of these values, set time: '
+                        f'{j - 1} on {chan.name}')
+
+
 def read_series(source: SourceMap, warnings: list[str]) -> list[Series]:
     """
     Read the channels of one source as time stamps and scaled values.
@@ -502,6 +544,7 @@ def _read_channel(source: SourceMap, measured: MeasuredFile, chan: ChannelMap,
     time = np.asarray(time_raw, dtype=float) * scale + source.time_offset
     values = chan.scale * np.asarray(column.values, dtype=float) + chan.offset
     _unit_check(chan, column, where, warnings)
+    _pair_check(measured, chan, key, np.asarray(time_raw, dtype=float), where, warnings)
     values[~np.isfinite(values)] = np.nan
     good = np.isfinite(time)
     if not np.all(good):

@@ -23,7 +23,8 @@ messages in the MCAP, counted with the ``mcap`` reader) and the recording's miss
 every other sensor topic, the input messages the node dropped (its last ``/diagnostics``
 report, recorded with ``--diagnostics``), the recorder's own drop count, and the CPU of each
 process (``/proc/<pid>/stat``, % of one core over the run) with the node's busiest threads
-(``/proc/<pid>/task``), and the 1-minute load average before the run.
+(``/proc/<pid>/task``: ``loop`` is the main thread, ``python`` the executor and the DDS
+threads), and the 1-minute load average before the run.
 
 Usage::
 
@@ -125,7 +126,7 @@ def cpu_ticks(pid: int) -> int | None:
 
 
 def thread_ticks(pid: int) -> dict[str, int]:
-    """Return CPU ticks per thread name of ``pid`` (threads of one name summed)."""
+    """Return CPU ticks per thread name of ``pid`` (one name summed; the main thread: loop)."""
     out: dict[str, int] = {}
     try:
         tasks = os.listdir(f'/proc/{pid}/task')
@@ -136,7 +137,7 @@ def thread_ticks(pid: int) -> dict[str, int]:
             text = Path(f'/proc/{pid}/task/{tid}/stat').read_text()
         except OSError:
             continue
-        name = text[text.index('(') + 1:text.rindex(')')]
+        name = 'loop' if tid == str(pid) else text[text.index('(') + 1:text.rindex(')')]
         fields = text.rsplit(')', 1)[1].split()
         out[name] = out.get(name, 0) + int(fields[11]) + int(fields[12])
     return out

@@ -654,3 +654,81 @@ def test_drop_test_without_a_road(tmp_path):
     np.testing.assert_allclose(back.channels['disp_sprung_q'], pos['body'] - lift, atol=2e-9)
     # it settles 2 cm below where it started: at equilibrium
     assert back.channels['disp_sprung_q'][-1] == pytest.approx(-lift, abs=1e-3)
+
+
+def _sim_inputs(t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    ramp = np.where(t < 0.5, 0.5 * (1 - np.cos(2 * np.pi * t)), 1.0)
+    road = ramp * 0.005 * (np.sin(2 * np.pi * 1.7 * t) + 0.5 * np.sin(2 * np.pi * 6.1 * t))
+    return road, ramp * 1.5 * np.sin(2 * np.pi * 3.3 * t + 0.4)
+
+
+def _export(folder: Path, trace, prefix: str, force_every: int = 1) -> Path:
+    """Write a simulated quarter car's recording as a rig's files and their map."""
+    t = np.round(trace.time, 9)
+    pos = {'road': trace.road[:, 0], 'tire': trace.channels['disp_unsprung_q'],
+           'body': trace.channels['disp_sprung_q'], 'force': trace.forces[:, 0]}
+    _write_rig_files(folder, t, pos, prefix)
+    forces = np.column_stack([t, pos['force']])[::force_every]
+    (folder / f'{prefix}_force.csv').write_text(_csv_text(forces, ['Time (s)', 'Force (N)']))
+    accel = np.column_stack([t, trace.channels['sprung_q'] / 9.80665,
+                             trace.channels['unsprung_q'] / 9.80665,
+                             1e3 * trace.channels['travel_q']])
+    (folder / f'{prefix}_accel.tsv').write_text(_csv_text(
+        accel, ['Time [s]', 'Body accel [g]', 'Hub accel [g]', 'Travel [mm]'], '\t'))
+    path = _rig_map(folder, prefix)
+    spec = yaml.safe_load(path.read_text())
+    spec['sources'].append({'file': f'{prefix}_accel.tsv', 'time': 0, 'channels': {
+        'sprung_q': {'column': 'Body accel', 'scale': 9.80665},
+        'unsprung_q': {'column': 'Hub accel', 'scale': 9.80665},
+        'travel_q': {'column': 'Travel', 'scale': 0.001}}})
+    spec['rate'] = 500
+    path.write_text(yaml.safe_dump(spec, sort_keys=False))
+    return path
+
+
+def test_the_simulators_quarter_car_survives_export_and_import(tmp_path):
+    """
+    The package's own simulated quarter car, written as a rig's files, imports back.
+
+    At the same rate the imported recording reads like the simulator's own; from 2 kHz files
+    (the force at 500 Hz) onto 500 Hz it equals the 2 kHz simulation at the grid points to 1e-4
+    of each channel's range (measured: at most 1.6e-5, the hub accelerometer).
+    """
+    from ride7dof_ros.core.sensors import SensorLayout
+    from ride7dof_ros.core.simulation import simulate_inputs
+    from ride7dof_ros.core.vehicle import VehicleParams
+    from ride7dof_ros.io.recording import read_recording, write_recording
+
+    params = VehicleParams.from_mapping({'layout': 'quarter', **RIG})
+    sensors = SensorLayout(channels=('sprung_q', 'unsprung_q', 'disp_sprung_q',
+                                     'disp_unsprung_q', 'travel_q'))
+
+    def run(rate):
+        t = np.arange(0, 4.0, 1 / rate)
+        road, force = _sim_inputs(t)
+        return simulate_inputs(params, t, road[:, None], force[:, None], layout=sensors)
+
+    slow = run(RATE)
+    write_recording(slow, tmp_path / 'simulated')
+    write_import(_export(tmp_path, slow, 'same'), tmp_path / 'imported')
+    simulated, imported = (read_recording(tmp_path / name) for name in ('simulated', 'imported'))
+    assert imported.layout == simulated.layout == 'quarter'
+    assert set(imported.channels) == set(simulated.channels)
+    np.testing.assert_allclose(imported.time, simulated.time, atol=1e-9)
+    for name, values in simulated.channels.items():
+        atol = 2e-9 if name.startswith(('disp', 'travel')) else 1e-7
+        np.testing.assert_allclose(imported.channels[name], values, atol=atol, err_msg=name)
+    np.testing.assert_allclose(imported.road, simulated.road, atol=2e-9)
+    np.testing.assert_allclose(imported.forces, simulated.forces, atol=6e-7)
+
+    fast = run(2000.0)
+    trace, data = write_import(_export(tmp_path, fast, 'fast', force_every=4),
+                               tmp_path / 'decimated')
+    assert data.rate == RATE and data.resampling['force_q'] == 'copied'
+    assert data.resampling['sprung_q'] == 'anti-alias polyphase 1/4 + copied'
+    for name in simulated.channels:
+        expected = fast.channels[name][::4]
+        np.testing.assert_allclose(trace.channels[name], expected,
+                                   atol=1e-4 * np.ptp(expected), err_msg=name)
+    np.testing.assert_allclose(trace.road[:, 0], fast.road[::4, 0],
+                               atol=1e-4 * np.ptp(fast.road))

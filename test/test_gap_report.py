@@ -3,9 +3,9 @@
 from __future__ import annotations
 
 import base64
+import dataclasses
 import json
 import re
-import types
 
 import pytest
 
@@ -13,8 +13,7 @@ from ride7dof_ros.core.scenario import load_scenario
 from ride7dof_ros.core.sensors import CHANNELS, SensorNoise
 from ride7dof_ros.core.simulation import simulate
 from ride7dof_ros.core.vehicle import VehicleParams
-from ride7dof_ros.diagnosis import plant
-from ride7dof_ros.diagnosis.localization import localize
+from ride7dof_ros.diagnosis.pipeline import Ambiguity, diagnose
 from ride7dof_ros.diagnosis.report import jsonable, write_report
 from ride7dof_ros.errors import DiagnosisError
 
@@ -25,46 +24,21 @@ INTERFACE_RANKING = ('effect', 'params', 'train_nrmse_before', 'train_nrmse_afte
 
 
 @pytest.fixture(scope='module')
-def report_inputs():
-    """Return traces of a vehicle with a pitch inertia error and a stand-in diagnosis."""
+def result():
+    """Return the diagnosis of recordings of a vehicle with a pitch inertia error."""
     train = [simulate(load_scenario('paper_pitch_test'), TRUE, rate_hz=500.0,
                       noise=SensorNoise(seed=s)) for s in (1, 2)]
     holdout = [simulate(load_scenario('step'), TRUE, rate_hz=500.0, noise=SensorNoise(seed=3))]
-    nominal = plant.PlantConfig(params=NOMINAL)
-    fitted = plant.PlantConfig(params=TRUE)
-    # A stand-in for a fitted GapDiagnosis: only the attributes the report reads.
-    diagnosis = types.SimpleNamespace(
-        verdict_=['parameter:iyy'], gap_beyond_noise_=True,
-        unidentifiable_={'anti_roll_bar': 'a symmetric bump does not roll the body'},
-        steps_=[{'round': 1, 'accepted': 'parameter:iyy'}], effect_params_={},
-        ranking_=[{'effect': 'parameter:iyy', 'params': {'iyy': 4300.0},
-                   'train_nrmse_before': 0.3, 'train_nrmse_after': 0.05,
-                   'holdout_nrmse_before': 0.3, 'holdout_nrmse_after': 0.06, 'gain': 0.9,
-                   'gain_ci': [0.8, 0.95], 'identifiable': True, 'accepted': True},
-                  {'effect': 'sensor_delay', 'params': {'delay': float('nan')},
-                   'train_nrmse_before': 0.3, 'train_nrmse_after': 0.29,
-                   'holdout_nrmse_before': 0.3, 'holdout_nrmse_after': 0.3, 'gain': 0.01,
-                   'gain_ci': [-0.02, 0.03], 'identifiable': True, 'accepted': False},
-                  {'effect': 'anti_roll_bar', 'params': {}, 'identifiable': False,
-                   'accepted': False, 'gain': None, 'gain_ci': None}])
-    return dict(
-        diagnosis=diagnosis, train=train, holdout=holdout,
-        localization=localize(train, [plant.predict(t, nominal) for t in train], NOMINAL),
-        train_names=['pitch-1', 'pitch-2'], holdout_names=['step-3'],
-        nominal_train=[plant.predict(t, nominal) for t in train],
-        nominal_holdout=[plant.predict(t, nominal) for t in holdout],
-        fitted_train=[plant.predict(t, fitted) for t in train],
-        fitted_holdout=[plant.predict(t, fitted) for t in holdout])
+    return diagnose(train, holdout, train_names=['pitch-1', 'pitch-2'],
+                    holdout_names=['step-3'], params=NOMINAL,
+                    candidates=['parameter:iyy', 'sensor_delay', 'anti_roll_bar'])
 
 
 @pytest.fixture(scope='module')
-def written(report_inputs, tmp_path_factory):
+def written(result, tmp_path_factory):
     """Write the report once; return its directory and the returned mapping."""
     out = tmp_path_factory.mktemp('gap') / 'report'
-    args = dict(report_inputs)
-    report = write_report(out, args.pop('diagnosis'), args.pop('localization'),
-                          args.pop('train'), args.pop('holdout'), params=NOMINAL, **args)
-    return out, report
+    return out, write_report(out, result)
 
 
 def _strict(text):
@@ -80,8 +54,9 @@ def test_report_json_has_the_interface_keys(written):
     assert all(isinstance(entry, dict) and set(INTERFACE_RANKING) <= set(entry)
                for entry in data['ranking'])
     assert all(isinstance(data['ranking'][0][k], float) for k in INTERFACE_RANKING[2:])
-    assert data['ranking'][1]['params']['delay'] is None  # NaN written as null
-    assert data['ranking'][2]['train_nrmse_after'] is None  # not fitted: null, key kept
+    # Symmetric bumps do not roll the body: the bar is not fitted, its keys are null.
+    bar = next(entry for entry in data['ranking'] if entry['effect'] == 'anti_roll_bar')
+    assert bar['train_nrmse_after'] is None and bar['identifiable'] is False
     loc = data['localization']
     for key in ('channels', 'bands', 'windows'):
         assert isinstance(loc[key], dict) and loc[key]
@@ -104,7 +79,8 @@ def test_report_json_has_errors_per_recording_and_extras(written):
     # The fitted model is the true vehicle: what is left is noise.
     assert errors['holdout_pooled']['excess_shrink'] > 0.9
     assert set(data['noise_floor']) == set(CHANNELS)
-    assert data['unidentifiable'] == {'anti_roll_bar': 'a symmetric bump does not roll the body'}
+    assert list(data['unidentifiable']) == ['anti_roll_bar']
+    assert 'roll' in data['unidentifiable']['anti_roll_bar']
     assert data['versions']['ride7dof_ros'] and data['inputs']['train'] == ['pitch-1', 'pitch-2']
     assert any('%' in line for line in data['summary'])
     # The fitted model is the true vehicle: nothing beyond noise remains.
@@ -130,16 +106,14 @@ def test_report_html_is_self_contained_with_images(written):
     assert 'parameter:iyy' in text and 'pitch-2' in text
 
 
-def test_existing_report_is_kept_unless_forced(written, report_inputs):
+def test_existing_report_is_kept_unless_forced(written, result):
     """A second report into the same directory is refused, and written with force."""
     out, _ = written
-    args = dict(report_inputs)
-    positional = [args.pop(k) for k in ('diagnosis', 'localization', 'train', 'holdout')]
     before = (out / 'report.json').read_text()
     with pytest.raises(DiagnosisError, match='--force'):
-        write_report(out, *positional, **args)
+        write_report(out, result)
     assert (out / 'report.json').read_text() == before
-    write_report(out, *positional, force=True, **args)
+    write_report(out, result, force=True)
     assert _strict((out / 'report.json').read_text())['verdict'] == ['parameter:iyy']
 
 
@@ -151,3 +125,19 @@ def test_jsonable_converts_numpy_and_non_finite():
                       'd': np.bool_(True)})
     assert value == {'a': 1.5, 'b': [0, 1, 2], 'c': [None, None], 'd': True}
     json.dumps(value, allow_nan=False)
+
+
+def test_report_html_tables_steps_fitted_values_and_ambiguities(result, tmp_path):
+    """Steps as a table (no JSON dump), fitted values in SI beside nominal, ambiguities."""
+    amb = Ambiguity(('parameter:kt', 'tire_damping'), 'both remove 90 % of the holdout error',
+                    'an ISO 8608 road at 15 m/s or more')
+    report = write_report(tmp_path / 'r', dataclasses.replace(result, ambiguities=(amb,)))
+    text = (tmp_path / 'r' / 'report.html').read_text()
+    assert 'Selection steps' in text and '&quot;tried&quot;' not in text and '"tried"' not in text
+    steps = text[text.index('Selection steps'):]
+    assert '<table>' in steps and 'accepted into the model' in steps
+    fitted = text[text.index('Fitted values'):]
+    iyy = report['effect_params']['parameter:iyy']['iyy']
+    assert f'{iyy:.4g} kg m^2' in fitted and '3300 kg m^2' in fitted
+    assert 'cannot tell apart' in text and 'an ISO 8608 road at 15 m/s or more' in text
+    assert report['ambiguities'] == [amb.to_dict()]

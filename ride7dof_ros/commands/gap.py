@@ -1,10 +1,10 @@
 """
 ``ride7dof gap --train DIR... --holdout DIR... --out OUT``: diagnose the sim-to-real gap.
 
-Reads the recordings, replays the nominal model on each one's own inputs, fits every candidate
-effect on the train recordings and scores it on the holdout ones
-(:class:`~ride7dof_ros.diagnosis.selection.GapDiagnosis`), localises the nominal model's
-residual (:mod:`~ride7dof_ros.diagnosis.localization`) and writes ``OUT/report.json`` and
+Parses the arguments, reads the recordings, runs the diagnosis
+(:func:`~ride7dof_ros.diagnosis.pipeline.diagnose`: the nominal model replayed on each
+recording's own inputs, every candidate effect fitted on the train recordings and scored on the
+holdout ones, the residual localised) and writes its result as ``OUT/report.json`` and
 ``OUT/report.html`` (:mod:`~ride7dof_ros.diagnosis.report`). Progress goes to stderr, a short
 verdict to stdout. An existing ``OUT/report.json`` is kept unless ``--force`` is given.
 Never imports rclpy.
@@ -114,61 +114,29 @@ def run_diagnosis(train_paths: Sequence[Path], holdout_paths: Sequence[Path], ou
                   max_effects: int = 3, force: bool = False,
                   progress: Callable[[str, float], None] | None = None) -> dict[str, Any]:
     """
-    Run the whole gap diagnosis on recording directories and write the report.
+    Read the recordings, diagnose them and write the report; return the ``report.json`` content.
 
-    Returns
-    -------
-    dict
-        The ``report.json`` content.
+    Raises
+    ------
+    DiagnosisError, RecordingError
+        Before any work for a bad ``max_effects`` or an existing report (without ``force``);
+        for an unreadable recording.
     """
-    from ride7dof_ros.diagnosis.localization import localize
+    from ride7dof_ros.diagnosis.pipeline import diagnose
     from ride7dof_ros.diagnosis.report import check_output, write_report
-    from ride7dof_ros.diagnosis.selection import GapDiagnosis
 
     progress = progress if progress is not None else Progress(quiet=True)
     if isinstance(max_effects, bool) or not isinstance(max_effects, int) or max_effects < 1:
         raise DiagnosisError(f'--max-effects must be a positive integer, got {max_effects!r}')
     check_output(out, force)
-    params = params if params is not None else VehicleParams()
-    paths = list(train_paths) + list(holdout_paths)
-    traces = read_all(paths, _Stage(progress, 0.0, 0.05))
-    train, holdout = traces[:len(train_paths)], traces[len(train_paths):]
-    train_names = [str(p) for p in train_paths]
-    holdout_names = [str(p) for p in holdout_paths]
-    diagnosis = GapDiagnosis(params=params, candidates=candidates, max_effects=max_effects,
-                             progress=_Stage(progress, 0.05, 0.9))
-    diagnosis.fit(train, holdout)
-    progress('predicting and localising', 0.9)
-    nominal_train = [diagnosis.predict_nominal(t) for t in train]
-    nominal_holdout = [diagnosis.predict_nominal(t) for t in holdout]
-    fitted_train = [diagnosis.predict(t) for t in train]
-    fitted_holdout = [diagnosis.predict(t) for t in holdout]
-    gap = bool(diagnosis.gap_beyond_noise_)
-    localization = localize(train, nominal_train, params, names=train_names, beyond_noise=gap)
-    held = localize(holdout, nominal_holdout, params, names=holdout_names)
-    for entry in localization.per_recording:
-        entry['set'] = 'train'
-    for entry in held.per_recording:
-        entry['set'] = 'holdout'
-    localization.per_recording += held.per_recording
+    traces = read_all(list(train_paths) + list(holdout_paths), _Stage(progress, 0.0, 0.05))
+    result = diagnose(traces[:len(train_paths)], traces[len(train_paths):],
+                      train_names=[str(p) for p in train_paths],
+                      holdout_names=[str(p) for p in holdout_paths], params=params,
+                      candidates=candidates, max_effects=max_effects,
+                      progress=_Stage(progress, 0.05, 0.95))
     progress('writing the report', 0.95)
-    inputs = {'train': train_names, 'holdout': holdout_names,
-              'candidates': list(candidates) if candidates else 'all',
-              'max_effects': max_effects,
-              'recordings': [{'path': name, 'set': key, 'samples': len(t.time),
-                              'duration_s': float(t.time[-1]), 'rate_hz': float(t.rate_hz),
-                              'start_ns': int(t.start_ns)}
-                             for key, names, traces in (('train', train_names, train),
-                                                        ('holdout', holdout_names, holdout))
-                             for name, t in zip(names, traces)]}
-    report = write_report(out, diagnosis, localization, train, holdout,
-                          train_names=train_names, holdout_names=holdout_names,
-                          nominal_train=nominal_train, nominal_holdout=nominal_holdout,
-                          fitted_train=fitted_train, fitted_holdout=fitted_holdout,
-                          params=params, inputs=inputs, force=force)
-    if isinstance(progress, Progress):
-        progress.close()
-    return report
+    return write_report(out, result, force=force)
 
 
 def verdict_lines(report: dict[str, Any], out: Path) -> list[str]:

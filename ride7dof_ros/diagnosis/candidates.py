@@ -6,14 +6,21 @@ that maps a parameter vector onto a :class:`~ride7dof_ros.diagnosis.plant.PlantC
 family contains the nominal model at its ``neutral`` value; ``strong`` is a clearly present but
 plausible value used to test whether the recordings can reveal the effect at all.
 
-Families (parameters, bounds):
+Every bound is physical (what passenger cars have, with the reason beside it in the code), not
+a factor around the nominal; parameters that span decades are searched on a log scale. A fit at
+the edge of a physical range (not at a natural limit such as zero friction) is reported by
+:meth:`Candidate.at_bounds` and the selection never accepts it silently. Families:
 
-- ``parameter:<name>`` for mass, ixx, iyy, l_f, ks_front, ks_rear, cs_front, cs_rear, kt: a
-  scale factor on the current value, [0.5, 2] ([0.7, 1.4] for l_f).
-- ``damper_asymmetry``: compression and rebound damping factors, each [0.3, 3].
+- ``parameter:<name>`` for mass, ixx, iyy, l_f, ks_front, ks_rear, cs_front, cs_rear, kt: the
+  value itself (SI) in :data:`PHYSICAL_RANGES` (kt 50-500 kN/m, cs 0.5-8 kN s/m, ks 10-80 kN/m,
+  mass 0.75-1.6 and inertias 0.6-1.8 of nominal, l_f 30-70 % of the wheelbase), widened to
+  half-to-twice the nominal where that lies outside (:func:`physical_bounds`).
+- ``payload``: a mass added (or removed) at a position ahead of the CG with its own radii of
+  gyration: mass, both inertias and the CG position change together (:func:`apply_payload`).
+- ``damper_asymmetry``: compression and rebound damping factors, each [0.2, 4].
 - ``damper_digressive``: knee speed [0.02, 1] m/s and slope ratio beyond it [0, 1].
-- ``strut_friction``: Coulomb force [0, 800] N, Dahl pre-sliding travel [1e-4, 0.01] m.
-- ``bump_stop``: clearance [0, 0.08] m, rate at 1 cm [1e3, 1e6] N/m, exponent [1, 4].
+- ``strut_friction``: Coulomb force [0, 1000] N, Dahl pre-sliding travel [1e-4, 0.01] m.
+- ``bump_stop``: clearance [0, 0.12] m, force at 1 cm penetration [10, 1e5] N, exponent [1, 5].
 - ``tire_liftoff``: no parameter.
 - ``tire_enveloping``: elliptical cam half length [0, 0.5] m and half height [0.02, 0.5] m,
   footprint average length [0, 0.4] m.
@@ -22,7 +29,7 @@ Families (parameters, bounds):
 - ``anti_roll_bar``: front and rear rates [0, 80 000] N/m, free play [0, 0.01] m.
 - ``imu_offset``: IMU position x, y, z from the CG, [-1.5, 1.5] x [-0.8, 0.8]^2 m.
 - ``sensor_lowpass``: Butterworth cutoff [1, 300] Hz and order 1-4 (a discrete choice).
-- ``sensor_delay``: delay [1e-5, 0.1] s (searched on a log scale).
+- ``sensor_delay``: delay [1e-5, 0.1] s.
 """
 
 from __future__ import annotations
@@ -32,12 +39,72 @@ from collections.abc import Callable, Sequence
 
 import numpy as np
 
-from ride7dof_ros.diagnosis.plant import PlantConfig
+from ride7dof_ros.core.vehicle import VehicleParams
+from ride7dof_ros.diagnosis.plant import BUMP_REF, PlantConfig
 from ride7dof_ros.errors import DiagnosisError
 
 #: Vehicle parameters offered as ``parameter:<name>`` candidates.
 PARAMETER_NAMES = ('mass', 'ixx', 'iyy', 'l_f', 'ks_front', 'ks_rear', 'cs_front', 'cs_rear',
                    'kt')
+
+#: Physical ranges of the parameters of passenger cars (SI units), and why. A range is either
+#: absolute (``'abs'``) or a factor of the nominal vehicle's own value (``'rel'``) where the
+#: physics is about the vehicle itself (a payload relative to its mass).
+PHYSICAL_RANGES: dict[str, tuple[str, float, float, str]] = {
+    # Sprung mass from empty (no driver, little fuel: about -20 % of a kerb-plus-driver mass)
+    # to fully laden (the payload of a passenger car is 35-50 % of its kerb mass).
+    'mass': ('rel', 0.75, 1.6, 'empty to fully laden'),
+    # Roll and pitch inertias: a full cabin and boot add up to ~+50 % (roof load more); the
+    # empirical formulas a nominal inertia usually comes from are off by up to ~+-30 %.
+    'ixx': ('rel', 0.6, 1.8, 'empty to laden, with the uncertainty of inertia estimates'),
+    'iyy': ('rel', 0.6, 1.8, 'empty to laden, with the uncertainty of inertia estimates'),
+    # CG from 30 % (rear-engined, laden boot) to 70 % (front-heavy) of the wheelbase behind the
+    # front axle; front axle load shares of passenger cars are 40-70 %.
+    'l_f': ('rel_wheelbase', 0.3, 0.7, 'front axle load share 70 % to 30 %'),
+    # Suspension rate at the wheel: 10 kN/m (soft limousine) to 80 kN/m (sports car); body
+    # bounce frequencies of ~0.8-2.5 Hz.
+    'ks_front': ('abs', 1e4, 8e4, 'soft limousine to sports car wheel rate'),
+    'ks_rear': ('abs', 1e4, 8e4, 'soft limousine to sports car wheel rate'),
+    # Damping at the wheel from a worn damper (~10 % of critical for the body mode) to a sport
+    # damper (~70 % with sport springs): 500-8000 N s/m.
+    'cs_front': ('abs', 500.0, 8000.0, 'worn to sport damper'),
+    'cs_rear': ('abs', 500.0, 8000.0, 'worn to sport damper'),
+    # Radial tire stiffness of passenger-car tires: 50-500 kN/m (150-300 kN/m typical).
+    'kt': ('abs', 5e4, 5e5, 'passenger-car tire radial stiffness'),
+}
+
+
+#: SI unit of every candidate parameter, by name (``'1'`` for a ratio).
+UNITS = {'mass': 'kg', 'ixx': 'kg m^2', 'iyy': 'kg m^2', 'l_f': 'm', 'ks_front': 'N/m',
+         'ks_rear': 'N/m', 'cs_front': 'N s/m', 'cs_rear': 'N s/m', 'kt': 'N/m', 'scale': '1',
+         'x': 'm', 'y': 'm', 'z': 'm', 'radius_x': 'm', 'radius_y': 'm',
+         'compression_factor': '1', 'rebound_factor': '1', 'knee_speed': 'm/s',
+         'slope_ratio': '1', 'force': 'N', 'presliding': 'm', 'clearance': 'm',
+         'force_at_1cm': 'N', 'exponent': '1', 'cam_half_length': 'm', 'cam_half_height': 'm',
+         'footprint': 'm', 'damping': 'N s/m', 'series_stiffness': 'N/m', 'rate_front': 'N/m',
+         'rate_rear': 'N/m', 'play': 'm', 'cutoff': 'Hz', 'order': '1', 'delay': 's'}
+
+
+def physical_bounds(name: str, params: VehicleParams) -> tuple[float, float]:
+    """
+    Return the searched range of a ``parameter:<name>`` candidate for a nominal vehicle.
+
+    The physical range of :data:`PHYSICAL_RANGES`, widened to reach from half to twice the
+    nominal value when that lies outside it (Table 1's tire rate, 23 kN/m, is below what real
+    tires have, yet the search must be able to confirm it), so a rig or a vehicle unlike a
+    passenger car is still searched around its own values.
+    """
+    kind, lo, hi, _ = PHYSICAL_RANGES[name]
+    nominal = _nominal(name, params)
+    if kind == 'rel':
+        return lo * nominal, hi * nominal
+    if kind == 'rel_wheelbase':
+        return lo * params.wheelbase, hi * params.wheelbase
+    return min(lo, 0.5 * nominal), max(hi, 2.0 * nominal)
+
+
+def _nominal(name: str, params: VehicleParams) -> float:
+    return float(getattr(params, 'kt_front' if name == 'kt' else name))
 
 
 @dataclasses.dataclass(frozen=True)
@@ -61,6 +128,19 @@ class Candidate:
         Discrete options tried one by one (``{'order': (1, 2, 3, 4)}``), passed to ``build``.
     needs : str
         What the recordings must show for the effect to be visible (for the report).
+    natural : tuple of tuple of bool
+        Per parameter, whether its lower and upper bound is a natural limit (no friction, no
+        free play, a stop engaged from static) rather than the edge of a physical range: only
+        a fit at a range edge is reported as a fit at a bound.
+    reveals : str
+        The test that shows this family most distinctly (for separating ambiguities).
+    nests : tuple of str
+        Families this one contains as special cases (a payload contains a mass change): when
+        a nested family explains the data as well, the extra freedom is not supported and the
+        nested one is preferred (parsimony), rather than reported as an ambiguity.
+    offset : tuple of float
+        Per log-scaled parameter, ``v0`` of a search on ``log(v + v0)``: log-like spacing above
+        ``v0`` that still reaches a lower bound of exactly 0 (no damping, no bar).
     """
 
     name: str
@@ -73,6 +153,10 @@ class Candidate:
     build: Callable[..., PlantConfig]
     choices: dict = dataclasses.field(default_factory=dict)
     needs: str = ''
+    natural: tuple[tuple[bool, bool], ...] = ()
+    reveals: str = ''
+    nests: tuple[str, ...] = ()
+    offset: tuple[float, ...] = ()
 
     @property
     def n_params(self) -> int:
@@ -82,46 +166,151 @@ class Candidate:
     def to_unit(self, values: Sequence[float]) -> np.ndarray:
         """Map parameter values to the unit cube of the search."""
         out = []
-        for v, lo, hi, lg in zip(values, self.lower, self.upper, self.log):
+        for v, lo, hi, lg, off in zip(values, self.lower, self.upper, self.log, self._offsets):
             v = min(max(float(v), lo), hi)
-            out.append((np.log(v / lo) / np.log(hi / lo)) if lg else (v - lo) / (hi - lo))
+            out.append((np.log((v + off) / (lo + off)) / np.log((hi + off) / (lo + off)))
+                       if lg else (v - lo) / (hi - lo))
         return np.array(out)
 
     def from_unit(self, unit: Sequence[float]) -> np.ndarray:
         """Map unit-cube coordinates to parameter values."""
         out = []
-        for u, lo, hi, lg in zip(unit, self.lower, self.upper, self.log):
+        for u, lo, hi, lg, off in zip(unit, self.lower, self.upper, self.log, self._offsets):
             u = min(max(float(u), 0.0), 1.0)
-            out.append(lo * (hi / lo) ** u if lg else lo + u * (hi - lo))
+            out.append(min(max((lo + off) * ((hi + off) / (lo + off)) ** u - off, lo), hi)
+                       if lg else lo + u * (hi - lo))
         return np.array(out)
+
+    @property
+    def _offsets(self) -> tuple[float, ...]:
+        return self.offset or tuple(0.0 for _ in self.names)
+
+    def at_bounds(self, values: Sequence[float], tol: float = 2e-3) -> dict[str, str]:
+        """
+        Return the parameters fitted at the edge of their physical range: name -> description.
+
+        A parameter within ``tol`` (of the unit-cube search) of a bound that is not a natural
+        limit counts.
+        """
+        out = {}
+        natural = self.natural or tuple((False, False) for _ in self.names)
+        rows = zip(self.names, self.to_unit(values), natural, self.lower, self.upper)
+        for name, u, (lo_nat, hi_nat), lo, hi in rows:
+            if u <= tol and not lo_nat:
+                out[name] = f'{name} at the lower bound {lo:.4g} of its physical range'
+            elif u >= 1.0 - tol and not hi_nat:
+                out[name] = f'{name} at the upper bound {hi:.4g} of its physical range'
+        return out
+
+    def nominal(self, config: PlantConfig) -> dict[str, float]:
+        """
+        Return the no-effect value of every parameter, named as :meth:`describe` names them.
+
+        For a ``parameter:<name>`` that is the nominal vehicle's value; None for a choice.
+        """
+        out = self.describe(config, self.neutral)
+        out.update({k: None for k in self.choices})
+        return out
+
+    def units(self) -> dict[str, str]:
+        """Return the SI unit of every parameter :meth:`describe` names."""
+        names = list(self.names) + list(self.choices)
+        if self.name.startswith('parameter:'):
+            names.append('scale')
+        return {n: UNITS.get(n, '') for n in names}
 
     def describe(self, config: PlantConfig, values: Sequence[float],
                  choice: dict | None = None) -> dict[str, float]:
-        """Return the fitted parameters as a name -> value mapping (physical units)."""
+        """Return the fitted parameters as a name -> value mapping (SI units)."""
         out = {name: float(v) for name, v in zip(self.names, values)}
         if self.name.startswith('parameter:'):
             field = self.name.split(':', 1)[1]
-            base = getattr(config.params, 'kt_front' if field == 'kt' else field)
-            out[field] = float(values[0]) * base
+            out['scale'] = float(values[0]) / _nominal(field, config.params)
         out.update({k: float(v) for k, v in (choice or {}).items()})
         return out
 
 
-def _parameter(name: str) -> Candidate:
-    bounds = (0.7, 1.4) if name == 'l_f' else (0.5, 2.0)
+def _parameter(name: str, params: VehicleParams) -> Candidate:
+    lo, hi = physical_bounds(name, params)
+    nominal = _nominal(name, params)
+    log = PHYSICAL_RANGES[name][0] != 'rel_wheelbase'
 
     def build(config: PlantConfig, values: Sequence[float]) -> PlantConfig:
-        p = config.params
+        value = float(values[0])
         if name == 'kt':
-            return config.replace(params=p.with_changes(kt_front=p.kt_front * values[0],
-                                                        kt_rear=p.kt_rear * values[0]))
-        value = getattr(p, name) * values[0]
-        if name == 'l_f':
-            value = min(max(value, 0.05 * p.wheelbase), 0.95 * p.wheelbase)
-        return config.replace(params=p.with_changes(**{name: value}))
+            return config.replace(params=config.params.with_changes(kt_front=value,
+                                                                    kt_rear=value))
+        return config.replace(params=config.params.with_changes(**{name: value}))
 
-    return Candidate(f'parameter:{name}', ('scale',), (bounds[0],), (bounds[1],), (1.0,),
-                     (1.3,), (True,), build, needs=f'motion that depends on {name}')
+    strong = min(max(nominal * (1.1 if name == 'l_f' else 1.3), lo), hi)
+    return Candidate(f'parameter:{name}', (name,), (lo,), (hi,), (nominal,), (strong,), (log,),
+                     build, needs=f'motion that depends on {name}',
+                     reveals=_PARAMETER_REVEALS.get(name, ''))
+
+
+_PARAMETER_REVEALS = {
+    'mass': 'bumps crossed at two or more speeds (mass shifts every body frequency alike)',
+    'ixx': 'a one-track (left or right) bump or a roll excitation',
+    'iyy': 'a full-width bump at two speeds (pitch response against heave)',
+    'l_f': 'a full-width bump at two speeds (front and rear responses)',
+    'ks_front': 'a slow full-width bump (static-like front travel)',
+    'ks_rear': 'a slow full-width bump (static-like rear travel)',
+    'cs_front': 'a bump crossed at a higher speed (damper speeds)',
+    'cs_rear': 'a bump crossed at a higher speed (damper speeds)',
+    'kt': 'a recording that excites wheel hop (10-20 Hz), such as an ISO 8608 road at 15 m/s '
+          'or more, or a short sharp bump',
+}
+
+
+def _payload(params: VehicleParams) -> Candidate:
+    # A payload of mass m at x (m ahead of the CG) with radii of gyration k_x, k_y about its
+    # own centre: the CG moves forward by d = m x / (M + m); parallel axes give the new
+    # inertias. Range: from unloading a quarter of the sprung mass (the nominal was laden) to
+    # the payload limit of passenger cars (~half the kerb mass); anywhere from the rear
+    # overhang (0.3 wheelbase behind the rear axle) to the front axle; radii of gyration from
+    # 0 (a compact load) to a load at both sides of the body (0.6 track) and at both ends of
+    # it (0.85 wheelbase: a car is ~1.7 wheelbases long). A load spread like the body itself
+    # has the body's own radii, sqrt(I / M) (1.6 m in pitch for the nominal car).
+    mass, lr = params.mass, params.wheelbase - params.l_f
+
+    def build(config: PlantConfig, values: Sequence[float]) -> PlantConfig:
+        return config.replace(params=apply_payload(config.params, *values))
+
+    return Candidate(
+        'payload', ('mass', 'x', 'radius_x', 'radius_y'),
+        (-0.25 * mass, -lr - 0.3 * params.wheelbase, 0.0, 0.0),
+        (0.5 * mass, params.l_f, 0.6 * params.track, 0.85 * params.wheelbase),
+        (0.0, 0.0, 0.0, 0.0), (0.15 * mass, -0.3 * lr, 0.3 * params.track,
+                               0.4 * params.wheelbase),
+        (False, False, False, False), build,
+        needs='body motion (heave, pitch and roll all depend on a payload)',
+        natural=((False, False), (False, False), (True, False), (True, False)),
+        nests=('parameter:mass', 'parameter:ixx', 'parameter:iyy'),
+        reveals='bumps at two speeds and a one-track bump (mass, pitch and roll inertia '
+                'shift the body frequencies differently)')
+
+
+def apply_payload(params: VehicleParams, mass: float, x: float, radius_x: float,
+                  radius_y: float) -> VehicleParams:
+    """
+    Return ``params`` with a payload added (or removed, for a negative mass).
+
+    Parameters
+    ----------
+    mass : float
+        Payload mass (kg).
+    x : float
+        Its position ahead of the sprung-mass CG (m).
+    radius_x, radius_y : float
+        Its radii of gyration about its own centre, roll and pitch axes (m).
+    """
+    total = params.mass + mass
+    shift = mass * x / total
+    ixx = params.ixx + mass * radius_x ** 2
+    iyy = params.iyy + params.mass * shift ** 2 + mass * ((x - shift) ** 2 + radius_y ** 2)
+    l_f = min(max(params.l_f - shift, 0.05 * params.wheelbase), 0.95 * params.wheelbase)
+    return params.with_changes(mass=total, ixx=max(ixx, 1e-3 * params.ixx),
+                               iyy=max(iyy, 1e-3 * params.iyy), l_f=l_f)
 
 
 def _asym(config, v):
@@ -137,7 +326,8 @@ def _friction(config, v):
 
 
 def _bump(config, v):
-    return config.replace(bump_stop=(float(v[0]), float(v[1]), float(v[2])))
+    # The plant's law takes the rate at the reference penetration: force / BUMP_REF.
+    return config.replace(bump_stop=(float(v[0]), float(v[1]) / BUMP_REF, float(v[2])))
 
 
 def _liftoff(config, v):
@@ -169,67 +359,122 @@ def _delay(config, v):
     return config.replace(delay=float(v[0]))
 
 
-def _catalogue() -> dict[str, Candidate]:
-    cands = [_parameter(name) for name in PARAMETER_NAMES]
+def catalogue(params: VehicleParams | None = None) -> dict[str, Candidate]:
+    """
+    Return every candidate by effect name, with the ranges for the nominal vehicle ``params``.
+
+    Ranges (SI) and their physical reasons are in the comments; log-scaled where they span
+    decades.
+    """
+    params = params if params is not None else VehicleParams()
+    cands = [_parameter(name, params) for name in PARAMETER_NAMES] + [_payload(params)]
+    edge = (False, False)
     cands += [
-        Candidate('damper_asymmetry', ('compression_factor', 'rebound_factor'), (0.3, 0.3),
-                  (3.0, 3.0), (1.0, 1.0), (0.6, 1.6), (True, True), _asym,
-                  needs='damper speeds of both signs'),
+        # Compression and rebound rates of real dampers: 0.2-4 times an average rate
+        # (rebound/compression ratios of 1-4 are usual).
+        Candidate('damper_asymmetry', ('compression_factor', 'rebound_factor'), (0.2, 0.2),
+                  (4.0, 4.0), (1.0, 1.0), (0.6, 1.6), (True, True), _asym,
+                  needs='damper speeds of both signs',
+                  reveals='a bump and a pothole (or a step down): compression and rebound'),
+        # Blow-off knees of passenger-car dampers lie at 0.05-0.5 m/s; 0.02-1 m/s covers rigs
+        # and race dampers. Slope ratio 0 (the valve passes everything) to 1 (no blow-off).
         Candidate('damper_digressive', ('knee_speed', 'slope_ratio'), (0.02, 0.0), (1.0, 1.0),
                   (1.0, 1.0), (0.1, 0.3), (True, False), _digressive,
-                  needs='damper speeds beyond a plausible knee (0.1 m/s)'),
-        Candidate('strut_friction', ('force', 'presliding'), (0.0, 1e-4), (800.0, 0.01),
-                  (0.0, 1e-3), (200.0, 1e-3), (False, True), _friction,
-                  needs='strut motion'),
-        Candidate('bump_stop', ('clearance', 'rate_at_1cm', 'exponent'), (0.0, 1e3, 1.0),
-                  (0.08, 1e6, 4.0), (0.08, 1e3, 1.0), (0.015, 1e5, 2.0),
+                  needs='damper speeds beyond a plausible knee (0.1 m/s)',
+                  natural=((False, False), (True, True)),
+                  reveals='the same bump at two speeds (damping that levels off with speed)'),
+        # Strut friction: 0 (a good damper) to ~1 kN (a MacPherson strut under side load is
+        # 100-400 N); Dahl pre-sliding travel 0.1-10 mm (rubber mounts).
+        Candidate('strut_friction', ('force', 'presliding'), (0.0, 1e-4), (1000.0, 0.01),
+                  (0.0, 1e-3), (200.0, 1e-3), (True, True), _friction, offset=(20.0, 0.0),
+                  needs='strut motion', natural=((True, False), edge),
+                  reveals='a small-amplitude excitation (a smooth road or a slow ramp), where '
+                          'friction is a large part of the strut force'),
+        # Bump stops: clearance from 0 (in contact at static) to the full compression travel of
+        # passenger cars (~12 cm); force at 1 cm penetration 10 N (a soft foam helper) to
+        # 100 kN (a metal stop); progression exponent 1 (linear) to 5 (going solid).
+        Candidate('bump_stop', ('clearance', 'force_at_1cm', 'exponent'), (0.0, 10.0, 1.0),
+                  (0.12, 1e5, 5.0), (0.12, 10.0, 1.0), (0.015, 1e3, 2.0),
                   (False, True, False), _bump,
-                  needs='suspension compression beyond a plausible clearance (1.5 cm)'),
+                  needs='suspension compression beyond a plausible clearance (1.5 cm)',
+                  natural=((True, False), edge, edge),
+                  reveals='a larger bump (more compression travel)'),
         Candidate('tire_liftoff', (), (), (), (), (), (), _liftoff,
-                  needs='a tire load falling to zero in the nominal model'),
+                  needs='a tire load falling to zero in the nominal model',
+                  reveals='a drop off a ledge or a large bump at speed (unloaded tires)'),
+        # Enveloping of a passenger-car tire (radius ~0.3 m): cam half length up to 0.5 m,
+        # half height 2-50 cm, footprint 0-40 cm (a footprint is 10-20 cm long). A taller cam
+        # is a more pointed one: its upper bound is the way to point contact (no effect), a
+        # natural limit.
         Candidate('tire_enveloping', ('cam_half_length', 'cam_half_height', 'footprint'),
                   (0.0, 0.02, 0.0), (0.5, 0.5, 0.4), (0.0, 0.1, 0.0), (0.15, 0.1, 0.1),
                   (False, True, False), _envelope,
-                  needs='road features shorter than a tire footprint'),
+                  needs='road features shorter than a tire footprint',
+                  natural=((True, False), (False, True), (True, False)),
+                  reveals='short obstacles (a cleat or a step shorter than the footprint)'),
+        # Carcass damping of passenger-car tires: 0 (none) to 3 kN s/m (some 50 % of
+        # wheel-hop critical damping; real tires have 100-500 N s/m), searched on a log scale
+        # above 10 N s/m; the series stiffness that makes it fade at high frequency 10 kN/m to
+        # 10 MN/m (log).
         Candidate('tire_damping', ('damping', 'series_stiffness'), (0.0, 1e4), (3000.0, 1e7),
-                  (0.0, 1e7), (300.0, 1e6), (False, True), _tire_damping,
-                  needs='wheel-hop motion'),
+                  (0.0, 1e7), (300.0, 1e6), (True, True), _tire_damping,
+                  needs='wheel-hop motion', natural=((True, False), (False, True)),
+                  offset=(10.0, 0.0),
+                  reveals='a recording that excites wheel hop (10-20 Hz), such as an ISO 8608 '
+                          'road at 15 m/s or more'),
+        # Anti-roll bars at the wheel: 0 (none) to 80 kN/m (sports cars; sedans 5-30 kN/m),
+        # log-spaced above 1 kN/m; bushing free play up to 1 cm.
         Candidate('anti_roll_bar', ('rate_front', 'rate_rear', 'play'), (0.0, 0.0, 0.0),
-                  (8e4, 8e4, 0.01), (0.0, 0.0, 0.0), (2e4, 1e4, 0.0), (False, False, False),
-                  _arb,
-                  needs='roll: left and right wheels moving differently'),
+                  (8e4, 8e4, 0.01), (0.0, 0.0, 0.0), (2e4, 1e4, 0.0), (True, True, False),
+                  _arb, offset=(1e3, 1e3, 0.0),
+                  needs='roll: left and right wheels moving differently',
+                  natural=((True, False), (True, False), (True, False)),
+                  reveals='a one-track bump (left and right wheels apart)'),
+        # The IMU is somewhere in the body: within the wheelbase and overhangs, the width and
+        # the height of a passenger car.
         Candidate('imu_offset', ('x', 'y', 'z'), (-1.5, -0.8, -0.8), (1.5, 0.8, 0.8),
                   (0.0, 0.0, 0.0), (0.3, 0.2, 0.2), (False, False, False), _imu,
-                  needs='body angular acceleration'),
+                  needs='body angular acceleration',
+                  reveals='a one-track bump and a full-width bump (roll and pitch '
+                          'accelerations at the IMU)'),
+        # Acquisition filters: 1 Hz (a heavily filtered logger) to 300 Hz (none at 1 kHz).
         Candidate('sensor_lowpass', ('cutoff',), (1.0,), (300.0,), (300.0,), (30.0,),
                   (True,), _lowpass, choices={'order': (1, 2, 3, 4)},
-                  needs='signal content near or above a plausible cutoff (30 Hz)'),
+                  needs='signal content near or above a plausible cutoff (30 Hz)',
+                  natural=((False, True),),
+                  reveals='a short sharp bump (a filter rolls off the content above 20 Hz, '
+                          'a delay keeps it)'),
+        # Delays of acquisition chains: 10 us to 100 ms (a slow bus), on a log scale.
         Candidate('sensor_delay', ('delay',), (1e-5,), (0.1,), (1e-5,), (0.005,), (True,),
-                  _delay, needs='signals that change within a few milliseconds'),
+                  _delay, needs='signals that change within a few milliseconds',
+                  natural=((True, False),),
+                  reveals='a short sharp bump (a delay shifts every frequency alike)'),
     ]
     return {c.name: c for c in cands}
 
 
-#: Every candidate by effect name.
-CATALOGUE = _catalogue()
+#: Every candidate by effect name, for the nominal vehicle of INTERFACE.md.
+CATALOGUE = catalogue()
 
 
-def get_candidates(names: Sequence[str] | None = None) -> list[Candidate]:
+def get_candidates(names: Sequence[str] | None = None,
+                   params: VehicleParams | None = None) -> list[Candidate]:
     """
-    Return the candidates with the given effect names (all by default).
+    Return the candidates with the given effect names (all by default) for ``params``.
 
     Raises
     ------
     DiagnosisError
         For a name not in :data:`CATALOGUE`.
     """
+    every = catalogue(params)
     if names is None:
-        return list(CATALOGUE.values())
-    unknown = [n for n in names if n not in CATALOGUE]
+        return list(every.values())
+    unknown = [n for n in names if n not in every]
     if unknown:
         raise DiagnosisError(f'unknown candidate effect(s) {", ".join(map(repr, unknown))}; '
-                             f'known: {", ".join(CATALOGUE)}')
-    return [CATALOGUE[n] for n in names]
+                             f'known: {", ".join(every)}')
+    return [every[n] for n in names]
 
 
 def build(candidate: Candidate, config: PlantConfig, values: Sequence[float],
@@ -238,4 +483,5 @@ def build(candidate: Candidate, config: PlantConfig, values: Sequence[float],
     return candidate.build(config, values, **(choice or {}))
 
 
-__all__ = ['CATALOGUE', 'Candidate', 'PARAMETER_NAMES', 'build', 'get_candidates']
+__all__ = ['CATALOGUE', 'Candidate', 'PARAMETER_NAMES', 'PHYSICAL_RANGES', 'UNITS',
+           'apply_payload', 'build', 'catalogue', 'get_candidates', 'physical_bounds']

@@ -3,7 +3,8 @@ Where the nominal model's residual lies: by channel, frequency band and time win
 
 The residual of each channel (:func:`ride7dof_ros.diagnosis.metrics.residuals`, bias removed,
 NaN masked) is divided by the channel's scale (:func:`~ride7dof_ros.diagnosis.metrics.
-channel_scale`) so that m/s^2 and rad/s channels are comparable. Its energy is counted per
+scale_from` with the noise of :func:`~ride7dof_ros.diagnosis.metrics.trace_noise`, as every
+error of the diagnosis) so that m/s^2 and rad/s channels are comparable. Its energy is counted per
 channel and time window from the samples, per frequency band from the whole record's spectrum
 (bands with power-complementary crossovers, :func:`band_weights`, so band energies add up to
 the channel's), and per (channel, band, window) cell from band-split signals of the zero-padded
@@ -352,8 +353,10 @@ def _energies(measured: Trace, predicted: Trace, names: Sequence[str], bands: Se
               windows: Sequence[Window], peers: Sequence[Trace] = ()) -> _Energies:
     names, res = metrics.residuals(measured, predicted, names)
     valid = np.isfinite(res)
-    scale = metrics.scale_from(measured.matrix(names))
-    noise_var = (metrics.trace_noise(measured, names, peers) / scale) ** 2
+    # The scales and noise of the one error definition (metrics.nrmse, the estimator's).
+    noise = metrics.trace_noise(measured, names, peers)
+    scale = metrics.scale_from(measured.matrix(names), noise)
+    noise_var = (noise / scale) ** 2
     norm = np.where(valid, res, 0.0) / scale
     n = len(norm)
     time = measured.time

@@ -1,8 +1,12 @@
 """
 The gap diagnosis report: ``report.json`` for programs and a self-contained ``report.html``.
 
+This module only renders a :class:`~ride7dof_ros.diagnosis.pipeline.DiagnosisResult`: every
+number in the report comes from it (no error, energy or localisation is computed here).
+
 ``report.json`` holds the keys INTERFACE.md fixes (``verdict``, ``ranking``,
-``localization``: of the nominal model on the train recordings) and also
+``localization``: of the nominal model on the train recordings, ``errors``, ``effect_params``,
+``ambiguities``) and also
 ``remaining_localization`` (the same for the model with the accepted effects, None when none
 is accepted), ``summary`` (plain-language lines), ``errors`` (NRMSE before and
 after the accepted effects, overall and per channel, for every train and holdout recording and
@@ -39,14 +43,8 @@ import scipy.signal
 from ride7dof_ros import __version__
 from ride7dof_ros.core.sensors import CHANNELS
 from ride7dof_ros.core.trace import Trace
-from ride7dof_ros.core.vehicle import VehicleParams
-from ride7dof_ros.diagnosis import metrics
-from ride7dof_ros.diagnosis.localization import (
-    Localization,
-    detect_events,
-    group_of,
-    localize,
-)
+from ride7dof_ros.diagnosis.localization import Localization, detect_events, group_of
+from ride7dof_ros.diagnosis.pipeline import DiagnosisResult, RecordingResult
 from ride7dof_ros.errors import DiagnosisError
 
 #: Channel units for axis labels.
@@ -98,70 +96,6 @@ def jsonable(value: Any) -> Any:
     if value is None or isinstance(value, str):
         return value
     return str(value)
-
-
-def recording_errors(measured: Trace, nominal: Trace, fitted: Trace,
-                     peers: Sequence[Trace] = ()) -> dict[str, Any]:
-    """
-    Return the NRMSE of the nominal and the fitted model on one recording.
-
-    Returns
-    -------
-    dict
-        ``before`` and ``after`` (overall, :func:`~ride7dof_ros.diagnosis.metrics.nrmse`),
-        ``shrink`` (``1 - after / before``), ``energy_before``, ``energy_after`` and
-        ``noise_energy`` (mean squared normalised residual over the active channels, and what
-        the sensor noise gives), ``excess_shrink`` (share of the energy beyond noise that the
-        fitted model removes; None when the nominal model is within noise) and ``channels``:
-        channel to ``{'before', 'after'}``.
-    """
-    before, per_before = metrics.nrmse(measured, nominal, peers=peers)
-    after, per_after = metrics.nrmse(measured, fitted, peers=peers)
-    names = [c for c in per_before if c in per_after]
-    values = measured.matrix(names)
-    noise = metrics.trace_noise(measured, names, peers)
-    scale = metrics.scale_from(values, noise)
-    active = metrics.active_mask(values, noise)
-
-    def energy(predicted: Trace) -> float:
-        _, res = metrics.residuals(measured, predicted, names)
-        return float(np.nanmean((res / scale)[:, active] ** 2))
-
-    e_before, e_after = energy(nominal), energy(fitted)
-    e_noise = float(np.mean((noise / scale)[active] ** 2))
-    return {'before': before, 'after': after,
-            'shrink': 1.0 - after / before if before > 0 else 0.0,
-            'energy_before': e_before, 'energy_after': e_after, 'noise_energy': e_noise,
-            'excess_shrink': _excess_shrink(e_before, e_after, e_noise),
-            'channels': {c: {'before': per_before[c], 'after': per_after.get(c)}
-                         for c in per_before}}
-
-
-def _excess_shrink(before: float, after: float, noise: float) -> float | None:
-    """Return the share of the energy beyond noise removed, None when none is beyond noise."""
-    if before <= noise:
-        return None
-    return 1.0 - max(after - noise, 0.0) / (before - noise)
-
-
-def _pooled(entries: Sequence[Mapping[str, Any]]) -> dict[str, Any]:
-    """Return the mean overall and per-channel errors over a set of recordings."""
-    if not entries:
-        return {}
-    before = float(np.mean([e['before'] for e in entries]))
-    after = float(np.mean([e['after'] for e in entries]))
-    energies = {k: float(np.sum([e[k] for e in entries]))
-                for k in ('energy_before', 'energy_after', 'noise_energy')}
-    channels = {}
-    for c in entries[0]['channels']:
-        values = [e['channels'][c] for e in entries if c in e['channels']]
-        channels[c] = {k: float(np.mean([v[k] for v in values if v[k] is not None]))
-                       for k in ('before', 'after')}
-    return {'before': before, 'after': after,
-            'shrink': 1.0 - after / before if before > 0 else 0.0,
-            'excess_shrink': _excess_shrink(energies['energy_before'], energies['energy_after'],
-                                            energies['noise_energy']),
-            'channels': channels}
 
 
 def _versions() -> dict[str, str]:
@@ -278,30 +212,26 @@ def _overlay(measured: Trace, nominal: Trace, fitted: Trace | None, channels: Se
     return _figure_png(fig)
 
 
-def _spectra(measured: Sequence[Trace], nominal: Sequence[Trace],
-             fitted: Sequence[Trace] | None, localization: Localization,
-             channels: Sequence[str]) -> str:
+def _spectra(recordings: Sequence[RecordingResult], localization: Localization,
+             channels: Sequence[str], fitted: bool) -> str:
     plt = _pyplot()
     fig, axes = plt.subplots(1, len(channels), figsize=(4.2 * len(channels), 3.4),
                              squeeze=False)
     for ax, channel in zip(axes[0], channels):
-        for label, predictions in (('nominal', nominal), ('fitted', fitted)):
-            if predictions is None:
-                continue
+        for label in ('nominal', 'fitted') if fitted else ('nominal',):
             psds = []
-            for meas, pred in zip(measured, predictions):
-                _, res = metrics.residuals(meas, pred, [channel])
-                scale = metrics.scale_from(meas.matrix([channel]))[0]
-                values = np.nan_to_num(res[:, 0]) / scale
-                nper = min(len(values), int(round(2.0 * meas.rate_hz)))
-                freqs, psd = scipy.signal.welch(values, fs=meas.rate_hz, nperseg=nper)
+            for rec in recordings:
+                pred = getattr(rec, label)
+                diff = rec.measured.channels[channel] - pred.channels[channel]
+                values = np.nan_to_num(diff - np.nanmean(diff)) / rec.scale[channel]
+                nper = min(len(values), int(round(2.0 * rec.measured.rate_hz)))
+                freqs, psd = scipy.signal.welch(values, fs=rec.measured.rate_hz, nperseg=nper)
                 psds.append(psd)
             ax.loglog(freqs[1:], np.mean(psds, axis=0)[1:], color=COLOURS[label], lw=1.0,
                       label=f'{label} residual')
         # One-sided PSD of white noise of the measured noise floor, in the same units.
-        floor = np.mean([(metrics.noise_std(m.matrix([channel]))[0]
-                          / metrics.scale_from(m.matrix([channel]))[0]) ** 2 * 2.0 / m.rate_hz
-                         for m in measured])
+        floor = np.mean([(rec.noise[channel] / rec.scale[channel]) ** 2 * 2.0
+                         / rec.measured.rate_hz for rec in recordings])
         ax.axhline(floor, color='#777777', lw=0.9, ls='--', label='sensor noise')
         for band in localization.band_info[1:]:
             ax.axvline(band.low, color='#ff7f0e', lw=0.9, ls=':')
@@ -390,6 +320,62 @@ def _params_text(params: Any) -> str:
     return _esc(params)
 
 
+def _value(value: Any, unit: str = '') -> str:
+    """Return a parameter value with its unit, 4 significant digits."""
+    if value is None:
+        return '-'
+    if isinstance(value, (int, float)) and math.isfinite(float(value)):
+        text = f'{float(value):.4g}'
+        return f'{text} {_esc(unit)}' if unit and unit != '1' else text
+    return _esc(value)
+
+
+def _fitted_table(ranking: Sequence[Mapping[str, Any]], effects: Sequence[str],
+                  effect_params: Mapping[str, Mapping[str, Any]]) -> str:
+    """Return fitted values in SI units beside the nominal (no-effect) values."""
+    rows = []
+    for entry in ranking:
+        if entry['effect'] not in effects:
+            continue
+        params = effect_params.get(entry['effect']) or entry.get('params') or {}
+        units, nominal = entry.get('units') or {}, entry.get('nominal') or {}
+        bounds = entry.get('at_bound') or []
+        for name, value in params.items():
+            unit = units.get(name, '')
+            rows.append((_esc(entry['effect']), _esc(name), _value(value, unit),
+                         _value(nominal.get(name), unit),
+                         _esc('; '.join(b for b in bounds if b.startswith(f'{name} ')))))
+    if not rows:
+        return '<p>No fitted parameter (an effect without parameters, or none accepted).</p>'
+    return _table(['effect', 'parameter', 'fitted', 'nominal (no effect)', 'at a bound'],
+                  rows, left=2)
+
+
+def _steps_table(steps: Sequence[Mapping[str, Any]], shown: int = 4) -> str:
+    """Return the forward-selection rounds as a table, the best tried candidates of each."""
+    rows = []
+    for step in steps:
+        tried = sorted(step.get('tried', {}).items(), key=lambda kv: -(kv[1]['gain'] or 0))
+        best = '<br>'.join(
+            f'{_esc(name)}: {_pct(t["gain"])} [{_pct(t["gain_ci"][0])}, {_pct(t["gain_ci"][1])}]'
+            + (' (at a bound)' if t.get('at_bound') else '') for name, t in tried[:shown])
+        rows.append((str(step['round']), _esc(', '.join(step['base']) or 'nominal model'),
+                     _num(step.get('excess')), best or '-',
+                     _esc(step.get('accepted') or '-'),
+                     _esc(', '.join(step.get('ambiguous') or []) or '-'),
+                     _esc(step.get('reason', ''))))
+    return _table(['round', 'model before the round', 'error beyond noise (NRMSE)',
+                   f'best {shown} tried: holdout gain [5-95 %]', 'accepted into the model',
+                   'cannot be told apart', 'reason'], rows, left=7)
+
+
+def _ambiguities_table(ambiguities: Sequence[Mapping[str, Any]]) -> str:
+    rows = [(_esc(', '.join(a['candidates'])), _esc(a['reason']), _esc(a['separating_test']))
+            for a in ambiguities]
+    return _table(['candidates', 'why these recordings cannot tell them apart',
+                   'a test that would separate them'], rows, left=3)
+
+
 def _ranking_table(ranking: Sequence[Mapping[str, Any]]) -> str:
     rows = []
     for entry in ranking:
@@ -401,10 +387,11 @@ def _ranking_table(ranking: Sequence[Mapping[str, Any]]) -> str:
                      _num(entry.get('train_nrmse_before')), _num(entry.get('train_nrmse_after')),
                      _num(entry.get('holdout_nrmse_before')),
                      _num(entry.get('holdout_nrmse_after')), gain,
-                     _esc(entry.get('identifiable', '-')), _esc(entry.get('accepted', '-'))))
+                     _esc(entry.get('identifiable', '-')), _esc(entry.get('accepted', '-')),
+                     _esc('; '.join(entry.get('at_bound') or []))))
     return _table(['effect', 'params', 'train before', 'train after', 'holdout before',
-                   'holdout after', 'holdout gain [CI]', 'identifiable', 'accepted'], rows,
-                  left=2)
+                   'holdout after', 'holdout gain [CI]', 'identifiable', 'accepted',
+                   'at a bound'], rows, left=2)
 
 
 def _errors_tables(errors: Mapping[str, Any]) -> str:
@@ -450,6 +437,17 @@ def _html(report: Mapping[str, Any], figures: Mapping[str, str]) -> str:
            '<h2>Verdict</h2>',
            f'<p class="verdict">verdict = {_esc(json.dumps(report["verdict"]))}</p>']
     out += [f'<p>{_esc(line)}</p>' for line in report['summary']]
+    ambiguous = [name for a in report.get('ambiguities', []) for name in a['candidates']]
+    if report['verdict'] and report['verdict'] != ['unexplained'] or ambiguous:
+        out.append('<h3>Fitted values</h3>')
+        out.append('<p class="small">Fitted on the train recordings, SI units, beside the '
+                   'value of the nominal vehicle (for a parameter) or the value at which the '
+                   'effect is absent.</p>')
+        out.append(_fitted_table(report['ranking'], list(report['verdict']) + ambiguous,
+                                 report.get('effect_params', {})))
+    if report.get('ambiguities'):
+        out.append('<h3>What these recordings cannot tell apart</h3>')
+        out.append(_ambiguities_table(report['ambiguities']))
     if report.get('unidentifiable'):
         rows = [(_esc(k), _esc(v)) for k, v in report['unidentifiable'].items()]
         out.append('<p>These effects cannot be revealed by the given recordings:</p>')
@@ -501,8 +499,12 @@ def _html(report: Mapping[str, Any], figures: Mapping[str, str]) -> str:
                'its 5-95 % bootstrap interval.</p>')
     out.append(_ranking_table(report['ranking']))
     if report.get('steps'):
-        out.append(f'<p class="small">Selection steps: {_esc(json.dumps(report["steps"]))}'
-                   f'</p>')
+        out.append('<h2>Selection steps</h2>')
+        out.append('<p class="small">Each round fits every remaining candidate on top of the '
+                   'model so far and scores it on the holdout recordings; the best is accepted '
+                   'when it removes enough of the holdout error beyond noise, with certainty, '
+                   'and its fit does not sit on the edge of its physical range.</p>')
+        out.append(_steps_table(report['steps']))
     out.append('<h2>Errors before and after, per recording</h2>')
     out.append(_img(figures['before_after'], 'before and after'))
     out.append(_errors_tables(report['errors']))
@@ -517,74 +519,52 @@ def _html(report: Mapping[str, Any], figures: Mapping[str, str]) -> str:
 
 # -------------------------------------------------------------------------------------- main
 
-def build_report(diagnosis: Any, localization: Localization, train: Sequence[Trace],
-                 holdout: Sequence[Trace], *, train_names: Sequence[str],
-                 holdout_names: Sequence[str], nominal_train: Sequence[Trace],
-                 nominal_holdout: Sequence[Trace], fitted_train: Sequence[Trace] | None = None,
-                 fitted_holdout: Sequence[Trace] | None = None,
-                 params: VehicleParams | None = None,
-                 inputs: Mapping[str, Any] | None = None) -> dict[str, Any]:
-    """
-    Return the content of ``report.json`` (see the module notes) as a JSON-ready mapping.
-
-    ``diagnosis`` is a fitted :class:`~ride7dof_ros.diagnosis.selection.GapDiagnosis` (its
-    ``verdict_``, ``ranking_``, ``unidentifiable_``, ``gap_beyond_noise_`` and ``steps_`` are
-    read); the nominal and fitted predictions are given per recording (fitted defaults to
-    nominal when the verdict accepts nothing).
-    """
-    fitted_train = list(fitted_train) if fitted_train is not None else list(nominal_train)
-    fitted_holdout = (list(fitted_holdout) if fitted_holdout is not None
-                      else list(nominal_holdout))
-    errors: dict[str, Any] = {'train': [], 'holdout': []}
-    for key, names, meas, nom, fit in (('train', train_names, train, nominal_train, fitted_train),
-                                       ('holdout', holdout_names, holdout, nominal_holdout,
-                                        fitted_holdout)):
-        for name, m, p, f in zip(names, meas, nom, fit):
-            entry = {'name': name}
-            entry.update(recording_errors(m, p, f, list(train) + list(holdout)))
-            errors[key].append(entry)
-        errors[f'{key}_pooled'] = _pooled(errors[key])
-    floors = [metrics.noise_floor(m, [c for c in CHANNELS if c in m.channels]) for m in train]
-    noise = {c: float(np.median([f[c] for f in floors if c in f]))
-             for c in CHANNELS if any(c in f for f in floors)}
-    verdict = list(getattr(diagnosis, 'verdict_', []))
-    beyond = bool(getattr(diagnosis, 'gap_beyond_noise_', localization.beyond_noise))
-    summary = [verdict_sentence(verdict, beyond), localization.summary, shrink_sentence(errors)]
-    remaining = None
-    if verdict and verdict != ['unexplained']:
-        # Where the residual of the model with the accepted effects lies.
-        remaining = localize(train, fitted_train, params, names=list(train_names))
-        summary.append('With the accepted effects: ' + (
+def summary_lines(result: DiagnosisResult) -> list[str]:
+    """Return the plain-language summary: verdict, where the gap lies, what the effects do."""
+    errors = result.errors()
+    lines = [verdict_sentence(result.verdict, result.gap_beyond_noise),
+             result.localization.summary, shrink_sentence(errors)]
+    for amb in result.ambiguities:
+        lines.append(f'Cannot tell apart on these recordings: {", ".join(amb.candidates)} '
+                     f'({amb.reason}); to separate them: {amb.separating_test}.')
+    remaining = result.remaining_localization
+    if remaining is not None:
+        lines.append('With the accepted effects: ' + (
             remaining.summary if remaining.beyond_noise
             else 'the train residual is within the sensor noise.'))
-    unidentifiable = dict(getattr(diagnosis, 'unidentifiable_', {}) or {})
-    if unidentifiable:
-        summary.append('Not identifiable from these recordings: '
-                       + ', '.join(sorted(unidentifiable)) + '.')
-    # Every ranking entry carries the INTERFACE keys (None where a candidate was not fitted,
-    # such as an unidentifiable one).
-    ranking = [dict({key: None for key in RANKING_KEYS}, **entry)
-               for entry in getattr(diagnosis, 'ranking_', [])]
+    if result.unidentifiable:
+        lines.append('Not identifiable from these recordings: '
+                     + ', '.join(sorted(result.unidentifiable)) + '.')
+    return [line for line in lines if line]
+
+
+def build_report(result: DiagnosisResult) -> dict[str, Any]:
+    """Return the content of ``report.json`` (see the module notes) as a JSON-ready mapping."""
+    remaining = result.remaining_localization
+    inputs = dict(result.inputs)
+    inputs['recordings'] = [{'path': r.name, 'set': r.role, 'samples': len(r.measured.time),
+                             'duration_s': float(r.measured.time[-1]),
+                             'rate_hz': float(r.measured.rate_hz),
+                             'start_ns': int(r.measured.start_ns)} for r in result.recordings]
     report = {
-        'verdict': verdict,
-        'ranking': ranking,
-        'localization': localization.to_dict(),
+        'verdict': list(result.verdict),
+        'ranking': [c.to_dict() for c in result.ranking],
+        'localization': result.localization.to_dict(),
         'remaining_localization': remaining.to_dict() if remaining is not None else None,
-        'summary': [line for line in summary if line],
-        'errors': errors,
-        'unidentifiable': unidentifiable,
-        'gap_beyond_noise': beyond,
-        'noise_floor': noise,
-        'steps': list(getattr(diagnosis, 'steps_', []) or []),
-        'effect_params': dict(getattr(diagnosis, 'effect_params_', {}) or {}),
-        'diagnosis_seconds': getattr(diagnosis, 'seconds_', None),
-        'vehicle': dataclasses.asdict(params if params is not None else VehicleParams()),
+        'summary': summary_lines(result),
+        'errors': result.errors(),
+        'effect_params': result.effect_params,
+        'ambiguities': [a.to_dict() for a in result.ambiguities],
+        'unidentifiable': dict(result.unidentifiable),
+        'gap_beyond_noise': result.gap_beyond_noise,
+        'noise_floor': dict(result.noise_floor),
+        'steps': [s.to_dict() for s in result.steps],
+        'diagnosis_seconds': result.seconds,
+        'vehicle': dataclasses.asdict(result.vehicle),
         'versions': _versions(),
-        'inputs': dict(inputs or {}),
+        'inputs': inputs,
         'created': datetime.datetime.now(datetime.timezone.utc).isoformat(timespec='seconds'),
     }
-    report['inputs'].setdefault('train', list(train_names))
-    report['inputs'].setdefault('holdout', list(holdout_names))
     return jsonable(report)
 
 
@@ -603,19 +583,12 @@ def _most_affected(localization: Localization, count: int = 3) -> list[str]:
     return sorted(chosen, key=ranked.index)
 
 
-def write_report(out_dir: str | Path, diagnosis: Any, localization: Localization,
-                 train: Sequence[Trace], holdout: Sequence[Trace], *,
-                 train_names: Sequence[str], holdout_names: Sequence[str],
-                 nominal_train: Sequence[Trace], nominal_holdout: Sequence[Trace],
-                 fitted_train: Sequence[Trace] | None = None,
-                 fitted_holdout: Sequence[Trace] | None = None,
-                 params: VehicleParams | None = None, inputs: Mapping[str, Any] | None = None,
+def write_report(out_dir: str | Path, result: DiagnosisResult,
                  force: bool = False) -> dict[str, Any]:
     """
     Write ``out_dir/report.json`` and ``out_dir/report.html`` and return the report mapping.
 
-    Parameters are those of :func:`build_report`; ``force`` allows overwriting an existing
-    report (see :func:`check_output`).
+    ``force`` allows overwriting an existing report (see :func:`check_output`).
 
     Raises
     ------
@@ -623,25 +596,22 @@ def write_report(out_dir: str | Path, diagnosis: Any, localization: Localization
         When the report exists and ``force`` is False, or it cannot be written.
     """
     out = check_output(out_dir, force)
-    report = build_report(diagnosis, localization, train, holdout, train_names=train_names,
-                          holdout_names=holdout_names, nominal_train=nominal_train,
-                          nominal_holdout=nominal_holdout, fitted_train=fitted_train,
-                          fitted_holdout=fitted_holdout, params=params, inputs=inputs)
-    fitted_train = list(fitted_train) if fitted_train is not None else None
-    fitted_holdout = list(fitted_holdout) if fitted_holdout is not None else None
-    channels = _most_affected(localization)
-    figures = {'shares': _share_bars(localization)}
+    report = build_report(result)
+    fitted = result.remaining_localization is not None
+    train, holdout = result.role('train'), result.role('holdout')
+    channels = _most_affected(result.localization)
+    figures = {'shares': _share_bars(result.localization)}
     # The most affected channels, on the train recording with the largest nominal error and
     # on the first holdout recording.
-    worst = int(np.argmax([e['before'] for e in report['errors']['train']]))
+    worst = max(train, key=lambda r: r.before)
     figures['overlay_train'] = _overlay(
-        train[worst], nominal_train[worst], fitted_train[worst] if fitted_train else None,
-        channels, f'train recording {_short(train_names[worst])} (largest nominal error)')
+        worst.measured, worst.nominal, worst.fitted if fitted else None, channels,
+        f'train recording {_short(worst.name)} (largest nominal error)')
     if holdout:
         figures['overlay_holdout'] = _overlay(
-            holdout[0], nominal_holdout[0], fitted_holdout[0] if fitted_holdout else None,
-            channels, f'holdout recording {_short(holdout_names[0])}')
-    figures['spectra'] = _spectra(train, nominal_train, fitted_train, localization, channels)
+            holdout[0].measured, holdout[0].nominal, holdout[0].fitted if fitted else None,
+            channels, f'holdout recording {_short(holdout[0].name)}')
+    figures['spectra'] = _spectra(train, result.localization, channels, fitted)
     figures['before_after'] = _before_after(report['errors'])
     try:
         out.mkdir(parents=True, exist_ok=True)
@@ -652,5 +622,5 @@ def write_report(out_dir: str | Path, diagnosis: Any, localization: Localization
     return report
 
 
-__all__ = ['build_report', 'check_output', 'jsonable', 'recording_errors', 'shrink_sentence',
+__all__ = ['build_report', 'check_output', 'jsonable', 'shrink_sentence', 'summary_lines',
            'verdict_sentence', 'write_report']

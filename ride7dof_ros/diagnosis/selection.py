@@ -14,26 +14,39 @@ Method (the numbers are the :class:`GapDiagnosis` keyword defaults):
 3. Identifiability: each candidate at its ``strong`` value is simulated on every recording;
    when the change of the outputs has less energy than ``ident_ratio`` times the noise energy
    the recordings cannot reveal it: it is reported in ``unidentifiable_`` and not fitted.
-4. Fit: the candidate's bounded parameters (searched in a unit cube, log-scaled where the
-   family says so) minimise the train energy, from the best points of a coarse grid refined by
+4. Fit: the candidate's bounded parameters (physical ranges, searched in a unit cube,
+   log-scaled where they span decades, :mod:`~ride7dof_ros.diagnosis.candidates`) minimise
+   the train energy, from the best points of a coarse grid refined by
    ``scipy.optimize.least_squares`` (trust region reflective, finite differences); discrete
-   choices (a filter order) are fitted one by one.
+   choices (a filter order) are fitted one by one. A fit at the edge of its physical range
+   (not at a natural limit such as zero friction) is marked ``at_bound`` and never accepted:
+   it says that the family or its range does not describe the gap.
 5. Score: the *gain* is the share of the holdout excess energy (``E - E_n`` of the current
    model) the candidate removes; its uncertainty is a 5-95 % interval from a block bootstrap
-   over 0.25 s windows of the holdout recordings (resampled within each recording).
+   over 0.25 s windows of the holdout recordings (resampled within each recording; the same
+   resamples for every candidate of a round, so that two can be compared pair-wise).
 6. Rank by gain minus ``param_penalty`` per parameter; a candidate with fewer parameters
    whose gain ties with the best (within its bootstrap interval and :data:`TIE_GAIN`) goes
-   first (a delay and a high-cutoff low-pass explain the same data). Accept the first when its
-   bootstrap lower bound exceeds ``min_gain_lo``, its gain exceeds ``min_gain`` and it also
-   lowers the train energy. Then, with it included at its fitted values, repeat 2-6 for the
-   remaining candidates that had a gain above :data:`MIN_POOL_GAIN`, up to ``max_effects``;
-   accepted effects are refined once in turn (local search from their values) with the
-   others in place at the end.
-7. A gap and no accepted candidate: ``['unexplained']``.
+   first, and so does a family nested in the best one (a mass change in a payload) when the
+   best's advantage over it is not certain (parsimony). Accept the first when its bootstrap
+   lower bound exceeds ``min_gain_lo``, its gain exceeds ``min_gain``, it lowers the train
+   energy and it is not at a bound. Another acceptable candidate whose paired-bootstrap
+   difference of gain to the accepted one has a 5 % quantile at or below 0 removes the same
+   holdout error within the uncertainty: the two are an *ambiguity* (``ambiguities_``, with
+   the test that would separate them); the model goes on with the best, the verdict holds
+   neither. Then, with it included at its fitted values, repeat 2-6 for the remaining
+   candidates that had a gain above :data:`MIN_POOL_GAIN`, those never tried, and those the
+   recordings reveal only on top of the model so far (identifiability checked again: a stiffer
+   tire lifts off); in these later rounds the effects already in are re-fitted jointly with
+   the :data:`JOINT_TOP` most promising candidates. At the end the accepted effects are
+   refined once in turn (local search from their values) with the others in place.
+7. A gap and no accepted candidate: ``['unexplained']``; a gap explained only by ambiguous
+   candidates: ``[]`` with the ambiguities.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
 import multiprocessing
 import os
@@ -59,6 +72,9 @@ BOOTSTRAP = 400
 TIE_GAIN = 0.03
 #: Candidates whose gain in a round stays below this are not tried again in the next round.
 MIN_POOL_GAIN = 0.02
+#: In rounds after the first, the effects already in are re-fitted jointly with this many of
+#: the candidates of highest gain.
+JOINT_TOP = 3
 
 
 _WORKER: dict = {}
@@ -68,9 +84,160 @@ def _worker_fit(task):
     """Fit one candidate in a forked worker (the recordings come from the parent's memory)."""
     name, config = task
     diag, train = _WORKER['diag'], _WORKER['train']
-    t0 = _time.perf_counter()
-    values, choice, _ = diag._fit(_WORKER['pool'][name], config, train)
-    return name, values, choice, _time.perf_counter() - t0
+    fit = diag._fit(_WORKER['pool'][name], config, train)
+    # A candidate's build function may be a closure, which does not pickle: send the numbers.
+    return name, fit.values, fit.choice, fit.cost, fit.seconds
+
+
+@dataclasses.dataclass(frozen=True)
+class Fit:
+    """
+    A candidate fitted on the train recordings.
+
+    Attributes
+    ----------
+    candidate : Candidate
+        The effect family.
+    values : tuple of float
+        Fitted parameters (the family's units).
+    choice : dict
+        The discrete choice made (``{'order': 2}``), empty for none.
+    cost : float
+        Train cost at the fit (sum of squared weighted normalised residuals).
+    seconds : float
+        Time the fit took (s).
+    """
+
+    candidate: Candidate
+    values: tuple[float, ...]
+    choice: dict
+    cost: float
+    seconds: float = 0.0
+
+    def build(self, config: PlantConfig) -> PlantConfig:
+        """Return ``config`` with this effect added at its fitted values."""
+        return build(self.candidate, config, self.values, self.choice)
+
+    @property
+    def at_bounds(self) -> dict[str, str]:
+        """Parameters fitted at the edge of their physical range (name -> description)."""
+        return self.candidate.at_bounds(self.values)
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class Trial:
+    """
+    A fitted candidate scored in one round of the forward selection.
+
+    Attributes
+    ----------
+    fit : Fit
+        The fit on the train recordings.
+    round : int
+        Selection round (1-based).
+    outputs : tuple of ndarray
+        Model outputs (N, 14) on every recording, train first.
+    energies : ndarray
+        Energy of every recording with the candidate included.
+    gain : float
+        Share of the holdout excess energy removed (module notes, step 5).
+    gain_ci : tuple of float
+        Its 5-95 % block-bootstrap interval.
+    train_gain : float
+        Share of the train energy removed.
+    holdout_energy_gain : float
+        Share of the holdout energy removed.
+    nrmse : dict of str to float
+        ``train_nrmse_before``, ``train_nrmse_after``, ``holdout_nrmse_before``,
+        ``holdout_nrmse_after`` (means over the recordings of a role).
+    holdout_after : tuple of ndarray
+        Per-sample holdout energies with the candidate.
+    gain_draws : ndarray
+        The gain on every bootstrap resample (the same resamples for every trial of a round,
+        so that two trials can be compared pair-wise).
+    config : PlantConfig
+        The model scored: nominal, the effects already in (``accepted``) and this one.
+    accepted : tuple of Fit
+        The effects already in, as in ``config`` (re-fitted jointly with this one in later
+        rounds).
+    """
+
+    fit: Fit
+    round: int
+    outputs: tuple
+    energies: np.ndarray
+    gain: float
+    gain_ci: tuple[float, float]
+    train_gain: float
+    holdout_energy_gain: float
+    nrmse: dict
+    holdout_after: tuple
+    gain_draws: np.ndarray
+    config: PlantConfig
+    accepted: tuple = ()
+
+    @property
+    def name(self) -> str:
+        """The effect name."""
+        return self.fit.candidate.name
+
+    @property
+    def n_params(self) -> int:
+        """Number of fitted parameters (a discrete choice counts as one)."""
+        return self.fit.candidate.n_params
+
+    def entry(self, base: PlantConfig, accepted: bool = False) -> dict:
+        """Return the public ranking entry (see :attr:`GapDiagnosis.ranking_`)."""
+        cand = self.fit.candidate
+        return {'effect': self.name,
+                'params': cand.describe(base, self.fit.values, self.fit.choice),
+                **self.nrmse,
+                'gain': self.gain, 'gain_ci': list(self.gain_ci), 'train_gain': self.train_gain,
+                'holdout_energy_gain': self.holdout_energy_gain, 'identifiable': True,
+                'accepted': accepted, 'n_params': self.n_params, 'round': self.round,
+                'seconds': self.fit.seconds, 'at_bound': list(self.fit.at_bounds.values()),
+                'units': cand.units(), 'nominal': cand.nominal(base)}
+
+
+@dataclasses.dataclass(frozen=True)
+class Step:
+    """
+    One round of the forward selection.
+
+    Attributes
+    ----------
+    round : int
+        1-based.
+    base : tuple of str
+        Effects already in the model.
+    gap_beyond_noise : bool
+        Whether the residual at the start of the round exceeds the noise.
+    excess : float
+        Normalised RMS beyond the noise at the start of the round.
+    tried : dict
+        Effect name -> ``{'gain', 'gain_ci'}``.
+    accepted : str or None
+        The effect accepted in this round (into the model; into the verdict only when it is
+        not ambiguous).
+    reason : str
+        Why, in words.
+    ambiguous : tuple of str
+        The candidates that tie with the accepted one (empty when it is certain).
+    """
+
+    round: int
+    base: tuple[str, ...]
+    gap_beyond_noise: bool
+    excess: float
+    tried: dict
+    accepted: str | None
+    reason: str
+    ambiguous: tuple[str, ...] = ()
+
+    def to_dict(self) -> dict:
+        """Return the step as a mapping (``steps`` of the report)."""
+        return dataclasses.asdict(self) | {'base': list(self.base),
+                                           'ambiguous': list(self.ambiguous)}
 
 
 class _Recording:
@@ -118,6 +285,9 @@ class GapDiagnosis:
     """
     Find which unmodelled effects explain the gap between recordings and the nominal model.
 
+    The estimator follows the scikit-learn / PySINDy contract: the constructor only stores
+    settings, :meth:`fit` returns ``self`` and sets the attributes ending in ``_``.
+
     Parameters
     ----------
     params : VehicleParams, optional
@@ -150,16 +320,16 @@ class GapDiagnosis:
         Every candidate of the first round, best first: ``effect``, ``params``,
         ``train_nrmse_before/after``, ``holdout_nrmse_before/after``, ``gain``, ``gain_ci``,
         ``identifiable``, ``accepted`` (in any round), ``n_params``, ``seconds``.
-    steps_ : list of dict
-        Forward-selection rounds: ``round``, ``base`` (effects in), ``gap_beyond_noise``,
-        ``excess`` , ``tried`` (name -> gain, gain_ci), ``accepted`` (name or None), ``reason``.
+    steps_ : list of Step
+        Forward-selection rounds.
     errors_ : dict
         ``train`` and ``holdout``: per recording ``label``, ``nrmse_before``, ``nrmse_after``,
         ``excess_before``, ``excess_after`` (the normalised RMS beyond the noise,
-        ``sqrt(max(E - E_n, 0))``), ``noise_nrmse`` (``sqrt(E_n)``), ``channels_before``,
-        ``channels_after``; ``overall``: means over the recordings of a role,
-        ``train_before``, ``train_after``, ``holdout_before``, ``holdout_after`` (NRMSE) and
-        ``train_excess_before`` ... ``holdout_excess_after``.
+        ``sqrt(max(E - E_n, 0))``), ``energy_before``, ``energy_after``, ``noise_energy``,
+        ``noise_nrmse`` (``sqrt(E_n)``), ``channels_before``, ``channels_after``,
+        ``noise`` and ``scale`` (channel -> value, channel units); ``overall``: means over
+        the recordings of a role, ``train_before``, ``train_after``, ``holdout_before``,
+        ``holdout_after`` (NRMSE) and ``train_excess_before`` ... ``holdout_excess_after``.
     unidentifiable_ : dict of str to str
         Effect -> why these recordings cannot reveal it.
     gap_beyond_noise_ : bool
@@ -168,6 +338,11 @@ class GapDiagnosis:
         The final model (nominal plus accepted effects at their fitted values).
     effect_params_ : dict of str to dict
         Fitted parameters of each accepted effect.
+    ambiguities_ : list of dict
+        What the recordings cannot tell apart: ``candidates`` (tuple of names), ``reason``,
+        ``separating_test``.
+    seconds_ : float
+        Time :meth:`fit` took (s).
     """
 
     def __init__(self, params: VehicleParams | None = None, layout: SensorLayout | None = None,
@@ -178,8 +353,8 @@ class GapDiagnosis:
                  param_penalty: float = 0.01, seed: int = 0, n_jobs: int | None = None) -> None:
         self.params = params if params is not None else VehicleParams()
         self.layout = layout if layout is not None else SensorLayout()
-        self.candidates = get_candidates(candidates)
-        if not isinstance(max_effects, int) or max_effects < 1:
+        self.candidates = get_candidates(candidates, self.params)
+        if isinstance(max_effects, bool) or not isinstance(max_effects, int) or max_effects < 1:
             raise DiagnosisError(f'max_effects must be a positive integer, got {max_effects!r}')
         self.max_effects = max_effects
         self.progress = progress
@@ -197,6 +372,11 @@ class GapDiagnosis:
         if self.progress is not None:
             self.progress(message, float(min(max(fraction, 0.0), 1.0)))
 
+    @property
+    def nominal_config(self) -> PlantConfig:
+        """The nominal model (no effect) as a plant configuration."""
+        return PlantConfig(params=self.params, imu_position=self.layout.imu_position)
+
     def _outputs(self, config: PlantConfig, recs: Sequence[_Recording]) -> list[np.ndarray]:
         return [plant.simulate(rec.trace, config, self.layout) for rec in recs]
 
@@ -211,114 +391,416 @@ class GapDiagnosis:
                   and excess > self.gap_floor)
         return bool(beyond), excess
 
-    def _fit(self, cand: Candidate, base: PlantConfig, train: Sequence[_Recording],
-             start: tuple | None = None):
-        """
-        Return (values, choice, train_energy) minimising the train energy.
-
-        ``start = (values, choice)`` refines from there only (no grid, the choice kept).
-        """
+    # -- fitting one candidate -------------------------------------------------------------
+    def _train_vector(self, train: Sequence[_Recording]) -> Callable[[PlantConfig], np.ndarray]:
+        """Return ``config -> weighted normalised train residuals`` (one vector)."""
         weights = [1.0 / np.sqrt(len(rec.y) * max(int(rec.active.sum()), 1)) for rec in train]
 
         def vector(config: PlantConfig) -> np.ndarray:
-            parts = [rec.normalised(plant.simulate(rec.trace, config, self.layout)).ravel() * w
-                     for rec, w in zip(train, weights)]
-            return np.concatenate(parts)
+            return np.concatenate([
+                rec.normalised(plant.simulate(rec.trace, config, self.layout)).ravel() * w
+                for rec, w in zip(train, weights)])
+        return vector
 
-        best = None
-        choice_keys = list(cand.choices)
-        combos = [dict(zip(choice_keys, vals))
-                  for vals in itertools.product(*(cand.choices[k] for k in choice_keys))]
+    @staticmethod
+    def _starts(cand: Candidate) -> list[np.ndarray]:
+        """Return the coarse grid of the unit cube plus the neutral and strong points."""
+        p = len(cand.names)
+        levels = {1: 9, 2: 5}.get(p, 3)
+        axis = np.linspace(0.0, 1.0, levels)
+        starts = [np.array(u) for u in itertools.product(axis, repeat=p)]
+        starts.append(cand.to_unit(cand.neutral))
+        starts.append(cand.to_unit(cand.strong))
+        return starts
+
+    @staticmethod
+    def _refine(fun, start: np.ndarray, start_cost: float, p: int) -> tuple[np.ndarray, float]:
+        """Refine a start in the unit cube with bounded least squares; never worse."""
+        try:
+            sol = scipy.optimize.least_squares(
+                fun, np.clip(start, 0.0, 1.0), bounds=(0.0, 1.0), diff_step=1e-3,
+                max_nfev=10 + 5 * p, x_scale=1.0, ftol=1e-4, xtol=1e-4, gtol=1e-8)
+            unit, cost = sol.x, 2.0 * float(sol.cost)
+        except (ValueError, np.linalg.LinAlgError):
+            return start, start_cost
+        if cost > start_cost:
+            return start, start_cost
+        return unit, cost
+
+    def _fit_choice(self, cand: Candidate, base: PlantConfig, vector, choice: dict,
+                    start: Sequence[float] | None) -> tuple[np.ndarray, float]:
+        """Return (values, cost) of one discrete choice: grid, then local refinement."""
+        p = len(cand.names)
+        if p == 0:
+            return np.array([]), float(np.sum(vector(build(cand, base, (), choice)) ** 2))
+
+        def fun(unit):
+            return vector(build(cand, base, cand.from_unit(unit), choice))
+
+        starts = [cand.to_unit(start)] if start is not None else self._starts(cand)
+        costs = [float(np.sum(fun(u) ** 2)) for u in starts]
+        best_unit, best_cost = None, np.inf
+        for idx in np.argsort(costs)[:1 if p == 1 else 2]:
+            unit, cost = self._refine(fun, starts[idx], costs[idx], p)
+            if cost < best_cost:
+                best_unit, best_cost = unit, cost
+        return cand.from_unit(best_unit), best_cost
+
+    def _fit(self, cand: Candidate, base: PlantConfig, train: Sequence[_Recording],
+             start: Fit | None = None) -> Fit:
+        """
+        Return the fit of ``cand`` on top of ``base`` minimising the train energy.
+
+        From ``start`` only the local refinement runs (no grid, its discrete choice kept).
+        """
+        t0 = _time.perf_counter()
+        vector = self._train_vector(train)
+        keys = list(cand.choices)
+        combos = [dict(zip(keys, vals))
+                  for vals in itertools.product(*(cand.choices[k] for k in keys))] or [{}]
         if start is not None:
-            combos = [dict(start[1])]
-        for choice in combos or [{}]:
-            p = len(cand.names)
-            if p == 0:
-                cost = float(np.sum(vector(build(cand, base, (), choice)) ** 2))
-                cand_best = (np.array([]), choice, cost)
-            else:
-                def fun(unit, choice=choice):
-                    return vector(build(cand, base, cand.from_unit(unit), choice))
+            combos = [dict(start.choice)]
+        best = None
+        for choice in combos:
+            values, cost = self._fit_choice(cand, base, vector, choice,
+                                            start.values if start is not None else None)
+            if best is None or cost < best[2]:
+                best = (values, choice, cost)
+        return Fit(cand, tuple(float(v) for v in best[0]), best[1], best[2],
+                   _time.perf_counter() - t0)
 
-                if start is not None:
-                    starts = [cand.to_unit(start[0])]
-                else:
-                    levels = {1: 9, 2: 5}.get(p, 3)
-                    axis = np.linspace(0.0, 1.0, levels)
-                    starts = [np.array(u) for u in itertools.product(axis, repeat=p)]
-                    starts.append(cand.to_unit(cand.neutral))
-                    starts.append(cand.to_unit(cand.strong))
-                costs = [float(np.sum(fun(u) ** 2)) for u in starts]
-                order = np.argsort(costs)
-                cand_best = None
-                for idx in order[:1 if p == 1 else 2]:
-                    try:
-                        sol = scipy.optimize.least_squares(
-                            fun, np.clip(starts[idx], 0.0, 1.0), bounds=(0.0, 1.0),
-                            diff_step=1e-3, max_nfev=10 + 5 * p, x_scale=1.0, ftol=1e-4,
-                            xtol=1e-4, gtol=1e-8)
-                        unit, cost = sol.x, 2.0 * float(sol.cost)
-                    except (ValueError, np.linalg.LinAlgError):
-                        unit, cost = starts[idx], costs[idx]
-                    if cost > costs[idx]:
-                        unit, cost = starts[idx], costs[idx]
-                    if cand_best is None or cost < cand_best[2]:
-                        cand_best = (cand.from_unit(unit), choice, cost)
-            if best is None or cand_best[2] < best[2]:
-                best = cand_best
-        return best
-
-    def _fit_pool(self, pool, config, train, rnd, done, n_work) -> dict:
+    def _fit_pool(self, pool, config, train, rnd, done, n_work) -> dict[str, Fit]:
         """Fit every candidate of ``pool`` on top of ``config``, in worker processes if asked."""
         fits = {}
-        jobs = self.n_jobs
-        if jobs > 1 and len(pool) > 1 and 'fork' in multiprocessing.get_all_start_methods():
+        if (self.n_jobs > 1 and len(pool) > 1
+                and 'fork' in multiprocessing.get_all_start_methods()):
             _WORKER.update(diag=self, train=train, pool={c.name: c for c in pool})
             try:
-                with multiprocessing.get_context('fork').Pool(jobs) as workers:
+                with multiprocessing.get_context('fork').Pool(self.n_jobs) as workers:
                     tasks = [(c.name, config) for c in pool]
-                    for i, (name, values, choice, seconds) in enumerate(
+                    by_name = {c.name: c for c in pool}
+                    for i, (name, *numbers) in enumerate(
                             workers.imap_unordered(_worker_fit, tasks)):
-                        fits[name] = (values, choice, seconds)
-                        self._report(f'round {rnd + 1}: fitted {name}',
-                                     (done + i + 1) / n_work)
+                        fits[name] = Fit(by_name[name], *numbers)
+                        self._report(f'round {rnd + 1}: fitted {name}', (done + i + 1) / n_work)
             finally:
                 _WORKER.clear()
             return fits
         for i, cand in enumerate(pool):
             self._report(f'round {rnd + 1}: fitting {cand.name}', (done + i) / n_work)
-            t0 = _time.perf_counter()
-            values, choice, _ = self._fit(cand, config, train)
-            fits[cand.name] = (values, choice, _time.perf_counter() - t0)
+            fits[cand.name] = self._fit(cand, config, train)
         return fits
 
-    def _bootstrap(self, holdout, e_before, e_after, noise_energy, rng) -> tuple[float, list]:
-        """Gain on the holdout excess energy and its 5-95 % block-bootstrap interval."""
-        blocks = []
-        for rec, eb, ea in zip(holdout, e_before, e_after):
-            n = len(eb)
-            nb = max(n // rec.block, 1)
-            edges = np.linspace(0, n, nb + 1).astype(int)
-            sb = np.add.reduceat(eb, edges[:-1]) / n
-            sa = np.add.reduceat(ea, edges[:-1]) / n
-            blocks.append((sb, sa))
+    # -- scoring ---------------------------------------------------------------------------
+    @staticmethod
+    def _blocks(holdout, energies) -> list[np.ndarray]:
+        """Return per-recording block sums of per-sample energies (each over its length)."""
+        out = []
+        for rec, e in zip(holdout, energies):
+            n = len(e)
+            edges = np.linspace(0, n, max(n // rec.block, 1) + 1).astype(int)
+            out.append(np.add.reduceat(e, edges[:-1]) / n)
+        return out
 
-        def gain(parts):
-            before = sum(p[0].sum() for p in parts)
-            after = sum(p[1].sum() for p in parts)
-            excess = before - noise_energy
-            return (before - after) / excess if excess > 0 else 0.0
+    def _resamples(self, holdout, rng) -> list[list[np.ndarray]]:
+        """Return the block-bootstrap indices, per draw and recording."""
+        sizes = [len(b) for b in self._blocks(holdout, [np.zeros(len(r.y)) for r in holdout])]
+        return [[rng.integers(0, n, n) for n in sizes] for _ in range(BOOTSTRAP)]
 
-        point = gain(blocks)
-        draws = []
-        for _ in range(BOOTSTRAP):
-            parts = []
-            for sb, sa in blocks:
-                idx = rng.integers(0, len(sb), len(sb))
-                parts.append((sb[idx], sa[idx]))
-            draws.append(gain(parts))
-        lo, hi = np.percentile(draws, [5.0, 95.0])
-        return float(point), [float(lo), float(hi)]
+    def _bootstrap(self, holdout, e_before, e_after, noise_energy,
+                   draws) -> tuple[float, tuple[float, float], np.ndarray]:
+        """Return the gain on the holdout excess, its 5-95 % interval and every draw's gain."""
+        before = self._blocks(holdout, e_before)
+        after = self._blocks(holdout, e_after)
+
+        def gain(b, a):
+            excess = b - noise_energy
+            return (b - a) / excess if excess > 0 else 0.0
+
+        point = gain(sum(b.sum() for b in before), sum(a.sum() for a in after))
+        values = [gain(sum(b[i].sum() for b, i in zip(before, idx)),
+                       sum(a[i].sum() for a, i in zip(after, idx))) for idx in draws]
+        lo, hi = np.percentile(values, [5.0, 95.0])
+        return float(point), (float(lo), float(hi)), np.asarray(values)
+
+    def _score(self, fit: Fit, state: _State, rnd: int, draws,
+               accepted: tuple | None = None) -> Trial:
+        """
+        Score a fitted candidate on every recording against the current model.
+
+        ``accepted`` replaces the state's accepted effects (re-fitted with the candidate).
+        """
+        tr, ho = state.train, state.holdout
+        accepted = state.accepted if accepted is None else tuple(accepted)
+        config = state.nominal
+        for other in accepted:
+            config = other.build(config)
+        config = fit.build(config)
+        outs = self._outputs(config, tr + ho)
+        energies = self._energy(tr + ho, outs)
+        ho_after = tuple(rec.sample_energy(o) for rec, o in zip(ho, outs[len(tr):]))
+        gain, ci, gain_draws = self._bootstrap(ho, state.holdout_before, ho_after,
+                                               state.holdout_noise, draws)
+        n = len(tr)
+        cur = state.outputs
+
+        def mean_nrmse(recs, outputs):
+            return float(np.mean([r.nrmse(o)[0] for r, o in zip(recs, outputs)]))
+
+        nrmse = {'train_nrmse_before': mean_nrmse(tr, cur[:n]),
+                 'train_nrmse_after': mean_nrmse(tr, outs[:n]),
+                 'holdout_nrmse_before': mean_nrmse(ho, cur[n:]),
+                 'holdout_nrmse_after': mean_nrmse(ho, outs[n:])}
+        return Trial(fit=fit, round=rnd + 1, outputs=tuple(outs), energies=energies, gain=gain,
+                     gain_ci=ci,
+                     train_gain=float(1.0 - energies[:n].sum() / state.energies[:n].sum()),
+                     holdout_energy_gain=float(1.0 - energies[n:].sum()
+                                               / state.energies[n:].sum()),
+                     nrmse=nrmse, holdout_after=ho_after, gain_draws=gain_draws, config=config,
+                     accepted=accepted)
+
+    def _rank(self, trials: list[Trial]) -> tuple[list[Trial], list[Trial]]:
+        """
+        Order trials best first and return them with the ones the recordings cannot separate.
+
+        Trials are sorted by gain minus the parameter penalty; a candidate with fewer
+        parameters whose gain ties with the best (within the best's bootstrap interval and
+        :data:`TIE_GAIN`) goes first, and so does a family nested in the best one (a mass
+        change in a payload) when it ties: the larger family's extra freedom is not supported.
+        Another acceptable trial *ties* with the best when the best's advantage is not
+        certain: the 5 % quantile of the paired bootstrap difference of their gains (the same
+        holdout resamples) is not above 0. Tied trials that are not nested in one another are
+        distinct explanations the recordings cannot tell apart (the second list, best first).
+        """
+        ranked = sorted(trials, key=lambda t: t.gain - self.param_penalty * t.n_params,
+                        reverse=True)
+
+        def ties_with(best: Trial, other: Trial) -> bool:
+            return (self._acceptable(other)
+                    and float(np.percentile(best.gain_draws - other.gain_draws, 5.0)) <= 0.0)
+
+        def related(a: Trial, b: Trial) -> bool:
+            return a.name in b.fit.candidate.nests or b.name in a.fit.candidate.nests
+
+        top = ranked[0]
+        simpler = [t for t in ranked if t.n_params < top.n_params
+                   and t.gain >= max(top.gain_ci[0], top.gain - TIE_GAIN)]
+        simpler += [t for t in ranked if t.name in top.fit.candidate.nests and ties_with(top, t)]
+        if simpler:
+            best = min(simpler, key=lambda t: (t.n_params, -t.gain))
+            ranked.remove(best)
+            ranked.insert(0, best)
+        best = ranked[0]
+        tied = [best] + [t for t in ranked[1:] if ties_with(best, t) and not related(best, t)
+                         and not any(related(t, u) for u in simpler)]
+        return ranked, tied
+
+    def _acceptable(self, trial: Trial) -> bool:
+        """Return whether a trial passes the acceptance rule of step 6."""
+        return (trial.gain_ci[0] > self.min_gain_lo and trial.gain > self.min_gain
+                and trial.train_gain > 0.0 and not trial.fit.at_bounds)
+
+    # -- the steps of fit ------------------------------------------------------------------
+    def _prepare(self, train: Sequence[Trace], holdout: Sequence[Trace]) -> _State:
+        """Prepare the recordings and replay the nominal model on them."""
+        if not train or not holdout:
+            raise DiagnosisError('the diagnosis needs at least one train and one holdout '
+                                 'recording')
+        peers = list(train) + list(holdout)
+        tr = [_Recording(t, 'train', i, peers) for i, t in enumerate(train)]
+        ho = [_Recording(t, 'holdout', i, peers) for i, t in enumerate(holdout)]
+        self._report('replaying the nominal model', 0.0)
+        outs = self._outputs(self.nominal_config, tr + ho)
+        return _State(tr, ho, self.nominal_config, outs, self._energy(tr + ho, outs))
+
+    def _identifiability(self, state: _State,
+                         candidates: Sequence[Candidate]) -> dict[str, bool]:
+        """Return which candidates the recordings can reveal on top of the current model."""
+        every = state.train + state.holdout
+        noise = float(np.mean([rec.noise_energy for rec in every]))
+        identifiable = {}
+        for cand in candidates:
+            choice = {k: v[len(v) // 2] for k, v in cand.choices.items()}
+            outs = self._outputs(build(cand, state.config, cand.strong, choice), every)
+            change = np.mean([
+                np.mean(((o[:, rec.cols] - n[:, rec.cols]) / rec.scale)[:, rec.active] ** 2)
+                for rec, o, n in zip(every, outs, state.outputs)])
+            identifiable[cand.name] = ok = bool(change > self.ident_ratio * max(noise, 1e-12))
+            if not ok:
+                self.unidentifiable_[cand.name] = (
+                    f'{cand.name}: the recordings lack {cand.needs}; at a clearly present '
+                    f'value it would change the outputs by {np.sqrt(change):.2g} of their '
+                    f'scale, below the noise ({np.sqrt(noise):.2g})')
+        return identifiable
+
+    def _round(self, rnd: int, state: _State, pool: list[Candidate], rng,
+               progress: tuple[int, int]) -> tuple[Step, list[Trial], list[Trial]]:
+        """Fit and score the pool on the current model; return the step, trials and ties."""
+        gap_now, excess_now = self._gap(state.train + state.holdout, state.energies)
+        base = tuple(f.candidate.name for f in state.accepted)
+        if not gap_now:
+            return Step(rnd + 1, base, gap_now, excess_now, {}, None,
+                        'the remaining residual is within the noise'), [], []
+        if not pool:
+            return Step(rnd + 1, base, gap_now, excess_now, {}, None,
+                        'no identifiable candidate left'), [], []
+        fits = self._fit_pool(pool, state.config, state.train, rnd, *progress)
+        draws = self._resamples(state.holdout, rng)
+        trials = [self._score(fits[c.name], state, rnd, draws) for c in pool]
+        if state.accepted:
+            trials = self._joint(trials, state, rnd, draws)
+        trials, tied = self._rank(trials)
+        tried = {t.name: {'gain': t.gain, 'gain_ci': list(t.gain_ci),
+                          'at_bound': list(t.fit.at_bounds.values())} for t in trials}
+        best = trials[0]
+        if best.fit.at_bounds and best.gain > self.min_gain:
+            return Step(rnd + 1, base, gap_now, excess_now, tried, None,
+                        f'best candidate {best.name} removes {best.gain:.0%} of the holdout '
+                        f'excess but its fit lands on a bound ('
+                        f'{"; ".join(best.fit.at_bounds.values())}): the family or its range '
+                        f'does not describe the gap, so it is not accepted'), trials, []
+        if not self._acceptable(best):
+            return Step(rnd + 1, base, gap_now, excess_now, tried, None,
+                        f'best candidate {best.name} removes {best.gain:.0%} of the holdout '
+                        f'excess (5 % bound {best.gain_ci[0]:.0%}), not enough'), trials, []
+        reason = (f'{best.name} removes {best.gain:.0%} of the holdout excess (5-95 %: '
+                  f'{best.gain_ci[0]:.0%}-{best.gain_ci[1]:.0%})')
+        if len(tied) > 1:
+            reason += ('; as well within the uncertainty: '
+                       + ', '.join(f'{t.name} ({t.gain:.0%})' for t in tied[1:])
+                       + ', so the recordings cannot tell them apart (an ambiguity; the model '
+                         f'goes on with {best.name})')
+        return Step(rnd + 1, base, gap_now, excess_now, tried, best.name, reason,
+                    tuple(t.name for t in tied) if len(tied) > 1 else ()), trials, tied
+
+    def _joint(self, trials: list[Trial], state: _State, rnd: int, draws) -> list[Trial]:
+        """
+        Re-fit the effects already in together with each of the most promising candidates.
+
+        An effect fitted alone absorbs what a second one explains (a tire rate fitted without
+        lift-off comes out too soft), so for the :data:`JOINT_TOP` candidates of highest gain
+        the accepted effects are refined once with the candidate in place, then the candidate
+        with them; the joint model replaces the trial when it lowers the train energy.
+        """
+        n = len(state.train)
+        out = list(trials)
+        for trial in sorted(trials, key=lambda t: -t.gain)[:JOINT_TOP]:
+            accepted = list(state.accepted)
+            for i, fit in enumerate(accepted):
+                base = state.nominal
+                for j, other in enumerate(accepted):
+                    if j != i:
+                        base = other.build(base)
+                accepted[i] = self._fit(fit.candidate, trial.fit.build(base), state.train,
+                                        start=fit)
+            base = state.nominal
+            for fit in accepted:
+                base = fit.build(base)
+            refit = self._fit(trial.fit.candidate, base, state.train, start=trial.fit)
+            joint = self._score(refit, state, rnd, draws, accepted=tuple(accepted))
+            if joint.energies[:n].sum() < trial.energies[:n].sum():
+                out[out.index(trial)] = joint
+        return out
+
+    @staticmethod
+    def _ambiguity(tied: list[Trial]) -> dict:
+        """Describe tied trials as an ambiguity (INTERFACE ``ambiguities`` entry)."""
+        best = tied[0]
+        gaps = []
+        for t in tied[1:]:
+            lo, hi = np.percentile(best.gain_draws - t.gain_draws, [5.0, 95.0])
+            gaps.append(f'{best.name} {best.gain:.0%} vs {t.name} {t.gain:.0%} '
+                        f'(difference 5-95 %: {lo:+.0%} to {hi:+.0%})')
+        tests = [f'for {t.name}: {t.fit.candidate.reveals}' for t in tied
+                 if t.fit.candidate.reveals]
+        return {'candidates': tuple(t.name for t in tied),
+                'reason': ('each removes the same share of the holdout error beyond noise '
+                           'within its bootstrap uncertainty: ' + '; '.join(gaps)),
+                'separating_test': ('; '.join(tests) if tests
+                                    else 'recordings of other tests (speeds, obstacles)')}
+
+    def _forward_selection(self, state: _State, identifiable: dict[str, bool],
+                           rng) -> tuple[_State, dict[str, Trial], set[str]]:
+        """
+        Accept effects round by round (steps 4-6).
+
+        Returns the final state, the trial of every candidate in the round it was last tried
+        (round 1 for most) and the names of the effects accepted only as an ambiguity.
+        """
+        self.steps_ = []
+        self.ambiguities_ = []
+        last: dict[str, Trial] = {}
+        uncertain: set[str] = set()
+        pool = [c for c in self.candidates if identifiable[c.name]]
+        rounds = self.max_effects if self.gap_beyond_noise_ else 0
+        n_work = max(len(pool), 1) * max(rounds, 1)
+        done = 0
+        for rnd in range(rounds):
+            if rnd > 0:
+                # An effect may show only once another is in (a stiffer tire lifts off).
+                hidden = [c for c in self.candidates if not identifiable[c.name]]
+                for name, ok in self._identifiability(state, hidden).items():
+                    if ok:
+                        identifiable[name] = True
+                        self.unidentifiable_.pop(name, None)
+                        pool.append(next(c for c in hidden if c.name == name))
+            step, trials, tied = self._round(rnd, state, pool, rng, (done, n_work))
+            self.steps_.append(step)
+            done += len(trials)
+            for trial in trials:
+                last.setdefault(trial.name, trial)
+            if step.accepted is None:
+                break
+            if len(tied) > 1:
+                self.ambiguities_.append(self._ambiguity(tied))
+                uncertain.update(t.name for t in tied)
+            best = trials[0]
+            state = state.with_effect(best)
+            out = {t.name for t in tied}
+            pool = [t.fit.candidate for t in trials[1:]
+                    if t.gain > MIN_POOL_GAIN and t.name not in out]
+            pool += [c for c in self.candidates if identifiable[c.name]
+                     and c.name not in {t.name for t in trials} and c.name not in out
+                     and c.name not in {f.candidate.name for f in state.accepted}]
+            n_work = done + len(pool) * (rounds - rnd - 1)
+        return state, last, uncertain
+
+    def _refit(self, state: _State) -> _State:
+        """Re-fit each accepted effect once with the others in place (local search)."""
+        accepted = list(state.accepted)
+        for i, fit in enumerate(accepted):
+            base = state.nominal
+            for j, other in enumerate(accepted):
+                if j != i:
+                    base = other.build(base)
+            accepted[i] = self._fit(fit.candidate, base, state.train, start=fit)
+        config = state.nominal
+        for fit in accepted:
+            config = fit.build(config)
+        outs = self._outputs(config, state.train + state.holdout)
+        return dataclasses.replace(state, config=config, accepted=tuple(accepted),
+                                   outputs=outs,
+                                   energies=self._energy(state.train + state.holdout, outs))
+
+    def _ranking(self, last: dict[str, Trial], identifiable: dict[str, bool]) -> list[dict]:
+        """Return the public ranking: the fitted candidates, then the unidentifiable ones."""
+        first = [t for t in last.values() if t.round == 1]
+        later = [t for t in last.values() if t.round > 1]
+        ranking = []
+        for trial in first + later:
+            entry = trial.entry(self.nominal_config, trial.name in self.verdict_)
+            if trial.name in self.effect_params_:
+                entry['params'] = self.effect_params_[trial.name]
+            ranking.append(entry)
+        for cand in self.candidates:
+            if not identifiable[cand.name]:
+                ranking.append({'effect': cand.name, 'params': {}, 'identifiable': False,
+                                'accepted': False, 'gain': None, 'gain_ci': None,
+                                'n_params': cand.n_params, 'round': 1,
+                                'reason': self.unidentifiable_[cand.name],
+                                'units': cand.units(),
+                                'nominal': cand.nominal(self.nominal_config)})
+        return ranking
 
     # -- main ------------------------------------------------------------------------------
     def fit(self, train: Sequence[Trace], holdout: Sequence[Trace]) -> GapDiagnosis:
@@ -330,185 +812,57 @@ class GapDiagnosis:
         DiagnosisError
             Without at least one train and one holdout recording.
         """
-        if not train or not holdout:
-            raise DiagnosisError('the diagnosis needs at least one train and one holdout '
-                                 'recording')
         t_start = _time.perf_counter()
         rng = np.random.default_rng(self.seed)
-        peers = list(train) + list(holdout)
-        tr = [_Recording(t, 'train', i, peers) for i, t in enumerate(train)]
-        ho = [_Recording(t, 'holdout', i, peers) for i, t in enumerate(holdout)]
-        every = tr + ho
-        nominal = PlantConfig(params=self.params, imu_position=self.layout.imu_position)
-        self._report('replaying the nominal model', 0.0)
-        out_nom = self._outputs(nominal, every)
-        e_nom = self._energy(every, out_nom)
-        gap, excess = self._gap(every, e_nom)
-        self.gap_beyond_noise_ = gap
-
-        # Identifiability at the strong value, on every recording.
+        state = nominal = self._prepare(train, holdout)
+        self.gap_beyond_noise_, _ = self._gap(state.train + state.holdout, state.energies)
         self.unidentifiable_ = {}
-        identifiable = {}
-        for cand in self.candidates:
-            choice = {k: v[len(v) // 2] for k, v in cand.choices.items()}
-            outs = self._outputs(build(cand, nominal, cand.strong, choice), every)
-            change = np.mean([
-                np.mean(((o[:, rec.cols] - n[:, rec.cols]) / rec.scale)[:, rec.active] ** 2)
-                for rec, o, n in zip(every, outs, out_nom)])
-            noise = float(np.mean([rec.noise_energy for rec in every]))
-            ok = bool(change > self.ident_ratio * max(noise, 1e-12))
-            identifiable[cand.name] = ok
-            if not ok:
-                self.unidentifiable_[cand.name] = (
-                    f'{cand.name}: the recordings lack {cand.needs}; at a clearly present '
-                    f'value it would change the outputs by {np.sqrt(change):.2g} of their '
-                    f'scale, below the noise ({np.sqrt(noise):.2g})')
-
-        config = nominal
-        accepted: list[tuple[Candidate, np.ndarray, dict]] = []
-        self.steps_ = []
-        ranking: list[dict] = []
-        pool = [c for c in self.candidates if identifiable[c.name]]
-        out_cur = out_nom
-        e_cur = e_nom
-        rounds = self.max_effects if gap else 0
-        n_work = max(len(pool), 1) * max(rounds, 1)
-        done = 0
-        for rnd in range(rounds):
-            gap_now, excess_now = self._gap(every, e_cur)
-            step = {'round': rnd + 1, 'base': [c.name for c, _, _ in accepted],
-                    'gap_beyond_noise': gap_now, 'excess': excess_now, 'tried': {},
-                    'accepted': None, 'reason': ''}
-            self.steps_.append(step)
-            if not gap_now:
-                step['reason'] = 'the remaining residual is within the noise'
-                break
-            if not pool:
-                step['reason'] = 'no identifiable candidate left'
-                break
-            results = []
-            train_e_cur = e_cur[:len(tr)]
-            ho_e_cur = e_cur[len(tr):]
-            ho_noise = float(sum(rec.noise_energy for rec in ho))
-            ho_before = [rec.sample_energy(o) for rec, o in zip(ho, out_cur[len(tr):])]
-            fits = self._fit_pool(pool, config, tr, rnd, done, n_work)
-            for cand in pool:
-                values, choice, seconds = fits[cand.name]
-                t0 = _time.perf_counter() - seconds
-                trial = build(cand, config, values, choice)
-                outs = self._outputs(trial, every)
-                energies = self._energy(every, outs)
-                ho_after = [rec.sample_energy(o) for rec, o in zip(ho, outs[len(tr):])]
-                g, ci = self._bootstrap(ho, ho_before, ho_after, ho_noise, rng)
-                train_gain = float(1.0 - energies[:len(tr)].sum() / train_e_cur.sum())
-                res = {
-                    'effect': cand.name, 'params': cand.describe(config, values, choice),
-                    'train_nrmse_before': float(np.mean([r.nrmse(o)[0] for r, o in
-                                                         zip(tr, out_cur[:len(tr)])])),
-                    'train_nrmse_after': float(np.mean([r.nrmse(o)[0] for r, o in
-                                                        zip(tr, outs[:len(tr)])])),
-                    'holdout_nrmse_before': float(np.mean([r.nrmse(o)[0] for r, o in
-                                                           zip(ho, out_cur[len(tr):])])),
-                    'holdout_nrmse_after': float(np.mean([r.nrmse(o)[0] for r, o in
-                                                          zip(ho, outs[len(tr):])])),
-                    'gain': g, 'gain_ci': ci, 'train_gain': train_gain,
-                    'holdout_energy_gain': float(1.0 - energies[len(tr):].sum()
-                                                 / ho_e_cur.sum()),
-                    'identifiable': True, 'accepted': False, 'n_params': cand.n_params,
-                    'round': rnd + 1, 'seconds': _time.perf_counter() - t0,
-                    '_cand': cand, '_values': values, '_choice': choice, '_outs': outs,
-                    '_energies': energies}
-                results.append(res)
-                step['tried'][cand.name] = {'gain': g, 'gain_ci': ci}
-                done += 1
-            results.sort(key=lambda r: r['gain'] - self.param_penalty * r['n_params'],
-                         reverse=True)
-            # Parsimony: a candidate with fewer parameters that ties with the best (its gain
-            # within the best's bootstrap interval and within TIE_GAIN) goes first.
-            top = results[0]
-            ties = [r for r in results if r['n_params'] < top['n_params']
-                    and r['gain'] >= max(top['gain_ci'][0], top['gain'] - TIE_GAIN)]
-            if ties:
-                simplest = min(ties, key=lambda r: (r['n_params'], -r['gain']))
-                results.remove(simplest)
-                results.insert(0, simplest)
-            if rnd == 0:
-                ranking = results
-            best = results[0]
-            ok = (best['gain_ci'][0] > self.min_gain_lo and best['gain'] > self.min_gain
-                  and best['train_gain'] > 0.0)
-            if not ok:
-                step['reason'] = (f'best candidate {best["effect"]} removes {best["gain"]:.0%} '
-                                  f'of the holdout excess (5 % bound {best["gain_ci"][0]:.0%}),'
-                                  f' not enough')
-                break
-            step['accepted'] = best['effect']
-            step['reason'] = (f'{best["effect"]} removes {best["gain"]:.0%} of the holdout '
-                              f'excess (5-95 %: {best["gain_ci"][0]:.0%}-'
-                              f'{best["gain_ci"][1]:.0%})')
-            accepted.append((best['_cand'], best['_values'], best['_choice']))
-            config = build(best['_cand'], config, best['_values'], best['_choice'])
-            out_cur, e_cur = best['_outs'], best['_energies']
-            pool = [r['_cand'] for r in results[1:] if r['gain'] > MIN_POOL_GAIN]
-            n_work = done + len(pool) * (rounds - rnd - 1)
-
-        if len(accepted) > 1:
+        identifiable = self._identifiability(state, self.candidates)
+        state, last, uncertain = self._forward_selection(state, identifiable, rng)
+        if len(state.accepted) > 1:
             self._report('re-fitting the accepted effects together', 0.97)
-            accepted, config = self._refit(accepted, nominal, tr)
-            out_cur = self._outputs(config, every)
-        self.config_ = config
-        self.effect_params_ = {c.name: c.describe(nominal, v, ch) for c, v, ch in accepted}
-        if not gap:
+            state = self._refit(state)
+        self.config_ = state.config
+        # The verdict holds what is certain: effects accepted as one of an ambiguity stay in
+        # the model (its predictions) but not in the verdict.
+        certain = [f for f in state.accepted if f.candidate.name not in uncertain]
+        self.effect_params_ = {
+            f.candidate.name: f.candidate.describe(self.nominal_config, f.values, f.choice)
+            for f in certain}
+        if not self.gap_beyond_noise_:
             self.verdict_ = []
-        elif accepted:
-            self.verdict_ = [c.name for c, _, _ in accepted]
+        elif certain:
+            self.verdict_ = [f.candidate.name for f in certain]
+        elif uncertain:
+            self.verdict_ = []
         else:
             self.verdict_ = ['unexplained']
-        for res in ranking:
-            res['accepted'] = res['effect'] in self.verdict_
-            if res['effect'] in self.effect_params_:
-                res['params'] = self.effect_params_[res['effect']]
-        for cand in self.candidates:
-            if not identifiable[cand.name]:
-                ranking.append({'effect': cand.name, 'params': {}, 'identifiable': False,
-                                'accepted': False, 'gain': None, 'gain_ci': None,
-                                'n_params': cand.n_params, 'round': 1,
-                                'reason': self.unidentifiable_[cand.name]})
-        self.ranking_ = [{k: v for k, v in r.items() if not k.startswith('_')}
-                         for r in ranking]
-        self.errors_ = self._errors(tr, ho, out_nom, out_cur)
+        self.ranking_ = self._ranking(last, identifiable)
+        self.errors_ = self._errors(nominal, state)
         self.seconds_ = _time.perf_counter() - t_start
         self._report('done', 1.0)
         return self
 
-    def _refit(self, accepted, nominal, train):
-        """Re-fit each accepted effect once with the others in place."""
-        accepted = list(accepted)
-        for i, (cand, values, choice) in enumerate(accepted):
-            base = nominal
-            for j, (c, v, ch) in enumerate(accepted):
-                if j != i:
-                    base = build(c, base, v, ch)
-            values, choice, _ = self._fit(cand, base, train, start=(values, choice))
-            accepted[i] = (cand, values, choice)
-        config = nominal
-        for c, v, ch in accepted:
-            config = build(c, config, v, ch)
-        return accepted, config
-
     @staticmethod
-    def _errors(tr, ho, out_nom, out_fin) -> dict:
+    def _errors(nominal: _State, final: _State) -> dict:
+        """Return the per-recording and overall errors of the nominal and the final model."""
         out: dict = {'train': [], 'holdout': []}
-        for rec, nom, fin in zip(tr + ho, out_nom, out_fin):
+        every = nominal.train + nominal.holdout
+        for rec, nom, fin in zip(every, nominal.outputs, final.outputs):
             before, ch_before = rec.nrmse(nom)
             after, ch_after = rec.nrmse(fin)
-            excess = [float(np.sqrt(max(float(np.mean(rec.sample_energy(o))) - rec.noise_energy,
-                                        0.0))) for o in (nom, fin)]
+            energy = [float(np.mean(rec.sample_energy(o))) for o in (nom, fin)]
+            excess = [float(np.sqrt(max(e - rec.noise_energy, 0.0))) for e in energy]
             out[rec.role].append({'index': rec.index, 'label': rec.label,
                                   'nrmse_before': before, 'nrmse_after': after,
                                   'excess_before': excess[0], 'excess_after': excess[1],
+                                  'energy_before': energy[0], 'energy_after': energy[1],
+                                  'noise_energy': rec.noise_energy,
                                   'noise_nrmse': float(np.sqrt(rec.noise_energy)),
-                                  'channels_before': ch_before, 'channels_after': ch_after})
+                                  'channels_before': ch_before, 'channels_after': ch_after,
+                                  'active': [n for n, a in zip(rec.names, rec.active) if a],
+                                  'noise': dict(zip(rec.names, map(float, rec.noise))),
+                                  'scale': dict(zip(rec.names, map(float, rec.scale)))})
         overall = {}
         for role in ('train', 'holdout'):
             for key in ('nrmse', 'excess'):
@@ -528,9 +882,42 @@ class GapDiagnosis:
 
     def predict_nominal(self, trace: Trace) -> Trace:
         """Return the nominal model's prediction on ``trace``."""
-        return plant.predict(trace, PlantConfig(params=self.params,
-                                                imu_position=self.layout.imu_position),
-                             self.layout)
+        return plant.predict(trace, self.nominal_config, self.layout)
 
 
-__all__ = ['GapDiagnosis']
+@dataclasses.dataclass(frozen=True, eq=False)
+class _State:
+    """The model during the selection: recordings, the current config and its outputs."""
+
+    train: list
+    holdout: list
+    config: PlantConfig
+    outputs: list
+    energies: np.ndarray
+    accepted: tuple = ()
+    nominal: PlantConfig | None = None
+
+    def __post_init__(self) -> None:
+        """Remember the nominal configuration."""
+        if self.nominal is None:
+            object.__setattr__(self, 'nominal', self.config)
+
+    @property
+    def holdout_before(self) -> tuple:
+        """Per-sample holdout energies of the current model."""
+        n = len(self.train)
+        return tuple(rec.sample_energy(o) for rec, o in zip(self.holdout, self.outputs[n:]))
+
+    @property
+    def holdout_noise(self) -> float:
+        """Sum of the holdout noise energies."""
+        return float(sum(rec.noise_energy for rec in self.holdout))
+
+    def with_effect(self, trial: Trial) -> _State:
+        """Return the state with the trial's model (its effect and the ones before) accepted."""
+        return dataclasses.replace(self, config=trial.config, outputs=list(trial.outputs),
+                                   energies=trial.energies,
+                                   accepted=tuple(trial.accepted) + (trial.fit,))
+
+
+__all__ = ['Fit', 'GapDiagnosis', 'Step', 'Trial']

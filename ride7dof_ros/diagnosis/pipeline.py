@@ -1,0 +1,429 @@
+"""
+The whole gap diagnosis as one call that returns one typed result.
+
+:func:`diagnose` fits the estimator (:class:`~ride7dof_ros.diagnosis.selection.GapDiagnosis`)
+on train and holdout traces, predicts with the nominal and the final model, localises the
+residuals (:func:`~ride7dof_ros.diagnosis.localization.localize`) and returns a
+:class:`DiagnosisResult`: frozen dataclasses holding the verdict, the ranking, the selection
+steps, the localisation, the per-recording errors, the fitted effect parameters and the
+ambiguities. Every error in it is the one definition of :mod:`ride7dof_ros.diagnosis.metrics`
+as the estimator computes it; :mod:`ride7dof_ros.diagnosis.report` only renders the result and
+``ride7dof gap`` only reads the recordings, calls :func:`diagnose` and prints.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Callable, Mapping, Sequence
+from typing import Any
+
+import numpy as np
+
+from ride7dof_ros.core.trace import Trace
+from ride7dof_ros.core.vehicle import VehicleParams
+from ride7dof_ros.diagnosis.localization import Localization, localize
+from ride7dof_ros.diagnosis.selection import GapDiagnosis, Step
+from ride7dof_ros.errors import DiagnosisError
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class RecordingResult:
+    """
+    One recording's errors before and after the accepted effects.
+
+    Attributes
+    ----------
+    name : str
+        The recording's name (its path for the CLI).
+    role : str
+        ``'train'`` or ``'holdout'``.
+    before, after : float
+        NRMSE (mean over the active channels) of the nominal and of the final model.
+    excess_before, excess_after : float
+        Normalised RMS beyond the noise, ``sqrt(max(E - E_n, 0))``.
+    energy_before, energy_after, noise_energy : float
+        Mean squared normalised residual over the active channels (``E``) and what the
+        sensor noise gives (``E_n``).
+    channels : dict of str to tuple of float
+        Per channel NRMSE ``(before, after)``.
+    noise, scale : dict of str to float
+        Per channel noise std and scale (channel units) the errors use.
+    localization : dict
+        Where this recording's nominal residual lies (``per_recording`` entry of
+        :func:`~ride7dof_ros.diagnosis.localization.localize`).
+    measured, nominal, fitted : Trace
+        The recording and the two models' predictions of it.
+    """
+
+    name: str
+    role: str
+    before: float
+    after: float
+    excess_before: float
+    excess_after: float
+    energy_before: float
+    energy_after: float
+    noise_energy: float
+    channels: Mapping[str, tuple[float, float]]
+    noise: Mapping[str, float]
+    scale: Mapping[str, float]
+    localization: Mapping[str, Any]
+    measured: Trace
+    nominal: Trace
+    fitted: Trace
+
+    @property
+    def shrink(self) -> float:
+        """Return ``1 - after / before`` (0 when the nominal error is 0)."""
+        return 1.0 - self.after / self.before if self.before > 0 else 0.0
+
+    @property
+    def excess_shrink(self) -> float | None:
+        """Return the share of the energy beyond noise removed, None when none is beyond it."""
+        return excess_shrink(self.energy_before, self.energy_after, self.noise_energy)
+
+    def to_dict(self) -> dict[str, Any]:
+        """Return the ``errors`` entry of ``report.json`` (INTERFACE keys and more)."""
+        return {'name': self.name, 'before': self.before, 'after': self.after,
+                'shrink': self.shrink, 'energy_before': self.energy_before,
+                'energy_after': self.energy_after, 'noise_energy': self.noise_energy,
+                'excess_before': self.excess_before, 'excess_after': self.excess_after,
+                'excess_shrink': self.excess_shrink,
+                'channels': {c: {'before': b, 'after': a} for c, (b, a) in self.channels.items()},
+                'samples': len(self.measured.time), 'duration_s': float(self.measured.time[-1]),
+                'rate_hz': float(self.measured.rate_hz), 'start_ns': int(self.measured.start_ns)}
+
+
+def excess_shrink(before: float, after: float, noise: float) -> float | None:
+    """Return the share of the energy beyond noise removed, None when none is beyond noise."""
+    if before <= noise:
+        return None
+    return 1.0 - max(after - noise, 0.0) / (before - noise)
+
+
+@dataclasses.dataclass(frozen=True)
+class PooledErrors:
+    """
+    Errors over the recordings of one role.
+
+    Attributes
+    ----------
+    before, after : float
+        Mean NRMSE over the recordings.
+    excess_shrink : float or None
+        Share of the summed energy beyond noise removed.
+    channels : dict of str to tuple of float
+        Mean per-channel NRMSE ``(before, after)``.
+    """
+
+    before: float
+    after: float
+    excess_shrink: float | None
+    channels: Mapping[str, tuple[float, float]]
+
+    @property
+    def shrink(self) -> float:
+        """Return ``1 - after / before`` (0 when the nominal error is 0)."""
+        return 1.0 - self.after / self.before if self.before > 0 else 0.0
+
+    @classmethod
+    def of(cls, recordings: Sequence[RecordingResult]) -> PooledErrors:
+        """Pool recordings (means of NRMSE, sums of energies)."""
+        channels = {}
+        for c in recordings[0].channels:
+            values = [r.channels[c] for r in recordings if c in r.channels]
+            channels[c] = (float(np.mean([v[0] for v in values])),
+                           float(np.mean([v[1] for v in values])))
+        return cls(before=float(np.mean([r.before for r in recordings])),
+                   after=float(np.mean([r.after for r in recordings])),
+                   excess_shrink=excess_shrink(sum(r.energy_before for r in recordings),
+                                               sum(r.energy_after for r in recordings),
+                                               sum(r.noise_energy for r in recordings)),
+                   channels=channels)
+
+    def to_dict(self) -> dict[str, Any]:
+        """Return the ``<role>_pooled`` entry of ``report.json``."""
+        return {'before': self.before, 'after': self.after, 'shrink': self.shrink,
+                'excess_shrink': self.excess_shrink,
+                'channels': {c: {'before': b, 'after': a} for c, (b, a) in self.channels.items()}}
+
+
+@dataclasses.dataclass(frozen=True)
+class CandidateResult:
+    """
+    One candidate as tried in the first selection round (a ``ranking`` entry).
+
+    Attributes
+    ----------
+    effect : str
+        INTERFACE effect name.
+    params : dict of str to float
+        Fitted parameters in SI units (see the candidate's notes).
+    train_nrmse_before, train_nrmse_after, holdout_nrmse_before, holdout_nrmse_after : float
+        Mean NRMSE of the current and the candidate model; None when not fitted.
+    gain : float or None
+        Share of the holdout excess energy the candidate removes.
+    gain_ci : tuple of float or None
+        Its 5-95 % bootstrap interval.
+    identifiable : bool
+        Whether the recordings could reveal it at all.
+    accepted : bool
+        Whether the verdict holds it.
+    n_params : int
+        Fitted parameters (a discrete choice counts as one).
+    round : int
+        Selection round.
+    seconds : float or None
+        Time its fit took (s).
+    reason : str
+        Why it was not fitted (unidentifiable), else empty.
+    at_bound : tuple of str
+        Parameters fitted at the edge of their physical range, described.
+    units : dict of str to str
+        SI unit of each parameter.
+    nominal : dict of str to float
+        Each parameter's no-effect value (the nominal vehicle's for ``parameter:<name>``).
+    """
+
+    effect: str
+    params: Mapping[str, float]
+    train_nrmse_before: float | None = None
+    train_nrmse_after: float | None = None
+    holdout_nrmse_before: float | None = None
+    holdout_nrmse_after: float | None = None
+    gain: float | None = None
+    gain_ci: tuple[float, float] | None = None
+    identifiable: bool = True
+    accepted: bool = False
+    n_params: int = 0
+    round: int = 1
+    seconds: float | None = None
+    reason: str = ''
+    at_bound: tuple[str, ...] = ()
+    units: Mapping[str, str] = dataclasses.field(default_factory=dict)
+    nominal: Mapping[str, float | None] = dataclasses.field(default_factory=dict)
+
+    @classmethod
+    def from_entry(cls, entry: Mapping[str, Any]) -> CandidateResult:
+        """Build from an estimator ranking entry (:attr:`GapDiagnosis.ranking_`)."""
+        names = {f.name for f in dataclasses.fields(cls)}
+        values = {k: v for k, v in entry.items() if k in names}
+        for key in ('gain_ci', 'at_bound'):
+            if values.get(key) is not None:
+                values[key] = tuple(values[key])
+        return cls(**values)
+
+    def to_dict(self) -> dict[str, Any]:
+        """Return the ``ranking`` entry of ``report.json``."""
+        out = dataclasses.asdict(self)
+        out['gain_ci'] = list(self.gain_ci) if self.gain_ci is not None else None
+        out['at_bound'] = list(self.at_bound)
+        return out
+
+
+@dataclasses.dataclass(frozen=True)
+class Ambiguity:
+    """
+    Candidates these recordings cannot tell apart.
+
+    Attributes
+    ----------
+    candidates : tuple of str
+        Effect names (or parameter combinations).
+    reason : str
+        Why they are indistinguishable, with the numbers.
+    separating_test : str
+        A recording that would separate them.
+    """
+
+    candidates: tuple[str, ...]
+    reason: str
+    separating_test: str
+
+    def to_dict(self) -> dict[str, Any]:
+        """Return the ``ambiguities`` entry of ``report.json``."""
+        return {'candidates': list(self.candidates), 'reason': self.reason,
+                'separating_test': self.separating_test}
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class DiagnosisResult:
+    """
+    Everything a gap diagnosis found; :mod:`~ride7dof_ros.diagnosis.report` renders it.
+
+    Attributes
+    ----------
+    verdict : tuple of str
+        Accepted effects, best first; ``()`` for no gap beyond noise; ``('unexplained',)``.
+    gap_beyond_noise : bool
+        Whether the nominal model's residual exceeds the sensor noise.
+    ranking : tuple of CandidateResult
+        Every candidate, best first.
+    steps : tuple of Step
+        The forward-selection rounds.
+    localization : Localization
+        Where the nominal residual lies on the train recordings (``per_recording`` covers the
+        holdout recordings too, with a ``set`` key).
+    remaining_localization : Localization or None
+        The same for the final model when an effect is accepted.
+    recordings : tuple of RecordingResult
+        Train recordings first, then holdout.
+    effect_params : dict
+        ``{effect: {name: value}}`` of every accepted effect, SI units.
+    ambiguities : tuple of Ambiguity
+        What these recordings cannot tell apart.
+    unidentifiable : dict of str to str
+        Effect -> why the recordings cannot reveal it.
+    noise_floor : dict of str to float
+        Per channel noise std, median over the train recordings (channel units).
+    vehicle : VehicleParams
+        The nominal vehicle.
+    seconds : float
+        Time the estimator's fit took (s).
+    inputs : dict
+        What the diagnosis was asked (names, candidates, max_effects).
+    """
+
+    verdict: tuple[str, ...]
+    gap_beyond_noise: bool
+    ranking: tuple[CandidateResult, ...]
+    steps: tuple[Step, ...]
+    localization: Localization
+    remaining_localization: Localization | None
+    recordings: tuple[RecordingResult, ...]
+    effect_params: Mapping[str, Mapping[str, float]]
+    ambiguities: tuple[Ambiguity, ...]
+    unidentifiable: Mapping[str, str]
+    noise_floor: Mapping[str, float]
+    vehicle: VehicleParams
+    seconds: float
+    inputs: Mapping[str, Any]
+
+    def role(self, role: str) -> tuple[RecordingResult, ...]:
+        """Return the recordings of ``'train'`` or ``'holdout'``."""
+        return tuple(r for r in self.recordings if r.role == role)
+
+    def pooled(self, role: str) -> PooledErrors | None:
+        """Return the pooled errors of a role (None without recordings)."""
+        recs = self.role(role)
+        return PooledErrors.of(recs) if recs else None
+
+    def errors(self) -> dict[str, Any]:
+        """Return the ``errors`` key of ``report.json``."""
+        out: dict[str, Any] = {}
+        for role in ('train', 'holdout'):
+            out[role] = [r.to_dict() for r in self.role(role)]
+            pooled = self.pooled(role)
+            out[f'{role}_pooled'] = pooled.to_dict() if pooled is not None else {}
+        return out
+
+
+def _recording_results(diagnosis: GapDiagnosis, train: Sequence[Trace],
+                       holdout: Sequence[Trace], names: Sequence[str],
+                       localization: Sequence[Mapping[str, Any]]) -> tuple[RecordingResult, ...]:
+    errors = diagnosis.errors_['train'] + diagnosis.errors_['holdout']
+    out = []
+    for trace, name, err, loc in zip(list(train) + list(holdout), names, errors, localization):
+        channels = {c: (float(b), float(err['channels_after'][c]))
+                    for c, b in err['channels_before'].items()}
+        out.append(RecordingResult(
+            name=name, role='train' if len(out) < len(train) else 'holdout',
+            before=err['nrmse_before'], after=err['nrmse_after'],
+            excess_before=err['excess_before'], excess_after=err['excess_after'],
+            energy_before=err['energy_before'], energy_after=err['energy_after'],
+            noise_energy=err['noise_energy'], channels=channels, noise=dict(err['noise']),
+            scale=dict(err['scale']), localization=dict(loc), measured=trace,
+            nominal=diagnosis.predict_nominal(trace), fitted=diagnosis.predict(trace)))
+    return tuple(out)
+
+
+def diagnose(train: Sequence[Trace], holdout: Sequence[Trace], *,
+             train_names: Sequence[str] | None = None,
+             holdout_names: Sequence[str] | None = None,
+             params: VehicleParams | None = None, candidates: Sequence[str] | None = None,
+             max_effects: int = 3, progress: Callable[[str, float], None] | None = None,
+             seed: int = 0, n_jobs: int | None = None,
+             inputs: Mapping[str, Any] | None = None) -> DiagnosisResult:
+    """
+    Diagnose the gap between recordings and the nominal model.
+
+    Parameters
+    ----------
+    train, holdout : sequence of Trace
+        Recordings the candidates are fitted on, and scored on.
+    train_names, holdout_names : sequence of str, optional
+        Names for the report (``train 1`` ... by default).
+    params : VehicleParams, optional
+        The nominal vehicle.
+    candidates : sequence of str, optional
+        Effect names to try (all by default).
+    max_effects : int
+        Most effects accepted together.
+    progress : callable, optional
+        ``progress(message, fraction)``.
+    seed, n_jobs : int
+        Bootstrap seed and worker processes of the estimator.
+    inputs : mapping, optional
+        Extra entries for :attr:`DiagnosisResult.inputs`.
+
+    Raises
+    ------
+    DiagnosisError
+        Without train or holdout recordings, for a name count that does not match, an
+        unknown candidate or a bad ``max_effects``.
+    """
+    params = params if params is not None else VehicleParams()
+    train, holdout = list(train), list(holdout)
+    train_names = (list(train_names) if train_names is not None
+                   else [f'train {i + 1}' for i in range(len(train))])
+    holdout_names = (list(holdout_names) if holdout_names is not None
+                     else [f'holdout {i + 1}' for i in range(len(holdout))])
+    if len(train_names) != len(train) or len(holdout_names) != len(holdout):
+        raise DiagnosisError(f'{len(train_names)} train and {len(holdout_names)} holdout names '
+                             f'for {len(train)} and {len(holdout)} recordings')
+
+    def stage(message: str, fraction: float) -> None:
+        if progress is not None:
+            progress(message, 0.9 * fraction)
+
+    diagnosis = GapDiagnosis(params=params, candidates=candidates, max_effects=max_effects,
+                             progress=stage, seed=seed, n_jobs=n_jobs)
+    diagnosis.fit(train, holdout)
+    if progress is not None:
+        progress('predicting and localising', 0.9)
+    nominal_train = [diagnosis.predict_nominal(t) for t in train]
+    nominal_holdout = [diagnosis.predict_nominal(t) for t in holdout]
+    localization = localize(train, nominal_train, params, names=train_names,
+                            beyond_noise=diagnosis.gap_beyond_noise_)
+    held = localize(holdout, nominal_holdout, params, names=holdout_names)
+    per = ([dict(e, set='train') for e in localization.per_recording]
+           + [dict(e, set='holdout') for e in held.per_recording])
+    localization = dataclasses.replace(localization, per_recording=per)
+    recordings = _recording_results(diagnosis, train, holdout, train_names + holdout_names, per)
+    verdict = tuple(diagnosis.verdict_)
+    remaining = None
+    if verdict and verdict != ('unexplained',):
+        remaining = localize(train, [r.fitted for r in recordings[:len(train)]], params,
+                             names=train_names)
+    noise = {}
+    for r in recordings[:len(train)]:
+        for c, v in r.noise.items():
+            noise.setdefault(c, []).append(v)
+    every_inputs = {'train': train_names, 'holdout': holdout_names,
+                    'candidates': list(candidates) if candidates else 'all',
+                    'max_effects': max_effects}
+    every_inputs.update(inputs or {})
+    return DiagnosisResult(
+        verdict=verdict, gap_beyond_noise=bool(diagnosis.gap_beyond_noise_),
+        ranking=tuple(CandidateResult.from_entry(e) for e in diagnosis.ranking_),
+        steps=tuple(diagnosis.steps_), localization=localization,
+        remaining_localization=remaining, recordings=recordings,
+        effect_params={k: dict(v) for k, v in diagnosis.effect_params_.items()},
+        ambiguities=tuple(Ambiguity(**a) for a in diagnosis.ambiguities_),
+        unidentifiable=dict(diagnosis.unidentifiable_),
+        noise_floor={c: float(np.median(v)) for c, v in noise.items()},
+        vehicle=params, seconds=float(diagnosis.seconds_), inputs=every_inputs)
+
+
+__all__ = ['Ambiguity', 'CandidateResult', 'DiagnosisResult', 'PooledErrors', 'RecordingResult',
+           'diagnose', 'excess_shrink']

@@ -18,7 +18,7 @@ from ride7dof_ros.core.scenario import load_scenario, scenario_from_mapping
 from ride7dof_ros.core.sensors import CHANNELS
 from ride7dof_ros.core.simulation import simulate
 from ride7dof_ros.core.vehicle import VehicleParams
-from ride7dof_ros.emulator import DEFAULT_NOISE, EFFECTS, LEDGE_DROP, testvehicle
+from ride7dof_ros.emulator import DEFAULT_NOISE, EFFECTS, LEDGE_DROP, effects, testvehicle
 from ride7dof_ros.emulator.labels import labels, visibility
 from ride7dof_ros.emulator.mujoco_car import ENGINE_EFFECTS, ENGINE_FORMS, emulate, native_events
 from ride7dof_ros.errors import ParameterError
@@ -134,9 +134,18 @@ def test_every_supported_effect_shows_beyond_the_noise(effect, pitch):
     assert size > 1.0, f'{effect} on {name}: {size:.3g} of the noise'
 
 
-def test_an_effect_the_engine_has_no_form_for_is_refused(pitch):
-    with pytest.raises(ParameterError, match='unlisted:body_bending'):
-        emulate(pitch, ['unlisted:body_bending'])
+def test_an_effect_the_engine_has_no_form_for_is_refused(pitch, monkeypatch):
+    # A catalogue entry added later, before the MuJoCo car has a form for it.
+    monkeypatch.setitem(effects.EFFECTS, 'unlisted:tire_wear',
+                        effects.EffectForm('unlisted:tire_wear', 'a worn tire', {},
+                                           expected='unexplained'))
+    with pytest.raises(ParameterError, match='unlisted:tire_wear'):
+        emulate(pitch, ['unlisted:tire_wear'])
+
+
+def test_a_reduced_layout_is_refused(pitch):
+    with pytest.raises(ParameterError, match='half_pitch'):
+        emulate(pitch, params=VehicleParams.nominal('half_pitch'))
 
 
 def test_a_geometric_effect_agrees_with_the_first_test_vehicle(pitch, pitch_nominal):

@@ -696,6 +696,10 @@ def _run(scenario: Scenario, effects: Sequence[Effect | str], params: VehiclePar
     chosen = _check(listed)
     nominal = params if params is not None else VehicleParams()
     real = true_params(listed, nominal)
+    layout = getattr(real, 'layout', 'full')
+    if layout != 'full':
+        raise ParameterError(f'the MuJoCo car is a full car; it cannot emulate the layout '
+                             f'{layout!r}')
     rate_hz = check_rate(rate_hz)
     n = int(round(scenario.duration * rate_hz)) + 1
     dt = 1.0 / rate_hz

@@ -23,6 +23,7 @@ from hypothesis import strategies as st
 from rosbags.rosbag2 import StoragePlugin, Writer
 
 from ride7dof_ros import cli
+from ride7dof_ros.core.layout import LAYOUTS
 from ride7dof_ros.core.scenario import load_scenario
 from ride7dof_ros.core.simulation import simulate
 from ride7dof_ros.errors import RecordingError
@@ -232,6 +233,74 @@ def test_random_faults(f):
         assert trace.meta['warnings']
         assert trace.meta['missing']['imu_az'] == int(np.sum(np.isnan(expected)))
     assert np.all(np.isfinite(trace.road))
+
+
+# --- random faults in displacement (JointState) topics of any layout ------------------------
+
+@st.composite
+def joint_faults(draw):
+    """Mostly a well-formed displacement recording of some layout, with faults sprinkled in."""
+    layout = draw(st.sampled_from(list(LAYOUTS)))
+    corners = LAYOUTS[layout].corners
+    good = [f'travel_{c}' for c in corners]
+    names = draw(st.lists(st.sampled_from(good), min_size=1, max_size=len(good), unique=True))
+    if draw(st.integers(0, 9)) == 0:  # a name of another layout, a bad one or a repeat
+        names.append(draw(st.sampled_from(['travel_q', 'travel_fl', 'bogus', names[0]])))
+    return {
+        'n': draw(st.integers(2, 40)),
+        'layout': layout if draw(st.integers(0, 3)) else None,  # named, or to be told
+        'names': names,
+        'width': len(corners) if draw(st.integers(0, 9)) else draw(st.sampled_from([1, 2, 3])),
+        'short': draw(st.sets(st.integers(0, 39), max_size=1)) if draw(st.booleans()) else set(),
+        'rename': draw(st.sets(st.integers(0, 39), max_size=1)) if draw(st.booleans()) else set(),
+        'nan': draw(st.sets(st.integers(0, 39), max_size=8)),
+        'drop': draw(st.sets(st.integers(0, 39), max_size=8)),
+    }
+
+
+@SETTINGS
+@given(f=joint_faults())
+def test_random_displacement_faults(f):
+    t = TYPESTORE.types
+    with tempfile.TemporaryDirectory() as tmp:
+        folder = Path(tmp) / 'rec'
+        writer = Writer(folder, version=9, storage_plugin=StoragePlugin.MCAP)
+        if f['layout'] is not None:
+            writer.set_custom_data('ride7dof.layout', f['layout'])
+        writer.open()
+        joint = writer.add_connection('/suspension/travel', topics.JOINT_TYPE,
+                                      typestore=TYPESTORE)
+        road = writer.add_connection('/road/wheel_heights', topics.ARRAY_TYPE,
+                                     typestore=TYPESTORE)
+        values = np.arange(f['n']) * 1e-4
+        for k in range(f['n']):
+            ns = k * MS
+            names = list(f['names']) + (['travel_l'] if k in f['rename'] else [])
+            position = np.full(max(len(names) - (k in f['short']), 0), values[k])
+            if k in f['nan']:
+                position[:] = np.nan
+            if k not in f['drop']:
+                header = t['std_msgs/msg/Header'](
+                    stamp=t['builtin_interfaces/msg/Time'](sec=0, nanosec=ns), frame_id='')
+                msg = t['sensor_msgs/msg/JointState'](header=header, name=names,
+                                                      position=position, velocity=np.zeros(0),
+                                                      effort=np.zeros(0))
+                writer.write(joint, ns, TYPESTORE.serialize_cdr(msg, topics.JOINT_TYPE))
+            writer.write(road, ns, TYPESTORE.serialize_cdr(_array([0.0] * f['width']),
+                                                           topics.ARRAY_TYPE))
+        writer.close()
+        try:
+            trace = read_recording(folder)
+        except RecordingError as err:
+            assert str(folder) in str(err)
+            return
+    assert trace.road.shape == (len(trace.time), len(trace.corners))
+    assert set(trace.channels) == set(f['names'])
+    k = np.rint(trace.time / 1e-3).astype(int) + (trace.start_ns // MS)
+    for name, got in trace.channels.items():
+        expected = values[k].copy()
+        expected[np.isin(k, list(f['nan'] | f['drop']))] = np.nan
+        assert np.array_equal(got, expected, equal_nan=True), name
 
 
 # --- the command line: exit code 2 and one line, never a traceback --------------------------

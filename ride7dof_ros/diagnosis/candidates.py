@@ -11,10 +11,11 @@ a factor around the nominal; parameters that span decades are searched on a log 
 the edge of a physical range (not at a natural limit such as zero friction) is reported by
 :meth:`Candidate.at_bounds` and the selection never accepts it silently. Families:
 
-- ``parameter:<name>`` for mass, ixx, iyy, l_f, ks_front, ks_rear, cs_front, cs_rear, kt: the
-  value itself (SI) in :data:`PHYSICAL_RANGES` (kt 50-500 kN/m, cs 0.5-8 kN s/m, ks 10-80 kN/m,
-  mass 0.75-1.6 and inertias 0.6-1.8 of nominal, l_f 30-70 % of the wheelbase), widened to
-  half-to-twice the nominal where that lies outside (:func:`physical_bounds`).
+- ``parameter:<name>`` for mass, ixx, iyy, l_f, ks_front, ks_rear, cs_front, cs_rear, kt, mu:
+  the value itself (SI) in :data:`PHYSICAL_RANGES` (kt 50-500 kN/m, cs 0.5-8 kN s/m, ks 10-80
+  kN/m, mu 20-80 kg, mass 0.75-1.6 and inertias 0.6-1.8 of nominal, l_f 30-70 % of the
+  wheelbase), widened to half-to-twice the nominal where that lies outside
+  (:func:`physical_bounds`).
 - ``payload``: a mass added (or removed) at a position ahead of the CG with its own radii of
   gyration: mass, both inertias and the CG position change together (:func:`apply_payload`).
 - ``damper_asymmetry``: compression and rebound damping factors, each [0.2, 4].
@@ -45,7 +46,7 @@ from ride7dof_ros.errors import DiagnosisError
 
 #: Vehicle parameters offered as ``parameter:<name>`` candidates.
 PARAMETER_NAMES = ('mass', 'ixx', 'iyy', 'l_f', 'ks_front', 'ks_rear', 'cs_front', 'cs_rear',
-                   'kt')
+                   'kt', 'mu')
 
 #: Physical ranges of the parameters of passenger cars (SI units), and why. A range is either
 #: absolute (``'abs'``) or a factor of the nominal vehicle's own value (``'rel'``) where the
@@ -71,12 +72,19 @@ PHYSICAL_RANGES: dict[str, tuple[str, float, float, str]] = {
     'cs_rear': ('abs', 500.0, 8000.0, 'worn to sport damper'),
     # Radial tire stiffness of passenger-car tires: 50-500 kN/m (150-300 kN/m typical).
     'kt': ('abs', 5e4, 5e5, 'passenger-car tire radial stiffness'),
+    # Unsprung mass per corner: a small car's steel wheel, tire and hub (20 kg) to an SUV's
+    # wheel, brake, knuckle, strut and drive shaft share (80 kg).
+    'mu': ('abs', 20.0, 80.0, 'small car to SUV unsprung mass per corner'),
 }
+
+#: Both-axle parameters and the field their nominal value is read from.
+_BOTH_AXLES = {'kt': 'kt_front', 'mu': 'mu_front'}
 
 
 #: SI unit of every candidate parameter, by name (``'1'`` for a ratio).
 UNITS = {'mass': 'kg', 'ixx': 'kg m^2', 'iyy': 'kg m^2', 'l_f': 'm', 'ks_front': 'N/m',
-         'ks_rear': 'N/m', 'cs_front': 'N s/m', 'cs_rear': 'N s/m', 'kt': 'N/m', 'scale': '1',
+         'ks_rear': 'N/m', 'cs_front': 'N s/m', 'cs_rear': 'N s/m', 'kt': 'N/m', 'mu': 'kg',
+         'scale': '1',
          'x': 'm', 'y': 'm', 'z': 'm', 'radius_x': 'm', 'radius_y': 'm',
          'compression_factor': '1', 'rebound_factor': '1', 'knee_speed': 'm/s',
          'slope_ratio': '1', 'force': 'N', 'presliding': 'm', 'clearance': 'm',
@@ -104,7 +112,7 @@ def physical_bounds(name: str, params: VehicleParams) -> tuple[float, float]:
 
 
 def _nominal(name: str, params: VehicleParams) -> float:
-    return float(getattr(params, 'kt_front' if name == 'kt' else name))
+    return float(getattr(params, _BOTH_AXLES.get(name, name)))
 
 
 @dataclasses.dataclass(frozen=True)
@@ -236,11 +244,8 @@ def _parameter(name: str, params: VehicleParams) -> Candidate:
     log = PHYSICAL_RANGES[name][0] != 'rel_wheelbase'
 
     def build(config: PlantConfig, values: Sequence[float]) -> PlantConfig:
-        value = float(values[0])
-        if name == 'kt':
-            return config.replace(params=config.params.with_changes(kt_front=value,
-                                                                    kt_rear=value))
-        return config.replace(params=config.params.with_changes(**{name: value}))
+        # kt and mu set both axles (VehicleParams.with_changes).
+        return config.replace(params=config.params.with_changes(**{name: float(values[0])}))
 
     strong = min(max(nominal * (1.1 if name == 'l_f' else 1.3), lo), hi)
     return Candidate(f'parameter:{name}', (name,), (lo,), (hi,), (nominal,), (strong,), (log,),
@@ -259,6 +264,8 @@ _PARAMETER_REVEALS = {
     'cs_rear': 'a bump crossed at a higher speed (damper speeds)',
     'kt': 'a recording that excites wheel hop (10-20 Hz), such as an ISO 8608 road at 15 m/s '
           'or more, or a short sharp bump',
+    'mu': 'a recording that excites wheel hop (10-20 Hz), such as an ISO 8608 road at 15 m/s '
+          'or more, with the wheel accelerometers',
 }
 
 

@@ -45,6 +45,7 @@ import statistics
 import sys
 import tempfile
 import time
+import traceback
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
@@ -234,6 +235,7 @@ def diagnose(paths: dict[str, list[str]], out: Path) -> tuple[dict[str, Any] | N
             code = main(argv)
         except Exception as err:  # a crash of the diagnosis is a result, not the end of the run
             code = -1
+            traceback.print_exc(file=buffer)
             print(f'{type(err).__name__}: {err}')
     seconds = time.perf_counter() - t0
     report_file = out / 'report.json'
@@ -272,7 +274,8 @@ def run_case(case: drawn.Case, engine: Engine, folder: Path) -> dict[str, Any]:
     result['seconds'] = seconds
     if report is None:
         result.update(error=f'diagnosis: {output.splitlines()[-1] if output else "failed"}',
-                      points=0.0, exact=False, half=False, false_claims=[])
+                      diagnosis_output=output[-4000:], points=0.0, exact=False, half=False,
+                      false_claims=[])
         return result
     result.update(drawn.score(case, report, also=native))
     pooled = (report.get('errors') or {}).get('holdout_pooled') or {}
@@ -317,8 +320,15 @@ def _task(seed: int, index: int, family: str, available: dict[str, str],
     """Draw case ``index`` (visible on the test vehicle) and run it on every engine it fits."""
     engines = _STATE['engines']
     reference = _STATE['reference']
-    case = drawn.draw_visible_case(seed, index, family, available,
-                                   lambda c: measure_visibility(reference, c))
+    try:
+        case = drawn.draw_visible_case(seed, index, family, available,
+                                       lambda c: measure_visibility(reference, c))
+    except Exception as err:  # no draw of this case could be emulated: a result, not a crash
+        error = f'drawing: {type(err).__name__}: {err}'
+        return ({'index': index, 'family': family, 'error': error},
+                [{'case': f'c{index:02d}_{family}', 'index': index, 'family': family,
+                  'group': available[family], 'engine': name, 'error': error, 'points': 0.0,
+                  'visible': None} for name, engine in engines.items() if engine is not None])
     results = []
     for name, engine in engines.items():
         if engine is None:
@@ -354,7 +364,7 @@ def _row(r: dict[str, Any]) -> str:
     mags = [m for m in r.get('magnitudes') or [] if m.get('primary')
             and m.get('error') is not None]
     mag = f'{100 * mags[0]["error"]:+6.1f}%' if mags else '      -'
-    shrink = r.get('excess_shrink')
+    shrink = r.get('excess_shrink') if r.get('group') != 'control' else None
     shrink_text = f'{100 * shrink:5.0f}%' if shrink is not None else '     -'
     vis = r.get('min_visibility')
     vis_text = f'{vis:7.1f}' if vis is not None else '      -'

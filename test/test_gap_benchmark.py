@@ -290,7 +290,6 @@ def test_magnitudes_of_kt_and_a_payload():
     assert mags['ixx']['fitted'] is None
 
 
-@pytest.mark.slow
 def test_benchmark_visibility_is_the_emulators():
     import gap_benchmark
 

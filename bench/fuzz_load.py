@@ -257,6 +257,7 @@ def run_one(load: str, strategy: str, seconds: float, domain: int, tmp: Path,
         'cpu': cpu,
         'threads': {name: 100.0 * value / TICKS / wall for name, value in busiest},
         'exit': node.returncode,
+        'unacked': 'not every subscriber acknowledged' in log,
     }
 
 
@@ -310,7 +311,8 @@ def main() -> int:
                           f'{row["dropped_inputs"]:>8} {row["recorder_dropped"]:>8} '
                           f'{cpu.get("node", 0):>8.0f} {cpu.get("recorder", 0):>7.0f} '
                           f'{cpu.get("load", 0):>8.0f}  {threads}'
-                          + ('' if row['exit'] == 0 else f'  EXIT {row["exit"]}'), flush=True)
+                          + ('' if row['exit'] == 0 else f'  EXIT {row["exit"]}')
+                          + ('  UNACKED at exit' if row['unacked'] else ''), flush=True)
     worst = max(rows, key=lambda r: r['imu_missing'])
     print(f'# worst: {worst["imu_missing"]} /imu/body samples missing ({worst["load"]}, '
           f'{worst["strategy"]})')

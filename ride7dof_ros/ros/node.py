@@ -117,6 +117,12 @@ RECORDER_WAIT = 15.0
 ACK_TIMEOUT = 10.0
 #: The wait goes in slices this long (s), so that a second stop signal still ends it at once.
 ACK_SLICE = 0.1
+#: History of the sensor and applied-input publishers (s of samples, reliable, keep last): a
+#: subscriber that other processes hold back this long (the recorder, whose own queue holds 5 s)
+#: still gets every sample once it runs again; older unacknowledged samples are overwritten.
+PUBLISH_HISTORY = 5.0
+#: Most samples kept per publisher, whatever the rate.
+MAX_HISTORY = 20_000
 #: Queue depth of the input subscriptions (keep last): 0.2 s of a 500 Hz command stream, so a loop
 #: stalled that long still counts every command; older messages of a flood are overwritten inside
 #: DDS, which costs no time in the loop, and counted as dropped.
@@ -170,7 +176,7 @@ class SimNode(Node):
             if not path.absolute().parent.is_dir():
                 raise ParameterError(f'record_path {path}: folder {path.absolute().parent} '
                                      f'does not exist')
-        depth = max(10, int(cfg.rate_hz))
+        depth = max(10, min(int(PUBLISH_HISTORY * cfg.rate_hz), MAX_HISTORY))
         qos = QoSProfile(depth=depth, reliability=ReliabilityPolicy.RELIABLE,
                          history=HistoryPolicy.KEEP_LAST)
         self._imu_pub = self.create_publisher(Imu, topics.IMU, qos)

@@ -30,8 +30,10 @@ tire's cams.
 Effects MuJoCo has no native form for are forces added in a passive-force callback
 (``mjcb_passive``, evaluated at every Runge-Kutta stage) on the suspension joints, with forms of
 their own where the catalogue leaves room (:data:`ENGINE_FORMS`); the native ones change the
-model (masses, inertias, springs, dampers, tire stiffness and damping, the IMU site, an engine
-body on mounts). The sensor chain effects act on the signals, sampled on the internal grid.
+model (masses, inertias, springs, dampers, tire stiffness and contact damping, the IMU site, an
+engine body on mounts, a body shell on an elastic mode). The sensor chain effects act on the
+signals, sampled on the internal grid. The callback is MuJoCo's process-wide one: run
+emulations in parallel processes, not threads.
 
 This module must not use the model it tests (``.importlinter``): nothing here comes from
 :mod:`ride7dof_ros.core.model` or :mod:`ride7dof_ros.core.simulation`.

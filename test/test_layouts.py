@@ -303,7 +303,24 @@ def test_parameters_per_layout():
     assert HALF_PITCH.with_changes(ks=1.0).ks.tolist() == [1.0, 1.0]
 
 
-def test_simulate_command_accepts_every_layout(tmp_path, capsys):
+@pytest.mark.parametrize('layout', ['full', 'half_pitch', 'half_roll'])
+def test_simulate_command_writes_every_layout(layout, tmp_path, capsys):
+    vehicle = tmp_path / 'car.yaml'
+    vehicle.write_text(f'vehicle: {{layout: {layout}, ct: 50}}\n')
+    out = tmp_path / 'run'
+    code = cli.main(['simulate', 'left_bump', '--vehicle', str(vehicle), '--out', str(out),
+                     '--rate', '100', '--channels', 'all', '--no-noise'])
+    assert code == 0, capsys.readouterr()
+    back = read_recording(out)
+    assert back.layout == layout and tuple(back.channels) == layout_channels(layout)
+    expected = simulate(load_scenario('left_bump'), VehicleParams.from_yaml(vehicle),
+                        rate_hz=100, layout=SensorLayout(channels=layout_channels(layout)))
+    for name, values in expected.channels.items():
+        np.testing.assert_array_equal(back.channels[name], values, err_msg=name)
+    np.testing.assert_array_equal(back.road, expected.road)
+
+
+def test_simulate_command_accepts_a_quarter_car_rig(tmp_path, capsys):
     vehicle = tmp_path / 'rig.yaml'
     vehicle.write_text('vehicle: {layout: quarter, mass: 2.45, mu: 1.0, ks: 900, cs: 7.5, '
                        'kt: 1250, ct: 5}\n')

@@ -131,7 +131,7 @@ class Scenario:
         heights = self.road.wheel_heights(self.distance(t), wheelbase)
         if layout == 'full':
             return heights
-        return heights[..., list(get_layout(layout).representatives)]
+        return np.ascontiguousarray(heights[..., list(get_layout(layout).representatives)])
 
     def forces(self, t: np.ndarray, layout: str = 'full') -> np.ndarray:
         """

@@ -96,7 +96,7 @@ def _vector(x: float, y: float, z: float):
 def _array(values: np.ndarray):
     layout = _T['std_msgs/msg/MultiArrayLayout'](dim=[], data_offset=0)
     array = _T['std_msgs/msg/Float64MultiArray']
-    return array(layout=layout, data=np.asarray(values, dtype=np.float64))
+    return array(layout=layout, data=np.ascontiguousarray(values, dtype=np.float64))
 
 
 def imu_message(ns: int, accel: np.ndarray, rate: np.ndarray, quaternion: np.ndarray | None,
@@ -130,7 +130,7 @@ def joint_message(ns: int, names: tuple[str, ...], positions: np.ndarray):
     """Return a rosbags ``sensor_msgs/msg/JointState`` of displacement channels (m)."""
     state = _T['sensor_msgs/msg/JointState']
     return state(header=_header(ns, ''), name=list(names),
-                 position=np.asarray(positions, dtype=np.float64),
+                 position=np.ascontiguousarray(positions, dtype=np.float64),
                  velocity=np.zeros(0), effort=np.zeros(0))
 
 

@@ -6,14 +6,23 @@ library (CDR serialisation, zstd-compressed MCAP chunks, stamps equal to log tim
 stored absolute); :func:`read_recording` reads any recording of that layout, whichever program
 wrote it. Neither imports rclpy.
 
+Any vehicle layout (``full``, ``half_pitch``, ``half_roll``, ``quarter``) and any subset of its
+channels: topics and message types are those of :mod:`ride7dof_ros.io.topics` (displacement
+and travel sensors as ``sensor_msgs/msg/JointState``, joint names = channel names). A reduced
+layout is named by the custom data ``ride7dof.layout`` (written by :func:`write_recording`);
+without it the reader tells the layout from the corner names and the input width, and refuses
+an ambiguous recording (``r`` alone fits both half cars) unless the caller names it. A free
+response (a drop test) has no road: the custom data ``ride7dof.no_road`` says so.
+
 Policy for bad recordings (:func:`read_recording`)
 --------------------------------------------------
 A problem that makes the recording unusable raises :class:`RecordingError` with a message that
 names the recording, the topic and the problem: a missing path, an empty folder, a folder
 without ``metadata.yaml`` (a killed writer: ``ride7dof repair`` rebuilds it), a truncated or
 corrupt MCAP file, no sensor topic, no ``road/wheel_heights``, a wrong message type or array
-length, sensor stamps that go backwards or repeat, sensor topics at different sample rates or
-off a common regular grid, or a channel with more than :data:`MAX_MISSING_FRACTION` of its
+length, a layout that cannot be told or a corner or joint name the layout does not have,
+sensor stamps that go backwards or repeat, sensor topics at different sample rates or off a
+common regular grid, or a channel with more than :data:`MAX_MISSING_FRACTION` of its
 samples missing or not finite.
 
 A recoverable problem is reported and kept visible, never interpolated over:

@@ -17,6 +17,7 @@ import tempfile
 from pathlib import Path
 
 import numpy as np
+import pytest
 import yaml
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
@@ -25,6 +26,8 @@ from ride7dof_ros import cli
 from ride7dof_ros.errors import ImportDataError, Ride7dofError
 from ride7dof_ros.io.importer import import_map, load_map, to_trace
 
+#: scipy warns of byte orders it reads from damaged headers: files damaged on purpose.
+DAMAGE_NOISE = pytest.mark.filterwarnings('ignore:We do not support byte ordering')
 SETTINGS = settings(max_examples=40, deadline=None,
                     suppress_health_check=[HealthCheck.too_slow,
                                            HealthCheck.function_scoped_fixture])
@@ -154,6 +157,7 @@ def _apply(data: bytes, damage) -> bytes:
     return data
 
 
+@DAMAGE_NOISE
 @SETTINGS
 @given(name=st.sampled_from(sorted(COLUMNS)), damage=_damage)
 def test_damaged_files_import_or_refuse(name, damage):
@@ -165,6 +169,7 @@ def test_damaged_files_import_or_refuse(name, damage):
         shutil.rmtree(folder)
 
 
+@DAMAGE_NOISE
 @settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(name=st.sampled_from(sorted(COLUMNS)), damage=_damage)
 def test_damaged_files_through_the_command_line(name, damage):

@@ -607,10 +607,22 @@ class MdfFile(MeasuredFile):
         from asammdf import MDF
 
         try:
+            with path.open('rb') as stream:
+                ident = stream.read(8)
+        except OSError as err:
+            raise self.fail(f'cannot read: {err.strerror or err}') from err
+        if ident not in (b'MDF     ', b'UnFinMF '):
+            raise self.fail(f'not an MDF file: it starts with {shown(ident)}, not '
+                            f"b'MDF     '")
+        problem = None
+        try:
             with _quiet('asammdf'):
                 self._mdf = MDF(path)
         except Exception as err:  # asammdf raises MdfException, OSError, struct errors...
-            raise self.fail(f'cannot read the MDF file: {type(err).__name__}: {err}') from err
+            problem = f'cannot read the MDF file: {type(err).__name__}: {err}'
+        if problem is not None:
+            _collect_quietly()
+            raise self.fail(problem)
 
     def close(self) -> None:
         """Close the MDF file."""
@@ -672,6 +684,25 @@ class MdfFile(MeasuredFile):
             raise self.fail(f'time channel {key!r} holds {len(time)} samples, the channel '
                             f'{len(column.values)}', column.key)
         return time
+
+
+def _collect_quietly() -> None:
+    """
+    Collect the half-built reader asammdf leaves behind when it refuses a file, now.
+
+    Its ``MDF4.__del__`` fails on such an object; left to a later garbage collection it would
+    report that failure at a random point of the program (and, inside :func:`ast.parse`, trip
+    CPython 3.11's recursion-depth check). Collected here with the report silenced.
+    """
+    import gc
+    import sys
+
+    hook = sys.unraisablehook
+    sys.unraisablehook = lambda unraisable: None
+    try:
+        gc.collect()
+    finally:
+        sys.unraisablehook = hook
 
 
 class _quiet:

@@ -188,3 +188,10 @@ def test_readme_module_map_names_every_part_of_the_package():
     parts += [f'`{p.name}`' for p in sorted(PACKAGE.glob('*.py')) if p.name != '__init__.py']
     missing = [part for part in parts if part not in section]
     assert not missing, f'the module map of README.md lacks {missing}'
+
+
+def test_test_catalogue_names_every_test_file():
+    text = (DOCS / 'testing.md').read_text()
+    missing = [path.name for path in sorted((ROOT / 'test').glob('test_*.py'))
+               if f'test/{path.name}' not in text]
+    assert not missing, f'docs/testing.md does not say what these test files show: {missing}'

@@ -37,7 +37,14 @@ from ride7dof_ros.core.layout import LAYOUTS
 from ride7dof_ros.core.model import RideModel
 from ride7dof_ros.core.scenario import Scenario, load_scenario
 from ride7dof_ros.core.sensors import SensorLayout, layout_channels
-from ride7dof_ros.core.simulation import Stepper, propagate, replay, simulate, simulate_inputs
+from ride7dof_ros.core.simulation import (
+    Stepper,
+    initial_state,
+    propagate,
+    replay,
+    simulate,
+    simulate_inputs,
+)
 from ride7dof_ros.core.vehicle import VehicleParams
 from ride7dof_ros.errors import ParameterError
 from ride7dof_ros.io.recording import read_recording, write_recording
@@ -335,3 +342,28 @@ def test_simulate_command_accepts_a_quarter_car_rig(tmp_path, capsys):
                      '--channels', 'sprung_fl'])
     assert code == 2
     assert 'sprung_fl' in capsys.readouterr().err
+
+
+def test_free_response_replays_from_the_measured_positions(tmp_path):
+    # a drop test: the rig lifted 10 mm (body) and 4 mm (wheel) above equilibrium, let go
+    x0 = np.array([0.010, 0.004, 0.0, 0.0])
+    n = 10000  # 20 s: the body mode decays at 0.61 /s
+    time = np.arange(n) / 500.0
+    sensors = SensorLayout(channels=('disp_sprung_q', 'disp_unsprung_q'))
+    drop = simulate_inputs(RIG, time, np.zeros((n, 1)), np.zeros((n, 1)), layout=sensors, x0=x0)
+    # the displacements read from the start: they settle at minus the lift
+    assert drop.channels['disp_sprung_q'][-1] == pytest.approx(-0.010, abs=1e-5)
+    assert drop.channels['disp_unsprung_q'][-1] == pytest.approx(-0.004, abs=1e-5)
+    assert initial_state(RIG, {'disp_sprung_q': 0.010, 'travel_q': -0.006}) == pytest.approx(x0)
+    drop.meta.update({'no_road': True, 'initial_state': 'measured',
+                      'initial_disp_sprung_q': 0.010, 'initial_disp_unsprung_q': 0.004})
+    back = read_recording(write_recording(drop, tmp_path / 'drop'))
+    assert back.meta['no_road'] is True and back.meta['initial_state'] == 'measured'
+    model = replay(back, RIG)
+    np.testing.assert_allclose(model.states, drop.states, rtol=0, atol=1e-12)
+    at_rest = replay(back, RIG, x0=np.zeros(4))
+    assert np.abs(at_rest.channels['disp_sprung_q']).max() == 0.0  # from rest nothing moves
+    with pytest.raises(ParameterError, match='do not fix the coordinates of layout quarter'):
+        initial_state(RIG, {'travel_q': 0.01})
+    with pytest.raises(ParameterError, match="'sprung_q' is not a displacement channel"):
+        initial_state(RIG, {'sprung_q': 9.81})

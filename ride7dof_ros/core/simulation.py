@@ -292,6 +292,54 @@ def simulate(scenario: Scenario, params: VehicleParams | None = None, *,
                            meta=meta)
 
 
+def initial_state(params: VehicleParams, positions: dict[str, float]) -> np.ndarray:
+    """
+    Return the state at rest in the positions that displacement sensors show.
+
+    Parameters
+    ----------
+    params : VehicleParams
+        The vehicle (any layout).
+    positions : dict of str to float
+        Values of ``disp_sprung_<c>``, ``disp_unsprung_<c>`` and ``travel_<c>`` channels,
+        as deviations from the static equilibrium on a road at zero (m).
+
+    Returns
+    -------
+    ndarray, shape (n_x,)
+        The coordinates that fit the positions (least squares), zero velocities.
+
+    Raises
+    ------
+    ParameterError
+        When a name is not a displacement channel of the layout, or the positions leave a
+        coordinate undetermined (too few sensors).
+    """
+    model = RideModel(params)
+    nb, corners = len(model.layout.body), model.corners
+    rows, values = [], []
+    for name, value in positions.items():
+        kind, _, corner = name.rpartition('_')
+        if kind not in DISPLACEMENT_KINDS or corner not in corners:
+            raise ParameterError(f'{name!r} is not a displacement channel of layout '
+                                 f'{params.layout}')
+        j = corners.index(corner)
+        row = np.zeros(model.n_q)
+        if kind in ('disp_sprung', 'travel'):
+            row[:nb] = -model.corner_map[j] if kind == 'travel' else model.corner_map[j]
+        if kind in ('disp_unsprung', 'travel'):
+            row[nb + j] = 1.0
+        rows.append(row)
+        values.append(float(value))
+    a = np.array(rows).reshape(-1, model.n_q)
+    if np.linalg.matrix_rank(a) < model.n_q:
+        raise ParameterError(f'the positions {", ".join(positions) or "(none)"} do not fix '
+                             f'the coordinates of layout {params.layout}: '
+                             f'{", ".join(model.coordinates)}')
+    q = np.linalg.lstsq(a, np.array(values), rcond=None)[0]
+    return np.concatenate([q, np.zeros(model.n_q)])
+
+
 def replay(trace: Trace, params: VehicleParams | None = None, *,
            layout: SensorLayout | None = None, x0: np.ndarray | None = None) -> Trace:
     """
@@ -299,8 +347,10 @@ def replay(trace: Trace, params: VehicleParams | None = None, *,
 
     ``params`` defaults to the nominal vehicle of the trace's layout and must have that layout.
     Unless ``layout`` names the channels, the replay holds the layout's default channels and
-    the displacement channels the trace has. ``x0`` is the initial state (by default at rest on
-    the first road heights).
+    the displacement channels the trace has. ``x0`` is the initial state: by default at rest on
+    the first road heights or, when ``trace.meta['initial_state']`` is ``measured`` (a free
+    response, ``ride7dof import``), at rest in the positions ``trace.meta['initial_<channel>']``
+    (:func:`initial_state`).
     """
     params = params if params is not None else VehicleParams.nominal(trace.layout)
     if params.layout != trace.layout:
@@ -313,9 +363,17 @@ def replay(trace: Trace, params: VehicleParams | None = None, *,
         if extra:
             names = tuple(c for c in known if c in default_channels(params.layout) + extra)
             layout = dataclasses.replace(layout, channels=names)
+    if x0 is None and trace.meta.get('initial_state') == 'measured':
+        prefix = 'initial_'
+        try:
+            measured = {key[len(prefix):]: float(value) for key, value in trace.meta.items()
+                        if key.startswith(prefix) and key != 'initial_state'}
+        except (TypeError, ValueError) as err:
+            raise ParameterError(f'initial positions of the trace are not numbers: {err}') from err
+        x0 = initial_state(params, measured)
     return simulate_inputs(params, trace.time, trace.road, trace.forces, trace.speed,
                            layout=layout, start_ns=trace.start_ns, meta=trace.meta, x0=x0)
 
 
-__all__ = ['N_Q', 'N_X', 'Stepper', 'propagate', 'replay', 'road_rate', 'simulate',
-           'simulate_inputs']
+__all__ = ['N_Q', 'N_X', 'Stepper', 'initial_state', 'propagate', 'replay', 'road_rate',
+           'simulate', 'simulate_inputs']

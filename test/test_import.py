@@ -492,6 +492,11 @@ def test_map_validation(tmp_path):
     (tmp_path / 'm5.yaml').write_text('sources: [{file: a.csv, time: 0, chanels: {}}]\n')
     with pytest.raises(ImportDataError, match=r'sources\[0\]: unknown key\(s\) chanels'):
         load_map(tmp_path / 'm5.yaml')
+    (tmp_path / 'm7.yaml').write_text('sources: [{file: a.csv, time: 0, channels: '
+                                      '{imu_az: 1, imu_wy: 2}}]\nno_road: true\n')
+    with pytest.raises(ImportDataError, match=r'map imu_az, imu_wy but not imu_ax, imu_ay, '
+                                              r'imu_wx, imu_wz: the body IMU is recorded'):
+        load_map(tmp_path / 'm7.yaml')
     (tmp_path / 'm6.yaml').write_text('sources: [{file: a.csv\n')
     with pytest.raises(ImportDataError, match=r'm6.yaml: not valid YAML'):
         load_map(tmp_path / 'm6.yaml')
@@ -732,3 +737,28 @@ def test_the_simulators_quarter_car_survives_export_and_import(tmp_path):
                                    atol=1e-4 * np.ptp(expected), err_msg=name)
     np.testing.assert_allclose(trace.road[:, 0], fast.road[::4, 0],
                                atol=1e-4 * np.ptp(fast.road))
+
+
+def test_full_car_imu_and_roads(tmp_path):
+    """Without a vehicle the map names the full car's corners; the IMU is one Imu topic."""
+    from ride7dof_ros.io.recording import read_recording
+
+    t = np.arange(0, 1.0, 1 / RATE)
+    imu = [9.81 + 0.1 * np.sin(2 * np.pi * (k + 1) * t) if k == 2 else 0.01 * np.sin(
+        2 * np.pi * (k + 1) * t) for k in range(6)]
+    roads = [0.001 * (c + 1) * np.sin(2 * np.pi * t) for c in range(4)]
+    header = ['t'] + [f'imu{k}' for k in range(6)] + [f'road{c}' for c in range(4)]
+    (tmp_path / 'car.csv').write_text(_csv_text(np.column_stack([t, *imu, *roads]), header))
+    names = ('imu_ax', 'imu_ay', 'imu_az', 'imu_wx', 'imu_wy', 'imu_wz')
+    channels = {name: k + 1 for k, name in enumerate(names)}
+    channels.update({f'road_{c}': 7 + i for i, c in enumerate(('fl', 'fr', 'rl', 'rr'))})
+    path = tmp_path / 'map.yaml'
+    path.write_text(yaml.safe_dump({'speed': 5.0, 'sources': [
+        {'file': 'car.csv', 'time': 't', 'channels': channels}]}))
+    write_import(path, tmp_path / 'rec')
+    back = read_recording(tmp_path / 'rec')
+    assert back.layout == 'full' and set(back.channels) == set(names)
+    for k, name in enumerate(names):
+        np.testing.assert_allclose(back.channels[name], imu[k], atol=1e-8, err_msg=name)
+    np.testing.assert_allclose(back.road, np.column_stack(roads), atol=1e-9)  # sines from 0
+    np.testing.assert_allclose(back.speed, 5.0)

@@ -81,6 +81,9 @@ from ride7dof_ros.io.readers import (
     split_unit,
 )
 
+#: The body IMU's channels (INTERFACE.md "Channels"), recorded together.
+IMU_CHANNELS = ('imu_ax', 'imu_ay', 'imu_az', 'imu_wx', 'imu_wy', 'imu_wz')
+
 #: Largest ``down`` of the polyphase decimation ratio.
 MAX_DOWN = 64
 
@@ -392,6 +395,12 @@ def load_map(path: str | Path) -> ImportMap:
         raise _fail(f'{where}: sources', f'map no {", ".join(missing)}: the road under every '
                                          f'tire is needed (set no_road: true for a free '
                                          f'response such as a drop test)')
+    imu = [name for name in IMU_CHANNELS if name in seen]
+    if imu and len(imu) < len(IMU_CHANNELS):
+        missing = [name for name in IMU_CHANNELS if name not in seen]
+        raise _fail(f'{where}: sources', f'map {", ".join(imu)} but not {", ".join(missing)}: '
+                                         f'the body IMU is recorded as one sensor_msgs/Imu, so '
+                                         f'map all six imu_* channels or none')
     if not any(not is_input(name) for name in seen):
         raise _fail(f'{where}: sources', 'map no sensor channel (only inputs)')
     if 'speed' in seen and 'speed' in data:

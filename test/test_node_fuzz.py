@@ -340,8 +340,8 @@ def check_counts(evidence: dict) -> dict[str, dict[str, int]]:
         sent = exact + lossy
         # what was counted and what was dropped never exceeds what was sent
         assert sum(counted[topic].values()) + dropped <= sum(sent.values()), (topic, dropped)
-        if not sum(lossy.values()) and os.environ.get('RIDE7DOF_STRICT_TIMING') == '1':
-            assert dropped == 0, (topic, dropped)
+        if not summary['bursts'] and os.environ.get('RIDE7DOF_STRICT_TIMING') == '1':
+            assert dropped == 0, (topic, dropped)  # a paced stream never overflows the queue
         print(f'{topic}: counted {counted[topic]}, dropped {dropped}; sent {dict(sent)} '
               f'({sum(counted[topic].values())} of {sum(sent.values())} received)')
     return counted

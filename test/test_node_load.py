@@ -54,6 +54,7 @@ def recorded(bag: Path) -> tuple[dict[str, int], dict[str, str]]:
     return counts, last
 
 
+@pytest.mark.slow
 def test_a_5khz_flood_of_bad_inputs_loses_no_sample_and_every_message_is_counted(
         ros_env, tmp_path):
     scenario = tmp_path / 'flat.yaml'

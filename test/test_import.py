@@ -644,6 +644,8 @@ def test_quarter_car_rig_csv_imported_end_to_end(tmp_path):
 
 def test_drop_test_without_a_road(tmp_path):
     """A free response from a lifted body: no road topic, the measured initial state kept."""
+    from ride7dof_ros.core.simulation import replay
+    from ride7dof_ros.core.vehicle import VehicleParams
     from ride7dof_ros.io.recording import read_recording
 
     lift = 0.02
@@ -659,6 +661,13 @@ def test_drop_test_without_a_road(tmp_path):
     np.testing.assert_allclose(back.channels['disp_sprung_q'], pos['body'] - lift, atol=2e-9)
     # it settles 2 cm below where it started: at equilibrium
     assert back.channels['disp_sprung_q'][-1] == pytest.approx(-lift, abs=1e-3)
+    # the model replays it from the measured initial state, not from rest
+    replayed = replay(back, VehicleParams.from_mapping({'layout': 'quarter', **RIG}))
+    for name in ('disp_sprung_q', 'disp_unsprung_q'):
+        error = np.max(np.abs(replayed.channels[name] - back.channels[name]))
+        assert error < 1e-8, (name, error)  # measured 5e-10 m: the files' 6 decimals of mm
+    assert np.ptp(replay(back, VehicleParams.from_mapping(
+        {'layout': 'quarter', **RIG}), x0=np.zeros(4)).channels['disp_sprung_q']) == 0.0
 
 
 def _sim_inputs(t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -367,6 +367,9 @@ def load_map(path: str | Path) -> ImportMap:
             zero = spec.get('zero', is_position(name))
             if not isinstance(zero, bool):
                 raise _fail(f'{cat}.zero', f'must be true or false, got {zero!r}')
+            if zero and not is_position(name):
+                raise _fail(f'{cat}.zero', 'applies to positions only (disp_*, travel_*, '
+                                           'road_*)')
             channel_time = spec.get('time')
             if channel_time is not None:
                 channel_time = _column_key(f'{cat}.time', channel_time)

@@ -111,12 +111,15 @@ def test_a_wheel_leaves_the_road_by_itself_and_the_labels_say_so(pitch):
     events = native_events(drop)
     assert events['liftoff'] and min(events['airborne_s'].values()) > 0.01
     assert min(events['min_deflection'].values()) < 0
+    # Against the same car with a bilateral tire, the flight shows far beyond the noise.
+    assert events['liftoff_visibility'] > 10
     info = labels([], drop, 0, engine='mujoco')
     assert info['expected_verdict'] == ['tire_liftoff']
     assert info['engine']['name'] == 'mujoco' and 'tire' in info['engine']['native']
     # The pitch test's bump never unloads a tire.
     calm = labels(['bump_stop'], pitch, 0, engine='mujoco')
     assert calm['expected_verdict'] == ['bump_stop'] and not calm['engine']['events']['liftoff']
+    assert calm['engine']['events']['liftoff_visibility'] is None
     assert calm['effects'][0]['form'] == ENGINE_FORMS['bump_stop']
     # A glued (bilateral) tire, as the linear model has, stays far from the engine's.
     assert np.max(_rms(emulate(drop, noise=None), simulate(drop)) / NOISE_STD) > 10

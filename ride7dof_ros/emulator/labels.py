@@ -4,8 +4,8 @@ The labels of an emulated recording: its effects, their true values and how visi
 Labels go to a file of their own, so that a diagnosis never sees them. Two emulators can make a
 recording (:data:`ENGINES`): ``testvehicle`` (:mod:`ride7dof_ros.emulator.testvehicle`) and
 ``mujoco`` (:mod:`ride7dof_ros.emulator.mujoco_car`); the labels name the one used, and for
-MuJoCo also what the engine added by itself (a wheel that left the road is a ``tire_liftoff``
-a correct diagnosis names, whether or not it was asked for).
+MuJoCo also what the engine added by itself (a wheel that left the road, changing the recording
+by more than the noise, is a ``tire_liftoff`` a correct diagnosis names, asked for or not).
 """
 
 from __future__ import annotations
@@ -139,8 +139,10 @@ def labels(effects: Sequence[Effect | str], scenario: Scenario, seed: int, *,
         forms = dict(mujoco_car.ENGINE_FORMS)
         events = mujoco_car.native_events(scenario, effects, nominal_params, rate_hz=rate_hz)
         engine_info.update(native=dict(mujoco_car.ENGINE_NATIVE), events=events)
-        if events['liftoff'] and 'tire_liftoff' not in expected:
-            # The engine's contact is unilateral: a wheel that flew is a lift-off to name.
+        seen = events['liftoff_visibility']
+        if seen is not None and seen >= 1.0 and 'tire_liftoff' not in expected:
+            # The engine's contact is unilateral: a wheel that flew and so changed the
+            # recording by more than the noise is a lift-off to name.
             expected.insert(len([n for n in expected if n != 'unexplained']), 'tire_liftoff')
     entries = [{'name': effect.name, 'params': dict(effect.params), 'expected': effect.expected,
                 'text': effect.text(),

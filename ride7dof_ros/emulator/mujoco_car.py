@@ -393,9 +393,12 @@ class _Forces:
     rate; a force ``F`` on the body (up +) is a generalised force ``-F`` on the joint.
     """
 
-    def __init__(self, car: _Car, effects: Mapping[str, Effect]) -> None:
+    def __init__(self, car: _Car, effects: Mapping[str, Effect], glued: bool = False) -> None:
         p = car.params
         self.car = car
+        # A bilateral tire (it pulls a wheel that leaves the road back with kt * deflection), to
+        # measure how much the engine's own lift-off changes a recording.
+        self.glued = glued and 'tire_liftoff' not in effects
         self.d_eq = np.zeros(4)
         self.cs = np.ascontiguousarray(p.cs)
         self.reb = np.ones(4)
@@ -432,7 +435,7 @@ class _Forces:
         self.d0 = np.zeros(4)
         self.out = np.zeros(4)
         self.active = bool(cfg[_ASYM] or cfg[_DIG] or cfg[_STOP] or cfg[_FRIC] or cfg[_ARB]
-                           or self.liftoff is not None)
+                           or self.liftoff is not None or self.glued)
 
     def body_forces(self, d: np.ndarray, v: np.ndarray) -> np.ndarray:
         """Return the effect forces on the body at the four corners (N, up +)."""
@@ -469,6 +472,12 @@ class _Forces:
                 if abs(extra) > 1e-9:
                     mujoco.mj_applyFT(m, data, np.array([0.0, 0.0, extra]), np.zeros(3),
                                       data.xpos[wheel], wheel, data.qfrc_passive)
+        elif self.glued:
+            for i, wheel in enumerate(car.wheel_bodies):
+                gap = _penetration(car, i)
+                if gap < 0.0:
+                    mujoco.mj_applyFT(m, data, np.array([0.0, 0.0, car.kt[i] * gap]),
+                                      np.zeros(3), data.xpos[wheel], wheel, data.qfrc_passive)
 
 
 def _penetration(car: _Car, corner: int) -> float:
@@ -688,7 +697,8 @@ def _check(effects: list[Effect]) -> dict[str, Effect]:
 
 
 def _run(scenario: Scenario, effects: Sequence[Effect | str], params: VehicleParams | None,
-         rate_hz: float, noise: SensorNoise | None, seed: int, start_ns: int) -> _Run:
+         rate_hz: float, noise: SensorNoise | None, seed: int, start_ns: int,
+         glued: bool = False) -> _Run:
     if not isinstance(scenario, Scenario):
         raise ScenarioError(f'emulate needs a Scenario, got {scenario!r}')
     for label, value in (('seed', seed), ('start_ns', start_ns)):
@@ -708,7 +718,7 @@ def _run(scenario: Scenario, effects: Sequence[Effect | str], params: VehiclePar
     nsub = max(1, int(math.ceil(_internal_rate(real, chosen, rate_hz) / rate_hz - 1e-9)))
     h = dt / nsub
     car = _build(chosen, real, h)
-    passive = _Forces(car, chosen)
+    passive = _Forces(car, chosen, glued)
     time = np.arange(n) / rate_hz
     samples = scenario.wheel_heights(time, real.wheelbase)
     forces = np.ascontiguousarray(scenario.forces(time), dtype=float)
@@ -858,17 +868,29 @@ def native_events(scenario: Scenario, effects: Sequence[Effect | str] = (),
     -------
     dict
         ``min_deflection`` per corner (m; negative: the wheel was that far above its road),
-        ``airborne_s`` per corner (time without contact, s) and ``liftoff`` (whether any
-        wheel left the road).
+        ``airborne_s`` per corner (time without contact, s), ``liftoff`` (whether any
+        wheel left the road) and ``liftoff_visibility``: when a wheel left the road and
+        ``tire_liftoff`` is not among the effects, how much that changed the recording, the
+        largest over the channels of ``rms(run - the same car with a bilateral tire) / noise
+        std`` (:data:`DEFAULT_NOISE` levels), else ``None``.
     """
     run = _run(scenario, effects, params, rate_hz, None, 0, 0)
     corners = ('fl', 'fr', 'rl', 'rr')
     dt = 1.0 / run.trace.rate_hz
     airborne = {c: float(np.sum(run.penetration[:, i] <= 0.0) * dt)
                 for i, c in enumerate(corners)}
+    liftoff = any(value > 0 for value in airborne.values())
+    seen = None
+    names = {effect.name for effect in as_effects(effects)}
+    if liftoff and 'tire_liftoff' not in names:
+        glued = _run(scenario, effects, params, rate_hz, None, 0, 0, glued=True).trace
+        std = np.array([DEFAULT_NOISE.gyro_std if name.startswith('imu_w')
+                        else DEFAULT_NOISE.accel_std for name in CHANNELS])
+        gap = np.sqrt(np.mean((run.trace.matrix() - glued.matrix()) ** 2, axis=0))
+        seen = float(np.max(gap / std))
     return {'min_deflection': {c: float(run.penetration[:, i].min())
                                for i, c in enumerate(corners)},
-            'airborne_s': airborne, 'liftoff': any(value > 0 for value in airborne.values())}
+            'airborne_s': airborne, 'liftoff': liftoff, 'liftoff_visibility': seen}
 
 
 __all__ = ['CONTACT_IMPEDANCE', 'DEFAULT_NOISE', 'ENGINE_EFFECTS', 'ENGINE_FORMS', 'ENGINE_NATIVE',

@@ -262,8 +262,8 @@ def test_stepper_equals_simulate_for_a_quarter_car_with_displacements():
     sensors = SensorLayout(channels=layout_channels('quarter'))
     # the rig's body mode decays at 0.61 /s: 15 s leave 2e-4 of the step's transient
     scenario = Scenario('step', roads.Step(height=0.02, start=1.0), speed=1.0, duration=15.0)
-    trace = simulate(scenario, RIG, rate_hz=500, layout=sensors)
-    stepper = Stepper(RIG, 500, layout=sensors, road0=trace.road[0])
+    trace = simulate(scenario, RIG, rate_hz=200, layout=sensors)
+    stepper = Stepper(RIG, 200, layout=sensors, road0=trace.road[0])
     outputs = [stepper.outputs()]
     for k in range(1, len(trace.time)):
         stepper.step(trace.road[k], trace.forces[k])

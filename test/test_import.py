@@ -134,6 +134,23 @@ def test_quoted_headers_with_commas_units_and_three_time_columns(tmp_path):
         open_measured(tmp_path / 'pos.csv').column('Time (s)')
 
 
+@pytest.mark.parametrize('text,delimiter,decimal', [
+    ('Time,Road,Body,\n0,0,0\n0.002,0.1,0.2\n', ',', '.'),  # trailing delimiter: header only
+    ('Time\tRoad\tBody\n0\t0\t0\t\n0.002\t0.1\t0.2\t\n', '\t', '.'),  # data only
+    ('"Time";"Road";"Body"\n"0,000";"0";"0"\n"0,002";"0,1";"0,2"\n', ';', ','),
+    ('"Time","Road","Body"\n"0,000","0","0"\n"0,002","0,1","0,2"\n', ',', ','),
+    ('# rig 3\nTime  Road  Body\n s  m  m\n0  0  0\n0.002  0.1  0.2\n', None, '.'),
+])
+def test_dialects(tmp_path, text, delimiter, decimal):
+    (tmp_path / 'd.txt').write_text(text)
+    measured = open_measured(tmp_path / 'd.txt')
+    assert (measured.delimiter, measured.decimal) == (delimiter, decimal)
+    np.testing.assert_allclose(measured.column('Body').values, [0.0, 0.2])
+    assert measured.column('Time').values.tolist() == [0.0, 0.002]
+    assert measured.values.shape == (2, 3)
+    assert measured.column(2).name == 'Body'
+
+
 def test_a_header_in_mm_without_a_scale_is_warned_about(tmp_path):
     t = np.arange(0, 1, 1 / RATE)
     rows = np.column_stack([t, 1e3 * _signals(t)['disp_sprung_q']])

@@ -267,7 +267,8 @@ class TextFile(MeasuredFile):
         best, best_score = None, (0, 0)
         candidates = DELIMITERS if delimiter is None else (delimiter,)
         for delim in candidates:
-            decimals = ('.', ',') if decimal is None and delim != ',' else (decimal or '.',)
+            # a comma-delimited file can hold decimal commas only in quoted cells
+            decimals = ('.', ',') if decimal is None else (decimal,)
             for dec in decimals:
                 rows = [_split(line, delim) for line in tail]
                 good = [len(r) for r in rows if _numeric(r, dec)]
@@ -306,8 +307,10 @@ class TextFile(MeasuredFile):
                 len(h) >= ncol and h[ncol - 1].strip() for h in header):
             ncol -= 1
         self.values = values[:, :ncol]
-        self.names = [tuple(h[j].strip() for h in header if len(h) in (width, ncol)
-                            and len(h) > j) for j in range(ncol)]
+        widths = {width, ncol, width + 1, ncol + 1}  # a trailing delimiter on either side
+        named = [h for h in header if len(h) in widths
+                 and not h[0].lstrip().startswith(('#', '%', '//'))]  # not comment lines
+        self.names = [tuple(h[j].strip() for h in named if len(h) > j) for j in range(ncol)]
         self.header_lines = [number for number, _ in rows[:start]]
 
     def _fast(self, body: list[tuple[int, list[str]]], ncol: int) -> np.ndarray | None:

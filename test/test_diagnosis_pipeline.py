@@ -145,3 +145,27 @@ def test_a_fit_on_a_bound_is_reported_not_accepted():
     entry = result.ranking[0]
     assert entry.effect == 'parameter:kt' and entry.at_bound
     assert 'bound' in result.steps[0].reason
+
+
+def test_parameters_the_recordings_cannot_fix_are_an_ambiguity_not_a_value():
+    """A payload of 1 kg: its mass is fixed by the data, its position and radii are not."""
+    from ride7dof_ros.core.sensors import SensorNoise
+    from ride7dof_ros.core.simulation import simulate
+
+    load = cands.apply_payload(VehicleParams(), 1.0, 0.5, 0.4, 1.0)
+    traces = [simulate(load_scenario(name), load, rate_hz=RATE, noise=SensorNoise(seed=i))
+              for i, name in enumerate(('paper_pitch_test', 'left_bump'))]
+    diag = GapDiagnosis(candidates=['payload'])
+    state = diag._prepare(traces[:1], traces[1:])
+    cand = cands.CATALOGUE['payload']
+    fit = Fit(cand, (1.0, 0.5, 0.4, 1.0), {}, 0.0)
+    state = dataclasses.replace(state, accepted=(fit,), config=fit.build(state.config))
+    diag.ambiguities_ = []
+    diag.effect_params_ = {'payload': cand.describe(state.config, fit.values)}
+    diag._undetermined(state, [fit])
+    loose = {name for amb in diag.ambiguities_ for name in amb['candidates']}
+    assert {'payload.x', 'payload.radius_x'} & loose
+    assert all('Fisher' in amb['reason'] and amb['separating_test']
+               for amb in diag.ambiguities_)
+    params = diag.effect_params_['payload']
+    assert any(params[name.split('.')[1]] is None for name in loose)

@@ -75,6 +75,12 @@ MIN_POOL_GAIN = 0.02
 #: In rounds after the first, the effects already in are re-fitted jointly with this many of
 #: the candidates of highest gain.
 JOINT_TOP = 3
+#: A parameter combination uncertain by more than this (1 sigma; relative for a log-scaled
+#: parameter, else a share of its range) is not determined by the recordings: issue 12's
+#: accuracy target for a fitted magnitude.
+UNDETERMINED = 0.15
+#: Step of the sensitivity's forward differences, in the unit cube of the search.
+UNIT_STEP = 1e-3
 
 
 _WORKER: dict = {}
@@ -802,6 +808,81 @@ class GapDiagnosis:
                                 'nominal': cand.nominal(self.nominal_config)})
         return ranking
 
+    def _undetermined(self, state: _State, certain: Sequence[Fit]) -> None:
+        """
+        Report parameter combinations of the accepted effects that the recordings cannot fix.
+
+        The sensitivity ``J`` of the normalised residuals of every recording to the fitted
+        parameters (forward differences in the search's unit cube, all accepted effects
+        together) gives, with the residual left after the fit as the per-sample noise, the
+        Fisher information ``J^T J / E``. Along each of its singular directions the 1-sigma
+        uncertainty is converted to the parameters: a relative change for a log-scaled one, a
+        share of the range for a linear one. A direction uncertain by more than
+        :data:`UNDETERMINED` (the accuracy a parameter diagnosis must reach) is a combination
+        the recordings do not determine (a common scale of masses and stiffnesses, a payload's
+        radius of gyration without roll): it becomes an ambiguity naming what is determined,
+        and the parameters that dominate it are reported as None in ``effect_params_``.
+        """
+        columns = [(f, i) for f in certain for i in range(len(f.candidate.names))]
+        if not columns:
+            return
+        recs = state.train + state.holdout
+
+        def residuals(fits):
+            config = state.nominal
+            for fit in fits:
+                config = fit.build(config)
+            return np.concatenate([rec.normalised(out).ravel()
+                                   for rec, out in zip(recs, self._outputs(config, recs))])
+
+        fits = list(state.accepted)
+        r0 = residuals(fits)
+        energy = float(np.mean(r0 ** 2))
+        jac = np.empty((len(r0), len(columns)))
+        for k, (fit, i) in enumerate(columns):
+            unit = fit.candidate.to_unit(fit.values)
+            step = UNIT_STEP if unit[i] + UNIT_STEP <= 1.0 else -UNIT_STEP
+            unit[i] += step
+            moved = dataclasses.replace(fit, values=tuple(fit.candidate.from_unit(unit)))
+            trial = [moved if f is fit else f for f in fits]
+            jac[:, k] = (residuals(trial) - r0) / step
+        _, sv, vt = np.linalg.svd(jac, full_matrices=False)
+        scales = []
+        for fit, i in columns:
+            cand = fit.candidate
+            lo, hi = cand.lower[i], cand.upper[i]
+            # d(parameter) per unit step, relative (log) or as a share of the range (linear).
+            scales.append(float(np.log((hi + cand._offsets[i]) / (lo + cand._offsets[i])))
+                          if cand.log[i] else 1.0)
+        spreads = [np.sqrt(energy) / max(v, 1e-300) * np.abs(vt[k]) * np.array(scales)
+                   for k, v in enumerate(sv)]
+        loose = [k for k, spread in enumerate(spreads) if spread.max() > UNDETERMINED]
+        for k in loose:
+            spread = spreads[k]
+            major = [j for j in range(len(columns)) if np.abs(vt[k, j]) >= 0.3]
+            names = [f'{columns[j][0].candidate.name}.'
+                     f'{columns[j][0].candidate.names[columns[j][1]]}' for j in major]
+            combo = ' '.join(f'{vt[k, j]:+.2f} {names[n]}' for n, j in enumerate(major))
+            effects = tuple(dict.fromkeys(columns[j][0].candidate.name for j in major))
+            reveals = [c.reveals for c in (columns[j][0].candidate for j in major) if c.reveals]
+            self.ambiguities_.append({
+                'candidates': tuple(names),
+                'reason': (f'the recordings do not determine the combination {combo} (search '
+                           f'coordinates) of {", ".join(effects)}: its 1-sigma uncertainty '
+                           f'from the Fisher information of the residuals is '
+                           f'{100 * spread.max():.0f} % (relative, or of the range), beyond '
+                           f'{100 * UNDETERMINED:.0f} %; {len(sv) - len(loose)} of the '
+                           f'{len(sv)} combinations are determined'),
+                'separating_test': '; '.join(dict.fromkeys(reveals)) or
+                                   'recordings of other tests (speeds, obstacles)'})
+            for j in major:
+                fit, i = columns[j]
+                params = self.effect_params_.get(fit.candidate.name)
+                if params is not None:
+                    params[fit.candidate.names[i]] = None
+                    if 'scale' in params:
+                        params['scale'] = None
+
     # -- main ------------------------------------------------------------------------------
     def fit(self, train: Sequence[Trace], holdout: Sequence[Trace]) -> GapDiagnosis:
         """
@@ -837,6 +918,7 @@ class GapDiagnosis:
             self.verdict_ = []
         else:
             self.verdict_ = ['unexplained']
+        self._undetermined(state, certain)
         self.ranking_ = self._ranking(last, identifiable)
         self.errors_ = self._errors(nominal, state)
         self.seconds_ = _time.perf_counter() - t_start

@@ -7,6 +7,18 @@ column + offset``) and optionally the rate. :func:`load_map` validates it, :func
 reads every source with :mod:`ride7dof_ros.io.readers` and brings every channel onto one sample
 grid, :func:`to_trace` and :func:`write_import` turn the result into a recording.
 
+Map keys beyond INTERFACE.md's example
+--------------------------------------
+A source may also give ``format`` (``text``, ``lvm``, ``mat``, ``mdf``; else from the suffix),
+``delimiter`` and ``decimal`` (text; else found from the data), ``time_scale`` (factor to
+seconds; else from the time header's unit, ``(ms)``, ``[s]``..., else 1) and ``time_offset``
+(s, added, to put the sources on a common start). A channel may be just its column, or give
+``column``, ``scale``, ``offset``, its own ``time`` column (one of several time/value pairs in
+a file) and ``zero`` (positions only, default true, see below). ``time`` may be left out where
+the format gives each column its time (LVM, MDF). A value column whose header states a unit
+other than the channel's SI unit (``(mm)``, ``[g]``...) with no ``scale`` given, and a text
+column that follows a time column other than the one it is given, are warned about.
+
 Bringing the sources onto one grid
 ----------------------------------
 The grid runs at the map's ``rate`` (else the fastest channel's, from its median sample
@@ -18,19 +30,19 @@ or a NaN: grid points between two segments stay NaN and are reported.
 
 * **Faster than the grid (decimation).** An anti-alias low-pass comes first, else content above
   the grid's Nyquist frequency would fold onto the band the model is fitted in. The segment is
-  resampled with :func:`scipy.signal.resample_poly` by the closest ratio ``up/down`` not above
-  ``grid rate / channel rate`` (``down`` at most :data:`MAX_DOWN`), with a linear-phase Kaiser
-  FIR designed here rather than resample_poly's default (whose -6 dB point sits at the
-  Nyquist frequency): flat to 0.1 % up to 0.8 times the grid's Nyquist frequency and about 60
-  dB down from the Nyquist frequency on (measured: 59.3 dB for 1000 to 500 Hz), so what folds
-  back is attenuated about 1000-fold. Linear phase: no delay, no
-  phase distortion. The segment is extended past its ends by its odd reflection
+  resampled with :func:`scipy.signal.resample_poly` by the largest ratio ``up/down`` (``down``
+  at most :data:`MAX_DOWN`) not above ``grid rate / channel rate`` by more than 0.1 %, with a
+  linear-phase Kaiser FIR designed here rather than resample_poly's default (whose -6 dB point
+  sits at the Nyquist frequency): flat to 0.1 % up to 0.8 times the grid's Nyquist frequency
+  and about 60 dB down from the Nyquist frequency on (measured: 59.3 dB for 1 kHz to 500 Hz,
+  60.4 dB for 2 kHz to 500 Hz), so what folds back is attenuated about 1000-fold. Linear phase:
+  no delay, no phase distortion. The segment is extended past its ends by its odd reflection
   (``padtype='antireflect'``, as :func:`scipy.signal.filtfilt` pads), which keeps value and
   slope continuous, so offsets and ramps (displacements) do not ring at the ends (measured: a
   4 mm, 1.3 Hz sine on a 3 mm offset, 1 kHz to 500 Hz, is off by 1e-9 m at its first sample
-  with it, by 6e-6 m with ``padtype='line'``). The output samples'
-  times are taken from the channel's own time stamps (so a slightly fast or drifting DAQ clock
-  is honoured), then they are placed on the grid as below.
+  with it, by 6e-6 m with ``padtype='line'``). The output samples' times are taken from the
+  channel's own time stamps (so a slightly fast or drifting DAQ clock is honoured), then they
+  are placed on the grid as below.
 * **At the grid rate or slower, or off the grid.** Interpolation, which cannot alias: a sensor
   channel with a not-a-knot cubic spline (measured: shifting a sine at a tenth of the sample
   rate by half a sample errs by 0.045 % of its amplitude, linear interpolation by 4.9 %);
@@ -46,13 +58,14 @@ is kept in the recording's metadata as ``initial_<channel>`` (m).
 
 A free response
 ---------------
-With ``no_road: true`` the map has no ``road_*`` channel: the road (rig base) is written as zero
-(no ``road/wheel_heights`` topic) and the recording's metadata says so: custom data
+With ``no_road: true`` the map has no ``road_*`` channel: the road (rig base) is zero (no
+``road/wheel_heights`` topic) and the recording's metadata says so: custom data
 ``ride7dof.no_road: 'True'`` (:func:`~ride7dof_ros.io.recording.read_recording` then sets
 ``trace.meta['no_road'] = True``) and ``ride7dof.initial_state: measured`` (``rest``
 otherwise): the model is to start from the state the measured channels show at the first
-sample, not from rest. With each position's map offset put
-at static equilibrium, ``initial_<channel>`` is that position's deviation from equilibrium.
+sample, not from rest. With each position's map offset put at static equilibrium,
+``initial_<channel>`` is that position's deviation from equilibrium, which is what
+:func:`ride7dof_ros.core.simulation.replay` starts from.
 
 Bad maps and files raise :class:`~ride7dof_ros.errors.ImportDataError`, one line naming the map
 key or the file and column, and the problem.

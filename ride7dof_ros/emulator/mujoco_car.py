@@ -69,9 +69,9 @@ WHEEL_RADIUS = 0.3
 CONTACT_IMPEDANCE = 1e-4
 #: Internal steps per recording sample without stiff effects (MuJoCo's RK4 at 2 kHz for 1 kHz).
 NOMINAL_SUBSTEPS = 1
-#: Internal rate the sensor chain effects are computed at (Hz), like the analog chain it stands
-#: for.
-SENSOR_CHAIN_RATE_HZ = 4000.0
+#: Least internal rate the sensor chain effects are computed at (Hz), for the analog chain they
+#: stand for; a low-pass gets at least four times its cutoff.
+SENSOR_CHAIN_RATE_HZ = 2000.0
 #: Highest internal rate a stiff effect may ask for (Hz).
 MAX_INTERNAL_RATE_HZ = 100000.0
 #: Solid stiffness of a bump stop beyond its stroke (N/m).
@@ -492,6 +492,8 @@ def _internal_rate(p: VehicleParams, effects: Mapping[str, Effect], rate_hz: flo
     rates = [NOMINAL_SUBSTEPS * rate_hz]
     if 'sensor_lowpass' in effects or 'sensor_delay' in effects:
         rates.append(SENSOR_CHAIN_RATE_HZ)
+    if 'sensor_lowpass' in effects:
+        rates.append(4.0 * effects['sensor_lowpass'].params['cutoff'])
     spring = p.ks + p.kt
     if 'bump_stop' in effects:
         q = effects['bump_stop'].params

@@ -468,3 +468,13 @@ def test_free_response_without_road(tmp_path):
     rows = [r for r in _joint_rows(GOOD, 'travel', ('q',), 1) if r[0] != '/road/wheel_heights']
     with pytest.raises(RecordingError, match='lacks /road/wheel_heights'):
         read_recording(_write(tmp_path / 'unmarked', rows))
+
+
+def test_sensor_topics_of_a_channel_set():
+    got = topics.sensor_topics('half_roll', ('travel_r', 'sprung_l', 'imu_az', 'travel_l',
+                                             'disp_sprung_r', 'sprung_fl'))
+    assert got == (('accel/sprung/l', topics.IMU_TYPE, 'accel_sprung_l', ('sprung_l',)),
+                   ('displacement/sprung', topics.JOINT_TYPE, '', ('disp_sprung_r',)),
+                   ('suspension/travel', topics.JOINT_TYPE, '', ('travel_l', 'travel_r')))
+    full = topics.sensor_topics('full', IMU_CHANNELS + ('unsprung_rr',))
+    assert [t[0] for t in full] == ['imu/body', 'accel/unsprung/rr']

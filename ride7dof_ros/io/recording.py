@@ -237,39 +237,36 @@ def write_recording(trace: Trace, path: str | Path, *, accel_var: float = 0.0,
         if trace.layout != 'full':
             writer.set_custom_data('ride7dof.layout', trace.layout)
         no_road = bool(trace.meta.get('no_road', False))
-        sensor_topics = _sensor_topics(trace.layout)
-        have = {}
-        for topic, _, chans in sensor_topics:
-            if topic in dict(topics.JOINT_TOPICS):
-                have[topic] = tuple(c for c in chans if c in trace.channels)
-            else:
-                have[topic] = chans if all(c in trace.channels for c in chans) else ()
-        types = topics.recording_types(trace.layout)
+        sensors = topics.sensor_topics(trace.layout, tuple(trace.channels))
+        have = {topic: chans for topic, _, _, chans in sensors}
         conns = {}
-        for topic, msgtype in types.items():
+        for topic, msgtype in topics.recording_types(trace.layout).items():
             if ((topic == topics.FORCES and not active_forces)
-                    or (topic == topics.ROAD and no_road) or (topic in have and not have[topic])):
+                    or (topic == topics.ROAD and no_road)
+                    or (msgtype != topics.ARRAY_TYPE and topic != topics.SPEED
+                        and topic not in have)):
                 continue
             conns[topic] = writer.add_connection(topics.absolute(topic), msgtype,
                                                  typestore=TYPESTORE)
         quats = trace.orientation
         data = {name: np.asarray(values) for name, values in trace.channels.items()}
-        joints = [(topic, have[topic], np.column_stack([data[c] for c in have[topic]]))
-                  for topic, _ in topics.JOINT_TOPICS if have[topic]]
+        single = [(topic, frame, data[chans[0]]) for topic, msgtype, frame, chans in sensors
+                  if msgtype == topics.IMU_TYPE and topic != topics.IMU]
+        joints = [(topic, chans, np.column_stack([data[c] for c in chans]))
+                  for topic, msgtype, _, chans in sensors if msgtype == topics.JOINT_TYPE]
         next_speed = -np.inf
         for k, ns in enumerate(stamps):
             ns = int(ns)
             ser = TYPESTORE.serialize_cdr
-            if have[topics.IMU]:
+            if topics.IMU in have:
                 accel = [data[c][k] for c in IMU_CHANNELS[:3]]
                 rate = [data[c][k] for c in IMU_CHANNELS[3:]]
                 msg = imu_message(ns, accel, rate, None if quats is None else quats[k],
                                   accel_var, gyro_var)
                 writer.write(conns[topics.IMU], ns, ser(msg, topics.IMU_TYPE))
-            for topic, frame, chans in sensor_topics[1:]:
-                if have[topic] and types[topic] == topics.IMU_TYPE:
-                    msg = single_axis_message(ns, frame, data[chans[0]][k], accel_var)
-                    writer.write(conns[topic], ns, ser(msg, topics.IMU_TYPE))
+            for topic, frame, values in single:
+                msg = single_axis_message(ns, frame, values[k], accel_var)
+                writer.write(conns[topic], ns, ser(msg, topics.IMU_TYPE))
             for topic, names, values in joints:
                 writer.write(conns[topic], ns,
                              ser(joint_message(ns, names, values[k]), topics.JOINT_TYPE))

@@ -76,6 +76,30 @@ def recording_types(layout: str = 'full') -> dict[str, str]:
             ROAD: ARRAY_TYPE, FORCES: ARRAY_TYPE, SPEED: SPEED_TYPE}
 
 
+def sensor_topics(layout: str, channels: tuple[str, ...]) -> tuple[tuple[str, str, str,
+                                                                         tuple[str, ...]], ...]:
+    """
+    Return the topics that carry ``channels`` of ``layout``, in publication order.
+
+    Each entry is ``(topic, message type, frame id, channels in message order)``: ``imu/body``
+    when all six ``imu_*`` channels are there, one single-axis accelerometer topic per
+    ``sprung_<c>`` / ``unsprung_<c>`` channel, one JointState topic per displacement kind with
+    its channels in corner order. Channels of other layouts are ignored.
+    """
+    have = set(channels)
+    imu = ('imu_ax', 'imu_ay', 'imu_az', 'imu_wx', 'imu_wy', 'imu_wz')
+    out: list[tuple[str, str, str, tuple[str, ...]]] = []
+    if have.issuperset(imu):
+        out.append((IMU, IMU_TYPE, IMU_FRAME, imu))
+    out += [(topic, IMU_TYPE, frame, (channel,)) for topic, frame, channel in single_axis(layout)
+            if channel in have]
+    for topic, kind in JOINT_TOPICS:
+        names = tuple(f'{kind}_{c}' for c in LAYOUTS[layout].corners if f'{kind}_{c}' in have)
+        if names:
+            out.append((topic, JOINT_TYPE, '', names))
+    return tuple(out)
+
+
 #: Every topic a recording of any layout may hold, with its type (what readers look for).
 READABLE_TYPES = {topic: msgtype for layout in LAYOUTS
                   for topic, msgtype in recording_types(layout).items()}

@@ -166,20 +166,21 @@ def test_a_header_in_mm_without_a_scale_is_warned_about(tmp_path):
 # -- LabVIEW LVM ------------------------------------------------------------------------------
 
 def _lvm(t: np.ndarray, columns: dict[str, np.ndarray], x_columns: str = 'One',
-         decimal: str = '.', segments: int = 1) -> str:
-    """Return a LabVIEW measurement file as Write to Measurement File writes it (tabs)."""
+         decimal: str = '.', segments: int = 1, sep: str = '\t') -> str:
+    """Return a LabVIEW measurement file as Write to Measurement File writes it."""
     names = list(columns)
     k = len(names)
 
     def row(*cells):
-        return '\t'.join(cells) + '\t'
+        return sep.join(cells) + sep
 
     def num(v):
         text = f'{v:.9f}'
         return text.replace('.', ',') if decimal == ',' else text
 
     lines = ['LabVIEW Measurement\t', row('Writer_Version', '2'), row('Reader_Version', '2'),
-             row('Separator', 'Tab'), row('Decimal_Separator', decimal),
+             row('Separator', 'Tab' if sep == '\t' else 'Comma'),
+             row('Decimal_Separator', decimal),
              row('Multi_Headings', 'Yes'), row('X_Columns', x_columns),
              row('Time_Pref', 'Relative'), row('Operator', 'rig'),
              row('Description', 'quarter-car rig, run 4'), row('Date', '2024/03/05'),
@@ -210,14 +211,15 @@ def _lvm(t: np.ndarray, columns: dict[str, np.ndarray], x_columns: str = 'One',
     return '\r\n'.join(lines) + '\r\n'
 
 
-@pytest.mark.parametrize('x_columns,decimal,segments', [
-    ('One', '.', 1), ('Multi', '.', 1), ('No', '.', 1), ('One', ',', 2)])
-def test_lvm_round_trip(tmp_path, x_columns, decimal, segments):
+@pytest.mark.parametrize('x_columns,decimal,segments,sep', [
+    ('One', '.', 1, '\t'), ('Multi', '.', 1, '\t'), ('No', '.', 1, '\t'), ('One', ',', 2, '\t'),
+    ('Multi', '.', 2, ',')])
+def test_lvm_round_trip(tmp_path, x_columns, decimal, segments, sep):
     t = np.arange(0, 2.0, 1 / RATE)
     sig = _signals(t)
     (tmp_path / 'run.lvm').write_text(_lvm(t, {'Road': sig['road_q'],
                                                'Body': sig['disp_sprung_q']},
-                                           x_columns, decimal, segments))
+                                           x_columns, decimal, segments, sep))
     imported = import_map(_write_map(tmp_path, [{'file': 'run.lvm', 'channels': {
         'road_q': 'Road', 'disp_sprung_q': 'Body'}}]))
     assert imported.rate == RATE

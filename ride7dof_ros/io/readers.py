@@ -381,12 +381,13 @@ class LvmFile(MeasuredFile):
         if not ends:
             raise self.fail(f'no {self.END} line ends the file header')
         info = self._fields(lines[1:ends[0]], '\t')
+        if 'Separator' not in info:  # a comma-separated file: its header lines are too
+            info = self._fields(lines[1:ends[0]], ',')
         separator = {'tab': '\t', 'comma': ','}.get(info.get('Separator', ['Tab'])[0].lower())
         if separator is None:
-            raise self.fail(f'unknown Separator {info["Separator"][0]!r} (Tab or Comma)')
+            raise self.fail(f'unknown Separator {shown(info["Separator"][0])} (Tab or Comma)')
         self.sep = separator
-        if separator == ',':
-            info = self._fields(lines[1:ends[0]], ',')
+        info = self._fields(lines[1:ends[0]], separator)
         self.decimal = info.get('Decimal_Separator', ['.'])[0] or '.'
         if self.decimal not in ('.', ','):
             raise self.fail(f'unknown Decimal_Separator {self.decimal!r}')

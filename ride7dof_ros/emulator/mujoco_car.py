@@ -126,8 +126,10 @@ ENGINE_NATIVE = {
                     '(only when the dynamic load exceeds the static one)',
     'wheel': f'sphere of radius {WHEEL_RADIUS} m on a level plate at the point road height '
              'under its centre: no enveloping, a point contact',
-    'kinematics': 'large angles: strut axes along the body z axis, the wheel position on the '
-                  'road from the engine, the body free in surge, sway and yaw',
+    'kinematics': 'large angles: strut axes along the body z axis (wheel centres at the CG '
+                  'height), the wheel position on the road from the engine (on a steep ramp a '
+                  'sub-millimetre shift changes the road height the tire sees), the body free '
+                  'in surge, sway and yaw',
     'sensors': 'MuJoCo accelerometer and gyro sites; unsprung accelerometers along the strut '
                '(body z) axis',
 }
@@ -149,7 +151,6 @@ class _Car:
     sensor_slices: dict[str, slice]
     wheel_bodies: list[int]
     body_id: int
-    forces: Mapping[str, Mapping[str, float]]
 
 
 def _xml(p: VehicleParams, effects: Mapping[str, Effect], timestep: float) -> str:
@@ -326,7 +327,7 @@ def _build(effects: Mapping[str, Effect], p: VehicleParams, timestep: float) -> 
                 plate_dadr=np.array([b for _, b in plate]),
                 susp_qadr=np.array([a for a, _ in susp]), susp_dadr=np.array([b for _, b in susp]),
                 plate_bodies=plates, kt=kt, sensor_slices=slices, wheel_bodies=wheels,
-                body_id=_body(model, 'body'), forces={})
+                body_id=_body(model, 'body'))
 
 
 # Columns of the effect configuration vector of _effect_forces.
@@ -569,13 +570,11 @@ def _euler(quat: np.ndarray, omega_world: np.ndarray) -> tuple[np.ndarray, np.nd
     w, x, y, z = quat.T
     phi = np.arctan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
     theta = np.arcsin(np.clip(2 * (w * y - z * x), -1.0, 1.0))
-    psi = np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
     # Body-frame angular velocity, then the Euler angle rates.
     rot = np.empty((len(w), 3, 3))
     for k in range(len(w)):
         mujoco.mju_quat2Mat(rot[k].reshape(9), quat[k])
     body = np.einsum('kji,kj->ki', rot, omega_world)
-    del psi
     sp, cp = np.sin(phi), np.cos(phi)
     dtheta = body[:, 1] * cp - body[:, 2] * sp
     dphi = body[:, 0] + (body[:, 1] * sp + body[:, 2] * cp) * np.tan(theta)

@@ -281,26 +281,27 @@ def test_mat_v73_round_trip(tmp_path):
 
 # -- ASAM MDF4 --------------------------------------------------------------------------------
 
-def test_mdf4_round_trip_at_two_rates(tmp_path):
+@pytest.mark.parametrize('version,suffix', [('4.10', 'mf4'), ('3.30', 'mdf')])
+def test_mdf_round_trip_at_two_rates(tmp_path, version, suffix):
     """Positions at 1 kHz, the force at 500 Hz: the positions are decimated onto 500 Hz."""
     from asammdf import MDF, Signal
 
     fast = np.arange(0, 3.0, 1 / 1000.0)
     slow = np.arange(0, 3.0, 1 / RATE)
     sig_fast, sig_slow = _signals(fast), _signals(slow)
-    mdf = MDF(version='4.10')
+    mdf = MDF(version=version)
     mdf.append([Signal(sig_fast['road_q'], fast, name='RoadPlate', unit='m'),
                 Signal(sig_fast['disp_sprung_q'], fast, name='BodyPos', unit='m')],
                comment='positions')
     mdf.append([Signal(sig_slow['force_q'], slow, name='ForceCmd', unit='N')], comment='cmd')
-    mdf.save(tmp_path / 'run.mf4', overwrite=True)
+    mdf.save(tmp_path / f'run.{suffix}', overwrite=True)
     mdf.close()
-    imported = import_map(_write_map(tmp_path, [{'file': 'run.mf4', 'channels': {
+    imported = import_map(_write_map(tmp_path, [{'file': f'run.{suffix}', 'channels': {
         'road_q': 'RoadPlate', 'disp_sprung_q': 'BodyPos',
         'force_q': {'column': 'ForceCmd', 'time': 'time'}}}]))
     assert imported.rate == 1000.0
     # the map may set the rate below the fastest source's
-    imported = import_map(_write_map(tmp_path, [{'file': 'run.mf4', 'channels': {
+    imported = import_map(_write_map(tmp_path, [{'file': f'run.{suffix}', 'channels': {
         'road_q': 'RoadPlate', 'disp_sprung_q': 'BodyPos', 'force_q': 'ForceCmd'}}],
         rate=RATE))
     assert imported.resampling['road_q'] == 'anti-alias polyphase 1/2 + copied'

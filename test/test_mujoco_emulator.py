@@ -216,3 +216,28 @@ def test_every_supported_effect_has_an_engine_form():
     assert set(ENGINE_EFFECTS) == set(ENGINE_FORMS)
     assert {'unlisted:engine_mount', 'unlisted:body_bending'} <= set(ENGINE_EFFECTS)
     assert set(ENGINE_EFFECTS) <= set(EFFECTS)
+
+
+def test_why_plates_a_height_field_makes_one_contact_per_prism():
+    # The design reason for one road plate per wheel: a sphere pressed 5 cm into a flat height
+    # field (1 cm grid) touches many prisms, each a contact with its own spring, so the total
+    # force is not the single linear tire spring the contact parameters describe.
+    import mujoco
+
+    xml = """<mujoco><asset><hfield name="road" nrow="3" ncol="400" size="2 1 0.5 0.1"/></asset>
+      <worldbody><geom type="hfield" hfield="road"/>
+        <body pos="0 0 0.25"><joint type="slide" axis="0 0 1"/>
+          <geom type="sphere" size="0.3" mass="50" condim="1"
+                solref="-460 0" solimp="0.0001 0.0001 0.001 0.5 2"/></body>
+      </worldbody></mujoco>"""
+    model = mujoco.MjModel.from_xml_string(xml)
+    data = mujoco.MjData(model)
+    mujoco.mj_forward(model, data)
+    force = np.zeros(6)
+    total = 0.0
+    for i in range(data.ncon):
+        mujoco.mj_contactForce(model, data, i, force)
+        total += force[0]
+    single = 460.0 / model.body_invweight0[1][0] * 0.05
+    assert data.ncon > 10
+    assert total > 2 * single

@@ -720,6 +720,7 @@ def _export(folder: Path, trace, prefix: str, force_every: int = 1) -> Path:
     return path
 
 
+@pytest.mark.slow
 def test_the_simulators_quarter_car_survives_export_and_import(tmp_path):
     """
     The package's own simulated quarter car, written as a rig's files, imports back.

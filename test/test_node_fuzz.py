@@ -17,7 +17,7 @@ that a thread of its own polls (:class:`Monitor`), so that no executor has to ke
 * never raise: exit code 0 at the end of its ``duration``, no ``Traceback`` on stderr;
 * never publish NaN or Inf on any sensor topic (every sample decoded);
 * count each rejection by reason on ``/diagnostics``: the node's inputs are reliable
-  subscriptions (keep last 100), so every message the fuzzer sent at a sustainable pace and saw
+  subscriptions (keep last 500), so every message the fuzzer sent at a sustainable pace and saw
   acknowledged must be counted under the reason the fuzzer computed independently (bytes that
   do not decode under ``undecodable``) or, when the loop was held back longer than its queue
   lasts, as dropped (``<topic>.dropped``, from the publishers' sequence numbers); no reason may
@@ -183,8 +183,13 @@ def run_fuzz(ros_env, tmp_path, monitor, duration: float, phases: str,
         monitor.wait_for('imu/body', 20, timeout=40.0)
         # Exact counts are owed because the node's input subscriptions are reliable.
         for topic in INPUTS:
-            infos = [info for info in monitor.node.get_subscriptions_info_by_topic(topic)
-                     if info.node_name == 'ride7dof_sim']
+            end = time.monotonic() + 20.0  # the graph may lag the data on a loaded machine
+            while True:
+                infos = [info for info in monitor.node.get_subscriptions_info_by_topic(topic)
+                         if info.node_name == 'ride7dof_sim']
+                if infos or time.monotonic() > end:
+                    break
+                time.sleep(0.05)
             assert [info.qos_profile.reliability for info in infos] == \
                 [ReliabilityPolicy.RELIABLE], (topic, infos)
         assert read_line(fuzzer, 30.0) == 'ready', (tmp_path / 'fuzz.err').read_text()

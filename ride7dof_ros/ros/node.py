@@ -123,13 +123,14 @@ ACK_SLICE = 0.1
 PUBLISH_HISTORY = 5.0
 #: Most samples kept per publisher, whatever the rate.
 MAX_HISTORY = 20_000
-#: Queue depth of the input subscriptions (keep last): 0.2 s of a 500 Hz command stream, so a loop
-#: stalled that long still counts every command; older messages of a flood are overwritten inside
-#: DDS, which costs no time in the loop, and counted as dropped.
-INPUT_DEPTH = 100
-#: Most messages taken per input topic and step (4-8 us each): a whole queue. In a steady flood
-#: a step takes what came since the last one, so the cost follows the rate the loop can take.
-INPUT_BATCH = INPUT_DEPTH
+#: Queue depth of the input subscriptions (keep last): 1 s (``max_lag``) of a 500 Hz command
+#: stream, so a loop held back that long still counts every command; older messages of a flood are
+#: overwritten inside DDS, which costs no time in the loop, and are counted as dropped.
+INPUT_DEPTH = 500
+#: Most messages taken per input topic and step (4-8 us each), so that input never takes more
+#: than ~0.2 ms of a step however full the queues are: a 20 kHz stream per topic at 1 kHz. A
+#: backlog after a stall drains over the next (catching-up) steps.
+INPUT_BATCH = 20
 
 
 def _time(ns: int) -> Time:

@@ -304,7 +304,7 @@ def test_mdf_round_trip_at_two_rates(tmp_path, version, suffix):
     imported = import_map(_write_map(tmp_path, [{'file': f'run.{suffix}', 'channels': {
         'road_q': 'RoadPlate', 'disp_sprung_q': 'BodyPos', 'force_q': 'ForceCmd'}}],
         rate=RATE))
-    assert imported.resampling['road_q'] == 'anti-alias polyphase 1/2 + copied'
+    assert imported.resampling['road_q'] == 'anti-alias FIR + copied'
     assert imported.resampling['force_q'] == 'copied'
     t = imported.time + imported.origin
     for name in ('road_q', 'disp_sprung_q'):  # to the ends: the filter pads by odd reflection
@@ -339,7 +339,7 @@ def test_decimation_does_not_alias(tmp_path):
                                                                        'zero': False}}}],
         rate=RATE))
     got = imported.channels['disp_sprung_q']
-    assert imported.resampling['disp_sprung_q'] == 'anti-alias polyphase 1/8 + copied'
+    assert imported.resampling['disp_sprung_q'] == 'anti-alias FIR + copied'
 
     def alias_amplitude(x):
         spectrum = np.abs(np.fft.rfft(x[200:-200] * np.hanning(len(x) - 400)))
@@ -368,7 +368,7 @@ def test_a_drifting_clock_is_followed(tmp_path):
         {'file': 'body.csv', 'time': 0, 'channels': {'disp_sprung_q': {'column': 1,
                                                                        'zero': False}}}],
         rate=RATE))
-    assert imported.resampling['disp_sprung_q'] == 'anti-alias polyphase 1/2 + cubic spline'
+    assert imported.resampling['disp_sprung_q'] == 'anti-alias FIR + cubic spline'
     truth = 0.002 * np.sin(2 * np.pi * 2.0 * (imported.time + imported.origin))
     np.testing.assert_allclose(imported.channels['disp_sprung_q'][100:-100], truth[100:-100],
                                atol=2e-6)
@@ -760,7 +760,7 @@ def test_the_simulators_quarter_car_survives_export_and_import(tmp_path):
     trace, data = write_import(_export(tmp_path, fast, 'fast', force_every=4),
                                tmp_path / 'decimated')
     assert data.rate == RATE and data.resampling['force_q'] == 'copied'
-    assert data.resampling['sprung_q'] == 'anti-alias polyphase 1/4 + copied'
+    assert data.resampling['sprung_q'] == 'anti-alias FIR + copied'
     for name in simulated.channels:
         expected = fast.channels[name][::4]
         np.testing.assert_allclose(trace.channels[name], expected,
@@ -792,3 +792,31 @@ def test_full_car_imu_and_roads(tmp_path):
         np.testing.assert_allclose(back.channels[name], imu[k], atol=1e-8, err_msg=name)
     np.testing.assert_allclose(back.road, np.column_stack(roads), atol=1e-9)  # sines from 0
     np.testing.assert_allclose(back.speed, 5.0)
+
+
+def test_decimation_after_a_gap_at_an_odd_sample(tmp_path):
+    """
+    After a NaN at 1.000 s the next 1 kHz segment starts at 1.001 s, between 500 Hz grid points.
+
+    Filtered at its own rate, it is still sampled at the grid points (a polyphase resampler
+    would have put its outputs between them: 0.9 % off at 100 Hz after a second interpolation).
+    """
+    t = np.arange(0, 4.0, 1e-3)
+    tone = np.sin(2 * np.pi * 100.0 * t)
+    tone[1000] = np.nan
+    (tmp_path / 'acc.csv').write_text(_csv_text(np.column_stack([t, tone]), ['t', 'a']))
+    slow = np.arange(0, 4.0, 1 / RATE)
+    (tmp_path / 'road.csv').write_text(_csv_text(np.column_stack([slow, 0 * slow]), ['t', 'z']))
+    imported = import_map(_write_map(tmp_path, [
+        {'file': 'road.csv', 'time': 0, 'channels': {'road_q': 1}},
+        {'file': 'acc.csv', 'time': 0, 'channels': {'sprung_q': 1}}], rate=RATE))
+    got = imported.channels['sprung_q']
+    grid_t = imported.time + imported.origin
+    assert np.flatnonzero(np.isnan(got)).tolist() == [500]  # 1.000 s, nothing else
+    assert imported.resampling['sprung_q'] == 'anti-alias FIR + copied'
+    error = np.abs(got - np.sin(2 * np.pi * 100.0 * grid_t))
+    # beyond half the filter's length (37 ms) from the ends and the gap: its passband ripple
+    clear = (grid_t > 0.04) & (grid_t < 3.95) & (np.abs(grid_t - 1.0) > 0.04)
+    assert np.max(error[clear]) < 1e-4
+    # nearer, the filter sees the segment's odd reflection: measured 2.7 % at the gap
+    assert 0.005 < np.nanmax(error[~clear]) < 0.05

@@ -29,20 +29,25 @@ samples, and each segment is resampled on its own, so nothing is ever interpolat
 or a NaN: grid points between two segments stay NaN and are reported.
 
 * **Faster than the grid (decimation).** An anti-alias low-pass comes first, else content above
-  the grid's Nyquist frequency would fold onto the band the model is fitted in. The segment is
-  resampled with :func:`scipy.signal.resample_poly` by the largest ratio ``up/down`` (``down``
-  at most :data:`MAX_DOWN`) not above ``grid rate / channel rate`` by more than 0.1 %, with a
-  linear-phase Kaiser FIR designed here rather than resample_poly's default (whose -6 dB point
-  sits at the Nyquist frequency): flat to 0.1 % up to 0.8 times the grid's Nyquist frequency
-  and about 60 dB down from the Nyquist frequency on (measured: 59.3 dB for 1 kHz to 500 Hz,
-  60.4 dB for 2 kHz to 500 Hz), so what folds back is attenuated about 1000-fold. Linear phase:
-  no delay, no phase distortion. The segment is extended past its ends by its odd reflection
-  (``padtype='antireflect'``, as :func:`scipy.signal.filtfilt` pads), which keeps value and
-  slope continuous, so offsets and ramps (displacements) do not ring at the ends (measured: a
-  4 mm, 1.3 Hz sine on a 3 mm offset, 1 kHz to 500 Hz, is off by 1e-9 m at its first sample
-  with it, by 6e-6 m with ``padtype='line'``). The output samples' times are taken from the
-  channel's own time stamps (so a slightly fast or drifting DAQ clock is honoured), then they
-  are placed on the grid as below.
+  the grid's Nyquist frequency would fold onto the band the model is fitted in: a linear-phase
+  Kaiser FIR designed at the channel's rate, flat to 0.1 % up to 0.8 times the grid's Nyquist
+  frequency and about 60 dB down from the Nyquist frequency on (measured: 59.3 dB for 1 kHz to
+  500 Hz, 60.4 dB for 2 kHz to 500 Hz), so what folds back is attenuated about 1000-fold. It
+  is applied forwards with its delay removed (zero phase), the segment extended past its ends
+  by its odd reflection (as :func:`scipy.signal.filtfilt` pads), which keeps value and slope
+  continuous, so offsets and ramps (displacements) do not ring at the ends (measured: a 4 mm,
+  1.3 Hz sine on a 3 mm offset, 1 kHz to 500 Hz, off by 1e-9 m in its first five samples);
+  a fast tone is distorted there, within half the filter's length of the end (37 ms at 1 kHz
+  to 500 Hz; measured: a 100 Hz sine 2.7 % off next to a NaN, 0.005 % beyond).
+  The filtered signal, still at the channel's rate, is then placed on the grid as below: copied
+  where the grid points are its samples, interpolated on the channel's own time stamps
+  otherwise (a slightly fast or drifting DAQ clock, a segment that starts between grid points
+  after a gap). Why not :func:`scipy.signal.resample_poly`: it computes the same outputs when
+  the grid falls on the channel's samples, but after a gap at an odd sample, or with a clock a
+  little off, its outputs lie between grid points and must be interpolated again at the grid's
+  rate, where a cubic spline is no longer accurate near the band edge (measured: a 100 Hz sine
+  from 1 kHz onto 500 Hz after a NaN at an odd sample, 0.9 % off; filtered at the source rate
+  and interpolated there, 0.005 %).
 * **At the grid rate or slower, or off the grid.** Interpolation, which cannot alias: a sensor
   channel with a not-a-knot cubic spline (measured: shifting a sine at a tenth of the sample
   rate by half a sample errs by 0.045 % of its amplitude, linear interpolation by 4.9 %);
@@ -76,7 +81,6 @@ from __future__ import annotations
 import dataclasses
 import math
 from collections.abc import Mapping
-from fractions import Fraction
 from pathlib import Path
 from typing import Any
 
@@ -97,8 +101,8 @@ from ride7dof_ros.io.readers import (
 #: The body IMU's channels (INTERFACE.md "Channels"), recorded together.
 IMU_CHANNELS = ('imu_ax', 'imu_ay', 'imu_az', 'imu_wx', 'imu_wy', 'imu_wz')
 
-#: Largest ``down`` of the polyphase decimation ratio.
-MAX_DOWN = 64
+#: Largest ratio of a channel's rate to the recording's (the anti-alias FIR grows with it).
+MAX_DECIMATION = 1000
 
 #: Most samples a recording's grid may hold (10 kHz for 2 hours).
 MAX_SAMPLES = 72_000_000
@@ -596,38 +600,31 @@ def _round_rate(rate: float) -> float:
     return float(f'{rate:.6g}')
 
 
-def decimation_ratio(ratio: float, max_down: int = MAX_DOWN) -> tuple[int, int]:
+def antialias_filter(ratio: float) -> np.ndarray:
     """
-    Return ``(up, down)``: the largest fraction not above ``ratio`` (< 1), ``down <= max_down``.
+    Return the anti-alias FIR for a grid at ``ratio`` times a channel's rate (< 1).
 
-    A fraction up to :data:`RATE_TOLERANCE` above ``ratio`` counts as not above: what it lets
-    fold back lies within that share of the Nyquist frequency below it, far above the filter's
-    passband edge (:data:`PASSBAND_EDGE`).
-    """
-    best = Fraction(0)
-    limit = ratio * (1.0 + RATE_TOLERANCE)
-    for down in range(1, max_down + 1):
-        up = math.floor(limit * down)
-        if up >= 1 and Fraction(up, down) > best:
-            best = Fraction(up, down)
-    if best == 0:
-        raise ImportDataError(f'cannot decimate by {1 / ratio:.6g}: more than {max_down}')
-    return best.numerator, best.denominator
-
-
-def antialias_filter(up: int, down: int) -> np.ndarray:
-    """
-    Return the FIR of the polyphase resampler (unit DC gain, odd length, linear phase).
-
-    At the upsampled rate the grid's Nyquist frequency is ``1/down`` of the Nyquist frequency:
-    passband to :data:`PASSBAND_EDGE` of it, :data:`STOPBAND_DB` dB down from it on.
+    Designed at the channel's rate (unit DC gain, odd length, linear phase): passband to
+    :data:`PASSBAND_EDGE` of the grid's Nyquist frequency, :data:`STOPBAND_DB` dB down from it
+    on, Kaiser window.
     """
     from scipy.signal import firwin, kaiserord
 
-    nyquist = 1.0 / max(up, down)
+    nyquist = ratio  # the grid's Nyquist frequency, as a share of the channel's
     numtaps, beta = kaiserord(STOPBAND_DB, (1.0 - PASSBAND_EDGE) * nyquist)
     numtaps |= 1
     return firwin(numtaps, 0.5 * (1.0 + PASSBAND_EDGE) * nyquist, window=('kaiser', beta))
+
+
+def _lowpass(values: np.ndarray, taps: np.ndarray) -> np.ndarray:
+    """Filter ``values`` with ``taps``, zero phase, the ends extended by odd reflection."""
+    from scipy.signal import oaconvolve
+
+    if len(values) < 2:
+        return values
+    pad = len(taps) // 2
+    padded = np.pad(values, pad, mode='reflect', reflect_type='odd')
+    return oaconvolve(padded, taps, mode='valid')
 
 
 def _segments(series: Series) -> list[tuple[int, int]]:
@@ -651,12 +648,11 @@ def _place(t: np.ndarray, v: np.ndarray, grid: np.ndarray, out: np.ndarray, kind
     if len(t) == 1:
         out[inside] = v[0]
         return 'copied'
-    within = (t >= grid[0] - RATE_TOLERANCE * dt) & (t <= grid[-1] + RATE_TOLERANCE * dt)
-    index = np.rint((t[within] - grid[0]) / dt).astype(np.int64)
-    own_dt = float(np.median(np.diff(t)))
-    if (abs(own_dt / dt - 1.0) < RATE_TOLERANCE and len(index)
-            and np.all(np.abs(grid[index] - t[within]) < RATE_TOLERANCE * dt)):
-        out[index] = v[within]
+    tg = grid[inside]
+    near = np.clip(np.searchsorted(t, tg), 1, len(t) - 1)
+    near = np.where(np.abs(t[near - 1] - tg) <= np.abs(t[near] - tg), near - 1, near)
+    if np.all(np.abs(t[near] - tg) < RATE_TOLERANCE * dt):  # every grid point is a sample
+        out[inside] = v[near]
         return 'copied'
     tq = np.clip(grid[inside], t[0], t[-1])
     if kind == 'cubic' and len(t) >= 4 and np.all(np.diff(t) > 0):
@@ -670,35 +666,29 @@ def resample_series(series: Series, grid: np.ndarray, rate: float) -> tuple[np.n
     """
     Return ``series`` on ``grid`` (NaN where it has no samples) and how it was resampled.
 
-    See the module docstring: decimation with an anti-alias polyphase filter, else cubic
-    (sensors) or linear (inputs) interpolation, segment by segment.
+    See the module docstring: an anti-alias low-pass at the channel's rate when it is faster
+    than the grid, then the samples at the grid points copied, or cubic (sensors) or linear
+    (inputs) interpolation, segment by segment.
     """
-    from scipy.signal import resample_poly
-
     dt = 1.0 / rate
     out = np.full(len(grid), np.nan)
     kind = 'linear' if is_input(series.name) else 'cubic'
     src_rate = 1.0 / series.period
     how = set()
-    decimate = src_rate > rate * (1.0 + RATE_TOLERANCE)
-    if decimate:
-        try:
-            up, down = decimation_ratio(rate / src_rate)
-        except ImportDataError as err:
-            raise ImportDataError(f'{series.where}: {src_rate:.6g} Hz onto {rate:.6g} Hz: '
-                                  f'{err}; set the rate in the map') from err
-        taps = antialias_filter(up, down)
+    taps = None
+    if src_rate > rate * (1.0 + RATE_TOLERANCE):
+        if src_rate > MAX_DECIMATION * rate:
+            raise ImportDataError(f'{series.where}: sampled at {src_rate:.6g} Hz, more than '
+                                  f'{MAX_DECIMATION} times the {rate:.6g} Hz of the '
+                                  f'recording; check its time column (time_scale) or set the '
+                                  f'rate in the map')
+        taps = antialias_filter(rate / src_rate)
+        how.add('anti-alias FIR')
     for first, last in _segments(series):
         t = series.time[first:last + 1]
         v = series.values[first:last + 1]
-        if decimate and len(t) > 1:
-            y = resample_poly(v, up, down, window=taps, padtype='antireflect')
-            position = np.arange(len(y)) * (down / up)
-            keep = position <= len(t) - 1
-            y, position = y[keep], position[keep]
-            t = np.interp(position, np.arange(len(t)), t)
-            v = y
-            how.add(f'anti-alias polyphase {up}/{down}')
+        if taps is not None:
+            v = _lowpass(v, taps)
         how.add(_place(t, v, grid, out, kind, dt))
     how.discard('none')
     return out, ' + '.join(sorted(how)) or 'none'

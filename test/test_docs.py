@@ -24,8 +24,9 @@ DOCS = ROOT / 'docs'
 #: The contract as the project keeps it: beside the repository (CI clones into another folder
 #: with a copy of shared/ next to it).
 SHARED_INTERFACE = ROOT.parent / 'shared' / 'INTERFACE.md'
-#: A Markdown link or image target: ``](target)``, with an optional ``"title"``.
-LINK = re.compile(r'\]\(\s*<?([^)\s>]+)>?(?:\s+"[^"]*")?\s*\)')
+#: A Markdown link or image target: ``](target)``, with an optional ``"title"``; a target
+#: broken over two lines is caught as one with white space in it.
+LINK = re.compile(r'\]\(\s*<?([^)>]*?)>?(?:\s+"[^"]*")?\s*\)')
 #: A documented constant: `` `NAME` = number``.
 CONSTANT = re.compile(r'`([A-Z][A-Z0-9_]{2,})` = (-?[0-9][0-9_.eE+-]*)')
 _OPERATORS = {ast.Add: operator.add, ast.Sub: operator.sub, ast.Mult: operator.mul,
@@ -69,6 +70,10 @@ def test_every_relative_link_points_to_a_file_that_exists():
         for target in LINK.findall(_prose(page.read_text())):
             if re.match(r'[a-z][a-z0-9+.-]*:', target):  # https:, mailto: ...
                 continue
+            if not target or re.search(r'\s', target):
+                broken.append(f'{page.relative_to(ROOT)}: ]({target}) (empty or broken over '
+                              f'lines)')
+                continue
             path_part, _, anchor = target.partition('#')
             path = (page.parent / path_part).resolve() if path_part else page
             checked += 1
@@ -83,9 +88,10 @@ def test_every_relative_link_points_to_a_file_that_exists():
 
 def test_link_checker_sees_a_broken_link(tmp_path):
     # The pattern and the anchor rule catch what they are meant to catch.
-    text = ('See [a](missing.md), [![img](pic.png)](docs/x.md#y) and `[code](not/a/link)`.\n'
-            '```sh\n[also](code)\n```\n')
-    assert LINK.findall(_prose(text)) == ['missing.md', 'pic.png', 'docs/x.md#y']
+    text = ('See [a](missing.md), [![img](pic.png)](docs/x.md#y) and `[code](not/a/link)`,\n'
+            '[t](page.md "title"), [cut](docs/x.md#two-\nlines).\n```sh\n[also](code)\n```\n')
+    assert LINK.findall(_prose(text)) == ['missing.md', 'pic.png', 'docs/x.md#y', 'page.md',
+                                          'docs/x.md#two-\nlines']
     assert _slug('The node `ride7dof_sim`: operations manual') == \
         'the-node-ride7dof_sim-operations-manual'
     assert _slug('Offline: simulate, emulate, gap, repair') == \

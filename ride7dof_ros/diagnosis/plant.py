@@ -423,7 +423,10 @@ def simulate(trace: Trace, config: PlantConfig | None = None,
                                 np.ascontiguousarray(model.corner_map), params.cs, params.kt,
                                 tire_static, ct, flags, sp, dt)
     inputs = np.hstack([road, forces + strut, wheel, road_rate])
-    qdd = states @ a[N_Q:2 * N_Q].T + inputs @ b[N_Q:2 * N_Q].T
+    # einsum, not a BLAS product: a multi-threaded dgemm on these tall, thin matrices costs
+    # more in thread hand-over than it computes (4x slower per replay on a loaded machine).
+    qdd = (np.einsum('nj,ij->ni', states, a[N_Q:2 * N_Q])
+           + np.einsum('nj,ij->ni', inputs, b[N_Q:2 * N_Q]))
     states = states[:, :2 * N_Q]
     if config.imu_position != (0.0, 0.0, 0.0):
         layout = dataclasses.replace(layout, imu_position=tuple(config.imu_position))

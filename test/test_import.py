@@ -20,6 +20,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 from ride7dof_ros import cli
 from ride7dof_ros.errors import ImportDataError
@@ -820,3 +822,43 @@ def test_decimation_after_a_gap_at_an_odd_sample(tmp_path):
     assert np.max(error[clear]) < 1e-4
     # nearer, the filter sees the segment's odd reflection: measured 2.7 % at the gap
     assert 0.005 < np.nanmax(error[~clear]) < 0.05
+
+
+@settings(max_examples=25, deadline=None,
+          suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture])
+@given(src_rate=st.sampled_from([250.0, 500.0, 1000.0, 2000.0, 1234.5]),
+       shift=st.floats(0.0, 0.9), nan_at=st.lists(st.integers(0, 399), max_size=6),
+       lost=st.lists(st.tuples(st.integers(0, 399), st.integers(1, 30)), max_size=3))
+def test_no_grid_point_is_filled_across_a_gap_or_nan(tmp_path_factory, src_rate, shift, nan_at,
+                                                     lost):
+    """A grid point has a value exactly when it lies within a run of samples without gaps."""
+    folder = tmp_path_factory.mktemp('grid')
+    n = int(src_rate * 0.8)
+    t = (np.arange(n) + shift) / src_rate
+    v = np.sin(2 * np.pi * 7.0 * t)
+    v[[k % n for k in nan_at]] = np.nan
+    keep = np.ones(n, bool)
+    for start, length in lost:
+        keep[start % n:start % n + length] = False
+    keep[[0, -1]] = True
+    t, v = t[keep], v[keep]
+    (folder / 'a.csv').write_text(_csv_text(np.column_stack([t, v]), ['t', 'a']))
+    road_t = np.arange(0, 1.0, 1 / RATE)
+    (folder / 'r.csv').write_text(_csv_text(np.column_stack([road_t, 0 * road_t]), ['t', 'z']))
+    imported = import_map(_write_map(folder, [
+        {'file': 'r.csv', 'time': 0, 'channels': {'road_q': 1}},
+        {'file': 'a.csv', 'time': 0, 'channels': {'sprung_q': 1}}], rate=RATE))
+    grid = imported.time + imported.origin
+    period = np.median(np.diff(t))
+    finite = np.isfinite(v)
+    covered = np.zeros(len(grid), bool)
+    start = None
+    for k in range(len(t)):  # runs of finite samples without a gap, by a plain loop
+        if finite[k] and start is None:
+            start = k
+        ends = (k == len(t) - 1 or not finite[k + 1] or t[k + 1] - t[k] > 1.5 * period)
+        if start is not None and ends:
+            covered |= (grid >= t[start] - 1e-3 / RATE) & (grid <= t[k] + 1e-3 / RATE)
+            start = None
+    got = np.isfinite(imported.channels['sprung_q'])
+    assert np.array_equal(got, covered), np.flatnonzero(got != covered)

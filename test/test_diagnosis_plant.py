@@ -156,3 +156,11 @@ def test_enveloping_keeps_long_waves_and_smooths_a_short_bump():
     long = simulate(sine, rate_hz=500.0)
     smooth = plant.envelope_road(long.road, long.speed, long.dt, (0.0, 0.1, 0.2))
     np.testing.assert_allclose(smooth[100:-100], long.road[100:-100], atol=2e-4)
+
+
+def test_the_vehicles_own_tire_damping_is_the_plain_carcass_dashpot(left_bump):
+    """A nominal vehicle with ct (a model parameter) replays like the tire_damping effect."""
+    own = plant.simulate(left_bump, PlantConfig(params=VehicleParams().with_changes(ct=250.0)))
+    effect = plant.simulate(left_bump, PlantConfig(tire_damping=250.0))
+    np.testing.assert_allclose(own, effect, atol=1e-9)
+    assert np.max(np.abs(own - plant.simulate(left_bump))) > 1e-2

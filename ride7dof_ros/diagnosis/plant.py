@@ -116,13 +116,16 @@ class PlantConfig:
 def _matrices(params: VehicleParams, tire_damping: float, tire_relax: float,
               arb: tuple[float, float], dt: float):
     """Return the continuous (a, b) and discrete matrices of the linear part."""
-    model = RideModel(params)
+    # The vehicle's own tire damping ct (a model parameter) is a plain carcass dashpot: it is
+    # built here with the effect's, road-rate forcing included.
+    ct = np.asarray(params.ct, dtype=float)
+    model = RideModel(params.with_changes(ct=0.0) if np.any(ct > 0.0) else params)
     t_map = model.corner_map
     k = model.stiffness_matrix.copy()
     c = model.damping_matrix.copy()
     maxwell = tire_relax > 0.0 and tire_damping > 0.0
-    if not maxwell:
-        c[3:, 3:] += np.eye(4) * tire_damping
+    plain = ct + (0.0 if maxwell else tire_damping)
+    c[3:, 3:] += np.diag(plain)
     b_u = model.actuator_matrix
     # Anti-roll bar: strut forces F = Ka d, d = D q with D = [-T, I].
     ka = np.zeros((4, 4))
@@ -134,7 +137,7 @@ def _matrices(params: VehicleParams, tire_damping: float, tire_relax: float,
     m_inv = np.diag(1.0 / np.diag(model.mass_matrix))
     b_w = np.vstack([np.zeros((3, 4)), np.eye(4)])
     # Inputs: road (4), strut forces (4), wheel forces (4), road rate (4).
-    b_rate = np.zeros((N_Q, 4)) if maxwell else b_w * tire_damping
+    b_rate = b_w * plain
     a = np.block([[np.zeros((N_Q, N_Q)), np.eye(N_Q)], [-m_inv @ k, -m_inv @ c]])
     b = np.vstack([np.zeros((N_Q, 16)),
                    m_inv @ np.hstack([model.road_matrix, b_u, b_w, b_rate])])
@@ -398,7 +401,9 @@ def simulate(trace: Trace, config: PlantConfig | None = None,
     play = float(config.arb_play)
     a, b, phi, gam, eq, model = _matrices(params, float(config.tire_damping), relax,
                                           tuple(float(v) for v in config.arb), dt)
-    ct = np.full(4, float(config.tire_damping) if relax <= 0.0 else 0.0)
+    ct = np.asarray(params.ct, dtype=float)
+    if relax <= 0.0:
+        ct = ct + float(config.tire_damping)
     road_rate = np.zeros_like(road)
     road_rate[:-1] = np.diff(road, axis=0) / dt
     road_rate[-1] = road_rate[-2] if n > 1 else 0.0

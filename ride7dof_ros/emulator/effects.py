@@ -18,12 +18,21 @@ import math
 import types
 from collections.abc import Mapping, Sequence
 
-from ride7dof_ros.core.vehicle import FIELD_NAMES, VehicleParams
+from ride7dof_ros.core.layout import get_layout
+from ride7dof_ros.core.vehicle import AXLE_PARAMETERS, PARAMETER_FIELDS, VehicleParams
 from ride7dof_ros.errors import ParameterError
 
-#: Names accepted after ``parameter:`` (the vehicle fields and the both-axle shorthands).
-PARAMETER_TARGETS = tuple(name for name in FIELD_NAMES if name != 'gravity') + (
-    'kt', 'ks', 'cs', 'mu')
+#: Names accepted after ``parameter:`` (the vehicle fields, tire damping included, and the
+#: both-axle shorthands ``mu``, ``ks``, ``cs``, ``kt``, ``ct``); a vehicle of a reduced layout
+#: accepts those of :func:`parameter_targets`.
+PARAMETER_TARGETS = tuple(name for name in PARAMETER_FIELDS if name != 'gravity') + tuple(
+    AXLE_PARAMETERS)
+
+
+def parameter_targets(layout: str = 'full') -> tuple[str, ...]:
+    """Return the ``parameter:<name>`` targets a vehicle of ``layout`` has (INTERFACE.md)."""
+    used = get_layout(layout).parameters
+    return tuple(name for name in PARAMETER_TARGETS if name in used)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -162,6 +171,44 @@ EFFECTS: dict[str, EffectForm] = {form.name: form for form in (
                'hold the initial value)',
                {'delay': EffectParam(0.0037, 0.0, 1.0, 's', 'delay of every channel'),
                 'imu_extra': EffectParam(0.001, 0.0, 1.0, 's', 'extra delay of the body IMU')}),
+    # Rig and actuator effects (issue 9). A lab rig's actuator is a DC motor with a capstan or
+    # a voice coil behind a current amplifier; its force constant is known to 10-30 % at best
+    # and a swapped lead or a sign convention flips it: gains from -3 to 3 cover a flipped,
+    # weak or doubled (wrong units) actuator; 0 is a disconnected one.
+    EffectForm('actuator_gain',
+               'the actuator force reaches the plant scaled by gain (negative: the opposite '
+               'sign) at every corner',
+               {'gain': EffectParam(0.8, -3.0, 3.0, '1', 'delivered force / commanded force')}),
+    # A current loop and the motor's electrical time constant give 1-20 ms; a hydraulic
+    # servo-valve 5-50 ms; up to 0.5 s covers a badly tuned loop. The pure delay is the
+    # controller's cycle and bus (a DAQ card 1-2 ms, a networked drive up to ~20 ms); 0.2 s
+    # bounds a buffered PC loop.
+    EffectForm('actuator_lag',
+               'the delivered force follows the command through a pure delay, then a '
+               'first-order lag tau du/dt = u_cmd(t - delay) - u (before the first sample the '
+               'first command holds)',
+               {'tau': EffectParam(0.01, 0.0, 0.5, 's', 'first-order time constant (0: none)'),
+                'delay': EffectParam(0.002, 0.0, 0.2, 's', 'pure delay of the command')}),
+    # Linear ball bushings on a rig's plates give 0.1-2 % of the carried load, plain bushings
+    # or a preloaded guide up to ~10 %: a few newtons for a 2.5 kg body plate. The bounds allow
+    # a four-post rig's car-sized masses (a few kN at most). The tanh smoothing speed stands
+    # for the stick-slip zone of the bearing (0.1-10 mm/s); below 1e-5 m/s the law is too stiff
+    # to integrate.
+    EffectForm('guide_friction',
+               'smoothed Coulomb friction of the body (at the CG, heave) and of each wheel '
+               '(plate) against the ground frame: -force tanh(v / width) on the absolute '
+               'vertical velocity, not the suspension travel rate',
+               {'body': EffectParam(1.0, 0.0, 5000.0, 'N', 'friction on the body guide'),
+                'wheel': EffectParam(0.5, 0.0, 5000.0, 'N', 'friction on each wheel guide'),
+                'width': EffectParam(0.002, 1e-5, 0.1, 'm/s', 'smoothing speed')}),
+    # An encoder zeroed off the rest position or an LVDT mounted off-centre is off by up to a
+    # few centimetres; thermal drift of an LVDT or string pot and lost encoder counts are
+    # slow, up to ~1 mm/s (a 10 s run then drifts 1 cm).
+    EffectForm('sensor_drift',
+               'every displacement channel (disp_sprung, disp_unsprung, travel) reads offset '
+               '+ rate * t more; accelerometers and gyros are untouched',
+               {'offset': EffectParam(0.002, -0.05, 0.05, 'm', 'offset at the first sample'),
+                'rate': EffectParam(2e-4, -1e-3, 1e-3, 'm/s', 'drift rate')}),
     EffectForm('unlisted:engine_mount',
                'the engine-gearbox (part of the sprung mass) sits on elastic mounts ahead of the '
                'CG: an extra vertical/pitch resonance of the body near the mount frequency',
@@ -361,14 +408,24 @@ def as_effects(effects: Sequence[Effect | str]) -> list[Effect]:
 
 def true_params(effects: Sequence[Effect | str], params: VehicleParams | None = None
                 ) -> VehicleParams:
-    """Return the test vehicle's real parameters: ``params`` with the parameter errors applied."""
+    """
+    Return the test vehicle's real parameters: ``params`` with the parameter errors applied.
+
+    A vehicle of a reduced layout accepts the targets of :func:`parameter_targets` (a quarter
+    car has no ``iyy``, and one ``ks`` for its single wheel).
+    """
     params = params if params is not None else VehicleParams()
+    known = parameter_targets(params.layout)
+    tied = params.layout in ('half_roll', 'quarter')
     changes: dict[str, float] = {}
     for effect in as_effects(effects):
         if not effect.name.startswith('parameter:'):
             continue
         target = effect.name.split(':', 1)[1]
-        fields = ((target + '_front', target + '_rear') if target in ('kt', 'ks', 'cs', 'mu')
+        if target not in known:
+            raise ParameterError(f'effect {effect.name!r}: a {params.layout} vehicle has no '
+                                 f'parameter {target!r}; its parameters: {", ".join(known)}')
+        fields = ((target + '_front', target + '_rear') if target in AXLE_PARAMETERS
                   else (target,))
         for field in fields:
             if field in changes:
@@ -377,10 +434,17 @@ def true_params(effects: Sequence[Effect | str], params: VehicleParams | None = 
             changes[field] = effect.params.get('value', getattr(params, field)
                                                * effect.params.get('scale', 1.0))
     try:
+        if tied:
+            # One value per axle parameter: the layout takes only the shorthand names.
+            short = {name: changes.pop(f'{name}_front') for name in AXLE_PARAMETERS
+                     if f'{name}_front' in changes}
+            for name in short:
+                changes.pop(f'{name}_rear')
+            changes.update(short)
         return params.with_changes(**changes)
     except ParameterError as err:
         raise ParameterError(f'the parameter effects give an invalid vehicle: {err}') from err
 
 
 __all__ = ['EFFECTS', 'Effect', 'EffectForm', 'EffectParam', 'LEDGE_DROP', 'PARAMETER_TARGETS',
-           'as_effects', 'parse_effect', 'true_params']
+           'as_effects', 'parameter_targets', 'parse_effect', 'true_params']

@@ -18,8 +18,20 @@ at about 8 kHz (:data:`INTERNAL_RATE_HZ`), jitted with numba. Without effects an
 the result matches :func:`ride7dof_ros.core.simulation.simulate` to round-off level, which checks
 both models.
 
+Every layout of :mod:`ride7dof_ros.core.layout` runs on the same equations: a reduced vehicle
+(half-pitch, half-roll, quarter car) is integrated as its :meth:`VehicleParams.full_car
+<ride7dof_ros.core.vehicle.VehicleParams.full_car>` with the same road and force at every
+member corner. That is exact, not an approximation, for the nonlinear equations too: the full
+car and every effect are mirror-symmetric (left-right for a half-pitch car; front-rear too, with
+the CG mid-wheelbase, for the others), so a symmetric start and input keep the motion in the
+layout's subspace (a roll or pitch moment is a sum of mirrored terms that cancel exactly, even
+in floating point), and the layout's coordinates are read off the member corners. An effect
+whose parameters differ front and rear acts with its front values on a layout with one axle
+(half_roll, quarter); see :func:`_build`.
+
 Sensors are computed on the internal time grid with the shared kinematics of
-:func:`ride7dof_ros.core.sensors.sensor_outputs`, then pass through the acquisition effects (analog
+:func:`ride7dof_ros.core.sensors.sensor_readings` (any channel of the layout, displacements
+from the first sample), then pass through the acquisition effects (analog
 low-pass, delay) before being sampled at the recording rate and getting noise and bias.
 
 Effects (:data:`~ride7dof_ros.emulator.effects.EFFECTS`, and ``parameter:<name>``) are chosen
@@ -38,13 +50,16 @@ import numpy as np
 import scipy.signal
 
 from ride7dof_ros.core.scenario import Scenario
+from ride7dof_ros.core.layout import BODY_COORDINATES, Layout
 from ride7dof_ros.core.sensors import (
-    CHANNELS,
     IMU_CHANNELS,
     SensorLayout,
     SensorNoise,
+    channel_kind,
+    check_channels,
+    default_channels,
     orientation_quaternion,
-    sensor_outputs,
+    sensor_readings,
 )
 from ride7dof_ros.core.timebase import check_rate
 from ride7dof_ros.core.trace import Trace
@@ -55,11 +70,13 @@ from ride7dof_ros.emulator.dynamics import (
     C_BSS,
     C_COMP,
     C_CS,
+    C_CT,
     C_DRATIO,
     C_F0,
     C_FC,
     C_FMIN,
     C_FS,
+    C_GUIDE,
     C_K2,
     C_KNEE,
     C_KS,
@@ -78,12 +95,18 @@ from ride7dof_ros.emulator.dynamics import (
     G_ARB_R,
     G_CE,
     G_CETA,
+    G_GAIN,
+    G_GUIDE_B,
+    G_GUIDE_V,
     G_KE,
     G_KETA,
     G_ME,
     G_MMODE,
     G_PLAY,
+    G_TAU,
     G_XE,
+    I_ACTUATOR,
+    I_CARCASS,
     N_GEN,
     N_STATE,
     NCP,
@@ -111,6 +134,8 @@ class _Build:
     lowpass: tuple[float, int] | None
     delay: tuple[float, float]
     enveloping: Mapping[str, float] | None
+    actuator_delay: float = 0.0
+    drift: tuple[float, float] = (0.0, 0.0)
 
 
 #: Highest internal rate the stiff effects may ask for (Hz).
@@ -129,6 +154,13 @@ def _internal_rate(build: _Build) -> float:
     stop = np.where(cp[:, C_BSK] > 0, 2 * cp[:, C_BSK] * cp[:, C_BSS] + SOLID, 0.0)
     spring = cp[:, C_KS] + cp[:, C_KT] + cp[:, C_K2] + stop + 2 * max(gp[G_ARB_F], gp[G_ARB_R])
     rates += list(np.sqrt(spring / cp[:, C_MU]) / 0.3)
+    # Smoothed guide friction acts as a damper force/width near rest, an actuator lag as a
+    # relaxation at 1/tau: h * rate <= 0.5 on each.
+    if gp[G_GUIDE_V] > 0:
+        rates += list(2.0 * cp[:, C_GUIDE] / gp[G_GUIDE_V] / cp[:, C_MU])
+        rates.append(2.0 * gp[G_GUIDE_B] / gp[G_GUIDE_V] / (1.0 / build.minv[0, 0]))
+    if gp[G_TAU] > 0:
+        rates.append(2.0 / gp[G_TAU])
     rate = max(rates)
     if rate > MAX_INTERNAL_RATE_HZ:
         raise ParameterError(f'the effects are too stiff to emulate: they need an internal rate '
@@ -138,7 +170,19 @@ def _internal_rate(build: _Build) -> float:
 
 
 def _build(effects: list[Effect], params: VehicleParams) -> _Build:
-    p = params
+    """
+    Return the coefficients of the full car that moves as ``params`` (any layout) does.
+
+    A reduced layout runs as :meth:`VehicleParams.full_car` driven equally at every member
+    corner: the full car then stays in the layout's subspace (every effect acts alike at the
+    members, and a mirror-symmetric force has no roll or pitch moment), so its coordinates are
+    the layout's. What the layout's car carries in total (the body's guide friction, an engine,
+    a bending mode's modal mass) the full car carries ``copies`` times.
+    """
+    spec = params.layout_spec
+    copies = spec.copies
+    tied = params.layout in ('half_roll', 'quarter')
+    p = params.full_car()
     g = p.gravity
     front = p.mass * g * p.l_r / p.wheelbase / 2.0
     rear = p.mass * g * p.l_f / p.wheelbase / 2.0
@@ -146,6 +190,7 @@ def _build(effects: list[Effect], params: VehicleParams) -> _Build:
     cp = np.zeros((4, NCP))
     cp[:, C_X], cp[:, C_Y] = p.corner_x, p.corner_y
     cp[:, C_KS], cp[:, C_CS], cp[:, C_KT], cp[:, C_MU] = p.ks, p.cs, p.kt, p.unsprung_mass
+    cp[:, C_CT] = p.ct
     cp[:, C_F0] = static_tire
     cp[:, C_REB] = cp[:, C_COMP] = 1.0
     cp[:, C_KNEE] = _INF
@@ -153,18 +198,24 @@ def _build(effects: list[Effect], params: VehicleParams) -> _Build:
     cp[:, C_FMIN] = -_INF
     cp[:, C_RBC] = _INF
     gp = np.zeros(NGP)
+    gp[G_GAIN] = 1.0
     mass = np.diag([p.mass, p.ixx, p.iyy])
     psi0 = 0.0
     layout = SensorLayout()
     lowpass = None
     delay = (0.0, 0.0)
     enveloping = None
+    actuator_delay = 0.0
+    drift = (0.0, 0.0)
     for effect in effects:
         q = effect.params
         name = effect.name
         if name == 'damper_asymmetry':
+            # A layout with one wheel per side (half_roll) or one wheel (quarter) has one
+            # damper law: the front ratios.
+            prefix = '' if tied else 'rear_'
             cp[:2, C_REB], cp[:2, C_COMP] = q['rebound'], q['compression']
-            cp[2:, C_REB], cp[2:, C_COMP] = q['rear_rebound'], q['rear_compression']
+            cp[2:, C_REB], cp[2:, C_COMP] = q[prefix + 'rebound'], q[prefix + 'compression']
         elif name == 'damper_digressive':
             cp[:, C_KNEE], cp[:, C_DRATIO] = q['knee'], q['ratio']
         elif name == 'strut_friction':
@@ -184,6 +235,7 @@ def _build(effects: list[Effect], params: VehicleParams) -> _Build:
                 cp[:, C_K2] = q['stiffness']
                 cp[:, C_ZRATE] = q['stiffness'] / q['damping']
         elif name == 'anti_roll_bar':
+            # On a half_roll car both bars act: the layout's wheel feels their mean rate.
             gp[G_ARB_F], gp[G_ARB_R], gp[G_PLAY] = q['front'], q['rear'], q['play']
         elif name == 'imu_offset':
             layout = SensorLayout(imu_position=(q['x'], q['y'], q['z']))
@@ -193,11 +245,23 @@ def _build(effects: list[Effect], params: VehicleParams) -> _Build:
             delay = (q['delay'], q['delay'] + q['imu_extra'])
         elif name == 'tire_enveloping':
             enveloping = q
+        elif name == 'actuator_gain':
+            gp[G_GAIN] = q['gain']
+        elif name == 'actuator_lag':
+            gp[G_TAU] = q['tau']
+            actuator_delay = q['delay']
+        elif name == 'guide_friction':
+            gp[G_GUIDE_B] = copies * q['body']
+            cp[:, C_GUIDE] = q['wheel']
+            gp[G_GUIDE_V] = q['width']
+        elif name == 'sensor_drift':
+            drift = (q['offset'], q['rate'])
         elif name == 'unlisted:engine_mount':
-            me, xe = q['mass'], q['x']
+            # A layout without pitch (half_roll, quarter) has its engine above the CG.
+            me, xe = copies * q['mass'], (q['x'] if 'theta' in spec.body else 0.0)
             if me >= p.mass or me * xe ** 2 >= p.iyy:
-                raise ParameterError(f'effect unlisted:engine_mount: an engine of {me} kg at '
-                                     f'x={xe} m does not fit in the sprung mass and I_yy')
+                raise ParameterError(f'effect unlisted:engine_mount: an engine of {q["mass"]} '
+                                     f'kg at x={xe} m does not fit in the sprung mass and I_yy')
             omega = 2 * math.pi * q['frequency']
             gp[G_ME], gp[G_XE] = me, xe
             gp[G_KE] = me * omega ** 2
@@ -209,11 +273,12 @@ def _build(effects: list[Effect], params: VehicleParams) -> _Build:
         elif name == 'unlisted:body_bending':
             omega = 2 * math.pi * q['frequency']
             cp[:, C_PSI] = 1.0
-            gp[G_MMODE] = q['modal_mass']
-            gp[G_KETA] = q['modal_mass'] * omega ** 2
-            gp[G_CETA] = 2 * q['damping_ratio'] * q['modal_mass'] * omega
+            gp[G_MMODE] = copies * q['modal_mass']
+            gp[G_KETA] = gp[G_MMODE] * omega ** 2
+            gp[G_CETA] = 2 * q['damping_ratio'] * gp[G_MMODE] * omega
             psi0 = q['centre']
-    return _Build(cp, gp, np.linalg.inv(mass), psi0, layout, lowpass, delay, enveloping)
+    return _Build(cp, gp, np.linalg.inv(mass), psi0, layout, lowpass, delay, enveloping,
+                  actuator_delay, drift)
 
 
 def _cam_envelope(s: np.ndarray, z: np.ndarray, q: Mapping[str, float]) -> np.ndarray:
@@ -239,11 +304,12 @@ def _cam_envelope(s: np.ndarray, z: np.ndarray, q: Mapping[str, float]) -> np.nd
 def _road_on_grid(scenario: Scenario, params: VehicleParams, time: np.ndarray,
                   fine_time: np.ndarray, road_samples: np.ndarray, road_input: str,
                   enveloping: Mapping[str, float] | None) -> np.ndarray:
+    """Return the road under the layout's tires on ``fine_time``, shape (m, n_corners)."""
     if enveloping is None:
         if road_input == 'sampled':
             return np.column_stack([np.interp(fine_time, time, road_samples[:, i])
-                                    for i in range(4)])
-        return scenario.wheel_heights(fine_time, params.wheelbase)
+                                    for i in range(road_samples.shape[1])])
+        return scenario.wheel_heights(fine_time, params.wheelbase, params.layout)
     # The tire filters the road in space: sample the true profile finely in distance.
     s_front = scenario.distance(fine_time)
     margin = enveloping['half_length'] + enveloping['spacing'] + 0.1
@@ -255,12 +321,61 @@ def _road_on_grid(scenario: Scenario, params: VehicleParams, time: np.ndarray,
     left = _cam_envelope(grid, np.asarray(left, dtype=float), enveloping)
     right = _cam_envelope(grid, np.asarray(right, dtype=float), enveloping)
     s_rear = s_front - params.wheelbase
-    return np.column_stack([np.interp(s_front, grid, left), np.interp(s_front, grid, right),
+    full = np.column_stack([np.interp(s_front, grid, left), np.interp(s_front, grid, right),
                             np.interp(s_rear, grid, left), np.interp(s_rear, grid, right)])
+    # A reduced layout's corner sees the road under its first member (as the scenario's).
+    return full[:, list(params.layout_spec.representatives)]
 
 
-def _sensor_chain(signals: np.ndarray, fs: float, build: _Build) -> np.ndarray:
-    """Apply the low-pass and the delay to signals sampled at ``fs`` (columns)."""
+def _to_full(values: np.ndarray, spec: Layout) -> np.ndarray:
+    """Return per-corner values of a layout at every member corner of the full car (m, 4)."""
+    if spec.name == 'full':
+        return np.ascontiguousarray(values, dtype=float)
+    member_of = np.argmax(spec.corner_selection, axis=1)
+    return np.ascontiguousarray(np.asarray(values, dtype=float)[:, member_of])
+
+
+def _coordinate_index(spec: Layout) -> list[int]:
+    """Return, for each coordinate of the layout, its index among the full car's 7."""
+    body = [BODY_COORDINATES.index(name) for name in spec.body]
+    return body + [len(BODY_COORDINATES) + i for i in spec.representatives]
+
+
+def _stage_forces(forces: np.ndarray, nsub: int, delay: float
+                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """
+    Return the force commands in force at each substep's start, middle and end.
+
+    The commands are held from their sample on (zero-order hold) and arrive ``delay`` sample
+    intervals later (before the first sample the first command holds). Returned at the start
+    (right limit; one row more, the last just after the end), middle and end (left limit) of
+    each of the ``(n - 1) nsub`` substeps, as the RK4 stages evaluate them.
+    """
+    n = forces.shape[0]
+    nfine = (n - 1) * nsub
+    if delay == 0.0:
+        rows = np.arange(nfine) // nsub
+        start = forces[np.minimum(np.arange(nfine + 1) // nsub, n - 1)]
+        return (np.ascontiguousarray(start), np.ascontiguousarray(forces[rows]),
+                np.ascontiguousarray(forces[rows]))
+    # Positions, in sample intervals, of the delayed command at the substep boundaries.
+    edges = np.arange(nfine + 1) / nsub - delay
+    mid = (np.arange(nfine) + 0.5) / nsub - delay
+    eps = 1e-9
+    start = np.clip(np.floor(edges + eps).astype(int), 0, n - 1)
+    middle = np.clip(np.floor(mid).astype(int), 0, n - 1)
+    end = np.clip(np.ceil(edges[1:] - eps).astype(int) - 1, 0, n - 1)
+    return (np.ascontiguousarray(forces[start]), np.ascontiguousarray(forces[middle]),
+            np.ascontiguousarray(forces[end]))
+
+
+def _sensor_chain(signals: np.ndarray, fs: float, build: _Build,
+                  imu: Sequence[bool]) -> np.ndarray:
+    """
+    Apply the low-pass and the delay to signals sampled at ``fs`` (columns).
+
+    ``imu`` marks the body IMU's columns, which lag by its extra delay too.
+    """
     out = signals
     if build.lowpass is not None:
         cutoff, order = build.lowpass
@@ -273,7 +388,6 @@ def _sensor_chain(signals: np.ndarray, fs: float, build: _Build) -> np.ndarray:
                                for i in range(out.shape[1])])
     if max(build.delay) > 0.0:
         t = np.arange(out.shape[0]) / fs
-        imu = [i < len(IMU_CHANNELS) or i >= len(CHANNELS) for i in range(out.shape[1])]
         out = np.column_stack([np.interp(t - build.delay[imu[i]], t, out[:, i])
                                for i in range(out.shape[1])])
     return out
@@ -299,12 +413,15 @@ def _initial_state(build: _Build, road0: np.ndarray, forces0: np.ndarray) -> np.
         trial = np.zeros(N_STATE)
         trial[:N_GEN] = q
         # Friction bristles unstressed, carcass dashpots relaxed at the static deflection.
-        trial[22:26] = road0 - q[3:7]
+        trial[I_CARCASS:I_CARCASS + 4] = road0 - q[3:7]
+        # A lagging actuator delivers the held first command.
+        if build.gp[G_TAU] > 0.0:
+            trial[I_ACTUATOR:I_ACTUATOR + 4] = build.gp[G_GAIN] * forces0
         return trial
 
     def residual(q: np.ndarray) -> np.ndarray:
         rate = np.empty(N_STATE)
-        rhs(state(q), road0, forces0, build.cp, build.gp, build.minv, rate)
+        rhs(state(q), road0, np.zeros(4), forces0, build.cp, build.gp, build.minv, rate)
         return rate[N_GEN:2 * N_GEN]
 
     # Newton's method with a finite-difference Jacobian (unused coordinates give zero rows).
@@ -324,7 +441,8 @@ def _initial_state(build: _Build, road0: np.ndarray, forces0: np.ndarray) -> np.
 def emulate(scenario: Scenario, effects: Sequence[Effect | str] = (),
             params: VehicleParams | None = None, *, rate_hz: float = 1000.0,
             noise: SensorNoise | None = DEFAULT_NOISE, seed: int = 0,
-            road_input: str = 'sampled', start_ns: int = 0) -> Trace:
+            road_input: str = 'sampled', start_ns: int = 0,
+            channels: Sequence[str] | None = None) -> Trace:
     """
     Drive the test vehicle through a scenario and return what its sensors recorded.
 
@@ -335,7 +453,9 @@ def emulate(scenario: Scenario, effects: Sequence[Effect | str] = (),
     effects : sequence of Effect or str
         The unmodelled effects the test vehicle has (see :data:`EFFECTS`, :func:`parse_effect`).
     params : VehicleParams, optional
-        The nominal vehicle the parameter effects start from; the INTERFACE nominal by default.
+        The nominal vehicle the parameter effects start from, of any layout (the trace is of
+        that layout and drives on the road under its corners' first members, as
+        :func:`ride7dof_ros.core.simulation.simulate` does); the INTERFACE nominal by default.
     rate_hz : float
         Recording sample rate (Hz).
     noise : SensorNoise or None
@@ -351,14 +471,25 @@ def emulate(scenario: Scenario, effects: Sequence[Effect | str] = (),
         gap of its own). ``tire_enveloping`` always works on the true spatial profile.
     start_ns : int
         Absolute stamp of the first sample (ns), e.g. a wall-clock epoch as a logger writes.
+    channels : sequence of str, optional
+        The channels to record, any of :func:`ride7dof_ros.core.sensors.layout_channels` of the
+        vehicle's layout (displacement and travel channels read from the first sample); by
+        default its :func:`~ride7dof_ros.core.sensors.default_channels`.
 
     Returns
     -------
     Trace
         Sensor channels, the surveyed point road under the tires at the samples, speed and
         actuator forces, like :func:`ride7dof_ros.core.simulation.simulate`; ``states`` holds the
-        first 14 true states in :data:`ride7dof_ros.core.model.STATES` order and ``meta`` only what
-        a real recording would carry (scenario name, rate, events), never the effects.
+        layout's true states (for the full car the 14 of :data:`ride7dof_ros.core.model.STATES`)
+        and ``meta`` only what a real recording would carry (scenario name, rate, events),
+        never the effects.
+
+    Raises
+    ------
+    ParameterError
+        For a bad effect, a parameter the layout does not have, a channel it does not carry,
+        or effects too stiff to integrate.
     """
     if not isinstance(scenario, Scenario):
         raise ScenarioError(f'emulate needs a Scenario, got {scenario!r}')
@@ -369,7 +500,12 @@ def emulate(scenario: Scenario, effects: Sequence[Effect | str] = (),
             raise ParameterError(f'{label} must be a non-negative integer, got {value!r}')
     effects = as_effects(effects)
     nominal = params if params is not None else VehicleParams()
+    if not isinstance(nominal, VehicleParams):
+        raise ParameterError(f'params must be VehicleParams, got {nominal!r}')
     real = true_params(effects, nominal)
+    spec = real.layout_spec
+    names = default_channels(real.layout) if channels is None else check_channels(
+        channels, real.layout)
     rate_hz = check_rate(rate_hz)
     n = int(round(scenario.duration * rate_hz)) + 1
     dt = 1.0 / rate_hz
@@ -380,39 +516,56 @@ def emulate(scenario: Scenario, effects: Sequence[Effect | str] = (),
     time = np.arange(n) / rate_hz
     # The surveyed road: point heights under the real tires at the samples (a parameter
     # effect may change the real wheelbase).
-    road_samples = scenario.wheel_heights(time, real.wheelbase)
-    forces = np.ascontiguousarray(scenario.forces(time), dtype=float)
+    road_samples = scenario.wheel_heights(time, real.wheelbase, real.layout)
+    forces = np.ascontiguousarray(scenario.forces(time, real.layout), dtype=float)
     half_time = np.arange(2 * nsub * (n - 1) + 1) * (dt / (2 * nsub))
-    road_fine = np.ascontiguousarray(_road_on_grid(scenario, real, time, half_time,
-                                                   road_samples, road_input, build.enveloping),
-                                     dtype=float)
-    y0 = _initial_state(build, road_fine[0], forces[0])
-    states, rates = integrate(y0, road_fine, forces, dt, nsub, store_every, build.cp,
+    road_fine = _to_full(_road_on_grid(scenario, real, time, half_time, road_samples,
+                                       road_input, build.enveloping), spec)
+    forces_full = _to_full(forces, spec)
+    y0 = _initial_state(build, road_fine[0], forces_full[0])
+    stages = _stage_forces(forces_full, nsub, build.actuator_delay * rate_hz)
+    states, rates = integrate(y0, road_fine, *stages, nsub, store_every, dt / nsub, build.cp,
                               build.gp, build.minv)
-    x14 = np.hstack([states[:, 0:7], states[:, N_GEN:N_GEN + 7]])
-    qdd = rates[:, N_GEN:N_GEN + 7]
-    readings = sensor_outputs(real, build.layout, x14, qdd)
+    index = _coordinate_index(spec)
+    x = np.hstack([states[:, index], states[:, [N_GEN + i for i in index]]])
+    qdd = rates[:, [N_GEN + i for i in index]]
+    readings = sensor_readings(real, build.layout, x, qdd, names, origin=x[0])
     if build.gp[G_MMODE] > 0.0:
-        eta_dd = rates[:, 2 * N_GEN - 1]
-        readings[:, 2] += build.psi0 * eta_dd
-        readings[:, 6:10] += eta_dd[:, None]
+        # The bending mode moves the body's corners by eta (the IMU by psi0 eta).
+        eta, eta_dd = states[:, N_GEN - 1], rates[:, 2 * N_GEN - 1]
+        for i, name in enumerate(names):
+            if name == 'imu_az':
+                readings[:, i] += build.psi0 * eta_dd
+            elif name.startswith('sprung_'):
+                readings[:, i] += eta_dd
+            elif name.startswith('disp_sprung_'):
+                readings[:, i] += eta - eta[0]
+            elif name.startswith('travel_'):
+                readings[:, i] -= eta - eta[0]
+    if build.drift != (0.0, 0.0):
+        # In the transducer, before the acquisition chain.
+        t_rows = np.arange(readings.shape[0]) * (dt / nsub if sensor_chain else dt)
+        for i, name in enumerate(names):
+            if channel_kind(name) == 'displacement':
+                readings[:, i] += build.drift[0] + build.drift[1] * t_rows
     angles = states[:, 1:3]
     if sensor_chain:
         fs = rate_hz * nsub
-        chained = _sensor_chain(np.hstack([readings, angles]), fs, build)
-        readings, angles = chained[::nsub, :len(CHANNELS)], chained[::nsub, len(CHANNELS):]
-        x14 = x14[::nsub]
+        imu = [name in IMU_CHANNELS for name in names] + [True, True]
+        chained = _sensor_chain(np.hstack([readings, angles]), fs, build, imu)
+        readings, angles = chained[::nsub, :len(names)], chained[::nsub, len(names):]
+        x = x[::nsub]
     if noise is not None:
         noise = dataclasses.replace(noise, seed=int(seed))
         if not noise.is_off:
-            readings = readings + noise.generator().sample(n)
-    channels = {name: np.ascontiguousarray(readings[:, i]) for i, name in enumerate(CHANNELS)}
+            readings = readings + noise.generator(names).sample(n)
+    out = {name: np.ascontiguousarray(readings[:, i]) for i, name in enumerate(names)}
     meta: dict[str, Any] = {'scenario': scenario.name, 'rate_hz': rate_hz,
                             'events': scenario.events(real.wheelbase)}
-    return Trace(time=time, start_ns=int(start_ns), channels=channels, road=road_samples,
+    return Trace(time=time, start_ns=int(start_ns), channels=out, road=road_samples,
                  speed=np.full(n, float(scenario.speed)), forces=forces,
                  orientation=orientation_quaternion(angles[:, 0], angles[:, 1]),
-                 states=x14, meta=meta)
+                 states=x, meta=meta, layout=real.layout)
 
 
 __all__ = ['DEFAULT_NOISE', 'INTERNAL_RATE_HZ', 'MAX_INTERNAL_RATE_HZ', 'emulate']

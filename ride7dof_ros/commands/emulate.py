@@ -40,6 +40,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              'recorded samples joined linearly')
     parser.add_argument('--start-ns', type=int, default=0,
                         help='stamp of the first sample (ns since the epoch; default 0)')
+    parser.add_argument('--channels', metavar='NAME,NAME,...',
+                        help='sensor channels to record, comma-separated, e.g. disp_sprung_q,'
+                             "travel_q for a rig (testvehicle engine; default: the layout's "
+                             'accelerometers and gyro)')
     parser.add_argument('--engine', choices=ENGINES, default='testvehicle',
                         help='emulator: testvehicle (default) or mujoco (a multibody car on the '
                              'MuJoCo physics engine)')
@@ -61,6 +65,10 @@ def run(args: argparse.Namespace) -> int:
     options = {}
     if engine == 'testvehicle':
         options['road_input'] = 'continuous' if args.continuous_road else 'sampled'
+        if getattr(args, 'channels', None):
+            options['channels'] = tuple(name.strip() for name in args.channels.split(','))
+    elif getattr(args, 'channels', None):
+        raise ParameterError('--channels is an option of the testvehicle engine')
     elif args.continuous_road:
         raise ParameterError('--continuous-road is an option of the testvehicle engine; the '
                              'mujoco car rolls over the recorded road samples')

@@ -49,8 +49,9 @@ def emulator(engine: str = 'testvehicle') -> Callable[..., Trace]:
 def _effect_size(with_effect: Trace, without: Trace, noise: SensorNoise) -> dict[str, float]:
     """Return ``rms(with - without) / noise std`` per channel."""
     out = {}
-    for name in CHANNELS:
-        std = noise.gyro_std if name.startswith('imu_w') else noise.accel_std
+    for name in with_effect.channels:
+        std = (noise.gyro_std if name.startswith('imu_w') else noise.disp_std
+               if name.startswith(('disp_', 'travel_')) else noise.accel_std)
         diff = with_effect.channels[name] - without.channels[name]
         out[name] = float(np.sqrt(np.mean(diff ** 2)) / std) if std > 0 else math.inf
     return out

@@ -103,7 +103,7 @@ def test_rank_ties_separates_and_prefers_the_nested_family():
 
 
 @pytest.fixture(scope='module')
-def kt_result():
+def kt_result():  # a diagnosis of 3 candidates: seconds on a quiet machine
     """Return the diagnosis of a tire 10 times stiffer than Table 1's (a real tire's rate)."""
     train, holdout = _recordings(['parameter:kt=230000'], seed=10)
     return diagnose(train, holdout, candidates=['parameter:kt', 'tire_damping', 'payload'])
@@ -120,6 +120,7 @@ def test_result_is_one_frozen_typed_object(kt_result):
     assert set(kt_result.effect_params) == set(kt_result.verdict)
 
 
+@pytest.mark.slow
 def test_tire_ten_times_stiffer_is_named_kt_with_its_value(kt_result):
     """A tire rate 10x nominal is reachable: named parameter:kt, fitted within 5 %."""
     assert kt_result.verdict == ('parameter:kt',), kt_result.steps
@@ -127,6 +128,7 @@ def test_tire_ten_times_stiffer_is_named_kt_with_its_value(kt_result):
     assert kt_result.pooled('holdout').excess_shrink > 0.9
 
 
+@pytest.mark.slow
 def test_payload_with_inertias_scaled_alike_is_a_payload():
     """+15 % mass with I_xx and I_yy scaled alike is named payload, not parameter:kt."""
     effects = [f'parameter:{name}:scale=1.15' for name in ('mass', 'ixx', 'iyy')]
@@ -136,6 +138,7 @@ def test_payload_with_inertias_scaled_alike_is_a_payload():
     assert result.effect_params['payload']['mass'] == pytest.approx(0.15 * 1250.0, rel=0.15)
 
 
+@pytest.mark.slow
 def test_a_fit_on_a_bound_is_reported_not_accepted():
     """A tire stiffer than any real one cannot be fitted inside its range: not accepted."""
     train, holdout = _recordings(['parameter:kt=2000000'], seed=30)

@@ -19,8 +19,9 @@ Method (the numbers are the :class:`GapDiagnosis` keyword defaults):
    the train energy, from the best points of a coarse grid refined by
    ``scipy.optimize.least_squares`` (trust region reflective, finite differences); discrete
    choices (a filter order) are fitted one by one. A fit at the edge of its physical range
-   (not at a natural limit such as zero friction) is marked ``at_bound`` and never accepted:
-   it says that the family or its range does not describe the gap.
+   (not at a natural limit such as zero friction) that the data hold there (moving it back
+   inside raises the train energy by more than ``ident_ratio`` times the noise energy) is
+   marked ``at_bound`` and never accepted: the family or its range does not describe the gap.
 5. Score: the *gain* is the share of the holdout excess energy (``E - E_n`` of the current
    model) the candidate removes; its uncertainty is a 5-95 % interval from a block bootstrap
    over 0.25 s windows of the holdout recordings (resampled within each recording; the same
@@ -81,6 +82,9 @@ JOINT_TOP = 3
 UNDETERMINED = 0.15
 #: Step of the sensitivity's forward differences, in the unit cube of the search.
 UNIT_STEP = 1e-3
+#: How far back inside its range a parameter at a bound is moved to see whether the data hold
+#: it there (share of the search's unit range).
+INWARD = 0.05
 
 
 _WORKER: dict = {}
@@ -166,6 +170,9 @@ class Trial:
     accepted : tuple of Fit
         The effects already in, as in ``config`` (re-fitted jointly with this one in later
         rounds).
+    bounds : dict of str to str
+        Parameters fitted at the edge of their physical range that the data hold there
+        (:meth:`GapDiagnosis._binding`), described.
     """
 
     fit: Fit
@@ -181,6 +188,7 @@ class Trial:
     gain_draws: np.ndarray
     config: PlantConfig
     accepted: tuple = ()
+    bounds: dict = dataclasses.field(default_factory=dict)
 
     @property
     def name(self) -> str:
@@ -201,7 +209,7 @@ class Trial:
                 'gain': self.gain, 'gain_ci': list(self.gain_ci), 'train_gain': self.train_gain,
                 'holdout_energy_gain': self.holdout_energy_gain, 'identifiable': True,
                 'accepted': accepted, 'n_params': self.n_params, 'round': self.round,
-                'seconds': self.fit.seconds, 'at_bound': list(self.fit.at_bounds.values()),
+                'seconds': self.fit.seconds, 'at_bound': list(self.bounds.values()),
                 'units': cand.units(), 'nominal': cand.nominal(base)}
 
 
@@ -557,13 +565,42 @@ class GapDiagnosis:
                  'train_nrmse_after': mean_nrmse(tr, outs[:n]),
                  'holdout_nrmse_before': mean_nrmse(ho, cur[n:]),
                  'holdout_nrmse_after': mean_nrmse(ho, outs[n:])}
+        base = state.nominal
+        for other in accepted:
+            base = other.build(base)
         return Trial(fit=fit, round=rnd + 1, outputs=tuple(outs), energies=energies, gain=gain,
                      gain_ci=ci,
                      train_gain=float(1.0 - energies[:n].sum() / state.energies[:n].sum()),
                      holdout_energy_gain=float(1.0 - energies[n:].sum()
                                                / state.energies[n:].sum()),
                      nrmse=nrmse, holdout_after=ho_after, gain_draws=gain_draws, config=config,
-                     accepted=accepted)
+                     accepted=accepted, bounds=self._binding(fit, base, state, energies[:n]))
+
+    def _binding(self, fit: Fit, base: PlantConfig, state: _State,
+                 train_energies: np.ndarray) -> dict[str, str]:
+        """
+        Return the parameters at a range edge that the train recordings hold there.
+
+        A parameter the recordings barely determine may stop at a bound by chance; it binds
+        when moving it back inside (by :data:`INWARD` of the search's unit range) raises the
+        train energy by more than ``ident_ratio`` times the train noise energy, the same
+        visibility as the identifiability test.
+        """
+        edges = fit.at_bounds
+        if not edges:
+            return {}
+        cand = fit.candidate
+        noise = sum(rec.noise_energy for rec in state.train)
+        out = {}
+        for name, text in edges.items():
+            i = cand.names.index(name)
+            unit = cand.to_unit(fit.values)
+            unit[i] += INWARD if unit[i] < 0.5 else -INWARD
+            config = build(cand, base, cand.from_unit(unit), fit.choice)
+            inside = self._energy(state.train, self._outputs(config, state.train))
+            if inside.sum() - train_energies.sum() > self.ident_ratio * noise:
+                out[name] = text
+        return out
 
     def _rank(self, trials: list[Trial]) -> tuple[list[Trial], list[Trial]]:
         """
@@ -604,7 +641,7 @@ class GapDiagnosis:
     def _acceptable(self, trial: Trial) -> bool:
         """Return whether a trial passes the acceptance rule of step 6."""
         return (trial.gain_ci[0] > self.min_gain_lo and trial.gain > self.min_gain
-                and trial.train_gain > 0.0 and not trial.fit.at_bounds)
+                and trial.train_gain > 0.0 and not trial.bounds)
 
     # -- the steps of fit ------------------------------------------------------------------
     def _prepare(self, train: Sequence[Trace], holdout: Sequence[Trace]) -> _State:
@@ -657,13 +694,13 @@ class GapDiagnosis:
             trials = self._joint(trials, state, rnd, draws)
         trials, tied = self._rank(trials)
         tried = {t.name: {'gain': t.gain, 'gain_ci': list(t.gain_ci),
-                          'at_bound': list(t.fit.at_bounds.values())} for t in trials}
+                          'at_bound': list(t.bounds.values())} for t in trials}
         best = trials[0]
-        if best.fit.at_bounds and best.gain > self.min_gain:
+        if best.bounds and best.gain > self.min_gain:
             return Step(rnd + 1, base, gap_now, excess_now, tried, None,
                         f'best candidate {best.name} removes {best.gain:.0%} of the holdout '
                         f'excess but its fit lands on a bound ('
-                        f'{"; ".join(best.fit.at_bounds.values())}): the family or its range '
+                        f'{"; ".join(best.bounds.values())}): the family or its range '
                         f'does not describe the gap, so it is not accepted'), trials, []
         if not self._acceptable(best):
             return Step(rnd + 1, base, gap_now, excess_now, tried, None,

@@ -118,18 +118,22 @@ def test_hybrid_sleeps_until_the_margin_then_spins():
     assert fake.now >= pacer.deadline(1)
 
 
-def test_hybrid_only_sleeps_for_a_while_after_a_late_step():
+def test_hybrid_only_sleeps_for_a_while_once_it_is_held_back():
     fake = FakeTime(tick=20_000)  # 20 us per clock read: spinning takes few reads
     pacer = Pacer(1000.0, 1.0, 'hybrid', 0.0007, clock=fake.clock, sleep=fake.sleep)
     pacer.start()
     for k in range(int(2 * CALM_SECONDS * 1000)):
         pacer.wait(k)
+        if k == 5:
+            fake.work(0.003)  # a hiccup: steps 5 to 7 are late, hybrid goes on spinning
+        if k == 9:
+            assert pacer.calm_waits == 0
         if k == 10:
-            fake.work(0.003)  # held back by another process: steps 10 to 12 are late
+            fake.work(0.012)  # held back by another process: steps 10 to 21 are late
         pacer.done(k)
-    assert pacer.late == 3
-    # From step 13 on, each wait sleeps right to the deadline: one sleep and no spinning,
-    # for CALM_SECONDS after the last late step; then it spins again.
+    assert pacer.late == 15
+    # From the 10th late step of the second on, each wait sleeps right to the deadline: one
+    # sleep and no spinning, for CALM_SECONDS after the last late step; then it spins again.
     calm = int(CALM_SECONDS * 1000)
     assert pacer.calm_waits == pytest.approx(calm - 1, abs=2)
     sleeps_to_deadline = [s for s in fake.sleeps if s > 0.0009]

@@ -12,9 +12,10 @@ Three wait strategies trade CPU for wake-up precision: ``sleep`` (one ``time.sle
 deadline; the OS wakes it some 0.1-1 ms late), ``hybrid`` (sleep to ``spin_margin`` before the
 deadline, then spin) and ``spin`` (spin the whole time). Spinning yields the processor on every
 turn (``os.sched_yield``), which also releases Python's GIL to the node's executor thread.
-``hybrid`` spins only while the loop keeps time: after a late step it only sleeps, for
-:data:`CALM_SECONDS`, so that a loop that other processes hold back does not also burn the CPU
-they need (its wake-ups are then the OS's, some 0.1 ms late, instead of a few µs).
+``hybrid`` spins only while the loop keeps time: once :data:`CALM_LATE` of the steps of one second
+were late (other processes hold the loop back, not a single hiccup), it only sleeps, for
+:data:`CALM_SECONDS` after the last late step, so that it does not also burn the CPU they need
+(its wake-ups are then the OS's, some 0.1 ms late, instead of a few µs).
 
 Nothing here imports rclpy.
 """
@@ -32,8 +33,10 @@ from ride7dof_ros.errors import ParameterError
 #: How the loop waits for a deadline (see :class:`Pacer`).
 WAIT_STRATEGIES = ('sleep', 'hybrid', 'spin')
 
-#: After a late step, ``hybrid`` only sleeps for this long (s of wall time).
+#: Once ``hybrid`` is held back, it only sleeps for this long after the last late step (s).
 CALM_SECONDS = 1.0
+#: Share of one second's steps that must be late for ``hybrid`` to stop spinning (10 at least).
+CALM_LATE = 0.01
 
 
 class LagHistogram:
@@ -98,8 +101,7 @@ class Pacer:
         Steps done, steps published, steps published more than one period after their
         deadline, steps skipped (not published).
     calm_waits : int
-        Waits of ``hybrid`` that only slept because a step was late less than
-        :data:`CALM_SECONDS` before.
+        Waits of ``hybrid`` that only slept because the loop was held back (see the module).
     window, total : LagHistogram
         Lag behind the deadline of the end of a step's publication (all its messages sent),
         since :meth:`reset_window` and over the run.
@@ -135,6 +137,9 @@ class Pacer:
         self.calm_waits = 0
         self._calm_until = 0
         self._calm_ns = int(CALM_SECONDS * 1e9)
+        steps_per_s = 1e9 / self.period_ns if self.paced else 0.0
+        self._calm_late = max(10, int(CALM_LATE * steps_per_s))
+        self._late_window = (0, 0)  # start (ns) of the current second, late steps in it
         self.window = LagHistogram()
         self.total = LagHistogram()
         self.wake_window = LagHistogram()
@@ -200,7 +205,13 @@ class Pacer:
         lag = now - self.deadline(k)
         if lag > self.period_ns:
             self.late += 1
-            self._calm_until = now + self._calm_ns
+            start, count = self._late_window
+            if now - start > 1_000_000_000:
+                start, count = now, 0
+            count += 1
+            self._late_window = (start, count)
+            if count >= self._calm_late:
+                self._calm_until = now + self._calm_ns
         self.window.add(lag)
         self.total.add(lag)
         return lag

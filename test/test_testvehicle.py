@@ -645,19 +645,20 @@ SYMMETRIC_EFFECTS = ['damper_asymmetry:rebound=1.5,compression=0.7,rear_rebound=
                      'rear_compression=0.7', 'strut_friction:force=40', 'bump_stop:clearance=0.01',
                      'tire_damping', 'guide_friction:body=30,wheel=10',
                      'actuator_gain:gain=-0.7', 'actuator_lag:tau=0.02,delay=0.0033',
-                     'unlisted:body_bending:modal_mass=BENDING']
+                     'unlisted:body_bending:modal_mass=BENDING',
+                     'unlisted:engine_mount:mass=ENGINE,x=XE', 'anti_roll_bar:BARS']
 
 
-@pytest.mark.parametrize('layout', ['half_pitch', 'quarter'])
+@pytest.mark.parametrize('layout', ['half_pitch', 'half_roll', 'quarter'])
 def test_reduced_layout_is_its_full_car_with_effects(layout):
     """With nonlinear effects a reduced car still moves as its full car driven alike."""
     params = VehicleParams.nominal(layout)
     full = params.full_car()
     copies = params.layout_spec.copies
     # The force goes to every member corner of the full car; the road is the same under
-    # both tracks (paper bump) and, for the quarter car, under all four wheels (flat).
+    # both tracks (paper bump) and, without pitch, under all four wheels (flat).
     road = {'type': 'bump', 'height': 0.05, 'length': 0.4, 'ramp': 0.02, 'start': 1.0}
-    if layout == 'quarter':
+    if layout != 'half_pitch':
         road = {'type': 'flat'}
     pulses = {c: [m for m in members] for c, members in zip(params.corners,
                                                             params.layout_spec.members)}
@@ -668,9 +669,16 @@ def test_reduced_layout_is_its_full_car_with_effects(layout):
             'actuator': [{'corner': c, 'start': 0.1, 'duration': 0.3, 'force': 3000.0}
                          for c in corners]})
 
-    small = [e.replace('BENDING', '60') for e in SYMMETRIC_EFFECTS]
+    # An engine ahead of the CG where the car pitches; above it otherwise (the reduced car
+    # puts it there itself).
+    xe = '0.5' if layout == 'half_pitch' else '0'
+    # A half-roll car's wheel has the mean of the front and rear bar rates.
+    bars = 'front=9000,rear=9000' if layout == 'half_roll' else 'front=12000,rear=6000'
+    small = [e.replace('BENDING', '60').replace('ENGINE', '30').replace('XE', '0.5')
+             .replace('BARS', 'front=12000,rear=6000') for e in SYMMETRIC_EFFECTS]
     # What the layout's car carries in total, its full car carries copies times.
     big = [e.replace('BENDING', str(60 * copies)).replace('body=30', f'body={30 * copies}')
+           .replace('ENGINE', str(30 * copies)).replace('XE', xe).replace('BARS', bars)
            for e in SYMMETRIC_EFFECTS]
     reduced = emulate(scenario(params.corners[:1]), small, params=params, noise=None,
                       channels=layout_channels(layout))
@@ -682,13 +690,13 @@ def test_reduced_layout_is_its_full_car_with_effects(layout):
             np.testing.assert_allclose(reduced.channels[f'{kind}_{c}'],
                                        driven.channels[f'{kind}_{"fl fr rl rr".split()[rep[j]]}'],
                                        rtol=0, atol=1e-9, err_msg=f'{kind}_{c}')
-    for name in ('imu_ax', 'imu_az', 'imu_wy'):
-        np.testing.assert_allclose(reduced.channels.get(name, driven.channels[name]),
-                                   driven.channels[name], rtol=0, atol=1e-9)
-    # The full car did not roll (and, for the quarter car, did not pitch) at all.
-    assert np.abs(driven.channels['imu_wx']).max() == 0.0
-    if layout == 'quarter':
-        assert np.abs(driven.channels['imu_wy']).max() == 0.0
+    for name in ('imu_ax', 'imu_ay', 'imu_az', 'imu_wx', 'imu_wy'):
+        np.testing.assert_allclose(reduced.channels[name], driven.channels[name], rtol=0,
+                                   atol=1e-9, err_msg=name)
+    # The full car did not roll or pitch at all where the layout does not.
+    body = params.layout_spec.body
+    assert ('phi' in body) == (np.abs(driven.channels['imu_wx']).max() > 0.0)
+    assert ('theta' in body) == (np.abs(driven.channels['imu_wy']).max() > 0.0)
     # The effects did act.
     plain = emulate(scenario(params.corners[:1]), params=params, noise=None,
                     channels=layout_channels(layout))

@@ -135,13 +135,15 @@ def rhs(y, zr, dzr, u, cp, gp, minv, out):  # pragma: no cover - jitted
             force[2 * axle] += k * e
             force[2 * axle + 1] -= k * e
     qz = 0.0
-    qphi = 0.0
-    qth = 0.0
+    # Roll moment summed per axle and pitch moment per side: mirrored corners (a left-right or
+    # front-rear symmetric motion, as a reduced layout runs) then cancel exactly.
+    qphi = (cp[0, C_Y] * force[0] + cp[1, C_Y] * force[1]) + (
+        cp[2, C_Y] * force[2] + cp[3, C_Y] * force[3])
+    qth = -((cp[0, C_X] * force[0] + cp[2, C_X] * force[2]) + (
+        cp[1, C_X] * force[1] + cp[3, C_X] * force[3]))
     qeta = 0.0
     for i in range(4):
         qz += force[i]
-        qphi += cp[i, C_Y] * force[i]
-        qth -= cp[i, C_X] * force[i]
         qeta += cp[i, C_PSI] * force[i]
         deflection = zr[i] - y[3 + i]
         tire = cp[i, C_KT] * deflection

@@ -235,8 +235,11 @@ def _build(effects: list[Effect], params: VehicleParams) -> _Build:
                 cp[:, C_K2] = q['stiffness']
                 cp[:, C_ZRATE] = q['stiffness'] / q['damping']
         elif name == 'anti_roll_bar':
-            # On a half_roll car both bars act: the layout's wheel feels their mean rate.
             gp[G_ARB_F], gp[G_ARB_R], gp[G_PLAY] = q['front'], q['rear'], q['play']
+            if tied:
+                # One axle: the half_roll wheel has the bars' mean rate (front-rear symmetric,
+                # so its full car does not pitch).
+                gp[G_ARB_F] = gp[G_ARB_R] = 0.5 * (q['front'] + q['rear'])
         elif name == 'imu_offset':
             layout = SensorLayout(imu_position=(q['x'], q['y'], q['z']))
         elif name == 'sensor_lowpass':

@@ -437,10 +437,14 @@ def _pct(value: float | None) -> str:
 
 def summary_lines(name: str, s: dict[str, Any]) -> list[str]:
     """Return the printed totals of one engine."""
-    def target(ok: bool) -> str:
-        return 'meets' if ok else 'MISSES'
+    def target(ok: bool | None) -> str:
+        return 'n/a:' if ok is None else 'meets' if ok else 'MISSES'
 
     n = s['cases_scored']
+    magnitudes_ok = (s['parameter_within_15pct'] == s['parameter_items']
+                     if s['parameter_items'] else None)
+    shrink_ok = (None if s['median_excess_shrink'] is None
+                 else s['median_excess_shrink'] >= TARGET_SHRINK)
     lines = [f'== {name}: {s["cases_run"]} cases run, {n} scored '
              f'({len(s["invisible"])} invisible, {len(s["skipped"])} skipped, '
              f'{len(s["errors"])} errors)']
@@ -457,10 +461,10 @@ def summary_lines(name: str, s: dict[str, Any]) -> list[str]:
         f'parameter magnitudes within 15 %: {s["parameter_within_15pct"]}/'
         f'{s["parameter_items"]} ({s["parameter_fitted"]} fitted; median |error| '
         f'{_pct(s["parameter_median_abs_error"])}) -- '
-        f'{target(s["parameter_within_15pct"] == s["parameter_items"])} all',
+        f'{target(magnitudes_ok)} all',
         f'median holdout shrink beyond noise: {_pct(s["median_excess_shrink"])} over '
         f'{s["excess_shrink_cases"]}/{s["listed_cases"]} listed cases -- '
-        f'{target((s["median_excess_shrink"] or 0) >= TARGET_SHRINK)} >= 90 %',
+        f'{target(shrink_ok)} >= 90 %',
         f'seconds per diagnosis: median {s["median_seconds"]:.1f}, max {s["max_seconds"]:.1f}, '
         f'{s["over_120s"]} over 120 -- '
         f'{target(s["median_seconds"] < TARGET_MEDIAN_S and s["over_120s"] == 0)} '
@@ -551,11 +555,28 @@ def main(argv: Sequence[str] | None = None) -> int:
                 jobs, initializer=_init_worker, initargs=(names, True)))
             futures = [pool.submit(_task, *task) for task in tasks]
             outcomes = (f.result() for f in concurrent.futures.as_completed(futures))
+        header = {'seed': seed, 'started': started.isoformat(timespec='seconds'),
+                  'load_average_start': load_start, 'cpus': os.cpu_count(), 'jobs': jobs,
+                  'count': count, 'indices': indices, 'engines': names, 'plan': families,
+                  'visible_threshold': drawn.VISIBLE, 'redraws': drawn.REDRAWS,
+                  'not_drawn': missing,
+                  'ranges': {f: {k: dataclasses.asdict(r) for k, r in rs.items()}
+                             for f, rs in drawn.RANGES.items()}}
+        out_file.parent.mkdir(parents=True, exist_ok=True)
+
+        def write(final: dict[str, Any]) -> None:
+            # After every case, so that an interrupted run keeps what it measured.
+            data = dict(header, complete=bool(final), **final,
+                        cases=sorted(case_dicts, key=lambda c: c['index']),
+                        results=sorted(results, key=lambda r: (r['index'], r['engine'])))
+            out_file.write_text(json.dumps(data, indent=1, default=_jsonable) + '\n')
+
         for case_dict, case_results in outcomes:
             case_dicts.append(case_dict)
             for r in case_results:
                 results.append(r)
                 print(_row(r), flush=True)
+            write({})
         wall = time.perf_counter() - t0
         print('-' * len(HEADER))
         summaries = {}
@@ -566,19 +587,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         load_end = os.getloadavg()
         print(f'wall time {wall:.0f} s with {jobs} job(s); load average at the end '
               f'{load_end[0]:.2f} {load_end[1]:.2f} {load_end[2]:.2f}')
-        data = {'seed': seed, 'started': started.isoformat(timespec='seconds'),
-                'load_average_start': load_start, 'load_average_end': load_end,
-                'cpus': os.cpu_count(), 'jobs': jobs, 'wall_seconds': wall,
-                'count': count, 'indices': indices, 'engines': names, 'plan': families,
-                'visible_threshold': drawn.VISIBLE, 'redraws': drawn.REDRAWS,
-                'not_drawn': missing,
-                'ranges': {f: {k: dataclasses.asdict(r) for k, r in rs.items()}
-                           for f, rs in drawn.RANGES.items()},
-                'cases': sorted(case_dicts, key=lambda c: c['index']),
-                'results': sorted(results, key=lambda r: (r['index'], r['engine'])),
-                'summary': summaries}
-        out_file.parent.mkdir(parents=True, exist_ok=True)
-        out_file.write_text(json.dumps(data, indent=1, default=_jsonable) + '\n')
+        write({'load_average_end': load_end, 'wall_seconds': wall, 'summary': summaries})
         print(f'results: {out_file}')
     return 0
 

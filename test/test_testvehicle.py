@@ -855,3 +855,19 @@ def test_rig_yaml_and_cli_end_to_end(tmp_path):
     for name in again.channels:
         np.testing.assert_allclose(recorded.channels[name], again.channels[name], rtol=0,
                                    atol=1e-9, err_msg=name)
+
+
+def test_a_light_rig_at_rest_stays_at_rest():
+    """Every listed effect at once: a rig with no input starts and stays at its rest state."""
+    # (But for the sensor drift, which moves the displacement readings by design.)
+    # The smoothed lift-off's softplus is not negligible on a 34 N static tire load: the rest
+    # state moves off zero by a few micrometres, and the emulator must start there.
+    flat = scenario_from_mapping({'name': 'rest', 'speed': 0.0, 'duration': 1.0,
+                                  'road': {'type': 'flat'}})
+    listed = [name for name in EFFECTS if not name.startswith('unlisted:')
+              and name != 'sensor_drift']
+    trace = emulate(flat, listed, params=RIG, noise=None, rate_hz=500.0,
+                    channels=layout_channels('quarter'))
+    assert np.abs(trace.matrix() - trace.matrix()[0]).max() < 1e-9
+    assert np.abs(trace.states - trace.states[0]).max() < 1e-12
+    assert 0.0 < trace.states[0, 0] < 1e-5

@@ -407,10 +407,12 @@ DEFAULT_NOISE = _default_noise()
 
 
 def _initial_state(build: _Build, road0: np.ndarray, forces0: np.ndarray) -> np.ndarray:
-    """Return the state at rest on ``road0`` under ``forces0`` (zero on a level road)."""
-    y = np.zeros(N_STATE)
-    if not (np.any(road0 != 0.0) or np.any(forces0 != 0.0)):
-        return y
+    """
+    Return the state at rest on ``road0`` under ``forces0``.
+
+    Zero on a level road at zero without force, unless an effect's law is not at rest there (a
+    smoothed tire lift-off on a light rig's small static tire load adds a little force).
+    """
 
     def state(q: np.ndarray) -> np.ndarray:
         trial = np.zeros(N_STATE)
@@ -427,6 +429,9 @@ def _initial_state(build: _Build, road0: np.ndarray, forces0: np.ndarray) -> np.
         rhs(state(q), road0, np.zeros(4), forces0, build.cp, build.gp, build.minv, rate)
         return rate[N_GEN:2 * N_GEN]
 
+    if not (np.any(road0 != 0.0) or np.any(forces0 != 0.0)):
+        if np.max(np.abs(residual(np.zeros(N_GEN)))) < 1e-10:
+            return np.zeros(N_STATE)
     # Newton's method with a finite-difference Jacobian (unused coordinates give zero rows).
     q = np.zeros(N_GEN)
     q[:7] = [np.mean(road0), 0.0, 0.0, *road0]

@@ -392,3 +392,59 @@ def test_input_shedder_records_up_to_its_rate_and_counts_the_rest():
     assert all(shedder.allow('/actuator/forces', 3.0 + i * 0.02) for i in range(40))
     assert shedder.total == 10_000 - kept
     assert not any(InputShedder(rate=0.0).allow('/x', t) for t in (0.0, 1.0, 2.0))
+
+
+@pytest.mark.ros
+def test_samples_that_never_reached_the_recorder_are_counted(ros_env, namespace, monkeypatch,
+                                                             tmp_path):
+    import rclpy
+    from rclpy.context import Context
+    from rclpy.duration import Duration
+    from rclpy.qos import QoSProfile
+    from sensor_msgs.msg import Imu
+
+    out = tmp_path / 'rec'
+    recorder = RecorderProcess(ros_env, out, '--namespace', namespace, '--topics', topics.IMU)
+    monkeypatch.setenv('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    context = Context()
+    try:
+        recorder.wait_for('recorder: ready')
+        rclpy.init(context=context, domain_id=int(ros_env['ROS_DOMAIN_ID']))
+        node = rclpy.create_node('recorder_loss_test', namespace=namespace, context=context)
+        pub = node.create_publisher(Imu, topics.IMU, QoSProfile(depth=10))  # a short history
+        deadline = time.monotonic() + 20.0
+        while pub.get_subscription_count() == 0:
+            assert time.monotonic() < deadline, 'the recorder never matched the publisher'
+            time.sleep(0.02)
+        msg = Imu()
+        published = 0
+
+        def send(count: int) -> None:
+            nonlocal published
+            for _ in range(count):
+                ns = EPOCH + published * PERIOD_NS
+                msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(ns, 1_000_000_000)
+                pub.publish(msg)
+                published += 1
+                time.sleep(0.0005)
+
+        send(50)
+        recorder.proc.send_signal(signal.SIGSTOP)  # the recorder held back by other processes
+        try:
+            send(2000)  # far beyond what the publisher keeps
+        finally:
+            recorder.proc.send_signal(signal.SIGCONT)
+        send(50)
+        assert pub.wait_for_all_acked(Duration(seconds=30))
+        node.destroy_node()
+        assert recorder.stop(signal.SIGINT) == 0, recorder.proc.stderr.read()
+    finally:
+        rclpy.try_shutdown(context=context)
+        recorder.kill()
+    closed = recorder.wait_for('recorder: closed')
+    recorded = _mcap_counts_complete(out)[f'{namespace}/{topics.IMU}']
+    print(f'\n{closed}')
+    assert recorded < published
+    assert (f'{published - recorded} sensor samples lost before they reached the recorder '
+            f'({namespace}/{topics.IMU} {published - recorded})') in closed
+    assert 'samples never reached the recorder' in recorder.proc.stderr.read()

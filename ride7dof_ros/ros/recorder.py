@@ -47,6 +47,11 @@ Contract (what the node and tests rely on)
   and named in the closing line (``N external input messages beyond ... not recorded``) and in
   one line on stderr when the shedding starts. One executor callback takes at most
   :data:`TAKE_BATCH` messages, so a flooded topic cannot keep the sensor topics waiting.
+* A sensor sample that never reached the recorder (the recorder was held back longer than the
+  publisher's history lasts) is not silent: the publishers' sequence numbers show it
+  (:class:`~ride7dof_ros.ros.inputs.SequenceGaps`); one line on stderr names the topic when it
+  first happens, and the closing line counts them (``N sensor samples lost before they reached
+  the recorder``).
 * Less than :data:`MIN_FREE` free on the disk refuses the start (exit 2). A write error later
   (full disk, file size limit) is logged as one line on stderr, the recording
   is left as far as it got (``ride7dof repair`` reads it) and the recorder exits with code 1;
@@ -76,6 +81,7 @@ from ride7dof_ros.errors import RecordingError
 from ride7dof_ros.io import topics
 from ride7dof_ros.io.cdr import applied_stamp_ns, header_stamp_ns, is_applied_cdr
 from ride7dof_ros.io.recording import TYPESTORE, check_new, open_writer
+from ride7dof_ros.ros.inputs import SequenceGaps
 
 #: Depth of each subscription's queue (messages).
 QUEUE_DEPTH = 5000
@@ -465,8 +471,23 @@ def _run(args: argparse.Namespace, wanted: dict[str, str], argv: list[str]) -> i
     names: list[str] = []
     shedder = InputShedder(args.max_input_rate)
 
+    lost: dict[str, int] = {}
+
     def make_callback(index: int, msgtype: str):
         is_input = msgtype == topics.ARRAY_TYPE
+        gaps = SequenceGaps() if msgtype in STAMPED_TYPES else None
+
+        def count_lost(topic: str, info) -> None:
+            try:
+                missed = gaps.add(info['publication_sequence_number'])
+            except (TypeError, KeyError):
+                return
+            if missed:
+                if topic not in lost:
+                    print(f'ride7dof_recorder: {topic}: {missed} samples never reached the '
+                          f'recorder (it was held back longer than the publisher keeps them)',
+                          file=sys.stderr, flush=True)
+                lost[topic] = lost.get(topic, 0) + missed
 
         def keep(topic: str, data: bytes) -> bool:
             if not is_input or is_applied_cdr(data):
@@ -484,6 +505,8 @@ def _run(args: argparse.Namespace, wanted: dict[str, str], argv: list[str]) -> i
                 return
             sub, topic = subs[index], names[index]
             try:
+                if gaps is not None:
+                    count_lost(topic, info)
                 if keep(topic, data):
                     sink.write(topic, msgtype, data, _source_ns(info))
                 # take what else is queued now: one executor wait per message is too slow
@@ -495,6 +518,8 @@ def _run(args: argparse.Namespace, wanted: dict[str, str], argv: list[str]) -> i
                         more = handle.take_message(sub.msg_type, True)
                     if more is None:
                         break
+                    if gaps is not None:
+                        count_lost(topic, more[1])
                     if keep(topic, more[0]):
                         sink.write(topic, msgtype, more[0], _source_ns(more[1]))
             except RecordingError as err:
@@ -552,7 +577,10 @@ def _run(args: argparse.Namespace, wanted: dict[str, str], argv: list[str]) -> i
             print(f'recorder: closed {args.out}: {sink.total} messages ({counts})'
                   + (f'; {sink.dropped} dropped' if sink.dropped else '')
                   + (f'; {shedder.total} external input messages beyond '
-                     f'{args.max_input_rate:g}/s not recorded ({shed})' if shedder.total else ''),
+                     f'{args.max_input_rate:g}/s not recorded ({shed})' if shedder.total else '')
+                  + (f'; {sum(lost.values())} sensor samples lost before they reached the '
+                     f'recorder (' + ', '.join(f'{t} {n}' for t, n in lost.items()) + ')'
+                     if lost else ''),
                   flush=True)
     finally:
         executor.shutdown(timeout_sec=0.1)

@@ -21,7 +21,9 @@ Per run it prints: the load's achieved rate, the node's skipped and late steps (
 line), the ``/imu/body`` samples missing from the recording (steps the node ran minus the
 messages in the MCAP, counted with the ``mcap`` reader) and the recording's missing samples of
 every other sensor topic, the input messages the node dropped (its last ``/diagnostics``
-report, recorded with ``--diagnostics``), the recorder's own drop count, and the CPU of each
+report, recorded with ``--diagnostics``), the external input messages the recorder did not
+record (beyond ``--max-input-rate``) and, when there are any, the sensor samples that never
+reached it (the recorder starved: they are then part of the missing ones), and the CPU of each
 process (``/proc/<pid>/stat``, % of one core over the run) with the node's busiest threads
 (``/proc/<pid>/task``: ``loop`` is the main thread, ``python`` the executor and the DDS
 threads), and the 1-minute load average before the run.
@@ -244,6 +246,7 @@ def run_one(load: str, strategy: str, seconds: float, domain: int, tmp: Path,
     counts = count_messages(bag)
     diag = last_diagnostics(bag)
     rec_drop = re.search(r'(\d+) external input messages beyond', log)
+    rec_lost = re.search(r'(\d+) sensor samples lost before they reached the recorder', log)
     missing = {t: steps - counts.get(t, 0) for t in SENSOR_TOPICS}
     cpu = {name: 100.0 * value / TICKS / wall for name, value in ticks.items()}
     busiest = sorted(threads.items(), key=lambda item: -item[1])[:4]
@@ -254,6 +257,7 @@ def run_one(load: str, strategy: str, seconds: float, domain: int, tmp: Path,
         'sent_rate_hz': sent.get('rate_hz', 0.0),
         'dropped_inputs': sum(int(v) for k, v in diag.items() if k.endswith('.dropped')),
         'recorder_dropped': int(rec_drop.group(1)) if rec_drop else 0,
+        'recorder_lost': int(rec_lost.group(1)) if rec_lost else 0,
         'cpu': cpu,
         'threads': {name: 100.0 * value / TICKS / wall for name, value in busiest},
         'exit': node.returncode,
@@ -312,7 +316,9 @@ def main() -> int:
                           f'{cpu.get("node", 0):>8.0f} {cpu.get("recorder", 0):>7.0f} '
                           f'{cpu.get("load", 0):>8.0f}  {threads}'
                           + ('' if row['exit'] == 0 else f'  EXIT {row["exit"]}')
-                          + ('  UNACKED at exit' if row['unacked'] else ''), flush=True)
+                          + ('  UNACKED at exit' if row['unacked'] else '')
+                          + (f'  recorder lost {row["recorder_lost"]} sensor samples'
+                             if row['recorder_lost'] else ''), flush=True)
     worst = max(rows, key=lambda r: r['imu_missing'])
     print(f'# worst: {worst["imu_missing"]} /imu/body samples missing ({worst["load"]}, '
           f'{worst["strategy"]})')

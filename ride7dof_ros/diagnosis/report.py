@@ -106,12 +106,21 @@ def _versions() -> dict[str, str]:
             'matplotlib': matplotlib.__version__}
 
 
-def verdict_sentence(verdict: Sequence[str], beyond_noise: bool) -> str:
-    """Return the verdict as a sentence."""
+def verdict_sentence(verdict: Sequence[str], beyond_noise: bool,
+                     ambiguous: Sequence[str] = ()) -> str:
+    """Return the verdict as a sentence (``ambiguous``: candidates no recording separates)."""
     if not verdict:
-        return ('Verdict: no gap beyond the sensor noise; the nominal model matches the '
-                'recordings.' if not beyond_noise else
-                'Verdict: [] (no effect accepted).')
+        if not beyond_noise:
+            return ('Verdict: no gap beyond the sensor noise; the nominal model matches the '
+                    'recordings.')
+        if ambiguous:
+            return (f'Verdict: [] with a gap beyond noise: it is explained, but these '
+                    f'recordings cannot tell which of {", ".join(ambiguous)} explains it (see '
+                    f'the ambiguities).')
+        return 'Verdict: [] (no effect accepted).'
+    if ambiguous:
+        return ('Verdict: ' + ', then '.join(verdict) + f'; besides, one of '
+                f'{", ".join(ambiguous)} (these recordings cannot tell which).')
     if list(verdict) == ['unexplained']:
         return ('Verdict: unexplained. There is a gap beyond noise, but no candidate effect '
                 'explains it.')
@@ -522,7 +531,9 @@ def _html(report: Mapping[str, Any], figures: Mapping[str, str]) -> str:
 def summary_lines(result: DiagnosisResult) -> list[str]:
     """Return the plain-language summary: verdict, where the gap lies, what the effects do."""
     errors = result.errors()
-    lines = [verdict_sentence(result.verdict, result.gap_beyond_noise),
+    ambiguous = [c for a in result.ambiguities for c in a.candidates
+                 if not any(c.startswith(f'{v}.') for v in result.verdict)]
+    lines = [verdict_sentence(result.verdict, result.gap_beyond_noise, ambiguous),
              result.localization.summary, shrink_sentence(errors)]
     for amb in result.ambiguities:
         lines.append(f'Cannot tell apart on these recordings: {", ".join(amb.candidates)} '

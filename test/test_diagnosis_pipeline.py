@@ -172,3 +172,24 @@ def test_parameters_the_recordings_cannot_fix_are_an_ambiguity_not_a_value():
                for amb in diag.ambiguities_)
     params = diag.effect_params_['payload']
     assert any(params[name.split('.')[1]] is None for name in loose)
+
+
+def _pulses(name, corner, start, force):
+    from ride7dof_ros.core.scenario import scenario_from_mapping
+
+    return scenario_from_mapping({'name': name, 'speed': 0.0, 'duration': 3.0,
+                                  'road': {'type': 'flat'},
+                                  'actuator': [{'corner': corner, 'start': start,
+                                                'duration': 0.6, 'force': force}]})
+
+
+def test_a_reversed_weak_actuator_is_actuator_gain_with_its_sign():
+    """Force pulses on a flat road: a -0.8 actuator gain is named and fitted with its sign."""
+    scenarios = [_pulses('p1', 'fl', 0.8, 800.0), _pulses('p2', 'rr', 0.6, -600.0),
+                 _pulses('p3', 'fr', 0.7, 700.0), _pulses('p4', 'rl', 0.9, 500.0)]
+    effect = [parse_effect('actuator_gain:gain=-0.8')]
+    traces = [emulate(s, effect, rate_hz=RATE, seed=40 + i) for i, s in enumerate(scenarios)]
+    result = diagnose(traces[:2], traces[2:],
+                      candidates=['actuator_gain', 'actuator_lag', 'parameter:mass'])
+    assert result.verdict == ('actuator_gain',), result.steps
+    assert result.effect_params['actuator_gain']['gain'] == pytest.approx(-0.8, rel=0.05)

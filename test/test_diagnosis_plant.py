@@ -164,3 +164,18 @@ def test_the_vehicles_own_tire_damping_is_the_plain_carcass_dashpot(left_bump):
     effect = plant.simulate(left_bump, PlantConfig(tire_damping=250.0))
     np.testing.assert_allclose(own, effect, atol=1e-9)
     assert np.max(np.abs(own - plant.simulate(left_bump))) > 1e-2
+
+
+def test_actuator_forces_lag_delay_and_gain():
+    """A held step command: delayed, then the exact first-order step response, scaled."""
+    dt, n = 1e-3, 400
+    commands = np.zeros((n, 4))
+    commands[100:, 0] = 500.0
+    out = plant.actuator_forces(commands, dt, -2.0, (0.02, 0.005))
+    k = np.arange(n)
+    start = 100 + 5 + 1  # the delay, then one step before the held command acts
+    expected = np.where(k >= start, 500.0 * (1.0 - np.exp(-(k - start + 1) * dt / 0.02)), 0.0)
+    np.testing.assert_allclose(out[:, 0], -2.0 * expected, atol=1e-6)
+    assert np.all(out[:, 1:] == 0.0)
+    np.testing.assert_array_equal(plant.actuator_forces(commands, dt, 1.0, (0.0, 0.0)),
+                                  commands)

@@ -31,6 +31,9 @@ the edge of a physical range (not at a natural limit such as zero friction) is r
 - ``imu_offset``: IMU position x, y, z from the CG, [-1.5, 1.5] x [-0.8, 0.8]^2 m.
 - ``sensor_lowpass``: Butterworth cutoff [1, 300] Hz and order 1-4 (a discrete choice).
 - ``sensor_delay``: delay [1e-5, 0.1] s.
+- ``actuator_gain``: factor on the commanded force [-3, 3].
+- ``actuator_lag``: first-order lag of the force, time constant [1e-4, 0.5] s, after a pure
+  delay [0, 0.2] s.
 """
 
 from __future__ import annotations
@@ -90,7 +93,8 @@ UNITS = {'mass': 'kg', 'ixx': 'kg m^2', 'iyy': 'kg m^2', 'l_f': 'm', 'ks_front':
          'slope_ratio': '1', 'force': 'N', 'presliding': 'm', 'clearance': 'm',
          'force_at_1cm': 'N', 'exponent': '1', 'cam_half_length': 'm', 'cam_half_height': 'm',
          'footprint': 'm', 'damping': 'N s/m', 'series_stiffness': 'N/m', 'rate_front': 'N/m',
-         'rate_rear': 'N/m', 'play': 'm', 'cutoff': 'Hz', 'order': '1', 'delay': 's'}
+         'rate_rear': 'N/m', 'play': 'm', 'cutoff': 'Hz', 'order': '1', 'delay': 's',
+         'gain': '1', 'tau': 's'}
 
 
 def physical_bounds(name: str, params: VehicleParams) -> tuple[float, float]:
@@ -366,6 +370,14 @@ def _delay(config, v):
     return config.replace(delay=float(v[0]))
 
 
+def _actuator_gain(config, v):
+    return config.replace(actuator_gain=float(v[0]))
+
+
+def _actuator_lag(config, v):
+    return config.replace(actuator_lag=(float(v[0]), float(v[1])))
+
+
 def catalogue(params: VehicleParams | None = None) -> dict[str, Candidate]:
     """
     Return every candidate by effect name, with the ranges for the nominal vehicle ``params``.
@@ -456,6 +468,18 @@ def catalogue(params: VehicleParams | None = None) -> dict[str, Candidate]:
                   _delay, needs='signals that change within a few milliseconds',
                   natural=((True, False),),
                   reveals='a short sharp bump (a delay shifts every frequency alike)'),
+        # Actuator force reaching the plant: from reversed and doubled (a swapped lead and
+        # wrong units, -3) to 3 times the command; 0 is a disconnected actuator.
+        Candidate('actuator_gain', ('gain',), (-3.0,), (3.0,), (1.0,), (0.7,), (False,),
+                  _actuator_gain, needs='actuator forces commanded during the recording',
+                  reveals='a recording with actuator force commands on a flat road'),
+        # A current loop 1-20 ms, a hydraulic servo-valve 5-50 ms, a badly tuned loop up to
+        # 0.5 s (log-scaled from 0.1 ms, none); a controller's cycle and bus delay 0-0.2 s.
+        Candidate('actuator_lag', ('tau', 'delay'), (1e-4, 0.0), (0.5, 0.2), (1e-4, 0.0),
+                  (0.02, 0.005), (True, False), _actuator_lag,
+                  needs='actuator forces that change within the lag',
+                  natural=((True, False), (True, False)),
+                  reveals='a recording with a step or a chirp of actuator force'),
     ]
     return {c.name: c for c in cands}
 

@@ -90,6 +90,11 @@ class PlantConfig:
         Butterworth cutoff (Hz) and order of the acquisition chain.
     delay : float
         Sensor delay (s).
+    actuator_gain : float
+        Factor on the recorded actuator force commands (negative: the opposite sign).
+    actuator_lag : tuple of float
+        Time constant of a first-order lag between command and force and a pure delay
+        before it (s); zeros for none.
     """
 
     params: VehicleParams = VehicleParams()
@@ -106,6 +111,8 @@ class PlantConfig:
     imu_position: tuple[float, float, float] = (0.0, 0.0, 0.0)
     lowpass: tuple[float, float] | None = None
     delay: float = 0.0
+    actuator_gain: float = 1.0
+    actuator_lag: tuple[float, float] = (0.0, 0.0)
 
     def replace(self, **changes) -> PlantConfig:
         """Return a copy with some fields changed."""
@@ -355,6 +362,26 @@ def envelope_road(road: np.ndarray, speed: np.ndarray, dt: float,
     return out
 
 
+def actuator_forces(commands: np.ndarray, dt: float, gain: float,
+                    lag: tuple[float, float]) -> np.ndarray:
+    """
+    Return the forces an actuator applies for recorded commands (N, 4).
+
+    ``lag = (tau, delay)``: the commands delayed by ``delay`` (s, :func:`delay`), then a
+    first-order lag of time constant ``tau`` (s), exact for commands held over each step
+    (``f[k+1] = a f[k] + (1 - a) u[k]``, ``a = exp(-dt / tau)``, starting at the first
+    command), then the factor ``gain``.
+    """
+    tau, late = (float(v) for v in lag)
+    if late > 0.0:
+        commands = delay(commands, dt, late)
+    if tau > 0.0:
+        a = float(np.exp(-dt / tau))
+        commands = scipy.signal.lfilter([0.0, 1.0 - a], [1.0, -a], commands - commands[0],
+                                        axis=0) + commands[0]
+    return commands * gain if gain != 1.0 else commands
+
+
 def lowpass(values: np.ndarray, rate_hz: float, cutoff: float, order: float) -> np.ndarray:
     """Return the columns of ``values`` through a Butterworth low-pass starting at rest."""
     nyq = 0.5 * rate_hz
@@ -396,6 +423,7 @@ def simulate(trace: Trace, config: PlantConfig | None = None,
         raise DiagnosisError(f'recording has no usable sample interval ({dt!r} s)')
     road, forces, speed = clean_inputs(trace)
     road = envelope_road(road, speed, dt, config.envelope)
+    forces = actuator_forces(forces, dt, config.actuator_gain, config.actuator_lag)
     params = config.params
     relax = float(config.tire_relaxation)
     play = float(config.arb_play)
@@ -456,6 +484,7 @@ def predict(trace: Trace, config: PlantConfig | None = None,
                  speed=trace.speed, forces=trace.forces, states=states, meta=meta)
 
 
-__all__ = ['BUMP_REF', 'PlantConfig', 'clean_inputs', 'delay', 'envelope_road',
+__all__ = ['BUMP_REF', 'PlantConfig', 'actuator_forces', 'clean_inputs', 'delay',
+           'envelope_road',
            'fast_sensor_outputs', 'lowpass',
            'predict', 'simulate']

@@ -142,6 +142,12 @@ RANGES: dict[str, dict[str, Range]] = {
     'imu_offset': {'x': _r(-1.0, 1.0, 'm'), 'y': _r(-0.5, 0.5, 'm'), 'z': _r(-0.3, 0.5, 'm')},
     # Anti-alias filters of 1 kHz loggers: -3 dB at 10-200 Hz, orders 1-8.
     'sensor_lowpass': {'cutoff': _r(10.0, 200.0, 'Hz'), 'order': _r(1.0, 8.0, '1')},
+    # Active-suspension actuators: a miscalibrated force constant 0.5-1.5, the sign reversed in a
+    # quarter of the draws (a crossed wire is a real commissioning mistake).
+    'actuator_gain': {'gain': _r(0.5, 1.5, '1')},
+    # Actuator bandwidth 3-80 Hz (first-order lag 2-50 ms) after a controller and bus delay of
+    # 0-20 ms.
+    'actuator_lag': {'tau': _r(0.002, 0.05, 's'), 'delay': _r(0.0, 0.02, 's')},
     # Logger and bus latencies: up to 100 ms (from 0.5 ms, log-uniform); an IMU on its own
     # digital pipeline lags 0-5 ms more.
     'sensor_delay': {'delay': _r(5e-4, 0.1, 's'), 'imu_extra': _r(0.0, 0.005, 's')},
@@ -197,11 +203,19 @@ RANGES: dict[str, dict[str, Range]] = {
               'iso_speed': _r(10.0, 25.0, 'm/s'), 'iso_duration': _r(5.0, 8.0, 's'),
               # Lift-off with Table 1's soft tire needs a drop deeper than its static
               # deflection (0.18 m): ledge drops of 0.2-0.3 m replace the bumps then.
-              'ledge_depth': _r(0.2, 0.3, 'm')},
+              'ledge_depth': _r(0.2, 0.3, 'm'),
+              # Force pulses of an active suspension (2-5 kN actuators): 0.5-2 kN for 0.2-0.5 s
+              # at one drawn corner, in every test of a case with an actuator effect, after the
+              # bump has passed (the quiet second before it stays quiet).
+              'pulse_force': _r(500.0, 2000.0, 'N'), 'pulse_duration': _r(0.2, 0.5, 's')},
 }
 
 #: INTERFACE effects drawn at the emulator's defaults: no range above (filled from RANGES).
 UNRANGED = tuple(name for name in INTERFACE_EFFECTS if name not in RANGES)
+
+#: INTERFACE effects of a rig, not of a car on the road with accelerometers (issue 9): friction
+#: of a rig's plates on their guides, drift of displacement channels. Not drawn here.
+RIG_ONLY = ('guide_friction', 'sensor_drift')
 
 #: Families with an extra weight when the plan fills a full run (the two misses the issue
 #: reports come up more often).
@@ -374,8 +388,8 @@ def families(supported: Callable[[str], bool] | None = None) -> dict[str, str]:
     out['pair:random'] = 'pair'
     if supported is None:
         return out
-    return {name: group for name, group in out.items()
-            if all(supported(effect) for effect in _family_effect_names(name))}
+    return {name: group for name, group in out.items() if name not in RIG_ONLY
+            and all(supported(effect) for effect in _family_effect_names(name))}
 
 
 def _family_effect_names(family: str) -> tuple[str, ...]:
@@ -441,6 +455,8 @@ def _draw_params(rng: np.random.Generator, family: str) -> dict[str, float]:
     values = {key: rng_range.draw(rng) for key, rng_range in RANGES[family].items()}
     if family == 'sensor_lowpass':
         values['order'] = float(rng.integers(1, 9))
+    if family == 'actuator_gain' and rng.random() < 0.25:
+        values['gain'] = -values['gain']
     return values
 
 
@@ -536,7 +552,16 @@ def _iso(road_class: str, speed: float, duration: float, seed: int) -> dict[str,
                      'length': round(speed * duration + 20.0, 3), 'seed': seed}}
 
 
-def _draw_tests(rng: np.random.Generator, ledges: bool) -> tuple[Recording, ...]:
+def _with_pulse(rng: np.random.Generator, spec: dict[str, Any]) -> dict[str, Any]:
+    t = RANGES['tests']
+    start = round(spec['duration'] - 2.0, 3)  # the bump has passed; 1.5 s left to settle
+    pulse = {'corner': str(rng.choice(['fl', 'fr', 'rl', 'rr'])), 'start': start,
+             'duration': t['pulse_duration'].draw(rng), 'force': t['pulse_force'].draw(rng)}
+    return dict(spec, actuator=[pulse])
+
+
+def _draw_tests(rng: np.random.Generator, ledges: bool,
+                actuated: bool = False) -> tuple[Recording, ...]:
     t = RANGES['tests']
     height, slow, brisk = t['bump_height'].draw(rng), t['slow'].draw(rng), t['brisk'].draw(rng)
     if ledges:
@@ -554,6 +579,8 @@ def _draw_tests(rng: np.random.Generator, ledges: bool) -> tuple[Recording, ...]
     third, fourth = (0, 1) if rng.random() < 0.5 else (1, 0)
     chosen = [('train', pair[first]), ('train', others[third]),
               ('holdout', pair[second]), ('holdout', others[fourth])]
+    if actuated:
+        chosen = [(role, (kind, _with_pulse(rng, spec))) for role, (kind, spec) in chosen]
     return tuple(Recording(role, kind, spec, int(rng.integers(1, 2 ** 31)))
                  for role, (kind, spec) in chosen)
 
@@ -584,8 +611,9 @@ def draw_case(seed: int, index: int, family: str, available: Mapping[str, str],
     labels = [t.label for t in truths]
     # Lift-off needs ledge drops unless a stiffer tire is hidden too (then bumps lift it).
     ledges = 'tire_liftoff' in labels and 'parameter:kt' not in labels
-    return Case(index, family, groups[family], truths, _draw_tests(rng, ledges), noise,
-                draws=attempt + 1)
+    actuated = any(label.startswith('actuator_') for label in labels)
+    return Case(index, family, groups[family], truths, _draw_tests(rng, ledges, actuated),
+                noise, draws=attempt + 1)
 
 
 def is_visible(case: Case, visibility: Sequence[Sequence[float]]) -> bool:
@@ -788,8 +816,8 @@ def magnitudes(truth: Truth, report: Mapping[str, Any]) -> list[dict[str, Any]]:
     return out
 
 
-__all__ = ['Case', 'EXCLUSIVE', 'FILL_SHARES', 'GROUPS', 'INTERFACE_EFFECTS', 'NAMED_PAIRS',
-           'NOMINAL', 'N_RECORDINGS', 'N_TRAIN', 'PARAMETER_FIELDS', 'RANGES', 'REDRAWS',
-           'Range', 'Recording', 'Truth', 'UNRANGED', 'VISIBLE', 'WEIGHTS', 'coloured_noise',
-           'MAGNITUDE_FIELDS', 'draw_case', 'draw_visible_case', 'families', 'fitted_fields',
+__all__ = ['Case', 'EXCLUSIVE', 'FILL_SHARES', 'GROUPS', 'INTERFACE_EFFECTS', 'MAGNITUDE_FIELDS',
+           'NAMED_PAIRS', 'NOMINAL', 'N_RECORDINGS', 'N_TRAIN', 'PARAMETER_FIELDS', 'RANGES',
+           'REDRAWS', 'RIG_ONLY', 'Range', 'Recording', 'Truth', 'UNRANGED', 'VISIBLE', 'WEIGHTS',
+           'coloured_noise', 'draw_case', 'draw_visible_case', 'families', 'fitted_fields',
            'is_visible', 'magnitudes', 'payload_params', 'plan', 'score']

@@ -77,7 +77,8 @@ def _draws(family, n=40):
 
 @pytest.mark.parametrize('family', sorted(f for f in AVAILABLE
                                           if f in cases.RANGES and f != 'sensor_lowpass'
-                                          and f not in cases.PARAMETER_FIELDS))
+                                          and f not in cases.PARAMETER_FIELDS
+                                          and f != 'actuator_gain'))
 def test_effect_magnitudes_lie_in_their_physical_ranges(family):
     for case in _draws(family, 15):
         (truth,) = case.truths
@@ -165,6 +166,22 @@ def test_liftoff_alone_gets_ledge_drops_and_with_a_stiff_tire_bumps():
         assert depth in cases.RANGES['tests']['ledge_depth']
     for case in _draws('pair:kt+tire_liftoff', 5):
         assert {'bump_slow', 'bump_brisk'} <= {r.kind for r in case.recordings}
+
+
+def test_actuator_effects_get_force_pulses_and_rig_effects_are_not_drawn():
+    assert not set(cases.RIG_ONLY) & set(AVAILABLE)
+    if 'actuator_gain' not in AVAILABLE:
+        pytest.skip('no engine emulates actuator_gain')
+    gains = []
+    for case in _draws('actuator_gain', 40):
+        gains.append(case.truths[0].values['gain'])
+        assert abs(gains[-1]) in cases.RANGES['actuator_gain']['gain']
+        for rec in case.recordings:
+            (pulse,) = rec.scenario['actuator']
+            assert pulse['force'] in cases.RANGES['tests']['pulse_force']
+            assert pulse['start'] + pulse['duration'] < rec.scenario['duration']
+    assert min(gains) < 0 < max(gains)  # a reversed sign is drawn too
+    assert all('actuator' not in r.scenario for r in _draws('bump_stop', 1)[0].recordings)
 
 
 def test_pairs_and_controls():

@@ -414,6 +414,7 @@ class GapDiagnosis:
             return np.concatenate([
                 rec.normalised(plant.simulate(rec.trace, config, self.layout)).ravel() * w
                 for rec, w in zip(train, weights)])
+        vector.noise = float(sum(rec.noise_energy for rec in train))
         return vector
 
     @staticmethod
@@ -448,8 +449,16 @@ class GapDiagnosis:
         if p == 0:
             return np.array([]), float(np.sum(vector(build(cand, base, (), choice)) ** 2))
 
+        # A prior towards no effect, as weak as the identifiability test's visibility: moving
+        # across a whole range costs ident_ratio times the train noise energy. Directions the
+        # train recordings do not see stay at the neutral value instead of wandering to a
+        # bound (an IMU's lateral offset without roll), where they would mislead the holdout.
+        prior = np.sqrt(self.ident_ratio * vector.noise)
+        neutral = cand.to_unit(cand.neutral)
+
         def fun(unit):
-            return vector(build(cand, base, cand.from_unit(unit), choice))
+            return np.concatenate([vector(build(cand, base, cand.from_unit(unit), choice)),
+                                   prior * (np.asarray(unit) - neutral)])
 
         starts = [cand.to_unit(start)] if start is not None else self._starts(cand)
         costs = [float(np.sum(fun(u) ** 2)) for u in starts]

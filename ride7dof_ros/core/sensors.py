@@ -43,8 +43,6 @@ SPRUNG_CHANNELS = tuple(f'sprung_{c}' for c in CORNERS)
 UNSPRUNG_CHANNELS = tuple(f'unsprung_{c}' for c in CORNERS)
 #: The full car's accelerometer and gyro channels, in the order of :func:`sensor_outputs`.
 CHANNELS = IMU_CHANNELS + SPRUNG_CHANNELS + UNSPRUNG_CHANNELS
-#: Channels that are specific forces (m/s^2); the others are angular rates (rad/s).
-ACCEL_CHANNELS = tuple(c for c in CHANNELS if not c.startswith('imu_w'))
 
 #: Per-corner channel kinds, in canonical order: ``<kind>_<corner>``.
 CORNER_KINDS = ('sprung', 'unsprung', 'disp_sprung', 'disp_unsprung', 'travel')

@@ -48,8 +48,8 @@ from ride7dof_ros.diagnosis.plant import BUMP_REF, PlantConfig
 from ride7dof_ros.errors import DiagnosisError
 
 #: Vehicle parameters offered as ``parameter:<name>`` candidates.
-PARAMETER_NAMES = ('mass', 'ixx', 'iyy', 'l_f', 'ks_front', 'ks_rear', 'cs_front', 'cs_rear',
-                   'kt', 'mu')
+FITTED_PARAMETERS = ('mass', 'ixx', 'iyy', 'l_f', 'ks_front', 'ks_rear', 'cs_front', 'cs_rear',
+                     'kt', 'mu')
 
 #: Physical ranges of the parameters of passenger cars (SI units), and why. A range is either
 #: absolute (``'abs'``) or a factor of the nominal vehicle's own value (``'rel'``) where the
@@ -386,7 +386,7 @@ def catalogue(params: VehicleParams | None = None) -> dict[str, Candidate]:
     decades.
     """
     params = params if params is not None else VehicleParams()
-    cands = [_parameter(name, params) for name in PARAMETER_NAMES] + [_payload(params)]
+    cands = [_parameter(name, params) for name in FITTED_PARAMETERS] + [_payload(params)]
     edge = (False, False)
     cands += [
         # Compression and rebound rates of real dampers: 0.2-4 times an average rate
@@ -514,5 +514,5 @@ def build(candidate: Candidate, config: PlantConfig, values: Sequence[float],
     return candidate.build(config, values, **(choice or {}))
 
 
-__all__ = ['CATALOGUE', 'Candidate', 'PARAMETER_NAMES', 'PHYSICAL_RANGES', 'UNITS',
+__all__ = ['CATALOGUE', 'Candidate', 'FITTED_PARAMETERS', 'PHYSICAL_RANGES', 'UNITS',
            'apply_payload', 'build', 'catalogue', 'get_candidates', 'physical_bounds']

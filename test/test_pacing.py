@@ -122,17 +122,17 @@ def test_hybrid_only_sleeps_for_a_while_once_it_is_held_back():
     fake = FakeTime(tick=20_000)  # 20 us per clock read: spinning takes few reads
     pacer = Pacer(1000.0, 1.0, 'hybrid', 0.0007, clock=fake.clock, sleep=fake.sleep)
     pacer.start()
-    for k in range(int(2 * CALM_SECONDS * 1000)):
+    for k in range(int(2 * CALM_SECONDS * 1000) + 200):
         pacer.wait(k)
         if k == 5:
             fake.work(0.003)  # a hiccup: steps 5 to 7 are late, hybrid goes on spinning
         if k == 9:
             assert pacer.calm_waits == 0
         if k == 10:
-            fake.work(0.012)  # held back by another process: steps 10 to 21 are late
+            fake.work(0.102)  # held back by another process: steps 10 to 111 are late
         pacer.done(k)
-    assert pacer.late == 15
-    # From the 10th late step of the second on, each wait sleeps right to the deadline: one
+    assert pacer.late >= 3 + 102  # catching up costs clock reads too
+    # From the 100th late step of the second on, each wait sleeps right to the deadline: one
     # sleep and no spinning, for CALM_SECONDS after the last late step; then it spins again.
     calm = int(CALM_SECONDS * 1000)
     assert pacer.calm_waits == pytest.approx(calm - 1, abs=2)

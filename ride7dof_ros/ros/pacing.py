@@ -36,7 +36,12 @@ WAIT_STRATEGIES = ('sleep', 'hybrid', 'spin')
 #: Once ``hybrid`` is held back, it only sleeps for this long after the last late step (s).
 CALM_SECONDS = 1.0
 #: Share of one second's steps that must be late for ``hybrid`` to stop spinning (10 at least).
-CALM_LATE = 0.01
+#: A tenth: on a quiet 2-core machine a 1 kHz loop is late in well under 1 % of its steps, in
+#: bursts (a garbage collection, a page fault) that spinning still helps to absorb; a loop that
+#: misses one deadline in ten is held back by other processes, and spinning only takes more of
+#: the CPU they need. (At 0.01 the quiet-machine bursts tripped it: p99 publication lag 1.7-2.3x
+#: the bare loop's, against 1.3x without it.)
+CALM_LATE = 0.1
 
 
 class LagHistogram:

@@ -15,6 +15,7 @@ from ride7dof_ros.io.cdr import (
     cdr_problem,
     is_applied_cdr,
     parse_applied_label,
+    plain_array,
 )
 from ride7dof_ros.ros.inputs import (
     REASONS,
@@ -22,7 +23,6 @@ from ride7dof_ros.ros.inputs import (
     SequenceGaps,
     WarnThrottle,
     check_values,
-    plain_array,
 )
 
 S = 1_000_000_000

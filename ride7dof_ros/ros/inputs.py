@@ -11,12 +11,8 @@ them). A rejection's warning is throttled per topic *and*
 reason (:class:`WarnThrottle`), so a flood of one problem cannot hide another; rclpy's
 ``throttle_duration_sec`` would throttle per call site, across topics.
 
-The wire conventions (the applied-input label, the CDR length check) are in
-:mod:`ride7dof_ros.io.cdr`. :func:`plain_array` is the drain's fast path: it reads the values of
-the usual command (a ``Float64MultiArray`` with an empty layout) straight from the CDR bytes
-(validated and counted in 4-8 us, against 27-34 us through the length check and rclpy's type
-support, measured on the 2-core development machine under load); anything else goes to the full
-decoder.
+The wire conventions (the applied-input label, the CDR length check, the drain's fast path
+:func:`~ride7dof_ros.io.cdr.plain_array`) are in :mod:`ride7dof_ros.io.cdr`.
 :class:`SequenceGaps` counts the messages a keep-last queue dropped before the loop took them.
 
 Nothing here imports rclpy.
@@ -26,7 +22,6 @@ from __future__ import annotations
 
 import bisect
 import math
-import struct
 import threading
 from collections.abc import Callable, Sequence
 
@@ -80,30 +75,6 @@ def describe(reason: str, data: Sequence[float], limit: float, size: int = 4) ->
     if reason == 'too_large':
         return f'a value beyond +-{limit:g} ({np.array2string(np.asarray(data), precision=4)})'
     return 'a NaN value' if reason == 'nan' else 'an infinite value'
-
-
-_HEADS = {0: struct.Struct('>3I'), 1: struct.Struct('<3I')}
-
-
-def plain_array(raw: bytes) -> tuple[float, ...] | None:
-    """
-    Return the values of a CDR ``Float64MultiArray`` with an empty layout, or None.
-
-    None for anything else (layout dimensions, an encapsulation other than plain CDR, too few
-    bytes): the caller then decodes ``raw`` in full, which decides whether it is a message at all.
-    The bytes are: the 4-byte encapsulation header, the dimension count (0), ``data_offset``, the
-    value count, padding to 8 bytes (relative to the end of the header), the doubles.
-    """
-    if len(raw) < 16 or raw[0] != 0 or raw[1] not in (0, 1):
-        return None
-    dims, _, count = _HEADS[raw[1]].unpack_from(raw, 4)
-    if dims != 0:
-        return None
-    if count == 0:
-        return ()
-    if 20 + 8 * count > len(raw):
-        return None
-    return struct.unpack_from(('<' if raw[1] else '>') + 'd' * count, raw, 20)
 
 
 class SequenceGaps:
@@ -301,4 +272,4 @@ class InputChannel:
 
 
 __all__ = ['InputChannel', 'REASONS', 'SequenceGaps', 'WarnThrottle', 'check_values',
-           'describe', 'plain_array']
+           'describe']

@@ -13,7 +13,7 @@ Load shedding: input can never cost more than a bounded share of a step. The inp
 subscriptions keep the last :data:`INPUT_DEPTH` messages per topic (reliable, keep last): a
 flood beyond what the loop takes is overwritten inside DDS, where it costs no Python time; the
 loop takes at most :data:`INPUT_BATCH` per topic and step, a usual command's values are read
-straight from its CDR bytes (:func:`~ride7dof_ros.ros.inputs.plain_array`), and the messages
+straight from its CDR bytes (:func:`~ride7dof_ros.io.cdr.plain_array`), and the messages
 that were overwritten are counted from the publishers' sequence numbers
 (:class:`~ride7dof_ros.ros.inputs.SequenceGaps`) as ``<topic>.dropped`` on ``/diagnostics``.
 Only the newest valid value per topic and step is applied anyway. Each sensor group (IMU, body
@@ -94,6 +94,7 @@ from ride7dof_ros.io.cdr import (
     array_bytes,
     cdr_problem,
     is_applied_cdr,
+    plain_array,
 )
 from ride7dof_ros.ros.config import (
     PARAMETER_NAMES,
@@ -102,7 +103,7 @@ from ride7dof_ros.ros.config import (
     SimConfig,
     config_from_parameters,
 )
-from ride7dof_ros.ros.inputs import InputChannel, SequenceGaps, plain_array
+from ride7dof_ros.ros.inputs import InputChannel, SequenceGaps
 from ride7dof_ros.ros.pacing import Pacer
 
 NODE_NAME = 'ride7dof_sim'

@@ -1,6 +1,8 @@
 # Parameters of the ride7dof_sim node, every one with its default value.
 # Use: ride7dof_sim --ros-args --params-file config/ride7dof_sim.yaml -p name:=value
-# All are read once at start-up (read-only while the node runs).
+# All are read once at start-up (read-only while the node runs). The vehicle is the full car;
+# another vehicle.layout takes only its own vehicle.* parameters: see
+# config/ride7dof_rig_quarter.yaml for a quarter car.
 ride7dof_sim:
   ros__parameters:
     # built-in scenario name or path of a scenario YAML file; after it the road stays flat at its
@@ -33,14 +35,18 @@ ride7dof_sim:
     # at most one warning per topic and reason per period (s)
     warn_period: 2.0
     # when the state leaves its physical range: reset (reset to rest on the current road, zero the
-    # forces, go on) or stop (exit with code 3)
+    # forces, go on) or stop (exit with code 3). The range: heave from the mean road and each wheel
+    # from its road within 1 m, roll and pitch within 0.5 rad, each beyond the most that roads
+    # within max_road_height (or the scenario's) can produce in the linear model; the limits are on
+    # /diagnostics
     on_divergence: 'reset'
     # period of /diagnostics (s, wall clock)
     diagnostics_period: 1.0
     # period of vehicle/speed (s, simulated time)
     speed_period: 0.1
-    # before starting, wait up to this long (s) until imu/body has a subscriber (e.g. ros2 bag
-    # record), so that it does not miss sample 0
+    # before starting, wait up to this long (s) until the first sensor topic (imu/body;
+    # accel/sprung/<c> for a quarter car) has a subscriber (e.g. ros2 bag record), so that it does
+    # not miss sample 0
     wait_for_subscribers: 0.0
     # record every published topic to this new rosbag2/MCAP directory (empty: no recording)
     record_path: ''
@@ -53,9 +59,15 @@ ride7dof_sim:
     sprung_rate_hz: 0.0
     # publication rate of accel/unsprung/* (Hz), as imu_rate_hz; 0 = rate_hz
     unsprung_rate_hz: 0.0
+    # publication rate of displacement/* and suspension/travel (Hz), as imu_rate_hz; 0 = rate_hz
+    displacement_rate_hz: 0.0
     # run the loop thread with SCHED_FIFO at this priority (1-99) where the system permits it (a
     # log line says whether it does); 0 = the normal scheduler
     realtime_priority: 0
+    # also publish the displacement sensors at the layout's corners: displacement/sprung,
+    # displacement/unsprung and suspension/travel (sensor_msgs/JointState, one prismatic joint per
+    # corner)
+    sensors.displacement: false
     # add sensor noise and bias (noise.* parameters)
     noise: true
     # accelerometer white noise per sample (m/s^2)
@@ -66,13 +78,22 @@ ride7dof_sim:
     noise.accel_bias_std: 0.02
     # std of the constant gyro bias (rad/s)
     noise.gyro_bias_std: 0.001
+    # displacement and travel white noise per sample (m)
+    noise.disp_std: 0.0001
+    # std of the constant displacement and travel offset (m)
+    noise.disp_bias_std: 0.0002
     # seed of the noise generator
     noise.seed: 0
     # body IMU position (x, y, z) from the CG (m)
     imu_position: [0.0, 0.0, 0.0]
-    # offsets of the four body accelerometers from the corner points, 12 numbers (x, y, z per
-    # corner, corner order, body frame, m)
+    # offsets of the body accelerometers from the corner points, 3 numbers (x, y, z, body frame, m)
+    # per corner of the layout in corner order: 12 for the full car, 3 for a quarter car
     sprung_offsets: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
+    # full, half_pitch, half_roll or quarter (INTERFACE.md "Layouts"). The vehicle.* defaults below
+    # are those of the full car; another layout takes the vehicle.* parameters it uses, per axle
+    # for half_pitch and axle-free (vehicle.mu, ks, cs, kt, ct) for half_roll and quarter, with its
+    # nominal share as defaults (VehicleParams.nominal), and refuses the others
+    vehicle.layout: 'full'
     # sprung mass (kg)
     vehicle.mass: 1250.0
     # roll inertia of the sprung mass (kg m^2)
@@ -103,3 +124,17 @@ ride7dof_sim:
     vehicle.kt_rear: 23000.0
     # gravitational acceleration (m/s^2)
     vehicle.gravity: 9.81
+    # front tire damping per corner (N s/m)
+    vehicle.ct_front: 0.0
+    # rear tire damping (N s/m)
+    vehicle.ct_rear: 0.0
+    # half_roll and quarter: unsprung mass per wheel (kg)
+    # vehicle.mu: (not set for the full car)
+    # half_roll and quarter: spring rate per wheel (N/m)
+    # vehicle.ks: (not set for the full car)
+    # half_roll and quarter: damping per wheel (N s/m)
+    # vehicle.cs: (not set for the full car)
+    # half_roll and quarter: tire stiffness per wheel (N/m)
+    # vehicle.kt: (not set for the full car)
+    # half_roll and quarter: tire damping per wheel (N s/m)
+    # vehicle.ct: (not set for the full car)

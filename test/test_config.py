@@ -7,11 +7,21 @@ from pathlib import Path
 import pytest
 import yaml
 
+from ride7dof_ros.core.layout import LAYOUTS
+from ride7dof_ros.core.sensors import CHANNELS, default_channels
 from ride7dof_ros.core.vehicle import FIELD_NAMES, VehicleParams
 from ride7dof_ros.errors import ParameterError, ScenarioError
-from ride7dof_ros.ros.config import PARAMETERS, config_from_parameters, defaults
+from ride7dof_ros.ros.config import (
+    PARAMETERS,
+    VEHICLE_NAMES,
+    VEHICLE_PARAMETERS,
+    config_from_parameters,
+    defaults,
+    layout_defaults,
+)
 
-PARAMS_FILE = Path(__file__).resolve().parents[1] / 'config' / 'ride7dof_sim.yaml'
+CONFIG = Path(__file__).resolve().parents[1] / 'config'
+PARAMS_FILE = CONFIG / 'ride7dof_sim.yaml'
 
 
 def test_defaults_are_the_paper_pitch_test_in_real_time_with_the_nominal_vehicle():
@@ -24,13 +34,87 @@ def test_defaults_are_the_paper_pitch_test_in_real_time_with_the_nominal_vehicle
 
 
 def test_params_file_holds_every_parameter_with_its_default():
-    data = yaml.safe_load(PARAMS_FILE.read_text())
-    values = data['ride7dof_sim']['ros__parameters']
-    assert set(values) == {spec.name for spec in PARAMETERS}
+    text = PARAMS_FILE.read_text()
+    values = yaml.safe_load(text)['ride7dof_sim']['ros__parameters']
+    # a parameter the full car does not use (default None) is there as a comment only
+    assert set(values) == {spec.name for spec in PARAMETERS if spec.default is not None}
     for spec in PARAMETERS:
+        if spec.default is None:
+            assert f'    # {spec.name}: ' in text, spec.name
+            continue
         expected = list(spec.default) if isinstance(spec.default, tuple) else spec.default
         assert values[spec.name] == expected, spec.name
     assert config_from_parameters(values) == config_from_parameters({})
+
+
+def test_the_quarter_rig_params_file_is_the_rig_vehicle():
+    data = yaml.safe_load((CONFIG / 'ride7dof_rig_quarter.yaml').read_text())
+    cfg = config_from_parameters(data['ride7dof_sim']['ros__parameters'])
+    assert cfg.vehicle == VehicleParams.from_yaml(CONFIG / 'rig_quarter.yaml')
+    assert cfg.vehicle.layout == 'quarter' and cfg.vehicle.ct.tolist() == [5.0]
+    assert cfg.layout.channel_names('quarter') == (
+        'sprung_q', 'unsprung_q', 'disp_sprung_q', 'disp_unsprung_q', 'travel_q')
+
+
+def test_each_layout_takes_its_own_vehicle_parameters_with_its_nominal_share():
+    for layout in LAYOUTS:
+        cfg = config_from_parameters({'vehicle.layout': layout})
+        assert cfg.vehicle == VehicleParams.nominal(layout)
+        assert cfg.layout.channel_names(layout) == default_channels(layout)
+        declared = layout_defaults(layout)
+        assert config_from_parameters(declared) == cfg
+        for name in VEHICLE_NAMES:
+            assert (declared[f'vehicle.{name}'] is None) == \
+                (name not in VEHICLE_PARAMETERS[layout]), (layout, name)
+    assert layout_defaults('full') == defaults()
+    # INTERFACE.md "Layouts": axle-free names for half_roll and quarter, per axle otherwise
+    assert VEHICLE_PARAMETERS['quarter'] == ('mass', 'mu', 'ks', 'cs', 'kt', 'ct', 'gravity')
+    assert VEHICLE_PARAMETERS['half_roll'] == ('mass', 'ixx', 'track', 'mu', 'ks', 'cs', 'kt',
+                                               'ct', 'gravity')
+    assert set(VEHICLE_PARAMETERS['half_pitch']) == set(VEHICLE_PARAMETERS['full']) - {
+        'ixx', 'track'}
+    cfg = config_from_parameters({'vehicle.layout': 'half_roll', 'vehicle.kt': 2e5,
+                                  'vehicle.ct': 40, 'vehicle.ixx': 150.0})
+    assert cfg.vehicle.kt.tolist() == [2e5, 2e5] and cfg.vehicle.ct.tolist() == [40.0, 40.0]
+    assert cfg.vehicle.ixx == 150.0 and cfg.vehicle.mass == VehicleParams().mass / 2
+    cfg = config_from_parameters({'vehicle.ct_rear': 250.0})
+    assert cfg.vehicle.ct.tolist() == [0.0, 0.0, 250.0, 250.0]
+
+
+def test_displacement_sensors_are_a_sensor_group():
+    cfg = config_from_parameters({'sensors.displacement': True, 'rate_hz': 1000,
+                                  'displacement_rate_hz': 250, 'noise.disp_std': 1e-3})
+    assert cfg.layout.channel_names('full') == CHANNELS + tuple(
+        f'{kind}_{c}' for kind in ('disp_sprung', 'disp_unsprung', 'travel')
+        for c in ('fl', 'fr', 'rl', 'rr'))
+    assert cfg.every('displacement') == 4 and cfg.noise.disp_std == 1e-3
+    assert config_from_parameters({}).layout.channels is None  # the fast full-car path
+    with pytest.raises(ParameterError, match='displacement_rate_hz'):
+        config_from_parameters({'displacement_rate_hz': 300.0})
+
+
+@pytest.mark.parametrize('values, words', [
+    ({'vehicle.layout': 'semi'}, "'vehicle.layout' must be one of full, half_pitch"),
+    ({'vehicle.layout': 3}, "'vehicle.layout'"),
+    ({'vehicle.layout': 'quarter', 'vehicle.ixx': 300.0},
+     "'vehicle.ixx' is not one of vehicle.layout quarter, which takes vehicle.mass, "
+     'vehicle.mu'),
+    ({'vehicle.layout': 'half_roll', 'vehicle.ks_front': 1e4}, "'vehicle.ks_front'"),
+    ({'vehicle.kt': 1e5}, "'vehicle.kt' is not one of vehicle.layout full"),
+    ({'vehicle.layout': 'quarter', 'vehicle.mu': 'heavy'}, "'vehicle.mu' must be a finite"),
+    ({'vehicle.layout': 'quarter', 'vehicle.ct': -1.0},
+     "parameter 'vehicle.ct' must be finite and non-negative, got -1.0"),
+    ({'vehicle.layout': 'half_pitch', 'vehicle.l_f': 3.0}, 'l_f must lie strictly'),
+    ({'vehicle.layout': 'quarter', 'sprung_offsets': [0.0] * 12},
+     "'sprung_offsets' must be a list of 3 numbers"),
+    ({'vehicle.layout': 'quarter', 'scenario': 'actuator_pulse'},
+     'does not fit vehicle.layout quarter'),
+    ({'sensors.displacement': 1}, "'sensors.displacement' must be true or false"),
+])
+def test_bad_layout_parameters_name_the_parameter(values, words):
+    with pytest.raises((ParameterError, ScenarioError)) as info:
+        config_from_parameters(values)
+    assert words in str(info.value) and '\n' not in str(info.value)
 
 
 def test_every_vehicle_field_is_a_parameter():

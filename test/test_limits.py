@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from ride7dof_ros.core.limits import state_limits, state_problem
+from ride7dof_ros.core.limits import checked, state_limits, state_problem
 from ride7dof_ros.core.simulation import propagate
 from ride7dof_ros.core.vehicle import VehicleParams
 
@@ -92,3 +92,61 @@ def test_an_absurd_force_leaves_the_physical_range(force, height):
     states = propagate(params, 1e-3, np.zeros((n, 4)), forces, np.zeros(14))
     problems = [state_problem(x, np.zeros(4), limits) for x in states]
     assert any(problems), np.abs(_checked(states, np.zeros((n, 4)))).max(axis=0)
+
+
+def _layout_checked(params: VehicleParams, states: np.ndarray, road: np.ndarray) -> np.ndarray:
+    """Heave from the mean road, the body angles, each wheel from its road, for any layout."""
+    nb = len(params.layout_spec.body)
+    return np.column_stack([states[:, 0] - road.mean(axis=1), states[:, 1:nb],
+                            states[:, nb:nb + road.shape[1]] - road])
+
+
+LAYOUT_VEHICLES = {
+    'half_pitch': VehicleParams.nominal('half_pitch'),
+    'half_roll': VehicleParams.nominal('half_roll').with_changes(ct=300.0),
+    'quarter': VehicleParams.nominal('quarter'),
+    # the lab rig (config/rig_quarter.yaml): light, with tire damping
+    'rig': VehicleParams.from_mapping({'layout': 'quarter', 'mass': 2.45, 'mu': 1.0,
+                                       'ks': 900.0, 'cs': 7.5, 'kt': 1250.0, 'ct': 5.0}),
+}
+
+
+@pytest.mark.parametrize('name', list(LAYOUT_VEHICLES))
+def test_every_layout_has_its_own_range_that_accepted_roads_never_leave(name):
+    params = LAYOUT_VEHICLES[name]
+    spec = params.layout_spec
+    nc = spec.n_corners
+    height = 0.1
+    limits = state_limits(params, height)
+    assert checked(params.layout)[0] == 'heave' and len(limits) == len(spec.body) + nc
+    assert [c.split()[-1] for c in checked(params.layout)[len(spec.body):]] == list(spec.corners)
+    n, dt = 8000, 1e-3
+    zeros = np.zeros((n, nc))
+    # The worst road of each quantity (as above) reaches close to its limit, never beyond. Each
+    # sample's response is that to a triangle (the road linear between samples) inside the
+    # run: with tire damping its rising edge acts too, so it is taken one sample in.
+    impulse = np.zeros((n, nc, len(limits)))
+    for j in range(nc):
+        road = np.zeros((n + 1, nc))
+        road[1, j] = 1.0
+        states = propagate(params, dt, road, np.zeros((n + 1, nc)),
+                           np.zeros(2 * (len(spec.body) + nc)))
+        impulse[:, j] = _layout_checked(params, states, road)[1:]
+    margins = np.array([0.5 if q in ('roll', 'pitch') else 1.0 for q in checked(params.layout)])
+    for q in range(len(limits)):
+        road = height * np.where(impulse[::-1, :, q] >= 0.0, 1.0, -1.0)
+        states = propagate(params, dt, road, zeros)
+        values = np.abs(_layout_checked(params, states, road))
+        worst = int(np.argmax((values / limits).max(axis=1)))
+        assert state_problem(states[worst], road[worst], limits, params.layout) is None
+        assert values.max(axis=0)[q] > 0.97 * (limits[q] - margins[q]), (q, values.max(axis=0))
+        assert np.all(values <= limits)
+    # a force far beyond what the body can carry leaves it, and the message names the corner
+    forces = np.tile(np.full(nc, 1e4 * params.mass), (n // 4, 1))
+    states = propagate(params, dt, np.zeros((n // 4, nc)), forces)
+    problems = [state_problem(x, np.zeros(nc), limits, params.layout) for x in states]
+    assert any(problems)
+    big = np.zeros(2 * (len(spec.body) + nc))
+    big[len(spec.body)] = -limits[-nc] - 0.1
+    assert f'wheel travel {spec.corners[0]} ' in state_problem(big, np.zeros(nc), limits,
+                                                               params.layout)

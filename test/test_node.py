@@ -328,6 +328,8 @@ def test_params_file_and_an_integer_rate_override(ros_env, tmp_path):
     ('vehicle.mass:=-1250.0', 'mass'),
     ('rate_hz:=0', 'rate_hz'),
     ('scenario:=no_such_test', 'no_such_test'),
+    ('vehicle.layout:=semi_trailer', 'vehicle.layout'),
+    ('vehicle.kt:=180000.0', 'vehicle.kt'),  # the full car takes it per axle
 ])
 def test_invalid_parameter_gives_one_line_and_a_non_zero_exit(ros_env, tmp_path, param, words):
     node = Node(ros_env, tmp_path, param)

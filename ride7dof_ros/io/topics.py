@@ -100,6 +100,24 @@ def sensor_topics(layout: str, channels: tuple[str, ...]) -> tuple[tuple[str, st
     return tuple(out)
 
 
+#: Sensor groups, each with a publication rate of its own in the node: the body IMU, the body
+#: and the wheel accelerometers, the displacement sensors.
+SENSOR_GROUPS = ('imu', 'sprung', 'unsprung', 'displacement')
+
+
+def sensor_group(topic: str) -> str:
+    """Return the :data:`SENSOR_GROUPS` entry of a sensor topic (relative or absolute name)."""
+    name = relative(topic)
+    if name == IMU:
+        return 'imu'
+    if name in (DISP_SPRUNG, DISP_UNSPRUNG, TRAVEL):
+        return 'displacement'
+    for group in ('sprung', 'unsprung'):
+        if name.startswith(f'accel/{group}/'):
+            return group
+    raise ValueError(f'{topic!r} is not a sensor topic')
+
+
 #: Every topic a recording of any layout may hold, with its type (what readers look for).
 READABLE_TYPES = {topic: msgtype for layout in LAYOUTS
                   for topic, msgtype in recording_types(layout).items()}

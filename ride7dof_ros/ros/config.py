@@ -16,16 +16,23 @@ import math
 from collections.abc import Mapping
 from typing import Any
 
-from ride7dof_ros.core.scenario import Scenario, load_scenario
-from ride7dof_ros.core.sensors import SensorLayout, SensorNoise
-from ride7dof_ros.core.timebase import check_rate
-from ride7dof_ros.core.vehicle import FIELD_NAMES, VehicleParams
-from ride7dof_ros.errors import ParameterError
-from ride7dof_ros.ros.pacing import WAIT_STRATEGIES
+import numpy as np
 
-#: Sensor groups with a publication rate of their own: ``imu/body``, ``accel/sprung/*``,
-#: ``accel/unsprung/*``.
-SENSOR_GROUPS = ('imu', 'sprung', 'unsprung')
+from ride7dof_ros.core.layout import LAYOUT_NAMES, LAYOUTS, get_layout
+from ride7dof_ros.core.scenario import Scenario, load_scenario
+from ride7dof_ros.core.sensors import (
+    DISPLACEMENT_KINDS,
+    SensorLayout,
+    SensorNoise,
+    check_channels,
+    corner_channels,
+    default_channels,
+)
+from ride7dof_ros.core.timebase import check_rate
+from ride7dof_ros.core.vehicle import AXLE_PARAMETERS, FIELD_NAMES, VehicleParams
+from ride7dof_ros.errors import ParameterError, Ride7dofError, ScenarioError
+from ride7dof_ros.io.topics import SENSOR_GROUPS
+from ride7dof_ros.ros.pacing import WAIT_STRATEGIES
 #: What the node does when the model's state leaves its physical range.
 DIVERGENCE_POLICIES = ('reset', 'stop')
 
@@ -63,7 +70,29 @@ _VEHICLE_DOC = {
     'cs_front': 'front damping per corner (N s/m)', 'cs_rear': 'rear damping (N s/m)',
     'kt_front': 'front tire stiffness per corner (N/m)', 'kt_rear': 'rear tire stiffness (N/m)',
     'gravity': 'gravitational acceleration (m/s^2)',
+    'ct_front': 'front tire damping per corner (N s/m)', 'ct_rear': 'rear tire damping (N s/m)',
+    'mu': 'half_roll and quarter: unsprung mass per wheel (kg)',
+    'ks': 'half_roll and quarter: spring rate per wheel (N/m)',
+    'cs': 'half_roll and quarter: damping per wheel (N s/m)',
+    'kt': 'half_roll and quarter: tire stiffness per wheel (N/m)',
+    'ct': 'half_roll and quarter: tire damping per wheel (N s/m)',
 }
+
+
+def _layout_vehicle_names(layout: str) -> tuple[str, ...]:
+    """Return the vehicle parameters (without ``vehicle.``) the node reads for ``layout``."""
+    used = LAYOUTS[layout].parameters
+    # one name per quantity: per axle where the layout has two axles' values, else axle-free
+    return tuple(name for name in used
+                 if not (name in AXLE_PARAMETERS and f'{name}_front' in used)) + ('gravity',)
+
+
+#: The ``vehicle.*`` parameters of each layout (names without ``vehicle.``): the full and the
+#: half-pitch car per axle (``ks_front``, ``ks_rear``, ...), the half-roll and the quarter car
+#: axle-free (``ks``, ...), as INTERFACE.md "Layouts" lists them.
+VEHICLE_PARAMETERS = {layout: _layout_vehicle_names(layout) for layout in LAYOUT_NAMES}
+#: Every ``vehicle.*`` parameter name of any layout (without ``vehicle.``), in table order.
+VEHICLE_NAMES = FIELD_NAMES + ('ct_front', 'ct_rear') + AXLE_PARAMETERS
 
 #: Every parameter the node declares, in the order of ``config/ride7dof_sim.yaml``. All are
 #: read once at start-up and are read-only at run time.
@@ -101,8 +130,9 @@ PARAMETERS: tuple[ParamSpec, ...] = (
     ParamSpec('diagnostics_period', 1.0, 'period of /diagnostics (s, wall clock)'),
     ParamSpec('speed_period', 0.1, 'period of vehicle/speed (s, simulated time)'),
     ParamSpec('wait_for_subscribers', 0.0,
-              'before starting, wait up to this long (s) until imu/body has a subscriber (e.g. '
-              'ros2 bag record), so that it does not miss sample 0'),
+              'before starting, wait up to this long (s) until the first sensor topic (imu/body; '
+              'accel/sprung/<c> for a quarter car) has a subscriber (e.g. ros2 bag record), so '
+              'that it does not miss sample 0'),
     ParamSpec('record_path', '',
               'record every published topic to this new rosbag2/MCAP directory (empty: no '
               'recording)'),
@@ -114,9 +144,16 @@ PARAMETERS: tuple[ParamSpec, ...] = (
               'publication rate of accel/sprung/* (Hz), as imu_rate_hz; 0 = rate_hz'),
     ParamSpec('unsprung_rate_hz', 0.0,
               'publication rate of accel/unsprung/* (Hz), as imu_rate_hz; 0 = rate_hz'),
+    ParamSpec('displacement_rate_hz', 0.0,
+              'publication rate of displacement/* and suspension/travel (Hz), as imu_rate_hz; '
+              '0 = rate_hz'),
     ParamSpec('realtime_priority', 0,
               'run the loop thread with SCHED_FIFO at this priority (1-99) where the system '
               'permits it (a log line says whether it does); 0 = the normal scheduler'),
+    ParamSpec('sensors.displacement', False,
+              "also publish the displacement sensors at the layout's corners: "
+              'displacement/sprung, displacement/unsprung and suspension/travel '
+              '(sensor_msgs/JointState, one prismatic joint per corner)'),
     ParamSpec('noise', True, 'add sensor noise and bias (noise.* parameters)'),
     ParamSpec('noise.accel_std', _NOISE.accel_std, 'accelerometer white noise per sample (m/s^2)'),
     ParamSpec('noise.gyro_std', _NOISE.gyro_std, 'gyro white noise per sample (rad/s)'),
@@ -124,13 +161,26 @@ PARAMETERS: tuple[ParamSpec, ...] = (
               'std of the constant accelerometer bias (m/s^2)'),
     ParamSpec('noise.gyro_bias_std', _NOISE.gyro_bias_std,
               'std of the constant gyro bias (rad/s)'),
+    ParamSpec('noise.disp_std', _NOISE.disp_std,
+              'displacement and travel white noise per sample (m)'),
+    ParamSpec('noise.disp_bias_std', _NOISE.disp_bias_std,
+              'std of the constant displacement and travel offset (m)'),
     ParamSpec('noise.seed', _NOISE.seed, 'seed of the noise generator'),
     ParamSpec('imu_position', (0.0, 0.0, 0.0), 'body IMU position (x, y, z) from the CG (m)'),
     ParamSpec('sprung_offsets', (0.0,) * 12,
-              'offsets of the four body accelerometers from the corner points, 12 numbers '
-              '(x, y, z per corner, corner order, body frame, m)'),
-) + tuple(ParamSpec(f'vehicle.{name}', getattr(_NOMINAL, name), _VEHICLE_DOC[name])
-          for name in FIELD_NAMES)
+              'offsets of the body accelerometers from the corner points, 3 numbers (x, y, z, '
+              'body frame, m) per corner of the layout in corner order: 12 for the full car, '
+              '3 for a quarter car'),
+    ParamSpec('vehicle.layout', 'full',
+              'full, half_pitch, half_roll or quarter (INTERFACE.md "Layouts"). The vehicle.* '
+              'defaults below are those of the full car; another layout takes the vehicle.* '
+              'parameters it uses, per axle for half_pitch and axle-free (vehicle.mu, ks, cs, '
+              'kt, ct) for half_roll and quarter, with its nominal share as defaults '
+              '(VehicleParams.nominal), and refuses the others'),
+) + tuple(ParamSpec(f'vehicle.{name}',
+                    getattr(_NOMINAL, name) if name in VEHICLE_PARAMETERS['full'] else None,
+                    _VEHICLE_DOC[name])
+          for name in VEHICLE_NAMES)
 
 PARAMETER_NAMES = tuple(spec.name for spec in PARAMETERS)
 
@@ -163,7 +213,8 @@ class SimConfig:
     noise : SensorNoise or None
         Sensor noise and bias; None = noise-free.
     layout : SensorLayout
-        Sensor positions.
+        Sensor positions and channels (``channels`` None: the default channels of the vehicle's
+        layout, :func:`~ride7dof_ros.core.sensors.default_channels`).
     actuator_timeout : float
         Time without an actuator command after which the forces drop to zero (s).
     max_road_height : float
@@ -184,7 +235,7 @@ class SimConfig:
         Recording directory, or empty for none.
     record_diagnostics : bool
         Whether the recording holds ``/diagnostics`` too.
-    imu_rate_hz, sprung_rate_hz, unsprung_rate_hz : float
+    imu_rate_hz, sprung_rate_hz, unsprung_rate_hz, displacement_rate_hz : float
         Publication rate of each sensor group (Hz): ``rate_hz`` divided by a whole number; 0
         publishes at every step.
     realtime_priority : int
@@ -215,6 +266,7 @@ class SimConfig:
     imu_rate_hz: float = 0.0
     sprung_rate_hz: float = 0.0
     unsprung_rate_hz: float = 0.0
+    displacement_rate_hz: float = 0.0
     realtime_priority: int = 0
 
     def __post_init__(self) -> None:
@@ -249,8 +301,47 @@ def _every(name: str, rate: float, step_rate: float) -> int:
 
 
 def defaults() -> dict[str, Any]:
-    """Return every parameter's default value by name."""
+    """
+    Return every parameter's default value by name, as :data:`PARAMETERS` has them.
+
+    A default of None marks a parameter the full car does not use (not set).
+    """
     return {spec.name: spec.default for spec in PARAMETERS}
+
+
+def layout_defaults(layout: str = 'full') -> dict[str, Any]:
+    """
+    Return every parameter's default for a vehicle of ``layout``: what the node declares.
+
+    The ``vehicle.*`` parameters the layout uses (:data:`VEHICLE_PARAMETERS`) default to its
+    nominal share (:meth:`VehicleParams.nominal`), the others to None (not set);
+    ``sprung_offsets`` to three zeros per corner. For ``full`` this is :func:`defaults`.
+
+    Raises
+    ------
+    ParameterError
+        When ``layout`` is not a layout name.
+    """
+    spec = _layout(layout)
+    nominal = VehicleParams.nominal(spec.name)
+    out = defaults()
+    out['vehicle.layout'] = spec.name
+    out['sprung_offsets'] = (0.0,) * (3 * spec.n_corners)
+    used = VEHICLE_PARAMETERS[spec.name]
+    for name in VEHICLE_NAMES:
+        value = None
+        if name in used:
+            value = getattr(nominal, f'{name}_front' if name in AXLE_PARAMETERS else name)
+        out[f'vehicle.{name}'] = value
+    return out
+
+
+def _layout(value: Any):
+    try:
+        return get_layout(value)
+    except ParameterError as err:
+        raise ParameterError(f"parameter 'vehicle.layout' must be one of "
+                             f'{", ".join(LAYOUT_NAMES)}, got {value!r}') from err
 
 
 def _number(name: str, value: Any, *, positive: bool = False,
@@ -279,12 +370,31 @@ def _flag(name: str, value: Any) -> bool:
     return value
 
 
-def _numbers(name: str, value: Any, sizes: tuple[int, ...]) -> tuple[float, ...]:
+def _numbers(name: str, value: Any, sizes: tuple[int, ...], why: str = '') -> tuple[float, ...]:
     if isinstance(value, (str, bytes)) or not hasattr(value, '__len__') \
             or len(value) not in sizes:
         raise ParameterError(f'parameter {name!r} must be a list of '
-                             f'{" or ".join(map(str, sizes))} numbers, got {value!r}')
+                             f'{" or ".join(map(str, sizes))} numbers{why}, got {value!r}')
     return tuple(_number(name, v) for v in value)
+
+
+def _vehicle(layout: str, v: Mapping[str, Any]) -> VehicleParams:
+    """Return the vehicle of ``layout`` from the ``vehicle.*`` values; refuse unused ones."""
+    used = VEHICLE_PARAMETERS[layout]
+    for name in VEHICLE_NAMES:
+        if name not in used and v[f'vehicle.{name}'] is not None:
+            raise ParameterError(
+                f'parameter {f"vehicle.{name}"!r} is not one of vehicle.layout {layout}, which '
+                f'takes {", ".join(f"vehicle.{n}" for n in used)}')
+    values = {name: _number(f'vehicle.{name}', v[f'vehicle.{name}']) for name in used}
+    try:
+        return VehicleParams.from_mapping({'layout': layout, **values})
+    except Ride7dofError as err:
+        text = str(err)
+        for name in used:  # the vehicle's field names, as the node's parameters
+            field = f'{name}_front' if name in AXLE_PARAMETERS else name
+            text = text.replace(f'vehicle parameter {field!r}', f'parameter {f"vehicle.{name}"!r}')
+        raise ParameterError(f'{text} (vehicle.layout {layout})') from err
 
 
 def config_from_parameters(values: Mapping[str, Any]) -> SimConfig:
@@ -294,7 +404,9 @@ def config_from_parameters(values: Mapping[str, Any]) -> SimConfig:
     Parameters
     ----------
     values : mapping
-        Parameter values by name; missing ones take their defaults, unknown ones are an error.
+        Parameter values by name; missing ones take their defaults for the ``vehicle.layout``
+        (:func:`layout_defaults`), unknown ones are an error, and so is a ``vehicle.*``
+        parameter the layout does not take (not None).
 
     Raises
     ------
@@ -306,13 +418,12 @@ def config_from_parameters(values: Mapping[str, Any]) -> SimConfig:
     unknown = set(values) - set(PARAMETER_NAMES)
     if unknown:
         raise ParameterError(f'unknown parameters: {", ".join(sorted(unknown))}')
-    v = {**defaults(), **values}
+    spec = _layout(values.get('vehicle.layout', 'full'))
+    v = {**layout_defaults(spec.name), **values}
     if not isinstance(v['scenario'], str) or not v['scenario']:
         raise ParameterError("parameter 'scenario' must be a scenario name or YAML path, "
                              f'got {v["scenario"]!r}')
-    vehicle_values = {name: _number(f'vehicle.{name}', v[f'vehicle.{name}'])
-                      for name in FIELD_NAMES}
-    vehicle = VehicleParams(**vehicle_values)
+    vehicle = _vehicle(spec.name, v)
     try:
         rate_hz = check_rate(v['rate_hz'])
     except ParameterError as err:
@@ -325,13 +436,31 @@ def config_from_parameters(values: Mapping[str, Any]) -> SimConfig:
                                  f'got {seed!r}')
         noise = SensorNoise(*(_number(f'noise.{k}', v[f'noise.{k}'], non_negative=True)
                               for k in ('accel_std', 'gyro_std', 'accel_bias_std',
-                                        'gyro_bias_std')), seed=seed)
+                                        'gyro_bias_std')), seed=seed,
+                            disp_std=_number('noise.disp_std', v['noise.disp_std'],
+                                             non_negative=True),
+                            disp_bias_std=_number('noise.disp_bias_std', v['noise.disp_bias_std'],
+                                                  non_negative=True))
     imu = _numbers('imu_position', v['imu_position'], (3,))
-    offsets = _numbers('sprung_offsets', v['sprung_offsets'], (12,))
-    corners = zip(vehicle.corner_x, vehicle.corner_y, (0.0,) * 4)
+    n_corners = spec.n_corners
+    offsets = _numbers('sprung_offsets', v['sprung_offsets'], (3 * n_corners,),
+                       f' (x, y, z for each corner of vehicle.layout {spec.name})')
+    corners = zip(vehicle.corner_x, vehicle.corner_y, (0.0,) * n_corners)
     sprung = tuple(tuple(float(c + d) for c, d in zip(corner, offsets[3 * i:3 * i + 3]))
                    for i, corner in enumerate(corners))
-    layout = SensorLayout(imu_position=imu, sprung_positions=None if not any(offsets) else sprung)
+    channels = None
+    if _flag('sensors.displacement', v['sensors.displacement']):
+        channels = check_channels(default_channels(spec.name) + tuple(
+            name for kind in DISPLACEMENT_KINDS for name in corner_channels(kind, spec.name)),
+            spec.name)
+    layout = SensorLayout(imu_position=imu, sprung_positions=None if not any(offsets) else sprung,
+                          channels=channels)
+    scenario = load_scenario(v['scenario'])
+    try:
+        scenario.forces(np.zeros(1), spec.name)
+    except ScenarioError as err:
+        raise ScenarioError(f"parameter 'scenario' does not fit vehicle.layout "
+                            f'{spec.name}: {err}') from err
     group_rates = {}
     for group in SENSOR_GROUPS:
         name = f'{group}_rate_hz'
@@ -346,7 +475,7 @@ def config_from_parameters(values: Mapping[str, Any]) -> SimConfig:
         raise ParameterError(f"parameter 'record_path' must be a path, got "
                              f'{v["record_path"]!r}')
     return SimConfig(
-        scenario=load_scenario(v['scenario']),
+        scenario=scenario,
         vehicle=vehicle,
         rate_hz=rate_hz,
         real_time_factor=_number('real_time_factor', v['real_time_factor'], non_negative=True),
@@ -375,4 +504,5 @@ def config_from_parameters(values: Mapping[str, Any]) -> SimConfig:
 
 
 __all__ = ['DIVERGENCE_POLICIES', 'PARAMETERS', 'PARAMETER_NAMES', 'ParamSpec', 'SENSOR_GROUPS',
-           'SimConfig', 'config_from_parameters', 'defaults']
+           'SimConfig', 'VEHICLE_NAMES', 'VEHICLE_PARAMETERS', 'config_from_parameters',
+           'defaults', 'layout_defaults']

@@ -1,5 +1,5 @@
 """
-The node's external inputs: validation of four-value commands, their latest values, timeouts.
+The node's external inputs: validation of per-corner commands, their latest values, timeouts.
 
 Every message's data go to :meth:`InputChannel.offer`, which validates them
 (:func:`check_values`), counts them by outcome and keeps the latest accepted value, read with
@@ -26,6 +26,8 @@ import threading
 from collections.abc import Callable, Sequence
 
 import numpy as np
+
+from ride7dof_ros.core.layout import FULL_CORNERS
 
 #: Why an input is rejected: the reasons of :func:`check_values`, then ``undecodable`` (bytes
 #: that are not a message of the topic's type).
@@ -66,12 +68,13 @@ def check_values(data: Sequence[float], limit: float, size: int = 4) -> str | No
     return None
 
 
-def describe(reason: str, data: Sequence[float], limit: float, size: int = 4) -> str:
-    """Return a short human description of a rejection."""
+def describe(reason: str, data: Sequence[float], limit: float, size: int = 4,
+             corners: Sequence[str] = FULL_CORNERS) -> str:
+    """Return a short human description of a rejection (``corners``: the layout's, in order)."""
     if reason == 'empty':
         return 'empty array'
     if reason == 'wrong_length':
-        return f'{len(data)} values, expected {size} (corner order fl, fr, rl, rr)'
+        return f'{len(data)} values, expected {size} (corner order {", ".join(corners)})'
     if reason == 'too_large':
         return f'a value beyond +-{limit:g} ({np.array2string(np.asarray(data), precision=4)})'
     return 'a NaN value' if reason == 'nan' else 'an infinite value'
@@ -145,7 +148,7 @@ class WarnThrottle:
 
 class InputChannel:
     """
-    Latest valid value of one four-value input topic, with counts of what arrived.
+    Latest valid value of one per-corner input topic, with counts of what arrived.
 
     Parameters
     ----------
@@ -157,6 +160,9 @@ class InputChannel:
         Throttle period of rejection warnings (s).
     timeout : float, optional
         When set, :meth:`latest` returns None once no valid message came for this long (s).
+    corners : sequence of str
+        The vehicle layout's corners, in order: a message holds one value per corner (four for
+        the full car, one for a quarter car).
 
     Attributes
     ----------
@@ -171,8 +177,11 @@ class InputChannel:
     """
 
     def __init__(self, topic: str, limit: float, warn_period: float,
-                 timeout: float | None = None) -> None:
+                 timeout: float | None = None,
+                 corners: Sequence[str] = FULL_CORNERS) -> None:
         self.topic = topic
+        self.corners = tuple(corners)
+        self.size = len(self.corners)
         self.limit = float(limit)
         self.timeout_ns = None if timeout is None else int(timeout * 1e9)
         self.accepted = 0
@@ -195,9 +204,10 @@ class InputChannel:
             None when accepted; otherwise a warning to log, or an empty string when the
             rejection is counted but its warning is throttled.
         """
-        reason = check_values(data, self.limit)
+        reason = check_values(data, self.limit, self.size)
         if reason is not None:
-            return self.reject(reason, now_ns, lambda: describe(reason, data, self.limit))
+            return self.reject(reason, now_ns, lambda: describe(reason, data, self.limit,
+                                                                self.size, self.corners))
         with self._lock:
             self._value = np.array(data, dtype=float)
             self._time_ns = now_ns

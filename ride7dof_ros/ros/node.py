@@ -1,6 +1,13 @@
 """
 The real-time ride simulator node ``ride7dof_sim``.
 
+The node simulates a vehicle of any layout (``vehicle.layout``: ``full``, ``half_pitch``,
+``half_roll``, ``quarter``) and has topics for that layout's corners only: its inputs hold one
+value per corner, its accelerometers are ``accel/sprung/<c>`` and ``accel/unsprung/<c>``, the
+body IMU is published where the layout has one (not for a quarter car, whose body does not
+rotate), and ``sensors.displacement`` adds the displacement sensors (``sensor_msgs/JointState``,
+one joint per corner, :mod:`ride7dof_ros.io.topics`).
+
 The main thread runs the model at a fixed step locked to absolute deadlines
 (:class:`~ride7dof_ros.ros.pacing.Pacer`) and publishes every sample. An executor spins in its own
 thread for the node's services (parameters). The two input subscriptions are left out of it
@@ -17,7 +24,8 @@ straight from its CDR bytes (:func:`~ride7dof_ros.io.cdr.plain_array`), and the 
 that were overwritten are counted from the publishers' sequence numbers
 (:class:`~ride7dof_ros.ros.inputs.SequenceGaps`) as ``<topic>.dropped`` on ``/diagnostics``.
 Only the newest valid value per topic and step is applied anyway. Each sensor group (IMU, body
-accelerometers, wheel accelerometers) publishes every ``rate_hz / <group>_rate_hz``-th step,
+accelerometers, wheel accelerometers, displacements) publishes every
+``rate_hz / <group>_rate_hz``-th step,
 stamped on the integration grid. ``realtime_priority`` runs the loop thread with SCHED_FIFO
 where the system permits it (the log says whether it does).
 
@@ -53,6 +61,7 @@ import array
 import dataclasses
 import os
 import signal
+import struct
 import subprocess
 import sys
 import threading
@@ -80,11 +89,11 @@ from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message, serialize_message
 from rclpy.signals import SignalHandlerOptions
 from rosgraph_msgs.msg import Clock
-from sensor_msgs.msg import Imu
+from sensor_msgs.msg import Imu, JointState
 from std_msgs.msg import Float64, Float64MultiArray
 
-from ride7dof_ros.core.limits import CHECKED, state_limits, state_problem
-from ride7dof_ros.core.sensors import orientation_quaternion
+from ride7dof_ros.core.limits import checked, state_limits, state_problem
+from ride7dof_ros.core.sensors import IMU_CHANNELS, orientation_quaternion
 from ride7dof_ros.core.simulation import Stepper
 from ride7dof_ros.errors import ParameterError, Ride7dofError
 from ride7dof_ros.io import topics
@@ -102,6 +111,8 @@ from ride7dof_ros.ros.config import (
     SENSOR_GROUPS,
     SimConfig,
     config_from_parameters,
+    defaults,
+    layout_defaults,
 )
 from ride7dof_ros.ros.inputs import InputChannel, SequenceGaps
 from ride7dof_ros.ros.pacing import Pacer
@@ -163,11 +174,7 @@ class SimNode(Node):
         super().__init__(NODE_NAME, **kwargs)
         self._stop = stop if stop is not None else threading.Event()
         self._flushed = False
-        for spec in PARAMETERS:
-            self.declare_parameter(spec.name, spec.default, ParameterDescriptor(
-                description=spec.description, read_only=True, dynamic_typing=True))
-        self.config: SimConfig = config_from_parameters(
-            {name: _value(self.get_parameter(name).value) for name in PARAMETER_NAMES})
+        self.config: SimConfig = config_from_parameters(self._declare_parameters())
         self.add_on_set_parameters_callback(self._on_set_parameters)
         cfg = self.config
         if cfg.record_path:
@@ -181,18 +188,24 @@ class SimNode(Node):
         depth = max(10, min(int(PUBLISH_HISTORY * cfg.rate_hz), MAX_HISTORY))
         qos = QoSProfile(depth=depth, reliability=ReliabilityPolicy.RELIABLE,
                          history=HistoryPolicy.KEEP_LAST)
-        self._imu_pub = self.create_publisher(Imu, topics.IMU, qos)
-        self._axis_pubs = [self.create_publisher(Imu, topic, qos)
-                           for topic, _ in topics.SINGLE_AXIS]
+        layout = cfg.vehicle.layout
+        self.channels = cfg.layout.channel_names(layout)
+        #: ``(topic, message type, frame id, channels)`` of every sensor topic, in order.
+        self.sensor_topics = topics.sensor_topics(layout, self.channels)
+        self._sensor_pubs = [
+            self.create_publisher(JointState if msgtype == topics.JOINT_TYPE else Imu, topic, qos)
+            for topic, msgtype, _, _ in self.sensor_topics]
         self._road_pub = self.create_publisher(Float64MultiArray, topics.ROAD, qos)
         self._force_pub = self.create_publisher(Float64MultiArray, topics.FORCES, qos)
         self._speed_pub = self.create_publisher(Float64, topics.SPEED, 10)
         self._diag_pub = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, 10)
         self._clock_pub = (self.create_publisher(Clock, topics.CLOCK, 10)
                            if cfg.clock_published else None)
-        self.road_in = InputChannel(topics.ROAD, cfg.max_road_height, cfg.warn_period)
+        corners = cfg.vehicle.corners
+        self.road_in = InputChannel(topics.ROAD, cfg.max_road_height, cfg.warn_period,
+                                    corners=corners)
         self.force_in = InputChannel(topics.FORCES, cfg.max_force, cfg.warn_period,
-                                     timeout=cfg.actuator_timeout)
+                                     timeout=cfg.actuator_timeout, corners=corners)
         polled = _PolledGroup()
         input_qos = QoSProfile(depth=INPUT_DEPTH, reliability=ReliabilityPolicy.RELIABLE,
                                history=HistoryPolicy.KEEP_LAST)
@@ -210,6 +223,31 @@ class SimNode(Node):
         self._closed = False
 
     # -- parameters and inputs -------------------------------------------------------------
+
+    def _declare_parameters(self) -> dict:
+        """
+        Declare every parameter (read-only) and return the values given or defaulted.
+
+        ``vehicle.layout`` comes first: the other parameters are declared with that layout's
+        defaults (:func:`~ride7dof_ros.ros.config.layout_defaults`), so ``ros2 param get``
+        shows the values the node uses; a ``vehicle.*`` parameter the layout does not take is
+        declared unset (None), and :func:`~ride7dof_ros.ros.config.config_from_parameters`
+        refuses it when it was given.
+        """
+        def declare(name: str, default) -> object:
+            spec = specs[name]
+            self.declare_parameter(name, default, ParameterDescriptor(
+                description=spec.description, read_only=True, dynamic_typing=True))
+            return _value(self.get_parameter(name).value)
+
+        specs = {spec.name: spec for spec in PARAMETERS}
+        layout = declare('vehicle.layout', specs['vehicle.layout'].default)
+        try:
+            declared = layout_defaults(layout)
+        except Ride7dofError:  # config_from_parameters names the bad layout
+            declared = defaults()
+        return {name: layout if name == 'vehicle.layout' else declare(name, declared[name])
+                for name in PARAMETER_NAMES}
 
     def _on_set_parameters(self, params) -> SetParametersResult:
         for param in params:
@@ -245,24 +283,48 @@ class SimNode(Node):
     # -- messages ---------------------------------------------------------------------------
 
     def _build_messages(self) -> None:
+        """
+        Build the serialised template of every sensor topic and what fills it at each sample.
+
+        ``self._outputs`` holds, per sensor topic in publication order, its group (index in
+        :data:`SENSOR_GROUPS`), its kind (:data:`_IMU`, :data:`_AXIS`, :data:`_JOINTS`), its
+        publisher, its template and where its channels are in the readings: ``lo:hi``, as the
+        readings are in canonical channel order
+        (:func:`~ride7dof_ros.core.sensors.layout_channels`), in which every topic's channels
+        follow each other.
+        """
         noise = self.config.noise
         accel_var = noise.accel_std ** 2 if noise is not None else 0.0
         gyro_var = noise.gyro_std ** 2 if noise is not None else 0.0
-        imu = Imu()
-        imu.header.frame_id = topics.IMU_FRAME
-        imu.linear_acceleration_covariance = np.diag([accel_var] * 3).ravel()
-        imu.angular_velocity_covariance = np.diag([gyro_var] * 3).ravel()
-        self._imu_bytes = ImuBytes(serialize_message(imu))
         unavailable = np.array([-1.0] + [0.0] * 8)
-        self._axis_bytes = []
-        for _, frame in topics.SINGLE_AXIS:
-            msg = Imu()
-            msg.header.frame_id = frame
-            msg.orientation.w = 1.0
-            msg.orientation_covariance = unavailable
-            msg.angular_velocity_covariance = unavailable
-            msg.linear_acceleration_covariance = np.diag([0.0, 0.0, accel_var]).ravel()
-            self._axis_bytes.append(ImuBytes(serialize_message(msg)))
+        self._outputs: list[tuple[int, int, object, object, int, int]] = []
+        for (topic, msgtype, frame, chans), pub in zip(self.sensor_topics, self._sensor_pubs):
+            lo = self.channels.index(chans[0])
+            hi = lo + len(chans)
+            if self.channels[lo:hi] != chans:
+                raise Ride7dofError(f'the channels of {topic} are not in canonical order: '
+                                    f'{", ".join(self.channels)}')
+            group = SENSOR_GROUPS.index(topics.sensor_group(topic))
+            if msgtype == topics.JOINT_TYPE:
+                kind, template = _JOINTS, JointBytes(chans)
+            elif topic == topics.IMU:
+                imu = Imu()
+                imu.header.frame_id = frame
+                imu.linear_acceleration_covariance = np.diag([accel_var] * 3).ravel()
+                imu.angular_velocity_covariance = np.diag([gyro_var] * 3).ravel()
+                kind, template = _IMU, ImuBytes(serialize_message(imu))
+                if chans != IMU_CHANNELS:
+                    raise Ride7dofError(f'{topic} carries {", ".join(IMU_CHANNELS)}, not '
+                                        f'{", ".join(chans)}')
+            else:
+                msg = Imu()
+                msg.header.frame_id = frame
+                msg.orientation.w = 1.0
+                msg.orientation_covariance = unavailable
+                msg.angular_velocity_covariance = unavailable
+                msg.linear_acceleration_covariance = np.diag([0.0, 0.0, accel_var]).ravel()
+                kind, template = _AXIS, ImuBytes(serialize_message(msg))
+            self._outputs.append((group, kind, pub, template, lo, hi))
 
     def _frames(self, stamp_ns: int, due: tuple[bool, bool, bool], y: np.ndarray | None,
                 quat: np.ndarray | None, road: np.ndarray, forces: np.ndarray,
@@ -271,23 +333,24 @@ class SimNode(Node):
         Return the serialised messages of one sample, with their publishers, in publishing order.
 
         Built before the sample's deadline, so that at the deadline only the hand-over to DDS
-        remains: the body IMU first, then the eight accelerometers, then the applied inputs.
-        ``due`` says which sensor groups (IMU, body, wheel accelerometers) publish at this step;
-        ``y`` and ``quat`` may be None when none does.
+        remains: the body IMU first, then the accelerometers, then the displacement sensors, then
+        the applied inputs. ``due`` says which sensor groups (:data:`SENSOR_GROUPS`) publish at
+        this step; ``y`` and ``quat`` may be None when none does.
         """
         sec, nanosec = divmod(stamp_ns, 1_000_000_000)
         frames: list[tuple[object, bytes]] = []
         if y is not None:
             values = y.tolist()
-            if due[0]:
-                frames.append((self._imu_pub, self._imu_bytes.imu(
-                    sec, nanosec, quat.tolist(), values[3:6], values[:3])))
-            for group, first in ((1, 0), (2, 4)):
-                if due[group]:
-                    frames.extend((pub, msg.single_axis(sec, nanosec, value)) for pub, msg, value
-                                  in zip(self._axis_pubs[first:first + 4],
-                                         self._axis_bytes[first:first + 4],
-                                         values[6 + first:10 + first]))
+            for group, kind, pub, template, lo, hi in self._outputs:
+                if not due[group]:
+                    continue
+                if kind == _AXIS:
+                    frames.append((pub, template.single_axis(sec, nanosec, values[lo])))
+                elif kind == _IMU:
+                    frames.append((pub, template.imu(sec, nanosec, quat.tolist(),
+                                                     values[lo + 3:hi], values[lo:lo + 3])))
+                else:
+                    frames.append((pub, template.joints(sec, nanosec, values[lo:hi])))
         label = applied_label(stamp_ns)
         frames.append((self._road_pub, array_bytes(label, road.tolist())))
         if forces_active:
@@ -299,14 +362,14 @@ class SimNode(Node):
     def _start_recorder(self) -> None:
         path = str(Path(self.config.record_path).absolute())
         cmd = [sys.executable, '-m', 'ride7dof_ros.ros.recorder', '--out', path,
-               '--namespace', self.get_namespace()]
+               '--namespace', self.get_namespace(), '--layout', self.config.vehicle.layout]
         if self.config.record_diagnostics:
             cmd.append('--diagnostics')
         self.get_logger().info(f'recording to {path}')
         # Its own process group: a Ctrl-C at the terminal reaches only the node, which stops
         # the recorder after its last samples, with one signal.
         self._recorder = subprocess.Popen(cmd, env=dict(os.environ), process_group=0)
-        pubs = [self._imu_pub, *self._axis_pubs, self._road_pub, self._speed_pub]
+        pubs = [*self._sensor_pubs, self._road_pub, self._speed_pub]
         if not self._wait_for_subscribers(RECORDER_WAIT, pubs) and self._running():
             if self._recorder.poll() is not None:
                 self.get_logger().error(f'the recorder exited with code '
@@ -342,7 +405,7 @@ class SimNode(Node):
         return self.context.ok() and not self._stop.is_set()
 
     def _all_publishers(self) -> list:
-        return [self._imu_pub, *self._axis_pubs, self._road_pub, self._force_pub,
+        return [*self._sensor_pubs, self._road_pub, self._force_pub,
                 self._speed_pub, self._diag_pub] + ([self._clock_pub] if self._clock_pub else [])
 
     def _flush(self) -> None:
@@ -422,21 +485,31 @@ class SimNode(Node):
         params = cfg.vehicle
         n_scn = int(round(cfg.scenario.duration * cfg.rate_hz)) + 1
         t_scn = np.arange(n_scn) / cfg.rate_hz
-        scn_road = np.atleast_2d(cfg.scenario.wheel_heights(t_scn, params.wheelbase))
+        scn_road = np.atleast_2d(cfg.scenario.wheel_heights(t_scn, params.wheelbase,
+                                                            params.layout))
         # The scenario's own road may be higher than external ones may be.
         self.limits = state_limits(params, max(cfg.max_road_height,
                                                float(np.abs(scn_road).max())))
+        stepper = Stepper(params, cfg.rate_hz, cfg.layout, scn_road[0])
+        body = params.layout_spec.body
+        zero = np.zeros(len(params.corners))
+        zero.flags.writeable = False
         return _Run(
-            scn_road=scn_road, scn_forces=np.atleast_2d(cfg.scenario.forces(t_scn)),
-            stepper=Stepper(params, cfg.rate_hz, cfg.layout, scn_road[0]),
+            scn_road=scn_road,
+            scn_forces=np.atleast_2d(cfg.scenario.forces(t_scn, params.layout)),
+            stepper=stepper,
             pacer=Pacer(cfg.rate_hz, cfg.real_time_factor, cfg.wait_strategy, cfg.spin_margin,
                         cfg.max_lag),
-            noise=cfg.noise.generator() if cfg.noise is not None else None,
+            noise=(cfg.noise.generator(stepper.channels) if cfg.noise is not None
+                   else None),
             k_end=int(round(cfg.duration * cfg.rate_hz)) if cfg.duration > 0 else None,
             speed_every=max(1, int(round(cfg.speed_period * cfg.rate_hz))),
             step_ns=1e9 / cfg.rate_hz,
             every=tuple(cfg.every(group) for group in SENSOR_GROUPS),
-            diag_period_ns=int(cfg.diagnostics_period * 1e9))
+            diag_period_ns=int(cfg.diagnostics_period * 1e9),
+            zero=zero,
+            angles=(body.index('phi') if 'phi' in body else None,
+                    body.index('theta') if 'theta' in body else None))
 
     def _start_outputs(self) -> bool:
         """Start the recorder and wait for subscribers as configured; False when stopped."""
@@ -444,8 +517,8 @@ class SimNode(Node):
         if cfg.record_path:
             self._start_recorder()
         if cfg.wait_for_subscribers > 0 and not self._wait_for_subscribers(
-                cfg.wait_for_subscribers, [self._imu_pub]) and self._running():
-            self.get_logger().warning(f'{topics.IMU} has no subscriber after '
+                cfg.wait_for_subscribers, self._sensor_pubs[:1]) and self._running():
+            self.get_logger().warning(f'{self.sensor_topics[0][0]} has no subscriber after '
                                       f'{cfg.wait_for_subscribers:g} s; starting anyway')
         return self._running()
 
@@ -467,14 +540,15 @@ class SimNode(Node):
     def _log_start(self, run: _Run) -> None:
         cfg = self.config
         rates = ''
-        if run.every != (1, 1, 1):
+        if any(every != 1 for every in run.every):
             rates = '; publishing ' + ', '.join(
                 f'{group} at {cfg.rate_hz / every:g} Hz'
                 for group, every in zip(SENSOR_GROUPS, run.every))
         self.get_logger().info(
             f'running {cfg.scenario.name} at {cfg.rate_hz:g} Hz, real-time factor '
             f'{cfg.real_time_factor:g}, wait {cfg.wait_strategy}'
-            + (f', for {cfg.duration:g} s' if run.k_end is not None else '') + rates)
+            + (f', for {cfg.duration:g} s' if run.k_end is not None else '') + rates
+            + (f'; layout {cfg.vehicle.layout}' if cfg.vehicle.layout != 'full' else ''))
 
     def _loop(self, run: _Run) -> int:
         """Step, publish and report until the end, a stop or a divergence; return the code."""
@@ -513,7 +587,7 @@ class SimNode(Node):
             road_next = ext_road
         else:
             road_next = run.scn_road[min(k + 1, len(run.scn_road) - 1)]
-        forces = run.scn_forces[k] if k < len(run.scn_forces) else _ZERO
+        forces = run.scn_forces[k] if k < len(run.scn_forces) else run.zero
         command = self.force_in.latest(now)
         if command is not None:
             forces = forces + command
@@ -529,7 +603,8 @@ class SimNode(Node):
     def _check_state(self, run: _Run, k: int, forces: np.ndarray) -> tuple[np.ndarray, bool]:
         """Handle a state outside its physical range; return the forces and whether to stop."""
         stepper = run.stepper
-        problem = state_problem(stepper.x, stepper.road, self.limits)
+        problem = state_problem(stepper.x, stepper.road, self.limits,
+                                self.config.vehicle.layout)
         if problem is None:
             return forces, False
         cfg = self.config
@@ -541,22 +616,24 @@ class SimNode(Node):
         if cfg.on_divergence == 'stop':
             return forces, True
         stepper.reset()
+        stepper.set_forces(run.zero)  # reset() leaves four forces, whatever the layout
         self.force_in.clear()
-        return _ZERO, False
+        return run.zero, False
 
     def _publish_sample(self, run: _Run, k: int, forces: np.ndarray) -> bool:
         """Build sample ``k``, wait for its deadline, publish it; False if ROS was shut down."""
         stepper = run.stepper
-        every = run.every
-        due = (k % every[0] == 0, k % every[1] == 0, k % every[2] == 0)
+        due = run.due(k)
         y = quat = None
-        if due[0] or due[1] or due[2]:
+        if any(due):
             y = stepper.outputs()
             if run.noise is not None:
                 y = y + run.noise.sample()
             if due[0]:
                 x = stepper.x
-                quat = orientation_quaternion(x[1], x[2])
+                roll, pitch = run.angles
+                quat = orientation_quaternion(0.0 if roll is None else x[roll],
+                                              0.0 if pitch is None else x[pitch])
         stamp_ns = run.start_ns + int(round(k * run.step_ns))
         frames = self._frames(stamp_ns, due, y, quat, stepper.road, forces, run.forces_active)
         if k % run.speed_every == 0:
@@ -662,8 +739,8 @@ class SimNode(Node):
         diag.divergences = self.divergences
         health = {'divergences': self.divergences, 'last_problem': self.last_problem,
                   'on_divergence': cfg.on_divergence,
-                  'limits': ', '.join(f'{name} {limit:.3g}'
-                                      for name, limit in zip(CHECKED, self.limits))}
+                  'limits': ', '.join(f'{name} {limit:.3g}' for name, limit
+                                      in zip(checked(cfg.vehicle.layout), self.limits))}
         array_msg = DiagnosticArray()
         array_msg.header.stamp = self.get_clock().now().to_msg()
         array_msg.status = [
@@ -732,6 +809,8 @@ class _Run:
     step_ns: float
     every: tuple[int, ...]
     diag_period_ns: int
+    zero: np.ndarray
+    angles: tuple[int | None, int | None]
     start_ns: int = 0
     diag: _DiagnosticsState | None = None
     next_diag: int = 0
@@ -742,9 +821,58 @@ class _Run:
     speed_msg: Float64 = dataclasses.field(default_factory=Float64)
     clock_msg: Clock = dataclasses.field(default_factory=Clock)
 
+    def due(self, k: int) -> tuple[bool, ...]:
+        """Return which sensor groups (:data:`SENSOR_GROUPS`) publish at step ``k``."""
+        every = self.every
+        if every == _EVERY_STEP:
+            return _ALL_DUE
+        return tuple(k % e == 0 for e in every)
 
-_ZERO = np.zeros(4)
-_ZERO.flags.writeable = False
+
+_EVERY_STEP = (1,) * len(SENSOR_GROUPS)
+_ALL_DUE = (True,) * len(SENSOR_GROUPS)
+#: Kinds of sensor message: the body IMU, a single-axis accelerometer, displacement joints.
+_IMU, _AXIS, _JOINTS = range(3)
+
+
+class JointBytes:
+    """
+    A serialised ``sensor_msgs/msg/JointState`` whose stamp and positions are written in place.
+
+    One prismatic joint per channel (``name``), ``position`` the readings, ``velocity`` and
+    ``effort`` empty, frame id empty. The template is rclpy's serialisation of such a message,
+    cut after its last field: rclpy's buffer ends with 8 bytes of its own allocation, which
+    rosbags' deserialiser refuses. The positions are found in it by their values and the
+    template is checked against rclpy's deserialiser, so that no CDR offset is assumed.
+    """
+
+    def __init__(self, names: tuple[str, ...]) -> None:
+        n = len(names)
+        probe = [1.0 / 3.0 + i for i in range(n)]
+        msg = JointState()
+        msg.name = list(names)
+        msg.position = probe
+        raw = serialize_message(msg)
+        self._positions = struct.Struct(f'<{n}d')
+        self._offset = raw.find(self._positions.pack(*probe))
+        end = self._offset + 8 * n + 8  # the positions, then the empty velocity and effort
+        if raw[:2] != b'\x00\x01' or self._offset < 0 or end > len(raw):
+            raise Ride7dofError(f'cannot build a JointState template for {", ".join(names)}')
+        self._buf = bytearray(raw[:end])
+        back = deserialize_message(bytes(self._buf), JointState)
+        if list(back.name) != list(names) or list(back.position) != probe:
+            raise Ride7dofError(f'the JointState template for {", ".join(names)} does not '
+                                f'decode to itself')
+
+    def joints(self, sec: int, nanosec: int, values: list[float]) -> bytes:
+        """Return the message with this stamp and these positions (channel order)."""
+        buf = self._buf
+        _STAMP.pack_into(buf, 4, sec, nanosec)
+        self._positions.pack_into(buf, self._offset, *values)
+        return bytes(buf)
+
+
+_STAMP = struct.Struct('<iI')
 
 
 def _offer(channel: InputChannel, raw: bytes, now: int) -> str | None:

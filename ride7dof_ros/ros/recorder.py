@@ -1,10 +1,11 @@
 """
 The recorder process: INTERFACE topics to a rosbag2/MCAP recording, outside the simulator loop.
 
-``python -m ride7dof_ros.ros.recorder --out DIR [--namespace NS] [--topics T ...]`` (console script
-``ride7dof_recorder``) subscribes with raw (undecoded) subscriptions to the INTERFACE topics
-and writes the bytes as they arrive with the ``rosbags`` rosbag2 writer (version 9, MCAP
-storage, zstd chunks), so the simulator's loop never pays for serialisation or file writes.
+``python -m ride7dof_ros.ros.recorder --out DIR [--namespace NS] [--layout L] [--topics T ...]``
+(console script ``ride7dof_recorder``) subscribes with raw (undecoded) subscriptions to the
+INTERFACE topics and writes the bytes as they arrive with the ``rosbags`` rosbag2 writer
+(version 9, MCAP storage, zstd chunks), so the simulator's loop never pays for serialisation or
+file writes.
 
 Contract (what the node and tests rely on)
 -----------------------------------------
@@ -18,10 +19,16 @@ Contract (what the node and tests rely on)
   default publishers of rclpy. ``--best-effort`` subscribes best effort instead.
 * Topic names are stored fully resolved and absolute (``/imu/body``, ``/NS/imu/body``), as
   ``ros2 bag record`` stores them.
-* Log times are sample times: a message with a header (``sensor_msgs/msg/Imu``) is logged at its
-  header stamp, and an input the node applied (``Float64MultiArray`` whose first layout
-  dimension is labelled ``ride7dof_sim/applied@<stamp ns>``, see :mod:`ride7dof_ros.ros.inputs`) at
-  the stamp of its label. Any other message (``Float64MultiArray``, ``Float64``, and
+* ``--layout`` (``full`` by default) names the vehicle layout: the default topics are that
+  layout's (:func:`default_topics`: its corners' accelerometers, the IMU, the displacement
+  sensors, the inputs) and a layout other than ``full`` is stored as the custom data
+  ``ride7dof.layout``, as :func:`ride7dof_ros.io.recording.write_recording` stores it, so that
+  :func:`~ride7dof_ros.io.recording.read_recording` reads the recording in its layout.
+* Log times are sample times: a message with a header (``sensor_msgs/msg/Imu``,
+  ``sensor_msgs/msg/JointState``) is logged at its header stamp, and an input the node applied
+  (``Float64MultiArray`` whose first layout dimension is labelled
+  ``ride7dof_sim/applied@<stamp ns>``, see :mod:`ride7dof_ros.ros.inputs`) at the stamp of its
+  label. Any other message (``Float64MultiArray``, ``Float64``, and
   ``/diagnostics``, whose stamps may use another clock) is logged at the header stamp of the
   newest sensor sample *published before it*: the recorder keeps the DDS source timestamps of
   recent sensor samples and looks the message's source timestamp up among them, so the order in
@@ -77,6 +84,7 @@ import time
 from collections.abc import Sequence
 from pathlib import Path
 
+from ride7dof_ros.core.layout import LAYOUT_NAMES
 from ride7dof_ros.errors import RecordingError
 from ride7dof_ros.io import topics
 from ride7dof_ros.io.cdr import applied_stamp_ns, header_stamp_ns, is_applied_cdr
@@ -113,18 +121,28 @@ MAX_INPUT_RATE = 2000.0
 #: Most messages one executor callback takes from its subscription before the next topic's turn.
 TAKE_BATCH = 500
 
-#: Topics recorded by default (relative names) and their types; sensor topics first.
-DEFAULT_TOPICS = {topics.IMU: topics.IMU_TYPE,
-                  **{t: topics.IMU_TYPE for t in topics.SPRUNG + topics.UNSPRUNG},
-                  topics.ROAD: topics.ARRAY_TYPE, topics.FORCES: topics.ARRAY_TYPE,
-                  topics.SPEED: topics.SPEED_TYPE}
+
+def default_topics(layout: str = 'full') -> dict[str, str]:
+    """
+    Return the topics recorded by default for ``layout`` (relative names) and their types.
+
+    Every topic a recording of that layout may hold
+    (:func:`ride7dof_ros.io.topics.recording_types`): the IMU, the accelerometers at the
+    layout's corners, the displacement sensors, the inputs and the speed; sensor topics first.
+    """
+    return topics.recording_types(layout)
+
+
+#: Topics recorded by default for the full car (relative names) and their types.
+DEFAULT_TOPICS = default_topics('full')
 
 #: Types of the other topics ``--topics`` may name.
-KNOWN_TYPES = {**DEFAULT_TOPICS, topics.DIAGNOSTICS: 'diagnostic_msgs/msg/DiagnosticArray',
+KNOWN_TYPES = {**topics.READABLE_TYPES,
+               topics.DIAGNOSTICS: 'diagnostic_msgs/msg/DiagnosticArray',
                topics.CLOCK: 'rosgraph_msgs/msg/Clock'}
 
 #: Message types whose header stamp is the sample time.
-STAMPED_TYPES = frozenset({topics.IMU_TYPE})
+STAMPED_TYPES = frozenset({topics.IMU_TYPE, topics.JOINT_TYPE})
 
 
 class RecordingSink:
@@ -142,6 +160,8 @@ class RecordingSink:
         zstd-compress the MCAP chunks.
     flush_period : float
         Longest time between two flushes to the operating system (s).
+    layout : str
+        The vehicle layout, stored as the custom data ``ride7dof.layout`` unless ``full``.
     """
 
     #: Sensor samples whose source timestamps are kept for the look-up.
@@ -151,11 +171,15 @@ class RecordingSink:
     WAIT = 0.5
 
     def __init__(self, path: str | Path, compress: bool = True,
-                 flush_period: float = FLUSH_PERIOD) -> None:
+                 flush_period: float = FLUSH_PERIOD, layout: str = 'full') -> None:
         """Open the recording; raise :class:`RecordingError` if it cannot be created."""
         self.path = Path(path)
         self.flush_period = float(flush_period)
+        if layout not in LAYOUT_NAMES:
+            raise RecordingError(f'unknown layout {layout!r}; known: {", ".join(LAYOUT_NAMES)}')
         self.writer = open_writer(self.path, compress)
+        if layout != 'full':  # as write_recording names it
+            self.writer.set_custom_data('ride7dof.layout', layout)
         self.connections: dict[str, object] = {}
         self.counts: dict[str, int] = {}
         self.last_ns: dict[str, int] = {}
@@ -343,9 +367,13 @@ def build_parser() -> argparse.ArgumentParser:
         'directory in a process of its own (SIGINT or SIGTERM stops it cleanly).')
     parser.add_argument('--out', required=True, type=Path, help='new recording directory')
     parser.add_argument('--namespace', default='', help='namespace of the simulator node')
+    parser.add_argument('--layout', default='full', choices=LAYOUT_NAMES,
+                        help="the vehicle's layout: its topics by default, stored in the "
+                             'recording (default: full)')
     parser.add_argument('--topics', nargs='+', metavar='TOPIC',
                         help='topics to record (relative names resolve in the namespace); '
-                             f'default: {" ".join(DEFAULT_TOPICS)}')
+                             "default: the layout's sensor topics, the inputs and the speed, "
+                             f'for the full car {" ".join(DEFAULT_TOPICS)}')
     parser.add_argument('--diagnostics', action='store_true', help='record /diagnostics too')
     parser.add_argument('--best-effort', action='store_true',
                         help='subscribe best effort instead of reliable')
@@ -363,7 +391,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _topic_types(args: argparse.Namespace) -> dict[str, str]:
-    wanted = dict(DEFAULT_TOPICS) if not args.topics else {}
+    wanted = default_topics(args.layout) if not args.topics else {}
     for topic in args.topics or ():
         msgtype = (KNOWN_TYPES.get(topic) or KNOWN_TYPES.get(topics.relative(topic))
                    or KNOWN_TYPES.get(topics.absolute(topic)))
@@ -456,7 +484,7 @@ def _run(args: argparse.Namespace, wanted: dict[str, str], argv: list[str]) -> i
         return 2
     try:
         sink = RecordingSink(args.out, compress=not args.no_compress,
-                             flush_period=args.flush_period)
+                             flush_period=args.flush_period, layout=args.layout)
     except RecordingError as err:
         print(f'ride7dof_recorder: error: {err}', file=sys.stderr)
         node.destroy_node()

@@ -285,8 +285,12 @@ def accepted_model(report: dict, params: VehicleParams) -> PlantConfig:
     for name in report['verdict']:
         if name == 'unexplained':
             continue
-        fitted = report['effect_params'].get(name, {})
-        candidate = get_candidates([name])[0]
+        fitted = dict(report['effect_params'].get(name, {}))
+        candidate = get_candidates([name], params)[0]
+        if name.startswith('parameter:') and fitted.get(candidate.names[0]) is None \
+                and fitted.get('scale') is not None:
+            # Only the ratio is determined (no force reference): the value given the nominal.
+            fitted[candidate.names[0]] = fitted['scale'] * candidate.neutral[0]
         try:
             values = [float(fitted[key]) for key in candidate.names]
             choice = {key: _number(fitted[key]) for key in candidate.choices}
@@ -315,9 +319,14 @@ def kt_finding(report: dict, nominal: VehicleParams) -> str:
     value = fitted.get('kt')
     rank = f'ranked {rows[0][0] + 1} of {len(ranking)}' if rows else 'not ranked'
     state = 'ACCEPTED' if accepted else 'not accepted'
+    given = ''
+    if value is None and fitted.get('scale') is not None:
+        # Bumps carry no absolute force reference: only K_t relative to the masses is fitted.
+        value = fitted['scale'] * nominal.kt_front
+        given = ' given the nominal masses (the tests fix only the ratio)'
     if value is None:
         return f'parameter:kt {state} ({rank}): {fitted}'
-    return (f'parameter:kt {state} ({rank}): fitted K_t {value:.0f} N/m = '
+    return (f'parameter:kt {state} ({rank}): fitted K_t {value:.0f} N/m{given} = '
             f'{value / nominal.kt_front:.2f} x Table 1 (the emulated car has 230000 N/m)')
 
 

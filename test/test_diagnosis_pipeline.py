@@ -122,9 +122,18 @@ def test_result_is_one_frozen_typed_object(kt_result):
 
 @pytest.mark.slow
 def test_tire_ten_times_stiffer_is_named_kt_with_its_value(kt_result):
-    """A tire rate 10x nominal is reachable: named parameter:kt, fitted within 5 %."""
+    """
+    A tire rate 10x nominal is reachable: named parameter:kt, its ratio fitted within 5 %.
+
+    Bumps and a road carry no absolute force reference, so the absolute rate is not presented:
+    the scale ambiguity says so and gives it only as a ratio to the nominal.
+    """
     assert kt_result.verdict == ('parameter:kt',), kt_result.steps
-    assert kt_result.effect_params['parameter:kt']['kt'] == pytest.approx(230000.0, rel=0.05)
+    fitted = kt_result.effect_params['parameter:kt']
+    assert fitted['kt'] is None
+    assert fitted['scale'] == pytest.approx(10.0, rel=0.05)
+    scale = [a for a in kt_result.ambiguities if a.candidates[0].startswith('scale:')]
+    assert scale and 'scale:kt' in scale[0].candidates and 'Hz' in scale[0].reason
     assert kt_result.pooled('holdout').excess_shrink > 0.9
 
 

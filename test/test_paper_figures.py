@@ -279,4 +279,6 @@ def test_kt_gap_case_is_found_as_parameter_kt(tmp_path, capsys):
                      '--quiet']) == 0
     report = json.loads((report_dir / 'report.json').read_text())
     assert report['verdict'] == ['parameter:kt'], capsys.readouterr().out
-    assert report['effect_params']['parameter:kt']['kt'] == pytest.approx(230000.0, rel=0.02)
+    # Only the ratio to the nominal is determined without a force reference.
+    assert report['effect_params']['parameter:kt']['scale'] == pytest.approx(10.0, rel=0.02)
+    assert any(a['candidates'][0].startswith('scale:') for a in report['ambiguities'])

@@ -352,7 +352,7 @@ def full_coordinates(params: VehicleParams, x: np.ndarray,
     return full, None if qdd is None else np.asarray(qdd, dtype=float) @ sel.T
 
 
-def _full_sensors(params: VehicleParams, layout: SensorLayout) -> SensorLayout:
+def full_sensor_layout(params: VehicleParams, layout: SensorLayout) -> SensorLayout:
     """Return the sensor layout of :meth:`VehicleParams.full_car` (one at every member)."""
     if params.layout == 'full':
         return layout
@@ -366,8 +366,14 @@ def _full_sensors(params: VehicleParams, layout: SensorLayout) -> SensorLayout:
     return SensorLayout(imu_position=layout.imu_position, sprung_positions=tuple(full))
 
 
-def _displacements(params: VehicleParams, x_full: np.ndarray) -> dict[str, np.ndarray]:
-    """Corner heights ``z_s``, wheel heights ``z_u`` and travel at the layout's corners."""
+def corner_displacements(params: VehicleParams, x_full: np.ndarray) -> dict[str, np.ndarray]:
+    """
+    Return the corner heights ``z_s``, wheel heights ``z_u`` and travel at a layout's corners.
+
+    ``x_full`` holds full-car states (..., >= 7) of the layout's motion
+    (:func:`full_coordinates`); the result maps each kind of :data:`DISPLACEMENT_KINDS` to an
+    array (..., n_corners) in metres.
+    """
     full = params.full_car()
     rep = list(params.layout_spec.representatives)
     zs = (x_full[..., :1] + full.corner_y[rep] * x_full[..., 1:2]
@@ -417,12 +423,12 @@ def sensor_readings(params: VehicleParams, layout: SensorLayout, x: np.ndarray,
     rep = params.layout_spec.representatives
     out = np.empty(np.shape(x_full)[:-1] + (len(names),))
     if any(name in IMU_CHANNELS or name.startswith(('sprung_', 'unsprung_')) for name in names):
-        accel = sensor_outputs(params.full_car(), _full_sensors(params, layout), x_full,
+        accel = sensor_outputs(params.full_car(), full_sensor_layout(params, layout), x_full,
                                qdd_full)
     if any(channel_kind(name) == 'displacement' for name in names):
-        disp = _displacements(params, x_full)
+        disp = corner_displacements(params, x_full)
         if origin is not None:
-            zero = _displacements(params, full_coordinates(params, origin)[0])
+            zero = corner_displacements(params, full_coordinates(params, origin)[0])
             disp = {kind: values - zero[kind] for kind, values in disp.items()}
     for i, name in enumerate(names):
         if name in IMU_CHANNELS:

@@ -47,9 +47,19 @@ from ride7dof_ros.core.vehicle import VehicleParams
 from ride7dof_ros.diagnosis.plant import BUMP_REF, PlantConfig
 from ride7dof_ros.errors import DiagnosisError
 
-#: Vehicle parameters offered as ``parameter:<name>`` candidates.
-FITTED_PARAMETERS = ('mass', 'ixx', 'iyy', 'l_f', 'ks_front', 'ks_rear', 'cs_front', 'cs_rear',
-                     'kt', 'mu')
+#: Vehicle parameters offered as ``parameter:<name>`` candidates, per layout (INTERFACE.md
+#: "Layouts" names; ``ct`` only where the nominal vehicle has tire damping: without it,
+#: ``tire_damping`` is that family).
+LAYOUT_PARAMETERS = {
+    'full': ('mass', 'ixx', 'iyy', 'l_f', 'ks_front', 'ks_rear', 'cs_front', 'cs_rear', 'kt',
+             'mu', 'ct'),
+    'half_pitch': ('mass', 'iyy', 'l_f', 'ks_front', 'ks_rear', 'cs_front', 'cs_rear', 'kt',
+                   'mu', 'ct'),
+    'half_roll': ('mass', 'ixx', 'ks', 'cs', 'kt', 'mu', 'ct'),
+    'quarter': ('mass', 'ks', 'cs', 'kt', 'mu', 'ct'),
+}
+#: The full car's ``parameter:<name>`` candidates.
+FITTED_PARAMETERS = LAYOUT_PARAMETERS['full']
 
 #: Physical ranges of the parameters of passenger cars (SI units), and why. A range is either
 #: absolute (``'abs'``) or a factor of the nominal vehicle's own value (``'rel'``) where the
@@ -69,19 +79,69 @@ PHYSICAL_RANGES: dict[str, tuple[str, float, float, str]] = {
     # bounce frequencies of ~0.8-2.5 Hz.
     'ks_front': ('abs', 1e4, 8e4, 'soft limousine to sports car wheel rate'),
     'ks_rear': ('abs', 1e4, 8e4, 'soft limousine to sports car wheel rate'),
+    'ks': ('abs', 1e4, 8e4, 'soft limousine to sports car wheel rate'),
     # Damping at the wheel from a worn damper (~10 % of critical for the body mode) to a sport
     # damper (~70 % with sport springs): 500-8000 N s/m.
     'cs_front': ('abs', 500.0, 8000.0, 'worn to sport damper'),
     'cs_rear': ('abs', 500.0, 8000.0, 'worn to sport damper'),
+    'cs': ('abs', 500.0, 8000.0, 'worn to sport damper'),
     # Radial tire stiffness of passenger-car tires: 50-500 kN/m (150-300 kN/m typical).
     'kt': ('abs', 5e4, 5e5, 'passenger-car tire radial stiffness'),
     # Unsprung mass per corner: a small car's steel wheel, tire and hub (20 kg) to an SUV's
     # wheel, brake, knuckle, strut and drive shaft share (80 kg).
     'mu': ('abs', 20.0, 80.0, 'small car to SUV unsprung mass per corner'),
+    # Carcass damping of passenger-car tires: none to 3 kN s/m (real tires 100-500 N s/m).
+    'ct': ('abs', 0.0, 3000.0, 'no carcass damping to a very lossy tire'),
+}
+
+#: Ranges of lab rigs (quarter- and half-car rigs, a sprung mass of a few kilograms per
+#: corner), as factors of the rig's own rated values: a rig is built from catalogue parts whose
+#: rating is the reference, not a population of cars.
+RIG_RANGES: dict[str, tuple[str, float, float, str]] = {
+    # A plate's mass with or without its added weights, and the moving parts of a motor, a
+    # capstan or a sensor that ride with it: half to twice the rated mass.
+    'mass': ('rel', 0.5, 2.0, 'plate with or without added weights and riding parts'),
+    'ixx': ('rel', 0.5, 2.0, 'plate with or without added weights and riding parts'),
+    'iyy': ('rel', 0.5, 2.0, 'plate with or without added weights and riding parts'),
+    'l_f': ('rel_wheelbase', 0.3, 0.7, 'load share 70 % to 30 %'),
+    'mu': ('rel', 0.5, 2.0, 'plate with or without added weights and riding parts'),
+    # Coil springs are sold within +-10 % of their rate; a rig's spring set spans ~2x, and the
+    # mounts in series soften it.
+    'ks_front': ('rel', 0.5, 2.0, 'spring set of a rig, mounts in series'),
+    'ks_rear': ('rel', 0.5, 2.0, 'spring set of a rig, mounts in series'),
+    'ks': ('rel', 0.5, 2.0, 'spring set of a rig, mounts in series'),
+    'kt': ('rel', 0.5, 2.0, 'spring set of a rig, mounts in series'),
+    # A rig's damping (a motor's back-EMF, an air, oil or eddy-current damper, the bearings'
+    # viscous share) is rarely measured: a decade either way of its rating.
+    'cs_front': ('rel', 0.1, 10.0, 'a rarely measured damper: a decade either way'),
+    'cs_rear': ('rel', 0.1, 10.0, 'a rarely measured damper: a decade either way'),
+    'cs': ('rel', 0.1, 10.0, 'a rarely measured damper: a decade either way'),
+    'ct': ('rel', 0.0, 10.0, 'a rarely measured damper: none to ten times its rating'),
 }
 
 #: Both-axle parameters and the field their nominal value is read from.
-_BOTH_AXLES = {'kt': 'kt_front', 'mu': 'mu_front'}
+_BOTH_AXLES = {'kt': 'kt_front', 'mu': 'mu_front', 'ks': 'ks_front', 'cs': 'cs_front',
+               'ct': 'ct_front'}
+
+#: Sprung mass per corner (kg) from which a vehicle is a passenger car, not a lab rig: a light
+#: city car has ~200 kg per corner, a laden SUV ~700 kg; lab rigs have a few kilograms.
+CAR_CORNER_MASS = (100.0, 1500.0)
+
+
+def vehicle_class(params: VehicleParams) -> str:
+    """
+    Return ``'passenger_car'`` or ``'rig'``: which physical ranges describe the vehicle.
+
+    By the sprung mass per corner of its layout (:data:`CAR_CORNER_MASS`).
+    """
+    per_corner = params.mass / params.layout_spec.n_corners
+    lo, hi = CAR_CORNER_MASS
+    return 'passenger_car' if lo <= per_corner <= hi else 'rig'
+
+
+def parameter_ranges(params: VehicleParams) -> dict[str, tuple[str, float, float, str]]:
+    """Return :data:`PHYSICAL_RANGES` or :data:`RIG_RANGES`, by :func:`vehicle_class`."""
+    return PHYSICAL_RANGES if vehicle_class(params) == 'passenger_car' else RIG_RANGES
 
 
 #: SI unit of every candidate parameter, by name (``'1'`` for a ratio).
@@ -94,20 +154,24 @@ UNITS = {'mass': 'kg', 'ixx': 'kg m^2', 'iyy': 'kg m^2', 'l_f': 'm', 'ks_front':
          'force_at_1cm': 'N', 'exponent': '1', 'cam_half_length': 'm', 'cam_half_height': 'm',
          'footprint': 'm', 'damping': 'N s/m', 'series_stiffness': 'N/m', 'rate_front': 'N/m',
          'rate_rear': 'N/m', 'play': 'm', 'cutoff': 'Hz', 'order': '1', 'delay': 's',
-         'gain': '1', 'tau': 's'}
+         'gain': '1', 'tau': 's', 'ks': 'N/m', 'cs': 'N s/m', 'ct': 'N s/m', 'body': 'N',
+         'wheel': 'N', 'rate': 'm/s'}
 
 
 def physical_bounds(name: str, params: VehicleParams) -> tuple[float, float]:
     """
     Return the searched range of a ``parameter:<name>`` candidate for a nominal vehicle.
 
-    The physical range of :data:`PHYSICAL_RANGES`, widened to reach from half to twice the
-    nominal value when that lies outside it (Table 1's tire rate, 23 kN/m, is below what real
-    tires have, yet the search must be able to confirm it), so a rig or a vehicle unlike a
-    passenger car is still searched around its own values.
+    The range of :func:`parameter_ranges` (a passenger car's or a rig's). A passenger car's
+    absolute range is widened to reach from half to twice the nominal value when that lies
+    outside it (Table 1's tire rate, 23 kN/m, is below what real tires have, yet the search
+    must be able to confirm it).
     """
-    kind, lo, hi, _ = PHYSICAL_RANGES[name]
+    kind, lo, hi, _ = parameter_ranges(params)[name]
     nominal = _nominal(name, params)
+    if name == 'ct' and kind == 'rel':
+        # A rig's tire damping relative to its rating, or to the suspension damper's without one.
+        nominal = nominal if nominal > 0.0 else _nominal('cs', params)
     if kind == 'rel':
         return lo * nominal, hi * nominal
     if kind == 'rel_wheelbase':
@@ -246,15 +310,18 @@ def _parameter(name: str, params: VehicleParams) -> Candidate:
     lo, hi = physical_bounds(name, params)
     nominal = _nominal(name, params)
     log = PHYSICAL_RANGES[name][0] != 'rel_wheelbase'
+    # A range that starts at zero (no tire damping) is log-spaced above 2 % of its top.
+    offset = (0.02 * hi,) if lo <= 0.0 else ()
 
     def build(config: PlantConfig, values: Sequence[float]) -> PlantConfig:
-        # kt and mu set both axles (VehicleParams.with_changes).
+        # kt, mu, ks, cs and ct set both axles (VehicleParams.with_changes).
         return config.replace(params=config.params.with_changes(**{name: float(values[0])}))
 
     strong = min(max(nominal * (1.1 if name == 'l_f' else 1.3), lo), hi)
+    natural = ((lo <= 0.0, False),) if offset else ()
     return Candidate(f'parameter:{name}', (name,), (lo,), (hi,), (nominal,), (strong,), (log,),
                      build, needs=f'motion that depends on {name}',
-                     reveals=_PARAMETER_REVEALS.get(name, ''))
+                     reveals=_PARAMETER_REVEALS.get(name, ''), offset=offset, natural=natural)
 
 
 _PARAMETER_REVEALS = {
@@ -270,6 +337,9 @@ _PARAMETER_REVEALS = {
           'or more, or a short sharp bump',
     'mu': 'a recording that excites wheel hop (10-20 Hz), such as an ISO 8608 road at 15 m/s '
           'or more, with the wheel accelerometers',
+    'ks': 'a slow excitation (static-like travel) and a force step on the body',
+    'cs': 'an excitation near the body resonance at two amplitudes',
+    'ct': 'an excitation of the wheel (tire plate) resonance, with the wheel sensor',
 }
 
 
@@ -378,16 +448,52 @@ def _actuator_lag(config, v):
     return config.replace(actuator_lag=(float(v[0]), float(v[1])))
 
 
-def catalogue(params: VehicleParams | None = None) -> dict[str, Candidate]:
+def _drift(config, v):
+    return config.replace(drift=float(v[0]))
+
+
+def _guide(config, v):
+    return config.replace(guide_friction=(float(v[0]), float(v[1]), float(v[2])))
+
+
+def _arb_one(config, v):
+    return config.replace(arb=(float(v[0]), float(v[0])), arb_play=float(v[1]))
+
+
+def catalogue(params: VehicleParams | None = None,
+              stationary: bool | None = None) -> dict[str, Candidate]:
     """
     Return every candidate by effect name, with the ranges for the nominal vehicle ``params``.
 
     Ranges (SI) and their physical reasons are in the comments; log-scaled where they span
-    decades.
+    decades. A passenger car's ranges are what cars have; a rig's (:func:`vehicle_class`)
+    scale with its own weight per corner ``W`` (friction and stop forces) and its rated parts.
+    Families a layout cannot show are left out: ``payload`` needs the full car's roll and
+    pitch, ``anti_roll_bar`` left and right wheels, ``imu_offset`` a rotating body.
+    ``guide_friction`` (a rig's plates against the ground frame) is offered only for
+    ``stationary`` recordings (no forward speed: a rig; ``None`` offers it too).
     """
     params = params if params is not None else VehicleParams()
-    cands = [_parameter(name, params) for name in FITTED_PARAMETERS] + [_payload(params)]
+    layout = params.layout
+    rig = vehicle_class(params) == 'rig'
+    g = params.gravity
+    # Weight of the body per corner and of a wheel with its share of the body (N).
+    weight = params.mass * g / params.layout_spec.n_corners
+    wheel_weight = weight + float(np.mean(params.unsprung_mass)) * g
+    names = [n for n in LAYOUT_PARAMETERS[layout]
+             if n != 'ct' or float(np.max(params.ct)) > 0.0]
+    cands = [_parameter(name, params) for name in names]
+    if layout == 'full':
+        cands.append(_payload(params))
     edge = (False, False)
+    # Passenger-car values, or a rig's scaled by its weight per corner and rated parts.
+    friction_top = weight / 3.0 if rig else 1000.0
+    stop_travel = 0.7 * weight / float(np.max(params.ks)) if rig else 0.12
+    stop_force = (weight / 300.0, 30.0 * weight) if rig else (10.0, 1e5)
+    knee = (0.002, 0.2) if rig else (0.02, 1.0)
+    carcass = 10.0 * max(float(np.max(params.cs)), float(np.max(params.ct))) if rig else 3000.0
+    kt = float(np.max(params.kt))
+    series = (0.5 * kt, 500.0 * kt) if rig else (1e4, 1e7)
     cands += [
         # Compression and rebound rates of real dampers: 0.2-4 times an average rate
         # (rebound/compression ratios of 1-4 are usual).
@@ -397,23 +503,31 @@ def catalogue(params: VehicleParams | None = None) -> dict[str, Candidate]:
                   reveals='a bump and a pothole (or a step down): compression and rebound'),
         # Blow-off knees of passenger-car dampers lie at 0.05-0.5 m/s; 0.02-1 m/s covers rigs
         # and race dampers. Slope ratio 0 (the valve passes everything) to 1 (no blow-off).
-        Candidate('damper_digressive', ('knee_speed', 'slope_ratio'), (0.02, 0.0), (1.0, 1.0),
-                  (1.0, 1.0), (0.1, 0.3), (True, False), _digressive,
+        # A rig's plates move a tenth as fast: 2 mm/s to 0.2 m/s.
+        Candidate('damper_digressive', ('knee_speed', 'slope_ratio'), (knee[0], 0.0),
+                  (knee[1], 1.0), (knee[1], 1.0), (0.1 * knee[1], 0.3), (True, False),
+                  _digressive,
                   needs='damper speeds beyond a plausible knee (0.1 m/s)',
                   natural=((False, False), (True, True)),
                   reveals='the same bump at two speeds (damping that levels off with speed)'),
         # Strut friction: 0 (a good damper) to ~1 kN (a MacPherson strut under side load is
-        # 100-400 N); Dahl pre-sliding travel 0.1-10 mm (rubber mounts).
-        Candidate('strut_friction', ('force', 'presliding'), (0.0, 1e-4), (1000.0, 0.01),
-                  (0.0, 1e-3), (200.0, 1e-3), (True, True), _friction, offset=(20.0, 0.0),
+        # 100-400 N; a rig: a third of its weight per corner); Dahl pre-sliding travel 0.1-10 mm
+        # (rubber mounts).
+        Candidate('strut_friction', ('force', 'presliding'), (0.0, 1e-4), (friction_top, 0.01),
+                  (0.0, 1e-3), (0.2 * friction_top, 1e-3), (True, True), _friction,
+                  offset=(0.02 * friction_top, 0.0),
                   needs='strut motion', natural=((True, False), edge),
                   reveals='a small-amplitude excitation (a smooth road or a slow ramp), where '
                           'friction is a large part of the strut force'),
         # Bump stops: clearance from 0 (in contact at static) to the full compression travel of
-        # passenger cars (~12 cm); force at 1 cm penetration 10 N (a soft foam helper) to
-        # 100 kN (a metal stop); progression exponent 1 (linear) to 5 (going solid).
-        Candidate('bump_stop', ('clearance', 'force_at_1cm', 'exponent'), (0.0, 10.0, 1.0),
-                  (0.12, 1e5, 5.0), (0.12, 10.0, 1.0), (0.015, 1e3, 2.0),
+        # passenger cars (~12 cm; a rig: 0.7 of its static sag, as a car's 12 cm of its 17);
+        # force at 1 cm penetration 10 N (a soft foam helper) to 100 kN (a metal stop; a rig:
+        # 1/300 to 30 times its weight per corner, as a car's); progression exponent 1
+        # (linear) to 5 (going solid).
+        Candidate('bump_stop', ('clearance', 'force_at_1cm', 'exponent'),
+                  (0.0, stop_force[0], 1.0), (stop_travel, stop_force[1], 5.0),
+                  (stop_travel, stop_force[0], 1.0),
+                  (0.125 * stop_travel, 100.0 * stop_force[0], 2.0),
                   (False, True, False), _bump,
                   needs='suspension compression beyond a plausible clearance (1.5 cm)',
                   natural=((True, False), edge, edge),
@@ -435,10 +549,13 @@ def catalogue(params: VehicleParams | None = None) -> dict[str, Candidate]:
         # wheel-hop critical damping; real tires have 100-500 N s/m), searched on a log scale
         # above 10 N s/m; the series stiffness that makes it fade at high frequency 10 kN/m to
         # 10 MN/m (log).
-        Candidate('tire_damping', ('damping', 'series_stiffness'), (0.0, 1e4), (3000.0, 1e7),
-                  (0.0, 1e7), (300.0, 1e6), (True, True), _tire_damping,
+        # A rig: up to ten times its rated suspension or tire damping, a series stiffness of
+        # half to 500 times the tire rate.
+        Candidate('tire_damping', ('damping', 'series_stiffness'), (0.0, series[0]),
+                  (carcass, series[1]), (0.0, series[1]), (0.1 * carcass, 0.1 * series[1]),
+                  (True, True), _tire_damping,
                   needs='wheel-hop motion', natural=((True, False), (False, True)),
-                  offset=(10.0, 0.0),
+                  offset=(carcass / 300.0, 0.0), nests=('parameter:ct',),
                   reveals='a recording that excites wheel hop (10-20 Hz), such as an ISO 8608 '
                           'road at 15 m/s or more'),
         # Anti-roll bars at the wheel: 0 (none) to 80 kN/m (sports cars; sedans 5-30 kN/m),
@@ -480,7 +597,42 @@ def catalogue(params: VehicleParams | None = None) -> dict[str, Candidate]:
                   needs='actuator forces that change within the lag',
                   natural=((True, False), (True, False)),
                   reveals='a recording with a step or a chirp of actuator force'),
+        # Sensor drift of the displacement channels (their offset is the bias every channel's
+        # residual already removes): a thermal drift of an LVDT or string pot, or lost encoder
+        # counts, up to ~1 mm/s either way.
+        Candidate('sensor_drift', ('rate',), (-1e-3,), (1e-3,), (0.0,), (2e-4,), (False,),
+                  _drift, needs='displacement channels (disp_*, travel_*)',
+                  reveals='a long recording that ends at rest (a drift keeps growing, a motion '
+                          'settles)'),
     ]
+    if stationary is not False:
+        # Linear ball bushings on a rig's plates give 0.1-2 % of the carried load, plain
+        # bushings or a preloaded guide up to ~10 %: up to a third of the weight (as strut
+        # friction) bounds both; Dahl pre-sliding from 1 um (ideal Coulomb friction, a natural
+        # limit) to 1 cm (rubber).
+        cands.append(Candidate(
+            'guide_friction', ('body', 'wheel', 'presliding'), (0.0, 0.0, 1e-6),
+            (params.mass * g / 3.0, wheel_weight / 3.0, 0.01), (0.0, 0.0, 1e-3),
+            (0.03 * params.mass * g, 0.03 * wheel_weight, 1e-4), (True, True, True), _guide,
+            offset=(0.006 * params.mass * g, 0.006 * wheel_weight, 0.0),
+            needs='motion of the body or the wheels against the ground frame',
+            natural=((True, False), (True, False), (True, False)),
+            reveals='a small-amplitude excitation (a slow sine of the base or the actuator), '
+                    'where friction is a large part of the force'))
+    if layout in ('quarter', 'half_pitch'):
+        cands = [c for c in cands if c.name != 'anti_roll_bar']
+    elif layout == 'half_roll':
+        # One bar between the left and right wheel: the same rate on both of the full car's
+        # axles that this layout stands for.
+        cands = [c for c in cands if c.name != 'anti_roll_bar'] + [Candidate(
+            'anti_roll_bar', ('rate', 'play'), (0.0, 0.0), (8e4 if not rig else 4.0 * kt, 0.01),
+            (0.0, 0.0), (2e4 if not rig else kt, 0.0), (True, False), _arb_one,
+            offset=(1e3 if not rig else 0.05 * kt, 0.0),
+            needs='roll: left and right wheels moving differently',
+            natural=((True, False), (True, False)),
+            reveals='a one-track excitation (left and right wheels apart)')]
+    if layout == 'quarter':
+        cands = [c for c in cands if c.name != 'imu_offset']
     return {c.name: c for c in cands}
 
 
@@ -489,23 +641,30 @@ CATALOGUE = catalogue()
 
 
 def get_candidates(names: Sequence[str] | None = None,
-                   params: VehicleParams | None = None) -> list[Candidate]:
+                   params: VehicleParams | None = None,
+                   stationary: bool | None = None) -> list[Candidate]:
     """
     Return the candidates with the given effect names (all by default) for ``params``.
+
+    ``stationary`` is passed to :func:`catalogue`; a name it leaves out for these recordings
+    (``guide_friction`` on a moving car) or that the layout cannot show is an error only when
+    asked for by name.
 
     Raises
     ------
     DiagnosisError
-        For a name not in :data:`CATALOGUE`.
+        For a name not in the catalogue of the vehicle's layout.
     """
-    every = catalogue(params)
+    every = catalogue(params, stationary)
     if names is None:
         return list(every.values())
-    unknown = [n for n in names if n not in every]
+    known = catalogue(params, None)
+    unknown = [n for n in names if n not in known]
     if unknown:
-        raise DiagnosisError(f'unknown candidate effect(s) {", ".join(map(repr, unknown))}; '
-                             f'known: {", ".join(every)}')
-    return [every[n] for n in names]
+        layout = params.layout if params is not None else 'full'
+        raise DiagnosisError(f'unknown candidate effect(s) {", ".join(map(repr, unknown))} for '
+                             f'a {layout} vehicle; known: {", ".join(known)}')
+    return [known[n] for n in names]
 
 
 def build(candidate: Candidate, config: PlantConfig, values: Sequence[float],
@@ -514,5 +673,6 @@ def build(candidate: Candidate, config: PlantConfig, values: Sequence[float],
     return candidate.build(config, values, **(choice or {}))
 
 
-__all__ = ['CATALOGUE', 'Candidate', 'FITTED_PARAMETERS', 'PHYSICAL_RANGES', 'UNITS',
-           'apply_payload', 'build', 'catalogue', 'get_candidates', 'physical_bounds']
+__all__ = ['CAR_CORNER_MASS', 'CATALOGUE', 'Candidate', 'FITTED_PARAMETERS', 'LAYOUT_PARAMETERS',
+           'PHYSICAL_RANGES', 'RIG_RANGES', 'UNITS', 'apply_payload', 'build', 'catalogue',
+           'get_candidates', 'parameter_ranges', 'physical_bounds', 'vehicle_class']

@@ -16,7 +16,7 @@ beyond noise the raw energies are used and :attr:`Localization.beyond_noise` is 
 Each grouping is normalised to shares that sum to 1:
 
 ``channels``
-    the 14 sensor channels of :data:`ride7dof_ros.core.sensors.CHANNELS`;
+    the sensor channels of the layout (:func:`ride7dof_ros.core.sensors.layout_channels`);
 ``groups``
     the same summed by sensor group (IMU accelerometer, IMU gyro, body corner and wheel
     accelerometers);
@@ -46,23 +46,22 @@ from typing import Any
 import numpy as np
 
 from ride7dof_ros.core.model import RideModel
-from ride7dof_ros.core.sensors import (
-    CHANNELS,
-    IMU_CHANNELS,
-    SPRUNG_CHANNELS,
-    UNSPRUNG_CHANNELS,
-)
+from ride7dof_ros.core.sensors import ALL_CHANNELS, IMU_CHANNELS, layout_channels
 from ride7dof_ros.core.trace import Trace
 from ride7dof_ros.core.vehicle import VehicleParams
 from ride7dof_ros.diagnosis import metrics
 from ride7dof_ros.errors import DiagnosisError
 
-#: Sensor groups of the channels, in display order: label to channels.
+#: Sensor groups of the channels of every layout, in display order: label to channels.
 GROUPS = {
     'body IMU accelerometer': IMU_CHANNELS[:3],
     'body IMU gyro': IMU_CHANNELS[3:],
-    'body corner accelerometers': SPRUNG_CHANNELS,
-    'wheel accelerometers': UNSPRUNG_CHANNELS,
+    **{label: tuple(c for c in ALL_CHANNELS if c.rsplit('_', 1)[0] == kind)
+       for kind, label in (('sprung', 'body corner accelerometers'),
+                           ('unsprung', 'wheel accelerometers'),
+                           ('disp_sprung', 'body displacement'),
+                           ('disp_unsprung', 'wheel displacement'),
+                           ('travel', 'suspension travel'))},
 }
 #: Reconstructed body channels and their short labels.
 BODY_LABELS = dict(zip(metrics.BODY_CHANNELS, ('heave', 'roll', 'pitch')))
@@ -135,7 +134,7 @@ def _body_wheel_modes(params: VehicleParams) -> tuple[np.ndarray, np.ndarray]:
     freqs, shapes = model.modes()
     mass = model.mass_matrix
     energy = shapes * (mass @ shapes)
-    body_fraction = energy[:3].sum(axis=0) / energy.sum(axis=0)
+    body_fraction = energy[:len(model.layout.body)].sum(axis=0) / energy.sum(axis=0)
     body = freqs[body_fraction >= 0.5]
     wheel = freqs[body_fraction < 0.5]
     if body.size == 0 or wheel.size == 0:
@@ -627,7 +626,8 @@ def localize(measured: Sequence[Trace], predicted: Sequence[Trace],
         own_spans = {w.label: [round(w.start, 4), round(w.end, 4)] for w in windows}
         for label, span in own_spans.items():
             spans.setdefault(label, span)
-        sensors = [c for c in CHANNELS if c in meas.channels and c in pred.channels]
+        sensors = [c for c in layout_channels(meas.layout)
+                   if c in meas.channels and c in pred.channels]
         if not sensors:
             raise DiagnosisError(f'{name}: measured and predicted traces share no channel')
         cube = _energies(meas, pred, sensors, bands, windows, measured)

@@ -39,19 +39,36 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+from collections.abc import Sequence
 
 import numba
 import numpy as np
 import scipy.signal
 
+from ride7dof_ros.core.layout import FULL_CORNERS, LAYOUTS
 from ride7dof_ros.core.model import N_Q, DiscreteModel, RideModel
-from ride7dof_ros.core.sensors import CHANNELS, SensorLayout
+from ride7dof_ros.core.sensors import (
+    CHANNELS,
+    IMU_CHANNELS,
+    SensorLayout,
+    channel_kind,
+    corner_displacements,
+    default_channels,
+    full_coordinates,
+    full_sensor_layout,
+    layout_channels,
+)
+from ride7dof_ros.core.simulation import initial_state
+from ride7dof_ros.core.simulation import road_rate as sim_road_rate
 from ride7dof_ros.core.trace import Trace
 from ride7dof_ros.core.vehicle import VehicleParams
-from ride7dof_ros.errors import DiagnosisError
+from ride7dof_ros.errors import DiagnosisError, ParameterError
 
 #: Reference compression of the bump-stop law (m).
 BUMP_REF = 0.01
+#: Inputs of the linear part: road (4), strut forces (4), wheel forces (4), road rate (4) and
+#: a heave force on the body.
+N_IN = 17
 
 
 @dataclasses.dataclass(frozen=True)
@@ -95,6 +112,12 @@ class PlantConfig:
     actuator_lag : tuple of float
         Time constant of a first-order lag between command and force and a pure delay
         before it (s); zeros for none.
+    guide_friction : tuple of float
+        Coulomb friction against the ground frame (a rig's plates on their guides): force on
+        the body's heave (N, the layout's body), force on each wheel (N) and the Dahl
+        pre-sliding displacement of both (m).
+    drift : float
+        Drift of every displacement channel (m/s from the recording's start).
     """
 
     params: VehicleParams = VehicleParams()
@@ -113,6 +136,8 @@ class PlantConfig:
     delay: float = 0.0
     actuator_gain: float = 1.0
     actuator_lag: tuple[float, float] = (0.0, 0.0)
+    guide_friction: tuple[float, float, float] = (0.0, 0.0, 1e-3)
+    drift: float = 0.0
 
     def replace(self, **changes) -> PlantConfig:
         """Return a copy with some fields changed."""
@@ -143,11 +168,13 @@ def _matrices(params: VehicleParams, tire_damping: float, tire_relax: float,
     k = k - b_u @ ka @ d_map
     m_inv = np.diag(1.0 / np.diag(model.mass_matrix))
     b_w = np.vstack([np.zeros((3, 4)), np.eye(4)])
-    # Inputs: road (4), strut forces (4), wheel forces (4), road rate (4).
+    # Inputs: road (4), strut forces (4), wheel forces (4), road rate (4), body heave force.
     b_rate = b_w * plain
+    b_heave = np.zeros((N_Q, 1))
+    b_heave[0, 0] = 1.0
     a = np.block([[np.zeros((N_Q, N_Q)), np.eye(N_Q)], [-m_inv @ k, -m_inv @ c]])
-    b = np.vstack([np.zeros((N_Q, 16)),
-                   m_inv @ np.hstack([model.road_matrix, b_u, b_w, b_rate])])
+    b = np.vstack([np.zeros((N_Q, N_IN)),
+                   m_inv @ np.hstack([model.road_matrix, b_u, b_w, b_rate, b_heave])])
     if maxwell:
         # Carcass dashpot in series with a spring: states F (4), on the wheels,
         # dF/dt = k2 (dz_r - dz_u) - (k2 / c) F.
@@ -157,12 +184,13 @@ def _matrices(params: VehicleParams, tire_damping: float, tire_relax: float,
         a_big[N_Q + 3:n, n:] = m_inv[3:, 3:]
         a_big[n:, N_Q + 3:n] = -tire_relax * np.eye(4)
         a_big[n:, n:] = -tire_relax / tire_damping * np.eye(4)
-        b_big = np.zeros((n + 4, 16))
+        b_big = np.zeros((n + 4, N_IN))
         b_big[:n] = b
-        b_big[n:, 12:] = tire_relax * np.eye(4)
+        b_big[n:, 12:16] = tire_relax * np.eye(4)
         a, b = a_big, b_big
     disc = DiscreteModel.from_continuous(a, b, dt)
-    # Step inputs: road at k (g0), road at k+1 (g1), held strut, wheel forces and road rate.
+    # Step inputs: road at k (g0), road at k+1 (g1), held strut, wheel forces, road rate and
+    # body heave force.
     gam = np.ascontiguousarray(np.hstack([disc.gamma0[:, :4], disc.gamma1[:, :4],
                                           disc.gamma0[:, 4:] + disc.gamma1[:, 4:]]))
     eq = np.linalg.solve(k, model.road_matrix)
@@ -177,12 +205,15 @@ def _run(phi, gam, x0, road, forces, road_rate, tmap, cs, kt, tire_static, ct,
     states = np.empty((n, nx))
     strut = np.zeros((n, 4))
     wheel = np.zeros((n, 4))
+    body = np.zeros(n)
     x = x0.copy()
     w = np.zeros(gam.shape[1])
     new = np.zeros(nx)
     bristle = np.zeros(4)
+    guide_w = np.zeros(4)
+    guide_b = 0.0
     asym, digr, fric, bump, lift = flags[0], flags[1], flags[2], flags[3], flags[4]
-    bar = flags[5]
+    bar, guide = flags[5], flags[6]
     defl = np.zeros(4)
     for k in range(n):
         states[k] = x
@@ -197,6 +228,11 @@ def _run(phi, gam, x0, road, forces, road_rate, tmap, cs, kt, tire_static, ct,
                 g = min(max(e, -sp[12]), sp[12])
                 strut[k, 2 * axle] -= sp[10 + axle] * g
                 strut[k, 2 * axle + 1] += sp[10 + axle] * g
+        if guide:
+            # Dahl friction of the body's heave and of each wheel against the ground frame.
+            body[k] = -sp[13] * guide_b / sp[15]
+            for i in range(4):
+                wheel[k, i] -= sp[14] * guide_w[i] / sp[15]
         for i in range(4):
             zs = tmap[i, 0] * x[0] + tmap[i, 1] * x[1] + tmap[i, 2] * x[2]
             vs = tmap[i, 0] * x[7] + tmap[i, 1] * x[8] + tmap[i, 2] * x[9]
@@ -226,7 +262,7 @@ def _run(phi, gam, x0, road, forces, road_rate, tmap, cs, kt, tire_static, ct,
                 if nx > 14:
                     total += x[14 + i]
                 if total < 0.0:
-                    wheel[k, i] = -total
+                    wheel[k, i] -= total
         if k == n - 1:
             break
         if fric:
@@ -236,12 +272,20 @@ def _run(phi, gam, x0, road, forces, road_rate, tmap, cs, kt, tire_static, ct,
                 v = x[10 + i] - vs
                 target = sp[5] if v > 0.0 else -sp[5]
                 bristle[i] = target + (bristle[i] - target) * np.exp(-abs(v) * dt / sp[5])
+        if guide:
+            target = sp[15] if x[7] > 0.0 else -sp[15]
+            guide_b = target + (guide_b - target) * np.exp(-abs(x[7]) * dt / sp[15])
+            for i in range(4):
+                v = x[10 + i]
+                target = sp[15] if v > 0.0 else -sp[15]
+                guide_w[i] = target + (guide_w[i] - target) * np.exp(-abs(v) * dt / sp[15])
         for i in range(4):
             w[i] = road[k, i]
             w[4 + i] = road[k + 1, i]
             w[8 + i] = forces[k, i] + strut[k, i]
             w[12 + i] = wheel[k, i]
             w[16 + i] = road_rate[k, i]
+        w[20] = body[k]
         for r in range(nx):
             acc = 0.0
             for j in range(nx):
@@ -251,7 +295,7 @@ def _run(phi, gam, x0, road, forces, road_rate, tmap, cs, kt, tire_static, ct,
             new[r] = acc
         for r in range(nx):
             x[r] = new[r]
-    return states, strut, wheel
+    return states, strut, wheel, body
 
 
 @numba.njit(cache=True)
@@ -407,38 +451,97 @@ def delay(values: np.ndarray, dt: float, tau: float) -> np.ndarray:
     return (1.0 - frac) * late + frac * early
 
 
-def simulate(trace: Trace, config: PlantConfig | None = None,
-             layout: SensorLayout | None = None, return_states: bool = False):
+def output_channels(trace: Trace) -> tuple[str, ...]:
     """
-    Return the sensor readings (N, 14) of the model ``config`` on the inputs of ``trace``.
+    Return the channels the plant predicts for a trace, in canonical order.
 
-    Columns follow :data:`CHANNELS`. The model starts at rest on the first road sample. With
-    ``return_states`` also return the states (N, 14).
+    The accelerometer and gyro channels of the trace's layout
+    (:func:`~ride7dof_ros.core.sensors.default_channels`) and every displacement channel the
+    trace holds.
+    """
+    known = layout_channels(trace.layout)
+    default = default_channels(trace.layout)
+    return tuple(c for c in known if c in default
+                 or (c in trace.channels and channel_kind(c) == 'displacement'))
+
+
+def _initial_state(trace: Trace, params: VehicleParams, eq: np.ndarray,
+                   road: np.ndarray) -> np.ndarray:
+    """Return the full car's initial coordinates (7) for a trace of any layout."""
+    if trace.meta.get('initial_state') == 'measured':
+        prefix = 'initial_'
+        try:
+            positions = {key[len(prefix):]: float(value) for key, value in trace.meta.items()
+                         if key.startswith(prefix) and key != 'initial_state'}
+            x0 = initial_state(params, positions)
+        except (TypeError, ValueError, ParameterError) as err:
+            raise DiagnosisError(f'cannot start the model from the measured state of the trace '
+                                 f'at its first sample: {err}') from err
+        return full_coordinates(params, x0)[0][:N_Q]
+    return eq @ road[0]
+
+
+def simulate(trace: Trace, config: PlantConfig | None = None,
+             layout: SensorLayout | None = None, return_states: bool = False,
+             channels: Sequence[str] | None = None):
+    """
+    Return the sensor readings (N, C) of the model ``config`` on the inputs of ``trace``.
+
+    The trace may be of any layout (``config.params`` must be of the same one): a reduced
+    layout is simulated as the full car it is the exact restriction of
+    (:meth:`~ride7dof_ros.core.vehicle.VehicleParams.full_car`), every full corner driven by
+    its layout corner's road and force, and read at the layout's corners. Columns follow
+    ``channels`` (by default :func:`output_channels`); displacement channels read from the
+    first sample, plus ``config.drift`` times the time. The model starts at rest on the first
+    road sample, or in the measured initial positions of a free response
+    (``trace.meta['initial_state'] == 'measured'``). With ``return_states`` also return the
+    full car's states (N, 14).
+
+    Raises
+    ------
+    DiagnosisError
+        For a trace without a usable sample interval, a vehicle of another layout, or a
+        channel the layout does not have.
     """
     config = config if config is not None else PlantConfig()
     layout = layout if layout is not None else SensorLayout()
+    params = config.params
+    if params.layout != trace.layout:
+        raise DiagnosisError(f'the recording is of layout {trace.layout}, the nominal vehicle '
+                             f'of layout {params.layout}: give the vehicle of the recording')
+    names = output_channels(trace) if channels is None else tuple(channels)
+    known = layout_channels(trace.layout)
+    unknown = [c for c in names if c not in known]
+    if unknown:
+        raise DiagnosisError(f'layout {trace.layout} has no sensor channel '
+                             f'{", ".join(map(repr, unknown))}')
     n = len(trace.time)
     dt = trace.dt
     if not np.isfinite(dt) or dt <= 0.0:
         raise DiagnosisError(f'recording has no usable sample interval ({dt!r} s)')
+    spec = params.layout_spec
+    select = spec.corner_selection
+    full = params.full_car()
     road, forces, speed = clean_inputs(trace)
+    road, forces = road @ select.T, forces @ select.T
     road = envelope_road(road, speed, dt, config.envelope)
     forces = actuator_forces(forces, dt, config.actuator_gain, config.actuator_lag)
-    params = config.params
     relax = float(config.tire_relaxation)
     play = float(config.arb_play)
-    a, b, phi, gam, eq, model = _matrices(params, float(config.tire_damping), relax,
+    a, b, phi, gam, eq, model = _matrices(full, float(config.tire_damping), relax,
                                           tuple(float(v) for v in config.arb), dt)
-    ct = np.asarray(params.ct, dtype=float)
+    ct = np.asarray(full.ct, dtype=float)
     if relax <= 0.0:
         ct = ct + float(config.tire_damping)
     road_rate = np.zeros_like(road)
     road_rate[:-1] = np.diff(road, axis=0) / dt
     road_rate[-1] = road_rate[-2] if n > 1 else 0.0
+    guide_body, guide_wheel, presliding = (float(v) for v in config.guide_friction)
     flags = np.array([config.damper_asym != (1.0, 1.0), config.digressive is not None,
                       config.friction[0] > 0.0, config.bump_stop is not None, config.liftoff,
-                      play > 0.0 and any(v > 0.0 for v in config.arb)])
-    sp = np.zeros(13)
+                      play > 0.0 and any(v > 0.0 for v in config.arb),
+                      guide_body > 0.0 or guide_wheel > 0.0])
+    sp = np.zeros(16)
     sp[10], sp[11] = config.arb
     sp[12] = play
     sp[0], sp[1] = config.damper_asym
@@ -448,14 +551,18 @@ def simulate(trace: Trace, config: PlantConfig | None = None,
     if config.bump_stop is not None:
         sp[6], sp[7], sp[8] = config.bump_stop
     sp[9] = BUMP_REF
+    # The layout's body is one of `copies` alike in the full car: its guide force too.
+    sp[13], sp[14], sp[15] = spec.copies * guide_body, guide_wheel, presliding
     x0 = np.zeros(a.shape[0])
-    x0[:N_Q] = eq @ road[0]
+    x0[:N_Q] = _initial_state(trace, params, eq, road)
     tire_static = model.static_loads()['tire_force']
-    states, strut, wheel = _run(phi, gam, x0, np.ascontiguousarray(road),
-                                np.ascontiguousarray(forces), np.ascontiguousarray(road_rate),
-                                np.ascontiguousarray(model.corner_map), params.cs, params.kt,
-                                tire_static, ct, flags, sp, dt)
-    inputs = np.hstack([road, forces + strut, wheel, road_rate])
+    states, strut, wheel, body = _run(
+        phi, gam, x0, np.ascontiguousarray(road), np.ascontiguousarray(forces),
+        np.ascontiguousarray(road_rate), np.ascontiguousarray(model.corner_map), full.cs,
+        full.kt, tire_static, ct, flags, sp, dt)
+    # The readings at a sample feel the road rate of the step that ends there (the convention
+    # of the core simulation, :func:`ride7dof_ros.core.simulation.road_rate`).
+    inputs = np.hstack([road, forces + strut, wheel, sim_road_rate(road, dt), body[:, None]])
     # einsum, not a BLAS product: a multi-threaded dgemm on these tall, thin matrices costs
     # more in thread hand-over than it computes (4x slower per replay on a loaded machine).
     qdd = (np.einsum('nj,ij->ni', states, a[N_Q:2 * N_Q])
@@ -463,7 +570,7 @@ def simulate(trace: Trace, config: PlantConfig | None = None,
     states = states[:, :2 * N_Q]
     if config.imu_position != (0.0, 0.0, 0.0):
         layout = dataclasses.replace(layout, imu_position=tuple(config.imu_position))
-    out = fast_sensor_outputs(params, layout, states, qdd)
+    out = _readings(params, layout, states, qdd, names, trace.time, config.drift)
     if config.lowpass is not None:
         out = lowpass(out, 1.0 / dt, *config.lowpass)
     if config.delay > 0.0:
@@ -473,18 +580,53 @@ def simulate(trace: Trace, config: PlantConfig | None = None,
     return out
 
 
+def _readings(params: VehicleParams, layout: SensorLayout, states: np.ndarray, qdd: np.ndarray,
+              names: Sequence[str], time: np.ndarray, drift: float) -> np.ndarray:
+    """Return the named channels of a layout from the full car's states and accelerations."""
+    full = params.full_car()
+    if params.layout == 'full' and tuple(names) == CHANNELS:
+        return fast_sensor_outputs(full, layout, states, qdd)
+    spec = params.layout_spec
+    rep = spec.representatives
+    out = np.empty((len(states), len(names)))
+    accel = disp = None
+    for i, name in enumerate(names):
+        if name in IMU_CHANNELS:
+            kind, column = 'imu', IMU_CHANNELS.index(name)
+        else:
+            kind, corner = name.rsplit('_', 1)
+            j = spec.corners.index(corner)
+            column = len(IMU_CHANNELS) + rep[j] + (len(FULL_CORNERS) if kind == 'unsprung' else 0)
+        if kind in ('imu', 'sprung', 'unsprung'):
+            if accel is None:
+                accel = fast_sensor_outputs(full, full_sensor_layout(params, layout), states, qdd)
+            out[:, i] = accel[:, column]
+        else:
+            if disp is None:
+                disp = corner_displacements(params, states)
+            values = disp[kind][:, j]
+            out[:, i] = values - values[0] + drift * (time - time[0])
+    return out
+
+
 def predict(trace: Trace, config: PlantConfig | None = None,
             layout: SensorLayout | None = None) -> Trace:
     """Return the trace the model ``config`` predicts on the inputs of ``trace``."""
-    out, states = simulate(trace, config, layout, return_states=True)
-    channels = {name: out[:, i] for i, name in enumerate(CHANNELS)}
+    names = output_channels(trace)
+    out, states = simulate(trace, config, layout, return_states=True, channels=names)
+    channels = {name: out[:, i] for i, name in enumerate(names)}
+    if trace.layout != 'full':
+        # The layout's own states: the full car's coordinates mean over each corner's members.
+        sel = LAYOUTS[trace.layout].selection
+        back = np.linalg.pinv(sel)
+        states = np.hstack([states[:, :N_Q] @ back.T, states[:, N_Q:2 * N_Q] @ back.T])
     meta = dict(trace.meta)
     meta['predicted'] = True
     return Trace(time=trace.time, start_ns=trace.start_ns, channels=channels, road=trace.road,
-                 speed=trace.speed, forces=trace.forces, states=states, meta=meta)
+                 speed=trace.speed, forces=trace.forces, states=states, meta=meta,
+                 layout=trace.layout)
 
 
-__all__ = ['BUMP_REF', 'PlantConfig', 'actuator_forces', 'clean_inputs', 'delay',
-           'envelope_road',
-           'fast_sensor_outputs', 'lowpass',
-           'predict', 'simulate']
+__all__ = ['BUMP_REF', 'N_IN', 'PlantConfig', 'actuator_forces', 'clean_inputs', 'delay',
+           'envelope_road', 'fast_sensor_outputs', 'lowpass', 'output_channels', 'predict',
+           'simulate']

@@ -351,7 +351,11 @@ def _fitted_table(ranking: Sequence[Mapping[str, Any]], effects: Sequence[str],
         bounds = entry.get('at_bound') or []
         for name, value in params.items():
             unit = units.get(name, '')
-            rows.append((_esc(entry['effect']), _esc(name), _value(value, unit),
+            shown = _value(value, unit)
+            if value is None and isinstance(params.get('scale'), (int, float)):
+                # Only the ratio is determined (a scale ambiguity or an undetermined direction).
+                shown = f'not determined (ratio to nominal {float(params["scale"]):.4g})'
+            rows.append((_esc(entry['effect']), _esc(name), shown,
                          _value(nominal.get(name), unit),
                          _esc('; '.join(b for b in bounds if b.startswith(f'{name} ')))))
     if not rows:

@@ -57,11 +57,12 @@ from collections.abc import Callable, Sequence
 import numpy as np
 import scipy.optimize
 
-from ride7dof_ros.core.sensors import CHANNELS, SensorLayout
+from ride7dof_ros.core.model import RideModel
+from ride7dof_ros.core.sensors import SensorLayout, layout_channels
 from ride7dof_ros.core.trace import Trace
 from ride7dof_ros.core.vehicle import VehicleParams
 from ride7dof_ros.diagnosis import metrics, plant
-from ride7dof_ros.diagnosis.candidates import Candidate, build, get_candidates
+from ride7dof_ros.diagnosis.candidates import UNITS, Candidate, build, get_candidates
 from ride7dof_ros.diagnosis.plant import PlantConfig
 from ride7dof_ros.errors import DiagnosisError
 
@@ -85,6 +86,54 @@ UNIT_STEP = 1e-3
 #: How far back inside its range a parameter at a bound is moved to see whether the data hold
 #: it there (share of the search's unit range).
 INWARD = 0.05
+#: An effect accepted after the first must remove at least this share of the nominal model's
+#: holdout error beyond noise: the verdict names the parts of the gap, not the last per cent
+#: a family's form leaves of another effect (a 2 % mass change mopping up a friction law).
+MATERIAL = 0.05
+#: Common factor on every mass, stiffness, damping and force of the scale-ambiguity probe.
+SCALE_PROBE = 1.3
+
+
+def scaled_config(config: PlantConfig, factor: float, gain: bool = False) -> PlantConfig:
+    """
+    Return ``config`` with every mass, inertia, stiffness, damping and force times ``factor``.
+
+    Gravity, lengths and times stay; the actuator gain is scaled too when ``gain`` (it is then
+    an unknown of the model rather than a known force reference).
+    """
+    p = config.params
+    fields = ('mass', 'ixx', 'iyy', 'mu_front', 'mu_rear', 'ks_front', 'ks_rear', 'cs_front',
+              'cs_rear', 'kt_front', 'kt_rear', 'ct_front', 'ct_rear')
+    params = dataclasses.replace(p, **{f: getattr(p, f) * factor for f in fields})
+    bump = config.bump_stop
+    body, wheel, presliding = config.guide_friction
+    return config.replace(
+        params=params, tire_damping=config.tire_damping * factor,
+        tire_relaxation=config.tire_relaxation * factor,
+        arb=tuple(v * factor for v in config.arb),
+        friction=(config.friction[0] * factor, config.friction[1]),
+        bump_stop=None if bump is None else (bump[0], bump[1] * factor, bump[2]),
+        guide_friction=(body * factor, wheel * factor, presliding),
+        actuator_gain=config.actuator_gain * (factor if gain else 1.0))
+
+
+def determined_combinations(params: VehicleParams) -> str:
+    """
+    Return what a scale-free test determines of a vehicle, in words with the numbers.
+
+    The natural frequencies (Hz) and damping ratios of the linear model's modes, the unsprung
+    to sprung mass ratio and the tire to suspension stiffness ratio.
+    """
+    model = RideModel(params)
+    eig = np.linalg.eigvals(model.a)
+    eig = eig[np.imag(eig) > 1e-9]
+    order = np.argsort(np.abs(eig))
+    modes = ', '.join(f'{abs(e) / (2 * np.pi):.3g} Hz (damping ratio '
+                      f'{-np.real(e) / abs(e):.2f})' for e in eig[order])
+    per_corner = params.mass / params.layout_spec.n_corners
+    return (f'the modes {modes}; mu / (mass per corner) = '
+            f'{float(np.mean(params.unsprung_mass)) / per_corner:.3g}; kt / ks = '
+            f'{float(np.mean(params.kt)) / float(np.mean(params.ks)):.3g}')
 
 
 _WORKER: dict = {}
@@ -263,12 +312,14 @@ class _Recording:
         self.role = role
         self.index = index
         self.label = str(trace.meta.get('scenario', f'{role} {index}'))
-        names = tuple(c for c in CHANNELS if c in trace.channels)
+        known = layout_channels(trace.layout)
+        names = tuple(c for c in known if c in trace.channels)
         if not names:
-            raise DiagnosisError(f'{role} recording {index} has no sensor channel of '
-                                 f'{", ".join(CHANNELS)}')
+            raise DiagnosisError(f'{role} recording {index} has no sensor channel of its '
+                                 f'layout {trace.layout}: {", ".join(known)}')
         self.names = names
-        self.cols = np.array([CHANNELS.index(c) for c in names])
+        # The plant predicts exactly these channels (GapDiagnosis._outputs).
+        self.cols = np.arange(len(names))
         self.y = trace.matrix(names)
         self.noise = metrics.trace_noise(trace, names, peers)
         self.scale = metrics.scale_from(self.y, self.noise)
@@ -344,6 +395,9 @@ class GapDiagnosis:
         ``noise`` and ``scale`` (channel -> value, channel units); ``overall``: means over
         the recordings of a role, ``train_before``, ``train_after``, ``holdout_before``,
         ``holdout_after`` (NRMSE) and ``train_excess_before`` ... ``holdout_excess_after``.
+    candidates_ : list of Candidate
+        The candidates tried: those named (all by default) that the vehicle's layout can show,
+        ``guide_friction`` only for recordings at standstill (a rig).
     unidentifiable_ : dict of str to str
         Effect -> why these recordings cannot reveal it.
     gap_beyond_noise_ : bool
@@ -367,7 +421,9 @@ class GapDiagnosis:
                  param_penalty: float = 0.01, seed: int = 0, n_jobs: int | None = None) -> None:
         self.params = params if params is not None else VehicleParams()
         self.layout = layout if layout is not None else SensorLayout()
-        self.candidates = get_candidates(candidates, self.params)
+        # Validated now; the candidates for the recordings' context are chosen in fit().
+        get_candidates(candidates, self.params)
+        self.candidates = None if candidates is None else tuple(candidates)
         if isinstance(max_effects, bool) or not isinstance(max_effects, int) or max_effects < 1:
             raise DiagnosisError(f'max_effects must be a positive integer, got {max_effects!r}')
         self.max_effects = max_effects
@@ -392,7 +448,8 @@ class GapDiagnosis:
         return PlantConfig(params=self.params, imu_position=self.layout.imu_position)
 
     def _outputs(self, config: PlantConfig, recs: Sequence[_Recording]) -> list[np.ndarray]:
-        return [plant.simulate(rec.trace, config, self.layout) for rec in recs]
+        return [plant.simulate(rec.trace, config, self.layout, channels=rec.names)
+                for rec in recs]
 
     @staticmethod
     def _energy(recs, outs) -> np.ndarray:
@@ -412,7 +469,8 @@ class GapDiagnosis:
 
         def vector(config: PlantConfig) -> np.ndarray:
             return np.concatenate([
-                rec.normalised(plant.simulate(rec.trace, config, self.layout)).ravel() * w
+                rec.normalised(plant.simulate(rec.trace, config, self.layout,
+                                              channels=rec.names)).ravel() * w
                 for rec, w in zip(train, weights)])
         vector.noise = float(sum(rec.noise_energy for rec in train))
         return vector
@@ -647,6 +705,12 @@ class GapDiagnosis:
                          and not any(related(t, u) for u in simpler)]
         return ranked, tied
 
+    def _material_share(self, trial: Trial, state: _State) -> float:
+        """Return the share of the nominal model's holdout excess energy a trial removes."""
+        n = len(state.train)
+        removed = float(state.energies[n:].sum() - trial.energies[n:].sum())
+        return removed / self._nominal_excess if self._nominal_excess > 0 else 0.0
+
     def _acceptable(self, trial: Trial) -> bool:
         """Return whether a trial passes the acceptance rule of step 6."""
         return (trial.gain_ci[0] > self.min_gain_lo and trial.gain > self.min_gain
@@ -715,6 +779,13 @@ class GapDiagnosis:
             return Step(rnd + 1, base, gap_now, excess_now, tried, None,
                         f'best candidate {best.name} removes {best.gain:.0%} of the holdout '
                         f'excess (5 % bound {best.gain_ci[0]:.0%}), not enough'), trials, []
+        share = self._material_share(best, state)
+        if share < MATERIAL:
+            return Step(rnd + 1, base, gap_now, excess_now, tried, None,
+                        f'best candidate {best.name} removes {best.gain:.0%} of what is left, '
+                        f'but only {share:.1%} of the holdout error beyond noise of the '
+                        f'nominal model: not a material part of the gap (below '
+                        f'{MATERIAL:.0%})'), trials, []
         reason = (f'{best.name} removes {best.gain:.0%} of the holdout excess (5-95 %: '
                   f'{best.gain_ci[0]:.0%}-{best.gain_ci[1]:.0%})')
         if len(tied) > 1:
@@ -783,14 +854,14 @@ class GapDiagnosis:
         self.ambiguities_ = []
         last: dict[str, Trial] = {}
         uncertain: set[str] = set()
-        pool = [c for c in self.candidates if identifiable[c.name]]
+        pool = [c for c in self.candidates_ if identifiable[c.name]]
         rounds = self.max_effects if self.gap_beyond_noise_ else 0
         n_work = max(len(pool), 1) * max(rounds, 1)
         done = 0
         for rnd in range(rounds):
             if rnd > 0:
                 # An effect may show only once another is in (a stiffer tire lifts off).
-                hidden = [c for c in self.candidates if not identifiable[c.name]]
+                hidden = [c for c in self.candidates_ if not identifiable[c.name]]
                 for name, ok in self._identifiability(state, hidden).items():
                     if ok:
                         identifiable[name] = True
@@ -811,7 +882,7 @@ class GapDiagnosis:
             out = {t.name for t in tied}
             pool = [t.fit.candidate for t in trials[1:]
                     if t.gain > MIN_POOL_GAIN and t.name not in out]
-            pool += [c for c in self.candidates if identifiable[c.name]
+            pool += [c for c in self.candidates_ if identifiable[c.name]
                      and c.name not in {t.name for t in trials} and c.name not in out
                      and c.name not in {f.candidate.name for f in state.accepted}]
             n_work = done + len(pool) * (rounds - rnd - 1)
@@ -844,7 +915,7 @@ class GapDiagnosis:
             if trial.name in self.effect_params_:
                 entry['params'] = self.effect_params_[trial.name]
             ranking.append(entry)
-        for cand in self.candidates:
+        for cand in self.candidates_:
             if not identifiable[cand.name]:
                 ranking.append({'effect': cand.name, 'params': {}, 'identifiable': False,
                                 'accepted': False, 'gain': None, 'gain_ci': None,
@@ -929,6 +1000,59 @@ class GapDiagnosis:
                     if 'scale' in params:
                         params['scale'] = None
 
+    def _scale_ambiguity(self, state: _State) -> None:
+        """
+        Report when the recordings carry no absolute force or mass reference.
+
+        Scaling every mass, inertia, stiffness and damping of the final model by a common
+        factor, with every force of its effects (friction, stops, bars) and, when the actuator
+        gain is fitted, the gain, leaves the accelerations, rates and displacements unchanged
+        unless a known force (an actuator command at a known gain) drives the vehicle. The
+        scaled model (:data:`SCALE_PROBE`) is replayed on every recording; when its outputs
+        move by less than the identifiability threshold (``ident_ratio`` times the noise
+        energy), only ratios are determined: an ambiguity names the scaled parameters and the
+        combinations that are determined (natural frequencies, damping ratios, mass and
+        stiffness ratios), and the absolute value of every accepted ``parameter:<name>`` is
+        reported as None beside its ratio to the nominal (``scale``).
+        """
+        gain_fitted = any(f.candidate.name == 'actuator_gain' for f in state.accepted)
+        probe = scaled_config(state.config, SCALE_PROBE, gain=gain_fitted)
+        every = state.train + state.holdout
+        noise = float(np.mean([rec.noise_energy for rec in every]))
+        outs = self._outputs(probe, every)
+        change = float(np.mean([
+            np.mean(((o - n) / rec.scale)[:, rec.active] ** 2)
+            for rec, o, n in zip(every, outs, state.outputs)]))
+        if change > self.ident_ratio * max(noise, 1e-12):
+            return
+        params = state.config.params
+        scaled = [n for n in ('mass', 'ixx', 'iyy', 'mu', 'ks', 'cs', 'kt', 'ct')
+                  if n in params.layout_spec.parameters]
+        if gain_fitted:
+            scaled.append('actuator_gain.gain')
+        values = []
+        for name, fields in self.effect_params_.items():
+            if name.startswith('parameter:') and name != 'parameter:l_f':
+                field = name.split(':', 1)[1]
+                if fields.get(field) is not None:
+                    values.append(f'{field} {fields[field]:.6g} {UNITS.get(field, "")}')
+                    fields[field] = None
+        reason = (f'the recordings carry no absolute force or mass reference: scaling '
+                  f'{", ".join(scaled)} and the forces of the effects together by '
+                  f'{SCALE_PROBE:g} changes the outputs by {np.sqrt(change):.2g} of their '
+                  f'scale, below the noise visibility ({np.sqrt(self.ident_ratio * noise):.2g})'
+                  f'; determined are {determined_combinations(params)}')
+        if values:
+            reason += (f'. Given the nominal masses the fitted values would be '
+                       f'{", ".join(values)}; effect_params give their ratio to the nominal '
+                       f'(scale) only')
+        self.ambiguities_.append({
+            'candidates': tuple(f'scale:{n}' for n in scaled),
+            'reason': reason,
+            'separating_test': ('a recording with a known force: actuator force commands at '
+                                'a known gain (a force step or chirp), or a static test with '
+                                'a known added mass')})
+
     # -- main ------------------------------------------------------------------------------
     def fit(self, train: Sequence[Trace], holdout: Sequence[Trace]) -> GapDiagnosis:
         """
@@ -943,8 +1067,14 @@ class GapDiagnosis:
         rng = np.random.default_rng(self.seed)
         state = nominal = self._prepare(train, holdout)
         self.gap_beyond_noise_, _ = self._gap(state.train + state.holdout, state.energies)
+        self._nominal_excess = float(state.energies[len(state.train):].sum()
+                                     - state.holdout_noise)
         self.unidentifiable_ = {}
-        identifiable = self._identifiability(state, self.candidates)
+        # guide_friction (a rig's plates on their guides) only for recordings at standstill.
+        stationary = all(float(np.max(np.abs(np.nan_to_num(t.speed)), initial=0.0)) < 1e-6
+                         for t in list(train) + list(holdout))
+        self.candidates_ = get_candidates(self.candidates, self.params, stationary)
+        identifiable = self._identifiability(state, self.candidates_)
         state, last, uncertain = self._forward_selection(state, identifiable, rng)
         if len(state.accepted) > 1:
             self._report('re-fitting the accepted effects together', 0.97)
@@ -965,6 +1095,7 @@ class GapDiagnosis:
         else:
             self.verdict_ = ['unexplained']
         self._undetermined(state, certain)
+        self._scale_ambiguity(state)
         self.ranking_ = self._ranking(last, identifiable)
         self.errors_ = self._errors(nominal, state)
         self.seconds_ = _time.perf_counter() - t_start
@@ -1048,4 +1179,5 @@ class _State:
                                    accepted=tuple(trial.accepted) + (trial.fit,))
 
 
-__all__ = ['Fit', 'GapDiagnosis', 'Step', 'Trial']
+__all__ = ['MATERIAL', 'SCALE_PROBE', 'Fit', 'GapDiagnosis', 'Step', 'Trial',
+           'determined_combinations', 'scaled_config']

@@ -82,10 +82,12 @@ def test_the_node_publishes_its_layout_and_records_what_replays_offline(
     try:
         peer.wait_for(first, 20, timeout=30.0)
         published = _node_topics(peer.node)
-        for _ in range(5):  # n + 2 values: a wrong length for this layout
+        publish_for(pub, force, 0.3)
+        # then n + 2 values, a wrong length for this layout (after the node's first applied
+        # force: read_recording refuses external commands of another width before it)
+        for _ in range(5):
             pub.publish(Float64MultiArray(data=[1.0, 0.0, 0.0, 0.0][:n + 2]))
             time.sleep(0.01)
-        publish_for(pub, force, 0.3)
         assert node.wait() == 0, node.stderr()
     finally:
         node.stop()
@@ -120,3 +122,29 @@ def test_the_node_publishes_its_layout_and_records_what_replays_offline(
                                    err_msg=name)
     # The model moved: a displacement channel is not zero throughout.
     assert np.abs(trace.channels[f'travel_{params.corners[0]}']).max() > 1e-4
+
+
+def test_a_quarter_car_that_leaves_its_range_is_reset_and_goes_on(ros_env, tmp_path,
+                                                                  peer):  # noqa: F811
+    flat = tmp_path / 'flat.yaml'
+    flat.write_text('name: flat\nspeed: 0.0\nduration: 1.0\nroad: {type: flat}\n')
+    peer.collect(Imu, 'accel/unsprung/q')
+    peer.collect(DiagnosticArray, '/diagnostics', depth=100)
+    pub = peer.node.create_publisher(Float64MultiArray, 'actuator/forces', 10)
+    # 90 kN on the 2.45 kg body plate: far beyond the rig's range of wheel travel
+    node = Node(ros_env, tmp_path, f'scenario:={flat}', 'rate_hz:=200', 'duration:=2.5',
+                'max_force:=1e5', 'diagnostics_period:=0.5', 'wait_for_subscribers:=10.0',
+                NO_SKIP, params_file=RIG_PARAMS)
+    try:
+        peer.wait_for('accel/unsprung/q', 20)
+        publish_for(pub, [9.0e4], 0.3)
+        assert node.wait() == 0, node.stderr()
+    finally:
+        node.stop()
+    peer.settle()
+    values = diagnostics_values(peer.wait_for('/diagnostics'))
+    assert int(values['divergences']) > 0
+    assert values['limits'].startswith('heave ') and 'wheel travel q ' in values['limits']
+    assert 'wheel travel q' in node.stderr() + node.out.read_text()
+    readings = [m.linear_acceleration.z for m in peer.got('accel/unsprung/q')]
+    assert len(readings) > 400 and all(np.isfinite(readings))

@@ -115,7 +115,8 @@ class PlantConfig:
     guide_friction : tuple of float
         Coulomb friction against the ground frame (a rig's plates on their guides): force on
         the body's heave (N, the layout's body), force on each wheel (N) and the Dahl
-        pre-sliding displacement of both (m).
+        pre-sliding displacement of both (m; at least ``F dt^2 / m``, the shortest a force held
+        over a step follows without chatter).
     drift : float
         Drift of every displacement channel (m/s from the recording's start).
     """
@@ -232,7 +233,7 @@ def _run(phi, gam, x0, road, forces, road_rate, tmap, cs, kt, tire_static, ct,
             # Dahl friction of the body's heave and of each wheel against the ground frame.
             body[k] = -sp[13] * guide_b / sp[15]
             for i in range(4):
-                wheel[k, i] -= sp[14] * guide_w[i] / sp[15]
+                wheel[k, i] -= sp[14] * guide_w[i] / sp[16]
         for i in range(4):
             zs = tmap[i, 0] * x[0] + tmap[i, 1] * x[1] + tmap[i, 2] * x[2]
             vs = tmap[i, 0] * x[7] + tmap[i, 1] * x[8] + tmap[i, 2] * x[9]
@@ -277,8 +278,8 @@ def _run(phi, gam, x0, road, forces, road_rate, tmap, cs, kt, tire_static, ct,
             guide_b = target + (guide_b - target) * np.exp(-abs(x[7]) * dt / sp[15])
             for i in range(4):
                 v = x[10 + i]
-                target = sp[15] if v > 0.0 else -sp[15]
-                guide_w[i] = target + (guide_w[i] - target) * np.exp(-abs(v) * dt / sp[15])
+                target = sp[16] if v > 0.0 else -sp[16]
+                guide_w[i] = target + (guide_w[i] - target) * np.exp(-abs(v) * dt / sp[16])
         for i in range(4):
             w[i] = road[k, i]
             w[4 + i] = road[k + 1, i]
@@ -541,7 +542,7 @@ def simulate(trace: Trace, config: PlantConfig | None = None,
                       config.friction[0] > 0.0, config.bump_stop is not None, config.liftoff,
                       play > 0.0 and any(v > 0.0 for v in config.arb),
                       guide_body > 0.0 or guide_wheel > 0.0])
-    sp = np.zeros(16)
+    sp = np.zeros(17)
     sp[10], sp[11] = config.arb
     sp[12] = play
     sp[0], sp[1] = config.damper_asym
@@ -551,8 +552,13 @@ def simulate(trace: Trace, config: PlantConfig | None = None,
     if config.bump_stop is not None:
         sp[6], sp[7], sp[8] = config.bump_stop
     sp[9] = BUMP_REF
-    # The layout's body is one of `copies` alike in the full car: its guide force too.
-    sp[13], sp[14], sp[15] = spec.copies * guide_body, guide_wheel, presliding
+    # The layout's body is one of `copies` alike in the full car: its guide force too. The
+    # friction force is held over a step, so its pre-sliding stiffness F / z_max is kept below
+    # m / dt^2 (else the held force would chatter): a shorter pre-sliding travel is ideal
+    # Coulomb friction at this step.
+    sp[13], sp[14] = spec.copies * guide_body, guide_wheel
+    sp[15] = max(presliding, sp[13] * dt ** 2 / full.mass)
+    sp[16] = max(presliding, sp[14] * dt ** 2 / float(np.min(full.unsprung_mass)))
     x0 = np.zeros(a.shape[0])
     x0[:N_Q] = _initial_state(trace, params, eq, road)
     tire_static = model.static_loads()['tire_force']

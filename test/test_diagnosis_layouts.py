@@ -19,7 +19,12 @@ from ride7dof_ros.core.sensors import SensorLayout, layout_channels
 from ride7dof_ros.core.simulation import simulate
 from ride7dof_ros.core.vehicle import VehicleParams
 from ride7dof_ros.diagnosis import plant
-from ride7dof_ros.diagnosis.candidates import catalogue, get_candidates, vehicle_class
+from ride7dof_ros.diagnosis.candidates import (
+    SEARCH_MARGIN,
+    catalogue,
+    get_candidates,
+    vehicle_class,
+)
 from ride7dof_ros.diagnosis.pipeline import diagnose
 from ride7dof_ros.diagnosis.plant import PlantConfig
 from ride7dof_ros.diagnosis.selection import determined_combinations, scaled_config
@@ -113,7 +118,9 @@ def test_a_quarter_rig_has_rig_ranges_and_its_own_families():
             'actuator_lag'} <= set(every)
     assert not {'payload', 'anti_roll_bar', 'imu_offset'} & set(every)
     ks = every['parameter:ks']
-    assert ks.lower[0] == pytest.approx(450.0) and ks.upper[0] == pytest.approx(1800.0)
+    assert ks.physical == ((pytest.approx(450.0), pytest.approx(1800.0)),)
+    assert ks.lower[0] == pytest.approx(450.0 / SEARCH_MARGIN)
+    assert ks.upper[0] == pytest.approx(1800.0 * SEARCH_MARGIN)
     # Friction bounded by a third of the plate's weight, not by a car's kilonewton.
     assert every['guide_friction'].upper[0] == pytest.approx(2.45 * 9.81 / 3.0)
     assert 'guide_friction' not in catalogue(RIG, stationary=False)

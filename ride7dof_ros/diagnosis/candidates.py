@@ -119,6 +119,10 @@ RIG_RANGES: dict[str, tuple[str, float, float, str]] = {
     'ct': ('rel', 0.0, 10.0, 'a rarely measured damper: none to ten times its rating'),
 }
 
+#: Factor by which a ``parameter:<name>`` search reaches beyond the physical range (log-scaled;
+#: the same share of the range for a linear one): issue 12's accuracy for a fitted magnitude.
+SEARCH_MARGIN = 1.15
+
 #: Both-axle parameters and the field their nominal value is read from.
 _BOTH_AXLES = {'kt': 'kt_front', 'mu': 'mu_front', 'ks': 'ks_front', 'cs': 'cs_front',
                'ct': 'ct_front'}
@@ -217,6 +221,9 @@ class Candidate:
     offset : tuple of float
         Per log-scaled parameter, ``v0`` of a search on ``log(v + v0)``: log-like spacing above
         ``v0`` that still reaches a lower bound of exactly 0 (no damping, no bar).
+    physical : tuple of tuple of float
+        Per parameter, the physical range when the search reaches beyond it
+        (:data:`SEARCH_MARGIN`); empty when the search bounds are the physical range.
     """
 
     name: str
@@ -233,6 +240,7 @@ class Candidate:
     reveals: str = ''
     nests: tuple[str, ...] = ()
     offset: tuple[float, ...] = ()
+    physical: tuple[tuple[float, float], ...] = ()
 
     @property
     def n_params(self) -> int:
@@ -263,19 +271,31 @@ class Candidate:
 
     def at_bounds(self, values: Sequence[float], tol: float = 2e-3) -> dict[str, str]:
         """
-        Return the parameters fitted at the edge of their physical range: name -> description.
+        Return the parameters fitted at the edge of their search range: name -> description.
 
         A parameter within ``tol`` (of the unit-cube search) of a bound that is not a natural
-        limit counts.
+        limit counts. The search is the physical range, or for a ``parameter:<name>`` the
+        physical range widened by :data:`SEARCH_MARGIN`.
         """
         out = {}
         natural = self.natural or tuple((False, False) for _ in self.names)
         rows = zip(self.names, self.to_unit(values), natural, self.lower, self.upper)
+        what = ('search range, beyond its physical range' if self.physical
+                else 'physical range')
         for name, u, (lo_nat, hi_nat), lo, hi in rows:
             if u <= tol and not lo_nat:
-                out[name] = f'{name} at the lower bound {lo:.4g} of its physical range'
+                out[name] = f'{name} at the lower bound {lo:.4g} of its {what}'
             elif u >= 1.0 - tol and not hi_nat:
-                out[name] = f'{name} at the upper bound {hi:.4g} of its physical range'
+                out[name] = f'{name} at the upper bound {hi:.4g} of its {what}'
+        return out
+
+    def outside_range(self, values: Sequence[float]) -> dict[str, str]:
+        """Return the parameters fitted beyond their physical range (inside the search)."""
+        out = {}
+        for name, v, (lo, hi) in zip(self.names, values, self.physical):
+            if v < lo or v > hi:
+                out[name] = (f'{name} = {v:.4g} lies beyond its physical range '
+                             f'{lo:.4g}-{hi:.4g}')
         return out
 
     def nominal(self, config: PlantConfig) -> dict[str, float]:
@@ -307,9 +327,20 @@ class Candidate:
 
 
 def _parameter(name: str, params: VehicleParams) -> Candidate:
-    lo, hi = physical_bounds(name, params)
+    phys_lo, phys_hi = physical_bounds(name, params)
     nominal = _nominal(name, params)
     log = PHYSICAL_RANGES[name][0] != 'rel_wheelbase'
+    # The search reaches SEARCH_MARGIN beyond the physical range (a vehicle at the edge of
+    # what exists must not be fitted at a search bound by its noise); a fit at the search
+    # bound is then beyond the physical range by more than the accuracy a parameter diagnosis
+    # must reach, which is what at_bounds reports. A zero lower bound is kept.
+    if log:
+        lo = phys_lo / SEARCH_MARGIN if phys_lo > 0.0 else 0.0
+        hi = phys_hi * SEARCH_MARGIN
+    else:
+        spread = (SEARCH_MARGIN - 1.0) * (phys_hi - phys_lo)
+        lo, hi = max(phys_lo - spread, 0.05 * params.wheelbase), min(
+            phys_hi + spread, 0.95 * params.wheelbase)
     # A range that starts at zero (no tire damping) is log-spaced above 2 % of its top.
     offset = (0.02 * hi,) if lo <= 0.0 else ()
 
@@ -321,7 +352,8 @@ def _parameter(name: str, params: VehicleParams) -> Candidate:
     natural = ((lo <= 0.0, False),) if offset else ()
     return Candidate(f'parameter:{name}', (name,), (lo,), (hi,), (nominal,), (strong,), (log,),
                      build, needs=f'motion that depends on {name}',
-                     reveals=_PARAMETER_REVEALS.get(name, ''), offset=offset, natural=natural)
+                     reveals=_PARAMETER_REVEALS.get(name, ''), offset=offset, natural=natural,
+                     physical=((phys_lo, phys_hi),))
 
 
 _PARAMETER_REVEALS = {
@@ -673,6 +705,6 @@ def build(candidate: Candidate, config: PlantConfig, values: Sequence[float],
     return candidate.build(config, values, **(choice or {}))
 
 
-__all__ = ['CAR_CORNER_MASS', 'CATALOGUE', 'Candidate', 'FITTED_PARAMETERS', 'LAYOUT_PARAMETERS',
+__all__ = ['CAR_CORNER_MASS', 'CATALOGUE', 'SEARCH_MARGIN', 'Candidate', 'FITTED_PARAMETERS', 'LAYOUT_PARAMETERS',
            'PHYSICAL_RANGES', 'RIG_RANGES', 'UNITS', 'apply_payload', 'build', 'catalogue',
            'get_candidates', 'parameter_ranges', 'physical_bounds', 'vehicle_class']

@@ -178,7 +178,9 @@ class CandidateResult:
     reason : str
         Why it was not fitted (unidentifiable), else empty.
     at_bound : tuple of str
-        Parameters fitted at the edge of their physical range, described.
+        Parameters fitted at the edge of their search range, described.
+    outside_range : tuple of str
+        Parameters fitted beyond their physical range but inside the search, described.
     units : dict of str to str
         SI unit of each parameter.
     nominal : dict of str to float
@@ -200,6 +202,7 @@ class CandidateResult:
     seconds: float | None = None
     reason: str = ''
     at_bound: tuple[str, ...] = ()
+    outside_range: tuple[str, ...] = ()
     units: Mapping[str, str] = dataclasses.field(default_factory=dict)
     nominal: Mapping[str, float | None] = dataclasses.field(default_factory=dict)
 
@@ -208,7 +211,7 @@ class CandidateResult:
         """Build from an estimator ranking entry (:attr:`GapDiagnosis.ranking_`)."""
         names = {f.name for f in dataclasses.fields(cls)}
         values = {k: v for k, v in entry.items() if k in names}
-        for key in ('gain_ci', 'at_bound'):
+        for key in ('gain_ci', 'at_bound', 'outside_range'):
             if values.get(key) is not None:
                 values[key] = tuple(values[key])
         return cls(**values)
@@ -218,6 +221,7 @@ class CandidateResult:
         out = dataclasses.asdict(self)
         out['gain_ci'] = list(self.gain_ci) if self.gain_ci is not None else None
         out['at_bound'] = list(self.at_bound)
+        out['outside_range'] = list(self.outside_range)
         return out
 
 

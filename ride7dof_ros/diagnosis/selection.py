@@ -11,9 +11,11 @@ Method (the numbers are the :class:`GapDiagnosis` keyword defaults):
 2. Gap beyond noise: over all recordings, ``sum E > (1 + gap_margin) sum E_n`` and the excess
    ``sqrt(mean(E - E_n))`` (an NRMSE of what noise cannot explain) above ``gap_floor``.
    Otherwise the verdict is ``[]``.
-3. Identifiability: each candidate at its ``strong`` value is simulated on every recording;
-   when the change of the outputs has less energy than ``ident_ratio`` times the noise energy
-   the recordings cannot reveal it: it is reported in ``unidentifiable_`` and not fitted.
+3. Identifiability: each candidate at its ``strong`` value (and, when that is not visible, with
+   one parameter at a time at a quarter and three quarters of its range) is simulated on every
+   recording; when no such change of the outputs has more energy than ``ident_ratio`` times
+   the noise energy the recordings cannot reveal it: it is reported in ``unidentifiable_`` and
+   not fitted.
 4. Fit: the candidate's bounded parameters (physical ranges, searched in a unit cube,
    log-scaled where they span decades, :mod:`~ride7dof_ros.diagnosis.candidates`) minimise
    the train energy, from the best points of a coarse grid refined by
@@ -259,6 +261,7 @@ class Trial:
                 'holdout_energy_gain': self.holdout_energy_gain, 'identifiable': True,
                 'accepted': accepted, 'n_params': self.n_params, 'round': self.round,
                 'seconds': self.fit.seconds, 'at_bound': list(self.bounds.values()),
+                'outside_range': list(cand.outside_range(self.fit.values).values()),
                 'units': cand.units(), 'nominal': cand.nominal(base)}
 
 
@@ -737,17 +740,40 @@ class GapDiagnosis:
         identifiable = {}
         for cand in candidates:
             choice = {k: v[len(v) // 2] for k, v in cand.choices.items()}
-            outs = self._outputs(build(cand, state.config, cand.strong, choice), every)
-            change = np.mean([
-                np.mean(((o[:, rec.cols] - n[:, rec.cols]) / rec.scale)[:, rec.active] ** 2)
-                for rec, o, n in zip(every, outs, state.outputs)])
+            change = 0.0
+            for values in self._probes(cand):
+                outs = self._outputs(build(cand, state.config, values, choice), every)
+                change = max(change, float(np.mean([
+                    np.mean(((o[:, rec.cols] - n[:, rec.cols]) / rec.scale)[:, rec.active] ** 2)
+                    for rec, o, n in zip(every, outs, state.outputs)])))
+                if change > self.ident_ratio * max(noise, 1e-12):
+                    break
             identifiable[cand.name] = ok = bool(change > self.ident_ratio * max(noise, 1e-12))
             if not ok:
                 self.unidentifiable_[cand.name] = (
-                    f'{cand.name}: the recordings lack {cand.needs}; at a clearly present '
-                    f'value it would change the outputs by {np.sqrt(change):.2g} of their '
-                    f'scale, below the noise ({np.sqrt(noise):.2g})')
+                    f'{cand.name}: the recordings lack {cand.needs}; at clearly present '
+                    f'values it would change the outputs by at most {np.sqrt(change):.2g} of '
+                    f'their scale, below the noise ({np.sqrt(noise):.2g})')
         return identifiable
+
+    @staticmethod
+    def _probes(cand: Candidate) -> list[np.ndarray]:
+        """
+        Return the values at which a candidate's visibility is tested, ``strong`` first.
+
+        Then ``strong`` with one parameter at a quarter and at three quarters of its search
+        range: a family whose visibility hinges on one parameter (a bump stop's clearance, a
+        blow-off knee) is not declared invisible because its one ``strong`` value happens not
+        to engage in these recordings.
+        """
+        strong = np.asarray(cand.strong, dtype=float)
+        probes = [strong]
+        for i in range(len(cand.names)):
+            for u in (0.25, 0.75):
+                unit = cand.to_unit(strong)
+                unit[i] = u
+                probes.append(cand.from_unit(unit))
+        return probes
 
     def _round(self, rnd: int, state: _State, pool: list[Candidate], rng,
                progress: tuple[int, int]) -> tuple[Step, list[Trial], list[Trial]]:

@@ -705,6 +705,7 @@ def build(candidate: Candidate, config: PlantConfig, values: Sequence[float],
     return candidate.build(config, values, **(choice or {}))
 
 
-__all__ = ['CAR_CORNER_MASS', 'CATALOGUE', 'SEARCH_MARGIN', 'Candidate', 'FITTED_PARAMETERS', 'LAYOUT_PARAMETERS',
-           'PHYSICAL_RANGES', 'RIG_RANGES', 'UNITS', 'apply_payload', 'build', 'catalogue',
-           'get_candidates', 'parameter_ranges', 'physical_bounds', 'vehicle_class']
+__all__ = ['CAR_CORNER_MASS', 'CATALOGUE', 'SEARCH_MARGIN', 'Candidate', 'FITTED_PARAMETERS',
+           'LAYOUT_PARAMETERS', 'PHYSICAL_RANGES', 'RIG_RANGES', 'UNITS', 'apply_payload',
+           'build', 'catalogue', 'get_candidates', 'parameter_ranges', 'physical_bounds',
+           'vehicle_class']

@@ -81,3 +81,15 @@ def test_body_channels_reconstruct_heave_roll_pitch_accelerations():
         scale = np.max(np.abs(qdd[:, i]))
         # Small-angle kinematics: the corner readings hold cos/centripetal terms of order 1e-3.
         np.testing.assert_allclose(body.channels[name], qdd[:, i], atol=0.02 * scale)
+
+
+def test_a_quantised_channel_has_at_least_its_quantisation_noise():
+    """Encoder counts that rarely change give a third-difference noise of 0; q/sqrt(12) stays."""
+    t = np.arange(0.0, 4.0, 0.002)
+    step = 1e-5
+    counts = np.floor(0.003 * np.sin(2 * np.pi * 0.5 * t) / step) * step + 0.0123
+    assert metrics.quantum(counts) == pytest.approx(step, rel=1e-6)
+    assert metrics.noise_std(counts)[0] >= step / np.sqrt(12.0) * (1 - 1e-9)
+    smooth = 0.003 * np.sin(2 * np.pi * 0.5 * t)
+    assert metrics.quantum(smooth) == 0.0
+    assert metrics.quantum(counts + 0.3 * step * np.sin(7 * t)) == 0.0

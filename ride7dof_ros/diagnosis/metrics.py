@@ -53,6 +53,9 @@ ACTIVE_FACTOR = 3.0
 QUIET_MARGIN = 0.05
 #: Shortest quiet window worth a noise estimate (s).
 QUIET_MIN = 0.3
+#: Largest distance of a quantised sample from its lattice, in steps (float rounding of a
+#: scaled count is ~1e-12 of a step; an interpolated signal is off by up to half a step).
+LATTICE_TOLERANCE = 1e-3
 
 
 def common_channels(measured: Trace, predicted: Trace,
@@ -120,11 +123,40 @@ def residuals(measured: Trace, predicted: Trace,
     return names, residual_matrix(measured.matrix(names), predicted.matrix(names))
 
 
+def quantum(values: np.ndarray) -> float:
+    """
+    Return the step of a quantised signal (an encoder's count), 0 when it is not quantised.
+
+    The smallest spacing of its distinct values, when every finite sample lies on that
+    lattice (within :data:`LATTICE_TOLERANCE` of a step) and the signal spans at least a few
+    steps.
+    """
+    finite = np.asarray(values, dtype=float)
+    finite = finite[np.isfinite(finite)]
+    levels = np.unique(finite)
+    if finite.size < 8 or levels.size < 3:
+        return 0.0
+    gaps = np.diff(levels)
+    span = float(levels[-1] - levels[0])
+    gaps = gaps[gaps > 1e-9 * span]
+    if gaps.size == 0:
+        return 0.0
+    step = float(gaps.min())
+    if span / step > 1e6:
+        return 0.0  # a continuum of values, not counts
+    units = (finite - levels[0]) / step
+    if np.max(np.abs(units - np.round(units))) > LATTICE_TOLERANCE:
+        return 0.0
+    return step
+
+
 def noise_std(values: np.ndarray) -> np.ndarray:
     """
     Return the white-noise std of each column of ``values`` (N, C) from third differences.
 
     NaN samples are dropped column by column; a column with fewer than 8 valid samples gets 0.
+    A quantised column (:func:`quantum`) has at least the quantisation noise ``q / sqrt(12)``:
+    counts that hardly change between samples would otherwise give a noise of 0.
     """
     values = np.atleast_2d(np.asarray(values, dtype=float).T).T
     out = np.zeros(values.shape[1])
@@ -133,6 +165,7 @@ def noise_std(values: np.ndarray) -> np.ndarray:
         d3 = d3[np.isfinite(d3)]
         if d3.size >= 8:
             out[j] = 1.4826 * np.median(np.abs(d3 - np.median(d3))) / np.sqrt(20.0)
+        out[j] = max(out[j], quantum(values[:, j]) / np.sqrt(12.0))
     return out
 
 
@@ -298,7 +331,7 @@ def body_channels(trace: Trace, params: VehicleParams | None = None) -> Trace:
                  states=trace.states, meta=trace.meta)
 
 
-__all__ = ['ACTIVE_FACTOR', 'BODY_CHANNELS', 'SCALE_FLOOR', 'active_mask', 'body_channels',
-           'body_matrix', 'channel_scale', 'common_channels', 'dynamic_rms', 'noise_floor',
-           'noise_std', 'nrmse', 'nrmse_matrix', 'quiet_slice', 'residual_matrix', 'residuals',
-           'scale_from', 'trace_noise']
+__all__ = ['ACTIVE_FACTOR', 'BODY_CHANNELS', 'LATTICE_TOLERANCE', 'SCALE_FLOOR', 'active_mask',
+           'body_channels', 'body_matrix', 'channel_scale', 'common_channels', 'dynamic_rms',
+           'noise_floor', 'noise_std', 'nrmse', 'nrmse_matrix', 'quantum', 'quiet_slice',
+           'residual_matrix', 'residuals', 'scale_from', 'trace_noise']

@@ -134,13 +134,13 @@ def test_readme_rig_example_names_the_hidden_guide_friction(tmp_path):
     assert 'guide_friction' in done[-1].stdout
     # The fitted friction forces are the hidden ones. The candidate's law is not the
     # emulator's (its own smoothing, not tanh at 2 mm/s), so they are not exact (measured
-    # 2026-12-15: body 0.289 N, wheel 0.175 N for 0.3 N and 0.15 N).
+    # 2026-12-15: body 0.293 N, wheel 0.166 N for 0.3 N and 0.15 N).
     hidden = labels['sweep_1']['effects'][0]['params']
     fitted = report['effect_params']['guide_friction']
     assert fitted['body'] == pytest.approx(hidden['body'], rel=0.15), (fitted, hidden)
     assert fitted['wheel'] == pytest.approx(hidden['wheel'], rel=0.3), (fitted, hidden)
-    # It shrinks the held-out error on every holdout run (measured to 0.09 and 0.05 of the
-    # nominal model's), far beyond what any one parameter does (the best to 6.9 times more).
+    # It shrinks the held-out error on every holdout run (measured to 0.094 and 0.045 of the
+    # nominal model's), far beyond what any one parameter does (the best leaves 6.9 times more).
     for row in report['errors']['holdout']:
         assert row['after'] < 0.2 * row['before'], row
     best = report['ranking'][0]

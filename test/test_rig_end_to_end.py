@@ -61,8 +61,6 @@ def _run_readme(folder: Path, control: bool) -> list[subprocess.CompletedProcess
                 at = argv.index('--effect')
                 argv = argv[:at] + argv[at + 2:]
         argv = [str(BIN / Path(argv[0]).name), *argv[1:]]
-        if Path(argv[0]).name == 'ride7dof' and argv[1] == 'gap':
-            argv.append('--quiet')
         result = subprocess.run(argv, cwd=folder, capture_output=True, text=True, timeout=300)
         assert result.returncode == 0, (argv, result.stderr)
         done.append(result)

@@ -111,6 +111,18 @@ def test_rig_files_read_as_a_rigs_software_writes_them(tmp_path):
         ROOT / 'examples' / 'rig_quarter' / 'map.yaml').read_text()
 
 
+def test_force_chirp_is_the_sampled_chirp_held_between_samples():
+    """The chirp run's command, one pulse per sample, is the chirp at every sample."""
+    rig = _rig_files()
+    duration = 2.0
+    trace = rig.emulate_run('chirp', duration=duration)
+    t = trace.time
+    chirp = 2.0 * np.sin(2 * np.pi * (0.5 * t + 0.5 * 9.5 * t ** 2 / duration))
+    np.testing.assert_allclose(trace.forces[:, 0], chirp, atol=1e-12)
+    assert np.ptp(trace.channels['disp_sprung_q']) > 1e-3  # the body moved
+    assert not trace.road.any()
+
+
 def _check_report(folder: Path, expected: list[str]) -> dict:
     report = json.loads((folder / 'out' / 'rig' / 'report' / 'report.json').read_text())
     assert REPORT_KEYS <= set(report), sorted(REPORT_KEYS - set(report))

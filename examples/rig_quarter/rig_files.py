@@ -39,6 +39,11 @@ over distance driven at ``SPEED`` = 1.0 m/s):
     Three half-cosine bumps of the base plate (5 mm, 0.2 s), then a 2 N force step.
 ``square``
     A square wave of the base plate (+-2 mm at 0.5 Hz, 20 ms ramps); the actuator is idle.
+``chirp``
+    The base plate stands still; the actuator force is a chirp (2 N, 0.5 Hz rising linearly to
+    10 Hz), held between samples as a DAC holds it.
+
+The default runs are ``RUNS``; ``--run NAME:EXCITATION:SEED`` (repeatable) chooses others.
 
 Run it as ``.venv/bin/python examples/rig_quarter/rig_files.py --out DIR [--effect ...]``;
 then ``ride7dof import DIR/<run>/map.yaml --out REC`` per run and ``ride7dof gap`` on the
@@ -87,6 +92,9 @@ SPEED = 1.0
 
 #: Length of a run (s).
 DURATION = 8.0
+
+#: The excitations of :func:`rig_scenario`.
+EXCITATIONS = ('sweep', 'steps', 'bumps', 'square', 'chirp')
 
 #: The runs written by default: (folder name, excitation, seed of the home readings).
 RUNS = (('sweep_1', 'sweep', 1), ('steps_1', 'steps', 2), ('bumps_1', 'bumps', 3),
@@ -147,7 +155,19 @@ def rig_scenario(kind: str, duration: float = DURATION) -> Scenario:
                                                                   levels]))])
         return Scenario('rig_square', _profile(kind, t, np.interp(t, times, values)),
                         speed=SPEED, duration=duration)
-    raise ValueError(f'unknown rig excitation {kind!r}; known: sweep, steps, bumps, square')
+    if kind == 'chirp':
+        # A DAC holds each sample's command (the emulator's forces are zero-order hold), so
+        # one pulse per sample, centred on it, is the sampled chirp the controller sends.
+        n = int(round(duration * RATE_HZ)) + 1
+        tk = np.arange(n) / RATE_HZ
+        f0, f1 = 0.5, 10.0
+        force = 2.0 * np.sin(2 * np.pi * (f0 * tk + 0.5 * (f1 - f0) * tk ** 2 / duration))
+        dt = 1.0 / RATE_HZ
+        pulses = tuple(ForcePulse('q', float(tj - 0.5 * dt), dt, float(fj))
+                       for tj, fj in zip(tk, force) if fj != 0.0)
+        return Scenario('rig_force_chirp', roads.Flat(), speed=SPEED, duration=duration,
+                        actuator=pulses)
+    raise ValueError(f'unknown rig excitation {kind!r}; known: {", ".join(EXCITATIONS)}')
 
 
 def emulate_run(kind: str, effects: Sequence[str] = (), *, duration: float = DURATION,
@@ -251,10 +271,22 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument('--out', required=True, type=Path, help='new folder for the runs')
     parser.add_argument('--effect', action='append', default=[], metavar='NAME[:k=v,...]',
                         help='hidden effect of the emulated rig, repeatable')
+    parser.add_argument('--run', action='append', default=[], metavar='NAME:EXCITATION:SEED',
+                        help=f'a run to write, repeatable (excitations: '
+                             f'{", ".join(EXCITATIONS)}); default: '
+                             f'{" ".join(":".join(map(str, run)) for run in RUNS)}')
     parser.add_argument('--duration', type=float, default=DURATION, help='seconds per run')
     parser.add_argument('--vehicle', type=Path, default=VEHICLE, help='nominal rig YAML')
     args = parser.parse_args(argv)
-    folders = write_runs(args.out, args.effect, duration=args.duration, vehicle=args.vehicle)
+    runs = []
+    for text in args.run:
+        parts = text.split(':')
+        if len(parts) != 3 or parts[1] not in EXCITATIONS or not parts[2].isdigit():
+            parser.error(f'--run {text!r}: expected NAME:EXCITATION:SEED with an excitation of '
+                         f'{", ".join(EXCITATIONS)} and a whole seed')
+        runs.append((parts[0], parts[1], int(parts[2])))
+    folders = write_runs(args.out, args.effect, runs or RUNS, duration=args.duration,
+                         vehicle=args.vehicle)
     hidden = ', '.join(args.effect) or 'no effect'
     print(f'wrote {len(folders)} runs of the quarter-car rig ({hidden}) to {args.out}: '
           f'{", ".join(folder.name for folder in folders)}')

@@ -747,13 +747,18 @@ def fitted_fields(name: str, params: Mapping[str, Any]) -> dict[str, float]:
     """
     Return the vehicle fields (or effect parameters) a fitted effect sets, SI units.
 
-    A payload (``mass``, ``x``, ``radius_x``, ``radius_y``) gives the payload mass and the new
-    mass, CG and inertias (:func:`payload_params`); ``parameter:<name>`` its value (read as
+    A payload (``mass``, or its ``scale`` of the sprung mass, ``x``, ``radius_x``,
+    ``radius_y``) gives the payload mass and the new mass, CG and inertias
+    (:func:`payload_params`); ``parameter:<name>`` its value (read as
     ``<name>`` or from a ``scale`` on the nominal value, both axles for ``kt``, ``mu``,
     ``ct``); any other effect its numeric parameters as they are.
     """
     if name in ('payload', 'parameter:payload'):
         p = {k: _number(params, k) for k in ('mass', 'x', 'radius_x', 'radius_y')}
+        scale = _number(params, 'scale')
+        if p['mass'] is None and scale is not None:
+            # No absolute mass reference: the payload as a share of the nominal sprung mass.
+            p['mass'] = (scale - 1.0) * NOMINAL.mass
         if p['mass'] is None:
             return {}
         out = {'payload_mass': p['mass']}

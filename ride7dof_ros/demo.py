@@ -296,6 +296,9 @@ def accepted_model(report: dict, params: VehicleParams) -> PlantConfig:
             choice = {key: _number(fitted[key]) for key in candidate.choices}
         except KeyError as err:
             raise DiagnosisError(f'the report gives no fitted {err} for {name}') from err
+        except TypeError as err:
+            raise DiagnosisError(f'the report gives {name} only as a ratio (no absolute '
+                                 f'value: {fitted})') from err
         config = build(candidate, config, values, choice)
     return config
 

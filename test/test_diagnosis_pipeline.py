@@ -144,7 +144,9 @@ def test_payload_with_inertias_scaled_alike_is_a_payload():
     train, holdout = _recordings(effects, seed=20)
     result = diagnose(train, holdout, candidates=['payload', 'parameter:mass', 'parameter:kt'])
     assert result.verdict == ('payload',), result.steps
-    assert result.effect_params['payload']['mass'] == pytest.approx(0.15 * 1250.0, rel=0.15)
+    # Bumps fix no absolute mass: the payload is given as the sprung mass ratio it makes.
+    assert result.effect_params['payload']['mass'] is None
+    assert result.effect_params['payload']['scale'] == pytest.approx(1.15, rel=0.02)
 
 
 @pytest.mark.slow

@@ -311,17 +311,24 @@ class Candidate:
     def units(self) -> dict[str, str]:
         """Return the SI unit of every parameter :meth:`describe` names."""
         names = list(self.names) + list(self.choices)
-        if self.name.startswith('parameter:'):
+        if self.name.startswith('parameter:') or self.name == 'payload':
             names.append('scale')
         return {n: UNITS.get(n, '') for n in names}
 
     def describe(self, config: PlantConfig, values: Sequence[float],
                  choice: dict | None = None) -> dict[str, float]:
-        """Return the fitted parameters as a name -> value mapping (SI units)."""
+        """
+        Return the fitted parameters as a name -> value mapping (SI units).
+
+        A ``parameter:<name>`` also gives ``scale``, its ratio to the nominal value; a payload
+        ``scale``, the sprung mass with it over the nominal sprung mass.
+        """
         out = {name: float(v) for name, v in zip(self.names, values)}
         if self.name.startswith('parameter:'):
             field = self.name.split(':', 1)[1]
             out['scale'] = float(values[0]) / _nominal(field, config.params)
+        elif self.name == 'payload':
+            out['scale'] = 1.0 + float(values[0]) / config.params.mass
         out.update({k: float(v) for k, v in (choice or {}).items()})
         return out
 

@@ -88,12 +88,35 @@ UNIT_STEP = 1e-3
 #: How far back inside its range a parameter at a bound is moved to see whether the data hold
 #: it there (share of the search's unit range).
 INWARD = 0.05
-#: An effect accepted after the first must remove at least this share of the nominal model's
-#: holdout error beyond noise: the verdict names the parts of the gap, not the last per cent
-#: a family's form leaves of another effect (a 2 % mass change mopping up a friction law).
-MATERIAL = 0.05
+#: The accuracy a rated value is known to (a weighed mass 1-2 %, a spring's rate 5-10 % by its
+#: specification, an actuator's force constant 5 %). After the first effect, a parameter error
+#: or actuator gain within it of the nominal is what the accepted effects' forms leave (a 2 %
+#: mass change mopping up a friction law), not another difference, and is not accepted.
+NOMINAL_TOLERANCE = 0.05
+
+
+def relative_change(fit: Fit) -> float | None:
+    """
+    Return how far a fitted parameter error, payload or actuator gain is from the nominal.
+
+    ``|value / nominal - 1|`` for ``parameter:<name>``, ``|gain - 1|`` for the actuator gain,
+    the payload's share of the sprung mass for a payload; None for other families.
+    """
+    cand = fit.candidate
+    if cand.name.startswith('parameter:') and cand.neutral[0] > 0.0:
+        return abs(fit.values[0] / cand.neutral[0] - 1.0)
+    if cand.name == 'actuator_gain':
+        return abs(fit.values[0] - 1.0)
+    if cand.name == 'payload':
+        # Its bounds are fractions of the sprung mass: -0.25 M to 0.5 M.
+        return abs(fit.values[0]) / (4.0 * abs(cand.lower[0])) if cand.lower[0] else None
+    return None
+
+
 #: Common factor on every mass, stiffness, damping and force of the scale-ambiguity probe.
 SCALE_PROBE = 1.3
+#: Units of the fitted values a common scale changes (the others are lengths, times, ratios).
+SCALED_UNITS = ('kg', 'kg m^2', 'N/m', 'N s/m', 'N')
 
 
 def scaled_config(config: PlantConfig, factor: float, gain: bool = False) -> PlantConfig:
@@ -708,12 +731,6 @@ class GapDiagnosis:
                          and not any(related(t, u) for u in simpler)]
         return ranked, tied
 
-    def _material_share(self, trial: Trial, state: _State) -> float:
-        """Return the share of the nominal model's holdout excess energy a trial removes."""
-        n = len(state.train)
-        removed = float(state.energies[n:].sum() - trial.energies[n:].sum())
-        return removed / self._nominal_excess if self._nominal_excess > 0 else 0.0
-
     def _acceptable(self, trial: Trial) -> bool:
         """Return whether a trial passes the acceptance rule of step 6."""
         return (trial.gain_ci[0] > self.min_gain_lo and trial.gain > self.min_gain
@@ -805,13 +822,13 @@ class GapDiagnosis:
             return Step(rnd + 1, base, gap_now, excess_now, tried, None,
                         f'best candidate {best.name} removes {best.gain:.0%} of the holdout '
                         f'excess (5 % bound {best.gain_ci[0]:.0%}), not enough'), trials, []
-        share = self._material_share(best, state)
-        if share < MATERIAL:
+        change = relative_change(best.fit)
+        if state.accepted and change is not None and change < NOMINAL_TOLERANCE:
             return Step(rnd + 1, base, gap_now, excess_now, tried, None,
                         f'best candidate {best.name} removes {best.gain:.0%} of what is left, '
-                        f'but only {share:.1%} of the holdout error beyond noise of the '
-                        f'nominal model: not a material part of the gap (below '
-                        f'{MATERIAL:.0%})'), trials, []
+                        f'but changes its value by only {change:.1%}, within the '
+                        f'{NOMINAL_TOLERANCE:.0%} a rated value is known to: what the forms of '
+                        f'the accepted effects leave, not another difference'), trials, []
         reason = (f'{best.name} removes {best.gain:.0%} of the holdout excess (5-95 %: '
                   f'{best.gain_ci[0]:.0%}-{best.gain_ci[1]:.0%})')
         if len(tied) > 1:
@@ -1038,8 +1055,9 @@ class GapDiagnosis:
         move by less than the identifiability threshold (``ident_ratio`` times the noise
         energy), only ratios are determined: an ambiguity names the scaled parameters and the
         combinations that are determined (natural frequencies, damping ratios, mass and
-        stiffness ratios), and the absolute value of every accepted ``parameter:<name>`` is
-        reported as None beside its ratio to the nominal (``scale``).
+        stiffness ratios), and every fitted value in a scaled unit (:data:`SCALED_UNITS`: an
+        absolute mass, stiffness, damping or force) is reported as None; ratios to the nominal
+        (a parameter's or payload's ``scale``, the actuator gain) stay.
         """
         gain_fitted = any(f.candidate.name == 'actuator_gain' for f in state.accepted)
         probe = scaled_config(state.config, SCALE_PROBE, gain=gain_fitted)
@@ -1058,10 +1076,12 @@ class GapDiagnosis:
             scaled.append('actuator_gain.gain')
         values = []
         for name, fields in self.effect_params_.items():
-            if name.startswith('parameter:') and name != 'parameter:l_f':
-                field = name.split(':', 1)[1]
-                if fields.get(field) is not None:
-                    values.append(f'{field} {fields[field]:.6g} {UNITS.get(field, "")}')
+            for field, value in fields.items():
+                unit = UNITS.get(field, '')
+                # Ratios to the nominal (a parameter's scale, the actuator gain) are determined.
+                if field != 'scale' and unit in SCALED_UNITS and value is not None:
+                    shown = f' {unit}' if unit not in ('', '1') else ''
+                    values.append(f'{name}.{field} {value:.6g}{shown}')
                     fields[field] = None
         reason = (f'the recordings carry no absolute force or mass reference: scaling '
                   f'{", ".join(scaled)} and the forces of the effects together by '
@@ -1070,8 +1090,8 @@ class GapDiagnosis:
                   f'; determined are {determined_combinations(params)}')
         if values:
             reason += (f'. Given the nominal masses the fitted values would be '
-                       f'{", ".join(values)}; effect_params give their ratio to the nominal '
-                       f'(scale) only')
+                       f'{", ".join(values)}; effect_params give only the ratio of a '
+                       f'parameter error or a payload to the nominal (scale)')
         self.ambiguities_.append({
             'candidates': tuple(f'scale:{n}' for n in scaled),
             'reason': reason,
@@ -1093,8 +1113,6 @@ class GapDiagnosis:
         rng = np.random.default_rng(self.seed)
         state = nominal = self._prepare(train, holdout)
         self.gap_beyond_noise_, _ = self._gap(state.train + state.holdout, state.energies)
-        self._nominal_excess = float(state.energies[len(state.train):].sum()
-                                     - state.holdout_noise)
         self.unidentifiable_ = {}
         # guide_friction (a rig's plates on their guides) only for recordings at standstill.
         stationary = all(float(np.max(np.abs(np.nan_to_num(t.speed)), initial=0.0)) < 1e-6
@@ -1205,5 +1223,6 @@ class _State:
                                    accepted=tuple(trial.accepted) + (trial.fit,))
 
 
-__all__ = ['MATERIAL', 'SCALE_PROBE', 'Fit', 'GapDiagnosis', 'Step', 'Trial',
-           'determined_combinations', 'scaled_config']
+__all__ = ['NOMINAL_TOLERANCE', 'SCALED_UNITS', 'SCALE_PROBE', 'Fit', 'GapDiagnosis', 'Step',
+           'Trial',
+           'determined_combinations', 'relative_change', 'scaled_config']

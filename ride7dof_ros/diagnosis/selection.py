@@ -38,7 +38,8 @@ Method (the numbers are the :class:`GapDiagnosis` keyword defaults):
    holdout error within the uncertainty: the two are an *ambiguity* (``ambiguities_``, with
    the test that would separate them); the model goes on with the best, the verdict holds
    neither. Then, with it included at its fitted values, repeat 2-6 for the remaining
-   candidates that had a gain above :data:`MIN_POOL_GAIN`, those never tried, and those the
+   candidates that had a gain above :data:`MIN_POOL_GAIN` of what the accepted one leaves,
+   those never tried, and those the
    recordings reveal only on top of the model so far (identifiability checked again: a stiffer
    tire lifts off); in these later rounds the effects already in are re-fitted jointly with
    the :data:`JOINT_TOP` most promising candidates. At the end the accepted effects are
@@ -74,7 +75,8 @@ BLOCK_SECONDS = 0.25
 BOOTSTRAP = 400
 #: Largest gain deficit (share of the excess) at which a simpler candidate ties with the best.
 TIE_GAIN = 0.03
-#: Candidates whose gain in a round stays below this are not tried again in the next round.
+#: Candidates whose gain in a round stays below this share of what the accepted candidate leaves
+#: of the excess are not tried again in the next round.
 MIN_POOL_GAIN = 0.02
 #: In rounds after the first, the effects already in are re-fitted jointly with this many of
 #: the candidates of highest gain.
@@ -616,19 +618,29 @@ class GapDiagnosis:
 
     def _bootstrap(self, holdout, e_before, e_after, noise_energy,
                    draws) -> tuple[float, tuple[float, float], np.ndarray]:
-        """Return the gain on the holdout excess, its 5-95 % interval and every draw's gain."""
+        """
+        Return the gain on the holdout excess, its 5-95 % interval and every draw's gain.
+
+        Each draw's gain is its own removed energy over its own excess (a ratio estimator). A
+        resample whose excess is not positive (it missed the few blocks that hold an impact's
+        excess) has no share to estimate: it is left out of the interval (NaN in the draws),
+        rather than counted as a gain of 0; with fewer than half the draws defined the interval
+        is undefined (-inf, inf).
+        """
         before = self._blocks(holdout, e_before)
         after = self._blocks(holdout, e_after)
 
         def gain(b, a):
             excess = b - noise_energy
-            return (b - a) / excess if excess > 0 else 0.0
+            return (b - a) / excess if excess > 0 else np.nan
 
         point = gain(sum(b.sum() for b in before), sum(a.sum() for a in after))
-        values = [gain(sum(b[i].sum() for b, i in zip(before, idx)),
-                       sum(a[i].sum() for a, i in zip(after, idx))) for idx in draws]
-        lo, hi = np.percentile(values, [5.0, 95.0])
-        return float(point), (float(lo), float(hi)), np.asarray(values)
+        values = np.array([gain(sum(b[i].sum() for b, i in zip(before, idx)),
+                                sum(a[i].sum() for a, i in zip(after, idx))) for idx in draws])
+        if np.isnan(point) or np.isfinite(values).sum() < 0.5 * len(values):
+            return (0.0 if np.isnan(point) else float(point)), (-np.inf, np.inf), values
+        lo, hi = np.nanpercentile(values, [5.0, 95.0])
+        return float(point), (float(lo), float(hi)), values
 
     def _score(self, fit: Fit, state: _State, rnd: int, draws,
                accepted: tuple | None = None) -> Trial:
@@ -713,7 +725,7 @@ class GapDiagnosis:
 
         def ties_with(best: Trial, other: Trial) -> bool:
             return (self._acceptable(other)
-                    and float(np.percentile(best.gain_draws - other.gain_draws, 5.0)) <= 0.0)
+                    and float(np.nanpercentile(best.gain_draws - other.gain_draws, 5.0)) <= 0.0)
 
         def related(a: Trial, b: Trial) -> bool:
             return a.name in b.fit.candidate.nests or b.name in a.fit.candidate.nests
@@ -874,7 +886,7 @@ class GapDiagnosis:
         best = tied[0]
         gaps = []
         for t in tied[1:]:
-            lo, hi = np.percentile(best.gain_draws - t.gain_draws, [5.0, 95.0])
+            lo, hi = np.nanpercentile(best.gain_draws - t.gain_draws, [5.0, 95.0])
             gaps.append(f'{best.name} {best.gain:.0%} vs {t.name} {t.gain:.0%} '
                         f'(difference 5-95 %: {lo:+.0%} to {hi:+.0%})')
         tests = [f'for {t.name}: {t.fit.candidate.reveals}' for t in tied
@@ -923,8 +935,12 @@ class GapDiagnosis:
             best = trials[0]
             state = state.with_effect(best)
             out = {t.name for t in tied}
+            # A candidate stays when its gain this round was a share of what the accepted one
+            # leaves (not of the whole excess): a bump stop hidden behind a payload removes
+            # little of the payload's gap but much of what is left after it.
+            left = max(1.0 - best.gain, 0.0)
             pool = [t.fit.candidate for t in trials[1:]
-                    if t.gain > MIN_POOL_GAIN and t.name not in out]
+                    if t.gain > MIN_POOL_GAIN * left and t.name not in out]
             pool += [c for c in self.candidates_ if identifiable[c.name]
                      and c.name not in {t.name for t in trials} and c.name not in out
                      and c.name not in {f.candidate.name for f in state.accepted}]
@@ -1040,7 +1056,8 @@ class GapDiagnosis:
                 params = self.effect_params_.get(fit.candidate.name)
                 if params is not None:
                     params[fit.candidate.names[i]] = None
-                    if 'scale' in params:
+                    if 'scale' in params and i == 0:
+                        # The scale derives from the first parameter (the value, the mass).
                         params['scale'] = None
 
     def _scale_ambiguity(self, state: _State) -> None:

@@ -163,3 +163,21 @@ def test_fit_rejects_missing_recordings_and_unknown_candidates():
         GapDiagnosis(candidates=['flux_capacitor'])
     with pytest.raises(DiagnosisError, match='fit'):
         GapDiagnosis().predict(simulate(_bump(), rate_hz=RATE))
+
+
+def test_bootstrap_draws_without_excess_are_left_out_not_counted_as_no_gain():
+    """An impact's excess in one block: draws that miss the block say nothing of the share."""
+    import types
+
+    diag = GapDiagnosis()
+    rec = types.SimpleNamespace(block=10, y=np.zeros((400, 1)))
+    noise = 0.01
+    before = np.full(400, noise)
+    before[100:110] += 1.0  # the impact's excess, one block of forty
+    after = np.full(400, noise)  # the candidate removes all of it
+    draws = diag._resamples([rec], np.random.default_rng(1))
+    gain, (lo, hi), values = diag._bootstrap([rec], [before], [after], noise, draws)
+    assert gain == pytest.approx(1.0)
+    assert lo == pytest.approx(1.0) and hi == pytest.approx(1.0)
+    missed = np.isnan(values)
+    assert 0.2 < missed.mean() < 0.5  # (39/40)^40 = 36 % of the draws miss the block

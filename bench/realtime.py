@@ -18,6 +18,10 @@ Usage::
 
     .venv/bin/python bench/realtime.py [--seconds 20] [--rates 500 1000 2000]
                                        [--strategies sleep hybrid spin] [--fuzz]
+                                       [--node-args NAME:=VALUE ...] [--repeat N]
+
+``--node-args`` passes more parameters to the node (e.g. ``spin_margin:=0.0005``); ``--repeat``
+runs the whole set (bare loop first) that many times, for the spread between runs.
 
 ``--fuzz`` adds a process that publishes seeded bad and good commands on both input topics in
 bursts of 100 per topic at tens of kHz (issue 4: the rate must hold within 1 %), and a column
@@ -227,7 +231,7 @@ def bare_loop(args: argparse.Namespace) -> int:
 
 
 def run_one(rate: float, strategy: str, seconds: float, env: dict, fuzz: bool = False,
-            bare: bool = False) -> dict:
+            bare: bool = False, node_args: tuple[str, ...] = ()) -> dict:
     """Run the node (or the bare loop) and the counter once; return the measured figures."""
     counter = subprocess.Popen([sys.executable, __file__, '--subscriber',
                                 '--timeout', str(seconds + 60)], env=env,
@@ -247,6 +251,8 @@ def run_one(rate: float, strategy: str, seconds: float, env: dict, fuzz: bool = 
                '-p', f'rate_hz:={rate}', '-p', f'wait_strategy:={strategy}',
                '-p', f'duration:={seconds}',
                '-p', 'wait_for_subscribers:=20.0', '-p', 'diagnostics_period:=1.0']
+        for arg in node_args:
+            cmd += ['-p', arg]
     node = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE if bare else subprocess.DEVNULL,
                             stderr=subprocess.DEVNULL, text=True)
     bare_out = node.stdout.readline() if bare else ''
@@ -289,6 +295,7 @@ def run_one(rate: float, strategy: str, seconds: float, env: dict, fuzz: bool = 
         'wake99': float(final.get('wake_lag_p99_total_us', 'nan')),
         'late': int(final.get('late_steps', -1)), 'skipped': int(final.get('skipped_steps', -1)),
         'cpu': 100.0 * (usage.ru_utime + usage.ru_stime) / wall,
+        'calm': int(final.get('calm_waits', 0)),
         'diag_cpu': float(final.get('cpu_percent', 'nan')),
         'rejected': sum(int(v) for key, v in final.items()
                         if key.startswith(('road/', 'actuator/')) and key.split('.')[-1]
@@ -306,6 +313,9 @@ def main() -> int:
                         help='ROS_DOMAIN_ID of the first run (the next runs take the next ones)')
     parser.add_argument('--fuzz', action='store_true',
                         help='also run a process that fuzzes both input topics in bursts')
+    parser.add_argument('--node-args', nargs='+', default=[], metavar='NAME:=VALUE',
+                        help='more parameters of the node')
+    parser.add_argument('--repeat', type=int, default=1, help='run everything this many times')
     parser.add_argument('--subscriber', action='store_true', help=argparse.SUPPRESS)
     parser.add_argument('--fuzzer', action='store_true', help=argparse.SUPPRESS)
     parser.add_argument('--timeout', type=float, default=120.0, help=argparse.SUPPRESS)
@@ -321,11 +331,12 @@ def main() -> int:
         return fuzzer(args)
     env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
     # A domain of its own for every run, so a process left over from one cannot disturb the next.
-    domains = [args.domain + i for i in range(len(args.rates) * (len(args.strategies) + 1))]
+    domains = [args.domain + i
+               for i in range(args.repeat * len(args.rates) * (len(args.strategies) + 1))]
     header = (f'{"rate":>6} {"wait":>11} {"achieved":>9} {"topic/s":>15} {"lost":>5} '
               f'{"@start":>6} {"speed/s":>7} {"drift ms":>8} {"p50 us":>7} {"p99 us":>7} '
               f'{"max us":>8} {"/bare":>5} {"wake99":>7} '
-              f'{"late":>6} {"skip":>5} {"cpu %":>6} {"exit":>4}'
+              f'{"late":>6} {"skip":>5} {"calm":>5} {"cpu %":>6} {"exit":>4} {"load":>5}'
               + (f' {"rejected":>8}' if args.fuzz else ''))
     print(f'ride7dof_sim real-time benchmark, {args.seconds:g} s per run, {os.cpu_count()} CPUs, '
           f'load {os.getloadavg()[0]:.2f}')
@@ -335,16 +346,19 @@ def main() -> int:
           "of a step's publication (all its messages sent) behind its deadline, wake99: p99 of "
           "its start (node's /diagnostics); /bare: p99 lag over the bare loop's at the same "
           'rate (rclpy publishers alone, spin wait); drift: simulated minus wall time at the '
-          'end; cpu: the node process')
+          'end; calm: waits of hybrid that only slept (held back); cpu: the node process; '
+          'load: 1-minute load average after the run'
+          + (f'; node parameters: {" ".join(args.node_args)}' if args.node_args else ''))
     print(header)
-    for rate in args.rates:
+    for rate in [rate for _ in range(args.repeat) for rate in args.rates]:
         baseline = None
         for strategy in ('bare', *args.strategies):
             env['ROS_DOMAIN_ID'] = str(domains.pop(0))
             if strategy == 'bare':
                 r = baseline = run_one(rate, 'spin', args.seconds, env, args.fuzz, bare=True)
             else:
-                r = run_one(rate, strategy, args.seconds, env, args.fuzz)
+                r = run_one(rate, strategy, args.seconds, env, args.fuzz,
+                            node_args=tuple(args.node_args))
             ratio = r['p99'] / baseline['p99'] if baseline['p99'] > 0 else math.nan
             print(f'{r["rate"]:>6g} {r["strategy"]:>11} {r["achieved"]:>9.2f} '
                   f'{r["per_topic_min"]:>7.1f}-{r["per_topic_max"]:<7.1f} {r["lost"]:>5d} '
@@ -352,8 +366,8 @@ def main() -> int:
                   f'{r["speed_hz"]:>7.2f} {r["drift_ms"]:>8.3f} {r["p50"]:>7.0f} '
                   f'{r["p99"]:>7.0f} {r["max"]:>8.0f} {ratio:>5.2f} '
                   f'{r["wake99"]:>7.0f} '
-                  f'{r["late"]:>6d} {r["skipped"]:>5d} '
-                  f'{r["cpu"]:>6.1f} {r["exit"]:>4d}'
+                  f'{r["late"]:>6d} {r["skipped"]:>5d} {r["calm"]:>5d} '
+                  f'{r["cpu"]:>6.1f} {r["exit"]:>4d} {os.getloadavg()[0]:>5.2f}'
                   + (f' {r["rejected"]:>8d}' if args.fuzz else ''), flush=True)
     return 0
 

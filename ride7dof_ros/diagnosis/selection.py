@@ -44,7 +44,11 @@ Method (the numbers are the :class:`GapDiagnosis` keyword defaults):
    tire lifts off); in these later rounds the effects already in are re-fitted jointly with
    the :data:`JOINT_TOP` most promising candidates. At the end the accepted effects are
    refined once in turn (local search from their values) with the others in place.
-7. A gap and no accepted candidate: ``['unexplained']``; a gap explained only by ambiguous
+7. Pairs: when in the first round no single candidate is accepted, two effects of like size
+   may each explain about half the gap; the most promising candidates are then fitted in pairs
+   (:meth:`GapDiagnosis._pair`) and a pair that passes the acceptance rule together, each of
+   its two significantly needed on top of the other, is accepted as two effects.
+8. A gap and no accepted candidate: ``['unexplained']``; a gap explained only by ambiguous
    candidates: ``[]`` with the ambiguities.
 """
 
@@ -880,6 +884,43 @@ class GapDiagnosis:
                 out[out.index(trial)] = joint
         return out
 
+    def _pair(self, state: _State, trials: list[Trial], rnd: int,
+              draws) -> tuple[Trial, Trial, float, tuple[float, float]] | None:
+        """
+        Return the best pair of two effects that explains the gap together, or None.
+
+        When no single candidate removes enough of the excess (two effects of like size each
+        explain about half), the :data:`JOINT_TOP` candidates of highest gain that help
+        significantly alone (5 % bound above 0, not at a bound) are combined in pairs: the
+        second fitted on top of the first, then both re-fitted jointly. A pair is acceptable
+        when together it passes the acceptance rule on the holdout excess of ``state`` and
+        each of the two is needed: its paired-bootstrap gain on top of the other alone has a
+        5 % bound above 0. Returns the trial of the first (alone), the joint trial (the second
+        with the first re-fitted in ``accepted``), the pair's gain and its interval.
+        """
+        top = [t for t in trials if not t.bounds and t.gain_ci[0] > 0.0][:JOINT_TOP]
+        best = None
+        for a, b in itertools.combinations(top, 2):
+            if a.name in b.fit.candidate.nests or b.name in a.fit.candidate.nests:
+                continue
+            first, second = (a, b) if a.gain >= b.gain else (b, a)
+            on_top = state.with_effect(first)
+            fit = self._fit(second.fit.candidate, first.config, state.train)
+            joint = self._joint([self._score(fit, on_top, rnd, draws)], on_top, rnd, draws)[0]
+            gain, ci, _ = self._bootstrap(state.holdout, state.holdout_before,
+                                          joint.holdout_after, state.holdout_noise, draws)
+            needed = all(
+                self._bootstrap(state.holdout, alone.holdout_after, joint.holdout_after,
+                                state.holdout_noise, draws)[1][0] > 0.0
+                for alone in (first, second))
+            train_gain = 1.0 - joint.energies[:len(state.train)].sum() / state.energies[
+                :len(state.train)].sum()
+            ok = (needed and ci[0] > self.min_gain_lo and gain > self.min_gain
+                  and train_gain > 0.0 and not joint.bounds)
+            if ok and (best is None or gain > best[2]):
+                best = (first, joint, gain, ci)
+        return best
+
     @staticmethod
     def _ambiguity(tied: list[Trial]) -> dict:
         """Describe tied trials as an ambiguity (INTERFACE ``ambiguities`` entry)."""
@@ -914,6 +955,8 @@ class GapDiagnosis:
         n_work = max(len(pool), 1) * max(rounds, 1)
         done = 0
         for rnd in range(rounds):
+            if len(state.accepted) >= self.max_effects:
+                break
             if rnd > 0:
                 # An effect may show only once another is in (a stiffer tire lifts off).
                 hidden = [c for c in self.candidates_ if not identifiable[c.name]]
@@ -927,6 +970,14 @@ class GapDiagnosis:
             done += len(trials)
             for trial in trials:
                 last.setdefault(trial.name, trial)
+            if (step.accepted is None and trials and not state.accepted
+                    and self.max_effects >= 2 and step.gap_beyond_noise):
+                pair = self._pair(state, trials, rnd, self._resamples(state.holdout, rng))
+                if pair is not None:
+                    state = self._accept_pair(state, pair, trials, rnd)
+                    pool = [c for c in self.candidates_ if identifiable[c.name]
+                            and c.name not in {f.candidate.name for f in state.accepted}]
+                    continue
             if step.accepted is None:
                 break
             if len(tied) > 1:
@@ -946,6 +997,19 @@ class GapDiagnosis:
                      and c.name not in {f.candidate.name for f in state.accepted}]
             n_work = done + len(pool) * (rounds - rnd - 1)
         return state, last, uncertain
+
+    def _accept_pair(self, state: _State, pair, trials: list[Trial], rnd: int) -> _State:
+        """Accept a pair of :meth:`_pair` into the model and record it as a step."""
+        first, joint, gain, ci = pair
+        second = joint.name
+        last = self.steps_[-1]
+        self.steps_.append(Step(
+            rnd + 1, last.base, last.gap_beyond_noise, last.excess, last.tried,
+            f'{first.name} + {second}',
+            f'no single candidate removes enough of the holdout excess; {first.name} and '
+            f'{second} together remove {gain:.0%} (5-95 %: {ci[0]:.0%}-{ci[1]:.0%}), each '
+            f'needed (its gain on top of the other has a 5 % bound above 0)'))
+        return state.with_effect(joint)
 
     def _refit(self, state: _State) -> _State:
         """Re-fit each accepted effect once with the others in place (local search)."""

@@ -39,11 +39,12 @@ Method (the numbers are the :class:`GapDiagnosis` keyword defaults):
    the test that would separate them); the model goes on with the best, the verdict holds
    neither. Then, with it included at its fitted values, repeat 2-6 for the remaining
    candidates that had a gain above :data:`MIN_POOL_GAIN` of what the accepted one leaves,
-   those never tried, and those the
+   every parameter error (cheap, and it may show only on top of another effect), those never
+   tried, and those the
    recordings reveal only on top of the model so far (identifiability checked again: a stiffer
    tire lifts off); in these later rounds the effects already in are re-fitted jointly with
-   the :data:`JOINT_TOP` most promising candidates. At the end the accepted effects are
-   refined once in turn (local search from their values) with the others in place.
+   the :data:`JOINT_TOP` most promising candidates (one least-squares over all their
+   parameters). At the end the accepted effects are refined together once more.
 7. Pairs: when in the first round no single candidate is accepted, two effects of like size
    may each explain about half the gap; the most promising candidates are then fitted in pairs
    (:meth:`GapDiagnosis._pair`) and a pair that passes the acceptance rule together, each of
@@ -861,28 +862,61 @@ class GapDiagnosis:
 
         An effect fitted alone absorbs what a second one explains (a tire rate fitted without
         lift-off comes out too soft), so for the :data:`JOINT_TOP` candidates of highest gain
-        the accepted effects are refined once with the candidate in place, then the candidate
-        with them; the joint model replaces the trial when it lowers the train energy.
+        (and the :data:`JOINT_TOP` that removed the most alone in the first round) the accepted
+        effects and the candidate are re-fitted together (:meth:`_fit_together`); the joint
+        model replaces the trial when it lowers the train energy.
         """
         n = len(state.train)
         out = list(trials)
-        for trial in sorted(trials, key=lambda t: -t.gain)[:JOINT_TOP]:
-            accepted = list(state.accepted)
-            for i, fit in enumerate(accepted):
-                base = state.nominal
-                for j, other in enumerate(accepted):
-                    if j != i:
-                        base = other.build(base)
-                accepted[i] = self._fit(fit.candidate, trial.fit.build(base), state.train,
-                                        start=fit)
-            base = state.nominal
-            for fit in accepted:
-                base = fit.build(base)
-            refit = self._fit(trial.fit.candidate, base, state.train, start=trial.fit)
-            joint = self._score(refit, state, rnd, draws, accepted=tuple(accepted))
+        # The most promising now, and those that explained the most alone in the first round
+        # (a tire rate whose gap a mass fitted alone took up shows only when fitted with it).
+        first = getattr(self, '_first_gains', {})
+        pick = sorted(trials, key=lambda t: -t.gain)[:JOINT_TOP]
+        pick += [t for t in sorted(trials, key=lambda t: -first.get(t.name, -np.inf))[:JOINT_TOP]
+                 if t not in pick and t.name in first]
+        for trial in pick:
+            fits = self._fit_together(list(state.accepted) + [trial.fit], state.nominal,
+                                      state.train)
+            joint = self._score(fits[-1], state, rnd, draws, accepted=tuple(fits[:-1]))
             if joint.energies[:n].sum() < trial.energies[:n].sum():
                 out[out.index(trial)] = joint
         return out
+
+    def _fit_together(self, fits: list[Fit], nominal: PlantConfig,
+                      train: Sequence[_Recording]) -> list[Fit]:
+        """
+        Re-fit several effects at once: one bounded least-squares over all their parameters.
+
+        From their current values, with the prior of :meth:`_fit_choice` on each, discrete
+        choices kept. Two parameter errors fitted one after the other stop in a coupled valley
+        (a mass fitted alone takes up part of a tire rate); together they do not. Never worse
+        than the start on the train cost.
+        """
+        t0 = _time.perf_counter()
+        vector = self._train_vector(train)
+        prior = np.sqrt(self.ident_ratio * vector.noise)
+        sizes = [len(f.candidate.names) for f in fits]
+        edges = np.cumsum([0] + sizes)
+        neutral = np.concatenate([f.candidate.to_unit(f.candidate.neutral) for f in fits])
+        start = np.concatenate([f.candidate.to_unit(f.values) for f in fits])
+
+        def split(unit):
+            return [f.candidate.from_unit(unit[a:b]) for f, a, b in zip(fits, edges, edges[1:])]
+
+        def fun(unit):
+            config = nominal
+            for fit, values in zip(fits, split(unit)):
+                config = build(fit.candidate, config, values, fit.choice)
+            return np.concatenate([vector(config), prior * (np.asarray(unit) - neutral)])
+
+        if start.size == 0:
+            return fits
+        cost0 = float(np.sum(fun(start) ** 2))
+        unit, cost = self._refine(fun, start, cost0, int(start.size))
+        seconds = _time.perf_counter() - t0
+        return [dataclasses.replace(f, values=tuple(float(v) for v in values), cost=cost,
+                                    seconds=f.seconds + seconds)
+                for f, values in zip(fits, split(unit))]
 
     def _pair(self, state: _State, trials: list[Trial], rnd: int,
               draws) -> tuple[Trial, Trial, float, tuple[float, float]] | None:
@@ -966,6 +1000,8 @@ class GapDiagnosis:
                         self.unidentifiable_.pop(name, None)
                         pool.append(next(c for c in hidden if c.name == name))
             step, trials, tied = self._round(rnd, state, pool, rng, (done, n_work))
+            if rnd == 0:
+                self._first_gains = {t.name: t.gain for t in trials}
             self.steps_.append(step)
             done += len(trials)
             for trial in trials:
@@ -990,8 +1026,11 @@ class GapDiagnosis:
             # leaves (not of the whole excess): a bump stop hidden behind a payload removes
             # little of the payload's gap but much of what is left after it.
             left = max(1.0 - best.gain, 0.0)
+            # Parameter errors are cheap one-parameter fits and may show only on top of the
+            # accepted effect (a spring rate behind a friction): they are always tried again.
             pool = [t.fit.candidate for t in trials[1:]
-                    if t.gain > MIN_POOL_GAIN * left and t.name not in out]
+                    if (t.gain > MIN_POOL_GAIN * left or t.name.startswith('parameter:'))
+                    and t.name not in out]
             pool += [c for c in self.candidates_ if identifiable[c.name]
                      and c.name not in {t.name for t in trials} and c.name not in out
                      and c.name not in {f.candidate.name for f in state.accepted}]
@@ -1012,14 +1051,8 @@ class GapDiagnosis:
         return state.with_effect(joint)
 
     def _refit(self, state: _State) -> _State:
-        """Re-fit each accepted effect once with the others in place (local search)."""
-        accepted = list(state.accepted)
-        for i, fit in enumerate(accepted):
-            base = state.nominal
-            for j, other in enumerate(accepted):
-                if j != i:
-                    base = other.build(base)
-            accepted[i] = self._fit(fit.candidate, base, state.train, start=fit)
+        """Re-fit the accepted effects together once (:meth:`_fit_together`)."""
+        accepted = self._fit_together(list(state.accepted), state.nominal, state.train)
         config = state.nominal
         for fit in accepted:
             config = fit.build(config)

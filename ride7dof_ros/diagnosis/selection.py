@@ -37,14 +37,12 @@ Method (the numbers are the :class:`GapDiagnosis` keyword defaults):
    difference of gain to the accepted one has a 5 % quantile at or below 0 removes the same
    holdout error within the uncertainty: the two are an *ambiguity* (``ambiguities_``, with
    the test that would separate them); the model goes on with the best, the verdict holds
-   neither. Then, with it included at its fitted values, repeat 2-6 for the remaining
-   candidates that had a gain above :data:`MIN_POOL_GAIN` of what the accepted one leaves,
-   every parameter error (cheap, and it may show only on top of another effect), those never
-   tried, and those the
-   recordings reveal only on top of the model so far (identifiability checked again: a stiffer
-   tire lifts off); in these later rounds the effects already in are re-fitted jointly with
-   the :data:`JOINT_TOP` most promising candidates (one least-squares over all their
-   parameters). At the end the accepted effects are refined together once more.
+   neither. Then, with it included at its fitted values, repeat 2-6 for every remaining
+   candidate (how much one helps alone says little of how much it helps with another in) and
+   those the recordings reveal only on top of the model so far (identifiability checked again:
+   a stiffer tire lifts off); in these later rounds the effects already in are re-fitted
+   jointly with the :data:`JOINT_TOP` most promising candidates (one least-squares over all
+   their parameters). At the end the accepted effects are refined together once more.
 7. Pairs: when in the first round no single candidate is accepted, two effects of like size
    may each explain about half the gap; the most promising candidates are then fitted in pairs
    (:meth:`GapDiagnosis._pair`) and a pair that passes the acceptance rule together, each of
@@ -80,9 +78,6 @@ BLOCK_SECONDS = 0.25
 BOOTSTRAP = 400
 #: Largest gain deficit (share of the excess) at which a simpler candidate ties with the best.
 TIE_GAIN = 0.03
-#: Candidates whose gain in a round stays below this share of what the accepted candidate leaves
-#: of the excess are not tried again in the next round.
-MIN_POOL_GAIN = 0.02
 #: In rounds after the first, the effects already in are re-fitted jointly with this many of
 #: the candidates of highest gain.
 JOINT_TOP = 3
@@ -1022,18 +1017,11 @@ class GapDiagnosis:
             best = trials[0]
             state = state.with_effect(best)
             out = {t.name for t in tied}
-            # A candidate stays when its gain this round was a share of what the accepted one
-            # leaves (not of the whole excess): a bump stop hidden behind a payload removes
-            # little of the payload's gap but much of what is left after it.
-            left = max(1.0 - best.gain, 0.0)
-            # Parameter errors are cheap one-parameter fits and may show only on top of the
-            # accepted effect (a spring rate behind a friction): they are always tried again.
-            pool = [t.fit.candidate for t in trials[1:]
-                    if (t.gain > MIN_POOL_GAIN * left or t.name.startswith('parameter:'))
-                    and t.name not in out]
-            pool += [c for c in self.candidates_ if identifiable[c.name]
-                     and c.name not in {t.name for t in trials} and c.name not in out
-                     and c.name not in {f.candidate.name for f in state.accepted}]
+            # Every candidate is tried again on top of the accepted effects: how much one helps
+            # alone says little of how much it helps with another in (a lag that only hurts
+            # while a damper is wrong, a spring rate behind a friction).
+            pool = [c for c in self.candidates_ if identifiable[c.name] and c.name not in out
+                    and c.name not in {f.candidate.name for f in state.accepted}]
             n_work = done + len(pool) * (rounds - rnd - 1)
         return state, last, uncertain
 

@@ -14,7 +14,7 @@ import sys
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-PATHS = ('ride7dof_ros', 'test', 'bench')
+PATHS = ('ride7dof_ros', 'test', 'bench', 'examples')
 
 
 def test_flake8_plugins_are_installed():

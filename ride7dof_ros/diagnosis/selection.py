@@ -913,14 +913,16 @@ class GapDiagnosis:
                                     seconds=f.seconds + seconds)
                 for f, values in zip(fits, split(unit))]
 
-    def _pair(self, state: _State, trials: list[Trial], rnd: int,
-              draws) -> tuple[Trial, Trial, float, tuple[float, float]] | None:
+    def _pair(self, state: _State, trials: list[Trial], rnd: int, draws,
+              hidden: Sequence[Candidate] = ()) -> tuple[Trial, Trial, float,
+                                                         tuple[float, float]] | None:
         """
         Return the best pair of two effects that explains the gap together, or None.
 
         When no single candidate removes enough of the excess (two effects of like size each
         explain about half), the :data:`JOINT_TOP` candidates of highest gain that help
-        significantly alone (5 % bound above 0, not at a bound) are combined in pairs: the
+        significantly alone (5 % bound above 0, not at a bound) are combined in pairs, and each
+        of them with the ``hidden`` candidates it makes visible (a stiffer tire lifts off): the
         second fitted on top of the first, then both re-fitted jointly. A pair is acceptable
         when together it passes the acceptance rule on the holdout excess of ``state`` and
         each of the two is needed: its paired-bootstrap gain on top of the other alone has a
@@ -928,20 +930,31 @@ class GapDiagnosis:
         with the first re-fitted in ``accepted``), the pair's gain and its interval.
         """
         top = [t for t in trials if not t.bounds and t.gain_ci[0] > 0.0][:JOINT_TOP]
-        best = None
+        pairs = []
         for a, b in itertools.combinations(top, 2):
             if a.name in b.fit.candidate.nests or b.name in a.fit.candidate.nests:
                 continue
             first, second = (a, b) if a.gain >= b.gain else (b, a)
+            pairs.append((first, second.fit.candidate, second))
+        if hidden:
+            saved = dict(self.unidentifiable_)
+            for first in top:
+                shown = self._identifiability(state.with_effect(first), hidden)
+                pairs += [(first, c, None) for c in hidden if shown[c.name]]
+            self.unidentifiable_ = saved
+        best = None
+        for first, cand, second in pairs:
             on_top = state.with_effect(first)
-            fit = self._fit(second.fit.candidate, first.config, state.train)
+            fit = self._fit(cand, first.config, state.train)
             joint = self._joint([self._score(fit, on_top, rnd, draws)], on_top, rnd, draws)[0]
             gain, ci, _ = self._bootstrap(state.holdout, state.holdout_before,
                                           joint.holdout_after, state.holdout_noise, draws)
+            # Each needed on top of the other alone (one the recordings cannot show alone is
+            # nothing alone: the pair's own gain says the first is needed).
+            alone = [first] + ([second] if second is not None else [])
             needed = all(
-                self._bootstrap(state.holdout, alone.holdout_after, joint.holdout_after,
-                                state.holdout_noise, draws)[1][0] > 0.0
-                for alone in (first, second))
+                self._bootstrap(state.holdout, t.holdout_after, joint.holdout_after,
+                                state.holdout_noise, draws)[1][0] > 0.0 for t in alone)
             train_gain = 1.0 - joint.energies[:len(state.train)].sum() / state.energies[
                 :len(state.train)].sum()
             ok = (needed and ci[0] > self.min_gain_lo and gain > self.min_gain
@@ -1003,9 +1016,14 @@ class GapDiagnosis:
                 last.setdefault(trial.name, trial)
             if (step.accepted is None and trials and not state.accepted
                     and self.max_effects >= 2 and step.gap_beyond_noise):
-                pair = self._pair(state, trials, rnd, self._resamples(state.holdout, rng))
+                hidden = [c for c in self.candidates_ if not identifiable[c.name]]
+                pair = self._pair(state, trials, rnd, self._resamples(state.holdout, rng),
+                                  hidden)
                 if pair is not None:
                     state = self._accept_pair(state, pair, trials, rnd)
+                    if not identifiable.get(pair[1].name, True):
+                        identifiable[pair[1].name] = True
+                        self.unidentifiable_.pop(pair[1].name, None)
                     pool = [c for c in self.candidates_ if identifiable[c.name]
                             and c.name not in {f.candidate.name for f in state.accepted}]
                     continue

@@ -32,7 +32,7 @@ from ride7dof_ros.core.vehicle import VehicleParams  # noqa: E402
 from ride7dof_ros.io import topics  # noqa: E402
 from ride7dof_ros.io.recording import read_recording  # noqa: E402
 
-pytestmark = [pytest.mark.ros, pytest.mark.slow]
+pytestmark = pytest.mark.ros
 
 ROOT = Path(__file__).resolve().parents[1]
 RIG_PARAMS = ROOT / 'config' / 'ride7dof_rig_quarter.yaml'
@@ -64,6 +64,7 @@ def _expected_sensor_topics(layout: str) -> set[str]:
     return out | ({topics.IMU} if layout != 'quarter' else set())
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize('layout', list(CASES))
 def test_the_node_publishes_its_layout_and_records_what_replays_offline(
         ros_env, tmp_path, peer, layout):  # noqa: F811 - the fixture
@@ -124,6 +125,7 @@ def test_the_node_publishes_its_layout_and_records_what_replays_offline(
     assert np.abs(trace.channels[f'travel_{params.corners[0]}']).max() > 1e-4
 
 
+@pytest.mark.slow
 def test_a_quarter_car_that_leaves_its_range_is_reset_and_goes_on(ros_env, tmp_path,
                                                                   peer):  # noqa: F811
     flat = tmp_path / 'flat.yaml'
@@ -148,3 +150,19 @@ def test_a_quarter_car_that_leaves_its_range_is_reset_and_goes_on(ros_env, tmp_p
     assert 'wheel travel q' in node.stderr() + node.out.read_text()
     readings = [m.linear_acceleration.z for m in peer.got('accel/unsprung/q')]
     assert len(readings) > 400 and all(np.isfinite(readings))
+
+
+@pytest.mark.parametrize('names', [('travel_q',), ('disp_sprung_f', 'disp_sprung_r'),
+                                   tuple(f'travel_{c}' for c in ('fl', 'fr', 'rl', 'rr'))])
+def test_joint_state_bytes_decode_with_an_independent_deserialiser(names):
+    from ride7dof_ros.io.recording import TYPESTORE
+    from ride7dof_ros.ros.node import JointBytes
+
+    template = JointBytes(names)
+    values = [0.25 * (i + 1) - 1e-3 for i in range(len(names))]
+    raw = template.joints(1_765_000_123, 456_000_789, values)
+    msg = TYPESTORE.deserialize_cdr(raw, topics.JOINT_TYPE)
+    assert (msg.header.stamp.sec, msg.header.stamp.nanosec) == (1_765_000_123, 456_000_789)
+    assert list(msg.name) == list(names) and msg.header.frame_id == ''
+    assert msg.position.tolist() == values
+    assert len(msg.velocity) == 0 and len(msg.effort) == 0

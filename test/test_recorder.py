@@ -448,3 +448,38 @@ def test_samples_that_never_reached_the_recorder_are_counted(ros_env, namespace,
     assert (f'{published - recorded} sensor samples lost before they reached the recorder '
             f'({namespace}/{topics.IMU} {published - recorded})') in closed
     assert 'samples never reached the recorder' in recorder.proc.stderr.read()
+
+
+def test_the_sink_stores_a_layout_as_write_recording_does(tmp_path):
+    """A quarter car's topics through the recorder's sink read back as a quarter car (no ROS)."""
+    from ride7dof_ros.errors import RecordingError
+    from ride7dof_ros.io.cdr import applied_label, array_bytes
+    from ride7dof_ros.io.recording import TYPESTORE, joint_message, single_axis_message
+    from ride7dof_ros.ros import recorder
+
+    args = recorder.build_parser().parse_args(['--out', str(tmp_path / 'x'),
+                                               '--layout', 'quarter'])
+    wanted = recorder._topic_types(args)
+    assert {'accel/sprung/q', 'accel/unsprung/q', topics.TRAVEL} <= set(wanted)
+    assert not any(t.endswith(('/fl', '/rr')) for t in wanted)
+    assert wanted[topics.TRAVEL] == topics.JOINT_TYPE
+    sink = recorder.RecordingSink(tmp_path / 'rec', layout='quarter')
+    ser = TYPESTORE.serialize_cdr
+    for k in range(50):
+        ns = EPOCH + k * PERIOD_NS
+        for part in ('sprung', 'unsprung'):
+            msg = single_axis_message(ns, f'accel_{part}_q', 9.81 + 1e-3 * k)
+            sink.write(f'/accel/{part}/q', topics.IMU_TYPE, ser(msg, topics.IMU_TYPE), ns)
+        msg = joint_message(ns, ('travel_q',), np.array([1e-4 * k]))
+        sink.write('/' + topics.TRAVEL, topics.JOINT_TYPE, ser(msg, topics.JOINT_TYPE), ns)
+        sink.write('/' + topics.ROAD, topics.ARRAY_TYPE,
+                   array_bytes(applied_label(ns), [0.001 * k]), ns)
+    sink.close()
+    meta = yaml.safe_load((tmp_path / 'rec' / 'metadata.yaml').read_text())
+    assert meta['rosbag2_bagfile_information']['custom_data'] == {'ride7dof.layout': 'quarter'}
+    trace = read_recording(tmp_path / 'rec')
+    assert trace.layout == 'quarter' and len(trace.time) == 50
+    assert list(trace.channels) == ['sprung_q', 'unsprung_q', 'travel_q']
+    np.testing.assert_allclose(trace.road[:, 0], 0.001 * np.arange(50))
+    with pytest.raises(RecordingError, match='unknown layout'):
+        recorder.RecordingSink(tmp_path / 'rec2', layout='semi')

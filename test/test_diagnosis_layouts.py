@@ -39,23 +39,20 @@ RIG_CHANNELS = ('disp_sprung_q', 'disp_unsprung_q')
 
 
 def _scenario(i: int, force: bool = True) -> Scenario:
-    # A rig's base is driven in time: a scenario at 1 m/s maps distance to time; the recording
-    # is then made stationary, as an imported rig recording is (speed 0).
+    # A rig's base is driven in time, standing still (speed 0), as an imported rig recording.
     kinds = [roads.SweptSine(amplitude=0.004, wavelength_start=2.0, wavelength_end=0.1,
                              length=8.0, start=0.5),
              roads.Sine(amplitude=0.003, wavelength=0.5)]
     pulses = (ForcePulse('q', 1.0 + 0.3 * i, 0.5, 3.0),) if force else ()
-    return Scenario(f'rig {i}', kinds[i % 2], speed=1.0, duration=8.0, actuator=pulses)
+    return Scenario(f'rig {i}', kinds[i % 2], speed=0.0, duration=8.0, actuator=pulses,
+                    road_in_time=True)
 
 
 def _rig_runs(effects, force=True, n=4):
     parsed = [parse_effect(e) for e in effects]
-    runs = []
-    for i in range(n):
-        trace = emulate(_scenario(i, force), parsed, RIG, rate_hz=500.0, seed=40 + i,
-                        channels=RIG_CHANNELS)
-        trace.speed[:] = 0.0
-        runs.append(trace)
+    runs = [emulate(_scenario(i, force), parsed, RIG, rate_hz=500.0, seed=40 + i,
+                    channels=RIG_CHANNELS) for i in range(n)]
+    assert all(np.all(run.speed == 0.0) for run in runs)
     return runs[:2], runs[2:]
 
 
@@ -92,8 +89,8 @@ def test_a_guide_beyond_the_spring_forces_holds_the_body():
     2.6 N. Below it the body slides less, beyond it (4 N) it sticks, up to the chatter of a
     friction force held over a step, which shrinks with the step.
     """
-    base = Scenario('sine', roads.Sine(amplitude=0.005, wavelength=1.0), speed=1.0,
-                    duration=3.0)
+    base = Scenario('sine', roads.Sine(amplitude=0.005, wavelength=1.0), speed=0.0,
+                    duration=3.0, road_in_time=True)
     spread = {}
     for rate in (500.0, 2000.0):
         trace = simulate(base, RIG, rate_hz=rate)

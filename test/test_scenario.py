@@ -136,3 +136,18 @@ def test_pulses_name_the_layouts_corners():
     assert rear.forces(t, 'half_roll')[1].tolist() == [0.0, 9.0]
     with pytest.raises(ScenarioError, match="corner must be one of.*got 'x'"):
         ForcePulse('x', 0.0, 1.0, 1.0)
+
+
+def test_a_road_in_time_is_a_rig_standing_still(tmp_path):
+    """road_in_time reads the profile's metres as seconds, at speed 0; a speed is refused."""
+    path = tmp_path / 'rig.yaml'
+    path.write_text('name: rig\nroad_in_time: true\nduration: 2.0\n'
+                    'road: {type: sine, amplitude: 0.003, wavelength: 0.5}\n')
+    scenario = load_scenario(path)
+    assert scenario.speed == 0.0 and scenario.road_in_time
+    t = np.linspace(0.0, 2.0, 401)
+    heights = scenario.wheel_heights(t, 2.6, 'quarter')[:, 0]
+    np.testing.assert_allclose(heights, roads.Sine(amplitude=0.003, wavelength=0.5).heights(t)[0],
+                               atol=1e-12)
+    with pytest.raises(ScenarioError, match='speed must be 0'):
+        Scenario('x', roads.Flat(), speed=2.0, road_in_time=True)

@@ -12,6 +12,16 @@ Built-in scenarios are listed in :data:`BUILTIN`; any other is read from a YAML 
 
 Road types: ``flat``, ``bump``, ``step``, ``sine``, ``swept_sine``, ``iso8608`` (keys
 ``road_class``, ``length``, ``seed``) and ``csv`` (key ``path``, relative to the YAML file).
+
+A rig drives its base plates (the "road") in time, standing still: ``road_in_time: true``
+reads the road profile's distance axis as time (its metres as seconds: a bump of length 0.2
+lasts 0.2 s, a sine of wavelength 0.5 has 2 Hz), with speed 0 (leave ``speed`` out)::
+
+    name: rig_sweep
+    road_in_time: true
+    duration: 8.0
+    road: {type: swept_sine, amplitude: 0.004, wavelength_start: 2.0, wavelength_end: 0.1,
+           length: 8.0, start: 0.5}
 """
 
 from __future__ import annotations
@@ -93,6 +103,9 @@ class Scenario:
         Distance of the front axle along the road at time zero (m).
     actuator : tuple of ForcePulse
         Actuator force pulses (empty for a passive test).
+    road_in_time : bool
+        A rig's test: the road profile is a function of time (its distance axis in seconds)
+        and the vehicle stands still (``speed`` must be 0).
     """
 
     name: str
@@ -101,6 +114,7 @@ class Scenario:
     duration: float = 5.0
     start: float = 0.0
     actuator: tuple[ForcePulse, ...] = ()
+    road_in_time: bool = False
 
     def __post_init__(self) -> None:
         for name in ('speed', 'duration', 'start'):
@@ -114,9 +128,17 @@ class Scenario:
         if self.duration <= 0:
             raise ScenarioError(f'scenario {self.name!r}: duration must be positive, '
                                 f'got {self.duration!r}')
+        if not isinstance(self.road_in_time, bool):
+            raise ScenarioError(f'scenario {self.name!r}: road_in_time must be true or false, '
+                                f'got {self.road_in_time!r}')
+        if self.road_in_time and self.speed != 0:
+            raise ScenarioError(f'scenario {self.name!r}: a road in time is a rig standing '
+                                f'still; speed must be 0, got {self.speed!r}')
 
     def distance(self, t: np.ndarray) -> np.ndarray:
-        """Return the front axle's distance along the road at times ``t`` (m)."""
+        """Return the front axle's distance along the road at times ``t`` (m; s in time)."""
+        if self.road_in_time:
+            return self.start + np.asarray(t, dtype=float)
         return self.start + self.speed * np.asarray(t, dtype=float)
 
     def wheel_heights(self, t: np.ndarray, wheelbase: float,
@@ -256,7 +278,7 @@ def scenario_from_mapping(spec: Mapping[str, Any], base: Path | None = None) -> 
     """Build a scenario from a mapping (the YAML layout in this module's docstring)."""
     if not isinstance(spec, Mapping):
         raise ScenarioError(f'a scenario must be a mapping, got {spec!r}')
-    known = {'name', 'road', 'speed', 'duration', 'start', 'actuator'}
+    known = {'name', 'road', 'speed', 'duration', 'start', 'actuator', 'road_in_time'}
     unknown = set(spec) - known
     if unknown:
         raise ScenarioError(f'unknown scenario keys: {", ".join(sorted(unknown))}')
@@ -269,12 +291,13 @@ def scenario_from_mapping(spec: Mapping[str, Any], base: Path | None = None) -> 
         actuator = tuple(ForcePulse(**pulse) for pulse in pulses)
     except TypeError as err:
         raise ScenarioError(f'actuator pulse: {err}') from err
+    in_time = spec.get('road_in_time', False)
     return Scenario(name=str(spec.get('name', 'custom')),
                     road=road_from_mapping(spec['road'], base),
-                    speed=spec.get('speed', PAPER_SPEED),
+                    speed=spec.get('speed', 0.0 if in_time is True else PAPER_SPEED),
                     duration=spec.get('duration', 5.0),
                     start=spec.get('start', 0.0),
-                    actuator=actuator)
+                    actuator=actuator, road_in_time=in_time)
 
 
 def load_scenario(name_or_path: str | Path) -> Scenario:

@@ -782,7 +782,11 @@ def fitted_fields(name: str, params: Mapping[str, Any]) -> dict[str, float]:
         if target == 'mass':
             out['payload_mass'] = value - NOMINAL.mass
         return out
-    return {k: v for k in params if (v := _number(params, k)) is not None}
+    out = {k: v for k in params if (v := _number(params, k)) is not None}
+    if name == 'tire_damping' and 'damping' in out:
+        # The carcass dashpot is the tire damping a parameter:ct truth sets, both axles.
+        out.update(ct_front=out['damping'], ct_rear=out['damping'])
+    return out
 
 
 def magnitudes(truth: Truth, report: Mapping[str, Any]) -> list[dict[str, Any]]:

@@ -82,7 +82,12 @@ def test_the_node_publishes_its_layout_and_records_what_replays_offline(
                 params_file=RIG_PARAMS if layout == 'quarter' else None)
     try:
         peer.wait_for(first, 20, timeout=30.0)
+        expected = _expected_sensor_topics(layout)
+        end = time.monotonic() + 5.0  # discovery may still be announcing the last publishers
         published = _node_topics(peer.node)
+        while not expected <= published and time.monotonic() < end:
+            time.sleep(0.1)
+            published = _node_topics(peer.node)
         publish_for(pub, force, 0.3)
         # then n + 2 values, a wrong length for this layout (after the node's first applied
         # force: read_recording refuses external commands of another width before it)
@@ -96,7 +101,7 @@ def test_the_node_publishes_its_layout_and_records_what_replays_offline(
     # Only the layout's sensor topics, with the inputs the node applied.
     sensors = {t for t in published if t.startswith(('imu/', 'accel/', 'displacement/',
                                                      'suspension/'))}
-    assert sensors == _expected_sensor_topics(layout), published
+    assert sensors == expected, published
     assert {topics.ROAD, topics.SPEED} <= published
     joints = peer.got(topics.TRAVEL)
     assert list(joints[-1].name) == [f'travel_{c}' for c in params.corners]

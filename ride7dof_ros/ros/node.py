@@ -638,10 +638,11 @@ class SimNode(Node):
         frames = self._frames(stamp_ns, due, y, quat, stepper.road, forces, run.forces_active)
         if k % run.speed_every == 0:
             run.speed_msg.data = 0.0 if run.external_road else float(self.config.scenario.speed)
-            frames.append((self._speed_pub, run.speed_msg))
+            # serialised now, like every message of the sample: at the deadline only publish
+            frames.append((self._speed_pub, serialize_message(run.speed_msg)))
         if self._clock_pub is not None:
             run.clock_msg.clock = _time(stamp_ns)
-            frames.append((self._clock_pub, run.clock_msg))
+            frames.append((self._clock_pub, serialize_message(run.clock_msg)))
         run.pacer.wait(k)
         try:
             for pub, data in frames:

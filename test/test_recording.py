@@ -341,6 +341,23 @@ def test_applied_inputs_win_over_external_commands(tmp_path):
     assert trace.meta['external_commands'] == {'/road/wheel_heights': 20}
 
 
+def test_a_refused_command_of_another_width_before_the_first_applied_one_is_external(tmp_path):
+    """The node refused a 3-value command; its applied record follows: the command is counted."""
+    t = TYPESTORE.types
+    rows = [r for r in _rows(GOOD) if r[0] != '/road/wheel_heights']
+    rows.append(('/road/wheel_heights', topics.ARRAY_TYPE, int(GOOD[0]) - 1,
+                 _array([1.0, 2.0, 3.0])))
+    for ns in GOOD:
+        applied = _array([0.0] * 4)
+        applied.layout.dim = [t['std_msgs/msg/MultiArrayDimension'](
+            label=f'ride7dof_sim/applied@{ns}', size=4, stride=4)]
+        rows.append(('/road/wheel_heights', topics.ARRAY_TYPE, int(ns) + 3 * MS, applied))
+    # (Without the applied record the same message is wrong data: test_wrong_array_length.)
+    trace = read_recording(_write(tmp_path / 'rec', sorted(rows, key=lambda r: r[2])),
+                           layout='full')
+    assert trace.meta['external_commands'] == {'/road/wheel_heights': 1}
+
+
 # --- displacement sensors, reduced layouts and subsets of channels --------------------------
 
 def _with_displacements(trace):

@@ -132,7 +132,7 @@ class Stepper:
 
     def reset(self) -> None:
         """Put the model back at rest on the current road with no force."""
-        self.forces = np.zeros(4)
+        self.forces = np.zeros(len(self.forces))
         self.x = self.model.equilibrium(self.road)
 
 

@@ -523,6 +523,7 @@ def read_recording(path: str | Path, *,
     joint_names: dict[str, tuple[str, ...]] = {}
     applied_topics: set[str] = set()
     external: dict[str, int] = {}
+    misfit: dict[str, tuple[int, int]] = {}
     for topic, msgtype, ns, msg in read_messages(path, set(topics.READABLE_TYPES)):
         expected = topics.READABLE_TYPES[topic]
         if msgtype != expected:
@@ -554,6 +555,14 @@ def read_recording(path: str | Path, *,
                     continue
                 if width is None and data.ndim == 1 and data.size in (1, 2, 4):
                     width = data.size  # the layout, unless named, follows the first input
+                if applied is None and width is not None and data.shape != (width,) \
+                        and topic not in applied_topics:
+                    # Not the layout's corner count and not applied: if the node's applied
+                    # record of this topic follows, a command it refused (an outside
+                    # publisher's), counted as external; else the data are wrong (below).
+                    misfit.setdefault(topic, (ns, data.size))
+                    external[topic] = external.get(topic, 0) + 1
+                    continue
                 if data.shape != (width,):
                     raise RecordingError(f'recording {path}: topic /{topic} at {ns} ns holds '
                                          f'{data.size} values, expected {width or 4} (corner '
@@ -574,6 +583,10 @@ def read_recording(path: str | Path, *,
             raise RecordingError(f'recording {path}: topic /{topic}: unusable message at {ns} '
                                  f'ns: {err}') from err
         series.setdefault(topic, []).append(row)
+    for topic, (ns, size) in misfit.items():
+        if topic not in applied_topics:
+            raise RecordingError(f'recording {path}: topic /{topic} at {ns} ns holds {size} '
+                                 f'values, expected {width} (corner order)')
     for topic in applied_topics:  # stamps from the labels: sort them, as log times are
         series[topic] = [row[:-1] for row in sorted(series[topic], key=lambda r: r[0])]
     for topic in set(series) - applied_topics:

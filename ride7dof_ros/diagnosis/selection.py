@@ -920,8 +920,9 @@ class GapDiagnosis:
         Return the best pair of two effects that explains the gap together, or None.
 
         When no single candidate removes enough of the excess (two effects of like size each
-        explain about half), the :data:`JOINT_TOP` candidates of highest gain that help
-        significantly alone (5 % bound above 0, not at a bound) are combined in pairs, and each
+        explain about half), the most promising candidates (not at a bound: the two of highest
+        gain that help significantly alone, the two that fit the train recordings best,
+        :data:`JOINT_TOP` at most) are combined in pairs, and each
         of them with the ``hidden`` candidates it makes visible (a stiffer tire lifts off): the
         second fitted on top of the first, then both re-fitted jointly. A pair is acceptable
         when together it passes the acceptance rule on the holdout excess of ``state`` and
@@ -929,7 +930,13 @@ class GapDiagnosis:
         5 % bound above 0. Returns the trial of the first (alone), the joint trial (the second
         with the first re-fitted in ``accepted``), the pair's gain and its interval.
         """
-        top = [t for t in trials if not t.bounds and t.gain_ci[0] > 0.0][:JOINT_TOP]
+        # The most promising: those that help the holdout significantly alone, and those that
+        # fit the train recordings best (a tire rate whose lift-off only the holdout's ledge
+        # shows fits the train well and the holdout not at all), :data:`JOINT_TOP` at most.
+        free = [t for t in trials if not t.bounds]
+        top = [t for t in free if t.gain_ci[0] > 0.0][:2]
+        top += [t for t in sorted(free, key=lambda t: -t.train_gain)[:2] if t not in top]
+        top = top[:JOINT_TOP]
         pairs = []
         for a, b in itertools.combinations(top, 2):
             if a.name in b.fit.candidate.nests or b.name in a.fit.candidate.nests:

@@ -37,12 +37,13 @@ Method (the numbers are the :class:`GapDiagnosis` keyword defaults):
    difference of gain to the accepted one has a 5 % quantile at or below 0 removes the same
    holdout error within the uncertainty: the two are an *ambiguity* (``ambiguities_``, with
    the test that would separate them); the model goes on with the best, the verdict holds
-   neither. Then, with it included at its fitted values, repeat 2-6 for every remaining
-   candidate (how much one helps alone says little of how much it helps with another in) and
-   those the recordings reveal only on top of the model so far (identifiability checked again:
-   a stiffer tire lifts off); in these later rounds the effects already in are re-fitted
-   jointly with the :data:`JOINT_TOP` most promising candidates (one least-squares over all
-   their parameters). At the end the accepted effects are refined together once more.
+   neither. Then, with it included at its fitted values, repeat 2-6 for the parameter errors,
+   the candidates that helped with what the accepted one leaves (:data:`MIN_POOL_GAIN`), those
+   that made the holdout significantly worse alone (they interact with the gap), those never
+   tried, and those the recordings reveal only on top of the model so far (identifiability
+   checked again: a stiffer tire lifts off); in these later rounds the effects already in are
+   re-fitted jointly with the :data:`JOINT_TOP` most promising candidates (one least-squares
+   over all their parameters). At the end the accepted effects are refined together once more.
 7. Pairs: when in the first round no single candidate is accepted, two effects of like size
    may each explain about half the gap; the most promising candidates are then fitted in pairs
    (:meth:`GapDiagnosis._pair`) and a pair that passes the acceptance rule together, each of
@@ -115,6 +116,11 @@ def relative_change(fit: Fit) -> float | None:
     return None
 
 
+#: A candidate whose gain in a round stays below this share of what the accepted one leaves
+#: (and did not make the holdout significantly worse) is not fitted again in the next round.
+MIN_POOL_GAIN = 0.02
+#: Most pairs of candidates fitted together when no single one explains the gap.
+MAX_PAIRS = 4
 #: Common factor on every mass, stiffness, damping and force of the scale-ambiguity probe.
 SCALE_PROBE = 1.3
 #: Units of the fitted values a common scale changes (the others are lengths, times, ratios).
@@ -945,12 +951,15 @@ class GapDiagnosis:
             pairs.append((first, second.fit.candidate, second))
         if hidden:
             saved = dict(self.unidentifiable_)
-            for first in top:
+            for first in top[:2]:
                 shown = self._identifiability(state.with_effect(first), hidden)
                 pairs += [(first, c, None) for c in hidden if shown[c.name]]
             self.unidentifiable_ = saved
+        # The most promising pairs first (by the gains alone), at most MAX_PAIRS: each costs a
+        # fit and a joint fit.
+        pairs.sort(key=lambda p: -(p[0].gain + (p[2].gain if p[2] is not None else 0.0)))
         best = None
-        for first, cand, second in pairs:
+        for first, cand, second in pairs[:MAX_PAIRS]:
             on_top = state.with_effect(first)
             fit = self._fit(cand, first.config, state.train)
             joint = self._joint([self._score(fit, on_top, rnd, draws)], on_top, rnd, draws)[0]
@@ -1042,11 +1051,19 @@ class GapDiagnosis:
             best = trials[0]
             state = state.with_effect(best)
             out = {t.name for t in tied}
-            # Every candidate is tried again on top of the accepted effects: how much one helps
-            # alone says little of how much it helps with another in (a lag that only hurts
-            # while a damper is wrong, a spring rate behind a friction).
-            pool = [c for c in self.candidates_ if identifiable[c.name] and c.name not in out
-                    and c.name not in {f.candidate.name for f in state.accepted}]
+            # Tried again on top of the accepted effects: parameter errors (cheap one-parameter
+            # fits; a spring rate behind a friction), candidates that helped with what the
+            # accepted one leaves (their gain a share of it) and those that made the holdout
+            # significantly worse alone (5-95 % below 0: they interact with the gap, such as a
+            # lag that only hurts while a damper is wrong). One that did nothing either way is
+            # not fitted again (an enveloping filter on a rig's recordings).
+            left = max(1.0 - best.gain, 0.0)
+            pool = [t.fit.candidate for t in trials[1:] if t.name not in out and (
+                t.name.startswith('parameter:') or t.gain > MIN_POOL_GAIN * left
+                or t.gain_ci[1] < 0.0)]
+            pool += [c for c in self.candidates_ if identifiable[c.name]
+                     and c.name not in {t.name for t in trials} and c.name not in out
+                     and c.name not in {f.candidate.name for f in state.accepted}]
             n_work = done + len(pool) * (rounds - rnd - 1)
         return state, last, uncertain
 
@@ -1350,6 +1367,6 @@ class _State:
                                    accepted=tuple(trial.accepted) + (trial.fit,))
 
 
-__all__ = ['NOMINAL_TOLERANCE', 'SCALED_UNITS', 'SCALE_PROBE', 'Fit', 'GapDiagnosis', 'Step',
-           'Trial',
-           'determined_combinations', 'relative_change', 'scaled_config']
+__all__ = ['MAX_PAIRS', 'MIN_POOL_GAIN', 'NOMINAL_TOLERANCE', 'SCALED_UNITS', 'SCALE_PROBE', 'Fit',
+           'GapDiagnosis', 'Step', 'Trial', 'determined_combinations', 'relative_change',
+           'scaled_config']

@@ -66,6 +66,8 @@ from ride7dof_ros.errors import DiagnosisError, ParameterError
 
 #: Reference compression of the bump-stop law (m).
 BUMP_REF = 0.01
+#: Steps either side of the centre that resolve the enveloping cam (its half length / step).
+CAM_POINTS = 64
 #: Inputs of the linear part: road (4), strut forces (4), wheel forces (4), road rate (4) and
 #: a heave force on the body.
 N_IN = 17
@@ -379,6 +381,10 @@ def envelope_road(road: np.ndarray, speed: np.ndarray, dt: float,
     step = max(float(np.median(np.abs(speed))) * dt, 1e-4)
     step = min(step, max(min(a if a > 0 else np.inf, length if length > 0 else np.inf), 1e-3)
                / 4.0)
+    if a > 0.0:
+        # The cam is resolved by at most CAM_POINTS steps either side: a long cam over a short
+        # footprint would otherwise take thousands of passes over the whole road per replay.
+        step = max(step, a / CAM_POINTS)
     grid = np.arange(dist[0] - 1.0, dist[-1] + 1.0 + step, step)
     out = np.empty_like(road)
     order = np.argsort(dist, kind='stable')
@@ -633,6 +639,6 @@ def predict(trace: Trace, config: PlantConfig | None = None,
                  layout=trace.layout)
 
 
-__all__ = ['BUMP_REF', 'N_IN', 'PlantConfig', 'actuator_forces', 'clean_inputs', 'delay',
-           'envelope_road', 'fast_sensor_outputs', 'lowpass', 'output_channels', 'predict',
-           'simulate']
+__all__ = ['BUMP_REF', 'CAM_POINTS', 'N_IN', 'PlantConfig', 'actuator_forces', 'clean_inputs',
+           'delay', 'envelope_road', 'fast_sensor_outputs', 'lowpass', 'output_channels',
+           'predict', 'simulate']

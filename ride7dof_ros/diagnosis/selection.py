@@ -926,8 +926,8 @@ class GapDiagnosis:
         Return the best pair of two effects that explains the gap together, or None.
 
         When no single candidate removes enough of the excess (two effects of like size each
-        explain about half), the most promising candidates (not at a bound: the two of highest
-        gain that help significantly alone, the two that fit the train recordings best,
+        explain about half), the most promising candidates (the two of highest gain that help
+        significantly alone, the two that fit the train recordings best,
         :data:`JOINT_TOP` at most) are combined in pairs, and each
         of them with the ``hidden`` candidates it makes visible (a stiffer tire lifts off): the
         second fitted on top of the first, then both re-fitted jointly. A pair is acceptable
@@ -939,9 +939,10 @@ class GapDiagnosis:
         # The most promising: those that help the holdout significantly alone, and those that
         # fit the train recordings best (a tire rate whose lift-off only the holdout's ledge
         # shows fits the train well and the holdout not at all), :data:`JOINT_TOP` at most.
-        free = [t for t in trials if not t.bounds]
-        top = [t for t in free if t.gain_ci[0] > 0.0][:2]
-        top += [t for t in sorted(free, key=lambda t: -t.train_gain)[:2] if t not in top]
+        # A fit alone at a bound may come inside with the other in (a tire damping that takes
+        # up a stiffer tire's gap): the pair's own fit is checked for bounds instead.
+        top = [t for t in trials if t.gain_ci[0] > 0.0][:2]
+        top += [t for t in sorted(trials, key=lambda t: -t.train_gain)[:2] if t not in top]
         top = top[:JOINT_TOP]
         pairs = []
         for a, b in itertools.combinations(top, 2):

@@ -281,13 +281,16 @@ def check_samples(evidence: dict, samples: dict) -> dict[str, float]:
     return rates
 
 
-def check_timing(evidence: dict, rates: dict[str, float]) -> None:
+def check_timing(evidence: dict, rates: dict[str, float], catch_up: bool = False) -> None:
     """
     Print the achieved rates; assert them (no skipped step, 1 %) only when asked to.
 
     On this shared 2-core machine the node skips steps even without any input when other
     processes take the CPU, so the timing holds only with ``RIDE7DOF_STRICT_TIMING=1`` (a
-    quiet machine); ``bench/`` measures it properly.
+    quiet machine); ``bench/`` measures it properly. With ``catch_up`` (a flood: issue 10
+    allows late samples as long as the loop catches up) the publication may fall behind for a
+    while; no step may be skipped and the node's own rate over the run and over its median
+    window must still hold.
     """
     reports = evidence['reports']
     final = evidence['final']
@@ -307,7 +310,8 @@ def check_timing(evidence: dict, rates: dict[str, float]) -> None:
     assert rates['stamp_rate_hz'] == pytest.approx(RATE, rel=1e-9)
     if os.environ.get('RIDE7DOF_STRICT_TIMING') == '1':
         assert int(final['skipped_steps']) == 0, final
-        assert rates['publication_rate_hz'] == pytest.approx(RATE, rel=0.01)
+        if not catch_up:
+            assert rates['publication_rate_hz'] == pytest.approx(RATE, rel=0.01)
         assert overall == pytest.approx(RATE, rel=0.01)
         assert np.median(window_rates) == pytest.approx(RATE, rel=0.01)
 
@@ -405,7 +409,7 @@ def test_20khz_bursts_of_fuzzed_inputs_at_1khz(ros_env, tmp_path, monitor):
                                  f'{b["seconds"]:.2f} s' for b in bursts))
     assert [b['topic'] for b in bursts] == list(INPUTS)
     rates = check_samples(evidence, decode_samples(monitor))
-    check_timing(evidence, rates)
+    check_timing(evidence, rates, catch_up=True)
     counted = check_counts(evidence)
     for topic in INPUTS:
         assert counted[topic]['accepted'] > 0 and counted[topic]['nan'] > 0

@@ -340,6 +340,29 @@ def initial_state(params: VehicleParams, positions: dict[str, float]) -> np.ndar
     return np.concatenate([q, np.zeros(model.n_q)])
 
 
+def measured_initial_state(trace: Trace, params: VehicleParams) -> np.ndarray | None:
+    """
+    Return the state a free response starts from, or None when the trace starts at rest.
+
+    When ``trace.meta['initial_state']`` is ``measured`` (``ride7dof import`` with
+    ``no_road``): :func:`initial_state` of the positions ``trace.meta['initial_<channel>']``.
+
+    Raises
+    ------
+    ParameterError
+        When a position is not a number or the positions do not fix the coordinates.
+    """
+    if trace.meta.get('initial_state') != 'measured':
+        return None
+    prefix = 'initial_'
+    try:
+        measured = {key[len(prefix):]: float(value) for key, value in trace.meta.items()
+                    if key.startswith(prefix) and key != 'initial_state'}
+    except (TypeError, ValueError) as err:
+        raise ParameterError(f'initial positions of the trace are not numbers: {err}') from err
+    return initial_state(params, measured)
+
+
 def replay(trace: Trace, params: VehicleParams | None = None, *,
            layout: SensorLayout | None = None, x0: np.ndarray | None = None) -> Trace:
     """
@@ -363,17 +386,12 @@ def replay(trace: Trace, params: VehicleParams | None = None, *,
         if extra:
             names = tuple(c for c in known if c in default_channels(params.layout) + extra)
             layout = dataclasses.replace(layout, channels=names)
-    if x0 is None and trace.meta.get('initial_state') == 'measured':
-        prefix = 'initial_'
-        try:
-            measured = {key[len(prefix):]: float(value) for key, value in trace.meta.items()
-                        if key.startswith(prefix) and key != 'initial_state'}
-        except (TypeError, ValueError) as err:
-            raise ParameterError(f'initial positions of the trace are not numbers: {err}') from err
-        x0 = initial_state(params, measured)
+    if x0 is None:
+        x0 = measured_initial_state(trace, params)
     return simulate_inputs(params, trace.time, trace.road, trace.forces, trace.speed,
                            layout=layout, start_ns=trace.start_ns, meta=trace.meta, x0=x0)
 
 
-__all__ = ['N_Q', 'N_X', 'Stepper', 'initial_state', 'propagate', 'replay', 'road_rate',
+__all__ = ['N_Q', 'N_X', 'Stepper', 'initial_state', 'measured_initial_state', 'propagate',
+           'replay', 'road_rate',
            'simulate', 'simulate_inputs']

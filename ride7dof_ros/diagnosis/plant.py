@@ -58,7 +58,7 @@ from ride7dof_ros.core.sensors import (
     full_sensor_layout,
     layout_channels,
 )
-from ride7dof_ros.core.simulation import initial_state
+from ride7dof_ros.core.simulation import measured_initial_state
 from ride7dof_ros.core.simulation import road_rate as sim_road_rate
 from ride7dof_ros.core.trace import Trace
 from ride7dof_ros.core.vehicle import VehicleParams
@@ -475,17 +475,14 @@ def output_channels(trace: Trace) -> tuple[str, ...]:
 def _initial_state(trace: Trace, params: VehicleParams, eq: np.ndarray,
                    road: np.ndarray) -> np.ndarray:
     """Return the full car's initial coordinates (7) for a trace of any layout."""
-    if trace.meta.get('initial_state') == 'measured':
-        prefix = 'initial_'
-        try:
-            positions = {key[len(prefix):]: float(value) for key, value in trace.meta.items()
-                         if key.startswith(prefix) and key != 'initial_state'}
-            x0 = initial_state(params, positions)
-        except (TypeError, ValueError, ParameterError) as err:
-            raise DiagnosisError(f'cannot start the model from the measured state of the trace '
-                                 f'at its first sample: {err}') from err
-        return full_coordinates(params, x0)[0][:N_Q]
-    return eq @ road[0]
+    try:
+        x0 = measured_initial_state(trace, params)
+    except ParameterError as err:
+        raise DiagnosisError(f'cannot start the model from the measured state of the trace '
+                             f'at its first sample: {err}') from err
+    if x0 is None:
+        return eq @ road[0]
+    return full_coordinates(params, x0)[0][:N_Q]
 
 
 def simulate(trace: Trace, config: PlantConfig | None = None,

@@ -67,7 +67,7 @@ import scipy.optimize
 from ride7dof_ros.core.model import RideModel
 from ride7dof_ros.core.sensors import SensorLayout, layout_channels
 from ride7dof_ros.core.trace import Trace
-from ride7dof_ros.core.vehicle import VehicleParams
+from ride7dof_ros.core.vehicle import PARAMETER_FIELDS, VehicleParams
 from ride7dof_ros.diagnosis import metrics, plant
 from ride7dof_ros.diagnosis.candidates import UNITS, Candidate, build, get_candidates
 from ride7dof_ros.diagnosis.plant import PlantConfig
@@ -98,12 +98,13 @@ INWARD = 0.05
 NOMINAL_TOLERANCE = 0.05
 
 
-def relative_change(fit: Fit) -> float | None:
+def relative_change(fit: Fit, params: VehicleParams) -> float | None:
     """
     Return how far a fitted parameter error, payload or actuator gain is from the nominal.
 
     ``|value / nominal - 1|`` for ``parameter:<name>``, ``|gain - 1|`` for the actuator gain,
-    the payload's share of the sprung mass for a payload; None for other families.
+    the payload's share of the nominal sprung mass (``params``) for a payload; None for other
+    families.
     """
     cand = fit.candidate
     if cand.name.startswith('parameter:') and cand.neutral[0] > 0.0:
@@ -111,8 +112,7 @@ def relative_change(fit: Fit) -> float | None:
     if cand.name == 'actuator_gain':
         return abs(fit.values[0] - 1.0)
     if cand.name == 'payload':
-        # Its bounds are fractions of the sprung mass: -0.25 M to 0.5 M.
-        return abs(fit.values[0]) / (4.0 * abs(cand.lower[0])) if cand.lower[0] else None
+        return abs(fit.values[0]) / params.mass
     return None
 
 
@@ -123,6 +123,8 @@ MIN_POOL_GAIN = 0.02
 MAX_PAIRS = 4
 #: Common factor on every mass, stiffness, damping and force of the scale-ambiguity probe.
 SCALE_PROBE = 1.3
+#: Vehicle fields a common scale leaves: lengths and gravity.
+UNSCALED_FIELDS = ('l_f', 'track', 'wheelbase', 'gravity')
 #: Units of the fitted values a common scale changes (the others are lengths, times, ratios).
 SCALED_UNITS = ('kg', 'kg m^2', 'N/m', 'N s/m', 'N')
 
@@ -135,9 +137,8 @@ def scaled_config(config: PlantConfig, factor: float, gain: bool = False) -> Pla
     an unknown of the model rather than a known force reference).
     """
     p = config.params
-    fields = ('mass', 'ixx', 'iyy', 'mu_front', 'mu_rear', 'ks_front', 'ks_rear', 'cs_front',
-              'cs_rear', 'kt_front', 'kt_rear', 'ct_front', 'ct_rear')
-    params = dataclasses.replace(p, **{f: getattr(p, f) * factor for f in fields})
+    params = dataclasses.replace(p, **{f: getattr(p, f) * factor for f in PARAMETER_FIELDS
+                                       if f not in UNSCALED_FIELDS})
     bump = config.bump_stop
     body, wheel, presliding = config.guide_friction
     return config.replace(
@@ -352,8 +353,6 @@ class _Recording:
             raise DiagnosisError(f'{role} recording {index} has no sensor channel of its '
                                  f'layout {trace.layout}: {", ".join(known)}')
         self.names = names
-        # The plant predicts exactly these channels (GapDiagnosis._outputs).
-        self.cols = np.arange(len(names))
         self.y = trace.matrix(names)
         self.noise = metrics.trace_noise(trace, names, peers)
         self.scale = metrics.scale_from(self.y, self.noise)
@@ -362,8 +361,8 @@ class _Recording:
         self.block = max(int(round(BLOCK_SECONDS / trace.dt)), 1)
 
     def residual(self, out: np.ndarray) -> np.ndarray:
-        """Bias-free residual of model outputs (N, 14) against the measurement, (N, C)."""
-        return metrics.residual_matrix(self.y, out[:, self.cols])
+        """Bias-free residual of model outputs of :attr:`names` against the measurement."""
+        return metrics.residual_matrix(self.y, out)
 
     def normalised(self, out: np.ndarray) -> np.ndarray:
         """Normalised residual on active channels, NaN set to 0, (N, C_active)."""
@@ -770,26 +769,39 @@ class GapDiagnosis:
     def _identifiability(self, state: _State,
                          candidates: Sequence[Candidate]) -> dict[str, bool]:
         """Return which candidates the recordings can reveal on top of the current model."""
-        every = state.train + state.holdout
-        noise = float(np.mean([rec.noise_energy for rec in every]))
+        noise = self._mean_noise(state)
         identifiable = {}
         for cand in candidates:
             choice = {k: v[len(v) // 2] for k, v in cand.choices.items()}
             change = 0.0
             for values in self._probes(cand):
-                outs = self._outputs(build(cand, state.config, values, choice), every)
-                change = max(change, float(np.mean([
-                    np.mean(((o[:, rec.cols] - n[:, rec.cols]) / rec.scale)[:, rec.active] ** 2)
-                    for rec, o, n in zip(every, outs, state.outputs)])))
-                if change > self.ident_ratio * max(noise, 1e-12):
+                change = max(change, self._change(build(cand, state.config, values, choice),
+                                                  state))
+                if self._visible(change, noise):
                     break
-            identifiable[cand.name] = ok = bool(change > self.ident_ratio * max(noise, 1e-12))
+            identifiable[cand.name] = ok = self._visible(change, noise)
             if not ok:
                 self.unidentifiable_[cand.name] = (
                     f'{cand.name}: the recordings lack {cand.needs}; at clearly present '
                     f'values it would change the outputs by at most {np.sqrt(change):.2g} of '
                     f'their scale, below the noise ({np.sqrt(noise):.2g})')
         return identifiable
+
+    @staticmethod
+    def _mean_noise(state: _State) -> float:
+        """Return the mean noise energy of every recording."""
+        return float(np.mean([rec.noise_energy for rec in state.train + state.holdout]))
+
+    def _change(self, config: PlantConfig, state: _State) -> float:
+        """Return the mean energy by which ``config`` changes the current outputs."""
+        every = state.train + state.holdout
+        outs = self._outputs(config, every)
+        return float(np.mean([np.mean(((o - n) / rec.scale)[:, rec.active] ** 2)
+                              for rec, o, n in zip(every, outs, state.outputs)]))
+
+    def _visible(self, change: float, noise: float) -> bool:
+        """Return whether a change of the outputs shows beyond ``ident_ratio`` of the noise."""
+        return bool(change > self.ident_ratio * max(noise, 1e-12))
 
     @staticmethod
     def _probes(cand: Candidate) -> list[np.ndarray]:
@@ -840,7 +852,7 @@ class GapDiagnosis:
             return Step(rnd + 1, base, gap_now, excess_now, tried, None,
                         f'best candidate {best.name} removes {best.gain:.0%} of the holdout '
                         f'excess (5 % bound {best.gain_ci[0]:.0%}), not enough'), trials, []
-        change = relative_change(best.fit)
+        change = relative_change(best.fit, self.params)
         if state.accepted and change is not None and change < NOMINAL_TOLERANCE:
             return Step(rnd + 1, base, gap_now, excess_now, tried, None,
                         f'best candidate {best.name} removes {best.gain:.0%} of what is left, '
@@ -871,7 +883,7 @@ class GapDiagnosis:
         out = list(trials)
         # The most promising now, and those that explained the most alone in the first round
         # (a tire rate whose gap a mass fitted alone took up shows only when fitted with it).
-        first = getattr(self, '_first_gains', {})
+        first = self._first_gains
         pick = sorted(trials, key=lambda t: -t.gain)[:JOINT_TOP]
         pick += [t for t in sorted(trials, key=lambda t: -first.get(t.name, -np.inf))[:JOINT_TOP]
                  if t not in pick and t.name in first]
@@ -1007,6 +1019,7 @@ class GapDiagnosis:
         """
         self.steps_ = []
         self.ambiguities_ = []
+        self._first_gains = {}
         last: dict[str, Trial] = {}
         uncertain: set[str] = set()
         pool = [c for c in self.candidates_ if identifiable[c.name]]
@@ -1205,14 +1218,9 @@ class GapDiagnosis:
         (a parameter's or payload's ``scale``, the actuator gain) stay.
         """
         gain_fitted = any(f.candidate.name == 'actuator_gain' for f in state.accepted)
-        probe = scaled_config(state.config, SCALE_PROBE, gain=gain_fitted)
-        every = state.train + state.holdout
-        noise = float(np.mean([rec.noise_energy for rec in every]))
-        outs = self._outputs(probe, every)
-        change = float(np.mean([
-            np.mean(((o - n) / rec.scale)[:, rec.active] ** 2)
-            for rec, o, n in zip(every, outs, state.outputs)]))
-        if change > self.ident_ratio * max(noise, 1e-12):
+        noise = self._mean_noise(state)
+        change = self._change(scaled_config(state.config, SCALE_PROBE, gain=gain_fitted), state)
+        if self._visible(change, noise):
             return
         params = state.config.params
         scaled = [n for n in ('mass', 'ixx', 'iyy', 'mu', 'ks', 'cs', 'kt', 'ct')

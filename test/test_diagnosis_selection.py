@@ -136,6 +136,21 @@ def test_arbitrary_epoch_gives_the_same_result():
 
 
 @pytest.mark.slow
+def test_error_too_small_for_the_energy_test_is_found_by_its_structure():
+    """A 6 % softer rear damper hides in the mean energy; the fitted damper removes it."""
+    train, holdout = _recordings(['parameter:cs_rear:scale=0.94'], seed=11)
+    diag = GapDiagnosis(candidates=['parameter:cs_rear', 'parameter:cs_front', 'parameter:mass',
+                                    'parameter:ks_rear', 'sensor_delay'])
+    diag.fit(train, holdout)
+    test = diag.gap_test_
+    assert test['ratio'] < 1.0 + diag.gap_margin  # the energy test alone says: within noise
+    assert test['test'] == 'structure' and test['z'] > test['z_critical'], test
+    assert diag.verdict_ == ['parameter:cs_rear'], diag.steps_
+    assert diag.effect_params_['parameter:cs_rear']['scale'] == pytest.approx(0.94, rel=0.05)
+    assert 'a gap by its structure' in diag.steps_[0].reason
+
+
+@pytest.mark.slow
 def test_unlisted_effect_is_unexplained():
     train, holdout = _recordings(['unlisted:engine_mount'], seed=3)
     diag = GapDiagnosis().fit(train, holdout)

@@ -261,6 +261,8 @@ class DiagnosisResult:
         Accepted effects, best first; ``()`` for no gap beyond noise; ``('unexplained',)``.
     gap_beyond_noise : bool
         Whether the nominal model's residual exceeds the sensor noise.
+    gap_test : dict
+        How that was decided (:attr:`GapDiagnosis.gap_test_`).
     ranking : tuple of CandidateResult
         Every candidate, best first.
     steps : tuple of Step
@@ -290,6 +292,7 @@ class DiagnosisResult:
 
     verdict: tuple[str, ...]
     gap_beyond_noise: bool
+    gap_test: Mapping[str, Any]
     ranking: tuple[CandidateResult, ...]
     steps: tuple[Step, ...]
     localization: Localization
@@ -419,6 +422,7 @@ def diagnose(train: Sequence[Trace], holdout: Sequence[Trace], *,
     every_inputs.update(inputs or {})
     return DiagnosisResult(
         verdict=verdict, gap_beyond_noise=bool(diagnosis.gap_beyond_noise_),
+        gap_test=dict(diagnosis.gap_test_),
         ranking=tuple(CandidateResult.from_entry(e) for e in diagnosis.ranking_),
         steps=tuple(diagnosis.steps_), localization=localization,
         remaining_localization=remaining, recordings=recordings,

@@ -7,10 +7,22 @@ Method (the numbers are the :class:`GapDiagnosis` keyword defaults):
    channel scales, noise floors and active channels are those of
    :mod:`ride7dof_ros.diagnosis.metrics`. A recording's *energy* ``E`` is the mean over its
    samples and active channels of the squared normalised residual ``(r_c / s_c)^2``; its
-   *noise energy* ``E_n`` the mean of ``(n_c / s_c)^2``.
-2. Gap beyond noise: over all recordings, ``sum E > (1 + gap_margin) sum E_n`` and the excess
-   ``sqrt(mean(E - E_n))`` (an NRMSE of what noise cannot explain) above ``gap_floor``.
-   Otherwise the verdict is ``[]``.
+   *noise energy* ``E_n`` the mean of ``(n_c / s_c)^2``, plus what the quantisation of
+   measured inputs (a rig's base encoder) moves the prediction by
+   (:meth:`GapDiagnosis._input_noise`).
+2. Gap beyond noise, by either of two tests. *Energy*: over all recordings
+   ``sum E > (1 + gap_margin) sum E_n`` (the margin is the noise estimate's tolerance: a
+   coloured noise the quiet window only partly catches), and the excess beyond the spread
+   ``sum E`` has when the residual is noise (robust, from 0.25 s blocks; one-sided at
+   :data:`ALPHA`, :meth:`GapDiagnosis._gap`). *Structure*, when the
+   energy test does not show a gap: an effect confined to a few channels or a short event
+   hardly moves the mean energy, but a candidate fitted on the train recordings removes holdout
+   energy that noise, independent of the inputs, cannot. Every identifiable candidate is fitted
+   (the first round's fits, reused) and its removed holdout energy is tested against its
+   block-bootstrap spread (``z = removed / sd``; one-sided at :data:`ALPHA`,
+   Bonferroni-corrected over the candidates). When one is significant the gap is real; the
+   noise floor, an estimate, is then lowered where needed so that the excess holds at least
+   what the significant ones remove. Otherwise the verdict is ``[]``.
 3. Identifiability: each candidate at its ``strong`` value (and, when that is not visible, with
    one parameter at a time at a quarter and three quarters of its range) is simulated on every
    recording; when no such change of the outputs has more energy than ``ident_ratio`` times
@@ -63,6 +75,7 @@ from collections.abc import Callable, Sequence
 
 import numpy as np
 import scipy.optimize
+import scipy.stats
 
 from ride7dof_ros.core.model import RideModel
 from ride7dof_ros.core.sensors import SensorLayout, layout_channels
@@ -75,6 +88,9 @@ from ride7dof_ros.errors import DiagnosisError
 
 #: Length of a bootstrap window (s).
 BLOCK_SECONDS = 0.25
+#: Level of the one-sided tests (the 5 % bound of every bootstrap interval); the structure
+#: test divides it by the number of candidates (Bonferroni).
+ALPHA = 0.05
 #: Bootstrap resamples.
 BOOTSTRAP = 400
 #: Largest gain deficit (share of the excess) at which a simpler candidate ties with the best.
@@ -398,8 +414,8 @@ class GapDiagnosis:
         Most effects accepted together.
     progress : callable, optional
         ``progress(message, fraction)`` called as the work advances (fraction 0-1).
-    gap_margin, gap_floor : float
-        Gap-beyond-noise test (module notes, step 2).
+    gap_margin : float
+        Tolerance of the energy test for a gap beyond noise (module notes, step 2).
     ident_ratio : float
         Identifiability threshold (step 3).
     min_gain, min_gain_lo, param_penalty : float
@@ -434,7 +450,11 @@ class GapDiagnosis:
     unidentifiable_ : dict of str to str
         Effect -> why these recordings cannot reveal it.
     gap_beyond_noise_ : bool
-        Whether the nominal model's residual exceeds the noise.
+        Whether the nominal model's residual exceeds the noise (either test of step 2).
+    gap_test_ : dict
+        How step 2 decided: ``test`` (``'energy'``, ``'structure'`` or ``'none'``), the energy
+        ``ratio`` ``sum E / sum E_n`` and its ``z_energy``; for the structure test the
+        ``candidate`` of largest ``z``, ``z`` and ``z_critical``.
     config_ : PlantConfig
         The final model (nominal plus accepted effects at their fitted values).
     effect_params_ : dict of str to dict
@@ -449,7 +469,7 @@ class GapDiagnosis:
     def __init__(self, params: VehicleParams | None = None, layout: SensorLayout | None = None,
                  candidates: Sequence[str] | None = None, max_effects: int = 3,
                  progress: Callable[[str, float], None] | None = None, *,
-                 gap_margin: float = 0.08, gap_floor: float = 0.02, ident_ratio: float = 0.05,
+                 gap_margin: float = 0.08, ident_ratio: float = 0.05,
                  min_gain: float = 0.5, min_gain_lo: float = 0.35,
                  param_penalty: float = 0.01, seed: int = 0, n_jobs: int | None = None) -> None:
         self.params = params if params is not None else VehicleParams()
@@ -462,7 +482,6 @@ class GapDiagnosis:
         self.max_effects = max_effects
         self.progress = progress
         self.gap_margin = gap_margin
-        self.gap_floor = gap_floor
         self.ident_ratio = ident_ratio
         self.min_gain = min_gain
         self.min_gain_lo = min_gain_lo
@@ -488,12 +507,30 @@ class GapDiagnosis:
     def _energy(recs, outs) -> np.ndarray:
         return np.array([float(np.mean(rec.sample_energy(out))) for rec, out in zip(recs, outs)])
 
-    def _gap(self, recs, energies) -> tuple[bool, float]:
-        noise = np.array([rec.noise_energy for rec in recs])
-        excess = float(np.sqrt(max(float(np.mean(energies - noise)), 0.0)))
-        beyond = (energies.sum() > (1.0 + self.gap_margin) * noise.sum()
-                  and excess > self.gap_floor)
-        return bool(beyond), excess
+    def _gap(self, state: _State) -> tuple[bool, float, float, float]:
+        """
+        Return the energy test of step 2: whether it shows a gap, the excess, ratio and z.
+
+        The excess energy ``sum E - sum E_n`` must exceed ``gap_margin`` of the noise energy
+        and the spread ``sum E`` has when the residual is noise: ``z``, the excess over that
+        spread, above the one-sided :data:`ALPHA` quantile. The spread is that of the
+        recordings' 0.25 s block energies, estimated robustly (1.4826 median absolute
+        deviations) so that the few blocks an impact's excess fills do not count as noise, while
+        a noise misestimated in slow stretches (an encoder's quantisation while a rig's plate
+        creeps) spreads every block and is not a gap.
+        """
+        recs = state.train + state.holdout
+        noise = float(sum(rec.noise_energy for rec in recs))
+        total = float(state.energies.sum())
+        excess = float(np.sqrt(max(float(np.mean(state.energies - [r.noise_energy
+                                                                   for r in recs])), 0.0)))
+        blocks = self._blocks(recs, [rec.sample_energy(o) for rec, o in zip(recs, state.outputs)])
+        spread = float(np.sqrt(sum(len(b) * (1.4826 * np.median(np.abs(b - np.median(b)))) ** 2
+                                   for b in blocks)))
+        z = (total - noise) / spread if spread > 0.0 else np.inf * np.sign(total - noise)
+        beyond = (total > (1.0 + self.gap_margin) * noise
+                  and z > float(scipy.stats.norm.ppf(1.0 - ALPHA)))
+        return bool(beyond), excess, total / max(noise, 1e-300), float(z)
 
     # -- fitting one candidate -------------------------------------------------------------
     def _train_vector(self, train: Sequence[_Recording]) -> Callable[[PlantConfig], np.ndarray]:
@@ -764,7 +801,48 @@ class GapDiagnosis:
         ho = [_Recording(t, 'holdout', i, peers) for i, t in enumerate(holdout)]
         self._report('replaying the nominal model', 0.0)
         outs = self._outputs(self.nominal_config, tr + ho)
+        for rec, out, step in zip(tr + ho, outs, self._input_steps(tr + ho)):
+            rec.noise_energy += self._input_noise(rec, out, step)
         return _State(tr, ho, self.nominal_config, outs, self._energy(tr + ho, outs))
+
+    @staticmethod
+    def _input_steps(recs: Sequence[_Recording]) -> list[np.ndarray]:
+        """
+        Return per recording the quantisation step of each road column (0: not quantised).
+
+        The step is the sensor's: the finest lattice any recording of the column lies on (a
+        run of base steps lies on the encoder's lattice too, with far fewer levels). Forces are
+        commands (INTERFACE), exact as given.
+        """
+        own = np.array([[metrics.quantum(column) for column in np.atleast_2d(
+            np.asarray(r.trace.road, dtype=float).T)] for r in recs])
+        if own.size == 0:
+            return [np.zeros(0) for _ in recs]
+        finest = np.where(own > 0.0, own, np.inf).min(axis=0)
+        return [np.where(row > 0.0, finest, 0.0) for row in own]
+
+    def _input_noise(self, rec: _Recording, out: np.ndarray, step: np.ndarray) -> float:
+        """
+        Return the noise energy a recording's quantised inputs add to the nominal prediction.
+
+        A measured input is noisy too: a rig's base encoder reads its height in counts, and the
+        model replayed on those counts (a road rate of steps) differs from the response to the
+        true motion by the quantisation error propagated through the vehicle. Each quantised
+        road column (``step``, :meth:`_input_steps`) is perturbed by a uniform error of one
+        step, the quantisation error's distribution, and the energy by
+        which that moves the outputs (the residual's definition: normalised, bias-free,
+        active channels) joins the recording's noise energy: independent of the true error,
+        the perturbation moves the outputs by as much on average.
+        """
+        if not step.any():
+            return 0.0
+        trace = rec.trace
+        rng = np.random.default_rng([self.seed, rec.index, rec.role == 'holdout'])
+        road = np.asarray(trace.road, dtype=float)
+        road = road + rng.uniform(-0.5, 0.5, road.shape) * step
+        moved = plant.simulate(dataclasses.replace(trace, road=road), self.nominal_config,
+                               self.layout, channels=rec.names)
+        return float(np.mean(rec.sample_energy(out - moved + rec.y)))
 
     def _identifiability(self, state: _State,
                          candidates: Sequence[Candidate]) -> dict[str, bool]:
@@ -794,10 +872,14 @@ class GapDiagnosis:
 
     def _change(self, config: PlantConfig, state: _State) -> float:
         """Return the mean energy by which ``config`` changes the current outputs."""
+        return self._change_of(self._outputs(config, state.train + state.holdout), state)
+
+    @staticmethod
+    def _change_of(outputs: Sequence[np.ndarray], state: _State) -> float:
+        """Return the mean energy by which ``outputs`` differ from the current outputs."""
         every = state.train + state.holdout
-        outs = self._outputs(config, every)
         return float(np.mean([np.mean(((o - n) / rec.scale)[:, rec.active] ** 2)
-                              for rec, o, n in zip(every, outs, state.outputs)]))
+                              for rec, o, n in zip(every, outputs, state.outputs)]))
 
     def _visible(self, change: float, noise: float) -> bool:
         """Return whether a change of the outputs shows beyond ``ident_ratio`` of the noise."""
@@ -825,7 +907,9 @@ class GapDiagnosis:
     def _round(self, rnd: int, state: _State, pool: list[Candidate], rng,
                progress: tuple[int, int]) -> tuple[Step, list[Trial], list[Trial]]:
         """Fit and score the pool on the current model; return the step, trials and ties."""
-        gap_now, excess_now = self._gap(state.train + state.holdout, state.energies)
+        gap_now, excess_now, _, _ = self._gap(state)
+        cached = self._structure_fits if rnd == 0 else None
+        gap_now = gap_now or cached is not None
         base = tuple(f.candidate.name for f in state.accepted)
         if not gap_now:
             return Step(rnd + 1, base, gap_now, excess_now, {}, None,
@@ -833,7 +917,7 @@ class GapDiagnosis:
         if not pool:
             return Step(rnd + 1, base, gap_now, excess_now, {}, None,
                         'no identifiable candidate left'), [], []
-        fits = self._fit_pool(pool, state.config, state.train, rnd, *progress)
+        fits = cached or self._fit_pool(pool, state.config, state.train, rnd, *progress)
         draws = self._resamples(state.holdout, rng)
         trials = [self._score(fits[c.name], state, rnd, draws) for c in pool]
         if state.accepted:
@@ -868,6 +952,79 @@ class GapDiagnosis:
                          f'goes on with {best.name})')
         return Step(rnd + 1, base, gap_now, excess_now, tried, best.name, reason,
                     tuple(t.name for t in tied) if len(tied) > 1 else ()), trials, tied
+
+    def _structure(self, state: _State, pool: list[Candidate], rng) -> _State:
+        """
+        Run the structure test of step 2 on the nominal model; return the state to go on with.
+
+        Sets ``gap_beyond_noise_`` and ``gap_test_``. A candidate counts when it lowers the
+        train energy, is not held at a bound and, for a parameter error, payload or gain, is
+        further from the nominal than :data:`NOMINAL_TOLERANCE` (a tire damping fitted 0.1 %
+        off its rating that takes up the quantisation error a repeated rig run shares with its
+        train twin is not a gap). Its removed holdout energy ``R`` (summed over the holdout
+        recordings) is compared with the spread of ``R`` over the block-bootstrap resamples.
+        On a significant one the fits are kept for the first round, and the holdout noise floor
+        is capped at the holdout energy minus the largest significant ``R``: the excess is at
+        least what the significant candidates remove, which a noise floor estimated a little
+        high would otherwise hide.
+        """
+        self.gap_test_['test'] = 'none'
+        if not pool:
+            return state
+        fits = self._fit_pool(pool, state.config, state.train, 0, 0, len(pool))
+        draws = self._resamples(state.holdout, rng)
+        before = self._blocks(state.holdout, state.holdout_before)
+        critical = float(scipy.stats.norm.ppf(1.0 - ALPHA / len(pool)))
+        best, most = ('', -np.inf), 0.0
+        for cand in pool:
+            trial = self._score(fits[cand.name], state, 0, draws)
+            change = relative_change(trial.fit, self.params)
+            if (trial.train_gain <= 0.0 or trial.bounds
+                    or (change is not None and change < NOMINAL_TOLERANCE)):
+                continue
+            after = self._blocks(state.holdout, trial.holdout_after)
+            removed = float(sum(b.sum() - a.sum() for b, a in zip(before, after)))
+            spread = np.std([sum(b[i].sum() - a[i].sum() for b, a, i in zip(before, after, idx))
+                             for idx in draws])
+            z = removed / spread if spread > 0.0 else 0.0
+            if z > best[1]:
+                best = (cand.name, z)
+            if z > critical:
+                most = max(most, removed)
+        self.gap_test_.update(candidate=best[0] or None,
+                              z=float(best[1]) if np.isfinite(best[1]) else None,
+                              z_critical=critical)
+        if not best[1] > critical:
+            return state
+        self.gap_test_['test'] = 'structure'
+        self.gap_beyond_noise_ = True
+        self._structure_fits = fits
+        total = float(sum(b.sum() for b in before))
+        return dataclasses.replace(state, noise_cap=total - most)
+
+    def _describe_gap_test(self, state: _State) -> None:
+        """Say in the first step how step 2 decided (a step of its own when there is no gap)."""
+        test = self.gap_test_
+        energy = (f'the residual energy is {test["ratio"]:.3g} times the noise energy (a gap '
+                  f'from {1.0 + self.gap_margin:.3g}), z = {test["z_energy"]:.2f} over its '
+                  f'spread as noise')
+        if test['test'] == 'energy':
+            return
+        if test.get('z') is None:
+            structure = 'no candidate could be tested for structure'
+        else:
+            structure = (f'{test["candidate"]} removes holdout energy at z = {test["z"]:.2f} '
+                         f'against {test["z_critical"]:.2f} for a one-sided '
+                         f'{ALPHA:.0%} test over the candidates')
+        if test['test'] == 'none':
+            excess = self._gap(state)[1]
+            self.steps_ = [Step(1, (), False, excess, {}, None,
+                                f'within the noise: {energy}, and no structure: {structure}')]
+        elif self.steps_:
+            first = self.steps_[0]
+            self.steps_[0] = dataclasses.replace(
+                first, reason=f'a gap by its structure ({energy}, but {structure}); '
+                + first.reason)
 
     def _joint(self, trials: list[Trial], state: _State, rnd: int, draws) -> list[Trial]:
         """
@@ -1265,14 +1422,22 @@ class GapDiagnosis:
         t_start = _time.perf_counter()
         rng = np.random.default_rng(self.seed)
         state = nominal = self._prepare(train, holdout)
-        self.gap_beyond_noise_, _ = self._gap(state.train + state.holdout, state.energies)
+        self.gap_beyond_noise_, _, ratio, z = self._gap(state)
         self.unidentifiable_ = {}
         # guide_friction (a rig's plates on their guides) only for recordings at standstill.
         stationary = all(float(np.max(np.abs(np.nan_to_num(t.speed)), initial=0.0)) < 1e-6
                          for t in list(train) + list(holdout))
         self.candidates_ = get_candidates(self.candidates, self.params, stationary)
         identifiable = self._identifiability(state, self.candidates_)
+        self.gap_test_ = {'test': 'energy', 'ratio': ratio, 'z_energy': z}
+        self._structure_fits = None
+        if not self.gap_beyond_noise_:
+            self._report('testing the residual for structure', 0.0)
+            state = self._structure(
+                state, [c for c in self.candidates_ if identifiable[c.name]], rng)
         state, last, uncertain = self._forward_selection(state, identifiable, rng)
+        self._structure_fits = None
+        self._describe_gap_test(state)
         if len(state.accepted) > 1:
             self._report('re-fitting the accepted effects together', 0.97)
             state = self._refit(state)
@@ -1352,6 +1517,8 @@ class _State:
     energies: np.ndarray
     accepted: tuple = ()
     nominal: PlantConfig | None = None
+    #: Upper bound of the holdout noise energy set by the structure test (None: the estimate).
+    noise_cap: float | None = None
 
     def __post_init__(self) -> None:
         """Remember the nominal configuration."""
@@ -1366,8 +1533,9 @@ class _State:
 
     @property
     def holdout_noise(self) -> float:
-        """Sum of the holdout noise energies."""
-        return float(sum(rec.noise_energy for rec in self.holdout))
+        """Sum of the holdout noise energies (at most ``noise_cap``)."""
+        noise = float(sum(rec.noise_energy for rec in self.holdout))
+        return noise if self.noise_cap is None else min(noise, self.noise_cap)
 
     def with_effect(self, trial: Trial) -> _State:
         """Return the state with the trial's model (its effect and the ones before) accepted."""
@@ -1376,6 +1544,6 @@ class _State:
                                    accepted=tuple(trial.accepted) + (trial.fit,))
 
 
-__all__ = ['MAX_PAIRS', 'MIN_POOL_GAIN', 'NOMINAL_TOLERANCE', 'SCALED_UNITS', 'SCALE_PROBE', 'Fit',
-           'GapDiagnosis', 'Step', 'Trial', 'determined_combinations', 'relative_change',
-           'scaled_config']
+__all__ = ['ALPHA', 'MAX_PAIRS', 'MIN_POOL_GAIN', 'NOMINAL_TOLERANCE', 'SCALED_UNITS',
+           'SCALE_PROBE', 'Fit', 'GapDiagnosis', 'Step', 'Trial', 'determined_combinations',
+           'relative_change', 'scaled_config']

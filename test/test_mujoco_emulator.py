@@ -66,6 +66,48 @@ def test_nominal_car_matches_the_linear_model_within_the_noise_on_the_pitch_test
     assert np.all(error[moving] < 1e-3 * span[moving])
 
 
+def test_contact_damping_reads_like_a_tire_damper_that_cannot_pull():
+    """
+    The damped contact of MuJoCo equals the model's tire damper with a unilateral tire.
+
+    A 78 mm bump at 10 m/s with 2 cm ramps drives the road at ~40 m/s, so a 180 N s/m contact
+    damper would pull the wheel down at the crest: the unilateral contact gives no force
+    there, as the diagnosis's tire lift-off has it, and the labels count the wheel unloaded.
+    A sample at a kink of the road reads the slope before it, as the core model does.
+    """
+    from ride7dof_ros.core.sensors import SensorLayout
+    from ride7dof_ros.diagnosis import plant
+
+    bump = scenario_from_mapping({'name': 'bump', 'speed': 10.0, 'duration': 2.0, 'road': {
+        'type': 'bump', 'height': 0.078, 'length': 0.4, 'ramp': 0.02, 'start': 10.0}})
+    damping = 180.0
+    run = emulate(bump, [f'tire_damping:damping={damping}'], noise=None)
+    config = plant.PlantConfig(params=VehicleParams(), imu_position=SensorLayout().imu_position,
+                               tire_damping=damping, tire_relaxation=1e7)
+    channels = list(CHANNELS)
+    with_liftoff = plant.simulate(run, dataclasses.replace(config, liftoff=True),
+                                  channels=channels)
+    bilateral = plant.simulate(run, config, channels=channels)
+    residual = np.sqrt(np.mean((run.matrix() - with_liftoff) ** 2, axis=0))
+    pulled = np.sqrt(np.mean((run.matrix() - bilateral) ** 2, axis=0))
+    size = run.matrix().std(axis=0)
+    print('\nMuJoCo damped contact - model tire damper, RMS per channel (unilateral, bilateral, '
+          'signal RMS):')
+    for name, a, b, c in zip(CHANNELS, residual, pulled, size):
+        print(f'  {name:13s} {a:.2e} {b:.2e} {c:.2e}')
+    # Every channel within the noise but the wheel hubs, whose damper spikes at the ramps'
+    # kinks the engine's own wheel kinematics shift a little (0.12-0.16 m/s^2 RMS, measured
+    # 2026-12-15): there within 5 % of the signal, and 10 times closer than a damper that
+    # pulls (1.7-2.4 m/s^2).
+    hubs = np.array(['unsprung' in name for name in CHANNELS])
+    assert np.all(residual[~hubs] < NOISE_STD[~hubs]), dict(zip(CHANNELS,
+                                                                residual / NOISE_STD))
+    assert np.all(residual[hubs] < 0.05 * size[hubs]), dict(zip(CHANNELS, residual / size))
+    assert np.all(10 * residual[hubs] < pulled[hubs])
+    events = native_events(bump, [f'tire_damping:damping={damping}'])
+    assert events['liftoff'] and events['min_deflection']['fl'] > 0.0  # unloaded, not airborne
+
+
 @pytest.mark.parametrize('name', ['left_bump', 'actuator_pulse'])
 def test_nominal_car_matches_the_linear_model_on_other_tests(name):
     scenario = load_scenario(name)

@@ -97,7 +97,10 @@ ENGINE_FORMS: dict[str, str] = {
                        'of two cams spacing apart, each |u/a|^c + (w/b)^c = 1 swept over the '
                        'road, at the wheel position the engine gives',
     'tire_damping': 'MuJoCo contact damping (Kelvin-Voigt, in parallel with the tire spring, '
-                    'rate damping; the series stiffness of the catalogue form is not used)',
+                    'rate damping; the series stiffness of the catalogue form is not used); '
+                    'the unilateral contact gives no force where the damper would pull (a '
+                    'native lift-off of the load, labelled as such), and a sample at a kink '
+                    'of the road reads the slope before it, as the core model does',
     'anti_roll_bar': 'torsion bar on the left-right travel difference with a hard backlash of '
                      '+-play (no force inside it)',
     'imu_offset': 'the IMU site of the MuJoCo body moved to (x, y, z)',
@@ -123,7 +126,8 @@ ENGINE_NATIVE = {
     'tire': 'compliant frictionless MuJoCo contact (condim 1), linear: '
             f'solref=(-kt*invweight, -ct*invweight), constant solimp d={CONTACT_IMPEDANCE}',
     'tire_liftoff': 'native: the contact is unilateral, a tire that unloads leaves the road '
-                    '(only when the dynamic load exceeds the static one)',
+                    '(only when the dynamic load exceeds the static one) or, with contact '
+                    'damping, gives no force where the damper would pull',
     'wheel': f'sphere of radius {WHEEL_RADIUS} m on a level plate at the point road height '
              'under its centre: no enveloping, a point contact',
     'kinematics': 'large angles: strut axes along the body z axis (wheel centres at the CG '
@@ -148,6 +152,7 @@ class _Car:
     susp_dadr: np.ndarray
     plate_bodies: list[int]
     kt: np.ndarray
+    ct: np.ndarray
     sensor_slices: dict[str, slice]
     wheel_bodies: list[int]
     body_id: int
@@ -326,7 +331,7 @@ def _build(effects: Mapping[str, Effect], p: VehicleParams, timestep: float) -> 
                 plate_qadr=np.array([a for a, _ in plate]),
                 plate_dadr=np.array([b for _, b in plate]),
                 susp_qadr=np.array([a for a, _ in susp]), susp_dadr=np.array([b for _, b in susp]),
-                plate_bodies=plates, kt=kt, sensor_slices=slices, wheel_bodies=wheels,
+                plate_bodies=plates, kt=kt, ct=ct, sensor_slices=slices, wheel_bodies=wheels,
                 body_id=_body(model, 'body'))
 
 
@@ -474,10 +479,16 @@ class _Forces:
                     mujoco.mj_applyFT(m, data, np.array([0.0, 0.0, extra]), np.zeros(3),
                                       data.xpos[wheel], wheel, data.qfrc_passive)
         elif self.glued:
+            # A bilateral tire: the spring and the contact damping pull where the unilateral
+            # contact gives no force (the wheel above its road, or a damper that would pull).
+            velocity = np.zeros(6)
             for i, wheel in enumerate(car.wheel_bodies):
                 gap = _penetration(car, i)
-                if gap < 0.0:
-                    mujoco.mj_applyFT(m, data, np.array([0.0, 0.0, car.kt[i] * gap]),
+                mujoco.mj_objectVelocity(m, data, mujoco.mjtObj.mjOBJ_BODY, wheel, velocity, 0)
+                rate = data.qvel[car.plate_dadr[i]] - velocity[5]
+                pull = car.kt[i] * gap + car.ct[i] * rate
+                if gap < 0.0 or pull < 0.0:
+                    mujoco.mj_applyFT(m, data, np.array([0.0, 0.0, pull]),
                                       np.zeros(3), data.xpos[wheel], wheel, data.qfrc_passive)
 
 
@@ -685,6 +696,8 @@ class _Run:
 
     trace: Trace
     penetration: np.ndarray   # (N, 4) tire deflection at the samples (m); <= 0: airborne
+    kt: np.ndarray            # (4,) tire rates (N/m)
+    ct: np.ndarray            # (4,) contact damping (N s/m)
 
 
 def _check(effects: list[Effect]) -> dict[str, Effect]:
@@ -749,19 +762,33 @@ def _run(scenario: Scenario, effects: Sequence[Effect | str], params: VehiclePar
         susp_d = car.susp_dadr
         wheels = car.wheel_bodies
         slot = 0
+        # A reading at a kink of the road (a sample of its first-order hold) is the left limit,
+        # the core model's causal convention: the contact damping sees the slope of the step
+        # that ended there. MuJoCo evaluates a step's sensors with the plate velocity of the
+        # step to come, so with contact damping a sample's sensors are evaluated first with the
+        # slope before it (mj_forward: the passive forces depend on the state only).
+        damped = bool(np.any(car.model.pair_solref[:, 1] != 0.0))
+        left = np.zeros(4)
         for step in range(total):
             t = step * h
             shift = data.xpos[wheels, 0] - wheel_ref[:, 0]
             now = road.heights(t, shift)
+            right = (road.heights(t + h, shift) - now) / h
             data.qpos[plate_q] = now
-            data.qvel[plate_d] = (road.heights(t + h, shift) - now) / h
             data.qfrc_applied[susp_d] = -forces[min(step // nsub, n - 1)]
-            mujoco.mj_step(m, data)
-            if step % keep == 0:
-                # The step's first stage evaluated the sensors at time t.
+            reading = step % keep == 0
+            if reading and damped:
+                data.qvel[plate_d] = left
+                mujoco.mj_forward(m, data)
                 record[slot] = data.sensordata
+            data.qvel[plate_d] = right
+            mujoco.mj_step(m, data)
+            if reading:
+                if not damped:  # the step's first stage evaluated the sensors at time t
+                    record[slot] = data.sensordata
                 pen[slot] = now
                 slot += 1
+            left = right
             passive.end_step()
     finally:
         mujoco.set_mjcb_passive(previous)
@@ -810,7 +837,7 @@ def _assemble(car: _Car, scenario: Scenario, real: VehicleParams,
                   speed=np.full(n, float(scenario.speed)), forces=forces,
                   orientation=np.ascontiguousarray(quat[:, [1, 2, 3, 0]]), states=states,
                   meta=meta)
-    return _Run(trace=trace, penetration=penetration)
+    return _Run(trace=trace, penetration=penetration, kt=car.kt, ct=car.ct)
 
 
 def emulate(scenario: Scenario, effects: Sequence[Effect | str] = (),
@@ -878,8 +905,12 @@ def native_events(scenario: Scenario, effects: Sequence[Effect | str] = (),
     run = _run(scenario, effects, params, rate_hz, None, 0, 0)
     corners = ('fl', 'fr', 'rl', 'rr')
     dt = 1.0 / run.trace.rate_hz
-    airborne = {c: float(np.sum(run.penetration[:, i] <= 0.0) * dt)
-                for i, c in enumerate(corners)}
+    # Without load: above the road, or where the contact damping would pull (the unilateral
+    # contact gives no force then: the tire_liftoff family's form).
+    pen = run.penetration
+    load = run.kt * pen + run.ct * np.gradient(pen, dt, axis=0)
+    unloaded = (pen <= 0.0) | (load <= 0.0)
+    airborne = {c: float(np.sum(unloaded[:, i]) * dt) for i, c in enumerate(corners)}
     liftoff = any(value > 0 for value in airborne.values())
     seen = None
     names = {effect.name for effect in as_effects(effects)}

@@ -93,3 +93,21 @@ def test_a_quantised_channel_has_at_least_its_quantisation_noise():
     smooth = 0.003 * np.sin(2 * np.pi * 0.5 * t)
     assert metrics.quantum(smooth) == 0.0
     assert metrics.quantum(counts + 0.3 * step * np.sin(7 * t)) == 0.0
+
+
+def test_a_channel_active_in_one_recording_is_weighed_in_every_one():
+    """The diagnosis weighs the same channels in every recording (metrics.shared_active)."""
+    rng = np.random.default_rng(3)
+    t = np.arange(4000) / 1000.0
+    noise = 0.05
+    moving = np.sin(2 * np.pi * 1.5 * t)
+    quiet = 0.5 * metrics.ACTIVE_FACTOR * noise * np.sin(2 * np.pi * 1.5 * t)
+    first = _trace({'imu_az': quiet + noise * rng.standard_normal(t.size),
+                    'sprung_fl': moving + noise * rng.standard_normal(t.size)})
+    second = _trace({'imu_az': moving + noise * rng.standard_normal(t.size),
+                     'sprung_fl': moving + noise * rng.standard_normal(t.size)})
+    names = ('imu_az', 'sprung_fl')
+    alone = metrics.active_mask(first.matrix(names), metrics.trace_noise(first, names))
+    assert alone.tolist() == [False, True]  # by itself the first hardly moves imu_az
+    assert metrics.shared_active(first, names, [first, second]).tolist() == [True, True]
+    assert metrics.shared_active(first, names, [first]).tolist() == [False, True]

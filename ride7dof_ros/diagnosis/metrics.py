@@ -23,7 +23,8 @@ noise floor
     catches coloured noise and drift that differences miss (:func:`trace_noise`).
 NRMSE
     per channel ``RMS(r_c) / s_c``; overall the mean over the *active* channels, those whose
-    dynamic RMS exceeds three noise floors (every channel when none is active). The same
+    dynamic RMS exceeds three noise floors in the recording or in another recording of the same
+    diagnosis (every channel when none is active; :func:`shared_active`). The same
     measured trace gives the same channel set and scales for every model compared on it.
 
 :func:`body_channels` adds heave, roll and pitch accelerations reconstructed by least squares
@@ -264,6 +265,34 @@ def active_mask(values: np.ndarray, noise: np.ndarray | None = None) -> np.ndarr
     return active if active.any() else np.ones_like(active)
 
 
+def shared_active(measured: Trace, names: Sequence[str], peers: Sequence[Trace] = (),
+                  noise: np.ndarray | None = None) -> np.ndarray:
+    """
+    Return which channels of a recording are active among its peers.
+
+    A channel is active when its dynamic RMS exceeds three noise floors in this recording or in
+    any of ``peers`` that carries it (the other recordings of a diagnosis): every recording
+    weighs the same channels, so an error living in a channel one test barely moves (an IMU
+    offset's vertical reading on a one-track bump) is not dropped from that test. ``noise``:
+    this recording's :func:`trace_noise`, when already known.
+    """
+    names = tuple(names)
+    values = measured.matrix(names)
+    noise = trace_noise(measured, names, peers) if noise is None else noise
+    active = dynamic_rms(values) > np.maximum(ACTIVE_FACTOR * noise, SCALE_FLOOR)
+    for peer in peers:
+        if peer is measured:
+            continue
+        carried = [name in peer.channels for name in names]
+        if not any(carried):
+            continue
+        shown = [n for n, c in zip(names, carried) if c]
+        theirs = dynamic_rms(peer.matrix(shown)) > np.maximum(
+            ACTIVE_FACTOR * trace_noise(peer, shown, peers), SCALE_FLOOR)
+        active[np.flatnonzero(carried)] |= theirs
+    return active if active.any() else np.ones_like(active)
+
+
 def nrmse_matrix(residual: np.ndarray, scale: np.ndarray,
                  active: np.ndarray) -> tuple[float, np.ndarray]:
     """Return the overall and per-column NRMSE of a residual matrix (see the module notes)."""
@@ -289,7 +318,8 @@ def nrmse(measured: Trace, predicted: Trace, channels: Sequence[str] | None = No
     names, res = residuals(measured, predicted, channels)
     values = measured.matrix(names)
     noise = trace_noise(measured, names, peers)
-    overall, per = nrmse_matrix(res, scale_from(values, noise), active_mask(values, noise))
+    overall, per = nrmse_matrix(res, scale_from(values, noise),
+                                shared_active(measured, names, peers, noise))
     return overall, {name: float(value) for name, value in zip(names, per)}
 
 
@@ -334,4 +364,4 @@ def body_channels(trace: Trace, params: VehicleParams | None = None) -> Trace:
 __all__ = ['ACTIVE_FACTOR', 'BODY_CHANNELS', 'LATTICE_TOLERANCE', 'SCALE_FLOOR', 'active_mask',
            'body_channels', 'body_matrix', 'channel_scale', 'common_channels', 'dynamic_rms',
            'noise_floor', 'noise_std', 'nrmse', 'nrmse_matrix', 'quantum', 'quiet_slice',
-           'residual_matrix', 'residuals', 'scale_from', 'trace_noise']
+           'residual_matrix', 'residuals', 'scale_from', 'shared_active', 'trace_noise']

@@ -372,7 +372,7 @@ class _Recording:
         self.y = trace.matrix(names)
         self.noise = metrics.trace_noise(trace, names, peers)
         self.scale = metrics.scale_from(self.y, self.noise)
-        self.active = metrics.active_mask(self.y, self.noise)
+        self.active = metrics.shared_active(trace, names, peers, self.noise)
         self.noise_energy = float(np.mean((self.noise / self.scale)[self.active] ** 2))
         self.block = max(int(round(BLOCK_SECONDS / trace.dt)), 1)
 

@@ -20,8 +20,17 @@ Usage::
                                        [--strategies sleep hybrid spin] [--fuzz]
                                        [--node-args NAME:=VALUE ...] [--repeat N]
 
-``--node-args`` passes more parameters to the node (e.g. ``spin_margin:=0.0005``); ``--repeat``
-runs the whole set (bare loop first) that many times, for the spread between runs.
+``--node-args`` passes more parameters to the node (e.g. ``spin_margin:=0.0005``). A strategy
+may carry parameters of its own run, joined with ``+`` (``hybrid+spin_margin:=0.001``), to
+compare variants of the node in one benchmark run.
+
+``--repeat N`` interleaves the runs: bare loop, every strategy, bare loop, every strategy, ...
+(N times), and ends with a summary per rate and strategy of the per-pair ratio (each run's p99
+over the bare loop's run just before it): median, lowest and highest, and the same over the
+*quiet* pairs only, those in which neither run saw more than :data:`QUIET_FOREIGN` % of a core
+used by processes other than the benchmark's own (``foreign`` column, from ``/proc/stat`` minus
+the benchmark's children), such as another user's job. Single runs of 20 s vary too much for a
+ratio of one pair to mean anything (the bare loop alone gave 332-481 µs p99 in three runs).
 
 ``--fuzz`` adds a process that publishes seeded bad and good commands on both input topics in
 bursts of 100 per topic at tens of kHz (issue 4: the rate must hold within 1 %), and a column
@@ -36,15 +45,20 @@ import argparse
 import json
 import math
 import os
+import resource
 import signal
+import statistics
 import struct
 import subprocess
 import sys
 import time
 
 #: Topics the node publishes every step (the default scenario has no actuator forces).
+TICKS = os.sysconf('SC_CLK_TCK')
 STEP_TOPICS = ('imu/body', *(f'accel/sprung/{c}' for c in ('fl', 'fr', 'rl', 'rr')),
                *(f'accel/unsprung/{c}' for c in ('fl', 'fr', 'rl', 'rr')), 'road/wheel_heights')
+#: Most CPU (% of one core) that other processes may use during a run of a *quiet* pair.
+QUIET_FOREIGN = 5.0
 TYPES = {'imu/body': 'sensor_msgs.msg.Imu', 'road/wheel_heights': 'std_msgs.msg.Float64MultiArray',
          'vehicle/speed': 'std_msgs.msg.Float64'}
 
@@ -230,9 +244,29 @@ def bare_loop(args: argparse.Namespace) -> int:
     return 0
 
 
+def busy_ticks() -> int:
+    """Return the machine's busy CPU time so far (clock ticks, every core, from /proc/stat)."""
+    with open('/proc/stat') as stat:
+        fields = [int(v) for v in stat.readline().split()[1:]]
+    return sum(fields) - fields[3] - fields[4]  # all but idle and iowait
+
+
+def children_seconds() -> float:
+    """Return the CPU time (s) of this process's children that have been waited for."""
+    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return usage.ru_utime + usage.ru_stime
+
+
 def run_one(rate: float, strategy: str, seconds: float, env: dict, fuzz: bool = False,
             bare: bool = False, node_args: tuple[str, ...] = ()) -> dict:
-    """Run the node (or the bare loop) and the counter once; return the measured figures."""
+    """
+    Run the node (or the bare loop) and the counter once; return the measured figures.
+
+    ``foreign`` is the CPU (% of one core over the run) that the machine spent outside this
+    benchmark and its processes: another user's job that disturbed the run.
+    """
+    ticks0, own0, self0 = busy_ticks(), children_seconds(), time.process_time()
+    wall_start = time.monotonic()
     counter = subprocess.Popen([sys.executable, __file__, '--subscriber',
                                 '--timeout', str(seconds + 60)], env=env,
                                stdout=subprocess.PIPE, text=True)
@@ -267,6 +301,9 @@ def run_one(rate: float, strategy: str, seconds: float, env: dict, fuzz: bool = 
     except subprocess.TimeoutExpired:
         counter.kill()
         out, _ = counter.communicate()
+    span = time.monotonic() - wall_start
+    own = children_seconds() - own0 + time.process_time() - self0
+    foreign = 100.0 * max((busy_ticks() - ticks0) / TICKS - own, 0.0) / span
     data = json.loads(out) if out.strip() else {'counts': {}, 'spans': {}, 'reports': []}
     if bare:
         final = json.loads(bare_out) if bare_out else {}
@@ -295,6 +332,7 @@ def run_one(rate: float, strategy: str, seconds: float, env: dict, fuzz: bool = 
         'wake99': float(final.get('wake_lag_p99_total_us', 'nan')),
         'late': int(final.get('late_steps', -1)), 'skipped': int(final.get('skipped_steps', -1)),
         'cpu': 100.0 * (usage.ru_utime + usage.ru_stime) / wall,
+        'foreign': foreign,
         'calm': int(final.get('calm_waits', 0)),
         'diag_cpu': float(final.get('cpu_percent', 'nan')),
         'rejected': sum(int(v) for key, v in final.items()
@@ -302,6 +340,15 @@ def run_one(rate: float, strategy: str, seconds: float, env: dict, fuzz: bool = 
                         in ('empty', 'wrong_length', 'nan', 'inf', 'too_large',
                             'undecodable')),
     }
+
+
+def summarise(values: list[float]) -> str:
+    """Return the median, the range and the count of ``values`` as text."""
+    values = [v for v in values if not math.isnan(v)]
+    if not values:
+        return 'no pair'
+    return (f'median {statistics.median(values):.2f} (range {min(values):.2f}-{max(values):.2f}, '
+            f'{len(values)} pairs)')
 
 
 def main() -> int:
@@ -336,7 +383,8 @@ def main() -> int:
     header = (f'{"rate":>6} {"wait":>11} {"achieved":>9} {"topic/s":>15} {"lost":>5} '
               f'{"@start":>6} {"speed/s":>7} {"drift ms":>8} {"p50 us":>7} {"p99 us":>7} '
               f'{"max us":>8} {"/bare":>5} {"wake99":>7} '
-              f'{"late":>6} {"skip":>5} {"calm":>5} {"cpu %":>6} {"exit":>4} {"load":>5}'
+              f'{"late":>6} {"skip":>5} {"calm":>5} {"cpu %":>6} {"exit":>4} {"load":>5} '
+              f'{"foreign":>7}'
               + (f' {"rejected":>8}' if args.fuzz else ''))
     print(f'ride7dof_sim real-time benchmark, {args.seconds:g} s per run, {os.cpu_count()} CPUs, '
           f'load {os.getloadavg()[0]:.2f}')
@@ -347,9 +395,11 @@ def main() -> int:
           "its start (node's /diagnostics); /bare: p99 lag over the bare loop's at the same "
           'rate (rclpy publishers alone, spin wait); drift: simulated minus wall time at the '
           'end; calm: waits of hybrid that only slept (held back); cpu: the node process; '
-          'load: 1-minute load average after the run'
+          'load: 1-minute load average after the run; foreign: CPU of other processes during '
+          'the run (% of one core)'
           + (f'; node parameters: {" ".join(args.node_args)}' if args.node_args else ''))
     print(header)
+    ratios: dict[tuple[float, str], list[tuple[float, bool]]] = {}
     for rate in [rate for _ in range(args.repeat) for rate in args.rates]:
         baseline = None
         for strategy in ('bare', *args.strategies):
@@ -357,9 +407,14 @@ def main() -> int:
             if strategy == 'bare':
                 r = baseline = run_one(rate, 'spin', args.seconds, env, args.fuzz, bare=True)
             else:
-                r = run_one(rate, strategy, args.seconds, env, args.fuzz,
-                            node_args=tuple(args.node_args))
+                wait, *own = strategy.split('+')
+                r = run_one(rate, wait, args.seconds, env, args.fuzz,
+                            node_args=(*args.node_args, *own))
+                r['strategy'] = strategy
             ratio = r['p99'] / baseline['p99'] if baseline['p99'] > 0 else math.nan
+            if strategy != 'bare':
+                quiet = max(r['foreign'], baseline['foreign']) <= QUIET_FOREIGN
+                ratios.setdefault((rate, strategy), []).append((ratio, quiet))
             print(f'{r["rate"]:>6g} {r["strategy"]:>11} {r["achieved"]:>9.2f} '
                   f'{r["per_topic_min"]:>7.1f}-{r["per_topic_max"]:<7.1f} {r["lost"]:>5d} '
                   f'{r["late_start"]:>6d} '
@@ -367,8 +422,15 @@ def main() -> int:
                   f'{r["p99"]:>7.0f} {r["max"]:>8.0f} {ratio:>5.2f} '
                   f'{r["wake99"]:>7.0f} '
                   f'{r["late"]:>6d} {r["skipped"]:>5d} {r["calm"]:>5d} '
-                  f'{r["cpu"]:>6.1f} {r["exit"]:>4d} {os.getloadavg()[0]:>5.2f}'
+                  f'{r["cpu"]:>6.1f} {r["exit"]:>4d} {os.getloadavg()[0]:>5.2f} '
+                  f'{r["foreign"]:>7.1f}'
                   + (f' {r["rejected"]:>8d}' if args.fuzz else ''), flush=True)
+    if args.repeat > 1:
+        print(f"p99 over the bare loop's p99 of the same pair ({args.repeat} pairs; quiet: "
+              f'neither run with more than {QUIET_FOREIGN:g} % of a core foreign)')
+        for (rate, strategy), values in ratios.items():
+            print(f'{rate:>6g} {strategy:>11} {summarise([v for v, _ in values])}; quiet '
+                  f'{summarise([v for v, quiet in values if quiet])}')
     return 0
 
 

@@ -16,6 +16,7 @@ import subprocess
 import sys
 import threading
 import time
+import types
 from pathlib import Path
 
 import numpy as np
@@ -29,6 +30,7 @@ from rcl_interfaces.msg import ParameterType, ParameterValue  # noqa: E402
 from rcl_interfaces.srv import SetParameters  # noqa: E402
 from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 from rclpy.qos import QoSProfile, ReliabilityPolicy  # noqa: E402
+from rclpy.serialization import serialize_message  # noqa: E402
 from rosgraph_msgs.msg import Clock  # noqa: E402
 from sensor_msgs.msg import Imu  # noqa: E402
 from std_msgs.msg import Float64MultiArray  # noqa: E402
@@ -36,6 +38,8 @@ from waiting import until_quiet  # noqa: E402
 
 from ride7dof_ros.core.vehicle import VehicleParams  # noqa: E402
 from ride7dof_ros.io.cdr import parse_applied_label  # noqa: E402
+from ride7dof_ros.ros import node as sim_node  # noqa: E402
+from ride7dof_ros.ros.inputs import InputChannel, SequenceGaps  # noqa: E402
 
 pytestmark = pytest.mark.ros
 
@@ -185,6 +189,58 @@ def publish_for(pub, data: list[float], seconds: float, period: float = 0.01) ->
     while time.monotonic() < end:
         pub.publish(msg)
         time.sleep(period)
+
+
+class _Queue:
+    """A subscription's handle holding ``n`` NaN commands, each take costing ``cost_ns``."""
+
+    def __init__(self, clock: list[int], n: int, cost_ns: int) -> None:
+        self.clock, self.left, self.cost_ns, self.taken = clock, n, cost_ns, 0
+        self.raw = serialize_message(Float64MultiArray(data=[math.nan] * 4))
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc) -> None:
+        return None
+
+    def take_message(self, msg_type, raw: bool):
+        self.clock[0] += self.cost_ns
+        if not self.left:
+            return None
+        self.left -= 1
+        self.taken += 1
+        return self.raw, {'publication_sequence_number': self.taken}
+
+
+def _drain(monkeypatch, cost_us: float, budget: float, n: int = 100) -> list[int]:
+    """Run the loop's input drain once over two flooded topics; return the messages taken."""
+    clock = [0]
+    monkeypatch.setattr(sim_node, 'time', types.SimpleNamespace(monotonic_ns=lambda: clock[0]))
+    queues = [_Queue(clock, n, int(cost_us * 1000)) for _ in range(2)]
+    inputs = [(types.SimpleNamespace(handle=q), InputChannel(f'in{i}', 1.0, 1.0), SequenceGaps())
+              for i, q in enumerate(queues)]
+    owner = types.SimpleNamespace(
+        input_ns=0, _inputs=inputs,
+        get_logger=lambda: types.SimpleNamespace(warning=lambda text: None))
+    sim_node.SimNode._poll_inputs(owner, budget)
+    assert owner.input_ns == clock[0]  # the drain's time is accounted for
+    assert all(channel.rejected['nan'] == q.taken for q, (_, channel, _) in
+               zip(queues, owner._inputs))
+    return [q.taken for q in queues]
+
+
+def test_the_input_drain_is_bounded_by_count_and_by_time(monkeypatch):
+    # Free messages: the count bounds the drain, per topic.
+    assert _drain(monkeypatch, 0.0, sim_node.INPUT_BUDGET) == [sim_node.INPUT_BATCH] * 2
+    # Costly ones (a loaded machine): the time does, and the first topic's flood leaves the
+    # second its share.
+    share_us = sim_node.INPUT_BUDGET * 1e6 / 2
+    taken = _drain(monkeypatch, 40.0, sim_node.INPUT_BUDGET)
+    assert all(1 < k <= share_us / 40.0 + 1 for k in taken), taken
+    # A step already due (catching up) takes at least one message per topic, and little more.
+    assert _drain(monkeypatch, 40.0, sim_node.INPUT_BUDGET_LATE) == [1, 1]
+    assert sim_node.INPUT_BUDGET_LATE < sim_node.INPUT_BUDGET
 
 
 def test_force_at_one_corner_moves_the_right_channels_with_the_right_signs(

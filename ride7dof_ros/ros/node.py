@@ -19,7 +19,9 @@ loop. Parameters are read once into a :class:`~ride7dof_ros.ros.config.SimConfig
 Load shedding: input can never cost more than a bounded share of a step. The input
 subscriptions keep the last :data:`INPUT_DEPTH` messages per topic (reliable, keep last): a
 flood beyond what the loop takes is overwritten inside DDS, where it costs no Python time; the
-loop takes at most :data:`INPUT_BATCH` per topic and step, a usual command's values are read
+loop takes at most :data:`INPUT_BATCH` per topic and step, and stops taking once a step's input
+has cost :data:`INPUT_BUDGET` of wall time (:data:`INPUT_BUDGET_LATE` when the step is already
+due and the loop is catching up), a usual command's values are read
 straight from its CDR bytes (:func:`~ride7dof_ros.io.cdr.plain_array`), and the messages
 that were overwritten are counted from the publishers' sequence numbers
 (:class:`~ride7dof_ros.ros.inputs.SequenceGaps`) as ``<topic>.dropped`` on ``/diagnostics``.
@@ -139,10 +141,19 @@ MAX_HISTORY = 20_000
 #: stream, so a loop held back that long still counts every command; older messages of a flood are
 #: overwritten inside DDS, which costs no time in the loop, and are counted as dropped.
 INPUT_DEPTH = 500
-#: Most messages taken per input topic and step (4-8 us each), so that input never takes more
-#: than ~0.2 ms of a step however full the queues are: a 20 kHz stream per topic at 1 kHz. A
-#: backlog after a stall drains over the next (catching-up) steps.
+#: Most messages taken per input topic and step: a 20 kHz stream per topic at 1 kHz. A backlog
+#: after a stall drains over the next steps.
 INPUT_BATCH = 20
+#: Longest time (s) the loop spends taking input messages in a step that is still ahead of its
+#: deadline, shared equally by the input topics. A message costs 4-8 us on a quiet machine but
+#: 10-25 us of wall time on a loaded one, where 2 x :data:`INPUT_BATCH` messages took 0.4-0.8
+#: ms of every step and a loop held back by an unpaced flood could never catch up (it skipped
+#: 1000-2000 steps; ``bench/fuzz_load.py``): the count alone does not bound the time.
+INPUT_BUDGET = 0.0002
+#: The same for a step whose deadline has already passed (the loop is catching up): input then
+#: waits in its queues (a flood is overwritten there and counted as dropped), so that catching
+#: up costs little more than the model and the publication.
+INPUT_BUDGET_LATE = 0.00003
 
 
 def _time(ns: int) -> Time:
@@ -206,6 +217,9 @@ class SimNode(Node):
                                     corners=corners)
         self.force_in = InputChannel(topics.FORCES, cfg.max_force, cfg.warn_period,
                                      timeout=cfg.actuator_timeout, corners=corners)
+        #: Wall time (ns) the loop spent taking input messages (``input_time_s`` on
+        #: /diagnostics).
+        self.input_ns = 0
         polled = _PolledGroup()
         input_qos = QoSProfile(depth=INPUT_DEPTH, reliability=ReliabilityPolicy.RELIABLE,
                                history=HistoryPolicy.KEEP_LAST)
@@ -259,26 +273,40 @@ class SimNode(Node):
                            f'-p {param.name}:=VALUE')
         return SetParametersResult(successful=True)
 
-    def _poll_inputs(self) -> None:
-        """Take queued input messages (without the executor), validate and store them."""
+    def _poll_inputs(self, budget: float = INPUT_BUDGET) -> None:
+        """
+        Take queued input messages (without the executor), validate and store them.
+
+        Each topic takes at most :data:`INPUT_BATCH` messages and, after the first, stops once
+        its share of ``budget`` (s of wall time, shared equally by the topics) is spent; what is
+        left waits in its queue for the next step.
+        """
+        clock = time.monotonic_ns
+        begin = clock()
+        share = int(budget * 1e9 / len(self._inputs))
         for sub, channel, gaps in self._inputs:
             handle = sub.handle
-            now = 0
+            end = clock() + share
             for _ in range(INPUT_BATCH):
                 with handle:
                     taken = handle.take_message(Float64MultiArray, True)
                 if taken is None:
                     break
                 raw, info = taken
+                now = clock()
                 if is_applied_cdr(raw):
+                    if now > end:
+                        break
                     continue  # the node's own record of an applied input
-                now = now or time.monotonic_ns()
                 lost = gaps.add(info.get('publication_sequence_number'))
                 if lost:
                     channel.drop(lost)
                 warning = _offer(channel, raw, now)
                 if warning:
                     self.get_logger().warning(warning)
+                if clock() > end:
+                    break
+        self.input_ns += clock() - begin
 
     # -- messages ---------------------------------------------------------------------------
 
@@ -562,8 +590,9 @@ class SimNode(Node):
         stop = self._stop
         k_end = run.k_end
         stepper = run.stepper
+        pacer = run.pacer
         while context.ok() and not stop.is_set() and (k_end is None or k <= k_end):
-            self._poll_inputs()
+            self._poll_inputs(INPUT_BUDGET if pacer.behind(k) < 0.0 else INPUT_BUDGET_LATE)
             now = time.monotonic_ns()
             road_next, forces = self._step_inputs(run, k, now)
             forces, diverged = self._check_state(run, k, forces)
@@ -728,6 +757,7 @@ class SimNode(Node):
                     rejected += count
                 inputs[f'{channel.topic}.{key}'] = count
         inputs['dropped'] = dropped
+        inputs['input_time_s'] = self.input_ns * 1e-9
         new_rejected = rejected - diag.rejected
         new_dropped = dropped - diag.dropped
         diag.rejected, diag.dropped = rejected, dropped

@@ -25,8 +25,11 @@ report, recorded with ``--diagnostics``), the external input messages the record
 record (beyond ``--max-input-rate``) and, when there are any, the sensor samples that never
 reached it (the recorder starved: they are then part of the missing ones), and the CPU of each
 process (``/proc/<pid>/stat``, % of one core over the run) with the node's busiest threads
-(``/proc/<pid>/task``: ``loop`` is the main thread, ``python`` the executor and the DDS
-threads), and the 1-minute load average before the run.
+(``/proc/<pid>/task``: ``loop`` is the main thread, ``python`` the executor thread,
+``dds.*`` Fast DDS's threads, a participant's numbered ones summed: ``dds.shm`` receives from
+shared memory, ``dds.ev`` runs its timers), ``drain``: the share of the loop's wall time spent
+taking input messages (``input_time_s`` of its last ``/diagnostics`` report), and the
+1-minute load average before the run.
 
 Usage::
 
@@ -140,6 +143,7 @@ def thread_ticks(pid: int) -> dict[str, int]:
         except OSError:
             continue
         name = 'loop' if tid == str(pid) else text[text.index('(') + 1:text.rindex(')')]
+        name = name.rstrip('0123456789.') if name.startswith('dds.') else name
         fields = text.rsplit(')', 1)[1].split()
         out[name] = out.get(name, 0) + int(fields[11]) + int(fields[12])
     return out
@@ -226,7 +230,8 @@ def run_one(load: str, strategy: str, seconds: float, domain: int, tmp: Path,
             value = cpu_ticks(pid) if pid else None
             if value is not None:
                 ticks[name] = value
-        threads = thread_ticks(node.pid) or threads
+        for name, value in thread_ticks(node.pid).items():  # the DDS threads end first
+            threads[name] = max(threads.get(name, 0), value)
         time.sleep(0.2)
         if time.monotonic() - t_start > duration + 60.0:
             node.send_signal(signal.SIGINT)
@@ -249,13 +254,15 @@ def run_one(load: str, strategy: str, seconds: float, domain: int, tmp: Path,
     rec_lost = re.search(r'(\d+) sensor samples lost before they reached the recorder', log)
     missing = {t: steps - counts.get(t, 0) for t in SENSOR_TOPICS}
     cpu = {name: 100.0 * value / TICKS / wall for name, value in ticks.items()}
-    busiest = sorted(threads.items(), key=lambda item: -item[1])[:4]
+    busiest = sorted(threads.items(), key=lambda item: -item[1])[:5]
     return {
         'load': load, 'strategy': strategy, 'load_avg': load_avg, 'steps': steps,
         'late': late, 'skipped': skipped, 'imu_missing': missing['/imu/body'],
         'other_missing': sum(v for t, v in missing.items() if t != '/imu/body'),
         'sent_rate_hz': sent.get('rate_hz', 0.0),
         'dropped_inputs': sum(int(v) for k, v in diag.items() if k.endswith('.dropped')),
+        'drain': 100.0 * float(diag.get('input_time_s', 'nan')) / float(
+            diag.get('wall_time_s', 'nan')),
         'recorder_dropped': int(rec_drop.group(1)) if rec_drop else 0,
         'recorder_lost': int(rec_lost.group(1)) if rec_lost else 0,
         'cpu': cpu,
@@ -297,7 +304,8 @@ def main() -> int:
           f'recording on, loads for {args.seconds:g} s')
     print(f'{"load":<12} {"wait":<7} {"load avg":>8} {"sent/s":>7} {"skipped":>7} '
           f'{"late":>6} {"imu miss":>8} {"oth miss":>8} {"in drop":>8} {"rec drop":>8} '
-          f'{"cpu node":>8} {"cpu rec":>7} {"cpu load":>8}  busiest node threads (%)')
+          f'{"cpu node":>8} {"cpu rec":>7} {"cpu load":>8} {"drain":>5}  busiest node threads '
+          f'(%)')
     domain = args.domain
     rows = []
     with tempfile.TemporaryDirectory(prefix='ride7dof_fuzz_load_') as tmp:
@@ -314,7 +322,7 @@ def main() -> int:
                           f'{row["imu_missing"]:>8} {row["other_missing"]:>8} '
                           f'{row["dropped_inputs"]:>8} {row["recorder_dropped"]:>8} '
                           f'{cpu.get("node", 0):>8.0f} {cpu.get("recorder", 0):>7.0f} '
-                          f'{cpu.get("load", 0):>8.0f}  {threads}'
+                          f'{cpu.get("load", 0):>8.0f} {row["drain"]:>5.1f}  {threads}'
                           + ('' if row['exit'] == 0 else f'  EXIT {row["exit"]}')
                           + ('  UNACKED at exit' if row['unacked'] else '')
                           + (f'  recorder lost {row["recorder_lost"]} sensor samples'

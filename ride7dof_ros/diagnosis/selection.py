@@ -24,10 +24,10 @@ Method (the numbers are the :class:`GapDiagnosis` keyword defaults):
    noise floor, an estimate, is then lowered where needed so that the excess holds at least
    what the significant ones remove. Otherwise the verdict is ``[]``.
 3. Identifiability: each candidate at its ``strong`` value (and, when that is not visible, with
-   one parameter at a time at a quarter and three quarters of its range) is simulated on every
-   recording; when no such change of the outputs has more energy than ``ident_ratio`` times
-   the noise energy the recordings cannot reveal it: it is reported in ``unidentifiable_`` and
-   not fitted.
+   one parameter at a time at a quarter, three quarters and either end of its range) is
+   simulated on every recording; when no such change of the outputs has more energy than
+   ``ident_ratio`` times the noise energy the recordings cannot reveal it: it is reported in
+   ``unidentifiable_`` and not fitted.
 4. Fit: the candidate's bounded parameters (physical ranges, searched in a unit cube,
    log-scaled where they span decades, :mod:`~ride7dof_ros.diagnosis.candidates`) minimise
    the train energy, from the best points of a coarse grid refined by
@@ -890,15 +890,16 @@ class GapDiagnosis:
         """
         Return the values at which a candidate's visibility is tested, ``strong`` first.
 
-        Then ``strong`` with one parameter at a quarter and at three quarters of its search
-        range: a family whose visibility hinges on one parameter (a bump stop's clearance, a
-        blow-off knee) is not declared invisible because its one ``strong`` value happens not
-        to engage in these recordings.
+        Then ``strong`` with one parameter at each end, a quarter and three quarters of its
+        search range: a family whose visibility hinges on one parameter (a bump stop's
+        clearance, a blow-off knee) is not declared invisible because its one ``strong`` value
+        happens not to engage in these recordings (a stop 1 mm from static, under a strong
+        clearance of 1.5 cm).
         """
         strong = np.asarray(cand.strong, dtype=float)
         probes = [strong]
         for i in range(len(cand.names)):
-            for u in (0.25, 0.75):
+            for u in (0.25, 0.75, 0.0, 1.0):
                 unit = cand.to_unit(strong)
                 unit[i] = u
                 probes.append(cand.from_unit(unit))

@@ -49,7 +49,7 @@ def test_compiled_sensors_equal_the_shared_kinematics(left_bump):
                                atol=1e-12)
 
 
-def _reference(trace, params, arb=(0.0, 0.0), ct=0.0, stop=None):
+def _reference(trace, params, arb=(0.0, 0.0), ct=0.0, stop=None, asym=None):
     """Continuous ODE with the effects written per corner (scipy solve_ivp), states (N, 14)."""
     model = RideModel(params)
     t_map = model.corner_map
@@ -69,6 +69,9 @@ def _reference(trace, params, arb=(0.0, 0.0), ct=0.0, stop=None):
         zs, vs = t_map @ q[:3], t_map @ qd[:3]
         d, v = q[3:] - zs, qd[3:] - vs
         f = ks * d + cs * v
+        if asym is not None:  # (compression, rebound) factors of the front and rear dampers
+            factor = np.array([asym[2 * (i // 2) + (0 if v[i] > 0 else 1)] for i in range(4)])
+            f = ks * d + factor * cs * v
         for axle, rate in enumerate(arb):
             i, j = 2 * axle, 2 * axle + 1
             f[i] += rate * (d[i] - d[j])
@@ -97,6 +100,20 @@ def test_linear_effects_match_a_per_corner_reference():
     scale = np.max(np.abs(ref), axis=0)
     np.testing.assert_allclose(states[:, :7], ref[:, :7], atol=2e-3 * scale[:7].max())
     assert np.max(np.abs(states[:, 1] - ref[:, 1])) < 0.01 * scale[1]
+
+
+def test_damper_asymmetry_per_axle_matches_a_per_corner_reference():
+    trace = simulate(load_scenario('paper_pitch_test'), rate_hz=1000.0)
+    asym = (0.5, 1.8, 0.8, 1.3)
+    _, states = plant.simulate(trace, PlantConfig(damper_asym=asym), return_states=True)
+    ref = _reference(trace, VehicleParams(), asym=asym)
+    effect = np.max(np.abs(ref[:, :7] - trace.states[:, :7]))
+    assert effect > 1e-3
+    assert np.max(np.abs(states[:, :7] - ref[:, :7])) < 0.05 * effect
+    # One pair of factors is the same pair on both axles.
+    both = plant.simulate(trace, PlantConfig(damper_asym=(0.5, 1.8)))
+    np.testing.assert_array_equal(both, plant.simulate(
+        trace, PlantConfig(damper_asym=(0.5, 1.8, 0.5, 1.8))))
 
 
 def test_bump_stop_matches_a_per_corner_reference():

@@ -18,7 +18,8 @@ the edge of a physical range (not at a natural limit such as zero friction) is r
   (:func:`physical_bounds`).
 - ``payload``: a mass added (or removed) at a position ahead of the CG with its own radii of
   gyration: mass, both inertias and the CG position change together (:func:`apply_payload`).
-- ``damper_asymmetry``: compression and rebound damping factors, each [0.2, 4].
+- ``damper_asymmetry``: compression and rebound damping factors, each [0.2, 4], per axle where
+  the layout has two.
 - ``damper_digressive``: knee speed [0.02, 1] m/s and slope ratio beyond it [0, 1].
 - ``strut_friction``: Coulomb force [0, 1000] N, Dahl pre-sliding travel [1e-4, 0.01] m.
 - ``bump_stop``: clearance [0, 0.12] m, force at 1 cm penetration [10, 1e5] N, exponent [1, 5].
@@ -153,7 +154,8 @@ UNITS = {'mass': 'kg', 'ixx': 'kg m^2', 'iyy': 'kg m^2', 'l_f': 'm', 'ks_front':
          'ks_rear': 'N/m', 'cs_front': 'N s/m', 'cs_rear': 'N s/m', 'kt': 'N/m', 'mu': 'kg',
          'scale': '1',
          'x': 'm', 'y': 'm', 'z': 'm', 'radius_x': 'm', 'radius_y': 'm',
-         'compression_factor': '1', 'rebound_factor': '1', 'knee_speed': 'm/s',
+         'compression_factor': '1', 'rebound_factor': '1', 'compression_front': '1',
+         'rebound_front': '1', 'compression_rear': '1', 'rebound_rear': '1', 'knee_speed': 'm/s',
          'slope_ratio': '1', 'force': 'N', 'presliding': 'm', 'clearance': 'm',
          'force_at_1cm': 'N', 'exponent': '1', 'cam_half_length': 'm', 'cam_half_height': 'm',
          'footprint': 'm', 'damping': 'N s/m', 'series_stiffness': 'N/m', 'rate_front': 'N/m',
@@ -434,7 +436,18 @@ def apply_payload(params: VehicleParams, mass: float, x: float, radius_x: float,
 
 
 def _asym(config, v):
-    return config.replace(damper_asym=(float(v[0]), float(v[1])))
+    return config.replace(damper_asym=tuple(float(x) for x in v))
+
+
+def _asymmetry(axles: bool) -> Candidate:
+    """Return the damper asymmetry candidate: one pair of factors, or one per axle."""
+    names = (('compression_front', 'rebound_front', 'compression_rear', 'rebound_rear')
+             if axles else ('compression_factor', 'rebound_factor'))
+    n = len(names)
+    return Candidate('damper_asymmetry', names, (0.2,) * n, (4.0,) * n, (1.0,) * n,
+                     (0.6, 1.6) * (n // 2), (True,) * n, _asym,
+                     needs='damper speeds of both signs',
+                     reveals='a bump and a pothole (or a step down): compression and rebound')
 
 
 def _digressive(config, v):
@@ -535,11 +548,9 @@ def catalogue(params: VehicleParams | None = None,
     series = (0.5 * kt, 500.0 * kt) if rig else (1e4, 1e7)
     cands += [
         # Compression and rebound rates of real dampers: 0.2-4 times an average rate
-        # (rebound/compression ratios of 1-4 are usual).
-        Candidate('damper_asymmetry', ('compression_factor', 'rebound_factor'), (0.2, 0.2),
-                  (4.0, 4.0), (1.0, 1.0), (0.6, 1.6), (True, True), _asym,
-                  needs='damper speeds of both signs',
-                  reveals='a bump and a pothole (or a step down): compression and rebound'),
+        # (rebound/compression ratios of 1-4 are usual); front and rear dampers are different
+        # parts, tuned apart, so a layout with two axles has a pair per axle.
+        _asymmetry(layout in ('full', 'half_pitch')),
         # Blow-off knees of passenger-car dampers lie at 0.05-0.5 m/s; 0.02-1 m/s covers rigs
         # and race dampers. Slope ratio 0 (the valve passes everything) to 1 (no blow-off).
         # A rig's plates move a tenth as fast: 2 mm/s to 0.2 m/s.

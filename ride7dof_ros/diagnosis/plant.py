@@ -91,7 +91,8 @@ class PlantConfig:
     arb_play : float
         Free play of the anti-roll bars (m of left-right compression difference).
     damper_asym : tuple of float
-        Compression and rebound damping factors ``(k_c, k_r)``.
+        Compression and rebound damping factors ``(k_c, k_r)`` of every damper, or of the front
+        and the rear axle's ``(k_c_front, k_r_front, k_c_rear, k_r_rear)``.
     digressive : tuple of float or None
         Knee speed (m/s) and slope ratio beyond it.
     friction : tuple of float
@@ -128,7 +129,7 @@ class PlantConfig:
     tire_relaxation: float = 0.0
     arb: tuple[float, float] = (0.0, 0.0)
     arb_play: float = 0.0
-    damper_asym: tuple[float, float] = (1.0, 1.0)
+    damper_asym: tuple[float, ...] = (1.0, 1.0)
     digressive: tuple[float, float] | None = None
     friction: tuple[float, float] = (0.0, 1e-3)
     bump_stop: tuple[float, float, float] | None = None
@@ -243,10 +244,11 @@ def _run(phi, gam, x0, road, forces, road_rate, tmap, cs, kt, tire_static, ct,
             v = x[10 + i] - vs
             f = strut[k, i]
             if asym:
+                axle = 0 if i < 2 else 17  # the front factors, or the rear ones
                 if v > 0.0:
-                    f += cs[i] * (sp[0] - 1.0) * v
+                    f += cs[i] * (sp[axle] - 1.0) * v
                 else:
-                    f += cs[i] * (sp[1] - 1.0) * v
+                    f += cs[i] * (sp[axle + 1] - 1.0) * v
             if digr:
                 av = abs(v)
                 if av > sp[2]:
@@ -541,14 +543,16 @@ def simulate(trace: Trace, config: PlantConfig | None = None,
     road_rate[:-1] = np.diff(road, axis=0) / dt
     road_rate[-1] = road_rate[-2] if n > 1 else 0.0
     guide_body, guide_wheel, presliding = (float(v) for v in config.guide_friction)
-    flags = np.array([config.damper_asym != (1.0, 1.0), config.digressive is not None,
+    asym = tuple(float(v) for v in config.damper_asym)
+    asym = asym * 2 if len(asym) == 2 else asym
+    flags = np.array([any(v != 1.0 for v in asym), config.digressive is not None,
                       config.friction[0] > 0.0, config.bump_stop is not None, config.liftoff,
                       play > 0.0 and any(v > 0.0 for v in config.arb),
                       guide_body > 0.0 or guide_wheel > 0.0])
-    sp = np.zeros(17)
+    sp = np.zeros(19)
     sp[10], sp[11] = config.arb
     sp[12] = play
-    sp[0], sp[1] = config.damper_asym
+    sp[0], sp[1], sp[17], sp[18] = asym
     if config.digressive is not None:
         sp[2], sp[3] = config.digressive
     sp[4], sp[5] = config.friction

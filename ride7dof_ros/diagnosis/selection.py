@@ -1129,6 +1129,15 @@ class GapDiagnosis:
         # The most promising pairs first (by the gains alone), at most MAX_PAIRS: each costs a
         # fit and a joint fit.
         pairs.sort(key=lambda p: -(p[0].gain + (p[2].gain if p[2] is not None else 0.0)))
+        # A family that explains the most but only at a bound of its range points at its
+        # directions, not its shape: two of the families nested in it (two inertias, not a
+        # payload's mass, spread and position together) go first.
+        lead = trials[0]
+        if lead.bounds and lead.fit.candidate.nests:
+            inner = sorted((t for t in trials if t.name in lead.fit.candidate.nests
+                            and t.gain_ci[0] > 0.0), key=lambda t: -t.gain)
+            pairs = [(a, b.fit.candidate, b) for a, b in itertools.combinations(inner, 2)
+                     ] + pairs
         best = None
         for first, cand, second in pairs[:MAX_PAIRS]:
             on_top = state.with_effect(first)

@@ -58,8 +58,9 @@ Method (the numbers are the :class:`GapDiagnosis` keyword defaults):
    over all their parameters). At the end the accepted effects are refined together once more.
 7. Pairs: when in the first round no single candidate is accepted, two effects of like size
    may each explain about half the gap; the most promising candidates are then fitted in pairs
-   (:meth:`GapDiagnosis._pair`) and a pair that passes the acceptance rule together, each of
-   its two significantly needed on top of the other, is accepted as two effects.
+   (:meth:`GapDiagnosis._pair`; when the best fits only at a bound, two of the families nested
+   in it first) and a pair that passes the acceptance rule together, each of its two
+   significantly needed on top of the other, is accepted as two effects.
 8. A gap and no accepted candidate: ``['unexplained']``; a gap explained only by ambiguous
    candidates: ``[]`` with the ambiguities.
 """

@@ -1004,7 +1004,7 @@ class GapDiagnosis:
         total = float(sum(b.sum() for b in before))
         return dataclasses.replace(state, noise_cap=total - most)
 
-    def _describe_gap_test(self, state: _State) -> None:
+    def _describe_gap_test(self) -> None:
         """Say in the first step how step 2 decided (a step of its own when there is no gap)."""
         test = self.gap_test_
         energy = (f'the residual energy is {test["ratio"]:.3g} times the noise energy (a gap '
@@ -1019,8 +1019,7 @@ class GapDiagnosis:
                          f'against {test["z_critical"]:.2f} for a one-sided '
                          f'{ALPHA:.0%} test over the candidates')
         if test['test'] == 'none':
-            excess = self._gap(state)[1]
-            self.steps_ = [Step(1, (), False, excess, {}, None,
+            self.steps_ = [Step(1, (), False, self._nominal_excess, {}, None,
                                 f'within the noise: {energy}, and no structure: {structure}')]
         elif self.steps_:
             first = self.steps_[0]
@@ -1433,7 +1432,7 @@ class GapDiagnosis:
         t_start = _time.perf_counter()
         rng = np.random.default_rng(self.seed)
         state = nominal = self._prepare(train, holdout)
-        self.gap_beyond_noise_, _, ratio, z = self._gap(state)
+        self.gap_beyond_noise_, excess, ratio, z = self._gap(state)
         self.unidentifiable_ = {}
         # guide_friction (a rig's plates on their guides) only for recordings at standstill.
         stationary = all(float(np.max(np.abs(np.nan_to_num(t.speed)), initial=0.0)) < 1e-6
@@ -1441,6 +1440,7 @@ class GapDiagnosis:
         self.candidates_ = get_candidates(self.candidates, self.params, stationary)
         identifiable = self._identifiability(state, self.candidates_)
         self.gap_test_ = {'test': 'energy', 'ratio': ratio, 'z_energy': z}
+        self._nominal_excess = excess
         self._structure_fits = None
         if not self.gap_beyond_noise_:
             self._report('testing the residual for structure', 0.0)
@@ -1448,7 +1448,7 @@ class GapDiagnosis:
                 state, [c for c in self.candidates_ if identifiable[c.name]], rng)
         state, last, uncertain = self._forward_selection(state, identifiable, rng)
         self._structure_fits = None
-        self._describe_gap_test(state)
+        self._describe_gap_test()
         if len(state.accepted) > 1:
             self._report('re-fitting the accepted effects together', 0.97)
             state = self._refit(state)

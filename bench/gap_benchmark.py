@@ -501,19 +501,23 @@ def main(argv: Sequence[str] | None = None) -> int:
           f'{f" --cases {count}" if args.cases else ""}); {started:%Y-%m-%d %H:%M} UTC, '
           f'load average {load_start[0]:.2f} {load_start[1]:.2f} {load_start[2]:.2f}, '
           f'{os.cpu_count()} CPUs', flush=True)
-    engines: dict[str, Engine | None] = {}
-    for name in args.engine or ENGINES:
+    # The plan is drawn from what every loadable engine can emulate, whichever of them run:
+    # ``--engine mujoco --case 11`` reruns the case 11 of the full run.
+    loaded: dict[str, Engine] = {}
+    for name in ENGINES:
         engine, line = load_engine(name)
-        print(line)
+        if name in (args.engine or ENGINES):
+            print(line)
         if engine is not None:
-            engines[name] = engine
+            loaded[name] = engine
+    engines = {name: e for name, e in loaded.items() if name in (args.engine or ENGINES)}
     if not engines:
         parser.error('no engine can run')
     if 'testvehicle' not in engines:
         print('testvehicle: the reference of the visibility when drawing (not run)')
 
     def supported(effect: str) -> bool:
-        return any(e.supported(effect) for e in engines.values() if e is not None)
+        return any(e.supported(effect) for e in loaded.values())
 
     available = drawn.families(supported)
     missing = sorted(set(drawn.families()) - set(available))

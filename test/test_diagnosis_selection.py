@@ -11,6 +11,7 @@ import scipy.signal
 from ride7dof_ros.core import road as roads
 from ride7dof_ros.core.scenario import PAPER_SPEED, Scenario, scenario_from_mapping
 from ride7dof_ros.core.simulation import simulate
+from ride7dof_ros.diagnosis.candidates import get_candidates
 from ride7dof_ros.diagnosis.selection import GapDiagnosis
 from ride7dof_ros.emulator import LEDGE_DROP, emulate, parse_effect
 
@@ -196,3 +197,29 @@ def test_bootstrap_draws_without_excess_are_left_out_not_counted_as_no_gain():
     assert lo == pytest.approx(1.0) and hi == pytest.approx(1.0)
     missed = np.isnan(values)
     assert 0.2 < missed.mean() < 0.5  # (39/40)^40 = 36 % of the draws miss the block
+
+
+@pytest.mark.parametrize('truth, kept', [
+    (['parameter:kt:scale=3'], ['parameter:kt']),
+    (['parameter:kt:scale=3', 'parameter:cs_front:scale=0.6'],
+     ['parameter:cs_front', 'parameter:kt']),
+])
+def test_backward_step_drops_an_effect_the_later_ones_make_unnecessary(truth, kept):
+    """A front damper accepted first, then the tire rate: the damper goes unless it is real."""
+    train, holdout = _recordings(truth, seed=21)
+    diag = GapDiagnosis(candidates=['parameter:cs_front', 'parameter:kt'])
+    state = diag._prepare(train, holdout)
+    diag.candidates_ = get_candidates(['parameter:cs_front', 'parameter:kt'], diag.params)
+    by_name = {c.name: c for c in diag.candidates_}
+    draws = diag._resamples(state.holdout, np.random.default_rng(0))
+    for name in ('parameter:cs_front', 'parameter:kt'):  # the damper first, as if it won round 1
+        fit = diag._fit(by_name[name], state.config, state.train)
+        state = state.with_effect(diag._score(fit, state, 0, draws))
+    diag.steps_, diag.ambiguities_ = [], []
+    final = diag._backward(diag._refit(state), np.random.default_rng(1))
+    assert sorted(f.candidate.name for f in final.accepted) == kept, diag.steps_
+    dropped = [s.reason for s in diag.steps_ if 'dropped' in s.reason]
+    assert len(dropped) == 2 - len(kept)
+    if len(kept) == 1:
+        assert dropped[0].startswith('parameter:cs_front dropped')
+        assert final.energies.sum() <= 1.05 * state.energies.sum()  # it added nothing

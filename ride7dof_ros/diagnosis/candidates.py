@@ -221,8 +221,9 @@ class Candidate:
         a nested family explains the data as well, the extra freedom is not supported and the
         nested one is preferred (parsimony), rather than reported as an ambiguity.
     offset : tuple of float
-        Per log-scaled parameter, ``v0`` of a search on ``log(v + v0)``: log-like spacing above
-        ``v0`` that still reaches a lower bound of exactly 0 (no damping, no bar).
+        Per parameter, ``v0`` of a log-scaled one's search on ``log(v + v0)``: log-like spacing
+        above ``v0`` that still reaches a lower bound of exactly 0 (no damping, no bar); ignored
+        for a linearly scaled one.
     physical : tuple of tuple of float
         Per parameter, the physical range when the search reaches beyond it
         (:data:`SEARCH_MARGIN`); empty when the search bounds are the physical range.
@@ -570,7 +571,10 @@ def catalogue(params: VehicleParams | None = None,
                   reveals='a small-amplitude excitation (a smooth road or a slow ramp), where '
                           'friction is a large part of the strut force'),
         # Bump stops: clearance from 0 (in contact at static) to the full compression travel of
-        # passenger cars (~12 cm; a rig: 0.7 of its static sag, as a car's 12 cm of its 17);
+        # passenger cars (~12 cm; a rig: 0.7 of its static sag, as a car's 12 cm of its 17),
+        # searched log-like above a twentieth of it (6 mm): a test compresses the suspension by
+        # a few centimetres, so whether and how long a stop engages changes most at small
+        # clearances, where an even grid (0, 6, 12 cm) steps over every stop a bump reaches;
         # force at 1 cm penetration 10 N (a soft foam helper) to 100 kN (a metal stop; a rig:
         # 1/300 to 30 times its weight per corner, as a car's); progression exponent 1
         # (linear) to 5 (going solid).
@@ -578,7 +582,7 @@ def catalogue(params: VehicleParams | None = None,
                   (0.0, stop_force[0], 1.0), (stop_travel, stop_force[1], 5.0),
                   (stop_travel, stop_force[0], 1.0),
                   (0.125 * stop_travel, 100.0 * stop_force[0], 2.0),
-                  (False, True, False), _bump,
+                  (True, True, False), _bump, offset=(0.05 * stop_travel, 0.0, 0.0),
                   needs='suspension compression beyond a plausible clearance (1.5 cm)',
                   natural=((True, False), edge, edge),
                   reveals='a larger bump (more compression travel)'),

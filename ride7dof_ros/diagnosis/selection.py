@@ -57,11 +57,18 @@ Method (the numbers are the :class:`GapDiagnosis` keyword defaults):
    re-fitted jointly with the :data:`JOINT_TOP` most promising candidates (one least-squares
    over all their parameters). At the end the accepted effects are refined together once more.
 7. Pairs: when in the first round no single candidate is accepted, two effects of like size
-   may each explain about half the gap; the most promising candidates are then fitted in pairs
+   may each explain about half the gap, or one may show only once the other is in (a bump
+   stop that a payload's sag brings into reach). Each of the most promising candidates is
+   then taken as the first of a pair and every other candidate is fitted on top of it
    (:meth:`GapDiagnosis._pair`; when the best fits only at a bound, two of the families nested
-   in it first) and a pair that passes the acceptance rule together, each of its two
-   significantly needed on top of the other, is accepted as two effects.
-8. A gap and no accepted candidate: ``['unexplained']``; a gap explained only by ambiguous
+   in it first); the pairs that remove the most are re-fitted jointly, and one that passes the
+   acceptance rule together, each of its two significantly needed on top of the other, is
+   accepted as two effects.
+8. Backward: with two or more effects accepted, each is tested as a pair's two are, against
+   the others re-fitted without it; one not significantly needed (a tire damping at its bound
+   that stood in for part of a much stiffer tire before the tire rate came in) is dropped, the
+   least needed first, until every effect left is needed (:meth:`GapDiagnosis._backward`).
+9. A gap and no accepted candidate: ``['unexplained']``; a gap explained only by ambiguous
    candidates: ``[]`` with the ambiguities.
 """
 
@@ -489,11 +496,16 @@ class GapDiagnosis:
         self.param_penalty = param_penalty
         self.seed = seed
         self.n_jobs = n_jobs if n_jobs is not None else min(2, os.cpu_count() or 1)
+        self._fraction = 0.0
 
     # -- helpers ---------------------------------------------------------------------------
-    def _report(self, message: str, fraction: float) -> None:
+    def _report(self, message: str, fraction: float | None) -> None:
+        """Report progress; a fraction of None keeps the last one (work of unknown size)."""
+        if fraction is None:
+            fraction = getattr(self, '_fraction', 0.0)
+        self._fraction = float(min(max(fraction, 0.0), 1.0))
         if self.progress is not None:
-            self.progress(message, float(min(max(fraction, 0.0), 1.0)))
+            self.progress(message, self._fraction)
 
     @property
     def nominal_config(self) -> PlantConfig:
@@ -550,7 +562,9 @@ class GapDiagnosis:
     def _starts(cand: Candidate) -> list[np.ndarray]:
         """Return the coarse grid of the unit cube plus the neutral and strong points."""
         p = len(cand.names)
-        levels = {1: 9, 2: 5}.get(p, 3)
+        # Four levels for three parameters: three (0, 1/2, 1) step over a basin as narrow as a
+        # bump stop's clearance; four or more parameters keep three (81 points already).
+        levels = {1: 9, 2: 5, 3: 4}.get(p, 3)
         axis = np.linspace(0.0, 1.0, levels)
         starts = [np.array(u) for u in itertools.product(axis, repeat=p)]
         starts.append(cand.to_unit(cand.neutral))
@@ -634,12 +648,14 @@ class GapDiagnosis:
                     for i, (name, *numbers) in enumerate(
                             workers.imap_unordered(_worker_fit, tasks)):
                         fits[name] = Fit(by_name[name], *numbers)
-                        self._report(f'round {rnd + 1}: fitted {name}', (done + i + 1) / n_work)
+                        self._report(f'round {rnd + 1}: fitted {name}',
+                                     (done + i + 1) / n_work if n_work else None)
             finally:
                 _WORKER.clear()
             return fits
         for i, cand in enumerate(pool):
-            self._report(f'round {rnd + 1}: fitting {cand.name}', (done + i) / n_work)
+            self._report(f'round {rnd + 1}: fitting {cand.name}',
+                         (done + i) / n_work if n_work else None)
             fits[cand.name] = self._fit(cand, config, train)
         return fits
 
@@ -1095,40 +1111,48 @@ class GapDiagnosis:
         """
         Return the best pair of two effects that explains the gap together, or None.
 
-        When no single candidate removes enough of the excess (two effects of like size each
-        explain about half), the most promising candidates (the two of highest gain that help
-        significantly alone, the two that fit the train recordings best,
-        :data:`JOINT_TOP` at most) are combined in pairs, and each
-        of them with the ``hidden`` candidates it makes visible (a stiffer tire lifts off): the
-        second fitted on top of the first, then both re-fitted jointly. A pair is acceptable
-        when together it passes the acceptance rule on the holdout excess of ``state`` and
-        each of the two is needed: its paired-bootstrap gain on top of the other alone has a
-        5 % bound above 0. Returns the trial of the first (alone), the joint trial (the second
-        with the first re-fitted in ``accepted``), the pair's gain and its interval.
+        When no single candidate removes enough of the excess, each of the most promising
+        candidates (the two of highest gain that help significantly alone, the two that fit the
+        train recordings best, :data:`JOINT_TOP` at most) is taken as the first of a pair, and
+        every other candidate is fitted on top of it, together with the ``hidden`` candidates
+        the first makes visible (a stiffer tire lifts off): a second effect may explain the
+        rest only once the first is in (a bump stop that a payload's sag brings into reach
+        does nothing alone). The :data:`MAX_PAIRS` pairs that remove the most this way are
+        re-fitted jointly. A pair is acceptable when together it passes the acceptance rule on
+        the holdout excess of ``state`` and each of the two is needed: its paired-bootstrap
+        gain on top of the other alone has a 5 % bound above 0. Returns the trial of the first
+        (alone), the joint trial (the second with the first re-fitted in ``accepted``), the
+        pair's gain and its interval.
         """
-        # The most promising: those that help the holdout significantly alone, and those that
-        # fit the train recordings best (a tire rate whose lift-off only the holdout's ledge
-        # shows fits the train well and the holdout not at all), :data:`JOINT_TOP` at most.
-        # A fit alone at a bound may come inside with the other in (a tire damping that takes
-        # up a stiffer tire's gap): the pair's own fit is checked for bounds instead.
+        # The most promising firsts: those that help the holdout significantly alone, and those
+        # that fit the train recordings best (a tire rate whose lift-off only the holdout's
+        # ledge shows fits the train well and the holdout not at all). A fit alone at a bound
+        # may come inside with the other in (a tire damping that takes up a stiffer tire's
+        # gap): the pair's own fit is checked for bounds instead.
         top = [t for t in trials if t.gain_ci[0] > 0.0][:2]
         top += [t for t in sorted(trials, key=lambda t: -t.train_gain)[:2] if t not in top]
         top = top[:JOINT_TOP]
-        pairs = []
-        for a, b in itertools.combinations(top, 2):
-            if a.name in b.fit.candidate.nests or b.name in a.fit.candidate.nests:
-                continue
-            first, second = (a, b) if a.gain >= b.gain else (b, a)
-            pairs.append((first, second.fit.candidate, second))
-        if hidden:
-            saved = dict(self.unidentifiable_)
-            for first in top[:2]:
-                shown = self._identifiability(state.with_effect(first), hidden)
-                pairs += [(first, c, None) for c in hidden if shown[c.name]]
-            self.unidentifiable_ = saved
-        # The most promising pairs first (by the gains alone), at most MAX_PAIRS: each costs a
-        # fit and a joint fit.
-        pairs.sort(key=lambda p: -(p[0].gain + (p[2].gain if p[2] is not None else 0.0)))
+        alone = {t.name: t for t in trials}
+        pool = [t.fit.candidate for t in trials]
+        found: dict[frozenset, tuple[float, Trial, Trial]] = {}
+        saved = dict(self.unidentifiable_)
+        for first in top:
+            on_top = state.with_effect(first)
+            shown = self._identifiability(on_top, hidden) if hidden else {}
+            seconds = [c for c in pool + [c for c in hidden if shown[c.name]]
+                       if c.name != first.name and c.name not in first.fit.candidate.nests
+                       and first.name not in c.nests]
+            fits = self._fit_pool(seconds, first.config, state.train, rnd, 0, 0)
+            for cand in seconds:
+                trial = self._score(fits[cand.name], on_top, rnd, draws)
+                total = self._bootstrap(state.holdout, state.holdout_before,
+                                        trial.holdout_after, state.holdout_noise, draws)[0]
+                key = frozenset((first.name, cand.name))
+                if key not in found or total > found[key][0]:
+                    found[key] = (total, first, trial)
+        self.unidentifiable_ = saved
+        pairs = [(first, trial) for _, first, trial in
+                 sorted(found.values(), key=lambda p: -p[0])]
         # A family that explains the most but only at a bound of its range points at its
         # directions, not its shape: two of the families nested in it (two inertias, not a
         # payload's mass, spread and position together) go first.
@@ -1136,21 +1160,24 @@ class GapDiagnosis:
         if lead.bounds and lead.fit.candidate.nests:
             inner = sorted((t for t in trials if t.name in lead.fit.candidate.nests
                             and t.gain_ci[0] > 0.0), key=lambda t: -t.gain)
-            pairs = [(a, b.fit.candidate, b) for a, b in itertools.combinations(inner, 2)
-                     ] + pairs
+            nested = []
+            for a, b in itertools.combinations(inner, 2):
+                on_top = state.with_effect(a)
+                fit = self._fit(b.fit.candidate, a.config, state.train)
+                nested.append((a, self._score(fit, on_top, rnd, draws)))
+            pairs = nested + pairs
         best = None
-        for first, cand, second in pairs[:MAX_PAIRS]:
+        for first, second in pairs[:MAX_PAIRS]:
             on_top = state.with_effect(first)
-            fit = self._fit(cand, first.config, state.train)
-            joint = self._joint([self._score(fit, on_top, rnd, draws)], on_top, rnd, draws)[0]
+            joint = self._joint([second], on_top, rnd, draws)[0]
             gain, ci, _ = self._bootstrap(state.holdout, state.holdout_before,
                                           joint.holdout_after, state.holdout_noise, draws)
             # Each needed on top of the other alone (one the recordings cannot show alone is
             # nothing alone: the pair's own gain says the first is needed).
-            alone = [first] + ([second] if second is not None else [])
             needed = all(
                 self._bootstrap(state.holdout, t.holdout_after, joint.holdout_after,
-                                state.holdout_noise, draws)[1][0] > 0.0 for t in alone)
+                                state.holdout_noise, draws)[1][0] > 0.0
+                for t in (first, alone.get(second.name)) if t is not None)
             train_gain = 1.0 - joint.energies[:len(state.train)].sum() / state.energies[
                 :len(state.train)].sum()
             ok = (needed and ci[0] > self.min_gain_lo and gain > self.min_gain
@@ -1271,6 +1298,50 @@ class GapDiagnosis:
         return dataclasses.replace(state, config=config, accepted=tuple(accepted),
                                    outputs=outs,
                                    energies=self._energy(state.train + state.holdout, outs))
+
+    def _backward(self, state: _State, rng) -> _State:
+        """
+        Drop accepted effects that the later ones made unnecessary (step 8).
+
+        An effect accepted early may stand in for part of a gap that a later one explains in
+        full (a tire damping at its bound taking up some of a much stiffer tire's gap before the
+        tire rate comes in). Each accepted effect is tested as a pair's two are: the others are
+        re-fitted without it, and it is needed when its paired-bootstrap gain on top of them has
+        a 5 % bound above 0. The least needed one that is not needed goes, and the test repeats
+        until every effect left is needed.
+        """
+        draws = self._resamples(state.holdout, rng)
+        n = len(state.train)
+        while len(state.accepted) > 1:
+            weakest = None
+            for fit in state.accepted:
+                others = self._fit_together([f for f in state.accepted if f is not fit],
+                                            state.nominal, state.train)
+                config = state.nominal
+                for other in others:
+                    config = other.build(config)
+                outs = self._outputs(config, state.train + state.holdout)
+                without = tuple(rec.sample_energy(o) for rec, o in zip(state.holdout, outs[n:]))
+                gain, ci, _ = self._bootstrap(state.holdout, without, state.holdout_before,
+                                              state.holdout_noise, draws)
+                if ci[0] <= 0.0 and (weakest is None or gain < weakest[1]):
+                    weakest = (fit, gain, ci, others, config, outs)
+            if weakest is None:
+                break
+            fit, gain, ci, others, config, outs = weakest
+            name = fit.candidate.name
+            self.steps_.append(Step(
+                len(self.steps_) + 1, tuple(f.candidate.name for f in state.accepted),
+                True, self._gap(state)[1], {}, None,
+                f'{name} dropped: on top of the other accepted effects (re-fitted without it) '
+                f'it removes {gain:.0%} of what they leave (5-95 %: {ci[0]:.0%}-{ci[1]:.0%}), '
+                f'not significantly more than nothing; they explain what it did'))
+            state = dataclasses.replace(state, config=config, accepted=tuple(others),
+                                        outputs=outs,
+                                        energies=self._energy(state.train + state.holdout, outs))
+            # An ambiguity of the dropped effect no longer stands for anything in the model.
+            self.ambiguities_ = [a for a in self.ambiguities_ if name not in a['candidates']]
+        return state
 
     def _ranking(self, last: dict[str, Trial], identifiable: dict[str, bool]) -> list[dict]:
         """Return the public ranking: the fitted candidates, then the unidentifiable ones."""
@@ -1451,7 +1522,7 @@ class GapDiagnosis:
         self._describe_gap_test()
         if len(state.accepted) > 1:
             self._report('re-fitting the accepted effects together', 0.97)
-            state = self._refit(state)
+            state = self._backward(self._refit(state), rng)
         self.config_ = state.config
         # The verdict holds what is certain: effects accepted as one of an ambiguity stay in
         # the model (its predictions) but not in the verdict.

@@ -56,9 +56,10 @@ Method (the numbers are the :class:`GapDiagnosis` keyword defaults):
    checked again: a stiffer tire lifts off); in these later rounds the effects already in are
    re-fitted jointly with the :data:`JOINT_TOP` most promising candidates (one least-squares
    over all their parameters). At the end the accepted effects are refined together once more.
-7. Pairs: when in the first round no single candidate is accepted, two effects of like size
-   may each explain about half the gap, or one may show only once the other is in (a bump
-   stop that a payload's sag brings into reach). Each of the most promising candidates is
+7. Pairs: when in a round no single candidate is accepted (and ``max_effects`` leaves room for
+   two more), two effects of like size may each explain about half of what is left, or one
+   may show only once the other is in (a bump stop that a payload's sag brings into reach; a
+   damped tire's lift-off where its damper would pull). Each of the most promising candidates is
    then taken as the first of a pair and every other candidate is fitted on top of it
    (:meth:`GapDiagnosis._pair`; when the best fits only at a bound, two of the families nested
    in it first); the pairs that remove the most are re-fitted jointly, and one that passes the
@@ -1111,7 +1112,8 @@ class GapDiagnosis:
         """
         Return the best pair of two effects that explains the gap together, or None.
 
-        When no single candidate removes enough of the excess, each of the most promising
+        When no single candidate removes enough of the excess (of the nominal model, or of what
+        the accepted effects leave), each of the most promising
         candidates (the two of highest gain that help significantly alone, the two that fit the
         train recordings best, :data:`JOINT_TOP` at most) is taken as the first of a pair, and
         every other candidate is fitted on top of it, together with the ``hidden`` candidates
@@ -1180,8 +1182,14 @@ class GapDiagnosis:
                 for t in (first, alone.get(second.name)) if t is not None)
             train_gain = 1.0 - joint.energies[:len(state.train)].sum() / state.energies[
                 :len(state.train)].sum()
+            # On top of accepted effects, a parameter error within its rating's tolerance is
+            # what their forms leave, as for a single candidate (step 6).
+            small = state.accepted and any(
+                change is not None and change < NOMINAL_TOLERANCE
+                for change in (relative_change(f, self.params)
+                               for f in (joint.accepted[-1], joint.fit)))
             ok = (needed and ci[0] > self.min_gain_lo and gain > self.min_gain
-                  and train_gain > 0.0 and not joint.bounds)
+                  and train_gain > 0.0 and not joint.bounds and not small)
             if ok and (best is None or gain > best[2]):
                 best = (first, joint, gain, ci)
         return best
@@ -1238,8 +1246,10 @@ class GapDiagnosis:
             done += len(trials)
             for trial in trials:
                 last.setdefault(trial.name, trial)
-            if (step.accepted is None and trials and not state.accepted
-                    and self.max_effects >= 2 and step.gap_beyond_noise):
+            # Pairs in any round with room for two more: a damped tire on a unilateral contact
+            # needs its damping and its lift-off together, on top of the tire rate.
+            if (step.accepted is None and trials
+                    and len(state.accepted) + 2 <= self.max_effects and step.gap_beyond_noise):
                 hidden = [c for c in self.candidates_ if not identifiable[c.name]]
                 pair = self._pair(state, trials, rnd, self._resamples(state.holdout, rng),
                                   hidden)

@@ -728,6 +728,16 @@ def score(case: Case, report: Mapping[str, Any], also: Sequence[str] = ()) -> di
 def _fitted_params(report: Mapping[str, Any], name: str) -> tuple[str, Mapping[str, Any]] | None:
     accepted = (report.get('effect_params') or {}).get(name)
     if isinstance(accepted, Mapping) and accepted:
+        # Without an absolute force or mass reference the report gives absolute values only
+        # as they are given the nominal masses (the scale ambiguity); a case whose truth keeps
+        # the nominal masses compares those.
+        given = {key.split('.', 1)[1]: value
+                 for amb in report.get('ambiguities') or [] if isinstance(amb, Mapping)
+                 for key, value in (amb.get('given_nominal_masses') or {}).items()
+                 if key.split('.', 1)[0] == name}
+        missing = {k: given[k] for k, v in accepted.items() if v is None and k in given}
+        if missing:
+            return 'effect_params given the nominal masses', {**accepted, **missing}
         return 'effect_params', accepted
     for entry in report.get('ranking') or []:
         if isinstance(entry, Mapping) and entry.get('effect') == name \

@@ -134,6 +134,10 @@ def test_tire_ten_times_stiffer_is_named_kt_with_its_value(kt_result):
     assert fitted['scale'] == pytest.approx(10.0, rel=0.05)
     scale = [a for a in kt_result.ambiguities if a.candidates[0].startswith('scale:')]
     assert scale and 'scale:kt' in scale[0].candidates and 'Hz' in scale[0].reason
+    # Given the nominal masses (the truth's here), the rate is the 230 kN/m emulated.
+    given = scale[0].given_nominal_masses
+    assert given['parameter:kt.kt'] == pytest.approx(230_000.0, rel=0.05)
+    assert scale[0].to_dict()['given_nominal_masses'] == given
     assert kt_result.pooled('holdout').excess_shrink > 0.9
 
 

@@ -238,16 +238,24 @@ class Ambiguity:
         Why they are indistinguishable, with the numbers.
     separating_test : str
         A recording that would separate them.
+    given_nominal_masses : dict
+        For the scale ambiguity, the absolute fitted values that ``effect_params`` gives as
+        None, as they are given the nominal masses (``{'effect.parameter': value}``, SI units);
+        empty otherwise (and then left out of ``report.json``).
     """
 
     candidates: tuple[str, ...]
     reason: str
     separating_test: str
+    given_nominal_masses: dict = dataclasses.field(default_factory=dict)
 
     def to_dict(self) -> dict[str, Any]:
         """Return the ``ambiguities`` entry of ``report.json``."""
-        return {'candidates': list(self.candidates), 'reason': self.reason,
-                'separating_test': self.separating_test}
+        out = {'candidates': list(self.candidates), 'reason': self.reason,
+               'separating_test': self.separating_test}
+        if self.given_nominal_masses:
+            out['given_nominal_masses'] = dict(self.given_nominal_masses)
+        return out
 
 
 @dataclasses.dataclass(frozen=True, eq=False)

@@ -1475,7 +1475,7 @@ class GapDiagnosis:
                   if n in params.layout_spec.parameters]
         if gain_fitted:
             scaled.append('actuator_gain.gain')
-        values = []
+        values, given = [], {}
         for name, fields in self.effect_params_.items():
             for field, value in fields.items():
                 unit = UNITS.get(field, '')
@@ -1483,6 +1483,7 @@ class GapDiagnosis:
                 if field != 'scale' and unit in SCALED_UNITS and value is not None:
                     shown = f' {unit}' if unit not in ('', '1') else ''
                     values.append(f'{name}.{field} {value:.6g}{shown}')
+                    given[f'{name}.{field}'] = float(value)
                     fields[field] = None
         reason = (f'the recordings carry no absolute force or mass reference: scaling '
                   f'{", ".join(scaled)} and the forces of the effects together by '
@@ -1498,7 +1499,8 @@ class GapDiagnosis:
             'reason': reason,
             'separating_test': ('a recording with a known force: actuator force commands at '
                                 'a known gain (a force step or chirp), or a static test with '
-                                'a known added mass')})
+                                'a known added mass'),
+            'given_nominal_masses': given})
 
     # -- main ------------------------------------------------------------------------------
     def fit(self, train: Sequence[Trace], holdout: Sequence[Trace]) -> GapDiagnosis:

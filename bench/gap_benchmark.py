@@ -503,14 +503,15 @@ def main(argv: Sequence[str] | None = None) -> int:
           f'{os.cpu_count()} CPUs', flush=True)
     # The plan is drawn from what every loadable engine can emulate, whichever of them run:
     # ``--engine mujoco --case 11`` reruns the case 11 of the full run.
+    wanted = args.engine or ENGINES
     loaded: dict[str, Engine] = {}
     for name in ENGINES:
         engine, line = load_engine(name)
-        if name in (args.engine or ENGINES):
+        if name in wanted:
             print(line)
         if engine is not None:
             loaded[name] = engine
-    engines = {name: e for name, e in loaded.items() if name in (args.engine or ENGINES)}
+    engines = {name: e for name, e in loaded.items() if name in wanted}
     if not engines:
         parser.error('no engine can run')
     if 'testvehicle' not in engines:

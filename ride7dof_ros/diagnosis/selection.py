@@ -141,6 +141,12 @@ def relative_change(fit: Fit, params: VehicleParams) -> float | None:
     return None
 
 
+def near_nominal(fit: Fit, params: VehicleParams) -> bool:
+    """Return whether a fitted error, payload or gain is within NOMINAL_TOLERANCE of its rating."""
+    change = relative_change(fit, params)
+    return change is not None and change < NOMINAL_TOLERANCE
+
+
 #: A candidate whose gain in a round stays below this share of what the accepted one leaves
 #: (and did not make the holdout significantly worse) is not fitted again in the next round.
 MIN_POOL_GAIN = 0.02
@@ -503,7 +509,7 @@ class GapDiagnosis:
     def _report(self, message: str, fraction: float | None) -> None:
         """Report progress; a fraction of None keeps the last one (work of unknown size)."""
         if fraction is None:
-            fraction = getattr(self, '_fraction', 0.0)
+            fraction = self._fraction
         self._fraction = float(min(max(fraction, 0.0), 1.0))
         if self.progress is not None:
             self.progress(message, self._fraction)
@@ -955,8 +961,8 @@ class GapDiagnosis:
             return Step(rnd + 1, base, gap_now, excess_now, tried, None,
                         f'best candidate {best.name} removes {best.gain:.0%} of the holdout '
                         f'excess (5 % bound {best.gain_ci[0]:.0%}), not enough'), trials, []
-        change = relative_change(best.fit, self.params)
-        if state.accepted and change is not None and change < NOMINAL_TOLERANCE:
+        if state.accepted and near_nominal(best.fit, self.params):
+            change = relative_change(best.fit, self.params)
             return Step(rnd + 1, base, gap_now, excess_now, tried, None,
                         f'best candidate {best.name} removes {best.gain:.0%} of what is left, '
                         f'but changes its value by only {change:.1%}, within the '
@@ -997,9 +1003,7 @@ class GapDiagnosis:
         best, most = ('', -np.inf), 0.0
         for cand in pool:
             trial = self._score(fits[cand.name], state, 0, draws)
-            change = relative_change(trial.fit, self.params)
-            if (trial.train_gain <= 0.0 or trial.bounds
-                    or (change is not None and change < NOMINAL_TOLERANCE)):
+            if trial.train_gain <= 0.0 or trial.bounds or near_nominal(trial.fit, self.params):
                 continue
             after = self._blocks(state.holdout, trial.holdout_after)
             removed = float(sum(b.sum() - a.sum() for b, a in zip(before, after)))
@@ -1184,10 +1188,8 @@ class GapDiagnosis:
                 :len(state.train)].sum()
             # On top of accepted effects, a parameter error within its rating's tolerance is
             # what their forms leave, as for a single candidate (step 6).
-            small = state.accepted and any(
-                change is not None and change < NOMINAL_TOLERANCE
-                for change in (relative_change(f, self.params)
-                               for f in (joint.accepted[-1], joint.fit)))
+            small = state.accepted and any(near_nominal(f, self.params)
+                                           for f in (joint.accepted[-1], joint.fit))
             ok = (needed and ci[0] > self.min_gain_lo and gain > self.min_gain
                   and train_gain > 0.0 and not joint.bounds and not small)
             if ok and (best is None or gain > best[2]):
@@ -1321,24 +1323,18 @@ class GapDiagnosis:
         until every effect left is needed.
         """
         draws = self._resamples(state.holdout, rng)
-        n = len(state.train)
         while len(state.accepted) > 1:
             weakest = None
             for fit in state.accepted:
-                others = self._fit_together([f for f in state.accepted if f is not fit],
-                                            state.nominal, state.train)
-                config = state.nominal
-                for other in others:
-                    config = other.build(config)
-                outs = self._outputs(config, state.train + state.holdout)
-                without = tuple(rec.sample_energy(o) for rec, o in zip(state.holdout, outs[n:]))
-                gain, ci, _ = self._bootstrap(state.holdout, without, state.holdout_before,
-                                              state.holdout_noise, draws)
+                without = self._refit(dataclasses.replace(
+                    state, accepted=tuple(f for f in state.accepted if f is not fit)))
+                gain, ci, _ = self._bootstrap(state.holdout, without.holdout_before,
+                                              state.holdout_before, state.holdout_noise, draws)
                 if ci[0] <= 0.0 and (weakest is None or gain < weakest[1]):
-                    weakest = (fit, gain, ci, others, config, outs)
+                    weakest = (fit, gain, ci, without)
             if weakest is None:
                 break
-            fit, gain, ci, others, config, outs = weakest
+            fit, gain, ci, without = weakest
             name = fit.candidate.name
             self.steps_.append(Step(
                 len(self.steps_) + 1, tuple(f.candidate.name for f in state.accepted),
@@ -1346,9 +1342,7 @@ class GapDiagnosis:
                 f'{name} dropped: on top of the other accepted effects (re-fitted without it) '
                 f'it removes {gain:.0%} of what they leave (5-95 %: {ci[0]:.0%}-{ci[1]:.0%}), '
                 f'not significantly more than nothing; they explain what it did'))
-            state = dataclasses.replace(state, config=config, accepted=tuple(others),
-                                        outputs=outs,
-                                        energies=self._energy(state.train + state.holdout, outs))
+            state = without
             # An ambiguity of the dropped effect no longer stands for anything in the model.
             self.ambiguities_ = [a for a in self.ambiguities_ if name not in a['candidates']]
         return state
@@ -1640,4 +1634,4 @@ class _State:
 
 __all__ = ['ALPHA', 'MAX_PAIRS', 'MIN_POOL_GAIN', 'NOMINAL_TOLERANCE', 'SCALED_UNITS',
            'SCALE_PROBE', 'Fit', 'GapDiagnosis', 'Step', 'Trial', 'determined_combinations',
-           'relative_change', 'scaled_config']
+           'near_nominal', 'relative_change', 'scaled_config']

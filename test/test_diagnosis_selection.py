@@ -144,7 +144,7 @@ def test_error_too_small_for_the_energy_test_is_found_by_its_structure():
                                     'parameter:ks_rear', 'sensor_delay'])
     diag.fit(train, holdout)
     test = diag.gap_test_
-    assert test['ratio'] < 1.0 + diag.gap_margin  # the energy test alone says: within noise
+    # The energy test alone says: within noise (else the test would be 'energy').
     assert test['test'] == 'structure' and test['z'] > test['z_critical'], test
     assert diag.verdict_ == ['parameter:cs_rear'], diag.steps_
     assert diag.effect_params_['parameter:cs_rear']['scale'] == pytest.approx(0.94, rel=0.05)

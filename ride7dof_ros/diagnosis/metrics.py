@@ -191,14 +191,67 @@ def quiet_slice(trace: Trace) -> slice | None:
     return slice(0, end)
 
 
-def _quiet_spread(trace: Trace, names: Sequence[str]) -> np.ndarray | None:
+def variance_terms(values: np.ndarray) -> tuple[float, float]:
+    """
+    Return what a finite, correlated sample does to its variance estimate.
+
+    For a stationary series of ``N`` samples with autocorrelation ``rho_k`` (Bartlett's
+    formulas): the share of the variance the removed sample mean takes,
+    ``(1 + 2 sum (1 - k/N) rho_k) / N`` (``1/N`` for white noise, more for coloured noise, whose
+    slow part a short window's mean absorbs), and the relative standard error of the variance
+    estimate, ``sqrt(2 (1 + 2 sum (1 - k/N) rho_k^2) / N)``. The sums run up to the first lag
+    at which the estimated autocorrelation is no longer positive (beyond it the estimate is
+    mostly its own noise). NaN samples are dropped; fewer than 8 valid samples give ``(0, inf)``.
+    """
+    x = np.asarray(values, dtype=float)
+    x = x[np.isfinite(x)]
+    n = x.size
+    if n < 8:
+        return 0.0, float('inf')
+    x = x - x.mean()
+    spectrum = np.fft.rfft(x, 2 * n)
+    acf = np.fft.irfft(spectrum * np.conj(spectrum))[:n]
+    if acf[0] <= 0.0:
+        return 0.0, float('inf')
+    acf = acf / acf[0]
+    stop = int(np.argmax(acf[1:] <= 0.0)) + 1 if np.any(acf[1:] <= 0.0) else n
+    lags = np.arange(1, stop)
+    taper = 1.0 - lags / n
+    mean_share = (1.0 + 2.0 * float(np.sum(taper * acf[lags]))) / n
+    relative = np.sqrt(2.0 * (1.0 + 2.0 * float(np.sum(taper * acf[lags] ** 2))) / n)
+    return min(mean_share, 0.5), float(relative)
+
+
+def _quiet_spread(trace: Trace, names: Sequence[str]) -> tuple[np.ndarray, np.ndarray] | None:
+    """
+    Return the quiet window's std per channel and the relative standard error of its variance.
+
+    The std is corrected for the window's own mean, which takes a share of the variance
+    (:func:`variance_terms`) that the whole recording's bias estimate does not. None without a
+    quiet window; a channel with fewer than 8 valid samples there gets a std of 0 and an
+    infinite error.
+    """
     quiet = quiet_slice(trace)
     if quiet is None:
         return None
     rest = trace.matrix(tuple(names))[quiet]
-    valid = np.isfinite(rest).sum(axis=0) >= 8
-    with np.errstate(invalid='ignore'):
-        return np.where(valid, np.nanstd(rest, axis=0), 0.0)
+    spread = np.zeros(rest.shape[1])
+    error = np.full(rest.shape[1], np.inf)
+    for j in range(rest.shape[1]):
+        column = rest[:, j]
+        column = column[np.isfinite(column)]
+        if column.size < 8:
+            continue
+        share, error[j] = variance_terms(column)
+        spread[j] = np.std(column) / np.sqrt(1.0 - share)
+    return spread, error
+
+
+#: Relative standard error of the white-noise variance of :func:`noise_std` times ``sqrt(N)``:
+#: a MAD has 1.36/N the relative variance of its std for Gaussian samples, four times that for
+#: the variance, and third differences are correlated (``1 + 2 sum rho^2 = 2.31``):
+#: ``sqrt(4 * 1.36 * 2.31)``.
+WHITE_ERROR = 3.55
 
 
 def trace_noise(measured: Trace, names: Sequence[str],
@@ -212,23 +265,43 @@ def trace_noise(measured: Trace, names: Sequence[str],
     (a random road from the first sample) borrows, per channel, the median ratio of quiet spread
     to white estimate of the ``peers`` that have one: the same sensors, the same colour.
     """
+    return noise_estimate(measured, names, peers)[0]
+
+
+def noise_estimate(measured: Trace, names: Sequence[str], peers: Sequence[Trace] = ()
+                   ) -> tuple[np.ndarray, np.ndarray, tuple[int, ...]]:
+    """
+    Return the noise std of :func:`trace_noise`, how uncertain it is and where it comes from.
+
+    Per channel, the relative standard error of the noise *variance*: that of the quiet
+    window's variance (:func:`variance_terms`) when the recording has one, else the median of
+    the peers' it borrowed from, else that of the white estimate (:data:`WHITE_ERROR` over
+    ``sqrt(N)``). The third item lists the indices in ``peers`` of the recordings borrowed from
+    (empty for a recording with its own quiet window): their errors are this one's too.
+    """
     names = tuple(names)
-    noise = noise_std(measured.matrix(names))
-    spread = _quiet_spread(measured, names)
-    if spread is None:
-        ratios = []
-        for peer in peers:
-            if peer is measured or not all(name in peer.channels for name in names):
-                continue
-            peer_spread = _quiet_spread(peer, names)
-            if peer_spread is not None:
-                white = noise_std(peer.matrix(names))
-                ratios.append(np.where(white > 0, peer_spread / np.where(white > 0, white, 1),
-                                       1.0))
-        if not ratios:
-            return noise
-        spread = noise * np.median(ratios, axis=0)
-    return np.maximum(noise, spread)
+    values = measured.matrix(names)
+    noise = noise_std(values)
+    white_error = np.full(len(names), WHITE_ERROR / np.sqrt(max(len(values), 1)))
+    own = _quiet_spread(measured, names)
+    if own is not None:
+        spread, error = own
+        return np.maximum(noise, spread), np.minimum(error, 1e6), ()
+    ratios, errors, sources = [], [], []
+    for k, peer in enumerate(peers):
+        if peer is measured or not all(name in peer.channels for name in names):
+            continue
+        peer_spread = _quiet_spread(peer, names)
+        if peer_spread is not None:
+            white = noise_std(peer.matrix(names))
+            ratios.append(np.where(white > 0, peer_spread[0] / np.where(white > 0, white, 1),
+                                   1.0))
+            errors.append(peer_spread[1])
+            sources.append(k)
+    if not ratios:
+        return noise, white_error, ()
+    spread = noise * np.median(ratios, axis=0)
+    return np.maximum(noise, spread), np.minimum(np.median(errors, axis=0), 1e6), tuple(sources)
 
 
 def noise_floor(measured: Trace, channels: Sequence[str] | None = None) -> dict[str, float]:
@@ -361,7 +434,8 @@ def body_channels(trace: Trace, params: VehicleParams | None = None) -> Trace:
                  states=trace.states, meta=trace.meta)
 
 
-__all__ = ['ACTIVE_FACTOR', 'BODY_CHANNELS', 'LATTICE_TOLERANCE', 'SCALE_FLOOR', 'active_mask',
-           'body_channels', 'body_matrix', 'channel_scale', 'common_channels', 'dynamic_rms',
-           'noise_floor', 'noise_std', 'nrmse', 'nrmse_matrix', 'quantum', 'quiet_slice',
-           'residual_matrix', 'residuals', 'scale_from', 'shared_active', 'trace_noise']
+__all__ = ['ACTIVE_FACTOR', 'BODY_CHANNELS', 'LATTICE_TOLERANCE', 'SCALE_FLOOR', 'WHITE_ERROR',
+           'active_mask', 'body_channels', 'body_matrix', 'channel_scale', 'common_channels',
+           'dynamic_rms', 'noise_estimate', 'noise_floor', 'noise_std', 'nrmse', 'nrmse_matrix',
+           'quantum', 'quiet_slice', 'residual_matrix', 'residuals', 'scale_from',
+           'shared_active', 'trace_noise', 'variance_terms']

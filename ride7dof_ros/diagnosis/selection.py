@@ -10,19 +10,20 @@ Method (the numbers are the :class:`GapDiagnosis` keyword defaults):
    *noise energy* ``E_n`` the mean of ``(n_c / s_c)^2``, plus what the quantisation of
    measured inputs (a rig's base encoder) moves the prediction by
    (:meth:`GapDiagnosis._input_noise`).
-2. Gap beyond noise, by either of two tests. *Energy*: over all recordings
-   ``sum E > (1 + gap_margin) sum E_n`` (the margin is the noise estimate's tolerance: a
-   coloured noise the quiet window only partly catches), and the excess beyond the spread
-   ``sum E`` has when the residual is noise (robust, from 0.25 s blocks; one-sided at
-   :data:`ALPHA`, :meth:`GapDiagnosis._gap`). *Structure*, when the
-   energy test does not show a gap: an effect confined to a few channels or a short event
-   hardly moves the mean energy, but a candidate fitted on the train recordings removes holdout
-   energy that noise, independent of the inputs, cannot. Every identifiable candidate is fitted
-   (the first round's fits, reused) and its removed holdout energy is tested against its
-   block-bootstrap spread (``z = removed / sd``; one-sided at :data:`ALPHA`,
-   Bonferroni-corrected over the candidates). When one is significant the gap is real; the
-   noise floor, an estimate, is then lowered where needed so that the excess holds at least
-   what the significant ones remove. Otherwise the verdict is ``[]``.
+2. Gap beyond noise, by either of two tests. *Energy*: over all recordings the excess
+   ``sum E - sum E_n`` beyond what the noise would give, against two uncertainties: the spread
+   ``sum E`` has when the residual is noise (robust, from 0.25 s blocks) and the standard error
+   of ``sum E_n`` itself, an estimate from short quiet windows whose coloured noise leaves few
+   independent samples (Bartlett's variance of a correlated sample's variance,
+   :func:`noise_energy_sd`); one-sided at :data:`GAP_ALPHA` (:meth:`GapDiagnosis._gap`).
+   *Structure*, when the energy test does not show a gap: an effect confined to a few channels
+   or a short event hardly moves the mean energy, but a candidate fitted on the train
+   recordings removes holdout energy that noise, independent of the inputs, cannot. Every
+   identifiable candidate is fitted (the first round's fits, reused) and its removed holdout
+   energy is tested against its block-bootstrap spread (``z = removed / sd``; one-sided at
+   :data:`GAP_ALPHA`, Bonferroni-corrected over the candidates). When one is significant the gap
+   is real; the noise floor, an estimate, is then lowered where needed so that the excess holds
+   at least what the significant ones remove. Otherwise the verdict is ``[]``.
 3. Identifiability: each candidate at its ``strong`` value (and, when that is not visible, with
    one parameter at a time at a quarter, three quarters and either end of its range) is
    simulated on every recording; when no such change of the outputs has more energy than
@@ -97,9 +98,12 @@ from ride7dof_ros.errors import DiagnosisError
 
 #: Length of a bootstrap window (s).
 BLOCK_SECONDS = 0.25
-#: Level of the one-sided tests (the 5 % bound of every bootstrap interval); the structure
-#: test divides it by the number of candidates (Bonferroni).
+#: Level of the one-sided tests (the 5 % bound of every bootstrap interval).
 ALPHA = 0.05
+#: Level of each of the two tests for a gap (step 2), so that together they claim a gap in
+#: pure noise at most ALPHA of the time (Bonferroni); the structure test divides it further by
+#: the number of candidates.
+GAP_ALPHA = ALPHA / 2
 #: Bootstrap resamples.
 BOOTSTRAP = 400
 #: Largest gain deficit (share of the excess) at which a simpler candidate ties with the best.
@@ -385,9 +389,13 @@ class _Recording:
                                  f'layout {trace.layout}: {", ".join(known)}')
         self.names = names
         self.y = trace.matrix(names)
-        self.noise = metrics.trace_noise(trace, names, peers)
+        self.noise, self.noise_error, self.noise_sources = metrics.noise_estimate(
+            trace, names, peers)
         self.scale = metrics.scale_from(self.y, self.noise)
         self.active = metrics.shared_active(trace, names, peers, self.noise)
+        # What each channel's noise variance adds to the noise energy (its weight in a change).
+        self.noise_weight = np.where(self.active, (self.noise / self.scale) ** 2, 0.0) / max(
+            int(self.active.sum()), 1)
         self.noise_energy = float(np.mean((self.noise / self.scale)[self.active] ** 2))
         self.block = max(int(round(BLOCK_SECONDS / trace.dt)), 1)
 
@@ -410,6 +418,38 @@ class _Recording:
         return overall, {name: float(v) for name, v in zip(self.names, per)}
 
 
+def noise_energy_sd(recs: Sequence[_Recording]) -> float:
+    """
+    Return the standard error of ``sum E_n`` over ``recs``, the noise energy as estimated.
+
+    Each channel's noise variance is an estimate with a relative standard error
+    (:func:`~ride7dof_ros.diagnosis.metrics.noise_estimate`); channels and quiet windows are
+    independent, but a recording without a quiet window borrows its peers' colour (their
+    median ratio, taken as their mean here), so its error is theirs: its weight is shared out
+    among the recordings it borrowed from. ``recs`` must be the peers of that estimate, in
+    their order.
+    """
+    variance = 0.0
+    names = sorted({name for rec in recs for name in rec.names})
+    for name in names:
+        coef = {}
+        for k, rec in enumerate(recs):
+            if name not in rec.names:
+                continue
+            j = rec.names.index(name)
+            weight = float(rec.noise_weight[j])
+            sources = [i for i in rec.noise_sources if name in recs[i].names]
+            if not sources:
+                coef[k] = coef.get(k, 0.0) + weight
+                continue
+            for i in sources:
+                coef[i] = coef.get(i, 0.0) + weight / len(sources)
+        for k, c in coef.items():
+            error = float(recs[k].noise_error[recs[k].names.index(name)])
+            variance += (c * error) ** 2
+    return float(np.sqrt(variance))
+
+
 class GapDiagnosis:
     """
     Find which unmodelled effects explain the gap between recordings and the nominal model.
@@ -429,8 +469,6 @@ class GapDiagnosis:
         Most effects accepted together.
     progress : callable, optional
         ``progress(message, fraction)`` called as the work advances (fraction 0-1).
-    gap_margin : float
-        Tolerance of the energy test for a gap beyond noise (module notes, step 2).
     ident_ratio : float
         Identifiability threshold (step 3).
     min_gain, min_gain_lo, param_penalty : float
@@ -484,7 +522,7 @@ class GapDiagnosis:
     def __init__(self, params: VehicleParams | None = None, layout: SensorLayout | None = None,
                  candidates: Sequence[str] | None = None, max_effects: int = 3,
                  progress: Callable[[str, float], None] | None = None, *,
-                 gap_margin: float = 0.08, ident_ratio: float = 0.05,
+                 ident_ratio: float = 0.05,
                  min_gain: float = 0.5, min_gain_lo: float = 0.35,
                  param_penalty: float = 0.01, seed: int = 0, n_jobs: int | None = None) -> None:
         self.params = params if params is not None else VehicleParams()
@@ -496,7 +534,6 @@ class GapDiagnosis:
             raise DiagnosisError(f'max_effects must be a positive integer, got {max_effects!r}')
         self.max_effects = max_effects
         self.progress = progress
-        self.gap_margin = gap_margin
         self.ident_ratio = ident_ratio
         self.min_gain = min_gain
         self.min_gain_lo = min_gain_lo
@@ -531,13 +568,16 @@ class GapDiagnosis:
         """
         Return the energy test of step 2: whether it shows a gap, the excess, ratio and z.
 
-        The excess energy ``sum E - sum E_n`` must exceed ``gap_margin`` of the noise energy
-        and the spread ``sum E`` has when the residual is noise: ``z``, the excess over that
-        spread, above the one-sided :data:`ALPHA` quantile. The spread is that of the
-        recordings' 0.25 s block energies, estimated robustly (1.4826 median absolute
-        deviations) so that the few blocks an impact's excess fills do not count as noise, while
-        a noise misestimated in slow stretches (an encoder's quantisation while a rig's plate
-        creeps) spreads every block and is not a gap.
+        ``z``, the excess energy ``sum E - sum E_n`` over its standard deviation when the
+        residual is noise, must exceed the one-sided :data:`GAP_ALPHA` quantile. Two
+        independent parts make that deviation. The spread of ``sum E`` about the true noise
+        energy: that of the recordings' 0.25 s block energies, estimated robustly (1.4826
+        median absolute deviations) so that the few blocks an impact's excess fills do not count
+        as noise, while a noise misestimated in slow stretches (an encoder's quantisation while
+        a rig's plate creeps) spreads every block and is not a gap. And the error of
+        ``sum E_n``, estimated from the recordings' quiet windows (:func:`noise_energy_sd`): a
+        coloured noise gives them few independent samples, so it is less certain than white
+        noise of the same size.
         """
         recs = state.train + state.holdout
         noise = float(sum(rec.noise_energy for rec in recs))
@@ -547,9 +587,9 @@ class GapDiagnosis:
         blocks = self._blocks(recs, [rec.sample_energy(o) for rec, o in zip(recs, state.outputs)])
         spread = float(np.sqrt(sum(len(b) * (1.4826 * np.median(np.abs(b - np.median(b)))) ** 2
                                    for b in blocks)))
+        spread = float(np.hypot(spread, noise_energy_sd(recs)))
         z = (total - noise) / spread if spread > 0.0 else np.inf * np.sign(total - noise)
-        beyond = (total > (1.0 + self.gap_margin) * noise
-                  and z > float(scipy.stats.norm.ppf(1.0 - ALPHA)))
+        beyond = z > float(scipy.stats.norm.ppf(1.0 - GAP_ALPHA))
         return bool(beyond), excess, total / max(noise, 1e-300), float(z)
 
     # -- fitting one candidate -------------------------------------------------------------
@@ -999,7 +1039,7 @@ class GapDiagnosis:
         fits = self._fit_pool(pool, state.config, state.train, 0, 0, len(pool))
         draws = self._resamples(state.holdout, rng)
         before = self._blocks(state.holdout, state.holdout_before)
-        critical = float(scipy.stats.norm.ppf(1.0 - ALPHA / len(pool)))
+        critical = float(scipy.stats.norm.ppf(1.0 - GAP_ALPHA / len(pool)))
         best, most = ('', -np.inf), 0.0
         for cand in pool:
             trial = self._score(fits[cand.name], state, 0, draws)
@@ -1028,9 +1068,9 @@ class GapDiagnosis:
     def _describe_gap_test(self) -> None:
         """Say in the first step how step 2 decided (a step of its own when there is no gap)."""
         test = self.gap_test_
-        energy = (f'the residual energy is {test["ratio"]:.3g} times the noise energy (a gap '
-                  f'from {1.0 + self.gap_margin:.3g}), z = {test["z_energy"]:.2f} over its '
-                  f'spread as noise')
+        energy = (f'the residual energy is {test["ratio"]:.3g} times the noise energy, '
+                  f'z = {test["z_energy"]:.2f} over its spread as noise and the error of the '
+                  f'noise estimate (a gap from {scipy.stats.norm.ppf(1.0 - GAP_ALPHA):.2f})')
         if test['test'] == 'energy':
             return
         if test.get('z') is None:
@@ -1038,7 +1078,7 @@ class GapDiagnosis:
         else:
             structure = (f'{test["candidate"]} removes holdout energy at z = {test["z"]:.2f} '
                          f'against {test["z_critical"]:.2f} for a one-sided '
-                         f'{ALPHA:.0%} test over the candidates')
+                         f'{GAP_ALPHA:.1%} test over the candidates')
         if test['test'] == 'none':
             self.steps_ = [Step(1, (), False, self._nominal_excess, {}, None,
                                 f'within the noise: {energy}, and no structure: {structure}')]
@@ -1118,8 +1158,8 @@ class GapDiagnosis:
 
         When no single candidate removes enough of the excess (of the nominal model, or of what
         the accepted effects leave), each of the most promising
-        candidates (the two of highest gain that help significantly alone, the two that fit the
-        train recordings best, :data:`JOINT_TOP` at most) is taken as the first of a pair, and
+        candidates (the two of highest gain that help significantly alone and, in the first
+        round, the two that fit the train recordings best; :data:`JOINT_TOP` at most) is taken as the first of a pair, and
         every other candidate is fitted on top of it, together with the ``hidden`` candidates
         the first makes visible (a stiffer tire lifts off): a second effect may explain the
         rest only once the first is in (a bump stop that a payload's sag brings into reach
@@ -1136,7 +1176,12 @@ class GapDiagnosis:
         # may come inside with the other in (a tire damping that takes up a stiffer tire's
         # gap): the pair's own fit is checked for bounds instead.
         top = [t for t in trials if t.gain_ci[0] > 0.0][:2]
-        top += [t for t in sorted(trials, key=lambda t: -t.train_gain)[:2] if t not in top]
+        if not state.accepted:
+            # In the first round only: on top of accepted effects a first must help the
+            # holdout significantly by itself, since each first costs a fit of every other
+            # candidate on top of it (an engine that leaves a residual after every accepted
+            # effect would search pairs from the best train fits in every round).
+            top += [t for t in sorted(trials, key=lambda t: -t.train_gain)[:2] if t not in top]
         top = top[:JOINT_TOP]
         alone = {t.name: t for t in trials}
         pool = [t.fit.candidate for t in trials]
@@ -1632,6 +1677,7 @@ class _State:
                                    accepted=tuple(trial.accepted) + (trial.fit,))
 
 
-__all__ = ['ALPHA', 'MAX_PAIRS', 'MIN_POOL_GAIN', 'NOMINAL_TOLERANCE', 'SCALED_UNITS',
-           'SCALE_PROBE', 'Fit', 'GapDiagnosis', 'Step', 'Trial', 'determined_combinations',
-           'near_nominal', 'relative_change', 'scaled_config']
+__all__ = ['ALPHA', 'GAP_ALPHA', 'MAX_PAIRS', 'MIN_POOL_GAIN', 'NOMINAL_TOLERANCE',
+           'SCALED_UNITS', 'SCALE_PROBE', 'Fit', 'GapDiagnosis', 'Step', 'Trial',
+           'determined_combinations', 'near_nominal', 'noise_energy_sd', 'relative_change',
+           'scaled_config']

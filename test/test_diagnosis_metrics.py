@@ -111,3 +111,46 @@ def test_a_channel_active_in_one_recording_is_weighed_in_every_one():
     assert alone.tolist() == [False, True]  # by itself the first hardly moves imu_az
     assert metrics.shared_active(first, names, [first, second]).tolist() == [True, True]
     assert metrics.shared_active(first, names, [first]).tolist() == [False, True]
+
+
+def _ar1(phi: float, n: int, seed: int) -> np.ndarray:
+    rng = np.random.default_rng(seed)
+    e = rng.standard_normal(n + 500)
+    x = np.zeros_like(e)
+    for i in range(1, e.size):
+        x[i] = phi * x[i - 1] + e[i]
+    return x[500:]  # stationary: the start-up transient dropped
+
+
+@pytest.mark.parametrize('phi', [0.0, 0.8])
+def test_variance_terms_match_bartletts_formulas_for_an_ar1_series(phi):
+    """For AR(1) ``sum rho_k = phi/(1-phi)`` and ``sum rho_k^2 = phi^2/(1-phi^2)``: exact."""
+    n = 20000
+    share, error = metrics.variance_terms(_ar1(phi, n, seed=5))
+    assert share == pytest.approx((1 + phi) / (1 - phi) / n, rel=0.15)
+    assert error == pytest.approx(np.sqrt(2.0 / n * (1 + phi ** 2) / (1 - phi ** 2)), rel=0.1)
+
+
+def test_a_coloured_quiet_window_makes_a_less_certain_noise_floor():
+    """Same variance, fewer independent samples: the noise energy's error grows, no bias."""
+    n, quiet = 3000, 1000
+    road = np.zeros((n, 4))
+    road[quiet + 100:, 0] = 0.01  # the road changes after a quiet second
+
+    def trace(values):
+        return dataclasses.replace(_trace({'a': values}), road=road)
+
+    white = trace(np.random.default_rng(1).standard_normal(n))
+    coloured = _ar1(0.9, n, seed=2)
+    coloured = trace(coloured / coloured.std())
+    noise_w, error_w, sources_w = metrics.noise_estimate(white, ('a',))
+    noise_c, error_c, _ = metrics.noise_estimate(coloured, ('a',))
+    assert sources_w == ()
+    assert error_w[0] == pytest.approx(np.sqrt(2.0 / quiet), rel=0.2)
+    assert error_c[0] > 2.5 * error_w[0]  # AR(1) at 0.9: sqrt(1.81 / 0.19) = 3.1 times
+    assert noise_c[0] == pytest.approx(1.0, abs=3 * error_c[0])
+    # A recording without a quiet window borrows its peers' colour, and with it their error.
+    moving = dataclasses.replace(white, road=np.tile(np.linspace(0, 0.01, n)[:, None], 4))
+    _, error_m, sources_m = metrics.noise_estimate(moving, ('a',), [moving, coloured])
+    assert sources_m == (1,)
+    assert error_m[0] == pytest.approx(error_c[0])

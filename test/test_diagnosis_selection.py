@@ -152,6 +152,19 @@ def test_error_too_small_for_the_energy_test_is_found_by_its_structure():
 
 
 @pytest.mark.slow
+def test_a_small_error_in_white_noise_passes_the_energy_test_without_a_margin():
+    """A +3 % unsprung mass, a few % of the noise energy: the noise floor's own error decides."""
+    train, holdout = _recordings(['parameter:mu:scale=1.03'], 'symmetric', seed=21)
+    diag = GapDiagnosis(candidates=['parameter:mu', 'parameter:mass', 'parameter:kt',
+                                    'tire_damping'])
+    diag.fit(train, holdout)
+    test = diag.gap_test_
+    assert test['test'] == 'energy' and test['ratio'] < 1.08, test  # under the old 8 % margin
+    assert diag.verdict_ == ['parameter:mu'], diag.steps_
+    assert diag.effect_params_['parameter:mu']['scale'] == pytest.approx(1.03, rel=0.01)
+
+
+@pytest.mark.slow
 def test_unlisted_effect_is_unexplained():
     train, holdout = _recordings(['unlisted:engine_mount'], seed=3)
     diag = GapDiagnosis().fit(train, holdout)

@@ -322,3 +322,16 @@ def test_benchmark_visibility_is_the_emulators():
     (ours,), = gap_benchmark.measure_visibility(engine, case)
     theirs = visibility(case.effects, scenario_from_mapping(short))
     assert ours == pytest.approx(theirs, rel=1e-9) and ours > 0
+
+
+@pytest.mark.slow
+def test_calibration_runs_the_energy_test_on_a_drawn_control():
+    """Pure white noise: the residual energy is the noise energy within its stated error."""
+    import gap_benchmark
+    import gap_calibration
+
+    engine, _ = gap_benchmark.load_engine('testvehicle')
+    test = gap_calibration.energy_test(engine, cases.draw_case(4, 0, 'control:none', AVAILABLE))
+    assert 0.0 < test['noise_error'] < 0.05
+    assert abs(test['ratio'] - 1.0) < 4.0 * test['noise_error'] + 0.05, test
+    assert test['z'] < 3.0, test

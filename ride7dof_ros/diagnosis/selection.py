@@ -506,7 +506,8 @@ class GapDiagnosis:
         Whether the nominal model's residual exceeds the noise (either test of step 2).
     gap_test_ : dict
         How step 2 decided: ``test`` (``'energy'``, ``'structure'`` or ``'none'``), the energy
-        ``ratio`` ``sum E / sum E_n`` and its ``z_energy``; for the structure test the
+        ``ratio`` ``sum E / sum E_n``, its ``z_energy`` and ``noise_error``, the relative
+        standard error of ``sum E_n`` (:func:`noise_energy_sd`); for the structure test the
         ``candidate`` of largest ``z``, ``z`` and ``z_critical``.
     config_ : PlantConfig
         The final model (nominal plus accepted effects at their fitted values).
@@ -1157,10 +1158,10 @@ class GapDiagnosis:
         Return the best pair of two effects that explains the gap together, or None.
 
         When no single candidate removes enough of the excess (of the nominal model, or of what
-        the accepted effects leave), each of the most promising
-        candidates (the two of highest gain that help significantly alone and, in the first
-        round, the two that fit the train recordings best; :data:`JOINT_TOP` at most) is taken as the first of a pair, and
-        every other candidate is fitted on top of it, together with the ``hidden`` candidates
+        the accepted effects leave), each of the most promising candidates (the two of highest
+        gain that help significantly alone and, in the first round, the two that fit the train
+        recordings best; :data:`JOINT_TOP` at most) is taken as the first of a pair, and every
+        other candidate is fitted on top of it, together with the ``hidden`` candidates
         the first makes visible (a stiffer tire lifts off): a second effect may explain the
         rest only once the first is in (a bump stop that a payload's sag brings into reach
         does nothing alone). The :data:`MAX_PAIRS` pairs that remove the most this way are
@@ -1561,7 +1562,10 @@ class GapDiagnosis:
                          for t in list(train) + list(holdout))
         self.candidates_ = get_candidates(self.candidates, self.params, stationary)
         identifiable = self._identifiability(state, self.candidates_)
-        self.gap_test_ = {'test': 'energy', 'ratio': ratio, 'z_energy': z}
+        recs = state.train + state.holdout
+        self.gap_test_ = {'test': 'energy', 'ratio': ratio, 'z_energy': z,
+                          'noise_error': noise_energy_sd(recs) / max(
+                              sum(r.noise_energy for r in recs), 1e-300)}
         self._nominal_excess = excess
         self._structure_fits = None
         if not self.gap_beyond_noise_:

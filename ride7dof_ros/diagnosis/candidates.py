@@ -445,10 +445,13 @@ def _asymmetry(axles: bool) -> Candidate:
     names = (('compression_front', 'rebound_front', 'compression_rear', 'rebound_rear')
              if axles else ('compression_factor', 'rebound_factor'))
     n = len(names)
+    # Equal factors on an axle scale its damping rate: the asymmetry contains that parameter.
+    nests = ('parameter:cs_front', 'parameter:cs_rear') if axles else ('parameter:cs',)
     return Candidate('damper_asymmetry', names, (0.2,) * n, (4.0,) * n, (1.0,) * n,
                      (0.6, 1.6) * (n // 2), (True,) * n, _asym,
                      needs='damper speeds of both signs',
-                     reveals='a bump and a pothole (or a step down): compression and rebound')
+                     reveals='a bump and a pothole (or a step down): compression and rebound',
+                     nests=nests)
 
 
 def _digressive(config, v):

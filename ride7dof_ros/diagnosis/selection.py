@@ -54,7 +54,9 @@ Method (the numbers are the :class:`GapDiagnosis` keyword defaults):
    the candidates that helped with what the accepted one leaves (:data:`MIN_POOL_GAIN`), those
    that made the holdout significantly worse alone (they interact with the gap), those never
    tried, and those the recordings reveal only on top of the model so far (identifiability
-   checked again: a stiffer tire lifts off); in these later rounds the effects already in are
+   checked again: a stiffer tire lifts off), never a family nested in an accepted one (an
+   inertia beside a payload, a rear damping rate beside a damper asymmetry: the accepted
+   effect's re-fit moves it already); in these later rounds the effects already in are
    re-fitted jointly with the :data:`JOINT_TOP` most promising candidates (one least-squares
    over all their parameters). At the end the accepted effects are refined together once more.
 7. Pairs: when in a round no single candidate is accepted (and ``max_effects`` leaves room for
@@ -416,6 +418,16 @@ class _Recording:
         """Overall and per-channel NRMSE (metrics definition) of model outputs."""
         overall, per = metrics.nrmse_matrix(self.residual(out), self.scale, self.active)
         return overall, {name: float(v) for name, v in zip(self.names, per)}
+
+
+def _contained(state: _State) -> set[str]:
+    """
+    Return the families nested in an accepted effect (a mass change in a payload).
+
+    They add no freedom on top of it: what they would move, the joint re-fit of the accepted
+    effect moves, and one accepted beside it would name a part of the same change twice.
+    """
+    return {name for fit in state.accepted for name in fit.candidate.nests}
 
 
 def noise_energy_sd(recs: Sequence[_Recording]) -> float:
@@ -1307,7 +1319,8 @@ class GapDiagnosis:
                         identifiable[pair[1].name] = True
                         self.unidentifiable_.pop(pair[1].name, None)
                     pool = [c for c in self.candidates_ if identifiable[c.name]
-                            and c.name not in {f.candidate.name for f in state.accepted}]
+                            and c.name not in {f.candidate.name for f in state.accepted}
+                            and c.name not in _contained(state)]
                     continue
             if step.accepted is None:
                 break
@@ -1330,6 +1343,7 @@ class GapDiagnosis:
             pool += [c for c in self.candidates_ if identifiable[c.name]
                      and c.name not in {t.name for t in trials} and c.name not in out
                      and c.name not in {f.candidate.name for f in state.accepted}]
+            pool = [c for c in pool if c.name not in _contained(state)]
             n_work = done + len(pool) * (rounds - rnd - 1)
         return state, last, uncertain
 

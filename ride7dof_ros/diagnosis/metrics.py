@@ -286,7 +286,8 @@ def noise_estimate(measured: Trace, names: Sequence[str], peers: Sequence[Trace]
     own = _quiet_spread(measured, names)
     if own is not None:
         spread, error = own
-        return np.maximum(noise, spread), np.minimum(error, 1e6), ()
+        # A channel the quiet window does not show (a dropout) keeps the white estimate's error.
+        return np.maximum(noise, spread), np.where(np.isfinite(error), error, white_error), ()
     ratios, errors, sources = [], [], []
     for k, peer in enumerate(peers):
         if peer is measured or not all(name in peer.channels for name in names):
@@ -301,7 +302,9 @@ def noise_estimate(measured: Trace, names: Sequence[str], peers: Sequence[Trace]
     if not ratios:
         return noise, white_error, ()
     spread = noise * np.median(ratios, axis=0)
-    return np.maximum(noise, spread), np.minimum(np.median(errors, axis=0), 1e6), tuple(sources)
+    error = np.median(errors, axis=0)
+    return (np.maximum(noise, spread), np.where(np.isfinite(error), error, white_error),
+            tuple(sources))
 
 
 def noise_floor(measured: Trace, channels: Sequence[str] | None = None) -> dict[str, float]:

@@ -102,10 +102,10 @@ from ride7dof_ros.errors import DiagnosisError
 BLOCK_SECONDS = 0.25
 #: Level of the one-sided tests (the 5 % bound of every bootstrap interval).
 ALPHA = 0.05
-#: Level of each of the two tests for a gap (step 2), so that together they claim a gap in
-#: pure noise at most ALPHA of the time (Bonferroni); the structure test divides it further by
-#: the number of candidates.
-GAP_ALPHA = ALPHA / 2
+#: Level of each of the two tests for a gap (step 2), half of ALPHA, so that together they
+#: claim a gap in pure noise at most ALPHA of the time (Bonferroni); the structure test
+#: divides it further by the number of candidates.
+GAP_ALPHA = 0.025
 #: Bootstrap resamples.
 BOOTSTRAP = 400
 #: Largest gain deficit (share of the excess) at which a simpler candidate ties with the best.

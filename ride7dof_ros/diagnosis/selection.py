@@ -398,7 +398,7 @@ class _Recording:
         # What each channel's noise variance adds to the noise energy (its weight in a change).
         self.noise_weight = np.where(self.active, (self.noise / self.scale) ** 2, 0.0) / max(
             int(self.active.sum()), 1)
-        self.noise_energy = float(np.mean((self.noise / self.scale)[self.active] ** 2))
+        self.noise_energy = float(self.noise_weight.sum())
         self.block = max(int(round(BLOCK_SECONDS / trace.dt)), 1)
 
     def residual(self, out: np.ndarray) -> np.ndarray:
@@ -600,7 +600,7 @@ class GapDiagnosis:
         blocks = self._blocks(recs, [rec.sample_energy(o) for rec, o in zip(recs, state.outputs)])
         spread = float(np.sqrt(sum(len(b) * (1.4826 * np.median(np.abs(b - np.median(b)))) ** 2
                                    for b in blocks)))
-        spread = float(np.hypot(spread, noise_energy_sd(recs)))
+        spread = float(np.hypot(spread, state.noise_sd))
         z = (total - noise) / spread if spread > 0.0 else np.inf * np.sign(total - noise)
         beyond = z > float(scipy.stats.norm.ppf(1.0 - GAP_ALPHA))
         return bool(beyond), excess, total / max(noise, 1e-300), float(z)
@@ -880,7 +880,8 @@ class GapDiagnosis:
         outs = self._outputs(self.nominal_config, tr + ho)
         for rec, out, step in zip(tr + ho, outs, self._input_steps(tr + ho)):
             rec.noise_energy += self._input_noise(rec, out, step)
-        return _State(tr, ho, self.nominal_config, outs, self._energy(tr + ho, outs))
+        return _State(tr, ho, self.nominal_config, outs, self._energy(tr + ho, outs),
+                      noise_sd=noise_energy_sd(tr + ho))
 
     @staticmethod
     def _input_steps(recs: Sequence[_Recording]) -> list[np.ndarray]:
@@ -1576,10 +1577,9 @@ class GapDiagnosis:
                          for t in list(train) + list(holdout))
         self.candidates_ = get_candidates(self.candidates, self.params, stationary)
         identifiable = self._identifiability(state, self.candidates_)
-        recs = state.train + state.holdout
+        noise = sum(r.noise_energy for r in state.train + state.holdout)
         self.gap_test_ = {'test': 'energy', 'ratio': ratio, 'z_energy': z,
-                          'noise_error': noise_energy_sd(recs) / max(
-                              sum(r.noise_energy for r in recs), 1e-300)}
+                          'noise_error': state.noise_sd / max(noise, 1e-300)}
         self._nominal_excess = excess
         self._structure_fits = None
         if not self.gap_beyond_noise_:
@@ -1670,6 +1670,8 @@ class _State:
     nominal: PlantConfig | None = None
     #: Upper bound of the holdout noise energy set by the structure test (None: the estimate).
     noise_cap: float | None = None
+    #: Standard error of the recordings' summed noise energy (:func:`noise_energy_sd`).
+    noise_sd: float = 0.0
 
     def __post_init__(self) -> None:
         """Remember the nominal configuration."""

@@ -77,23 +77,25 @@ def test_the_node_publishes_its_layout_and_records_what_replays_offline(
     peer.collect(DiagnosticArray, '/diagnostics', depth=100)
     pub = peer.node.create_publisher(Float64MultiArray, 'actuator/forces', 10)
     node = Node(ros_env, tmp_path, *args, 'scenario:=step', 'noise:=false', 'rate_hz:=200',
-                'duration:=2.0', f'record_path:={out}', 'sensors.displacement:=true',
+                'duration:=4.0', f'record_path:={out}', 'sensors.displacement:=true',
                 'diagnostics_period:=0.5', NO_SKIP,
                 params_file=RIG_PARAMS if layout == 'quarter' else None)
     try:
         peer.wait_for(first, 20, timeout=30.0)
-        expected = _expected_sensor_topics(layout)
-        end = time.monotonic() + 5.0  # discovery may still be announcing the last publishers
-        published = _node_topics(peer.node)
-        while not expected <= published and time.monotonic() < end:
-            time.sleep(0.1)
-            published = _node_topics(peer.node)
+        # The inputs first, while the node surely runs (a busy machine may take seconds to
+        # announce the graph below; the node's 4 s leave room for both).
         publish_for(pub, force, 0.3)
         # then n + 2 values, a wrong length for this layout (after the node's first applied
         # force: read_recording refuses external commands of another width before it)
         for _ in range(5):
             pub.publish(Float64MultiArray(data=[1.0, 0.0, 0.0, 0.0][:n + 2]))
             time.sleep(0.01)
+        expected = _expected_sensor_topics(layout)
+        end = time.monotonic() + 3.0  # discovery may still be announcing the last publishers
+        published = _node_topics(peer.node)
+        while not expected <= published and time.monotonic() < end:
+            time.sleep(0.1)
+            published = _node_topics(peer.node)
         assert node.wait() == 0, node.stderr()
     finally:
         node.stop()
@@ -117,9 +119,9 @@ def test_the_node_publishes_its_layout_and_records_what_replays_offline(
     trace = read_recording(out)
     assert trace.layout == layout
     assert set(trace.channels) == {name for name in replay(trace, params).channels}
-    assert len(trace.time) == 401
-    assert trace.road.shape == (401, n) and np.abs(trace.road).max() == pytest.approx(0.02)
-    assert trace.forces.shape == (401, n)
+    assert len(trace.time) == 801
+    assert trace.road.shape == (801, n) and np.abs(trace.road).max() == pytest.approx(0.02)
+    assert trace.forces.shape == (801, n)
     np.testing.assert_array_equal(trace.forces[np.abs(trace.forces).sum(axis=1) > 0][0], force)
     again = replay(trace, params)
     for name, recorded in trace.channels.items():

@@ -6,11 +6,14 @@ controls of each kind of :mod:`cases` beside this script (white sensor noise onl
 noise with a wandering bias), records them as the gap benchmark does (two train, two holdout
 recordings of the drawn tests) and runs ``ride7dof gap``'s energy test on them through the
 public estimator (:class:`~ride7dof_ros.diagnosis.selection.GapDiagnosis` with one cheap
-candidate, whose ``gap_test_`` holds the energy ratio and ``z``). Nothing is hidden, so every
-energy-test gap is a false alarm: the expected rate is
-:data:`~ride7dof_ros.diagnosis.selection.GAP_ALPHA` when the noise floor's uncertainty is
-right, less when it is conservative. Prints per control its noise draw, ratio, the noise
-estimate's relative error and ``z``, then per kind the mean and spread of ``z`` and the alarms.
+candidate, whose ``gap_test_`` holds the energy ratio, ``z`` and the p-value of the test that
+the residual follows the inputs). Nothing is hidden, so every energy-test gap is a false alarm:
+the expected rate is :data:`~ride7dof_ros.diagnosis.selection.GAP_ALPHA` when the noise floor's
+uncertainty is right, less when it is conservative; the inputs test, which an unexplained gap
+must pass as well, should reject at :data:`~ride7dof_ros.diagnosis.selection.ALPHA`. Prints per
+control its noise draw, ratio, the noise estimate's relative error, ``z`` and the inputs test's
+p, then per kind the mean and spread of ``z``, the alarms of each test and of both together
+(what would be an ``unexplained`` verdict on a control).
 """
 
 from __future__ import annotations
@@ -29,7 +32,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 import cases as drawn  # noqa: E402 (beside this script, not a package)
 import gap_benchmark as benchmark  # noqa: E402
 
-from ride7dof_ros.diagnosis.selection import GAP_ALPHA, GapDiagnosis  # noqa: E402
+from ride7dof_ros.diagnosis.selection import ALPHA, GAP_ALPHA, GapDiagnosis  # noqa: E402
 from ride7dof_ros.io.recording import read_recording  # noqa: E402
 
 #: The control kinds drawn.
@@ -37,7 +40,7 @@ KINDS = ('control:none', 'control:coloured')
 
 
 def energy_test(engine: benchmark.Engine, case: drawn.Case) -> dict[str, float]:
-    """Record a case and return its energy test: ``ratio``, ``z``, ``noise_error``."""
+    """Record a case; return its gap tests: ``ratio``, ``z``, ``noise_error``, ``inputs_p``."""
     with tempfile.TemporaryDirectory() as tmp:
         paths = benchmark.write_recordings(engine, case, Path(tmp))
         train = [read_recording(p) for p in paths['train']]
@@ -46,7 +49,7 @@ def energy_test(engine: benchmark.Engine, case: drawn.Case) -> dict[str, float]:
     diag = GapDiagnosis(candidates=['sensor_delay'], n_jobs=1).fit(train, holdout)
     test = diag.gap_test_
     return {'ratio': float(test['ratio']), 'z': float(test['z_energy']),
-            'noise_error': float(test['noise_error'])}
+            'noise_error': float(test['noise_error']), 'inputs_p': test['inputs_p']}
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -63,29 +66,39 @@ def main(argv: Sequence[str] | None = None) -> int:
     critical = float(scipy.stats.norm.ppf(1.0 - GAP_ALPHA))
     print(f'seed {seed} (rerun: --seed {seed} --cases {args.cases} --engine {args.engine}); '
           f'{line}; a gap from z = {critical:.2f} (one-sided {GAP_ALPHA:.1%})', flush=True)
-    print('| kind | # | filter (Hz) | level | walk | ratio | noise error | z |')
-    print('|---|---|---|---|---|---|---|---|')
+    print('| kind | # | filter (Hz) | level | walk | ratio | noise error | z | inputs p |')
+    print('|---|---|---|---|---|---|---|---|---|')
     available = drawn.families()
     summary = {}
     for kind in KINDS:
-        zs = []
+        zs, ps = [], []
         for index in range(args.cases):
             case = drawn.draw_case(seed, index, kind, available)
             test = energy_test(engine, case)
             zs.append(test['z'])
+            ps.append(test['inputs_p'])
             noise = case.noise
             print(f'| {kind[8:]} | {index} | {noise.get("cutoff", float("nan")):.1f} | '
                   f'{noise.get("level", float("nan")):.2f} | '
                   f'{noise.get("walk", float("nan")):.4f} | {test["ratio"]:.4f} | '
-                  f'{test["noise_error"]:.2%} | {test["z"]:.2f} |', flush=True)
-        summary[kind] = zs
+                  f'{test["noise_error"]:.2%} | {test["z"]:.2f} | {_p(test["inputs_p"])} |',
+                  flush=True)
+        summary[kind] = zs, ps
     print()
-    for kind, zs in summary.items():
+    for kind, (zs, ps) in summary.items():
         alarms = sum(z > critical for z in zs)
+        follows = [p is not None and p <= ALPHA for p in ps]
+        both = sum(z > critical and f for z, f in zip(zs, follows))
         spread = statistics.stdev(zs) if len(zs) > 1 else float('nan')
         print(f'{kind}: z mean {statistics.fmean(zs):.2f}, sd {spread:.2f}, max {max(zs):.2f}; '
-              f'false gaps {alarms}/{len(zs)} (expected at most {GAP_ALPHA * len(zs):.1f})')
+              f'false gaps {alarms}/{len(zs)} (expected at most {GAP_ALPHA * len(zs):.1f}); '
+              f'inputs test p <= {ALPHA:g} {sum(follows)}/{len(ps)} (expected '
+              f'{ALPHA * len(ps):.1f}); both, an unexplained gap, {both}/{len(zs)}')
     return 0
+
+
+def _p(value: float | None) -> str:
+    return '-' if value is None else f'{value:.3f}'
 
 
 if __name__ == '__main__':

@@ -7,12 +7,13 @@ import dataclasses
 import numpy as np
 import pytest
 import scipy.signal
+import scipy.stats
 
 from ride7dof_ros.core import road as roads
 from ride7dof_ros.core.scenario import PAPER_SPEED, Scenario, scenario_from_mapping
 from ride7dof_ros.core.simulation import simulate
 from ride7dof_ros.diagnosis.candidates import get_candidates
-from ride7dof_ros.diagnosis.selection import GapDiagnosis
+from ride7dof_ros.diagnosis.selection import ALPHA, GapDiagnosis
 from ride7dof_ros.emulator import LEDGE_DROP, emulate, parse_effect
 
 RATE = 500.0
@@ -164,12 +165,66 @@ def test_a_small_error_in_white_noise_passes_the_energy_test_without_a_margin():
     assert diag.effect_params_['parameter:mu']['scale'] == pytest.approx(1.03, rel=0.01)
 
 
+def _inputs_p(effects: list[str], seed: int) -> float:
+    train, holdout = _recordings(effects, seed=seed)
+    diag = GapDiagnosis()
+    return diag._follows_inputs(diag._prepare(train, holdout), np.random.default_rng(seed))
+
+
+@pytest.mark.slow
+def test_the_inputs_test_holds_its_level_on_noise_and_sees_an_input_driven_error():
+    """
+    Whether a residual follows the excitation, on 30 noise-only draws and 30 with an error.
+
+    White noise is independent of the inputs: the test may reject at most as often as a
+    binomial at its level allows (99.9 %). A 40 kg engine on its mounts, too small for the
+    energy test on these 3 s recordings, rings after each bump: more than half reject.
+    """
+    seeds = range(100, 220, 4)
+    noise = [_inputs_p([], seed) for seed in seeds]
+    limit = scipy.stats.binom.ppf(0.999, len(noise), ALPHA)
+    assert sum(p <= ALPHA for p in noise) <= limit, noise
+    assert 0.3 < float(np.median(noise)) < 0.7, noise  # about uniform
+    mount = [_inputs_p(['unlisted:engine_mount:mass=40'], seed) for seed in seeds]
+    assert sum(p <= ALPHA for p in mount) > len(mount) / 2, mount
+
+
+def test_an_excess_that_does_not_follow_the_inputs_is_no_unexplained_gap():
+    """
+    An excess that a wandering bias makes, not the inputs, is no unexplained gap.
+
+    The bias wanders 15 times as fast as the coloured-noise test's: the quiet second misses
+    part of its variance and the energy test fires, but nothing explains it and its blocks do
+    not follow the bumps (a walk strays most at the ends, far from its mean): no gap, and the
+    last step says why.
+    """
+    rng = np.random.default_rng(7)
+    scenarios = [_bump(), _bump('left'), _bump(), _iso(5)]
+    traces = []
+    for i, s in enumerate(scenarios):
+        trace = emulate(s, [], rate_hz=RATE, seed=60 + i)
+        for name, values in trace.channels.items():
+            level = 0.05 * (0.04 if name.startswith('imu_w') else 1.0)
+            trace.channels[name] = values + np.cumsum(rng.standard_normal(len(values))) * (
+                0.03 * level)
+        traces.append(trace)
+    diag = GapDiagnosis(candidates=['sensor_delay', 'parameter:mass'])
+    diag.fit(traces[:2], traces[2:])
+    test = diag.gap_test_
+    assert test['z_energy'] > scipy.stats.norm.ppf(0.975), test
+    assert test['inputs_p'] > ALPHA, test
+    assert diag.verdict_ == [] and not diag.gap_beyond_noise_
+    assert test['test'] == 'none'
+    assert 'do not follow the excitation' in diag.steps_[-1].reason
+
+
 @pytest.mark.slow
 def test_unlisted_effect_is_unexplained():
     train, holdout = _recordings(['unlisted:engine_mount'], seed=3)
     diag = GapDiagnosis().fit(train, holdout)
     assert diag.gap_beyond_noise_
     assert diag.verdict_ == ['unexplained'], diag.steps_
+    assert diag.gap_test_['inputs_p'] <= ALPHA
 
 
 def test_anti_roll_bar_on_symmetric_recordings_is_unidentifiable():

@@ -73,7 +73,11 @@ Method (the numbers are the :class:`GapDiagnosis` keyword defaults):
    that stood in for part of a much stiffer tire before the tire rate came in) is dropped, the
    least needed first, until every effect left is needed (:meth:`GapDiagnosis._backward`).
 9. A gap and no accepted candidate: ``['unexplained']``; a gap explained only by ambiguous
-   candidates: ``[]`` with the ambiguities.
+   candidates: ``[]`` with the ambiguities. An unexplained gap that only the energy test
+   showed rests on the noise estimate alone, so it must also follow the inputs: the residual's
+   block energies must rise with the excitation's, against circular shifts of one against the
+   other (:meth:`GapDiagnosis._follows_inputs`, one-sided at :data:`ALPHA`); an excess spread
+   evenly in time is a noise floor misestimated (a wandering bias), and the verdict is ``[]``.
 """
 
 from __future__ import annotations
@@ -108,6 +112,9 @@ ALPHA = 0.05
 GAP_ALPHA = 0.025
 #: Bootstrap resamples.
 BOOTSTRAP = 400
+#: Random circular shifts of the excitation in the test that an unexplained excess follows
+#: the inputs (:meth:`GapDiagnosis._follows_inputs`).
+SHIFTS = 2000
 #: Largest gain deficit (share of the excess) at which a simpler candidate ties with the best.
 TIE_GAIN = 0.03
 #: In rounds after the first, the effects already in are re-fitted jointly with this many of
@@ -414,6 +421,12 @@ class _Recording:
         """Per-sample energy: mean over active channels of the squared normalised residual."""
         return np.mean(self.normalised(out) ** 2, axis=1)
 
+    def response_energy(self, out: np.ndarray) -> np.ndarray:
+        """Per-sample energy of the model outputs themselves (bias-free, normalised, active)."""
+        z = metrics.residual_matrix(out, np.zeros_like(out))[:, self.active] / self.scale[
+            self.active]
+        return np.mean(np.nan_to_num(z, nan=0.0) ** 2, axis=1)
+
     def nrmse(self, out: np.ndarray) -> tuple[float, dict[str, float]]:
         """Overall and per-channel NRMSE (metrics definition) of model outputs."""
         overall, per = metrics.nrmse_matrix(self.residual(out), self.scale, self.active)
@@ -519,8 +532,10 @@ class GapDiagnosis:
     gap_test_ : dict
         How step 2 decided: ``test`` (``'energy'``, ``'structure'`` or ``'none'``), the energy
         ``ratio`` ``sum E / sum E_n``, its ``z_energy`` and ``noise_error``, the relative
-        standard error of ``sum E_n`` (:func:`noise_energy_sd`); for the structure test the
-        ``candidate`` of largest ``z``, ``z`` and ``z_critical``.
+        standard error of ``sum E_n`` (:func:`noise_energy_sd`), ``inputs_p``, the p-value of
+        the test that the nominal residual follows the inputs (:meth:`_follows_inputs`; None
+        with too few blocks), which an unexplained energy gap must pass (step 9); for the
+        structure test the ``candidate`` of largest ``z``, ``z`` and ``z_critical``.
     config_ : PlantConfig
         The final model (nominal plus accepted effects at their fitted values).
     effect_params_ : dict of str to dict
@@ -604,6 +619,40 @@ class GapDiagnosis:
         z = (total - noise) / spread if spread > 0.0 else np.inf * np.sign(total - noise)
         beyond = z > float(scipy.stats.norm.ppf(1.0 - GAP_ALPHA))
         return bool(beyond), excess, total / max(noise, 1e-300), float(z)
+
+    def _follows_inputs(self, state: _State, rng) -> float | None:
+        """
+        Return the p-value of the test that the residual energy follows the excitation.
+
+        A model gap is driven by the inputs: its residual is large where the vehicle responds
+        (a bump's impact and ring-down) and small where it rests, while sensor noise, however
+        coloured, is the same whatever the inputs. So the statistic is, summed over the
+        recordings, the covariance of the 0.25 s block energies of the residual with the rank
+        of the block energies of the excitation (the current model's outputs, normalised and
+        bias-free like the residual). Its distribution when the residual is independent of the
+        inputs comes from shifting each recording's excitation circularly against its residual
+        by a random number of blocks (:data:`SHIFTS` draws): a shift keeps both series'
+        autocorrelation, which a permutation of blocks would break. It does not rest on the
+        noise estimate, which the energy test does. None when the recordings have too few
+        blocks to reach :data:`ALPHA`.
+        """
+        recs = state.train + state.holdout
+        energy = self._blocks(recs, [rec.sample_energy(o) for rec, o in zip(recs, state.outputs)])
+        excitation = self._blocks(recs, [rec.response_energy(o)
+                                         for rec, o in zip(recs, state.outputs)])
+        sizes = [len(e) for e in energy]
+        if np.prod([max(n - 1, 1) for n in sizes], dtype=float) < 1.0 / ALPHA:
+            return None
+        # Per recording, the statistic's term at every circular shift of the excitation.
+        terms = []
+        for e, x in zip(energy, excitation):
+            rank = (scipy.stats.rankdata(x) - 0.5) / len(x) - 0.5
+            centred = e - e.mean()
+            terms.append(np.array([float(centred @ np.roll(rank, k)) for k in range(len(x))]))
+        observed = sum(t[0] for t in terms)
+        null = sum(t[rng.integers(1, len(t), SHIFTS)] if len(t) > 1 else np.full(SHIFTS, t[0])
+                   for t in terms)
+        return float((1 + np.sum(null >= observed)) / (1 + SHIFTS))
 
     # -- fitting one candidate -------------------------------------------------------------
     def _train_vector(self, train: Sequence[_Recording]) -> Callable[[PlantConfig], np.ndarray]:
@@ -1579,7 +1628,10 @@ class GapDiagnosis:
         identifiable = self._identifiability(state, self.candidates_)
         noise = sum(r.noise_energy for r in state.train + state.holdout)
         self.gap_test_ = {'test': 'energy', 'ratio': ratio, 'z_energy': z,
-                          'noise_error': state.noise_sd / max(noise, 1e-300)}
+                          'noise_error': state.noise_sd / max(noise, 1e-300),
+                          # Its own random stream: the bootstrap's draws stay as they were.
+                          'inputs_p': self._follows_inputs(
+                              state, np.random.default_rng([self.seed, 1]))}
         self._nominal_excess = excess
         self._structure_fits = None
         if not self.gap_beyond_noise_:
@@ -1606,7 +1658,7 @@ class GapDiagnosis:
         elif uncertain:
             self.verdict_ = []
         else:
-            self.verdict_ = ['unexplained']
+            self.verdict_ = self._unexplained()
         self._undetermined(state, certain)
         self._scale_ambiguity(state)
         self.ranking_ = self._ranking(last, identifiable)
@@ -1614,6 +1666,32 @@ class GapDiagnosis:
         self.seconds_ = _time.perf_counter() - t_start
         self._report('done', 1.0)
         return self
+
+    def _unexplained(self) -> list[str]:
+        """
+        Return the verdict for a gap that no candidate explains: ``['unexplained']`` or ``[]``.
+
+        Shown by the structure test, the gap is one a candidate's fit removes from the holdout
+        recordings, a dependence on the inputs. Shown by the energy test alone, it rests on the
+        noise floor, an estimate: a coloured noise misestimated by a few per cent exceeds it as
+        an unmodelled effect would. Such an excess must also follow the excitation
+        (:meth:`_follows_inputs` on the nominal model, ``gap_test_['inputs_p']``, one-sided at
+        :data:`ALPHA`) to be called a gap; otherwise the verdict is ``[]``,
+        ``gap_beyond_noise_`` is False and a last step says why.
+        """
+        p = self.gap_test_['inputs_p']
+        if self.gap_test_['test'] != 'energy' or p is None or p <= ALPHA:
+            return ['unexplained']
+        self.gap_beyond_noise_ = False
+        self.gap_test_['test'] = 'none'
+        self.steps_.append(Step(
+            len(self.steps_) + 1, (), False, self._nominal_excess, {}, None,
+            f'no gap: no candidate explains the residual energy ({self.gap_test_["ratio"]:.3g} '
+            f'times the noise energy, z = {self.gap_test_["z_energy"]:.2f}), and its blocks do '
+            f'not follow the excitation (p = {p:.2g} over {SHIFTS} circular shifts, against '
+            f'{ALPHA:g}): an excess spread evenly in time is a misestimated noise floor, not an '
+            f'unmodelled effect'))
+        return []
 
     @staticmethod
     def _errors(nominal: _State, final: _State) -> dict:
@@ -1698,6 +1776,6 @@ class _State:
 
 
 __all__ = ['ALPHA', 'GAP_ALPHA', 'MAX_PAIRS', 'MIN_POOL_GAIN', 'NOMINAL_TOLERANCE',
-           'SCALED_UNITS', 'SCALE_PROBE', 'Fit', 'GapDiagnosis', 'Step', 'Trial',
+           'SCALED_UNITS', 'SCALE_PROBE', 'SHIFTS', 'Fit', 'GapDiagnosis', 'Step', 'Trial',
            'determined_combinations', 'near_nominal', 'noise_energy_sd', 'relative_change',
            'scaled_config']

@@ -10,7 +10,7 @@ import scipy.signal
 from ride7dof_ros.core import road as roads
 from ride7dof_ros.core.model import RideModel
 from ride7dof_ros.core.scenario import PAPER_SPEED, Scenario, load_scenario
-from ride7dof_ros.core.sensors import CHANNELS, SensorLayout, sensor_outputs
+from ride7dof_ros.core.sensors import CHANNELS, SensorLayout, fast_sensor_outputs, sensor_outputs
 from ride7dof_ros.core.simulation import simulate
 from ride7dof_ros.core.vehicle import VehicleParams
 from ride7dof_ros.diagnosis import plant
@@ -43,8 +43,7 @@ def test_compiled_sensors_equal_the_shared_kinematics(left_bump):
     model = RideModel()
     qdd = model.accelerations(left_bump.states, np.hstack([left_bump.road, left_bump.forces]))
     layout = SensorLayout(imu_position=(0.3, -0.2, 0.4))
-    np.testing.assert_allclose(plant.fast_sensor_outputs(model.params, layout,
-                                                         left_bump.states, qdd),
+    np.testing.assert_allclose(fast_sensor_outputs(model.params, layout, left_bump.states, qdd),
                                sensor_outputs(model.params, layout, left_bump.states, qdd),
                                atol=1e-12)
 

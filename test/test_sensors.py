@@ -72,6 +72,9 @@ def test_orientation_quaternion_matches_scipy():
     for phi, theta in [(0.1, 0.0), (0.0, 0.1), (0.05, -0.08)]:
         np.testing.assert_allclose(orientation_quaternion(phi, theta),
                                    _rotation(phi, theta).as_quat(), atol=1e-15)
+        # a trace's samples (numpy) and a node's step (math) alike
+        np.testing.assert_allclose(orientation_quaternion(np.array([phi]), np.array([theta]))[0],
+                                   _rotation(phi, theta).as_quat(), atol=1e-15)
 
 
 def test_nose_down_quaternion_moves_the_nose_down():

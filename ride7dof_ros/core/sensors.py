@@ -32,6 +32,7 @@ from __future__ import annotations
 import dataclasses
 import math
 
+import numba
 import numpy as np
 
 from ride7dof_ros.core.layout import LAYOUT_NAMES, LAYOUTS
@@ -335,6 +336,62 @@ def sensor_outputs(params: VehicleParams, layout: SensorLayout, x: np.ndarray,
     return out
 
 
+@numba.njit(cache=True)
+def readings_kernel(x, qdd, g, imu, sprung):  # pragma: no cover - jitted
+    """
+    Compute the kinematics of :func:`sensor_outputs`, compiled (the same formulas per sample).
+
+    ``x`` (N, 14) and ``qdd`` (N, 7) C-contiguous float arrays, ``g`` the gravity (m/s^2),
+    ``imu`` the IMU position (3,) and ``sprung`` the body accelerometers' (4, 3) (m); returns
+    (N, 14) readings in the order of :data:`CHANNELS`.
+    """
+    n = x.shape[0]
+    out = np.empty((n, 14))
+    pos = np.empty((5, 3))
+    pos[0] = imu
+    pos[1:] = sprung
+    res = np.empty((5, 3))
+    for k in range(n):
+        phi, theta, dphi, dtheta = x[k, 1], x[k, 2], x[k, 8], x[k, 9]
+        zdd, ddphi, ddtheta = qdd[k, 0], qdd[k, 1], qdd[k, 2]
+        sp, cp, st, ct = np.sin(phi), np.cos(phi), np.sin(theta), np.cos(theta)
+        vert = zdd + g
+        f0, f1, f2 = -st * vert, sp * ct * vert, cp * ct * vert
+        w0, w1, w2 = dphi, cp * dtheta, -sp * dtheta
+        a0 = ddphi
+        a1 = cp * ddtheta - sp * dphi * dtheta
+        a2 = -sp * ddtheta - cp * dphi * dtheta
+        for j in range(5):
+            r0, r1, r2 = pos[j, 0], pos[j, 1], pos[j, 2]
+            c0 = w1 * r2 - w2 * r1
+            c1 = w2 * r0 - w0 * r2
+            c2 = w0 * r1 - w1 * r0
+            res[j, 0] = f0 + (a1 * r2 - a2 * r1) + (w1 * c2 - w2 * c1)
+            res[j, 1] = f1 + (a2 * r0 - a0 * r2) + (w2 * c0 - w0 * c2)
+            res[j, 2] = f2 + (a0 * r1 - a1 * r0) + (w0 * c1 - w1 * c0)
+        out[k, 0], out[k, 1], out[k, 2] = res[0, 0], res[0, 1], res[0, 2]
+        out[k, 3], out[k, 4], out[k, 5] = w0, w1, w2
+        for j in range(4):
+            out[k, 6 + j] = res[1 + j, 2]
+            out[k, 10 + j] = qdd[k, 3 + j] + g
+    return out
+
+
+def fast_sensor_outputs(params: VehicleParams, layout: SensorLayout, x: np.ndarray,
+                        qdd: np.ndarray) -> np.ndarray:
+    """
+    Return :func:`sensor_outputs` for (N, 14) states ``x`` and (N, 7) ``qdd``, compiled.
+
+    The same readings (to rounding) at a fraction of the cost, for whole traces (the
+    diagnosis); :func:`sensor_outputs` is the reference it is tested against. The full car's
+    :class:`~ride7dof_ros.core.simulation.Stepper` calls :func:`readings_kernel` per sample.
+    """
+    return readings_kernel(np.ascontiguousarray(x, dtype=float),
+                           np.ascontiguousarray(qdd, dtype=float), float(params.gravity),
+                           np.asarray(layout.imu_position, dtype=float),
+                           np.ascontiguousarray(layout.sprung_array(params), dtype=float))
+
+
 def full_coordinates(params: VehicleParams, x: np.ndarray,
                      qdd: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray | None]:
     """
@@ -447,6 +504,10 @@ def sensor_readings(params: VehicleParams, layout: SensorLayout, x: np.ndarray,
 
 def orientation_quaternion(phi: np.ndarray, theta: np.ndarray) -> np.ndarray:
     """Return the body orientation ``(x, y, z, w)`` for roll ``phi`` and pitch ``theta``, yaw 0."""
+    if np.ndim(phi) == 0 and np.ndim(theta) == 0:  # one sample (a node's step): ~5x cheaper
+        cr, sr = math.cos(0.5 * float(phi)), math.sin(0.5 * float(phi))
+        cq, sq = math.cos(0.5 * float(theta)), math.sin(0.5 * float(theta))
+        return np.array([sr * cq, cr * sq, -sr * sq, cr * cq])
     cr, sr = np.cos(0.5 * np.asarray(phi)), np.sin(0.5 * np.asarray(phi))
     cq, sq = np.cos(0.5 * np.asarray(theta)), np.sin(0.5 * np.asarray(theta))
     return np.stack([sr * cq, cr * sq, -sr * sq, cr * cq], axis=-1)

@@ -34,6 +34,7 @@ from ride7dof_ros.core.sensors import (
     full_coordinates,
     layout_channels,
     orientation_quaternion,
+    readings_kernel,
     sensor_outputs,
     sensor_readings,
 )
@@ -91,6 +92,16 @@ class Stepper:
         self.road_rate = np.zeros(nc)
         self.x = self.model.equilibrium(self.road)
         self.origin = self.x.copy()
+        # The full car's readings per sample come from the compiled kinematics (sensor_outputs
+        # costs ~100 us a call in numpy scalars), its geometry fixed here; one call compiles
+        # it (or loads it from numba's cache) now, not at a real-time loop's first step.
+        self._kinematics = None
+        if params.layout == 'full' and self.channels == CHANNELS:
+            self._kinematics = (float(params.gravity),
+                                np.asarray(self.layout.imu_position, dtype=float),
+                                np.ascontiguousarray(self.layout.sprung_array(params),
+                                                     dtype=float))
+            self.outputs()
 
     def step(self, road_next: np.ndarray, forces_next: np.ndarray | None = None) -> None:
         """
@@ -125,8 +136,9 @@ class Stepper:
 
     def outputs(self) -> np.ndarray:
         """Return the noise-free readings of :attr:`channels` at the current sample."""
-        if self.params.layout == 'full' and self.channels == CHANNELS:
-            return sensor_outputs(self.params, self.layout, self.x, self.accelerations())
+        if self._kinematics is not None:
+            return readings_kernel(self.x[None, :], self.accelerations()[None, :],
+                                   *self._kinematics)[0]
         return sensor_readings(self.params, self.layout, self.x, self.accelerations(),
                                self.channels, self.origin)
 

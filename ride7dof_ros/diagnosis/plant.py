@@ -54,6 +54,7 @@ from ride7dof_ros.core.sensors import (
     channel_kind,
     corner_displacements,
     default_channels,
+    fast_sensor_outputs,
     full_coordinates,
     full_sensor_layout,
     layout_channels,
@@ -301,49 +302,6 @@ def _run(phi, gam, x0, road, forces, road_rate, tmap, cs, kt, tire_static, ct,
         for r in range(nx):
             x[r] = new[r]
     return states, strut, wheel, body
-
-
-@numba.njit(cache=True)
-def _sensors(x, qdd, g, imu, sprung):  # pragma: no cover - jitted
-    """Compute the kinematics of :func:`ride7dof_ros.core.sensors.sensor_outputs`, compiled."""
-    n = x.shape[0]
-    out = np.empty((n, 14))
-    pos = np.empty((5, 3))
-    pos[0] = imu
-    pos[1:] = sprung
-    res = np.empty((5, 3))
-    for k in range(n):
-        phi, theta, dphi, dtheta = x[k, 1], x[k, 2], x[k, 8], x[k, 9]
-        zdd, ddphi, ddtheta = qdd[k, 0], qdd[k, 1], qdd[k, 2]
-        sp, cp, st, ct = np.sin(phi), np.cos(phi), np.sin(theta), np.cos(theta)
-        vert = zdd + g
-        f0, f1, f2 = -st * vert, sp * ct * vert, cp * ct * vert
-        w0, w1, w2 = dphi, cp * dtheta, -sp * dtheta
-        a0 = ddphi
-        a1 = cp * ddtheta - sp * dphi * dtheta
-        a2 = -sp * ddtheta - cp * dphi * dtheta
-        for j in range(5):
-            r0, r1, r2 = pos[j, 0], pos[j, 1], pos[j, 2]
-            c0 = w1 * r2 - w2 * r1
-            c1 = w2 * r0 - w0 * r2
-            c2 = w0 * r1 - w1 * r0
-            res[j, 0] = f0 + (a1 * r2 - a2 * r1) + (w1 * c2 - w2 * c1)
-            res[j, 1] = f1 + (a2 * r0 - a0 * r2) + (w2 * c0 - w0 * c2)
-            res[j, 2] = f2 + (a0 * r1 - a1 * r0) + (w0 * c1 - w1 * c0)
-        out[k, 0], out[k, 1], out[k, 2] = res[0, 0], res[0, 1], res[0, 2]
-        out[k, 3], out[k, 4], out[k, 5] = w0, w1, w2
-        for j in range(4):
-            out[k, 6 + j] = res[1 + j, 2]
-            out[k, 10 + j] = qdd[k, 3 + j] + g
-    return out
-
-
-def fast_sensor_outputs(params: VehicleParams, layout: SensorLayout, x: np.ndarray,
-                        qdd: np.ndarray) -> np.ndarray:
-    """Return :func:`ride7dof_ros.core.sensors.sensor_outputs` for (N, 14) states, compiled."""
-    return _sensors(np.ascontiguousarray(x, dtype=float), np.ascontiguousarray(qdd, dtype=float),
-                    float(params.gravity), np.asarray(layout.imu_position, dtype=float),
-                    np.ascontiguousarray(layout.sprung_array(params), dtype=float))
 
 
 def clean_inputs(trace: Trace) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -641,5 +599,5 @@ def predict(trace: Trace, config: PlantConfig | None = None,
 
 
 __all__ = ['BUMP_REF', 'CAM_POINTS', 'N_IN', 'PlantConfig', 'actuator_forces', 'clean_inputs',
-           'delay', 'envelope_road', 'fast_sensor_outputs', 'lowpass', 'output_channels',
+           'delay', 'envelope_road', 'lowpass', 'output_channels',
            'predict', 'simulate']

@@ -219,6 +219,24 @@ def test_an_excess_that_does_not_follow_the_inputs_is_no_unexplained_gap():
 
 
 @pytest.mark.slow
+def test_a_bessel_filter_is_one_lowpass_not_a_lowpass_and_a_delay():
+    """
+    A 6-pole Bessel anti-alias filter (the test vehicle's form) is named alone, as a Bessel.
+
+    Its flat group delay is nearly a pure delay below the cutoff. With only Butterworth
+    filters of up to 4 poles to choose from, the fit here was a 4-pole at 21.2 Hz, and on
+    drawn recordings (docs/benchmarks.md, session 6) a delay was named beside the filter.
+    """
+    train, holdout = _recordings(['sensor_lowpass:cutoff=20,order=6'], seed=5)
+    diag = GapDiagnosis(candidates=['sensor_lowpass', 'sensor_delay', 'parameter:cs_front'])
+    diag.fit(train, holdout)
+    assert diag.verdict_ == ['sensor_lowpass'], diag.steps_
+    assert diag.effect_params_['sensor_lowpass']['order'] == 6.0
+    assert diag.effect_params_['sensor_lowpass']['cutoff'] == pytest.approx(20.0, rel=0.02)
+    assert 'sensor_lowpass (bessel)' in diag.steps_[0].reason
+
+
+@pytest.mark.slow
 def test_unlisted_effect_is_unexplained():
     train, holdout = _recordings(['unlisted:engine_mount'], seed=3)
     diag = GapDiagnosis().fit(train, holdout)

@@ -30,7 +30,9 @@ the edge of a physical range (not at a natural limit such as zero friction) is r
   (a Maxwell element; a plain dashpot when the stiffness is high).
 - ``anti_roll_bar``: front and rear rates [0, 80 000] N/m, free play [0, 0.01] m.
 - ``imu_offset``: IMU position x, y, z from the CG, [-1.5, 1.5] x [-0.8, 0.8]^2 m.
-- ``sensor_lowpass``: Butterworth cutoff [1, 300] Hz and order 1-4 (a discrete choice).
+- ``sensor_lowpass``: cutoff (-3 dB) [1, 300] Hz of a Butterworth or a Bessel low-pass of order
+  1-8 (discrete choices): the anti-alias filters of acquisition chains, maximally flat in
+  amplitude or in group delay.
 - ``sensor_delay``: delay [1e-5, 0.1] s.
 - ``actuator_gain``: factor on the commanded force [-3, 3].
 - ``actuator_lag``: first-order lag of the force, time constant [1e-4, 0.5] s, after a pure
@@ -332,7 +334,9 @@ class Candidate:
             out['scale'] = float(values[0]) / _nominal(field, config.params)
         elif self.name == 'payload':
             out['scale'] = 1.0 + float(values[0]) / config.params.mass
-        out.update({k: float(v) for k, v in (choice or {}).items()})
+        # Numbers only (INTERFACE: values in SI units); a named choice (a filter's prototype)
+        # is given in the accepted step's reason.
+        out.update({k: float(v) for k, v in (choice or {}).items() if not isinstance(v, str)})
         return out
 
 
@@ -488,8 +492,8 @@ def _imu(config, v):
     return config.replace(imu_position=tuple(float(b + d) for b, d in zip(base, v[:3])))
 
 
-def _lowpass(config, v, order=2):
-    return config.replace(lowpass=(float(v[0]), float(order)))
+def _lowpass(config, v, order=2, prototype='butterworth'):
+    return config.replace(lowpass=(float(v[0]), float(order), prototype))
 
 
 def _delay(config, v):
@@ -630,9 +634,12 @@ def catalogue(params: VehicleParams | None = None,
                   needs='body angular acceleration',
                   reveals='a one-track bump and a full-width bump (roll and pitch '
                           'accelerations at the IMU)'),
-        # Acquisition filters: 1 Hz (a heavily filtered logger) to 300 Hz (none at 1 kHz).
+        # Acquisition filters: 1 Hz (a heavily filtered logger) to 300 Hz (none at 1 kHz); anti-
+        # alias filters are Butterworth (flat amplitude) or Bessel (flat group delay, nearly a
+        # pure delay below the cutoff, which a Butterworth plus a delay would mimic), 1-8 poles.
         Candidate('sensor_lowpass', ('cutoff',), (1.0,), (300.0,), (300.0,), (30.0,),
-                  (True,), _lowpass, choices={'order': (1, 2, 3, 4)},
+                  (True,), _lowpass, choices={'order': (1, 2, 3, 4, 5, 6, 7, 8),
+                                              'prototype': ('butterworth', 'bessel')},
                   needs='signal content near or above a plausible cutoff (30 Hz)',
                   natural=((False, True),),
                   reveals='a short sharp bump (a filter rolls off the content above 20 Hz, '

@@ -107,8 +107,9 @@ class PlantConfig:
         :func:`envelope_road`; zeros for point contact.
     imu_position : tuple of float
         IMU position from the CG (m).
-    lowpass : tuple of float or None
-        Butterworth cutoff (Hz) and order of the acquisition chain.
+    lowpass : tuple or None
+        The acquisition chain's low-pass: cutoff (-3 dB, Hz), order and, optionally, its
+        prototype (``'butterworth'``, the default, or ``'bessel'``).
     delay : float
         Sensor delay (s).
     actuator_gain : float
@@ -137,7 +138,7 @@ class PlantConfig:
     liftoff: bool = False
     envelope: tuple[float, float, float] = (0.0, 0.0, 0.0)
     imu_position: tuple[float, float, float] = (0.0, 0.0, 0.0)
-    lowpass: tuple[float, float] | None = None
+    lowpass: tuple | None = None
     delay: float = 0.0
     actuator_gain: float = 1.0
     actuator_lag: tuple[float, float] = (0.0, 0.0)
@@ -393,11 +394,16 @@ def actuator_forces(commands: np.ndarray, dt: float, gain: float,
     return commands * gain if gain != 1.0 else commands
 
 
-def lowpass(values: np.ndarray, rate_hz: float, cutoff: float, order: float) -> np.ndarray:
-    """Return the columns of ``values`` through a Butterworth low-pass starting at rest."""
+def lowpass(values: np.ndarray, rate_hz: float, cutoff: float, order: float,
+            prototype: str = 'butterworth') -> np.ndarray:
+    """Return the columns of ``values`` through a low-pass (-3 dB at ``cutoff``) at rest."""
     nyq = 0.5 * rate_hz
     cutoff = float(min(max(cutoff, 1e-3), 0.95 * nyq))
-    sos = scipy.signal.butter(int(round(order)), cutoff, fs=rate_hz, output='sos')
+    if prototype == 'bessel':
+        sos = scipy.signal.bessel(int(round(order)), cutoff, norm='mag', fs=rate_hz,
+                                  output='sos')
+    else:
+        sos = scipy.signal.butter(int(round(order)), cutoff, fs=rate_hz, output='sos')
     zi = scipy.signal.sosfilt_zi(sos)
     init = zi[:, :, None] * values[0][None, None, :]
     out, _ = scipy.signal.sosfilt(sos, values, axis=0, zi=init)

@@ -1071,8 +1071,9 @@ class GapDiagnosis:
                         f'but changes its value by only {change:.1%}, within the '
                         f'{NOMINAL_TOLERANCE:.0%} a rated value is known to: what the forms of '
                         f'the accepted effects leave, not another difference'), trials, []
-        reason = (f'{best.name} removes {best.gain:.0%} of the holdout excess (5-95 %: '
-                  f'{best.gain_ci[0]:.0%}-{best.gain_ci[1]:.0%})')
+        named = ', '.join(str(v) for v in best.fit.choice.values() if isinstance(v, str))
+        reason = (f'{best.name}{f" ({named})" if named else ""} removes {best.gain:.0%} of the '
+                  f'holdout excess (5-95 %: {best.gain_ci[0]:.0%}-{best.gain_ci[1]:.0%})')
         if len(tied) > 1:
             reason += ('; as well within the uncertainty: '
                        + ', '.join(f'{t.name} ({t.gain:.0%})' for t in tied[1:])

@@ -10,7 +10,7 @@ import scipy.signal
 import scipy.stats
 
 from ride7dof_ros.core import road as roads
-from ride7dof_ros.core.scenario import PAPER_SPEED, Scenario, scenario_from_mapping
+from ride7dof_ros.core.scenario import PAPER_SPEED, ForcePulse, Scenario, scenario_from_mapping
 from ride7dof_ros.core.simulation import simulate
 from ride7dof_ros.diagnosis.candidates import get_candidates
 from ride7dof_ros.diagnosis.selection import ALPHA, GapDiagnosis
@@ -234,6 +234,27 @@ def test_a_bessel_filter_is_one_lowpass_not_a_lowpass_and_a_delay():
     assert diag.effect_params_['sensor_lowpass']['order'] == 6.0
     assert diag.effect_params_['sensor_lowpass']['cutoff'] == pytest.approx(20.0, rel=0.02)
     assert 'sensor_lowpass (bessel)' in diag.steps_[0].reason
+
+
+def test_an_asymmetry_that_fits_a_rear_rate_gives_way_to_the_rate():
+    """
+    A 10 % stiffer rear damper beside an 8 % actuator gain error is named as such.
+
+    With the gain error still unexplained, the damper asymmetry's freedom fits the first round
+    better than the rear damping rate; once the gain is in, the asymmetry fits both rear
+    ratios alike (a rate), and the rate nested in it explains as much: it takes its place.
+    """
+    pulses = {'rl': _bump(), 'fl': _iso(1), 'rr': _bump('left'), 'fr': _iso(2)}
+    traces = [emulate(dataclasses.replace(s, actuator=(ForcePulse(c, 0.3, 0.4, 800.0),)),
+                      ['actuator_gain:gain=1.08', 'parameter:cs_rear:scale=1.10'],
+                      rate_hz=RATE, seed=30 + i) for i, (c, s) in enumerate(pulses.items())]
+    diag = GapDiagnosis(candidates=['actuator_gain', 'parameter:cs_rear', 'damper_asymmetry',
+                                    'parameter:mass', 'parameter:cs_front'])
+    diag.fit(traces[:2], traces[2:])
+    assert sorted(diag.verdict_) == ['actuator_gain', 'parameter:cs_rear'], diag.steps_
+    assert diag.effect_params_['parameter:cs_rear']['scale'] == pytest.approx(1.10, rel=0.01)
+    assert diag.effect_params_['actuator_gain']['gain'] == pytest.approx(1.08, rel=0.01)
+    assert 'damper_asymmetry replaced by parameter:cs_rear' in diag.steps_[-1].reason
 
 
 @pytest.mark.slow

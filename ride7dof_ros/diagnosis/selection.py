@@ -72,6 +72,10 @@ Method (the numbers are the :class:`GapDiagnosis` keyword defaults):
    the others re-fitted without it; one not significantly needed (a tire damping at its bound
    that stood in for part of a much stiffer tire before the tire rate came in) is dropped, the
    least needed first, until every effect left is needed (:meth:`GapDiagnosis._backward`).
+   Then an accepted effect with nested families gives way to one of them that, fitted in its
+   place with the others re-fitted, explains as much (the paired-bootstrap advantage of the
+   larger family has a 5 % bound at or below 0): a damper asymmetry that, once an actuator
+   gain is in, fits both rear ratios alike is a rear damping rate (:meth:`GapDiagnosis._reduce`).
 9. A gap and no accepted candidate: ``['unexplained']``; a gap explained only by ambiguous
    candidates: ``[]`` with the ambiguities. An unexplained gap that only the energy test
    showed rests on the noise estimate alone, so it must also follow the inputs: the residual's
@@ -1230,9 +1234,11 @@ class GapDiagnosis:
         does nothing alone). The :data:`MAX_PAIRS` pairs that remove the most this way are
         re-fitted jointly. A pair is acceptable when together it passes the acceptance rule on
         the holdout excess of ``state`` and each of the two is needed: its paired-bootstrap
-        gain on top of the other alone has a 5 % bound above 0. Returns the trial of the first
-        (alone), the joint trial (the second with the first re-fitted in ``accepted``), the
-        pair's gain and its interval.
+        gain on top of the other alone has a 5 % bound above 0. Of the acceptable pairs the one
+        of highest gain is taken, unless one with a family nested in one of its two in that
+        one's place ties with it (parsimony, as in :meth:`_rank`). Returns the trial of the
+        first (alone), the joint trial (the second with the first re-fitted in ``accepted``),
+        the pair's gain and its interval.
         """
         # The most promising firsts: those that help the holdout significantly alone, and those
         # that fit the train recordings best (a tire rate whose lift-off only the holdout's
@@ -1281,12 +1287,12 @@ class GapDiagnosis:
                 fit = self._fit(b.fit.candidate, a.config, state.train)
                 nested.append((a, self._score(fit, on_top, rnd, draws)))
             pairs = nested + pairs
-        best = None
+        passed = []
         for first, second in pairs[:MAX_PAIRS]:
             on_top = state.with_effect(first)
             joint = self._joint([second], on_top, rnd, draws)[0]
-            gain, ci, _ = self._bootstrap(state.holdout, state.holdout_before,
-                                          joint.holdout_after, state.holdout_noise, draws)
+            gain, ci, gains = self._bootstrap(state.holdout, state.holdout_before,
+                                              joint.holdout_after, state.holdout_noise, draws)
             # Each needed on top of the other alone (one the recordings cannot show alone is
             # nothing alone: the pair's own gain says the first is needed).
             needed = all(
@@ -1301,8 +1307,28 @@ class GapDiagnosis:
                                            for f in (joint.accepted[-1], joint.fit))
             ok = (needed and ci[0] > self.min_gain_lo and gain > self.min_gain
                   and train_gain > 0.0 and not joint.bounds and not small)
-            if ok and (best is None or gain > best[2]):
-                best = (first, joint, gain, ci)
+            if ok:
+                passed.append(((first, joint, gain, ci), gains))
+        if not passed:
+            return None
+        best, best_gains = max(passed, key=lambda p: p[0][2])
+        # Parsimony, as for one candidate (step 6): a pair with a family nested in one of the
+        # best pair's in its place (a rear damping rate for a damper asymmetry that fits both
+        # rear ratios alike) goes first unless the best's advantage over it is certain.
+        names = {best[0].name, best[1].name}
+
+        def nested_in_best(pair) -> bool:
+            other = {pair[0].name, pair[1].name}
+            if len(other & names) != 1:
+                return False
+            (inner,), (outer,) = other - names, names - other
+            member = best[0] if best[0].name == outer else best[1]
+            return inner in member.fit.candidate.nests
+
+        simpler = [(pair, gains) for pair, gains in passed if nested_in_best(pair)
+                   and float(np.nanpercentile(best_gains - gains, 5.0)) <= 0.0]
+        if simpler:
+            return max(simpler, key=lambda p: p[0][2])[0]
         return best
 
     @staticmethod
@@ -1412,8 +1438,9 @@ class GapDiagnosis:
         return state.with_effect(joint)
 
     def _refit(self, state: _State) -> _State:
-        """Re-fit the accepted effects together once (:meth:`_fit_together`)."""
-        accepted = self._fit_together(list(state.accepted), state.nominal, state.train)
+        """Re-fit the accepted effects together once (:meth:`_fit_together`; none: nominal)."""
+        accepted = (self._fit_together(list(state.accepted), state.nominal, state.train)
+                    if state.accepted else [])
         config = state.nominal
         for fit in accepted:
             config = fit.build(config)
@@ -1456,6 +1483,55 @@ class GapDiagnosis:
             state = without
             # An ambiguity of the dropped effect no longer stands for anything in the model.
             self.ambiguities_ = [a for a in self.ambiguities_ if name not in a['candidates']]
+        return state
+
+    def _reduce(self, state: _State, rng, uncertain: set[str]) -> _State:
+        """
+        Replace an accepted effect by a family nested in it that explains as much (step 8).
+
+        The parsimony of step 6 at the end, when every effect is in: a damper asymmetry
+        accepted while another gap was still unexplained may use its freedom for that gap, and
+        once the other effect is in, fit both rear ratios alike, a rear damping rate. For each
+        certain accepted effect with nested families, the others are re-fitted without it (as
+        in :meth:`_backward`) and each nested family is fitted in its place, then all together;
+        when the larger family's paired-bootstrap advantage in holdout gain over the nested
+        one on top of the others has a 5 % bound at or below 0, and no re-fitted parameter is
+        at a bound of its range, the nested family (the best of such) takes its place.
+        """
+        by_name = {c.name: c for c in self.candidates_}
+        draws = self._resamples(state.holdout, rng)
+        for fit in list(state.accepted):
+            inner = [by_name[n] for n in fit.candidate.nests if n in by_name]
+            if not inner or fit.candidate.name in uncertain:
+                continue
+            others = tuple(f for f in state.accepted if f is not fit)
+            without = self._refit(dataclasses.replace(state, accepted=others))
+            _, _, full = self._bootstrap(state.holdout, without.holdout_before,
+                                         state.holdout_before, state.holdout_noise, draws)
+            best = None
+            for cand in inner:
+                place = self._fit(cand, without.config, state.train)
+                accepted = tuple(place if f is fit else f for f in state.accepted)
+                reduced = self._refit(dataclasses.replace(state, accepted=accepted))
+                if any(f.at_bounds for f in reduced.accepted):
+                    continue
+                gain, ci, draws_in = self._bootstrap(state.holdout, without.holdout_before,
+                                                     reduced.holdout_before,
+                                                     state.holdout_noise, draws)
+                if float(np.nanpercentile(full - draws_in, 5.0)) <= 0.0 and ci[0] > 0.0 and (
+                        best is None or gain > best[1]):
+                    best = (reduced, gain, ci, cand.name)
+            if best is None:
+                continue
+            reduced, gain, ci, name = best
+            self.steps_.append(Step(
+                len(self.steps_) + 1, tuple(f.candidate.name for f in state.accepted), True,
+                self._gap(state)[1], {}, name,
+                f'{fit.candidate.name} replaced by {name}, a family nested in it: on top of '
+                f'the other accepted effects {name} removes {gain:.0%} of what they leave '
+                f'(5-95 %: {ci[0]:.0%}-{ci[1]:.0%}), and the extra freedom of '
+                f'{fit.candidate.name} is not significantly better'))
+            state = reduced
         return state
 
     def _ranking(self, last: dict[str, Trial], identifiable: dict[str, bool]) -> list[dict]:
@@ -1645,6 +1721,7 @@ class GapDiagnosis:
         if len(state.accepted) > 1:
             self._report('re-fitting the accepted effects together', 0.97)
             state = self._backward(self._refit(state), rng)
+        state = self._reduce(state, rng, uncertain)
         self.config_ = state.config
         # The verdict holds what is certain: effects accepted as one of an ambiguity stay in
         # the model (its predictions) but not in the verdict.

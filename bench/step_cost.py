@@ -1,0 +1,73 @@
+"""
+CPU of the node's per-step model work, against the numpy reference, in one process.
+
+Times the pieces of a step the node computes before it waits for the step's deadline (no ROS:
+the publishing is ``bench/realtime.py``'s): the exact-discretisation step, the readings of the
+full car (:meth:`~ride7dof_ros.core.simulation.Stepper.outputs`, the compiled kinematics of
+:func:`~ride7dof_ros.core.sensors.readings_kernel`), the same readings from the numpy
+reference :func:`~ride7dof_ros.core.sensors.sensor_outputs` as the baseline, the noise draw,
+the state check and the IMU quaternion. Each figure is the best of ``--repeat`` runs of
+``--calls`` calls (µs per call); the ratio compiled / numpy is the one to compare across
+machines, the absolute figures depend on this one's load.
+
+Usage::
+
+    .venv/bin/python bench/step_cost.py [--calls 20000] [--repeat 5]
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import timeit
+from collections.abc import Callable
+
+import numpy as np
+
+from ride7dof_ros.core.limits import state_limits, state_problem
+from ride7dof_ros.core.sensors import SensorNoise, orientation_quaternion, sensor_outputs
+from ride7dof_ros.core.simulation import Stepper
+from ride7dof_ros.core.vehicle import VehicleParams
+
+
+def _per_call(func: Callable[[], object], calls: int, repeat: int) -> float:
+    """Return the best time of one call over ``repeat`` runs of ``calls`` calls (µs)."""
+    return min(timeit.repeat(func, number=calls, repeat=repeat)) / calls * 1e6
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Time the per-step pieces and print one line each, then the ratio to the reference."""
+    parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
+    parser.add_argument('--calls', type=int, default=20000, help='calls per run')
+    parser.add_argument('--repeat', type=int, default=5, help='runs; the best is kept')
+    args = parser.parse_args(argv)
+    params = VehicleParams.nominal('full')
+    stepper = Stepper(params, 1000.0)  # compiles (or loads) the kinematics once
+    road = np.full(len(params.corners), 0.01)
+    stepper.step(road)
+    noise = SensorNoise().generator(stepper.channels)
+    limits = state_limits(params, 0.1)
+    x = stepper.x
+    pieces = {
+        'step (exact discretisation)': lambda: stepper.step(road),
+        'outputs, compiled (the node)': stepper.outputs,
+        'outputs, numpy reference': lambda: sensor_outputs(stepper.params, stepper.layout,
+                                                           stepper.x, stepper.accelerations()),
+        'noise draw': noise.sample,
+        'state check': lambda: state_problem(stepper.x, stepper.road, limits),
+        'IMU quaternion': lambda: orientation_quaternion(x[1], x[2]),
+    }
+    times = {}
+    for name, func in pieces.items():
+        times[name] = _per_call(func, args.calls, args.repeat)
+        print(f'{name:32s} {times[name]:8.1f} us', flush=True)
+    np.testing.assert_allclose(stepper.outputs(),
+                               sensor_outputs(stepper.params, stepper.layout, stepper.x,
+                                              stepper.accelerations()), rtol=0, atol=1e-9)
+    ratio = times['outputs, compiled (the node)'] / times['outputs, numpy reference']
+    print(f'outputs compiled / numpy reference: {ratio:.3f} (same readings within 1e-9)')
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -55,6 +55,11 @@ Stopping: at the end of ``duration``, on SIGINT or SIGTERM (a second one stops a
 divergence with ``stop``, the node publishes a last ``/diagnostics`` report, waits until every
 subscriber has acknowledged every message (:data:`ACK_TIMEOUT` at most), then stops its recorder
 (SIGINT), so a recording holds every published sample.
+
+Recording: ``record_path`` starts the recorder (:mod:`ride7dof_ros.ros.recorder`) in a process of
+its own; the node passes it the serialised sensor messages through a pipe
+(:mod:`ride7dof_ros.io.feed`, :data:`FEED_PERIOD`), written without blocking after each step's
+publication, and the recorder takes the inputs, the speed and the reports over DDS.
 """
 
 from __future__ import annotations
@@ -107,6 +112,7 @@ from ride7dof_ros.io.cdr import (
     is_applied_cdr,
     plain_array,
 )
+from ride7dof_ros.io.feed import FeedWriter
 from ride7dof_ros.ros.config import (
     PARAMETER_NAMES,
     PARAMETERS,
@@ -137,6 +143,11 @@ ACK_SLICE = 0.1
 PUBLISH_HISTORY = 5.0
 #: Most samples kept per publisher, whatever the rate.
 MAX_HISTORY = 20_000
+#: The recorder started with ``record_path`` takes the sensor samples through a pipe
+#: (:mod:`ride7dof_ros.io.feed`), written this often (s of samples): one write and one wake-up
+#: of the recorder for ten steps at 1 kHz, instead of a DDS message per topic and step. The feed
+#: keeps :data:`PUBLISH_HISTORY` of samples for a recorder held back.
+FEED_PERIOD = 0.01
 #: Queue depth of the input subscriptions (keep last): 1 s (``max_lag``) of a 500 Hz command
 #: stream, so a loop held back that long still counts every command; older messages of a flood are
 #: overwritten inside DDS, which costs no time in the loop, and are counted as dropped.
@@ -229,6 +240,10 @@ class SimNode(Node):
             for topic, channel in ((topics.ROAD, self.road_in), (topics.FORCES, self.force_in))]
         self._build_messages()
         self._recorder: subprocess.Popen | None = None
+        #: The pipe of sensor messages to the recorder (:mod:`ride7dof_ros.io.feed`).
+        self._feed: FeedWriter | None = None
+        self._fed = {id(pub): pub.topic_name for pub in self._sensor_pubs}
+        self._feed_batch = max(1, int(round(FEED_PERIOD * cfg.rate_hz)))
         self._executor: SingleThreadedExecutor | None = None
         self._spin_thread: threading.Thread | None = None
         self.divergences = 0
@@ -394,10 +409,20 @@ class SimNode(Node):
         if self.config.record_diagnostics:
             cmd.append('--diagnostics')
         self.get_logger().info(f'recording to {path}')
+        # The sensor samples go through a pipe, the inputs and reports through DDS.
+        read_end, write_end = os.pipe()
+        cmd += ['--feed', str(read_end)]
         # Its own process group: a Ctrl-C at the terminal reaches only the node, which stops
         # the recorder after its last samples, with one signal.
-        self._recorder = subprocess.Popen(cmd, env=dict(os.environ), process_group=0)
-        pubs = [*self._sensor_pubs, self._road_pub, self._speed_pub]
+        try:
+            self._recorder = subprocess.Popen(cmd, env=dict(os.environ), process_group=0,
+                                              pass_fds=(read_end,))
+        finally:
+            os.close(read_end)
+        self._feed = FeedWriter(write_end, batch=self._feed_batch,
+                                max_pending=max(1, int(PUBLISH_HISTORY * self.config.rate_hz)
+                                                // self._feed_batch))
+        pubs = [self._road_pub, self._speed_pub]
         if not self._wait_for_subscribers(RECORDER_WAIT, pubs) and self._running():
             if self._recorder.poll() is not None:
                 self.get_logger().error(f'the recorder exited with code '
@@ -458,6 +483,13 @@ class SimNode(Node):
 
     def _stop_recorder(self) -> None:
         rec, self._recorder = self._recorder, None
+        feed, self._feed = self._feed, None
+        if feed is not None:  # every sample, then the end of the pipe, before the signal
+            feed.close(ACK_TIMEOUT)
+            if feed.lost:
+                self.get_logger().warning(
+                    f'{sum(feed.lost.values())} sensor samples did not reach the recorder '
+                    f'(it was held back for longer than {PUBLISH_HISTORY:g} s)')
         if rec is None or rec.poll() is not None:
             return
         self._flush()  # the recorder has the last samples before it is told to stop
@@ -681,6 +713,14 @@ class SimNode(Node):
                 raise
             return False
         run.pacer.done(k)
+        feed = self._feed
+        if feed is not None:  # after the deadline's work: the recorder's copy can wait
+            sent_ns, fed = time.time_ns(), self._fed
+            for pub, data in frames:
+                topic = fed.get(id(pub))
+                if topic is not None:
+                    feed.add(topic, data, sent_ns)
+            feed.send()
         return True
 
     def _report(self, run: _Run, k: int, now: int) -> None:

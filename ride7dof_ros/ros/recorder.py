@@ -59,6 +59,15 @@ Contract (what the node and tests rely on)
   (:class:`~ride7dof_ros.ros.inputs.SequenceGaps`); one line on stderr names the topic when it
   first happens, and the closing line counts them (``N sensor samples lost before they reached
   the recorder``).
+* ``--feed FD`` (what the simulator node passes when it starts the recorder): the sensor topics
+  (those with a header) come through that pipe (:mod:`ride7dof_ros.io.feed`) instead of DDS,
+  so that the node's samples cost neither process a DDS message each; the other topics (the
+  inputs, the speed, ``/diagnostics``) are still subscribed. The feed's records carry the
+  wall-clock time the node published each sample, which stands for its DDS source timestamp in
+  the stamping rule above. The recorder reads the feed to its end (the node closes it after its
+  last sample) before it closes the recording; samples the node could not keep for it (held
+  back longer than the node's 5 s) come as loss records and are counted like the lost ones
+  above.
 * Less than :data:`MIN_FREE` free on the disk refuses the start (exit 2). A write error later
   (full disk, file size limit) is logged as one line on stderr, the recording
   is left as far as it got (``ride7dof repair`` reads it) and the recorder exits with code 1;
@@ -78,8 +87,10 @@ import bisect
 import collections
 import os
 import shutil
+import queue
 import signal
 import sys
+import threading
 import time
 from collections.abc import Sequence
 from pathlib import Path
@@ -88,6 +99,7 @@ from ride7dof_ros.core.layout import LAYOUT_NAMES
 from ride7dof_ros.errors import RecordingError
 from ride7dof_ros.io import topics
 from ride7dof_ros.io.cdr import applied_stamp_ns, header_stamp_ns, is_applied_cdr
+from ride7dof_ros.io.feed import FeedReader
 from ride7dof_ros.io.recording import TYPESTORE, check_new, open_writer
 from ride7dof_ros.ros.inputs import SequenceGaps
 
@@ -384,6 +396,9 @@ def build_parser() -> argparse.ArgumentParser:
                              'the parent is the simulator node)')
     parser.add_argument('--flush-period', type=float, default=FLUSH_PERIOD,
                         help='longest time between flushes to the OS (s)')
+    parser.add_argument('--feed', type=int, metavar='FD',
+                        help='take the sensor topics from this pipe instead of DDS (the '
+                             'simulator node passes its samples so, ride7dof_ros.io.feed)')
     parser.add_argument('--max-input-rate', type=float, default=MAX_INPUT_RATE,
                         help='most external messages recorded per input topic and second (the '
                              "node's applied inputs are always recorded)")
@@ -420,6 +435,58 @@ def _source_ns(info) -> int:
         return int(info['source_timestamp'])
     except (TypeError, KeyError, ValueError):
         return 0
+
+
+class _Feed:
+    """The recorder's side of the node's feed: a thread reads it, the executor writes."""
+
+    def __init__(self, node, fd: int, fed: dict[str, str], sink: RecordingSink,
+                 lost: dict[str, int], failure: list) -> None:
+        self.fed, self.sink, self.lost, self.failure = fed, sink, lost, failure
+        self.queue: queue.SimpleQueue = queue.SimpleQueue()
+        self.done = False
+        self.guard = node.create_guard_condition(self.take)
+        self.thread = threading.Thread(target=self._read, args=(FeedReader(fd),),
+                                       name='ride7dof_feed', daemon=True)
+        self.thread.start()
+
+    def _read(self, reader: FeedReader) -> None:
+        try:
+            for records in reader.records():
+                self.queue.put(records)
+                self.guard.trigger()
+        except OSError as err:
+            self.queue.put(RecordingError(f'reading the feed failed: {err}'))
+        self.queue.put(None)
+        self.guard.trigger()
+
+    def take(self) -> None:
+        """Write every record read so far (in the executor's thread, like the callbacks)."""
+        while not self.failure:
+            try:
+                records = self.queue.get_nowait()
+            except queue.Empty:
+                return
+            if records is None:
+                self.done = True
+                continue
+            if isinstance(records, RecordingError):
+                self.failure.append(records)
+                return
+            try:
+                for topic, source_ns, data in records:
+                    msgtype = self.fed.get(topic)
+                    if msgtype is None:
+                        continue
+                    if data is None:
+                        self.lost[topic] = self.lost.get(topic, 0) + source_ns
+                        print(f'ride7dof_recorder: {topic}: {source_ns} samples never reached '
+                              f'the recorder (it was held back longer than the node keeps '
+                              f'them)', file=sys.stderr, flush=True)
+                    else:
+                        self.sink.write(topic, msgtype, data, source_ns)
+            except RecordingError as err:
+                self.failure.append(err)
 
 
 def _message_class(msgtype: str):
@@ -557,14 +624,19 @@ def _run(args: argparse.Namespace, wanted: dict[str, str], argv: list[str]) -> i
                                               f'{type(err).__name__}: {err}'))
         return callback
 
-    for index, (topic, msgtype) in enumerate(wanted.items()):
+    fed: dict[str, str] = {}  # absolute name -> type, of the topics the feed brings
+    for topic, msgtype in wanted.items():
+        if args.feed is not None and msgtype in STAMPED_TYPES:
+            fed[node.resolve_topic_name(topic)] = msgtype
+            continue
         subs.append(node.create_subscription(_message_class(msgtype), topic,
-                                             make_callback(index, msgtype), qos, raw=True))
+                                             make_callback(len(subs), msgtype), qos, raw=True))
         names.append(subs[-1].topic_name)
+    feed = None if args.feed is None else _Feed(node, args.feed, fed, sink, lost, failure)
     executor = SingleThreadedExecutor()
     executor.add_node(node)
-    print(f'recorder: ready {args.out} ({len(subs)} topics: '
-          f'{" ".join(s.topic_name for s in subs)})', flush=True)
+    print(f'recorder: ready {args.out} ({len(subs) + len(fed)} topics: '
+          f'{" ".join([*fed, *(s.topic_name for s in subs)])})', flush=True)
     code = 0
     next_parent_check = time.monotonic() + PARENT_CHECK
     try:
@@ -580,14 +652,18 @@ def _run(args: argparse.Namespace, wanted: dict[str, str], argv: list[str]) -> i
                     print(f'ride7dof_recorder: the simulator (pid {parent}) is gone; closing '
                           f'{args.out}', file=sys.stderr, flush=True)
                     break
-        # drain what is queued: until nothing came for DRAIN_QUIET s, at most DRAIN_TIME s
+        # drain what is queued: the feed to its end, and DDS until nothing came for
+        # DRAIN_QUIET s; at most DRAIN_TIME s
         deadline = time.monotonic() + DRAIN_TIME
         quiet_since, seen = time.monotonic(), sink.total
         while not failure and stop['signals'] < 2 and time.monotonic() < deadline \
-                and time.monotonic() - quiet_since < DRAIN_QUIET:
+                and (time.monotonic() - quiet_since < DRAIN_QUIET
+                     or (feed is not None and not feed.done)):
             executor.spin_once(timeout_sec=0.02)
             if sink.total != seen:
                 quiet_since, seen = time.monotonic(), sink.total
+        if feed is not None:
+            feed.take()
         if not failure:
             try:
                 sink.close()

@@ -147,9 +147,10 @@ PARAMETERS: tuple[ParamSpec, ...] = (
     ParamSpec('displacement_rate_hz', 0.0,
               'publication rate of displacement/* and suspension/travel (Hz), as imu_rate_hz; '
               '0 = rate_hz'),
-    ParamSpec('realtime_priority', 0,
+    ParamSpec('realtime_priority', 10,
               'run the loop thread with SCHED_FIFO at this priority (1-99) where the system '
-              'permits it (a log line says whether it does); 0 = the normal scheduler'),
+              'permits it (a log line says whether it does; it then waits by sleeping, '
+              'whatever wait_strategy); 0 = the normal scheduler'),
     ParamSpec('sensors.displacement', False,
               "also publish the displacement sensors at the layout's corners: "
               'displacement/sprung, displacement/unsprung and suspension/travel '
@@ -267,7 +268,7 @@ class SimConfig:
     sprung_rate_hz: float = 0.0
     unsprung_rate_hz: float = 0.0
     displacement_rate_hz: float = 0.0
-    realtime_priority: int = 0
+    realtime_priority: int = 10
 
     def __post_init__(self) -> None:
         """Check that every sensor group's rate divides the step rate."""

@@ -533,7 +533,7 @@ class SimNode(Node):
         if not self._start_outputs():
             return 0  # stopped by a signal while waiting
         self._start_executor()
-        self._set_priority()
+        self._set_priority(run.pacer)
         self._log_start(run)
         code = self._loop(run)
         self._finish(run)
@@ -582,20 +582,36 @@ class SimNode(Node):
                                       f'{cfg.wait_for_subscribers:g} s; starting anyway')
         return self._running()
 
-    def _set_priority(self) -> None:
-        """Run this (the loop's) thread with SCHED_FIFO when asked and permitted; log either."""
+    def _set_priority(self, pacer: Pacer) -> None:
+        """
+        Run this (the loop's) thread with SCHED_FIFO when asked and permitted; log either.
+
+        Not for an unpaced loop (``real_time_factor`` 0), which never waits: at SCHED_FIFO it
+        would hold a core against every other process. A paced one at SCHED_FIFO waits by
+        sleeping alone, whatever ``wait_strategy``: it wakes on time without spinning (the
+        scheduler preempts a normal thread for it, and gives it no timer slack), and a thread
+        that spins at that priority would take a core from every other process.
+        """
         priority = self.config.realtime_priority
         if not priority:
+            return
+        log = self.get_logger()
+        if not pacer.paced:
+            log.info(f'realtime_priority {priority}: not taken at real_time_factor 0 (a loop '
+                     f'that never waits would hold a core at SCHED_FIFO)')
             return
         try:
             os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
         except (OSError, AttributeError) as err:  # EPERM without CAP_SYS_NICE or rtprio limit
-            self.get_logger().warning(
-                f'realtime_priority {priority}: this system does not permit SCHED_FIFO for the '
-                f'loop ({err}); running with the normal scheduler (allow it with an rtprio '
-                f'limit in /etc/security/limits.conf or CAP_SYS_NICE)')
-        else:
-            self.get_logger().info(f'the loop thread runs with SCHED_FIFO priority {priority}')
+            log.info(f'realtime_priority {priority}: this system does not permit SCHED_FIFO for '
+                     f'the loop ({err}); running with the normal scheduler (allow it with an '
+                     f'rtprio limit in /etc/security/limits.conf or CAP_SYS_NICE)')
+            return
+        waits = ''
+        if pacer.strategy != 'sleep':
+            waits = f'; wait_strategy {pacer.strategy} waits by sleeping alone at this priority'
+            pacer.strategy = 'sleep'
+        log.info(f'the loop thread runs with SCHED_FIFO priority {priority}{waits}')
 
     def _log_start(self, run: _Run) -> None:
         cfg = self.config

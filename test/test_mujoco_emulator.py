@@ -254,6 +254,17 @@ def test_with_a_real_tire_rate_the_wheels_fly_and_both_emulators_agree(pitch):
         'parameter:kt', 'tire_liftoff']
 
 
+def test_a_soft_lift_off_lets_a_flying_wheel_go_as_the_first_test_vehicle_does(pitch):
+    # The catalogue's form: the load fades to min_force over softness * kt of the (signed)
+    # deflection, then the wheel flies carrying min_force alone. A band taken on the contact
+    # load clipped at zero would keep pushing a flying wheel up by ln 2 of the band.
+    effects = ['parameter:kt=230000', 'tire_liftoff:min_force=50,softness=0.004']
+    assert native_events(pitch, effects)['liftoff']
+    mujoco_run = emulate(pitch, effects, noise=None)
+    first = testvehicle.emulate(pitch, effects, noise=None)
+    assert np.all(_rms(mujoco_run, first) < 0.25 * NOISE_STD)
+
+
 def test_every_supported_effect_has_an_engine_form():
     assert set(ENGINE_EFFECTS) == set(ENGINE_FORMS)
     assert {'unlisted:engine_mount', 'unlisted:body_bending'} <= set(ENGINE_EFFECTS)

@@ -92,7 +92,8 @@ ENGINE_FORMS: dict[str, str] = {
                  '(1 MN/m more) after the stroke, as forces on the suspension joint',
     'tire_liftoff': 'MuJoCo contact, unilateral in every run; with this effect the tire load '
                     'also cannot fall below min_force and fades to it over softness * kt '
-                    '(softplus of the contact load, added on the wheel)',
+                    '(softplus of kt times the signed penetration, so that a wheel above its '
+                    'road carries min_force alone; added on the wheel)',
     'tire_enveloping': 'tandem elliptical cams: the road plate under each wheel follows the mean '
                        'of two cams spacing apart, each |u/a|^c + (w/b)^c = 1 swept over the '
                        'road, at the wheel position the engine gives',
@@ -468,8 +469,11 @@ class _Forces:
         if self.liftoff is not None:
             fmin, softness = self.liftoff
             for i, wheel in enumerate(car.wheel_bodies):
-                contact = car.kt[i] * max(_penetration(car, i), 0.0)
-                excess = contact - fmin
+                # The load fades over the signed deflection, as the catalogue's form has it:
+                # a wheel above its road carries min_force alone (the engine's contact, 0).
+                spring = car.kt[i] * _penetration(car, i)
+                contact = max(spring, 0.0)
+                excess = spring - fmin
                 band = softness * car.kt[i]
                 load = max(excess, 0.0)
                 if band > 0.0:

@@ -9,11 +9,13 @@ public estimator (:class:`~ride7dof_ros.diagnosis.selection.GapDiagnosis` with o
 candidate, whose ``gap_test_`` holds the energy ratio, ``z`` and the p-value of the test that
 the residual follows the inputs). Nothing is hidden, so every energy-test gap is a false alarm:
 the expected rate is :data:`~ride7dof_ros.diagnosis.selection.GAP_ALPHA` when the noise floor's
-uncertainty is right, less when it is conservative; the inputs test, which an unexplained gap
-must pass as well, should reject at :data:`~ride7dof_ros.diagnosis.selection.ALPHA`. Prints per
-control its noise draw, ratio, the noise estimate's relative error, ``z`` and the inputs test's
-p, then per kind the mean and spread of ``z``, the alarms of each test and of both together
-(what would be an ``unexplained`` verdict on a control).
+uncertainty is right, less when it is conservative. The inputs test is the third test for a gap
+at the same level, and a condition an unexplained energy gap must pass as well, at
+:data:`~ride7dof_ros.diagnosis.selection.ALPHA`. Prints per control its noise draw, ratio, the
+noise estimate's relative error, ``z`` and the inputs test's p, then per kind the mean and
+spread of ``z``, the alarms of each test, the gaps either claims (the structure test, which
+needs the full candidate pool, is not run here) and the energy gaps that also follow the inputs
+at ``ALPHA`` (what would be an ``unexplained`` verdict on a control).
 """
 
 from __future__ import annotations
@@ -86,14 +88,19 @@ def main(argv: Sequence[str] | None = None) -> int:
         summary[kind] = zs, ps
     print()
     for kind, (zs, ps) in summary.items():
-        alarms = sum(z > critical for z in zs)
+        alarms = [z > critical for z in zs]
         follows = [p is not None and p <= ALPHA for p in ps]
-        both = sum(z > critical and f for z, f in zip(zs, follows))
+        detects = [p is not None and p <= GAP_ALPHA for p in ps]
+        both = sum(a and f for a, f in zip(alarms, follows))
+        either = sum(a or d for a, d in zip(alarms, detects))
         spread = statistics.stdev(zs) if len(zs) > 1 else float('nan')
         print(f'{kind}: z mean {statistics.fmean(zs):.2f}, sd {spread:.2f}, max {max(zs):.2f}; '
-              f'false gaps {alarms}/{len(zs)} (expected at most {GAP_ALPHA * len(zs):.1f}); '
-              f'inputs test p <= {ALPHA:g} {sum(follows)}/{len(ps)} (expected '
-              f'{ALPHA * len(ps):.1f}); both, an unexplained gap, {both}/{len(zs)}')
+              f'energy gaps {sum(alarms)}/{len(zs)} (expected at most '
+              f'{GAP_ALPHA * len(zs):.1f}); inputs test p <= {GAP_ALPHA:.3g} {sum(detects)}/'
+              f'{len(ps)} (expected {GAP_ALPHA * len(ps):.1f}), p <= {ALPHA:g} {sum(follows)}; '
+              f'a gap by either {either}/{len(zs)} (expected at most '
+              f'{2 * GAP_ALPHA * len(zs):.1f}); an energy gap that follows the inputs, an '
+              f'unexplained verdict, {both}/{len(zs)}')
     return 0
 
 

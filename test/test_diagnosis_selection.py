@@ -13,7 +13,7 @@ from ride7dof_ros.core import road as roads
 from ride7dof_ros.core.scenario import PAPER_SPEED, ForcePulse, Scenario, scenario_from_mapping
 from ride7dof_ros.core.simulation import simulate
 from ride7dof_ros.diagnosis.candidates import get_candidates
-from ride7dof_ros.diagnosis.selection import ALPHA, GapDiagnosis
+from ride7dof_ros.diagnosis.selection import ALPHA, GAP_ALPHA, GapDiagnosis
 from ride7dof_ros.emulator import LEDGE_DROP, emulate, parse_effect
 
 RATE = 500.0
@@ -154,15 +154,21 @@ def test_error_too_small_for_the_energy_test_is_found_by_its_structure():
 
 @pytest.mark.slow
 def test_a_small_error_in_white_noise_passes_the_energy_test_without_a_margin():
-    """A +3 % unsprung mass, a few % of the noise energy: the noise floor's own error decides."""
-    train, holdout = _recordings(['parameter:mu:scale=1.03'], 'symmetric', seed=21)
+    """
+    A +3.5 % unsprung mass, 6 % of the noise energy: the noise floor's own error decides.
+
+    (At +3 %, z = 2.07: a gap at the 2.5 % of each of two tests before the inputs test came,
+    not at the 5/3 % of each of three; the inputs test then shows a gap that only the rating,
+    3 % off, explains: within its tolerance, so no gap.)
+    """
+    train, holdout = _recordings(['parameter:mu:scale=1.035'], 'symmetric', seed=21)
     diag = GapDiagnosis(candidates=['parameter:mu', 'parameter:mass', 'parameter:kt',
                                     'tire_damping'])
     diag.fit(train, holdout)
     test = diag.gap_test_
     assert test['test'] == 'energy' and test['ratio'] < 1.08, test  # under the old 8 % margin
     assert diag.verdict_ == ['parameter:mu'], diag.steps_
-    assert diag.effect_params_['parameter:mu']['scale'] == pytest.approx(1.03, rel=0.01)
+    assert diag.effect_params_['parameter:mu']['scale'] == pytest.approx(1.035, rel=0.01)
 
 
 def _inputs_p(effects: list[str], seed: int) -> float:
@@ -187,6 +193,26 @@ def test_the_inputs_test_holds_its_level_on_noise_and_sees_an_input_driven_error
     assert 0.3 < float(np.median(noise)) < 0.7, noise  # about uniform
     mount = [_inputs_p(['unlisted:engine_mount:mass=40'], seed) for seed in seeds]
     assert sum(p <= ALPHA for p in mount) > len(mount) / 2, mount
+
+
+def test_a_dependence_on_the_inputs_within_a_rating_is_no_gap():
+    """
+    A front damper 4 % off its rating: its residual follows the bumps, but nothing more.
+
+    Energy and structure tests see nothing (the damper's fit stays within the 5 % a rating is
+    known to); the inputs test does (p <= GAP_ALPHA), which lets a candidate explain a gap.
+    None beyond its tolerance does, so the verdict is no gap, not an unexplained one.
+    """
+    train, holdout = _recordings(['parameter:cs_front:scale=1.04'], seed=2)
+    diag = GapDiagnosis(candidates=['parameter:cs_front', 'parameter:cs_rear', 'parameter:mass',
+                                    'sensor_delay'])
+    diag.fit(train, holdout)
+    test = diag.gap_test_
+    assert test['z_energy'] < scipy.stats.norm.ppf(1.0 - GAP_ALPHA), test
+    assert test['inputs_p'] <= GAP_ALPHA, test
+    assert 'a gap by its dependence on the inputs' in diag.steps_[0].reason
+    assert diag.verdict_ == [] and not diag.gap_beyond_noise_ and test['test'] == 'none'
+    assert 'a dependence on the inputs of no certain size' in diag.steps_[-1].reason
 
 
 def test_an_excess_that_does_not_follow_the_inputs_is_no_unexplained_gap():

@@ -335,3 +335,29 @@ def test_calibration_runs_the_energy_test_on_a_drawn_control():
     assert 0.0 < test['noise_error'] < 0.05
     assert abs(test['ratio'] - 1.0) < 4.0 * test['noise_error'] + 0.05, test
     assert test['z'] < 3.0, test
+
+
+@pytest.mark.slow
+def test_a_drawn_damper_error_too_small_for_energy_and_structure_follows_the_inputs(tmp_path):
+    """
+    Seed 935740966's case 9: a front damper 6.6 % softer than its rating.
+
+    On its four drawn recordings the energy test gives z = 1.54 and the best candidate's
+    structure z = 2.98 against 3.04 over the whole pool: ``[]`` until the inputs test, at
+    p = 0.0005, became the third test for a gap (docs/benchmarks.md, session 8).
+    """
+    import gap_benchmark
+
+    from ride7dof_ros.diagnosis.selection import GAP_ALPHA
+
+    engine, _ = gap_benchmark.load_engine('testvehicle')
+    case = cases.draw_case(935740966, 9, 'parameter:cs_front', AVAILABLE)
+    assert case.truths[0].values == {'cs_front': 2895.71}
+    report, output, _ = gap_benchmark.diagnose(
+        gap_benchmark.write_recordings(engine, case, tmp_path), tmp_path / 'report')
+    assert report is not None, output
+    test = report['gap_test']
+    assert test['test'] == 'inputs' and test['inputs_p'] <= GAP_ALPHA, test
+    assert report['verdict'] == ['parameter:cs_front'], report['steps']
+    scale = report['effect_params']['parameter:cs_front']['scale']
+    assert scale == pytest.approx(2895.71 / 3100.0, rel=0.01)

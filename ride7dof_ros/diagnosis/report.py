@@ -11,8 +11,8 @@ number in the report comes from it (no error, energy or localisation is computed
 is accepted), ``summary`` (plain-language lines), ``errors`` (NRMSE before and
 after the accepted effects, overall and per channel, for every train and holdout recording and
 pooled per set), ``unidentifiable`` (effect to reason), ``noise_floor`` (per channel, median
-over the train recordings), ``gap_beyond_noise``, ``gap_test`` (how it was decided: the energy
-or the structure test), ``steps`` (the selection's forward steps),
+over the train recordings), ``gap_beyond_noise``, ``gap_test`` (how it was decided: the energy,
+the structure or the inputs test), ``steps`` (the selection's forward steps),
 ``versions``, ``inputs`` and ``created``.
 
 ``report.html`` embeds its figures as base64 PNG and its style inline: no script, no external

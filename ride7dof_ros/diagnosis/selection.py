@@ -10,7 +10,7 @@ Method (the numbers are the :class:`GapDiagnosis` keyword defaults):
    *noise energy* ``E_n`` the mean of ``(n_c / s_c)^2``, plus what the quantisation of
    measured inputs (a rig's base encoder) moves the prediction by
    (:meth:`GapDiagnosis._input_noise`).
-2. Gap beyond noise, by either of two tests. *Energy*: over all recordings the excess
+2. Gap beyond noise, by any of three tests. *Energy*: over all recordings the excess
    ``sum E - sum E_n`` beyond what the noise would give, against two uncertainties: the spread
    ``sum E`` has when the residual is noise (robust, from 0.25 s blocks) and the standard error
    of ``sum E_n`` itself, an estimate from short quiet windows whose coloured noise leaves few
@@ -23,7 +23,12 @@ Method (the numbers are the :class:`GapDiagnosis` keyword defaults):
    energy is tested against its block-bootstrap spread (``z = removed / sd``; one-sided at
    :data:`GAP_ALPHA`, Bonferroni-corrected over the candidates). When one is significant the gap
    is real; the noise floor, an estimate, is then lowered where needed so that the excess holds
-   at least what the significant ones remove. Otherwise the verdict is ``[]``.
+   at least what the significant ones remove. *Inputs*, when neither shows a gap: the
+   residual's block energies rise with the excitation's, against circular shifts of one
+   against the other (:meth:`GapDiagnosis._follows_inputs`, one-sided at :data:`GAP_ALPHA`):
+   noise, however coloured, does not know where the bumps are, and this test does not rest on
+   the noise estimate. The noise floor is then capped at the holdout energy minus what the
+   structure test's most significant candidate removes. Otherwise the verdict is ``[]``.
 3. Identifiability: each candidate at its ``strong`` value (and, when that is not visible, with
    one parameter at a time at a quarter, three quarters and either end of its range) is
    simulated on every recording; when no such change of the outputs has more energy than
@@ -50,7 +55,8 @@ Method (the numbers are the :class:`GapDiagnosis` keyword defaults):
    difference of gain to the accepted one has a 5 % quantile at or below 0 removes the same
    holdout error within the uncertainty: the two are an *ambiguity* (``ambiguities_``, with
    the test that would separate them); the model goes on with the best, the verdict holds
-   neither. Then, with it included at its fitted values, repeat 2-6 for the parameter errors,
+   neither. Then, with it included at its fitted values, repeat 2-6 (the energy test of
+   what is left at :data:`REMAINING_ALPHA`) for the parameter errors,
    the candidates that helped with what the accepted one leaves (:data:`MIN_POOL_GAIN`), those
    that made the holdout significantly worse alone (they interact with the gap), those never
    tried, and those the recordings reveal only on top of the model so far (identifiability
@@ -110,10 +116,13 @@ from ride7dof_ros.errors import DiagnosisError
 BLOCK_SECONDS = 0.25
 #: Level of the one-sided tests (the 5 % bound of every bootstrap interval).
 ALPHA = 0.05
-#: Level of each of the two tests for a gap (step 2), half of ALPHA, so that together they
-#: claim a gap in pure noise at most ALPHA of the time (Bonferroni); the structure test
+#: Level of each of the three tests for a gap (step 2), a third of ALPHA, so that together
+#: they claim a gap in pure noise at most ALPHA of the time (Bonferroni); the structure test
 #: divides it further by the number of candidates.
-GAP_ALPHA = 0.025
+GAP_ALPHA = ALPHA / 3
+#: Level of the energy test on what the accepted effects leave, once in each later round (a
+#: test of its own, not one of step 2's three): the 2.5 % these rounds were measured at.
+REMAINING_ALPHA = 0.025
 #: Bootstrap resamples.
 BOOTSTRAP = 400
 #: Random circular shifts of the excitation in the test that an unexplained excess follows
@@ -534,11 +543,13 @@ class GapDiagnosis:
     gap_beyond_noise_ : bool
         Whether the nominal model's residual exceeds the noise (either test of step 2).
     gap_test_ : dict
-        How step 2 decided: ``test`` (``'energy'``, ``'structure'`` or ``'none'``), the energy
+        How step 2 decided: ``test`` (``'energy'``, ``'structure'``, ``'inputs'`` or
+        ``'none'``), the energy
         ``ratio`` ``sum E / sum E_n``, its ``z_energy`` and ``noise_error``, the relative
         standard error of ``sum E_n`` (:func:`noise_energy_sd`), ``inputs_p``, the p-value of
         the test that the nominal residual follows the inputs (:meth:`_follows_inputs`; None
-        with too few blocks), which an unexplained energy gap must pass (step 9); for the
+        with too few blocks), the third test for a gap at :data:`GAP_ALPHA` and one an
+        unexplained energy gap must pass at :data:`ALPHA` (step 9); for the
         structure test the ``candidate`` of largest ``z``, ``z`` and ``z_critical``.
     config_ : PlantConfig
         The final model (nominal plus accepted effects at their fitted values).
@@ -596,12 +607,12 @@ class GapDiagnosis:
     def _energy(recs, outs) -> np.ndarray:
         return np.array([float(np.mean(rec.sample_energy(out))) for rec, out in zip(recs, outs)])
 
-    def _gap(self, state: _State) -> tuple[bool, float, float, float]:
+    def _gap(self, state: _State, alpha: float = GAP_ALPHA) -> tuple[bool, float, float, float]:
         """
         Return the energy test of step 2: whether it shows a gap, the excess, ratio and z.
 
         ``z``, the excess energy ``sum E - sum E_n`` over its standard deviation when the
-        residual is noise, must exceed the one-sided :data:`GAP_ALPHA` quantile. Two
+        residual is noise, must exceed the one-sided ``alpha`` quantile. Two
         independent parts make that deviation. The spread of ``sum E`` about the true noise
         energy: that of the recordings' 0.25 s block energies, estimated robustly (1.4826
         median absolute deviations) so that the few blocks an impact's excess fills do not count
@@ -621,7 +632,7 @@ class GapDiagnosis:
                                    for b in blocks)))
         spread = float(np.hypot(spread, state.noise_sd))
         z = (total - noise) / spread if spread > 0.0 else np.inf * np.sign(total - noise)
-        beyond = z > float(scipy.stats.norm.ppf(1.0 - GAP_ALPHA))
+        beyond = z > float(scipy.stats.norm.ppf(1.0 - alpha))
         return bool(beyond), excess, total / max(noise, 1e-300), float(z)
 
     def _follows_inputs(self, state: _State, rng) -> float | None:
@@ -638,14 +649,14 @@ class GapDiagnosis:
         by a random number of blocks (:data:`SHIFTS` draws): a shift keeps both series'
         autocorrelation, which a permutation of blocks would break. It does not rest on the
         noise estimate, which the energy test does. None when the recordings have too few
-        blocks to reach :data:`ALPHA`.
+        blocks to reach :data:`GAP_ALPHA`.
         """
         recs = state.train + state.holdout
         energy = self._blocks(recs, [rec.sample_energy(o) for rec, o in zip(recs, state.outputs)])
         excitation = self._blocks(recs, [rec.response_energy(o)
                                          for rec, o in zip(recs, state.outputs)])
         sizes = [len(e) for e in energy]
-        if np.prod([max(n - 1, 1) for n in sizes], dtype=float) < 1.0 / ALPHA:
+        if np.prod([max(n - 1, 1) for n in sizes], dtype=float) < 1.0 / GAP_ALPHA:
             return None
         # Per recording, the statistic's term at every circular shift of the excitation.
         terms = []
@@ -1039,7 +1050,7 @@ class GapDiagnosis:
     def _round(self, rnd: int, state: _State, pool: list[Candidate], rng,
                progress: tuple[int, int]) -> tuple[Step, list[Trial], list[Trial]]:
         """Fit and score the pool on the current model; return the step, trials and ties."""
-        gap_now, excess_now, _, _ = self._gap(state)
+        gap_now, excess_now, _, _ = self._gap(state, GAP_ALPHA if rnd == 0 else REMAINING_ALPHA)
         cached = self._structure_fits if rnd == 0 else None
         gap_now = gap_now or cached is not None
         base = tuple(f.candidate.name for f in state.accepted)
@@ -1068,13 +1079,19 @@ class GapDiagnosis:
             return Step(rnd + 1, base, gap_now, excess_now, tried, None,
                         f'best candidate {best.name} removes {best.gain:.0%} of the holdout '
                         f'excess (5 % bound {best.gain_ci[0]:.0%}), not enough'), trials, []
-        if state.accepted and near_nominal(best.fit, self.params):
+        # A gap of certain size (the energy test) may be a rating's small error; a gap shown
+        # only by its dependence on the inputs is not sized, and, as in the structure test,
+        # a rating within its tolerance does not make it one.
+        unsized = self.gap_test_['test'] == 'inputs'
+        if (state.accepted or unsized) and near_nominal(best.fit, self.params):
             change = relative_change(best.fit, self.params)
+            left = ('what the forms of the accepted effects leave' if state.accepted else
+                    'a gap shown only by its dependence on the inputs is no larger')
             return Step(rnd + 1, base, gap_now, excess_now, tried, None,
                         f'best candidate {best.name} removes {best.gain:.0%} of what is left, '
                         f'but changes its value by only {change:.1%}, within the '
-                        f'{NOMINAL_TOLERANCE:.0%} a rated value is known to: what the forms of '
-                        f'the accepted effects leave, not another difference'), trials, []
+                        f'{NOMINAL_TOLERANCE:.0%} a rated value is known to: {left}, not '
+                        f'another difference'), trials, []
         named = ', '.join(str(v) for v in best.fit.choice.values() if isinstance(v, str))
         reason = (f'{best.name}{f" ({named})" if named else ""} removes {best.gain:.0%} of the '
                   f'holdout excess (5-95 %: {best.gain_ci[0]:.0%}-{best.gain_ci[1]:.0%})')
@@ -1105,6 +1122,7 @@ class GapDiagnosis:
         if not pool:
             return state
         fits = self._fit_pool(pool, state.config, state.train, 0, 0, len(pool))
+        self._tested = fits, 0.0
         draws = self._resamples(state.holdout, rng)
         before = self._blocks(state.holdout, state.holdout_before)
         critical = float(scipy.stats.norm.ppf(1.0 - GAP_ALPHA / len(pool)))
@@ -1120,6 +1138,7 @@ class GapDiagnosis:
             z = removed / spread if spread > 0.0 else 0.0
             if z > best[1]:
                 best = (cand.name, z)
+                self._tested = fits, removed
             if z > critical:
                 most = max(most, removed)
         self.gap_test_.update(candidate=best[0] or None,
@@ -1131,6 +1150,30 @@ class GapDiagnosis:
         self.gap_beyond_noise_ = True
         self._structure_fits = fits
         total = float(sum(b.sum() for b in before))
+        return dataclasses.replace(state, noise_cap=total - most)
+
+    def _inputs_gap(self, state: _State) -> _State:
+        """
+        Run the inputs test of step 2 after the other two; return the state to go on with.
+
+        A residual whose block energies follow the excitation (``gap_test_['inputs_p']`` at or
+        below :data:`GAP_ALPHA`) is not noise, whatever the noise estimate says: a small rate
+        error spreads a little energy over the bumps of every recording, too little to clear the
+        estimate's own error. The candidate fits of the structure test are kept for the first
+        round, and the holdout noise floor is capped as there, at the holdout energy minus the
+        most a candidate removed: the gap is at least that. Whether that candidate explains
+        the gap is for the acceptance rule of step 6, on its bootstrap interval.
+        """
+        p = self.gap_test_['inputs_p']
+        if p is None or p > GAP_ALPHA:
+            return state
+        self.gap_test_['test'] = 'inputs'
+        self.gap_beyond_noise_ = True
+        fits, most = self._tested
+        self._structure_fits = fits
+        if most <= 0.0:
+            return state
+        total = float(sum(b.sum() for b in self._blocks(state.holdout, state.holdout_before)))
         return dataclasses.replace(state, noise_cap=total - most)
 
     def _describe_gap_test(self) -> None:
@@ -1147,14 +1190,20 @@ class GapDiagnosis:
             structure = (f'{test["candidate"]} removes holdout energy at z = {test["z"]:.2f} '
                          f'against {test["z_critical"]:.2f} for a one-sided '
                          f'{GAP_ALPHA:.1%} test over the candidates')
+        p = test['inputs_p']
+        inputs = ('too few blocks to test' if p is None else
+                  f'p = {p:.2g} over {SHIFTS} circular shifts, a gap from {GAP_ALPHA:.3g}')
         if test['test'] == 'none':
             self.steps_ = [Step(1, (), False, self._nominal_excess, {}, None,
-                                f'within the noise: {energy}, and no structure: {structure}')]
+                                f'within the noise: {energy}, no structure: {structure}, and '
+                                f'no dependence on the inputs ({inputs})')]
         elif self.steps_:
+            kind = ('by its structure' if test['test'] == 'structure' else
+                    f'by its dependence on the inputs (its blocks follow the excitation: '
+                    f'{inputs})')
             first = self.steps_[0]
             self.steps_[0] = dataclasses.replace(
-                first, reason=f'a gap by its structure ({energy}, but {structure}); '
-                + first.reason)
+                first, reason=f'a gap {kind} ({energy}, but {structure}); ' + first.reason)
 
     def _joint(self, trials: list[Trial], state: _State, rnd: int, draws) -> list[Trial]:
         """
@@ -1302,9 +1351,11 @@ class GapDiagnosis:
             train_gain = 1.0 - joint.energies[:len(state.train)].sum() / state.energies[
                 :len(state.train)].sum()
             # On top of accepted effects, a parameter error within its rating's tolerance is
-            # what their forms leave, as for a single candidate (step 6).
-            small = state.accepted and any(near_nominal(f, self.params)
-                                           for f in (joint.accepted[-1], joint.fit))
+            # what their forms leave, and a gap the inputs test alone showed is no larger, as
+            # for a single candidate (step 6).
+            unsized = self.gap_test_['test'] == 'inputs'
+            small = (state.accepted or unsized) and any(
+                near_nominal(f, self.params) for f in (joint.accepted[-1], joint.fit))
             ok = (needed and ci[0] > self.min_gain_lo and gain > self.min_gain
                   and train_gain > 0.0 and not joint.bounds and not small)
             if ok:
@@ -1711,12 +1762,16 @@ class GapDiagnosis:
                               state, np.random.default_rng([self.seed, 1]))}
         self._nominal_excess = excess
         self._structure_fits = None
+        self._tested = None, 0.0
         if not self.gap_beyond_noise_:
             self._report('testing the residual for structure', 0.0)
             state = self._structure(
                 state, [c for c in self.candidates_ if identifiable[c.name]], rng)
+        if not self.gap_beyond_noise_:
+            state = self._inputs_gap(state)
         state, last, uncertain = self._forward_selection(state, identifiable, rng)
         self._structure_fits = None
+        self._tested = None, 0.0
         self._describe_gap_test()
         if len(state.accepted) > 1:
             self._report('re-fitting the accepted effects together', 0.97)
@@ -1755,9 +1810,24 @@ class GapDiagnosis:
         an unmodelled effect would. Such an excess must also follow the excitation
         (:meth:`_follows_inputs` on the nominal model, ``gap_test_['inputs_p']``, one-sided at
         :data:`ALPHA`) to be called a gap; otherwise the verdict is ``[]``,
-        ``gap_beyond_noise_`` is False and a last step says why.
+        ``gap_beyond_noise_`` is False and a last step says why. Shown by the inputs test
+        alone, the gap is a dependence on the inputs of no certain size: it lets a candidate
+        explain a gap too small for the other two tests, but with none accepted there is no
+        evidence of an unmodelled effect beyond the noise (a parameter off its rating by less
+        than :data:`NOMINAL_TOLERANCE` makes such a residual), and the verdict is ``[]``.
         """
         p = self.gap_test_['inputs_p']
+        if self.gap_test_['test'] == 'inputs':
+            self.gap_beyond_noise_ = False
+            self.gap_test_['test'] = 'none'
+            self.steps_.append(Step(
+                len(self.steps_) + 1, (), False, self._nominal_excess, {}, None,
+                f'no gap: the residual follows the excitation (p = {p:.2g} over {SHIFTS} '
+                f'circular shifts, against {GAP_ALPHA:.3g}) but its energy is within the noise '
+                f'(z = {self.gap_test_["z_energy"]:.2f}) and no candidate explains it: a '
+                f'dependence on the inputs of no certain size, such as a parameter off its '
+                f'rating by less than {NOMINAL_TOLERANCE:.0%}, is not an unmodelled effect'))
+            return []
         if self.gap_test_['test'] != 'energy' or p is None or p <= ALPHA:
             return ['unexplained']
         self.gap_beyond_noise_ = False
@@ -1854,6 +1924,6 @@ class _State:
 
 
 __all__ = ['ALPHA', 'GAP_ALPHA', 'MAX_PAIRS', 'MIN_POOL_GAIN', 'NOMINAL_TOLERANCE',
-           'SCALED_UNITS', 'SCALE_PROBE', 'SHIFTS', 'Fit', 'GapDiagnosis', 'Step', 'Trial',
-           'determined_combinations', 'near_nominal', 'noise_energy_sd', 'relative_change',
-           'scaled_config']
+           'REMAINING_ALPHA', 'SCALED_UNITS', 'SCALE_PROBE', 'SHIFTS', 'Fit', 'GapDiagnosis',
+           'Step', 'Trial', 'determined_combinations', 'near_nominal', 'noise_energy_sd',
+           'relative_change', 'scaled_config']

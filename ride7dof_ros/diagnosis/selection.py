@@ -1816,29 +1816,27 @@ class GapDiagnosis:
         evidence of an unmodelled effect beyond the noise (a parameter off its rating by less
         than :data:`NOMINAL_TOLERANCE` makes such a residual), and the verdict is ``[]``.
         """
-        p = self.gap_test_['inputs_p']
-        if self.gap_test_['test'] == 'inputs':
-            self.gap_beyond_noise_ = False
-            self.gap_test_['test'] = 'none'
-            self.steps_.append(Step(
-                len(self.steps_) + 1, (), False, self._nominal_excess, {}, None,
-                f'no gap: the residual follows the excitation (p = {p:.2g} over {SHIFTS} '
-                f'circular shifts, against {GAP_ALPHA:.3g}) but its energy is within the noise '
-                f'(z = {self.gap_test_["z_energy"]:.2f}) and no candidate explains it: a '
-                f'dependence on the inputs of no certain size, such as a parameter off its '
-                f'rating by less than {NOMINAL_TOLERANCE:.0%}, is not an unmodelled effect'))
-            return []
-        if self.gap_test_['test'] != 'energy' or p is None or p <= ALPHA:
+        test = self.gap_test_
+        p = test['inputs_p']
+        if test['test'] == 'inputs':
+            reason = (f'the residual follows the excitation (p = {p:.2g} over {SHIFTS} circular '
+                      f'shifts, against {GAP_ALPHA:.3g}) but its energy is within the noise '
+                      f'(z = {test["z_energy"]:.2f}) and no candidate explains it: a '
+                      f'dependence on the inputs of no certain size, such as a parameter off '
+                      f'its rating by less than {NOMINAL_TOLERANCE:.0%}, is not an unmodelled '
+                      f'effect')
+        elif test['test'] != 'energy' or p is None or p <= ALPHA:
             return ['unexplained']
+        else:
+            reason = (f'no candidate explains the residual energy ({test["ratio"]:.3g} times '
+                      f'the noise energy, z = {test["z_energy"]:.2f}), and its blocks do not '
+                      f'follow the excitation (p = {p:.2g} over {SHIFTS} circular shifts, '
+                      f'against {ALPHA:g}): an excess spread evenly in time is a misestimated '
+                      f'noise floor, not an unmodelled effect')
         self.gap_beyond_noise_ = False
-        self.gap_test_['test'] = 'none'
-        self.steps_.append(Step(
-            len(self.steps_) + 1, (), False, self._nominal_excess, {}, None,
-            f'no gap: no candidate explains the residual energy ({self.gap_test_["ratio"]:.3g} '
-            f'times the noise energy, z = {self.gap_test_["z_energy"]:.2f}), and its blocks do '
-            f'not follow the excitation (p = {p:.2g} over {SHIFTS} circular shifts, against '
-            f'{ALPHA:g}): an excess spread evenly in time is a misestimated noise floor, not an '
-            f'unmodelled effect'))
+        test['test'] = 'none'
+        self.steps_.append(Step(len(self.steps_) + 1, (), False, self._nominal_excess, {}, None,
+                                f'no gap: {reason}'))
         return []
 
     @staticmethod

@@ -88,6 +88,8 @@ Method (the numbers are the :class:`GapDiagnosis` keyword defaults):
    block energies must rise with the excitation's, against circular shifts of one against the
    other (:meth:`GapDiagnosis._follows_inputs`, one-sided at :data:`ALPHA`); an excess spread
    evenly in time is a noise floor misestimated (a wandering bias), and the verdict is ``[]``.
+   One that only the inputs test showed has no certain size: with no candidate beyond its
+   rating's tolerance accepted, the verdict is ``[]`` as well.
 """
 
 from __future__ import annotations

@@ -1049,6 +1049,17 @@ class GapDiagnosis:
                 probes.append(cand.from_unit(unit))
         return probes
 
+    def _rating_tolerance_counts(self, state: _State) -> bool:
+        """
+        Return whether a parameter error within its rating's tolerance is refused here.
+
+        On top of accepted effects it is what their forms leave. Without them, a gap of certain
+        size (the energy test) may be a rating's small error; one shown only by its dependence
+        on the inputs is not sized and, as in the structure test, such an error does not make
+        it one.
+        """
+        return bool(state.accepted) or self.gap_test_['test'] == 'inputs'
+
     def _round(self, rnd: int, state: _State, pool: list[Candidate], rng,
                progress: tuple[int, int]) -> tuple[Step, list[Trial], list[Trial]]:
         """Fit and score the pool on the current model; return the step, trials and ties."""
@@ -1081,11 +1092,7 @@ class GapDiagnosis:
             return Step(rnd + 1, base, gap_now, excess_now, tried, None,
                         f'best candidate {best.name} removes {best.gain:.0%} of the holdout '
                         f'excess (5 % bound {best.gain_ci[0]:.0%}), not enough'), trials, []
-        # A gap of certain size (the energy test) may be a rating's small error; a gap shown
-        # only by its dependence on the inputs is not sized, and, as in the structure test,
-        # a rating within its tolerance does not make it one.
-        unsized = self.gap_test_['test'] == 'inputs'
-        if (state.accepted or unsized) and near_nominal(best.fit, self.params):
+        if self._rating_tolerance_counts(state) and near_nominal(best.fit, self.params):
             change = relative_change(best.fit, self.params)
             left = ('what the forms of the accepted effects leave' if state.accepted else
                     'a gap shown only by its dependence on the inputs is no larger')
@@ -1109,11 +1116,12 @@ class GapDiagnosis:
         """
         Run the structure test of step 2 on the nominal model; return the state to go on with.
 
-        Sets ``gap_beyond_noise_`` and ``gap_test_``. A candidate counts when it lowers the
-        train energy, is not held at a bound and, for a parameter error, payload or gain, is
-        further from the nominal than :data:`NOMINAL_TOLERANCE` (a tire damping fitted 0.1 %
-        off its rating that takes up the quantisation error a repeated rig run shares with its
-        train twin is not a gap). Its removed holdout energy ``R`` (summed over the holdout
+        Sets ``gap_beyond_noise_`` and ``gap_test_``; when no candidate is significant, the
+        inputs test decides (:meth:`_inputs_gap`, given its fits). A candidate counts when it
+        lowers the train energy, is not held at a bound and, for a parameter error, payload or
+        gain, is further from the nominal than :data:`NOMINAL_TOLERANCE` (a tire damping fitted
+        0.1 % off its rating that takes up the quantisation error a repeated rig run shares with
+        its train twin is not a gap). Its removed holdout energy ``R`` (summed over the holdout
         recordings) is compared with the spread of ``R`` over the block-bootstrap resamples.
         On a significant one the fits are kept for the first round, and the holdout noise floor
         is capped at the holdout energy minus the largest significant ``R``: the excess is at
@@ -1122,13 +1130,12 @@ class GapDiagnosis:
         """
         self.gap_test_['test'] = 'none'
         if not pool:
-            return state
+            return self._inputs_gap(state, None, 0.0)
         fits = self._fit_pool(pool, state.config, state.train, 0, 0, len(pool))
-        self._tested = fits, 0.0
         draws = self._resamples(state.holdout, rng)
         before = self._blocks(state.holdout, state.holdout_before)
         critical = float(scipy.stats.norm.ppf(1.0 - GAP_ALPHA / len(pool)))
-        best, most = ('', -np.inf), 0.0
+        best, most, best_removed = ('', -np.inf), 0.0, 0.0
         for cand in pool:
             trial = self._score(fits[cand.name], state, 0, draws)
             if trial.train_gain <= 0.0 or trial.bounds or near_nominal(trial.fit, self.params):
@@ -1139,31 +1146,31 @@ class GapDiagnosis:
                              for idx in draws])
             z = removed / spread if spread > 0.0 else 0.0
             if z > best[1]:
-                best = (cand.name, z)
-                self._tested = fits, removed
+                best, best_removed = (cand.name, z), removed
             if z > critical:
                 most = max(most, removed)
         self.gap_test_.update(candidate=best[0] or None,
                               z=float(best[1]) if np.isfinite(best[1]) else None,
                               z_critical=critical)
         if not best[1] > critical:
-            return state
+            return self._inputs_gap(state, fits, best_removed)
         self.gap_test_['test'] = 'structure'
         self.gap_beyond_noise_ = True
         self._structure_fits = fits
         total = float(sum(b.sum() for b in before))
         return dataclasses.replace(state, noise_cap=total - most)
 
-    def _inputs_gap(self, state: _State) -> _State:
+    def _inputs_gap(self, state: _State, fits: dict | None, removed: float) -> _State:
         """
         Run the inputs test of step 2 after the other two; return the state to go on with.
 
         A residual whose block energies follow the excitation (``gap_test_['inputs_p']`` at or
         below :data:`GAP_ALPHA`) is not noise, whatever the noise estimate says: a small rate
         error spreads a little energy over the bumps of every recording, too little to clear the
-        estimate's own error. The candidate fits of the structure test are kept for the first
-        round, and the holdout noise floor is capped as there, at the holdout energy minus the
-        most a candidate removed: the gap is at least that. Whether that candidate explains
+        estimate's own error. The candidate fits of the structure test (``fits``) are kept for
+        the first round, and the holdout noise floor is capped as there, at the holdout energy
+        minus what its most significant candidate removed (``removed``): the gap is at least
+        that. Whether that candidate explains
         the gap is for the acceptance rule of step 6, on its bootstrap interval.
         """
         p = self.gap_test_['inputs_p']
@@ -1171,12 +1178,11 @@ class GapDiagnosis:
             return state
         self.gap_test_['test'] = 'inputs'
         self.gap_beyond_noise_ = True
-        fits, most = self._tested
         self._structure_fits = fits
-        if most <= 0.0:
+        if removed <= 0.0:
             return state
         total = float(sum(b.sum() for b in self._blocks(state.holdout, state.holdout_before)))
-        return dataclasses.replace(state, noise_cap=total - most)
+        return dataclasses.replace(state, noise_cap=total - removed)
 
     def _describe_gap_test(self) -> None:
         """Say in the first step how step 2 decided (a step of its own when there is no gap)."""
@@ -1352,11 +1358,8 @@ class GapDiagnosis:
                 for t in (first, alone.get(second.name)) if t is not None)
             train_gain = 1.0 - joint.energies[:len(state.train)].sum() / state.energies[
                 :len(state.train)].sum()
-            # On top of accepted effects, a parameter error within its rating's tolerance is
-            # what their forms leave, and a gap the inputs test alone showed is no larger, as
-            # for a single candidate (step 6).
-            unsized = self.gap_test_['test'] == 'inputs'
-            small = (state.accepted or unsized) and any(
+            # As for a single candidate (step 6).
+            small = self._rating_tolerance_counts(state) and any(
                 near_nominal(f, self.params) for f in (joint.accepted[-1], joint.fit))
             ok = (needed and ci[0] > self.min_gain_lo and gain > self.min_gain
                   and train_gain > 0.0 and not joint.bounds and not small)
@@ -1764,16 +1767,12 @@ class GapDiagnosis:
                               state, np.random.default_rng([self.seed, 1]))}
         self._nominal_excess = excess
         self._structure_fits = None
-        self._tested = None, 0.0
         if not self.gap_beyond_noise_:
             self._report('testing the residual for structure', 0.0)
             state = self._structure(
                 state, [c for c in self.candidates_ if identifiable[c.name]], rng)
-        if not self.gap_beyond_noise_:
-            state = self._inputs_gap(state)
         state, last, uncertain = self._forward_selection(state, identifiable, rng)
         self._structure_fits = None
-        self._tested = None, 0.0
         self._describe_gap_test()
         if len(state.accepted) > 1:
             self._report('re-fitting the accepted effects together', 0.97)

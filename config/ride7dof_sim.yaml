@@ -62,8 +62,8 @@ ride7dof_sim:
     # publication rate of displacement/* and suspension/travel (Hz), as imu_rate_hz; 0 = rate_hz
     displacement_rate_hz: 0.0
     # run the loop thread with SCHED_FIFO at this priority (1-99) where the system permits it (a
-    # log line says whether it does; it then waits by sleeping, whatever wait_strategy); 0 = the
-    # normal scheduler
+    # log line says whether it does; it then spins at most 0.1 ms before a deadline, whatever
+    # wait_strategy); 0 = the normal scheduler
     realtime_priority: 10
     # also publish the displacement sensors at the layout's corners: displacement/sprung,
     # displacement/unsprung and suspension/travel (sensor_msgs/JointState, one prismatic joint per

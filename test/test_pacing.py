@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from ride7dof_ros.errors import ParameterError
-from ride7dof_ros.ros.pacing import CALM_SECONDS, LagHistogram, Pacer
+from ride7dof_ros.ros.pacing import CALM_SECONDS, FIFO_SPIN_MARGIN, LagHistogram, Pacer
 
 
 class FakeTime:
@@ -149,6 +149,30 @@ def test_spin_never_sleeps():
         pacer.done(k)
     assert fake.sleeps == []
     assert fake.now >= pacer.deadline(4)
+
+
+@pytest.mark.parametrize('strategy', ['hybrid', 'spin'])
+def test_at_a_realtime_priority_the_loop_spins_only_the_fifo_margin(strategy):
+    fake, pacer = make(strategy, spin_margin=0.0007)
+    pacer.use_realtime_priority()
+    pacer.start()
+    for k in range(20):
+        pacer.wait(k)
+        pacer.done(k)
+    # Every wait after the first slept to FIFO_SPIN_MARGIN before its deadline, then spun.
+    assert len(fake.sleeps) == 19
+    assert all(0.001 - FIFO_SPIN_MARGIN - 5e-6 < s < 0.001 - FIFO_SPIN_MARGIN for s in
+               fake.sleeps)
+    assert fake.now >= pacer.deadline(19) and pacer.late == 0
+
+
+def test_at_a_realtime_priority_sleep_stays_and_a_shorter_margin_is_kept():
+    fake, pacer = make('sleep')
+    pacer.use_realtime_priority()
+    assert pacer.strategy == 'sleep'
+    fake, pacer = make('hybrid', spin_margin=0.00002)
+    pacer.use_realtime_priority()
+    assert pacer.spin_margin_ns == 20_000
 
 
 def test_window_rate_counts_published_steps():

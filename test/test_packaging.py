@@ -75,6 +75,7 @@ def test_colcon_build_installs_the_package(tmp_path):
     assert configs == sorted(p.name for p in (ROOT / 'config').glob('*.yaml')) and configs
     # The installed command line runs from the install space, not from the source tree.
     site = next((prefix / 'lib').glob('python3*/site-packages'))
+    assert (site / PACKAGE / 'ros' / 'fastdds_profile.xml').is_file()  # the node's profile
     env['PYTHONPATH'] = f'{site}{os.pathsep}{env.get("PYTHONPATH", "")}'
     probe = subprocess.run([sys.executable, '-c', f'import {PACKAGE}; print({PACKAGE}.__file__)'],
                            cwd=tmp_path, env=env, capture_output=True, text=True, timeout=60)

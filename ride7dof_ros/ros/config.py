@@ -149,8 +149,8 @@ PARAMETERS: tuple[ParamSpec, ...] = (
               '0 = rate_hz'),
     ParamSpec('realtime_priority', 10,
               'run the loop thread with SCHED_FIFO at this priority (1-99) where the system '
-              'permits it (a log line says whether it does; it then waits by sleeping, '
-              'whatever wait_strategy); 0 = the normal scheduler'),
+              'permits it (a log line says whether it does; it then spins at most 0.1 ms '
+              'before a deadline, whatever wait_strategy); 0 = the normal scheduler'),
     ParamSpec('sensors.displacement', False,
               "also publish the displacement sensors at the layout's corners: "
               'displacement/sprung, displacement/unsprung and suspension/travel '

@@ -124,6 +124,7 @@ from ride7dof_ros.ros.config import (
 )
 from ride7dof_ros.ros.inputs import InputChannel, SequenceGaps
 from ride7dof_ros.ros.pacing import Pacer
+from ride7dof_ros.ros.participant import use_node_profile
 
 NODE_NAME = 'ride7dof_sim'
 #: Exit codes: bad configuration, model diverged with ``on_divergence:=stop``.
@@ -587,10 +588,11 @@ class SimNode(Node):
         Run this (the loop's) thread with SCHED_FIFO when asked and permitted; log either.
 
         Not for an unpaced loop (``real_time_factor`` 0), which never waits: at SCHED_FIFO it
-        would hold a core against every other process. A paced one at SCHED_FIFO waits by
-        sleeping alone, whatever ``wait_strategy``: it wakes on time without spinning (the
-        scheduler preempts a normal thread for it, and gives it no timer slack), and a thread
-        that spins at that priority would take a core from every other process.
+        would hold a core against every other process. A paced one at SCHED_FIFO spins at most
+        :data:`~ride7dof_ros.ros.pacing.FIFO_SPIN_MARGIN` before each deadline
+        (:meth:`~ride7dof_ros.ros.pacing.Pacer.use_realtime_priority`): the scheduler preempts
+        a normal thread for it as soon as its sleep ends, and a longer spin at that priority
+        would take a core from every other process.
         """
         priority = self.config.realtime_priority
         if not priority:
@@ -607,10 +609,11 @@ class SimNode(Node):
                      f'the loop ({err}); running with the normal scheduler (allow it with an '
                      f'rtprio limit in /etc/security/limits.conf or CAP_SYS_NICE)')
             return
+        pacer.use_realtime_priority()
         waits = ''
         if pacer.strategy != 'sleep':
-            waits = f'; wait_strategy {pacer.strategy} waits by sleeping alone at this priority'
-            pacer.strategy = 'sleep'
+            waits = (f'; wait_strategy {self.config.wait_strategy} spins only the last '
+                     f'{pacer.spin_margin_ns / 1e3:g} us before each deadline at this priority')
         log.info(f'the loop thread runs with SCHED_FIFO priority {priority}{waits}')
 
     def _log_start(self, run: _Run) -> None:
@@ -994,6 +997,7 @@ def main(args: list[str] | None = None) -> int:
     SIGINT and SIGTERM end the loop cleanly (see :class:`SimNode`) with exit code 0; a second
     one stops at once.
     """
+    profile = use_node_profile()  # before the participant exists
     try:
         rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     except Exception as err:  # rclpy raises its own errors for bad --ros-args
@@ -1012,6 +1016,7 @@ def main(args: list[str] | None = None) -> int:
     code = 0
     try:
         node = SimNode(stop)
+        node.get_logger().info(profile)
         code = node.run()
     except Ride7dofError as err:
         print(f'{NODE_NAME}: error: {" ".join(str(err).split())}', file=sys.stderr)

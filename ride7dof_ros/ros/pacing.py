@@ -17,6 +17,11 @@ were late (other processes hold the loop back, not a single hiccup), it only sle
 :data:`CALM_SECONDS` after the last late step, so that it does not also burn the CPU they need
 (its wake-ups are then the OS's, some 0.1 ms late, instead of a few µs).
 
+A loop thread at a real-time priority (:meth:`Pacer.use_realtime_priority`) spins at most
+:data:`FIFO_SPIN_MARGIN` before a deadline: there the scheduler gives the thread the core as soon
+as its sleep ends, so a short spin covers the wake-up's own latency, while a longer one would
+hold a core that no process at the normal priority can take from it.
+
 Nothing here imports rclpy.
 """
 
@@ -42,6 +47,10 @@ CALM_SECONDS = 1.0
 #: the CPU they need. (At 0.01 the quiet-machine bursts tripped it: p99 publication lag 1.7-2.3x
 #: the bare loop's, against 1.3x without it.)
 CALM_LATE = 0.1
+#: Longest spin before a deadline at a real-time priority (s). Twice the p99 of how late the
+#: sleep of a SCHED_FIFO thread ends on a 2-core VM (36-59 µs, docs/benchmarks.md), so the spin
+#: absorbs it; it costs a tenth of a core at 1 kHz.
+FIFO_SPIN_MARGIN = 0.0001
 
 
 class LagHistogram:
@@ -151,6 +160,19 @@ class Pacer:
         self.wake_total = LagHistogram()
         self._window_start = (0, 0)
 
+    def use_realtime_priority(self) -> None:
+        """
+        Wait as a thread at a real-time priority should: spin at most :data:`FIFO_SPIN_MARGIN`.
+
+        ``sleep`` stays as it is; ``hybrid`` and ``spin`` sleep to ``min(spin_margin,
+        FIFO_SPIN_MARGIN)`` before each deadline, then spin (and ``hybrid`` still only sleeps
+        while the loop is held back).
+        """
+        if self.strategy == 'sleep':
+            return
+        self.strategy = 'hybrid'
+        self.spin_margin_ns = min(self.spin_margin_ns, int(FIFO_SPIN_MARGIN * 1e9))
+
     def start(self) -> int:
         """Start the schedule now (step 0 is due at once); return the start time (ns)."""
         self.t0 = self._clock()
@@ -243,4 +265,4 @@ class Pacer:
         return elapsed, rate
 
 
-__all__ = ['CALM_SECONDS', 'LagHistogram', 'Pacer', 'WAIT_STRATEGIES']
+__all__ = ['CALM_SECONDS', 'FIFO_SPIN_MARGIN', 'LagHistogram', 'Pacer', 'WAIT_STRATEGIES']

@@ -285,7 +285,8 @@ def run_one(rate: float, strategy: str, seconds: float, env: dict, fuzz: bool = 
                '-p', f'rate_hz:={rate}', '-p', f'wait_strategy:={strategy}',
                '-p', f'duration:={seconds}',
                # the normal scheduler, so that the strategies differ (at SCHED_FIFO, the
-               # default where permitted, every one sleeps); --node-args may say otherwise
+               # default where permitted, hybrid and spin both spin only FIFO_SPIN_MARGIN);
+               # --node-args or a strategy's own parameters may say otherwise
                '-p', 'realtime_priority:=0',
                '-p', 'wait_for_subscribers:=20.0', '-p', 'diagnostics_period:=1.0']
         for arg in node_args:

@@ -1157,8 +1157,7 @@ class GapDiagnosis:
         self.gap_test_['test'] = 'structure'
         self.gap_beyond_noise_ = True
         self._structure_fits = fits
-        total = float(sum(b.sum() for b in before))
-        return dataclasses.replace(state, noise_cap=total - most)
+        return self._noise_capped(state, most)
 
     def _inputs_gap(self, state: _State, fits: dict | None, removed: float) -> _State:
         """
@@ -1170,8 +1169,8 @@ class GapDiagnosis:
         estimate's own error. The candidate fits of the structure test (``fits``) are kept for
         the first round, and the holdout noise floor is capped as there, at the holdout energy
         minus what its most significant candidate removed (``removed``): the gap is at least
-        that. Whether that candidate explains
-        the gap is for the acceptance rule of step 6, on its bootstrap interval.
+        that. Whether that candidate explains the gap is for the acceptance rule of step 6, on
+        its bootstrap interval.
         """
         p = self.gap_test_['inputs_p']
         if p is None or p > GAP_ALPHA:
@@ -1181,6 +1180,10 @@ class GapDiagnosis:
         self._structure_fits = fits
         if removed <= 0.0:
             return state
+        return self._noise_capped(state, removed)
+
+    def _noise_capped(self, state: _State, removed: float) -> _State:
+        """Return the state with the holdout noise floor capped at its energy minus ``removed``."""
         total = float(sum(b.sum() for b in self._blocks(state.holdout, state.holdout_before)))
         return dataclasses.replace(state, noise_cap=total - removed)
 

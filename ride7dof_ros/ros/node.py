@@ -853,8 +853,9 @@ class _PolledGroup(CallbackGroup):
     The executor leaves entities whose group cannot execute out of its wait set, so it neither
     wakes up for them nor competes with the loop for them. Taking directly costs ~1 us when
     nothing is queued and drains every queued message, where a pass of the executor costs
-    ~150 us per message; the node also receives its own applied-input messages on these
-    topics, which would otherwise cost that much every step.
+    ~150 us per message; without its Fast DDS profile (:mod:`ride7dof_ros.ros.participant`)
+    the node also receives its own applied-input messages on these topics, which would otherwise
+    cost that much every step.
     """
 
     def can_execute(self, entity) -> bool:

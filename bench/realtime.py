@@ -14,11 +14,20 @@ the same :class:`~ride7dof_ros.ros.pacing.Pacer` with ``spin``, publishing to th
 subscriber. The ``/bare`` column divides each run's p99 lag by the bare loop's, measured in the
 same benchmark run: what the simulator adds over what rclpy and DDS alone cost here.
 
+``--wait-baseline`` runs, in every round, a second bare loop that waits as the node does by
+default (its default ``wait_strategy`` and ``realtime_priority``: at SCHED_FIFO where permitted,
+it sleeps to :data:`~ride7dof_ros.ros.pacing.FIFO_SPIN_MARGIN` before each deadline and spins the
+rest), and a ``/wait`` column with each node run's p99 over that loop's. The spinning bare loop
+keeps its core awake all the time; on a VM, code that runs after a sleep runs slower (the
+publication of the same ten messages too), so ``/bare`` also holds what not spinning a core
+costs, and ``/wait`` only what the simulator adds to the same wait.
+
 Usage::
 
     .venv/bin/python bench/realtime.py [--seconds 20] [--rates 500 1000 2000]
                                        [--strategies sleep hybrid spin] [--fuzz]
                                        [--node-args NAME:=VALUE ...] [--repeat N]
+                                       [--wait-baseline]
 
 ``--node-args`` passes more parameters to the node (e.g. ``spin_margin:=0.0005``). A strategy
 may carry parameters of its own run, joined with ``+`` (``hybrid+spin_margin:=0.001``), to
@@ -26,10 +35,11 @@ compare variants of the node in one benchmark run.
 
 ``--repeat N`` interleaves the runs: bare loop, every strategy, bare loop, every strategy, ...
 (N times), and ends with a summary per rate and strategy of the per-pair ratio (each run's p99
-over the bare loop's run just before it): median, lowest and highest, and the same over the
+over the bare loop's run of the same round): median, lowest and highest, and the same over the
 *quiet* pairs only, those in which neither run saw more than :data:`QUIET_FOREIGN` % of a core
-used by processes other than the benchmark's own (``foreign`` column, from ``/proc/stat`` minus
-the benchmark's children), such as another user's job. Single runs of 20 s vary too much for a
+used by processes other than the benchmark's own (``foreign`` column: the machine's busy time,
+its cores times the wall time less their idle time in ``/proc/stat``, minus the CPU time of the
+benchmark and its children), such as another user's job. Single runs of 20 s vary too much for a
 ratio of one pair to mean anything (the bare loop alone gave 332-481 µs p99 in three runs).
 
 ``--fuzz`` adds a process that publishes seeded bad and good commands on both input topics in
@@ -53,8 +63,10 @@ import subprocess
 import sys
 import time
 
-#: Topics the node publishes every step (the default scenario has no actuator forces).
+#: Clock ticks per second of /proc/stat, and the machine's cores.
 TICKS = os.sysconf('SC_CLK_TCK')
+CPUS = os.cpu_count()
+#: Topics the node publishes every step (the default scenario has no actuator forces).
 STEP_TOPICS = ('imu/body', *(f'accel/sprung/{c}' for c in ('fl', 'fr', 'rl', 'rr')),
                *(f'accel/unsprung/{c}' for c in ('fl', 'fr', 'rl', 'rr')), 'road/wheel_heights')
 #: Most CPU (% of one core) that other processes may use during a run of a *quiet* pair.
@@ -178,8 +190,10 @@ def bare_loop(args: argparse.Namespace) -> int:
 
     The baseline: the node's publishers and QoS and its message bytes (patched stamps, applied
     road labels), serialised before each deadline as the node does, without the model, inputs,
-    diagnostics or executor. Like the counter, it exits with its threads' tracebacks should it
-    hang (60 s after the run should have ended).
+    diagnostics or executor. With ``--realtime-priority`` above 0 it runs at SCHED_FIFO where
+    permitted and waits as the node then does (``fifo`` in its figures says whether it was
+    permitted). Like the counter, it exits with its threads' tracebacks should it hang (60 s
+    after the run should have ended).
     """
     import faulthandler
 
@@ -211,6 +225,14 @@ def bare_loop(args: argparse.Namespace) -> int:
             pub.get_subscription_count() > 0 for pub in (*imu_pubs, road_pub)):
         time.sleep(0.02)
     pacer = Pacer(args.rate, strategy=args.strategy)
+    fifo = False
+    if args.realtime_priority > 0:
+        try:
+            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(args.realtime_priority))
+            fifo = True
+            pacer.use_realtime_priority()
+        except OSError:
+            pass  # as the node does: the normal scheduler
     steps = int(round(args.seconds * args.rate)) + 1
     step_ns = 1e9 / args.rate
     start_ns = time.time_ns()
@@ -237,18 +259,25 @@ def bare_loop(args: argparse.Namespace) -> int:
                'lag_p50_total_us': total.percentile(50.0),
                'lag_p99_total_us': total.percentile(99.0),
                'lag_max_total_us': total.max_ns / 1e3,
-               'wake_lag_p99_total_us': wake.percentile(99.0)}, sys.stdout)
+               'wake_lag_p99_total_us': wake.percentile(99.0), 'fifo': fifo}, sys.stdout)
     print(flush=True)
     node.destroy_node()
     rclpy.try_shutdown()
     return 0
 
 
-def busy_ticks() -> int:
-    """Return the machine's busy CPU time so far (clock ticks, every core, from /proc/stat)."""
+def idle_seconds() -> float:
+    """
+    Return the time (s) the machine's cores have been idle so far (``/proc/stat``, every core).
+
+    Idle and iowait time are measured at each entry to and exit from the idle loop, whereas the
+    busy fields (user, system, ...) are sampled at the scheduler tick: a thread that wakes with
+    the tick, as a 1 kHz loop does, is counted busy at nearly every tick however little it runs.
+    So busy time is the cores' wall time less this.
+    """
     with open('/proc/stat') as stat:
         fields = [int(v) for v in stat.readline().split()[1:]]
-    return sum(fields) - fields[3] - fields[4]  # all but idle and iowait
+    return (fields[3] + fields[4]) / TICKS
 
 
 def children_seconds() -> float:
@@ -258,14 +287,16 @@ def children_seconds() -> float:
 
 
 def run_one(rate: float, strategy: str, seconds: float, env: dict, fuzz: bool = False,
-            bare: bool = False, node_args: tuple[str, ...] = ()) -> dict:
+            bare: bool = False, node_args: tuple[str, ...] = (),
+            realtime_priority: int = 0) -> dict:
     """
     Run the node (or the bare loop) and the counter once; return the measured figures.
 
     ``foreign`` is the CPU (% of one core over the run) that the machine spent outside this
     benchmark and its processes: another user's job that disturbed the run.
+    ``realtime_priority`` is the bare loop's (the node takes its own from ``node_args``).
     """
-    ticks0, own0, self0 = busy_ticks(), children_seconds(), time.process_time()
+    idle0, own0, self0 = idle_seconds(), children_seconds(), time.process_time()
     wall_start = time.monotonic()
     counter = subprocess.Popen([sys.executable, __file__, '--subscriber',
                                 '--timeout', str(seconds + 60)], env=env,
@@ -279,7 +310,7 @@ def run_one(rate: float, strategy: str, seconds: float, env: dict, fuzz: bool = 
     wall0 = time.monotonic()
     if bare:
         cmd = [sys.executable, __file__, '--bare', '--rate', str(rate), '--strategy', strategy,
-               '--seconds', str(seconds)]
+               '--seconds', str(seconds), '--realtime-priority', str(realtime_priority)]
     else:
         cmd = [sys.executable, '-m', 'ride7dof_ros.ros.node', '--ros-args',
                '-p', f'rate_hz:={rate}', '-p', f'wait_strategy:={strategy}',
@@ -307,7 +338,8 @@ def run_one(rate: float, strategy: str, seconds: float, env: dict, fuzz: bool = 
         out, _ = counter.communicate()
     span = time.monotonic() - wall_start
     own = children_seconds() - own0 + time.process_time() - self0
-    foreign = 100.0 * max((busy_ticks() - ticks0) / TICKS - own, 0.0) / span
+    busy = CPUS * span - (idle_seconds() - idle0)
+    foreign = 100.0 * max(busy - own, 0.0) / span
     data = json.loads(out) if out.strip() else {'counts': {}, 'spans': {}, 'reports': []}
     if bare:
         final = json.loads(bare_out) if bare_out else {}
@@ -334,6 +366,7 @@ def run_one(rate: float, strategy: str, seconds: float, env: dict, fuzz: bool = 
         'p99': float(final.get('lag_p99_total_us', 'nan')),
         'max': float(final.get('lag_max_total_us', 'nan')),
         'wake99': float(final.get('wake_lag_p99_total_us', 'nan')),
+        'fifo': bool(final.get('fifo', False)),
         'late': int(final.get('late_steps', -1)), 'skipped': int(final.get('skipped_steps', -1)),
         'cpu': 100.0 * (usage.ru_utime + usage.ru_stime) / wall,
         'foreign': foreign,
@@ -356,6 +389,8 @@ def summarise(values: list[float]) -> str:
 
 
 def main() -> int:
+    from ride7dof_ros.ros.config import defaults
+
     parser = argparse.ArgumentParser(description=__doc__.split('\n')[1])
     parser.add_argument('--seconds', type=float, default=20.0, help='length of each run (s)')
     parser.add_argument('--rates', type=float, nargs='+', default=[500.0, 1000.0, 2000.0])
@@ -367,12 +402,15 @@ def main() -> int:
     parser.add_argument('--node-args', nargs='+', default=[], metavar='NAME:=VALUE',
                         help='more parameters of the node')
     parser.add_argument('--repeat', type=int, default=1, help='run everything this many times')
+    parser.add_argument('--wait-baseline', action='store_true',
+                        help="also run a bare loop that waits as the node's default does")
     parser.add_argument('--subscriber', action='store_true', help=argparse.SUPPRESS)
     parser.add_argument('--fuzzer', action='store_true', help=argparse.SUPPRESS)
     parser.add_argument('--timeout', type=float, default=120.0, help=argparse.SUPPRESS)
     parser.add_argument('--bare', action='store_true', help=argparse.SUPPRESS)
     parser.add_argument('--rate', type=float, default=1000.0, help=argparse.SUPPRESS)
     parser.add_argument('--strategy', default='spin', help=argparse.SUPPRESS)
+    parser.add_argument('--realtime-priority', type=int, default=0, help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.subscriber:
         return subscriber(args)
@@ -382,11 +420,15 @@ def main() -> int:
         return fuzzer(args)
     env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
     # A domain of its own for every run, so a process left over from one cannot disturb the next.
-    domains = [args.domain + i
-               for i in range(args.repeat * len(args.rates) * (len(args.strategies) + 1))]
+    bares = ['bare', 'bare wait'] if args.wait_baseline else ['bare']
+    domains = [args.domain + i for i in range(
+        args.repeat * len(args.rates) * (len(args.strategies) + len(bares)))]
+    wait = defaults()  # the node's default wait, for the bare loop of --wait-baseline
+    wait_strategy, wait_priority = wait['wait_strategy'], wait['realtime_priority']
     header = (f'{"rate":>6} {"wait":>11} {"achieved":>9} {"topic/s":>15} {"lost":>5} '
               f'{"@start":>6} {"speed/s":>7} {"drift ms":>8} {"p50 us":>7} {"p99 us":>7} '
-              f'{"max us":>8} {"/bare":>5} {"wake99":>7} '
+              f'{"max us":>8} {"/bare":>5} ' + (f'{"/wait":>5} ' if args.wait_baseline else '')
+              + f'{"wake99":>7} '
               f'{"late":>6} {"skip":>5} {"calm":>5} {"cpu %":>6} {"exit":>4} {"load":>5} '
               f'{"foreign":>7}'
               + (f' {"rejected":>8}' if args.fuzz else ''))
@@ -397,43 +439,61 @@ def main() -> int:
           'them, before its subscription matched); lag: end '
           "of a step's publication (all its messages sent) behind its deadline, wake99: p99 of "
           "its start (node's /diagnostics); /bare: p99 lag over the bare loop's at the same "
-          'rate (rclpy publishers alone, spin wait); drift: simulated minus wall time at the '
+          'rate (rclpy publishers alone, spin wait); '
+          + (f"/wait: over the bare loop's that waits as the node's default ({wait_strategy}, "
+             f'realtime_priority {wait_priority}); ' if args.wait_baseline else '')
+          + 'drift: simulated minus wall time at the '
           'end; calm: waits of hybrid that only slept (held back); cpu: the node process; '
           'load: 1-minute load average after the run; foreign: CPU of other processes during '
           'the run (% of one core)'
           + (f'; node parameters: {" ".join(args.node_args)}' if args.node_args else ''))
     print(header)
-    ratios: dict[tuple[float, str], list[tuple[float, bool]]] = {}
+    ratios: dict[tuple[float, str, str], list[tuple[float, bool]]] = {}
     for rate in [rate for _ in range(args.repeat) for rate in args.rates]:
-        baseline = None
-        for strategy in ('bare', *args.strategies):
+        baselines: dict[str, dict] = {}
+        for strategy in (*bares, *args.strategies):
             env['ROS_DOMAIN_ID'] = str(domains.pop(0))
             if strategy == 'bare':
-                r = baseline = run_one(rate, 'spin', args.seconds, env, args.fuzz, bare=True)
+                r = run_one(rate, 'spin', args.seconds, env, args.fuzz, bare=True)
+            elif strategy == 'bare wait':
+                r = run_one(rate, wait_strategy, args.seconds, env, args.fuzz, bare=True,
+                            realtime_priority=wait_priority)
+                r['strategy'] = 'bare wait'
             else:
-                wait, *own = strategy.split('+')
-                r = run_one(rate, wait, args.seconds, env, args.fuzz,
+                wait_name, *own = strategy.split('+')
+                r = run_one(rate, wait_name, args.seconds, env, args.fuzz,
                             node_args=(*args.node_args, *own))
                 r['strategy'] = strategy
-            ratio = r['p99'] / baseline['p99'] if baseline['p99'] > 0 else math.nan
-            if strategy != 'bare':
-                quiet = max(r['foreign'], baseline['foreign']) <= QUIET_FOREIGN
-                ratios.setdefault((rate, strategy), []).append((ratio, quiet))
+            if strategy in bares:
+                baselines[strategy] = r
+            if strategy == 'bare wait' and wait_priority and not r['fifo']:
+                print('(SCHED_FIFO not permitted: the bare wait loop below waited at the normal '
+                      'scheduler)')
+            cells = {}
+            for base in bares:
+                ref = baselines.get(base)
+                cells[base] = (r['p99'] / ref['p99'] if ref is not None and ref['p99'] > 0
+                               else math.nan)
+                if strategy not in bares:
+                    quiet = max(r['foreign'], ref['foreign']) <= QUIET_FOREIGN
+                    ratios.setdefault((rate, strategy, base), []).append((cells[base], quiet))
             print(f'{r["rate"]:>6g} {r["strategy"]:>11} {r["achieved"]:>9.2f} '
                   f'{r["per_topic_min"]:>7.1f}-{r["per_topic_max"]:<7.1f} {r["lost"]:>5d} '
                   f'{r["late_start"]:>6d} '
                   f'{r["speed_hz"]:>7.2f} {r["drift_ms"]:>8.3f} {r["p50"]:>7.0f} '
-                  f'{r["p99"]:>7.0f} {r["max"]:>8.0f} {ratio:>5.2f} '
-                  f'{r["wake99"]:>7.0f} '
+                  f'{r["p99"]:>7.0f} {r["max"]:>8.0f} '
+                  + ''.join(f'{cells[base]:>5.2f} ' for base in bares)
+                  + f'{r["wake99"]:>7.0f} '
                   f'{r["late"]:>6d} {r["skipped"]:>5d} {r["calm"]:>5d} '
                   f'{r["cpu"]:>6.1f} {r["exit"]:>4d} {os.getloadavg()[0]:>5.2f} '
                   f'{r["foreign"]:>7.1f}'
                   + (f' {r["rejected"]:>8d}' if args.fuzz else ''), flush=True)
     if args.repeat > 1:
-        print(f"p99 over the bare loop's p99 of the same pair ({args.repeat} pairs; quiet: "
+        print(f"p99 over the p99 of the same round's bare loop ({args.repeat} pairs; quiet: "
               f'neither run with more than {QUIET_FOREIGN:g} % of a core foreign)')
-        for (rate, strategy), values in ratios.items():
-            print(f'{rate:>6g} {strategy:>11} {summarise([v for v, _ in values])}; quiet '
+        for (rate, strategy, base), values in ratios.items():
+            print(f'{rate:>6g} {strategy:>11} /{base.split()[-1]:<4} '
+                  f'{summarise([v for v, _ in values])}; quiet '
                   f'{summarise([v for v, quiet in values if quiet])}')
     return 0
 

@@ -1,3 +1,6 @@
+# Copyright 2026 The ride7dof_ros authors
+# SPDX-License-Identifier: Apache-2.0
+
 """Setup script of the ride7dof_ros ament_python package."""
 
 from glob import glob

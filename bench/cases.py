@@ -1,3 +1,6 @@
+# Copyright 2026 The ride7dof_ros authors
+# SPDX-License-Identifier: Apache-2.0
+
 """
 Drawn cases of the gap benchmark: effects, magnitudes and tests from physical ranges, seeded.
 

@@ -1,3 +1,6 @@
+# Copyright 2026 The ride7dof_ros authors
+# SPDX-License-Identifier: Apache-2.0
+
 """
 Load benchmark of the ``ride7dof_sim`` node: input floods and CPU contention (issue 10).
 

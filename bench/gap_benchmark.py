@@ -1,3 +1,6 @@
+# Copyright 2026 The ride7dof_ros authors
+# SPDX-License-Identifier: Apache-2.0
+
 """
 Benchmark of the gap diagnosis on drawn cases: effects and magnitudes from physical ranges.
 

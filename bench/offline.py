@@ -1,3 +1,6 @@
+# Copyright 2026 The ride7dof_ros authors
+# SPDX-License-Identifier: Apache-2.0
+
 """
 Offline simulator against scipy's ``solve_ivp`` on the same ISO 8608 road.
 

@@ -1,3 +1,6 @@
+# Copyright 2026 The ride7dof_ros authors
+# SPDX-License-Identifier: Apache-2.0
+
 """
 Soak test of the ``ride7dof_sim`` node with its recorder and an external actuator publisher.
 

@@ -1,3 +1,6 @@
+# Copyright 2026 The ride7dof_ros authors
+# SPDX-License-Identifier: Apache-2.0
+
 """
 Real-time 7-DOF full-vehicle ride simulator for ROS 2 and a sim-to-real gap diagnosis.
 

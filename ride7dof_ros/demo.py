@@ -1,3 +1,6 @@
+# Copyright 2026 The ride7dof_ros authors
+# SPDX-License-Identifier: Apache-2.0
+
 """
 ``make demo``: the seed's own figures through the real ROS 2 node, then its own sim-to-real gap.
 

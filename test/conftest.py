@@ -1,3 +1,6 @@
+# Copyright 2026 The ride7dof_ros authors
+# SPDX-License-Identifier: Apache-2.0
+
 """Shared fixtures: an isolated ROS 2 environment per test process."""
 
 from __future__ import annotations

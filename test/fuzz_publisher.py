@@ -1,3 +1,6 @@
+# Copyright 2026 The ride7dof_ros authors
+# SPDX-License-Identifier: Apache-2.0
+
 """
 Fuzz publisher of the simulator's input topics, run as a process of its own by test_node_fuzz.
 

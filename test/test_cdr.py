@@ -1,3 +1,6 @@
+# Copyright 2026 The ride7dof_ros authors
+# SPDX-License-Identifier: Apache-2.0
+
 """
 The CDR bytes the node writes in place decode, with an independent reader, to the values written.
 

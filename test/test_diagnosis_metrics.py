@@ -1,3 +1,6 @@
+# Copyright 2026 The ride7dof_ros authors
+# SPDX-License-Identifier: Apache-2.0
+
 """Tests of the diagnosis metrics (residuals, scales, noise floor, NRMSE, body channels)."""
 
 from __future__ import annotations

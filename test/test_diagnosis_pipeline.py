@@ -1,3 +1,6 @@
+# Copyright 2026 The ride7dof_ros authors
+# SPDX-License-Identifier: Apache-2.0
+
 """The diagnosis pipeline: one typed result, physical ranges, payloads, bounds, ambiguities."""
 
 from __future__ import annotations

@@ -1,3 +1,6 @@
+# Copyright 2026 The ride7dof_ros authors
+# SPDX-License-Identifier: Apache-2.0
+
 """The node's sample feed to its recorder: records through a pipe, never blocking the writer."""
 
 import fcntl

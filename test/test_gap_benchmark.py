@@ -1,3 +1,6 @@
+# Copyright 2026 The ride7dof_ros authors
+# SPDX-License-Identifier: Apache-2.0
+
 """
 The drawing and scoring logic of the gap benchmark (``bench/cases.py``), without a diagnosis.
 

@@ -1,3 +1,6 @@
+# Copyright 2026 The ride7dof_ros authors
+# SPDX-License-Identifier: Apache-2.0
+
 """The ``ride7dof gap`` command: no rclpy, one-line errors, end to end on small recordings."""
 
 from __future__ import annotations

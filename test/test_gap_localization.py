@@ -1,3 +1,6 @@
+# Copyright 2026 The ride7dof_ros authors
+# SPDX-License-Identifier: Apache-2.0
+
 """Localisation of the nominal model's residual: channels, mode-based bands, road events."""
 
 from __future__ import annotations

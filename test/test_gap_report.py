@@ -1,3 +1,6 @@
+# Copyright 2026 The ride7dof_ros authors
+# SPDX-License-Identifier: Apache-2.0
+
 """The gap report: report.json keys and types, a self-contained report.html, no overwrite."""
 
 from __future__ import annotations

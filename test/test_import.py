@@ -1,3 +1,6 @@
+# Copyright 2026 The ride7dof_ros authors
+# SPDX-License-Identifier: Apache-2.0
+
 """
 Tests of ``ride7dof import``: every format round-tripped, the sample grid, a quarter-car rig.
 

@@ -1,3 +1,6 @@
+# Copyright 2026 The ride7dof_ros authors
+# SPDX-License-Identifier: Apache-2.0
+
 """
 Property tests of ``ride7dof import`` under bad files and maps: ImportDataError or a recording.
 

@@ -1,3 +1,6 @@
+# Copyright 2026 The ride7dof_ros authors
+# SPDX-License-Identifier: Apache-2.0
+
 """
 Tests of the MuJoCo emulator: nominal agreement with the linear model, the tire contact, effects.
 

@@ -1,3 +1,6 @@
+# Copyright 2026 The ride7dof_ros authors
+# SPDX-License-Identifier: Apache-2.0
+
 """
 Integration tests of the ``ride7dof_sim`` node: it runs as its own process, driven over DDS.
 

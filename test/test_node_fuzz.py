@@ -1,3 +1,6 @@
+# Copyright 2026 The ride7dof_ros authors
+# SPDX-License-Identifier: Apache-2.0
+
 """
 The simulator node under bad input and load (issue 4): fuzzed inputs from another process.
 

@@ -1,3 +1,6 @@
+# Copyright 2026 The ride7dof_ros authors
+# SPDX-License-Identifier: Apache-2.0
+
 """
 The node in the reduced layouts: a quarter car and a half-pitch car, driven over DDS.
 

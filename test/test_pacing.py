@@ -1,3 +1,6 @@
+# Copyright 2026 The ride7dof_ros authors
+# SPDX-License-Identifier: Apache-2.0
+
 """Tests of the absolute-deadline pacer with a fake clock (no real waiting, no timing flakes)."""
 
 from __future__ import annotations

@@ -1,3 +1,6 @@
+# Copyright 2026 The ride7dof_ros authors
+# SPDX-License-Identifier: Apache-2.0
+
 """The seed's Figs. 2-5: the panels from a trace, the issue-11 peak table, ride7dof figures."""
 
 from __future__ import annotations

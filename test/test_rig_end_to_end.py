@@ -1,3 +1,6 @@
+# Copyright 2026 The ride7dof_ros authors
+# SPDX-License-Identifier: Apache-2.0
+
 """
 A quarter-car rig end to end (issue 9): emulated, written as its software would, diagnosed.
 

@@ -1,3 +1,6 @@
+# Copyright 2026 The ride7dof_ros authors
+# SPDX-License-Identifier: Apache-2.0
+
 """Road profiles: the paper's bump, ISO 8608 random roads, CSV profiles, sines and sweeps."""
 
 from __future__ import annotations

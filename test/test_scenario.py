@@ -1,3 +1,6 @@
+# Copyright 2026 The ride7dof_ros authors
+# SPDX-License-Identifier: Apache-2.0
+
 """Scenarios: built-ins, YAML files, and error messages that name the bad value."""
 
 from __future__ import annotations

@@ -1,3 +1,6 @@
+# Copyright 2026 The ride7dof_ros authors
+# SPDX-License-Identifier: Apache-2.0
+
 """Waiting helpers shared by the tests that drive the node over DDS."""
 
 from __future__ import annotations

@@ -1,3 +1,6 @@
+# Copyright 2026 The ride7dof_ros authors
+# SPDX-License-Identifier: Apache-2.0
+
 """
 Write emulated runs of a quarter-car rig the way the rig's own software writes them.
 

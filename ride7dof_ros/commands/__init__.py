@@ -1,1 +1,4 @@
+# Copyright 2026 The ride7dof_ros authors
+# SPDX-License-Identifier: Apache-2.0
+
 """Sub-commands of the ``ride7dof`` command line, one module each."""

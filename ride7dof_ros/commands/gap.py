@@ -1,3 +1,6 @@
+# Copyright 2026 The ride7dof_ros authors
+# SPDX-License-Identifier: Apache-2.0
+
 """
 ``ride7dof gap --train DIR... --holdout DIR... --out OUT``: diagnose the sim-to-real gap.
 

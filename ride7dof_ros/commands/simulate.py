@@ -1,3 +1,6 @@
+# Copyright 2026 The ride7dof_ros authors
+# SPDX-License-Identifier: Apache-2.0
+
 """
 ``ride7dof simulate SCENARIO --out DIR``: the recording the node would make, faster than real time.
 

@@ -1,3 +1,6 @@
+# Copyright 2026 The ride7dof_ros authors
+# SPDX-License-Identifier: Apache-2.0
+
 """
 Ride-comfort figures of ISO 2631-1:1997 at the body IMU.
 

@@ -1,3 +1,6 @@
+# Copyright 2026 The ride7dof_ros authors
+# SPDX-License-Identifier: Apache-2.0
+
 """
 The linear 7-DOF full-vehicle ride model, as matrices and update/output functions.
 

@@ -1,3 +1,6 @@
+# Copyright 2026 The ride7dof_ros authors
+# SPDX-License-Identifier: Apache-2.0
+
 """
 The four panels of the seed's Figs. 2-5 (the pitch test), computed from any recording.
 

@@ -1,3 +1,6 @@
+# Copyright 2026 The ride7dof_ros authors
+# SPDX-License-Identifier: Apache-2.0
+
 """
 Test scenarios: a road, a constant speed, a duration and optional actuator force pulses.
 

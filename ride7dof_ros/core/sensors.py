@@ -1,3 +1,6 @@
+# Copyright 2026 The ride7dof_ros authors
+# SPDX-License-Identifier: Apache-2.0
+
 """
 The sensors: a body IMU, single-axis accelerometers, displacement and suspension travel sensors.
 

@@ -1,3 +1,6 @@
+# Copyright 2026 The ride7dof_ros authors
+# SPDX-License-Identifier: Apache-2.0
+
 """
 Running the ride model at a fixed step: one step at a time (the node) or a whole test (offline).
 

@@ -1,3 +1,6 @@
+# Copyright 2026 The ride7dof_ros authors
+# SPDX-License-Identifier: Apache-2.0
+
 """
 Offline sim-to-real gap diagnosis: which unmodelled effect explains a recording's gap.
 

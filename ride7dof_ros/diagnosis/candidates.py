@@ -1,3 +1,6 @@
+# Copyright 2026 The ride7dof_ros authors
+# SPDX-License-Identifier: Apache-2.0
+
 """
 The candidate effects of the gap diagnosis: physical families with a few bounded parameters.
 

@@ -1,3 +1,6 @@
+# Copyright 2026 The ride7dof_ros authors
+# SPDX-License-Identifier: Apache-2.0
+
 """
 Residuals, scales, noise floors and errors shared by every part of the gap diagnosis.
 

@@ -1,3 +1,6 @@
+# Copyright 2026 The ride7dof_ros authors
+# SPDX-License-Identifier: Apache-2.0
+
 """
 A fast simulator of the nominal model plus candidate effects, on a recording's own inputs.
 

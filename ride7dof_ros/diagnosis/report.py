@@ -1,3 +1,6 @@
+# Copyright 2026 The ride7dof_ros authors
+# SPDX-License-Identifier: Apache-2.0
+
 """
 The gap diagnosis report: ``report.json`` for programs and a self-contained ``report.html``.
 

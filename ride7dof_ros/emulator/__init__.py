@@ -1,3 +1,6 @@
+# Copyright 2026 The ride7dof_ros authors
+# SPDX-License-Identifier: Apache-2.0
+
 """
 Emulators: independent test vehicles that write measured-like recordings with hidden effects.
 

@@ -1,3 +1,6 @@
+# Copyright 2026 The ride7dof_ros authors
+# SPDX-License-Identifier: Apache-2.0
+
 """
 The test vehicle's equations of motion, jitted with numba: a right-hand side and an RK4 loop.
 

@@ -1,3 +1,6 @@
+# Copyright 2026 The ride7dof_ros authors
+# SPDX-License-Identifier: Apache-2.0
+
 """
 The test vehicle's catalogue of unmodelled effects and the text form that chooses them.
 

@@ -1,3 +1,6 @@
+# Copyright 2026 The ride7dof_ros authors
+# SPDX-License-Identifier: Apache-2.0
+
 """
 A second test vehicle on an independent physics engine: a multibody car in MuJoCo.
 

@@ -1,3 +1,6 @@
+# Copyright 2026 The ride7dof_ros authors
+# SPDX-License-Identifier: Apache-2.0
+
 """
 The sample feed: the simulator node hands its serialised sensor messages to its recorder.
 

@@ -1,3 +1,6 @@
+# Copyright 2026 The ride7dof_ros authors
+# SPDX-License-Identifier: Apache-2.0
+
 """
 Readers of measured files for ``ride7dof import``: delimited text, LabVIEW LVM, MAT and MDF4.
 

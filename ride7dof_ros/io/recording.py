@@ -1,3 +1,6 @@
+# Copyright 2026 The ride7dof_ros authors
+# SPDX-License-Identifier: Apache-2.0
+
 """
 Recordings: rosbag2 directories with one MCAP file, in the layout of INTERFACE.md.
 

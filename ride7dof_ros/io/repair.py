@@ -1,3 +1,6 @@
+# Copyright 2026 The ride7dof_ros authors
+# SPDX-License-Identifier: Apache-2.0
+
 """
 Repair a recording whose writer was killed: rebuild a complete MCAP file and ``metadata.yaml``.
 

@@ -1,3 +1,6 @@
+# Copyright 2026 The ride7dof_ros authors
+# SPDX-License-Identifier: Apache-2.0
+
 """
 Topic names, message types and frame ids of INTERFACE.md, and how channels map onto them.
 

@@ -1,3 +1,6 @@
+# Copyright 2026 The ride7dof_ros authors
+# SPDX-License-Identifier: Apache-2.0
+
 """
 Pacing a fixed-step loop to absolute deadlines, and accounting for its timing.
 

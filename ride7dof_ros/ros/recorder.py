@@ -1,3 +1,6 @@
+# Copyright 2026 The ride7dof_ros authors
+# SPDX-License-Identifier: Apache-2.0
+
 """
 The recorder process: INTERFACE topics to a rosbag2/MCAP recording, outside the simulator loop.
 

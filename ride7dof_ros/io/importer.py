@@ -75,6 +75,50 @@ sample, not from rest. With each position's map offset put at static equilibrium
 ``initial_<channel>`` is that position's deviation from equilibrium, which is what
 :func:`ride7dof_ros.core.simulation.replay` starts from.
 
+Where the recording starts: ``start``
+------------------------------------
+By default the recording starts at the first point of the span every source covers. A map's
+``start`` drops the samples before a later point and re-bases time at 0 there: the recording
+starts at the last grid point at or before it (a drop test is better started an instant before
+its release, still at rest, than after, already moving), and everything that is measured "from
+where the recording starts" (the ``initial_<channel>`` positions above, the gaps) is measured
+from that point. ``start`` is
+
+* a number: seconds on the sources' clock (the time columns as read, after ``time_scale`` and
+  ``time_offset``), inside the span every source covers; or
+* ``release``: the release of a drop test (:func:`detect_release`), found from the mapped
+  position sensors (``disp_*``, ``travel_*``) at their own sample rate, before resampling. For
+  each channel the *held value* and its *noise floor* are the median and the scaled median
+  absolute deviation (1.4826 MAD, the standard deviation of Gaussian noise; a hum of amplitude
+  a gives 0.71 a, so the hum stays within 1.4 noise floors) of the samples before the
+  channel first leaves them for good, its *departure*: the
+  last sample within :data:`RELEASE_NOISE_FLOORS` noise floors of the held value before the
+  channel first reaches half its largest excursion from its first value. The held samples
+  are found by iterating from all samples before that half-excursion point until the
+  departure no longer moves. A channel counts when it moves (its half-excursion lies beyond the
+  noise band); the release is the earliest departure among them, so nothing had moved before
+  it. The detection lags the true onset by the time the fall takes to reach the noise band:
+  from rest with acceleration ``a`` it is ``sqrt(2 k sigma / a)`` (measured on the half-car
+  rig's drop tests, ``examples/halfcar_rig``: 0 to 3 ms after the onset that a quadratic fit of
+  the fall extrapolates to, i.e. 0 to 2 samples at 500 Hz). The result is kept in the metadata
+  (``release``, ``start_s``, ``dropped_s``).
+
+Equilibrium: ``equilibrium: settled``
+-------------------------------------
+A free response starts from ``initial_<channel>``, the deviation from static equilibrium, so
+each position's map frame must have its zero at equilibrium. Where that is not known
+beforehand (absolute transducer readings whose offsets differ run to run), ``equilibrium:
+settled`` takes it from the run's own end, where a drop test has settled: for every mapped
+position sensor (``disp_*``, ``travel_*``) the mean of the last :data:`SETTLED_SHARE` of the
+(trimmed) recording, taken over whole periods of what still oscillates there (from its first
+to its last upward crossing of that mean, when it crosses it at least twice; a settled channel
+crosses it at its noise, so that is nearly the whole tail). The value is subtracted from the
+channel (it is the map-frame value recorded as ``equilibrium_<channel>``, m) before the first
+value is; a channel's own ``offset`` is then refused as contradictory. A run that is still
+ringing at its end gives an equilibrium off by the drift of that mean, a rig with friction one
+anywhere in its sticking band: the settled value is an estimate, as any equilibrium from a
+single run is.
+
 Bad maps and files raise :class:`~ride7dof_ros.errors.ImportDataError`, one line naming the map
 key or the file and column, and the problem.
 """
@@ -120,6 +164,17 @@ RATE_TOLERANCE = 1e-3
 STOPBAND_DB = 60.0
 PASSBAND_EDGE = 0.8
 
+#: A channel has left its held value when it is this many noise floors away (``start: release``):
+#: well above a hum (1.4 noise floors at its peak) and Gaussian noise (beyond 5 sigma once in
+#: 1.7 million samples), yet only sqrt(5) times the lag of a one-floor threshold.
+RELEASE_NOISE_FLOORS = 5.0
+
+#: Median absolute deviation to standard deviation, for Gaussian noise.
+MAD_TO_SIGMA = 1.4826
+
+#: Share of the recording, at its end, whose mean is the settled value (``equilibrium: settled``).
+SETTLED_SHARE = 0.25
+
 #: Time units a header may state, and their factor to seconds.
 TIME_UNITS = {'s': 1.0, 'sec': 1.0, 'secs': 1.0, 'seconds': 1.0, 'ms': 1e-3, 'msec': 1e-3,
               'us': 1e-6, 'µs': 1e-6, 'μs': 1e-6, 'ns': 1e-9, 'min': 60.0}
@@ -135,7 +190,7 @@ VALUE_UNITS = {'m': {'m': 1.0, 'mm': 1e-3, 'cm': 1e-2, 'um': 1e-6, 'µm': 1e-6, 
 _SOURCE_KEYS = {'file', 'time', 'channels', 'format', 'delimiter', 'decimal', 'time_scale',
                 'time_offset'}
 _CHANNEL_KEYS = {'column', 'scale', 'offset', 'time', 'zero'}
-_MAP_KEYS = {'vehicle', 'rate', 'no_road', 'speed', 'sources'}
+_MAP_KEYS = {'vehicle', 'rate', 'no_road', 'speed', 'sources', 'start', 'equilibrium'}
 
 
 def channel_unit(name: str) -> str:
@@ -255,6 +310,12 @@ class ImportMap:
         Constant forward speed (m/s) unless a ``speed`` channel is mapped.
     sources : tuple of SourceMap
         The measured files.
+    start : float or str or None
+        Where the recording starts: seconds on the sources' clock, ``'release'`` (a drop test's
+        release, :func:`detect_release`) or None (the start of the span every source covers).
+    equilibrium : str or None
+        ``'settled'``: each position sensor's zero at its settled value (module docstring);
+        None: the map's offsets.
     """
 
     path: Path
@@ -265,6 +326,8 @@ class ImportMap:
     no_road: bool
     speed: float
     sources: tuple[SourceMap, ...]
+    start: float | str | None = None
+    equilibrium: str | None = None
 
 
 def _fail(where: str, problem: str) -> ImportDataError:
@@ -352,6 +415,15 @@ def load_map(path: str | Path) -> ImportMap:
     if not isinstance(no_road, bool):
         raise _fail(f'{where}: no_road', f'must be true or false, got {no_road!r}')
     speed = _number(f'{where}: speed', data.get('speed', 0.0))
+    start = data.get('start')
+    if start is not None and start != 'release':
+        if isinstance(start, str):
+            raise _fail(f'{where}: start', f"must be a time (s) or 'release', got {start!r}")
+        start = _number(f'{where}: start', start)
+    equilibrium = data.get('equilibrium')
+    if equilibrium not in (None, 'settled'):
+        raise _fail(f'{where}: equilibrium', f"must be 'settled' (or left out), got "
+                                             f'{equilibrium!r}')
     raw_sources = data.get('sources')
     if not isinstance(raw_sources, list) or not raw_sources:
         raise _fail(f'{where}: sources', f'must be a non-empty list of files, got '
@@ -428,8 +500,27 @@ def load_map(path: str | Path) -> ImportMap:
         raise _fail(f'{where}: sources', 'map no sensor channel (only inputs)')
     if 'speed' in seen and 'speed' in data:
         raise _fail(f'{where}: speed', 'is given as a constant and mapped as a channel')
+    positions = [c for source in sources for c in source.channels if _is_held(c.name)]
+    if start == 'release' and not positions:
+        raise _fail(f'{where}: start', "is 'release' but the map gives no position sensor "
+                                       '(disp_*, travel_*) to find it from')
+    if equilibrium is not None:
+        if not positions:
+            raise _fail(f'{where}: equilibrium', 'is settled but the map gives no position '
+                                                 'sensor (disp_*, travel_*)')
+        given = [c.name for c in positions if c.offset != 0.0]
+        if given:
+            raise _fail(f'{where}: equilibrium', f'is settled, which sets the offsets of the '
+                                                 f'positions, but {", ".join(given)} give an '
+                                                 f'offset of their own; remove one or the other')
     return ImportMap(path=path, vehicle=vehicle, layout=layout, corners=corners, rate=rate,
-                     no_road=no_road, speed=speed, sources=tuple(sources))
+                     no_road=no_road, speed=speed, sources=tuple(sources), start=start,
+                     equilibrium=equilibrium)
+
+
+def _is_held(name: str) -> bool:
+    """Whether channel ``name`` is a position sensor (what release and equilibrium use)."""
+    return name.startswith(('disp_', 'travel_'))
 
 
 @dataclasses.dataclass
@@ -481,9 +572,15 @@ class Imported:
         ``{'channel', 'start', 'end', 'samples'}`` of each run of NaN grid points (s from the
         first grid point).
     initial : dict of str to float
-        The value subtracted from each zeroed position channel (m).
+        The value subtracted from each zeroed position channel (m), after the equilibrium.
     resampling : dict of str to str
         How each channel came onto the grid.
+    dropped : float
+        Seconds dropped before the recording's start (the map's ``start``).
+    release : dict or None
+        With ``start: release``, :func:`detect_release`'s result.
+    equilibrium : dict of str to float
+        With ``equilibrium: settled``, each position sensor's settled value (m, map frame).
     """
 
     time: np.ndarray
@@ -494,6 +591,9 @@ class Imported:
     gaps: list[dict]
     initial: dict[str, float]
     resampling: dict[str, str]
+    dropped: float = 0.0
+    release: dict | None = None
+    equilibrium: dict[str, float] = dataclasses.field(default_factory=dict)
 
 
 def _time_scale(source: SourceMap, unit: str, where: str, warnings: list[str]) -> float:
@@ -697,6 +797,133 @@ def resample_series(series: Series, grid: np.ndarray, rate: float) -> tuple[np.n
     return out, ' + '.join(sorted(how)) or 'none'
 
 
+def _held_departure(values: np.ndarray, floors: float) -> tuple[int, float, float] | None:
+    """
+    Return ``(departure, held, noise)`` of one position channel, or None when it stays held.
+
+    ``values`` are its finite samples. ``departure`` is the index of the last held sample
+    (-1 when the channel moves from its first sample), see :func:`detect_release`.
+    """
+    excursion = np.abs(values - values[0])
+    largest = float(np.max(excursion))
+    half = int(np.argmax(excursion >= 0.5 * largest)) if largest > 0.0 else 0
+    if half == 0:
+        return None
+    end, held, noise = half, 0.0, 0.0
+    for _ in range(50):  # converges in a few steps: the held samples shrink or stay
+        window = values[:end]
+        held = float(np.median(window))
+        noise = MAD_TO_SIGMA * float(np.median(np.abs(window - held)))
+        if noise == 0.0:  # quantised and constant: the resolution is the floor
+            steps = np.abs(np.diff(values[:half]))
+            noise = float(np.min(steps[steps > 0])) if np.any(steps > 0) else 0.0
+        inside = np.flatnonzero(np.abs(values[:half] - held) <= floors * noise)
+        new_end = int(inside[-1]) + 1 if len(inside) else 0
+        if new_end == end or new_end == 0:
+            end = new_end
+            break
+        end = new_end
+    if abs(values[half] - held) <= floors * noise:
+        return None  # its largest excursion is within its noise: it does not move
+    return end - 1, held, noise
+
+
+def detect_release(series: list[Series], floors: float = RELEASE_NOISE_FLOORS) -> dict:
+    """
+    Return when a drop test's body was released: the last sample before anything moved.
+
+    Parameters
+    ----------
+    series : list of Series
+        The channels as measured; the position sensors (``disp_*``, ``travel_*``) are used.
+    floors : float
+        How many noise floors away from its held value a channel has left it.
+
+    Returns
+    -------
+    dict
+        ``time`` (s, the sources' clock: the last held sample of the earliest channel to
+        move), ``channel`` (that channel) and per channel ``channels[name] = {'time', 'held',
+        'noise'}`` (s, m, m) for every position sensor that moves.
+
+    Raises
+    ------
+    ImportDataError
+        When no position sensor is mapped, none moves beyond its noise, or one moves from the
+        first sample on (no held part to start from).
+
+    Notes
+    -----
+    The rule of the module docstring ("Where the recording starts"): each channel's held value
+    and noise floor are the median and 1.4826 MAD of its samples before its departure, the
+    departure the last sample within ``floors`` noise floors of the held value before the
+    channel first reaches half its largest excursion, found by iteration.
+    """
+    found: dict[str, dict] = {}
+    used = [s for s in series if _is_held(s.name)]
+    if not used:
+        raise ImportDataError('start: release needs a position sensor (disp_*, travel_*)')
+    for s in used:
+        finite = np.isfinite(s.values)
+        result = _held_departure(s.values[finite], floors)
+        if result is None:
+            continue
+        index, held, noise = result
+        if index < 0:
+            raise ImportDataError(f'{s.where}: start: release: {s.name} moves from its first '
+                                  f'sample on ({held:.6g} m held, noise {noise:.3g} m); the '
+                                  f'file holds no held part before a release')
+        found[s.name] = {'time': float(s.time[finite][index]), 'held': held, 'noise': noise}
+    if not found:
+        names = ', '.join(s.name for s in used)
+        raise ImportDataError(f'start: release: none of {names} leaves its held value by more '
+                              f'than {floors:g} noise floors; no release to start from')
+    first = min(found, key=lambda name: found[name]['time'])
+    return {'time': found[first]['time'], 'channel': first, 'channels': found}
+
+
+def settled_value(values: np.ndarray, share: float = SETTLED_SHARE) -> float:
+    """
+    Return the settled value of a position at the end of a free response.
+
+    The mean of the last ``share`` of ``values`` (finite samples only), taken from the first to
+    the last upward crossing of that mean when there are two or more (whole periods of what
+    still oscillates), else over the whole tail. NaN when the tail holds no finite sample.
+    """
+    tail = values[int(math.floor(len(values) * (1.0 - share))):]
+    tail = tail[np.isfinite(tail)]
+    if len(tail) == 0:
+        return math.nan
+    mean = float(np.mean(tail))
+    above = tail >= mean
+    ups = np.flatnonzero(~above[:-1] & above[1:]) + 1
+    if len(ups) >= 2:
+        mean = float(np.mean(tail[ups[0]:ups[-1]]))
+    return mean
+
+
+def _start_index(spec: ImportMap, series: list[Series], grid: np.ndarray,
+                 rate: float) -> tuple[int, dict | None]:
+    """Return the grid index the recording starts at (the map's ``start``) and the release."""
+    if spec.start is None:
+        return 0, None
+    release = None
+    if spec.start == 'release':
+        try:
+            release = detect_release(series)
+        except ImportDataError as err:
+            raise ImportDataError(f'{spec.path}: {err}') from err
+        at, what = release['time'], f'the release ({release["channel"]} leaves its held value)'
+    else:
+        at, what = float(spec.start), f'start {spec.start:g} s'
+    dt = 1.0 / rate
+    if not grid[0] - RATE_TOLERANCE * dt <= at < grid[-1]:
+        raise ImportDataError(f'{spec.path}: {what} at {at:.6g} s lies outside the span every '
+                              f'source covers ({grid[0]:.6g} to {grid[-1]:.6g} s)')
+    index = int(math.floor((at - grid[0]) * rate + RATE_TOLERANCE))
+    return max(0, min(index, len(grid) - 2)), release
+
+
 def _runs(missing: np.ndarray) -> list[tuple[int, int]]:
     edges = np.diff(np.concatenate([[0], missing.astype(np.int8), [0]]))
     return list(zip(np.flatnonzero(edges == 1), np.flatnonzero(edges == -1) - 1))
@@ -750,22 +977,26 @@ def import_map(spec: ImportMap | str | Path) -> Imported:
         raise ImportDataError(f'{spec.path}: the span every source covers ({start:.6g} to '
                               f'{end:.6g} s) holds fewer than two samples at {rate:.6g} Hz')
     grid = origin + np.arange(n) * dt
+    first_index, release = _start_index(spec, series, grid, rate)
     for s in series:
         cut = [what for what, amount in (('start', origin - s.time[0]),
                                          ('end', s.time[-1] - grid[-1])) if amount > 1.5 * dt]
         if cut:
             warnings.append(f'{s.where}: {" and ".join(cut)} outside the span every source '
                             f'covers ({origin:.6g} to {grid[-1]:.6g} s) dropped')
-    channels, resampling, gaps, initial = {}, {}, [], {}
-    time = grid - origin
+    channels, resampling, gaps, initial, settled = {}, {}, [], {}, {}
+    start = float(grid[first_index])
+    time = grid[first_index:] - start
+    n = len(time)
     zero = {c.name: c.zero for source in spec.sources for c in source.channels}
     for s in series:
         values, how = resample_series(s, grid, rate)
+        values = values[first_index:]
         resampling[s.name] = how
         missing = ~np.isfinite(values)
         if np.all(missing):
             raise ImportDataError(f'{s.where}: no finite value inside the span every source '
-                                  f'covers ({origin:.6g} to {grid[-1]:.6g} s)')
+                                  f'covers from the start ({start:.6g} to {grid[-1]:.6g} s)')
         runs = _runs(missing)
         for first, last in runs:
             gaps.append({'channel': s.name, 'start': float(time[first]),
@@ -774,13 +1005,21 @@ def import_map(spec: ImportMap | str | Path) -> Imported:
             warnings.append(f'{s.where}: {s.name} has {int(np.sum(missing))} of {n} grid '
                             f'samples without data in {len(runs)} run(s), the first at '
                             f'{time[runs[0][0]]:.4f} s (gaps or NaN); kept as NaN')
+        if spec.equilibrium == 'settled' and _is_held(s.name):
+            settled[s.name] = settled_value(values)
+            if not math.isfinite(settled[s.name]):
+                raise ImportDataError(f'{s.where}: equilibrium: settled: {s.name} has no '
+                                      f'finite value in the last {SETTLED_SHARE:g} of the '
+                                      f'recording')
+            values = values - settled[s.name]
         if zero[s.name]:
             first = float(values[np.flatnonzero(~missing)[0]])
             initial[s.name] = first
             values = values - first
         channels[s.name] = values
-    return Imported(time=time, origin=origin, rate=rate, channels=channels, warnings=warnings,
-                    gaps=gaps, initial=initial, resampling=resampling)
+    return Imported(time=time, origin=start, rate=rate, channels=channels, warnings=warnings,
+                    gaps=gaps, initial=initial, resampling=resampling,
+                    dropped=start - origin, release=release, equilibrium=settled)
 
 
 def to_trace(spec: ImportMap, data: Imported):
@@ -816,6 +1055,17 @@ def to_trace(spec: ImportMap, data: Imported):
         meta['no_road'] = True
     for name, value in data.initial.items():
         meta[f'initial_{name}'] = value
+    if spec.start is not None:
+        meta['start'] = str(spec.start)
+        meta['start_s'] = data.origin
+        meta['dropped_s'] = data.dropped
+    if data.release is not None:
+        meta['release'] = ('; '.join(
+            f'{name} held {v["held"]:.6g} m (noise {v["noise"]:.3g} m) until {v["time"]:.6g} s'
+            for name, v in data.release['channels'].items())
+            + f'; released after {data.release["time"]:.6g} s ({data.release["channel"]})')
+    for name, value in data.equilibrium.items():
+        meta[f'equilibrium_{name}'] = value
     return Trace(time=data.time, start_ns=0, channels=sensors, road=road, speed=speed,
                  forces=forces, meta=meta, layout=spec.layout)
 

@@ -35,16 +35,25 @@ MATLAB MAT (``.mat``)
 ASAM MDF (``.mf4``, ``.mdf``)
     With ``asammdf``. A column is a channel name; its time base is its channel group's master
     channel unless another channel of the same group is named as the time.
+
+Compressed text
+---------------
+A text format compressed with gzip (``run.csv.gz``, ``run.lvm.gz``, ...) is read directly: its
+format is that of the suffix before ``.gz`` (:data:`FORMATS`), and it is decompressed in memory.
+The binary formats (MAT, MDF) are read from their files by their libraries, so a ``.mat.gz``
+or ``.mf4.gz`` is refused with the advice to decompress it first.
 """
 
 from __future__ import annotations
 
 import csv
 import dataclasses
+import gzip
 import io
 import logging
 import math
 import re
+import zlib
 from pathlib import Path
 
 import numpy as np
@@ -54,6 +63,12 @@ from ride7dof_ros.errors import ImportDataError
 #: File suffixes of each format.
 FORMATS = {'.csv': 'text', '.tsv': 'text', '.txt': 'text', '.dat': 'text', '.lvm': 'lvm',
            '.mat': 'mat', '.mf4': 'mdf', '.mdf': 'mdf'}
+
+#: The suffix of a gzip-compressed file; the suffix before it names the format.
+GZIP_SUFFIX = '.gz'
+
+#: Formats that may be read gzip-compressed (text, decompressed in memory).
+GZIP_FORMATS = frozenset({'text', 'lvm'})
 
 #: Cells read as NaN (lower case).
 NA_TOKENS = frozenset({'', 'nan', '-nan', '+nan', 'na', 'n/a', '#n/a', 'null', 'none', '#nv'})
@@ -186,16 +201,21 @@ def open_measured(path: str | Path, fmt: str | None = None, **options) -> Measur
         When the file is missing, of an unknown format or unreadable.
     """
     path = Path(path)
+    suffix = format_suffix(path)
     if fmt is None:
-        fmt = FORMATS.get(path.suffix.lower())
+        fmt = FORMATS.get(suffix)
         if fmt is None:
-            raise ImportDataError(f'{path}: unknown file format {path.suffix!r}; known: '
-                                  f'{", ".join(sorted(FORMATS))} (or set the source\'s '
+            raise ImportDataError(f'{path}: unknown file format {suffix!r}; known: '
+                                  f'{", ".join(sorted(FORMATS))}, the text ones also '
+                                  f"gzip-compressed (run.csv{GZIP_SUFFIX}) (or set the source's "
                                   f'format: {", ".join(sorted(set(FORMATS.values())))})')
     readers = {'text': TextFile, 'lvm': LvmFile, 'mat': MatFile, 'mdf': MdfFile}
     if fmt not in readers:
         raise ImportDataError(f'{path}: unknown format {fmt!r}; known: '
                               f'{", ".join(sorted(readers))}')
+    if is_gzip(path) and fmt not in GZIP_FORMATS:
+        raise ImportDataError(f'{path}: a gzip-compressed {fmt} file cannot be read directly; '
+                              f'decompress it first (gunzip -k {path.name})')
     if not path.is_file():
         raise ImportDataError(f'{path}: no such file' if not path.exists()
                               else f'{path}: not a file')
@@ -205,11 +225,38 @@ def open_measured(path: str | Path, fmt: str | None = None, **options) -> Measur
     return readers[fmt](path, **options)
 
 
+def is_gzip(path: str | Path) -> bool:
+    """Whether ``path`` names a gzip-compressed file (its suffix is ``.gz``)."""
+    return Path(path).suffix.lower() == GZIP_SUFFIX
+
+
+def format_suffix(path: str | Path) -> str:
+    """
+    Return the suffix that names the format of ``path``, lower case.
+
+    The last suffix, or for a gzip-compressed file the one before ``.gz`` (``run.lvm.gz``:
+    ``'.lvm'``; ``run.gz``: ``''``).
+    """
+    path = Path(path)
+    if is_gzip(path):
+        path = path.with_suffix('')
+    return path.suffix.lower()
+
+
 def _read_text(path: Path) -> str:
     try:
         raw = path.read_bytes()
     except OSError as err:
         raise ImportDataError(f'{path}: cannot read: {err.strerror or err}') from err
+    if is_gzip(path):
+        if raw[:2] != b'\x1f\x8b':
+            raise ImportDataError(f'{path}: not a gzip file: it starts with {shown(raw[:2])}, '
+                                  f"not b'\\x1f\\x8b'")
+        try:
+            raw = gzip.decompress(raw)
+        except (OSError, EOFError, zlib.error) as err:  # BadGzipFile is an OSError
+            raise ImportDataError(f'{path}: cannot decompress: {type(err).__name__}: '
+                                  f'{" ".join(str(err).split()) or "truncated"}') from err
     if b'\x00' in raw[:4096]:
         raise ImportDataError(f'{path}: holds NUL bytes; not a text file')
     try:

@@ -31,3 +31,30 @@ class DiagnosisError(Ride7dofError):
 
 class ImportDataError(Ride7dofError, ValueError):
     """A measured file or an import map (``ride7dof import``) cannot be turned into a recording."""
+
+
+class MissingExtraError(Ride7dofError, ImportError):
+    """An optional dependency (a ``pip install ride7dof_ros[extra]`` extra) is not installed."""
+
+
+def missing_extra(module: str, extra: str, purpose: str) -> MissingExtraError:
+    """
+    Return the one-line error for an optional dependency that is not installed.
+
+    Parameters
+    ----------
+    module : str
+        The module that failed to import, e.g. ``'mujoco'``.
+    extra : str
+        The ``extras_require`` key of setup.py that installs it (docs/packaging.md).
+    purpose : str
+        What needs it, e.g. ``'the mujoco engine'``.
+
+    Returns
+    -------
+    MissingExtraError
+        To be raised ``from`` the ``ModuleNotFoundError``.
+    """
+    return MissingExtraError(
+        f'{purpose} needs {module!r}, which is not installed: pip install '
+        f"'ride7dof_ros[{extra}]' (the {extra!r} extra, docs/packaging.md)")

@@ -49,7 +49,6 @@ import math
 from collections.abc import Mapping, Sequence
 from typing import Any
 
-import mujoco
 import numba
 import numpy as np
 import scipy.signal
@@ -61,7 +60,12 @@ from ride7dof_ros.core.trace import Trace
 from ride7dof_ros.core.vehicle import VehicleParams
 from ride7dof_ros.emulator.effects import EFFECTS, Effect, as_effects, true_params
 from ride7dof_ros.emulator.testvehicle import DEFAULT_NOISE
-from ride7dof_ros.errors import ParameterError, ScenarioError
+from ride7dof_ros.errors import ParameterError, ScenarioError, missing_extra
+
+try:  # the optional 'mujoco' extra; labels imports this module for the mujoco engine only
+    import mujoco
+except ModuleNotFoundError as err:
+    raise missing_extra('mujoco', 'mujoco', 'the mujoco engine') from err
 
 #: Radius of the wheel spheres (m): a passenger-car tire. On a level plate the contact point lies
 #: straight below the wheel centre whatever the radius.

@@ -28,7 +28,7 @@ from ride7dof_ros.core.paper import (
     peak_table,
 )
 from ride7dof_ros.core.vehicle import VehicleParams
-from ride7dof_ros.errors import ParameterError, RecordingError
+from ride7dof_ros.errors import ParameterError, RecordingError, missing_extra
 from ride7dof_ros.io.recording import read_recording
 
 #: Line colours, one per trace in order.
@@ -75,8 +75,13 @@ def draw_paper_figures(rows: Sequence[tuple[str, PaperSignals]], out: Path, *,
     ------
     RecordingError
         When the file cannot be written.
+    MissingExtraError
+        When matplotlib (the ``plots`` extra) is not installed.
     """
-    import matplotlib
+    try:  # the optional 'plots' extra
+        import matplotlib
+    except ModuleNotFoundError as err:
+        raise missing_extra('matplotlib', 'plots', 'drawing figures') from err
     matplotlib.use('Agg', force=True)
     import matplotlib.pyplot as plt
     from matplotlib.offsetbox import AnchoredOffsetbox, TextArea, VPacker

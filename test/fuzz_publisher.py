@@ -104,6 +104,7 @@ def make_case(rng: np.random.Generator, limit: float, sane: float) -> list[float
         The node's largest accepted magnitude on this topic.
     sane : float
         Magnitude of ordinary values (m or N).
+
     """
     kind = rng.choice(list(KINDS), p=np.array(list(KINDS.values())) / sum(KINDS.values()))
     values = rng.uniform(-sane, sane, 4)

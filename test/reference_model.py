@@ -142,7 +142,7 @@ def state_space_e(p) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
 def energy(p, x: np.ndarray) -> np.ndarray:
     """
-    Return the mechanical energy (J) of states ``x`` (..., 14) on a flat road at zero.
+    Return the mechanical energy, in J, of states ``x`` (..., 14) on a flat road at zero.
 
     Kinetic energy of the body and the wheels plus the potential energy of the suspension
     springs (``ks (z_u - z_s)^2 / 2``) and the tires (``kt z_u^2 / 2``), written out by hand;

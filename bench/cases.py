@@ -337,6 +337,9 @@ class Case:
         before it is measured; True for a control).
     draws : int
         How many draws it took (1 + redraws).
+    layout : str
+        The vehicle's layout (``full`` but for a datasheet case of a reduced layout): the
+        nominal vehicle is :meth:`VehicleParams.nominal` of it.
     """
 
     index: int
@@ -348,6 +351,7 @@ class Case:
     visibility: tuple[tuple[float, ...], ...] = ()
     visible: bool | None = None
     draws: int = 1
+    layout: str = 'full'
 
     @property
     def name(self) -> str:
@@ -594,8 +598,11 @@ def draw_case(seed: int, index: int, family: str, available: Mapping[str, str],
     Draw case ``index`` of family ``family`` from ``seed`` (``attempt`` > 0 for a redraw).
 
     Pure: the same arguments give the same case. ``available`` (family -> group, from
-    :func:`families`) limits what a random pair may combine.
+    :func:`families`) limits what a random pair may combine; a ``datasheet:<layout>`` family
+    (:func:`draw_datasheet_case`) ignores it.
     """
+    if family.startswith(DATASHEET_PREFIX):
+        return draw_datasheet_case(seed, index, family[len(DATASHEET_PREFIX):], attempt)
     groups = families()
     if family not in groups:
         raise ValueError(f'unknown family {family!r}; known: {", ".join(groups)}')
@@ -728,7 +735,8 @@ def score(case: Case, report: Mapping[str, Any], also: Sequence[str] = ()) -> di
             'magnitudes': [m for t in case.truths for m in magnitudes(t, report)]}
 
 
-def _fitted_params(report: Mapping[str, Any], name: str) -> tuple[str, Mapping[str, Any]] | None:
+def _fitted_params(report: Mapping[str, Any], name: str,
+                   ranking: bool = True) -> tuple[str, Mapping[str, Any]] | None:
     accepted = (report.get('effect_params') or {}).get(name)
     if isinstance(accepted, Mapping) and accepted:
         # Without an absolute force or mass reference the report gives absolute values only
@@ -742,7 +750,7 @@ def _fitted_params(report: Mapping[str, Any], name: str) -> tuple[str, Mapping[s
         if missing:
             return 'effect_params given the nominal masses', {**accepted, **missing}
         return 'effect_params', accepted
-    for entry in report.get('ranking') or []:
+    for entry in (report.get('ranking') or []) if ranking else ():
         if isinstance(entry, Mapping) and entry.get('effect') == name \
                 and isinstance(entry.get('params'), Mapping):
             return 'ranking', entry['params']
@@ -838,8 +846,443 @@ def magnitudes(truth: Truth, report: Mapping[str, Any]) -> list[dict[str, Any]]:
     return out
 
 
-__all__ = ['Case', 'EXCLUSIVE', 'FILL_SHARES', 'GROUPS', 'INTERFACE_EFFECTS', 'MAGNITUDE_FIELDS',
-           'NAMED_PAIRS', 'NOMINAL', 'N_RECORDINGS', 'N_TRAIN', 'PARAMETER_FIELDS', 'RANGES',
-           'REDRAWS', 'RIG_ONLY', 'Range', 'Recording', 'Truth', 'UNRANGED', 'VISIBLE', 'WEIGHTS',
-           'coloured_noise', 'draw_case', 'draw_visible_case', 'families', 'fitted_fields',
-           'is_visible', 'magnitudes', 'payload_params', 'plan', 'score']
+# ----------------------------------------------------------------------------------------------
+# Datasheet cases (issue 21): the nominal off in several parameters at once
+
+
+#: Family prefix of a datasheet case: ``datasheet:<layout>``.
+DATASHEET_PREFIX = 'datasheet:'
+
+#: Layouts a datasheet case is drawn on: the nominal car's quarter and half shares (on a rig:
+#: base plates and actuators) and the full car (on the road).
+DATASHEET_LAYOUTS = ('quarter', 'half_pitch', 'half_roll', 'full')
+
+#: Parameters a datasheet may get wrong, by layout (INTERFACE names, as a verdict names them:
+#: ``kt``, ``mu`` and ``ct`` set both axles). The sprung mass is not among them: it is weighed
+#: (a scale reads it to a per cent), and without a known force scaling every mass, stiffness
+#: and damping together is invisible, so a truth with a wrong sprung mass would have no
+#: determined set of names; the magnitudes are scored as ratios to the sprung mass all the
+#: same (:func:`datasheet_fits`). ``ct`` only where the nominal has tire damping.
+DATASHEET_POOL = {
+    'quarter': ('ks', 'cs', 'kt', 'ct', 'mu'),
+    'half_roll': ('ks', 'cs', 'kt', 'ct', 'mu'),
+    'half_pitch': ('ks_front', 'ks_rear', 'cs_front', 'cs_rear', 'kt', 'ct', 'mu'),
+    'full': ('ks_front', 'ks_rear', 'cs_front', 'cs_rear', 'kt', 'ct', 'mu'),
+}
+
+#: How many parameters a datasheet case gets wrong (inclusive; at most the layout's pool).
+DATASHEET_COUNT = (3, 5)
+
+#: Factor of each wrong parameter on its datasheet value: 1.5-4, log-uniform, times or divided
+#: by with equal odds (a spring set, damper or tire of another part number; wrong units).
+DATASHEET_FACTOR = Range(1.5, 4.0, '1', log=True)
+
+#: Share of datasheet cases whose actuator acts with the opposite sign (a crossed lead, a sign
+#: convention), its force constant drawn from RANGES['actuator_gain'].
+INVERTED_SIGN_RATE = 0.3
+
+#: Shares of datasheet cases with an effect on top of the wrong parameters (at most one):
+#: friction (``strut_friction`` on the road, ``guide_friction`` on a rig) or a bump stop.
+ADDED_EFFECT_RATES = {'friction': 0.25, 'bump_stop': 0.25}
+
+#: A drawn datasheet vehicle is sane when its linear model is stable, its undamped mode
+#: frequencies lie in this band (Hz: a 8 s test at 1 kHz resolves them; real bodies and
+#: wheels are 0.8-20 Hz) and no static deflection (spring sag, tire deflection) exceeds
+#: :data:`DATASHEET_MAX_SAG` (m; Table 1's soft tire already deflects 0.18 m).
+DATASHEET_MODE_HZ = (0.3, 50.0)
+DATASHEET_MAX_SAG = 0.5
+
+#: Draws of the wrong parameters before a datasheet case gives up on a sane vehicle.
+DATASHEET_TRIES = 100
+
+#: Issue 21's targets for datasheet cases: a fitted parameter within 15 % (as a ratio to the
+#: sprung mass), held-out error within 1.2 times the noise floor, 90 % exact verdicts.
+DATASHEET_TOLERANCE, DATASHEET_NOISE_RATIO, DATASHEET_EXACT = 0.15, 1.2, 0.90
+
+#: Length of a rig test (s): a quiet second, the base excitation, force steps, settling.
+RIG_DURATION = 8.0
+
+#: Physical ranges of what a datasheet case draws besides its wrong parameters.
+DATASHEET_RANGES: dict[str, dict[str, Range]] = {
+    # Guide friction of a rig's plates: linear ball bushings give 0.1-2 % of the carried load,
+    # plain bushings or a preloaded guide up to ~10 %: 0.5-5 % of the body's weight on its
+    # guide, of the wheel plate's (with its share of the body) on its own; a stick-slip zone of
+    # 1-10 mm/s.
+    'guide_friction': {'body': _r(0.005, 0.05, '1'), 'wheel': _r(0.005, 0.05, '1'),
+                       'width': _r(0.001, 0.01, 'm/s')},
+    # Rig tests of a car-sized quarter or half car (a four- or two-post rig with an active
+    # suspension), scaled by the vehicle's static spring sag and its body weight per corner:
+    # a base sweep of 3-10 % of the sag (5-17 mm for Table 1's car) from 0.5 Hz up to 8-20 Hz
+    # over 3 s; a base bump of 10-30 % of the sag lasting 0.1-0.4 s; a slow small sine of the
+    # base (1-3 % of the sag at 0.3-1 Hz, where friction shows); actuator force steps of 15-60 %
+    # of the body weight per corner (0.5-1.8 kN for Table 1's car), +F then -F, 0.5-1.2 s
+    # each.
+    'rig_tests': {'sweep_amplitude': _r(0.03, 0.1, '1'), 'sweep_top': _r(8.0, 20.0, 'Hz'),
+                  'bump_height': _r(0.1, 0.3, '1'), 'bump_length': _r(0.1, 0.4, 's'),
+                  'sine_amplitude': _r(0.01, 0.03, '1'), 'sine_frequency': _r(0.3, 1.0, 'Hz'),
+                  'force': _r(0.15, 0.6, '1'), 'force_duration': _r(0.5, 1.2, 's')},
+}
+
+
+def datasheet_families() -> dict[str, str]:
+    """Return the datasheet families (``datasheet:<layout>``) with their group."""
+    return {f'{DATASHEET_PREFIX}{layout}': 'datasheet' for layout in DATASHEET_LAYOUTS}
+
+
+def datasheet_pool(nominal: VehicleParams) -> tuple[str, ...]:
+    """Return the parameters a datasheet of ``nominal`` may get wrong (``ct`` where set)."""
+    return tuple(n for n in DATASHEET_POOL[nominal.layout]
+                 if n != 'ct' or float(np.max(nominal.ct)) > 0.0)
+
+
+def parameter_value(params: VehicleParams, name: str) -> float:
+    """Return a parameter by INTERFACE name (``kt``, ``mu``, ``ct``: the front axle's)."""
+    field = f'{name}_front' if name in ('mu', 'ks', 'cs', 'kt', 'ct') else name
+    return float(getattr(params, field))
+
+
+def datasheet_problems(params: VehicleParams) -> list[str]:
+    """
+    Return what makes a drawn vehicle physically unsound (``[]`` when it is sane).
+
+    Every parameter of its layout positive and finite (tire damping may be 0), its linear
+    model stable (every eigenvalue in the left half plane), its undamped modes within
+    :data:`DATASHEET_MODE_HZ` and its static deflections at most :data:`DATASHEET_MAX_SAG`.
+    """
+    from ride7dof_ros.core.model import RideModel
+
+    problems = []
+    for name in params.layout_spec.parameters:
+        value = parameter_value(params, name)
+        if not math.isfinite(value) or value < 0.0 or (value == 0.0 and name != 'ct'
+                                                       and not name.startswith('ct_')):
+            problems.append(f'{name} = {value!r} is not positive')
+    if problems:
+        return problems
+    model = RideModel(params)
+    worst = float(np.max(np.linalg.eigvals(model.a).real))
+    if not worst < 0.0:
+        problems.append(f'unstable: an eigenvalue has real part {worst:.3g} >= 0')
+    low, high = DATASHEET_MODE_HZ
+    for f in model.modes()[0]:
+        if not low <= f <= high:
+            problems.append(f'a mode at {f:.3g} Hz, outside {low:g}-{high:g} Hz')
+    for key, values in model.static_loads().items():
+        if key.endswith('_sag') and float(np.max(values)) > DATASHEET_MAX_SAG:
+            problems.append(f'{key} {float(np.max(values)):.3g} m > {DATASHEET_MAX_SAG:g} m')
+    return problems
+
+
+def plan_datasheet(seed: int, count: int,
+                   layouts: Sequence[str] = DATASHEET_LAYOUTS) -> list[str]:
+    """
+    Return the families of the ``count`` datasheet cases of a run, drawn from ``seed``.
+
+    The layouts take turns in a random order per round, so every layout comes equally often
+    (within one) and ``count = len(layouts)`` gives one case of each.
+    """
+    if isinstance(count, bool) or not isinstance(count, int) or count < 1:
+        raise ValueError(f'the number of cases must be a positive integer, got {count!r}')
+    unknown = [layout for layout in layouts if layout not in DATASHEET_LAYOUTS]
+    if unknown or not layouts:
+        raise ValueError(f'datasheet layouts must be some of {", ".join(DATASHEET_LAYOUTS)}, '
+                         f'got {list(layouts)!r}')
+    rng = np.random.default_rng([int(seed), 3])
+    out: list[str] = []
+    while len(out) < count:
+        out += [f'{DATASHEET_PREFIX}{layouts[int(i)]}' for i in rng.permutation(len(layouts))]
+    return out[:count]
+
+
+def _steps(rng: np.random.Generator, corners: Sequence[str], start: float,
+           weight: float) -> list[dict[str, Any]]:
+    # A force step to +F, then to -F, then back to 0, at one drawn corner.
+    t = DATASHEET_RANGES['rig_tests']
+    corner = str(corners[int(rng.integers(len(corners)))])
+    force = round(t['force'].draw(rng) * weight, 1)
+    duration = t['force_duration'].draw(rng)
+    return [{'corner': corner, 'start': start, 'duration': duration, 'force': force},
+            {'corner': corner, 'start': round(start + duration, 4), 'duration': duration,
+             'force': -force}]
+
+
+def _rig_tests(rng: np.random.Generator, nominal: VehicleParams) -> tuple[Recording, ...]:
+    """
+    Draw the four rig tests of a quarter or half car: base motion and actuator force steps.
+
+    A quiet second, then the base plates move (a sweep, a bump, a slow small sine; or stand
+    still) and the actuator steps its force at a drawn corner; the road is a function of time
+    (``road_in_time``, the rig stands still). One of the sweep and the bump is trained on, one
+    of the force steps alone and the sine: every role has force steps, base motion and both
+    slow and fast content.
+    """
+    t = DATASHEET_RANGES['rig_tests']
+    corners = nominal.corners
+    weight = nominal.mass * nominal.gravity / nominal.layout_spec.n_corners
+    sag = weight / float(np.mean(nominal.ks))
+    roll = nominal.layout == 'half_roll'
+
+    def rig(name: str, road: dict[str, Any], pulses: list[dict[str, Any]]) -> dict[str, Any]:
+        return {'name': name, 'speed': 0.0, 'road_in_time': True, 'duration': RIG_DURATION,
+                'road': road, 'actuator': pulses}
+
+    amplitude, top = t['sweep_amplitude'].draw(rng) * sag, t['sweep_top'].draw(rng)
+    sweep = rig(f'rig_sweep_{1000 * amplitude:.0f}mm_{top:.0f}hz',
+                {'type': 'swept_sine', 'amplitude': round(amplitude, 5),
+                 'wavelength_start': 2.0, 'wavelength_end': round(1.0 / top, 5),
+                 'length': 3.0, 'start': 1.0}, _steps(rng, corners, 4.5, weight))
+    height, length = t['bump_height'].draw(rng) * sag, t['bump_length'].draw(rng)
+    tracks = str(rng.choice(['left', 'right', 'both'])) if roll else 'both'
+    bump = rig(f'rig_bump_{1000 * height:.0f}mm_{tracks}',
+               {'type': 'bump', 'height': round(height, 5), 'length': length,
+                'ramp': round(min(0.02, 0.25 * length), 4), 'start': 1.0, 'tracks': tracks},
+               _steps(rng, corners, 4.5, weight))
+    steps = rig('rig_force_steps', {'type': 'flat'},
+                _steps(rng, corners, 1.0, weight) + _steps(rng, corners, 4.5, weight))
+    amplitude, frequency = t['sine_amplitude'].draw(rng) * sag, t['sine_frequency'].draw(rng)
+    sine = rig(f'rig_sine_{1000 * amplitude:.1f}mm_{frequency:.2f}hz',
+               {'type': 'sine', 'amplitude': round(amplitude, 5),
+                'wavelength': round(1.0 / frequency, 5), 'start': 1.0,
+                'antiphase': bool(roll and rng.random() < 0.5)},
+               _steps(rng, corners, 4.5, weight))
+    pair = [('rig_sweep', sweep), ('rig_bump', bump)]
+    others = [('rig_steps', steps), ('rig_sine', sine)]
+    first, second = (0, 1) if rng.random() < 0.5 else (1, 0)
+    third, fourth = (0, 1) if rng.random() < 0.5 else (1, 0)
+    chosen = [('train', pair[first]), ('train', others[third]),
+              ('holdout', pair[second]), ('holdout', others[fourth])]
+    return tuple(Recording(role, kind, spec, int(rng.integers(1, 2 ** 31)))
+                 for role, (kind, spec) in chosen)
+
+
+def _added_effect(rng: np.random.Generator, kind: str, real: VehicleParams) -> Truth:
+    """Draw the friction or bump stop on top of a datasheet case's wrong parameters."""
+    if kind == 'bump_stop':
+        values = _draw_params(rng, 'bump_stop')
+        return Truth('bump_stop', (_text('bump_stop', values),), names=('bump_stop',),
+                     values=values)
+    if real.layout == 'full':
+        values = _draw_params(rng, 'strut_friction')
+        return Truth('strut_friction', (_text('strut_friction', values),),
+                     names=('strut_friction',), values=values)
+    shares = {k: r.draw(rng) for k, r in DATASHEET_RANGES['guide_friction'].items()}
+    g = real.gravity
+    body_weight = real.mass * g
+    wheel_weight = (real.mass / real.layout_spec.n_corners
+                    + float(np.mean(real.unsprung_mass))) * g
+    values = {'body': round(shares['body'] * body_weight, 3),
+              'wheel': round(shares['wheel'] * wheel_weight, 3), 'width': shares['width']}
+    return Truth('guide_friction', (_text('guide_friction', values),), names=('guide_friction',),
+                 values=values)
+
+
+def draw_datasheet_case(seed: int, index: int, layout: str, attempt: int = 0) -> Case:
+    """
+    Draw datasheet case ``index`` on ``layout`` from ``seed`` (``attempt`` > 0 for a redraw).
+
+    The nominal vehicle (:meth:`VehicleParams.nominal` of the layout) is the datasheet; the
+    truth has :data:`DATASHEET_COUNT` of its :func:`datasheet_pool` parameters off by
+    :data:`DATASHEET_FACTOR` (times or divided by), redrawn until :func:`datasheet_problems`
+    finds the vehicle sane; in :data:`INVERTED_SIGN_RATE` of the cases the actuator acts with
+    the opposite sign; in :data:`ADDED_EFFECT_RATES` friction or a bump stop on top. The
+    tests carry actuator force commands: rig tests (:func:`_rig_tests`) for a quarter or half
+    car, the road tests of the other families with force pulses for the full car. Pure: the
+    same arguments give the same case.
+    """
+    if layout not in DATASHEET_LAYOUTS:
+        raise ValueError(f'unknown datasheet layout {layout!r}; known: '
+                         f'{", ".join(DATASHEET_LAYOUTS)}')
+    rng = np.random.default_rng([int(seed), 2, int(index), int(attempt)])
+    nominal = VehicleParams.nominal(layout)
+    pool = datasheet_pool(nominal)
+    low, high = DATASHEET_COUNT[0], min(DATASHEET_COUNT[1], len(pool))
+    for _ in range(DATASHEET_TRIES):
+        count = int(rng.integers(low, high + 1))
+        chosen = [pool[int(i)] for i in np.sort(rng.choice(len(pool), size=count,
+                                                           replace=False))]
+        values = {}
+        for name in chosen:
+            factor = DATASHEET_FACTOR.draw(rng)
+            factor = factor if rng.random() < 0.5 else 1.0 / factor
+            values[name] = float(f'{parameter_value(nominal, name) * factor:.6g}')
+        real = nominal.with_changes(**values)
+        if not datasheet_problems(real):
+            break
+    else:
+        raise RuntimeError(f'datasheet case {index} on {layout}: no sane vehicle in '
+                           f'{DATASHEET_TRIES} draws')
+    truths = [Truth(f'parameter:{name}', (f'parameter:{name}={value!r}',),
+                    names=(f'parameter:{name}',),
+                    values={name: value, 'nominal': parameter_value(nominal, name),
+                            'factor': value / parameter_value(nominal, name)})
+              for name, value in values.items()]
+    if rng.random() < INVERTED_SIGN_RATE:
+        gain = -RANGES['actuator_gain']['gain'].draw(rng)
+        truths.append(Truth('actuator_gain', (f'actuator_gain:gain={gain!r}',),
+                            names=('actuator_gain',), values={'gain': gain}))
+    u = rng.random()
+    added = 'friction' if u < ADDED_EFFECT_RATES['friction'] else (
+        'bump_stop' if u < ADDED_EFFECT_RATES['friction'] + ADDED_EFFECT_RATES['bump_stop']
+        else None)
+    if added is not None:
+        truths.append(_added_effect(rng, added, real))
+    tests = (_draw_tests(rng, False, actuated=True) if layout == 'full'
+             else _rig_tests(rng, nominal))
+    return Case(index, f'{DATASHEET_PREFIX}{layout}', 'datasheet', tuple(truths), tests,
+                draws=attempt + 1, layout=layout)
+
+
+def _cal_value(calibration: Mapping[str, Any], keys: Sequence[str]) -> float | None:
+    for key in keys:
+        entry = calibration.get(key)
+        value = _number(entry, 'value') if isinstance(entry, Mapping) else None
+        if value is not None:
+            return value
+    return None
+
+
+def fitted_value(report: Mapping[str, Any], name: str,
+                 nominal: VehicleParams) -> tuple[float, str]:
+    """
+    Return the value of a parameter in the diagnosed model, and where it was read.
+
+    From ``calibration.params`` (``name``, or the mean of ``name_front`` and ``name_rear``),
+    else from ``effect_params['parameter:<name>']`` (its value, given the nominal masses
+    under a scale ambiguity, or its ``scale`` on the nominal), else the nominal value (the
+    diagnosis kept it). ``actuator_gain`` reads ``gain``; its nominal is 1.
+    """
+    calibration = (report.get('calibration') or {}).get('params') or {}
+    if not isinstance(calibration, Mapping):
+        calibration = {}
+    if name == 'actuator_gain':
+        value = _cal_value(calibration, ('actuator_gain', 'gain', 'actuator_gain.gain'))
+        if value is not None:
+            return value, 'calibration'
+        params = (report.get('effect_params') or {}).get('actuator_gain') or {}
+        value = _number(params, 'gain') if isinstance(params, Mapping) else None
+        return (value, 'effect_params') if value is not None else (1.0, 'nominal')
+    value = _cal_value(calibration, (name, f'parameter:{name}'))
+    if value is None and name in ('mu', 'ks', 'cs', 'kt', 'ct'):
+        axles = [_cal_value(calibration, (f'{name}_{axle}',)) for axle in ('front', 'rear')]
+        axles = [v for v in axles if v is not None]
+        value = sum(axles) / len(axles) if axles else None
+    if value is not None:
+        return value, 'calibration'
+    found = _fitted_params(report, f'parameter:{name}', ranking=False)
+    if found is not None:
+        source, params = found
+        value = _number(params, name)
+        if value is None and name in ('mu', 'ks', 'cs', 'kt', 'ct'):
+            value = _number(params, f'{name}_front')
+        scale = _number(params, 'scale')
+        if value is None and scale is not None:
+            value = scale * parameter_value(nominal, name)
+        if value is not None:
+            return value, source
+    return parameter_value(nominal, name), 'nominal'
+
+
+#: Parameters whose unit scales with the masses (the rest, lengths, are compared as they are).
+MASS_SCALED = ('mass', 'ixx', 'iyy', 'mu', 'ks', 'cs', 'kt', 'ct', 'actuator_gain')
+
+
+def datasheet_fits(case: Case, report: Mapping[str, Any]) -> list[dict[str, Any]]:
+    """
+    Return the diagnosed against the true value of every parameter a datasheet can get wrong.
+
+    Every parameter of the layout's :func:`datasheet_pool` (those the truth changed and those
+    it kept) and the actuator gain, each as a ratio to the sprung mass (the scale the
+    recordings determine when no force is known): ``error = (fitted / fitted mass) / (true /
+    true mass) - 1``, the true sprung mass being the nominal one. ``wrong`` marks the
+    parameters the truth changed.
+    """
+    nominal = VehicleParams.nominal(case.layout)
+    true = {name: parameter_value(nominal, name) for name in datasheet_pool(nominal)}
+    true['actuator_gain'] = 1.0
+    wrong = set()
+    for truth in case.truths:
+        if truth.label.startswith('parameter:'):
+            name = truth.label.split(':', 1)[1]
+            true[name] = truth.values[name]
+            wrong.add(name)
+        elif truth.label == 'actuator_gain':
+            true['actuator_gain'] = truth.values['gain']
+            wrong.add('actuator_gain')
+    mass, mass_source = fitted_value(report, 'mass', nominal)
+    scale = mass / nominal.mass
+    out = []
+    for name, value in true.items():
+        fitted, source = fitted_value(report, name, nominal)
+        base = name.split('_')[0] if name != 'actuator_gain' else name
+        ratio = fitted / scale if base in MASS_SCALED and scale > 0.0 else fitted
+        out.append({'parameter': name, 'true': value,
+                    'nominal': 1.0 if name == 'actuator_gain' else parameter_value(nominal,
+                                                                                   name),
+                    'fitted': fitted, 'source': source, 'mass_scale': scale,
+                    'mass_source': mass_source, 'wrong': name in wrong,
+                    'error': ratio / value - 1.0 if value else None})
+    return out
+
+
+def holdout_noise_ratio(report: Mapping[str, Any]) -> dict[str, float | None]:
+    """
+    Return the held-out error of the diagnosed model against the noise floor.
+
+    From ``errors.holdout``: ``pooled`` is ``sqrt(sum nrmse_after^2 / sum noise_nrmse^2)``
+    over the holdout recordings, ``worst`` the largest per-recording ratio, ``before`` the
+    pooled ratio of the nominal model; None where the report lacks them.
+    """
+    rows = [r for r in (report.get('errors') or {}).get('holdout') or []
+            if isinstance(r, Mapping)]
+    after = [_number(r, 'nrmse_after') for r in rows]
+    before = [_number(r, 'nrmse_before') for r in rows]
+    noise = [_number(r, 'noise_nrmse') for r in rows]
+    if not rows or None in noise or any(n <= 0.0 for n in noise):
+        return {'pooled': None, 'worst': None, 'before': None}
+    floor = math.sqrt(sum(n * n for n in noise))
+
+    def pooled(values: list[float | None]) -> float | None:
+        return None if None in values else math.sqrt(sum(v * v for v in values)) / floor
+
+    return {'pooled': pooled(after), 'before': pooled(before),
+            'worst': None if None in after else max(a / n for a, n in zip(after, noise))}
+
+
+def score_datasheet(case: Case, report: Mapping[str, Any],
+                    also: Sequence[str] = ()) -> dict[str, Any]:
+    """
+    Score a diagnosis report of a datasheet case: names, fitted values, held-out error.
+
+    Besides :func:`score` (``exact``: the verdict's names are the truth's, every wrong
+    parameter, ``actuator_gain`` when the sign is inverted and the added effect; ``also`` as
+    there), ``missing`` (truth names the verdict lacks), ``fits`` (:func:`datasheet_fits`),
+    ``fits_ok`` (every fit within :data:`DATASHEET_TOLERANCE`), ``worst_fit`` (the largest
+    ``|error|``), ``holdout_noise`` (:func:`holdout_noise_ratio`) and ``holdout_ok`` (its
+    pooled ratio at most :data:`DATASHEET_NOISE_RATIO`).
+    """
+    out = score(case, report, also)
+    names = [t.names[0] for t in case.truths]
+    out['missing'] = [n for n in names if n not in out['verdict']]
+    fits = datasheet_fits(case, report)
+    errors = [abs(f['error']) for f in fits if f['error'] is not None]
+    ratio = holdout_noise_ratio(report)
+    fits_ok = len(errors) == len(fits) and all(e <= DATASHEET_TOLERANCE for e in errors)
+    out.update(fits=fits, worst_fit=max(errors) if errors else None, fits_ok=fits_ok,
+               holdout_noise=ratio,
+               holdout_ok=ratio['pooled'] is not None
+               and ratio['pooled'] <= DATASHEET_NOISE_RATIO)
+    return out
+
+
+__all__ = ['ADDED_EFFECT_RATES', 'Case', 'DATASHEET_COUNT', 'DATASHEET_EXACT', 'DATASHEET_FACTOR',
+           'DATASHEET_LAYOUTS', 'DATASHEET_MAX_SAG', 'DATASHEET_MODE_HZ', 'DATASHEET_NOISE_RATIO',
+           'DATASHEET_POOL', 'DATASHEET_PREFIX', 'DATASHEET_RANGES', 'DATASHEET_TOLERANCE',
+           'DATASHEET_TRIES', 'EXCLUSIVE', 'FILL_SHARES', 'GROUPS', 'INTERFACE_EFFECTS',
+           'INVERTED_SIGN_RATE', 'MAGNITUDE_FIELDS', 'MASS_SCALED', 'NAMED_PAIRS', 'NOMINAL',
+           'N_RECORDINGS', 'N_TRAIN', 'PARAMETER_FIELDS', 'RANGES', 'REDRAWS', 'RIG_DURATION',
+           'RIG_ONLY', 'Range', 'Recording', 'Truth', 'UNRANGED', 'VISIBLE', 'WEIGHTS',
+           'coloured_noise', 'datasheet_families', 'datasheet_fits', 'datasheet_pool',
+           'datasheet_problems', 'draw_case', 'draw_datasheet_case', 'draw_visible_case',
+           'families', 'fitted_fields', 'fitted_value', 'holdout_noise_ratio', 'is_visible',
+           'magnitudes', 'parameter_value', 'payload_params', 'plan', 'plan_datasheet', 'score',
+           'score_datasheet']

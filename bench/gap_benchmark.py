@@ -163,6 +163,57 @@ def effect_size(with_items: Any, without: Any, noise: SensorNoise) -> float:
     return out
 
 
+def nominal_vehicle(case: drawn.Case) -> Any:
+    """Return the nominal vehicle of a case of a reduced layout (None for the full car)."""
+    from ride7dof_ros.core.vehicle import VehicleParams
+
+    return None if case.layout == 'full' else VehicleParams.nominal(case.layout)
+
+
+def emulate(engine: Engine, case: drawn.Case, scenario: Any, effects: Sequence[str],
+            **kwargs: Any) -> Any:
+    """
+    Emulate one test of a case on an engine: ``engine.emulate`` with the case's vehicle.
+
+    A datasheet case's actuator gain on an engine without that effect (MuJoCo) is emulated as
+    what it is: the engine gets the delivered force (gain times the command) and the trace
+    records the command. Other cases are emulated exactly as before.
+    """
+    params = nominal_vehicle(case)
+    extra = {} if params is None else {'params': params}
+    delivered, kept = delivered_test(engine, case, scenario, effects)
+    trace = engine.emulate(delivered, kept, rate_hz=RATE_HZ, **extra, **kwargs)
+    if delivered is not scenario:
+        trace.forces = np.ascontiguousarray(scenario.forces(trace.time, case.layout),
+                                            dtype=float)
+    return trace
+
+
+def delivered_test(engine: Engine, case: drawn.Case, scenario: Any,
+                   effects: Sequence[str]) -> tuple[Any, list[str]]:
+    """
+    Return the test and effects an engine emulates for a case (see :func:`emulate`).
+
+    The same scenario and effects, but for a datasheet case's ``actuator_gain`` on an engine
+    without it: then the scenario's pulses scaled by the gain, and the effects without it.
+    """
+    if case.group != 'datasheet' or engine.supported('actuator_gain'):
+        return scenario, list(effects)
+    from ride7dof_ros.emulator.effects import parse_effect
+
+    gain, kept = 1.0, []
+    for text in effects:
+        effect = parse_effect(text)
+        if effect.name == 'actuator_gain':
+            gain *= float(effect.params['gain'])
+        else:
+            kept.append(text)
+    if gain == 1.0:
+        return scenario, kept
+    return dataclasses.replace(scenario, actuator=tuple(
+        dataclasses.replace(pulse, force=gain * pulse.force) for pulse in scenario.actuator)), kept
+
+
 def measure_visibility(engine: Engine, case: drawn.Case) -> list[list[float]]:
     """Return per truth item its visibility in each recording of the case on an engine."""
     out: list[list[float]] = [[] for _ in case.truths]
@@ -172,8 +223,7 @@ def measure_visibility(engine: Engine, case: drawn.Case) -> list[list[float]]:
 
         def run(effects: tuple[str, ...]) -> Any:
             if effects not in cache:
-                cache[effects] = engine.emulate(scenario, list(effects), rate_hz=RATE_HZ,
-                                                noise=None)
+                cache[effects] = emulate(engine, case, scenario, effects, noise=None)
             return cache[effects]
 
         every = run(case.effects)
@@ -194,8 +244,9 @@ def native_names(engine: Engine, case: drawn.Case) -> list[str]:
     if engine.native_events is None or 'tire_liftoff' in case.expected:
         return []
     for rec in case.recordings:
-        events = engine.native_events(scenario_from_mapping(rec.scenario), list(case.effects),
-                                      rate_hz=RATE_HZ)
+        scenario, effects = delivered_test(engine, case, scenario_from_mapping(rec.scenario),
+                                           case.effects)
+        events = engine.native_events(scenario, effects, rate_hz=RATE_HZ)
         if events.get('liftoff'):
             return ['tire_liftoff']
     return []
@@ -209,8 +260,8 @@ def write_recordings(engine: Engine, case: drawn.Case, folder: Path) -> dict[str
     noise = engine.noise
     for j, rec in enumerate(case.recordings):
         scenario = scenario_from_mapping(rec.scenario)
-        trace = engine.emulate(scenario, list(case.effects), rate_hz=RATE_HZ, noise=noise,
-                               seed=rec.seed, start_ns=EPOCH_NS + j * 600_000_000_000)
+        trace = emulate(engine, case, scenario, case.effects, noise=noise, seed=rec.seed,
+                        start_ns=EPOCH_NS + j * 600_000_000_000)
         if case.noise:
             spec = dict(case.noise, seed=int(case.noise['seed']) + j)
             names = [c for c in CHANNELS if c in trace.channels]
@@ -225,12 +276,19 @@ def write_recordings(engine: Engine, case: drawn.Case, folder: Path) -> dict[str
     return paths
 
 
-def diagnose(paths: dict[str, list[str]], out: Path) -> tuple[dict[str, Any] | None, str, float]:
-    """Run ``ride7dof gap`` in-process; return the report (None on failure), its output, s."""
+def diagnose(paths: dict[str, list[str]], out: Path,
+             vehicle: Path | None = None) -> tuple[dict[str, Any] | None, str, float]:
+    """
+    Run ``ride7dof gap`` in-process; return the report (None on failure), its output, s.
+
+    ``vehicle`` is the nominal vehicle YAML (``--vehicle``) of a reduced layout.
+    """
     from ride7dof_ros.cli import main
 
     argv = ['gap', '--train', *paths['train'], '--holdout', *paths['holdout'],
             '--out', str(out), '--quiet']
+    if vehicle is not None:
+        argv += ['--vehicle', str(vehicle)]
     buffer = io.StringIO()
     t0 = time.perf_counter()
     with contextlib.redirect_stdout(buffer), contextlib.redirect_stderr(buffer):
@@ -273,14 +331,22 @@ def run_case(case: drawn.Case, engine: Engine, folder: Path) -> dict[str, Any]:
                   min_visibility=(min(max(v) for v in visibility) if visibility else None))
     (folder / 'labels.json').write_text(json.dumps(dict(case.to_dict(), engine=engine.name),
                                                    indent=1) + '\n')
-    report, output, seconds = diagnose(paths, folder / 'report')
+    vehicle = None
+    if case.layout != 'full':
+        vehicle = folder / 'nominal_vehicle.yaml'
+        vehicle.write_text(f'vehicle:\n  layout: {case.layout}\n')
+    report, output, seconds = diagnose(paths, folder / 'report', vehicle)
     result['seconds'] = seconds
     if report is None:
         result.update(error=f'diagnosis: {output.splitlines()[-1] if output else "failed"}',
                       diagnosis_output=output[-4000:], points=0.0, exact=False, half=False,
                       false_claims=[])
         return result
-    result.update(drawn.score(case, report, also=native))
+    if case.group == 'datasheet':
+        result.update(drawn.score_datasheet(case, report, also=native),
+                      layout=case.layout, calibrated='calibration' in report)
+    else:
+        result.update(drawn.score(case, report, also=native))
     pooled = (report.get('errors') or {}).get('holdout_pooled') or {}
     result.update(holdout_before=pooled.get('before'), holdout_after=pooled.get('after'),
                   excess_shrink=pooled.get('excess_shrink'),
@@ -336,7 +402,15 @@ def _task(seed: int, index: int, family: str, available: dict[str, str],
     for name, engine in engines.items():
         if engine is None:
             continue
-        if not all(engine.supported(_effect_name(e)) for e in case.effects):
+        if case.layout != 'full' and name != 'testvehicle':
+            results.append({'case': case.name, 'index': index, 'family': family,
+                            'group': case.group, 'engine': name, 'skipped': f'the engine '
+                            f'emulates the full car only, not {case.layout}',
+                            'effects': list(case.effects)})
+            continue
+        if not all(engine.supported(_effect_name(e)) or (
+                case.group == 'datasheet' and _effect_name(e) == 'actuator_gain')
+                for e in case.effects):
             results.append({'case': case.name, 'index': index, 'family': family,
                             'group': case.group, 'engine': name, 'skipped': 'effects the '
                             'engine does not emulate', 'effects': list(case.effects)})
@@ -481,12 +555,121 @@ def summary_lines(name: str, s: dict[str, Any]) -> list[str]:
     return lines
 
 
+# ----------------------------------------------------------------------------------------------
+# Output of the datasheet suite
+
+
+DATASHEET_HEADER = (f'{"case":24s} {"engine":11s} {"truth":40s} {"verdict":40s} ex '
+                    f'{"miss":>4s} fc {"worst fit":>9s} {"ho/noise":>8s} {"s":>6s}')
+
+
+def _datasheet_row(r: dict[str, Any]) -> str:
+    if r.get('skipped'):
+        return f'{r["case"]:24s} {r["engine"]:11s} skipped: {r["skipped"]}'
+    worst = r.get('worst_fit')
+    ratio = (r.get('holdout_noise') or {}).get('pooled')
+    seconds = r.get('seconds')
+    mark = '' if r.get('visible', True) else ' (invisible)'
+    if r.get('error'):
+        mark += f' ERROR {r["error"][:60]}'
+    return (f'{r["case"]:24s} {r["engine"]:11s} {_short(r.get("expected", []), 40):40s} '
+            f'{_short(r.get("verdict", []), 40):40s} {"x" if r.get("exact") else "-":>2s} '
+            f'{len(r.get("missing") or []):4d} {len(r.get("false_claims") or []):2d} '
+            f'{_pct(worst) if worst is not None else "-":>9s} '
+            f'{f"{ratio:.2f}" if ratio is not None else "-":>8s} '
+            f'{seconds if seconds is not None else float("nan"):6.1f}{mark}')
+
+
+def summarize_datasheet(results: Sequence[dict[str, Any]]) -> dict[str, Any]:
+    """
+    Return the totals of one engine's datasheet results against issue 21's targets.
+
+    ``exact`` verdicts (the names equal the truth's), ``fits_ok`` (every parameter of the
+    layout and the actuator gain within 15 % as a ratio to the sprung mass), ``holdout_ok``
+    (held-out error at most 1.2 times the noise floor), each as a count and a share of the
+    scored cases, per layout too.
+    """
+    ran = [r for r in results if not r.get('skipped')]
+    scored = [r for r in ran if r.get('visible') is not False]
+    seconds = [r['seconds'] for r in ran if r.get('seconds') is not None]
+    ratios = [(r.get('holdout_noise') or {}).get('pooled') for r in scored]
+    ratios = [v for v in ratios if v is not None]
+    worst = [r['worst_fit'] for r in scored if r.get('worst_fit') is not None]
+
+    def counts(members: Sequence[dict[str, Any]]) -> dict[str, Any]:
+        n = len(members)
+        out: dict[str, Any] = {'cases': n}
+        for key in ('exact', 'fits_ok', 'holdout_ok'):
+            k = sum(bool(r.get(key)) for r in members)
+            out[key] = k
+            out[f'{key}_share'] = k / n if n else None
+        return out
+
+    layouts = {}
+    for layout in drawn.DATASHEET_LAYOUTS:
+        members = [r for r in scored if r.get('layout', r['family'].split(':')[-1]) == layout]
+        if members:
+            layouts[layout] = counts(members)
+    return dict(counts(scored), cases_run=len(ran), cases_scored=len(scored),
+                invisible=[r['case'] for r in ran if r.get('visible') is False],
+                skipped=[r['case'] for r in results if r.get('skipped')],
+                errors=[f'{r["case"]}: {r["error"]}' for r in ran if r.get('error')],
+                calibrated=sum(bool(r.get('calibrated')) for r in scored),
+                missing_total=sum(len(r.get('missing') or []) for r in scored),
+                false_claims_total=sum(len(r.get('false_claims') or []) for r in scored),
+                median_worst_fit=statistics.median(worst) if worst else None,
+                median_holdout_noise=statistics.median(ratios) if ratios else None,
+                median_seconds=statistics.median(seconds) if seconds else None,
+                max_seconds=max(seconds) if seconds else None, layouts=layouts)
+
+
+def datasheet_summary_lines(name: str, s: dict[str, Any]) -> list[str]:
+    """Return the printed totals of one engine's datasheet cases."""
+    n = s['cases_scored']
+    lines = [f'== {name} (datasheet): {s["cases_run"]} cases run, {n} scored '
+             f'({len(s["invisible"])} invisible, {len(s["skipped"])} skipped, '
+             f'{len(s["errors"])} errors; {s["calibrated"]} reports with a calibration)']
+    if not n:
+        return lines
+    median = '-' if s['median_holdout_noise'] is None else f'{s["median_holdout_noise"]:.2f}'
+
+    def verdict(share: float | None, target: float) -> str:
+        return 'n/a' if share is None else 'meets' if share >= target else 'MISSES'
+
+    lines += [
+        f'exact verdicts: {s["exact"]}/{n} = {_pct(s["exact_share"])} -- '
+        f'{verdict(s["exact_share"], drawn.DATASHEET_EXACT)} >= 90 %; '
+        f'{s["missing_total"]} names missing, {s["false_claims_total"]} false',
+        f'every fitted parameter within 15 % (ratios to the sprung mass): {s["fits_ok"]}/{n} '
+        f'= {_pct(s["fits_ok_share"])}; median worst |error| {_pct(s["median_worst_fit"])}',
+        f'held-out error within 1.2x the noise floor: {s["holdout_ok"]}/{n} = '
+        f'{_pct(s["holdout_ok_share"])}; median ratio {median}',
+        'per layout: ' + ', '.join(
+            f'{layout} {v["exact"]}/{v["cases"]} exact, {v["fits_ok"]} fits, '
+            f'{v["holdout_ok"]} held-out' for layout, v in s['layouts'].items()),
+    ]
+    if s['median_seconds'] is not None:
+        lines.append(f'seconds per diagnosis: median {s["median_seconds"]:.1f}, max '
+                     f'{s["max_seconds"]:.1f}')
+    lines += [f'error: {e}' for e in s['errors']]
+    return lines
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Draw the cases, emulate, diagnose and score them; print the table and write the JSON."""
     parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
     parser.add_argument('--seed', type=int, help='seed of the draw (default: a new one)')
-    parser.add_argument('--quick', action='store_true', help='12 cases instead of 60')
-    parser.add_argument('--cases', type=int, help='number of cases (default 60, 12 quick)')
+    parser.add_argument('--suite', choices=('drawn', 'datasheet'), default='drawn',
+                        help='drawn (default): the effect, parameter, pair, control and '
+                             'unlisted families; datasheet: the nominal off in 3-5 '
+                             'parameters at once on the quarter, half and full car (issue 21)')
+    parser.add_argument('--layout', action='append', choices=drawn.DATASHEET_LAYOUTS,
+                        help='datasheet suite: only these layouts (default: all four)')
+    parser.add_argument('--quick', action='store_true',
+                        help='12 cases instead of 60 (datasheet: 4, one per layout, '
+                             'instead of 24)')
+    parser.add_argument('--cases', type=int,
+                        help='number of cases (default 60, 12 quick; datasheet 24, 4 quick)')
     parser.add_argument('--case', type=int, action='append', metavar='INDEX',
                         help='run only these case indices of the drawn plan')
     parser.add_argument('--engine', action='append', choices=ENGINES,
@@ -497,10 +680,17 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument('--keep', type=Path, help='keep recordings, labels, reports here')
     args = parser.parse_args(argv)
     seed = args.seed if args.seed is not None else secrets.randbelow(2 ** 31)
-    count = args.cases or (12 if args.quick else 60)
+    datasheet = args.suite == 'datasheet'
+    if args.layout and not datasheet:
+        parser.error('--layout is an option of --suite datasheet')
+    layouts = tuple(dict.fromkeys(args.layout or drawn.DATASHEET_LAYOUTS))
+    count = args.cases or ((len(layouts) if args.quick else 24) if datasheet
+                           else (12 if args.quick else 60))
     started = datetime.datetime.now(datetime.timezone.utc)
     load_start = os.getloadavg()
-    print(f'seed {seed} (rerun: --seed {seed}{" --quick" if args.quick else ""}'
+    suite = (' --suite datasheet' + ''.join(f' --layout {la}' for la in args.layout or ())
+             if datasheet else '')
+    print(f'seed {seed} (rerun: --seed {seed}{suite}{" --quick" if args.quick else ""}'
           f'{f" --cases {count}" if args.cases else ""}); {started:%Y-%m-%d %H:%M} UTC, '
           f'load average {load_start[0]:.2f} {load_start[1]:.2f} {load_start[2]:.2f}, '
           f'{os.cpu_count()} CPUs', flush=True)
@@ -531,7 +721,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     if unranged:
         print(f'drawn at the emulator defaults (no physical range in cases.py): '
               f'{", ".join(unranged)}')
-    families = drawn.plan(seed, count, available)
+    if datasheet:
+        available = dict(available, **drawn.datasheet_families())
+        families = drawn.plan_datasheet(seed, count, layouts)
+    else:
+        families = drawn.plan(seed, count, available)
     indices = args.case or list(range(count))
     bad = [i for i in indices if not 0 <= i < count]
     if bad:
@@ -551,8 +745,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         t0 = time.perf_counter()
         tasks = [(seed, i, families[i], available, str(folder)) for i in indices]
         case_dicts, results = [], []
-        print(HEADER)
-        print('-' * len(HEADER), flush=True)
+        head = DATASHEET_HEADER if datasheet else HEADER
+        row = _datasheet_row if datasheet else _row
+        print(head)
+        print('-' * len(head), flush=True)
         if jobs == 1:
             _init_worker(names, warm=False)
             print(f'warm-up (compiling the diagnosis once): '
@@ -565,11 +761,20 @@ def main(argv: Sequence[str] | None = None) -> int:
             outcomes = (f.result() for f in concurrent.futures.as_completed(futures))
         header = {'seed': seed, 'started': started.isoformat(timespec='seconds'),
                   'load_average_start': load_start, 'cpus': os.cpu_count(), 'jobs': jobs,
-                  'count': count, 'indices': indices, 'engines': names, 'plan': families,
+                  'suite': args.suite, 'count': count, 'indices': indices, 'engines': names,
+                  'plan': families,
                   'visible_threshold': drawn.VISIBLE, 'redraws': drawn.REDRAWS,
                   'not_drawn': missing,
                   'ranges': {f: {k: dataclasses.asdict(r) for k, r in rs.items()}
                              for f, rs in drawn.RANGES.items()}}
+        if datasheet:
+            header['datasheet'] = {
+                'layouts': layouts, 'count': drawn.DATASHEET_COUNT,
+                'factor': dataclasses.asdict(drawn.DATASHEET_FACTOR),
+                'inverted_sign_rate': drawn.INVERTED_SIGN_RATE,
+                'added_effect_rates': drawn.ADDED_EFFECT_RATES,
+                'ranges': {f: {k: dataclasses.asdict(r) for k, r in rs.items()}
+                           for f, rs in drawn.DATASHEET_RANGES.items()}}
         out_file.parent.mkdir(parents=True, exist_ok=True)
 
         def write(final: dict[str, Any]) -> None:
@@ -583,15 +788,19 @@ def main(argv: Sequence[str] | None = None) -> int:
             case_dicts.append(case_dict)
             for r in case_results:
                 results.append(r)
-                print(_row(r), flush=True)
+                print(row(r), flush=True)
             write({})
         wall = time.perf_counter() - t0
-        print('-' * len(HEADER))
+        print('-' * len(head))
         summaries = {}
         for name in names:
             mine = [r for r in results if r['engine'] == name]
-            summaries[name] = summarize(mine)
-            print('\n'.join(summary_lines(name, summaries[name])))
+            if datasheet:
+                summaries[name] = summarize_datasheet(mine)
+                print('\n'.join(datasheet_summary_lines(name, summaries[name])))
+            else:
+                summaries[name] = summarize(mine)
+                print('\n'.join(summary_lines(name, summaries[name])))
         load_end = os.getloadavg()
         print(f'wall time {wall:.0f} s with {jobs} job(s); load average at the end '
               f'{load_end[0]:.2f} {load_end[1]:.2f} {load_end[2]:.2f}')

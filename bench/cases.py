@@ -1092,7 +1092,8 @@ def draw_datasheet_case(seed: int, index: int, layout: str, attempt: int = 0) ->
     if layout not in DATASHEET_LAYOUTS:
         raise ValueError(f'unknown datasheet layout {layout!r}; known: '
                          f'{", ".join(DATASHEET_LAYOUTS)}')
-    rng = np.random.default_rng([int(seed), 2, int(index), int(attempt)])
+    rng = np.random.default_rng([int(seed), 2, int(index), int(attempt),
+                                 DATASHEET_LAYOUTS.index(layout)])
     nominal = VehicleParams.nominal(layout)
     pool = datasheet_pool(nominal)
     low, high = DATASHEET_COUNT[0], min(DATASHEET_COUNT[1], len(pool))

@@ -151,10 +151,11 @@ def effect_size(with_items: Any, without: Any, noise: SensorNoise) -> float:
     Return the largest over the channels of ``rms(with - without) / noise std``.
 
     The formula of :func:`ride7dof_ros.emulator.visibility` (gyro channels on ``gyro_std``,
-    the others on ``accel_std``), on two noise-free traces.
+    the others on ``accel_std``), on two noise-free traces: the full car's channels, and the
+    channels of a reduced layout's corners (``sprung_q``, ...) that the trace has.
     """
     out = 0.0
-    for name in CHANNELS:
+    for name in list(CHANNELS) + [c for c in with_items.channels if c not in CHANNELS]:
         if name not in with_items.channels or name not in without.channels:
             continue
         std = noise.gyro_std if name.startswith('imu_w') else noise.accel_std

@@ -11,6 +11,8 @@
   <maintainer email="ride7dof@example.com">ride7dof_ros maintainers</maintainer>
   <license>Apache-2.0</license>
 
+  <!-- rosdep keys as checked in docs/packaging.md. The core, for the node and the offline
+       tools; rosbags and mcap have no rosdep key and come from pip (requirements.txt). -->
   <exec_depend>rclpy</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>std_msgs</exec_depend>
@@ -24,17 +26,23 @@
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-numba</exec_depend>
-  <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-tqdm</exec_depend>
-  <exec_depend>python3-rosbags-pip</exec_depend>
-  <exec_depend>python3-mcap-pip</exec_depend>
-  <exec_depend>python3-h5py</exec_depend>
-  <exec_depend>python3-asammdf-pip</exec_depend>
-  <exec_depend>python3-mujoco-pip</exec_depend>
 
+  <!-- The tests, and the optional extras they exercise (setup.py extras_require: plots ->
+       matplotlib, mdf -> h5py; asammdf, mujoco, pytest-xdist, mcap-ros2-support and
+       import-linter have no rosdep key and come from pip: requirements-test.txt). -->
   <test_depend>python3-pytest</test_depend>
+  <test_depend>python3-pytest-timeout</test_depend>
   <test_depend>python3-hypothesis</test_depend>
-  <test_depend>python3-mcap-ros2-support-pip</test_depend>
+  <test_depend>python3-sympy</test_depend>
+  <test_depend>python3-catkin-pkg</test_depend>
+  <test_depend>python3-colcon-common-extensions</test_depend>
+  <test_depend>python3-flake8</test_depend>
+  <test_depend>python3-flake8-quotes</test_depend>
+  <test_depend>python3-flake8-docstrings</test_depend>
+  <test_depend>pydocstyle</test_depend>
+  <test_depend>python3-matplotlib</test_depend>
+  <test_depend>python3-h5py</test_depend>
 
   <export>
     <build_type>ament_python</build_type>

@@ -8,18 +8,27 @@ from glob import glob
 from setuptools import find_packages, setup
 
 PACKAGE = 'ride7dof_ros'
+#: The core the node and the offline tools need (requirements.txt less the ROS 2 packages, which
+#: come from ROS 2 itself or its wheels; package.xml names their rosdep keys).
+INSTALL_REQUIRES = ['setuptools', 'numpy', 'scipy', 'numba', 'pyyaml', 'rosbags', 'mcap', 'tqdm']
+#: The optional extras (docs/packaging.md): ``pip install .[mujoco,mdf,plots]``.
+EXTRAS_REQUIRE = {
+    'mujoco': ['mujoco==3.14.0'],  # the second emulator, as requirements-test.txt pins it
+    'mdf': ['asammdf', 'h5py'],  # ride7dof import of ASAM MDF4 and MAT v7.3 (HDF5) files
+    'plots': ['matplotlib'],  # ride7dof figures, the report.html of ride7dof gap
+}
 
 setup(
     name=PACKAGE,
     version='0.1.0',
     packages=find_packages(exclude=['test', 'test.*']),
-    package_data={f'{PACKAGE}.ros': ['fastdds_profile.xml']},
     data_files=[
         ('share/ament_index/resource_index/packages', [f'resource/{PACKAGE}']),
         (f'share/{PACKAGE}', ['package.xml']),
         (f'share/{PACKAGE}/config', glob('config/*.yaml')),
     ],
-    install_requires=['setuptools'],
+    install_requires=INSTALL_REQUIRES,
+    extras_require=EXTRAS_REQUIRE,
     zip_safe=True,
     maintainer='ride7dof_ros maintainers',
     maintainer_email='ride7dof@example.com',

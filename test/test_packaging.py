@@ -13,6 +13,7 @@ from __future__ import annotations
 import ast
 import json
 import os
+import re
 import shutil
 import subprocess
 import sys
@@ -26,19 +27,17 @@ EXECUTABLES = ('ride7dof_sim', 'ride7dof', 'ride7dof_recorder')
 COLCON = Path(sys.executable).with_name('colcon')
 #: Modules that talk to ROS 2 on purpose; every other module must not pull rclpy in.
 ROS_MODULES = {f'{PACKAGE}.ros.node', f'{PACKAGE}.ros.recorder', f'{PACKAGE}.demo'}
-#: Top-level Python modules the package imports and the package.xml keys that provide them.
-DEPENDENCY_KEYS = {
-    'rclpy': 'rclpy', 'sensor_msgs': 'sensor_msgs', 'std_msgs': 'std_msgs',
-    'geometry_msgs': 'geometry_msgs', 'diagnostic_msgs': 'diagnostic_msgs',
-    'rosgraph_msgs': 'rosgraph_msgs', 'rcl_interfaces': 'rcl_interfaces',
-    'builtin_interfaces': 'builtin_interfaces', 'ament_index_python': 'ament_index_python',
-    'numpy': 'python3-numpy', 'scipy': 'python3-scipy', 'yaml': 'python3-yaml',
-    'numba': 'python3-numba', 'matplotlib': 'python3-matplotlib', 'tqdm': 'python3-tqdm',
-    'rosbags': 'python3-rosbags-pip', 'mcap': 'python3-mcap-pip',
-    'mcap_ros2': 'python3-mcap-ros2-support-pip', 'psutil': 'python3-psutil',
-    'zstandard': 'python3-zstandard', 'lz4': 'python3-lz4',
-    'h5py': 'python3-h5py', 'asammdf': 'python3-asammdf-pip', 'mujoco': 'python3-mujoco-pip',
-}
+#: The ROS 2 packages package.xml depends on by name (not rosdep keys of rosdistro's YAML).
+ROS_PACKAGES = {'rclpy', 'sensor_msgs', 'std_msgs', 'geometry_msgs', 'diagnostic_msgs',
+                'rosgraph_msgs', 'rcl_interfaces', 'builtin_interfaces', 'ament_index_python'}
+#: Imported top-level modules whose PyPI distribution has another name (PEP 503 normalised).
+DISTRIBUTIONS = {'yaml': 'pyyaml', 'mcap_ros2': 'mcap-ros2-support', 'catkin_pkg': 'catkin-pkg',
+                 'pydocstyle': 'pydocstyle', 'importlinter': 'import-linter'}
+#: The optional extras of setup.py and the modules they provide (docs/packaging.md).
+EXTRA_MODULES = {'mujoco': {'mujoco'}, 'mdf': {'asammdf', 'h5py'}, 'plots': {'matplotlib'}}
+#: The rows of docs/packaging.md's key table: kind and where package.xml declares the key.
+KINDS = {'binary', 'pip', 'none'}
+DECLARED_AS = {'exec_depend', 'test_depend', '-'}
 
 
 def _copy_source(destination: Path) -> None:
@@ -78,7 +77,6 @@ def test_colcon_build_installs_the_package(tmp_path):
     assert configs == sorted(p.name for p in (ROOT / 'config').glob('*.yaml')) and configs
     # The installed command line runs from the install space, not from the source tree.
     site = next((prefix / 'lib').glob('python3*/site-packages'))
-    assert (site / PACKAGE / 'ros' / 'fastdds_profile.xml').is_file()  # the node's profile
     env['PYTHONPATH'] = f'{site}{os.pathsep}{env.get("PYTHONPATH", "")}'
     probe = subprocess.run([sys.executable, '-c', f'import {PACKAGE}; print({PACKAGE}.__file__)'],
                            cwd=tmp_path, env=env, capture_output=True, text=True, timeout=60)
@@ -97,6 +95,12 @@ def _package_xml():
 
 
 def test_package_xml_is_valid_format_3():
+    import xml.etree.ElementTree as ElementTree
+
+    text = (ROOT / 'package.xml').read_text(encoding='utf-8')
+    root = ElementTree.fromstring(text)  # well-formed XML, or this raises
+    assert root.tag == 'package' and root.get('format') == '3', root.attrib
+    assert 'package_format3.xsd' in text, 'package.xml lacks the format 3 xml-model schema line'
     package = _package_xml()
     package.validate()
     assert package.package_format == 3
@@ -107,36 +111,233 @@ def test_package_xml_is_valid_format_3():
     assert f"version='{package.version}'" in setup
 
 
-def _imported_top_modules() -> dict[str, set[str]]:
-    found: dict[str, set[str]] = {}
-    for path in (ROOT / PACKAGE).rglob('*.py'):
-        tree = ast.parse(path.read_text(), filename=str(path))
-        for node in ast.walk(tree):
-            if isinstance(node, ast.Import):
-                names = [alias.name for alias in node.names]
-            elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
-                names = [node.module]
-            else:
-                continue
-            for name in names:
-                found.setdefault(name.split('.')[0], set()).add(path.name)
+def _normalise(name: str) -> str:
+    """Return a distribution name as PEP 503 compares it (``catkin_pkg`` is ``catkin-pkg``)."""
+    return re.sub(r'[-_.]+', '-', name).lower()
+
+
+def _requirements(name: str) -> dict[str, str]:
+    """Return the requirements of a requirements file: normalised name -> the whole line."""
+    found = {}
+    for line in (ROOT / name).read_text().splitlines():
+        line = line.split('#', 1)[0].strip()
+        if line and not line.startswith('-'):
+            found[_normalise(re.split(r'[\[<>=!~; ]', line, maxsplit=1)[0])] = line
     return found
 
 
-def test_package_xml_declares_the_dependencies_used():
-    package = _package_xml()
-    declared = {dep.name for dep in package.exec_depends + package.build_export_depends}
-    missing, unknown = [], []
-    for module, files in sorted(_imported_top_modules().items()):
-        if module in sys.stdlib_module_names or module in (PACKAGE, '__future__'):
+def _setup_constant(name: str):
+    """Return a literal module-level constant of setup.py (``INSTALL_REQUIRES``, ...)."""
+    tree = ast.parse((ROOT / 'setup.py').read_text())
+    for node in tree.body:
+        targets = [getattr(target, 'id', None) for target in getattr(node, 'targets', ())]
+        if isinstance(node, ast.Assign) and targets == [name]:
+            return ast.literal_eval(node.value)
+    raise AssertionError(f'setup.py has no module-level {name} = <literal>')
+
+
+def _key_table() -> dict[str, dict[str, str]]:
+    """Return docs/packaging.md's rosdep key table: normalised PyPI name -> its row."""
+    text = (ROOT / 'docs' / 'packaging.md').read_text()
+    section = text.split('\n## rosdep keys\n', 1)[1].split('\n## ', 1)[0]
+    rows = {}
+    for line in section.splitlines():
+        cells = [cell.strip().strip('`') for cell in line.strip().strip('|').split('|')]
+        if not line.startswith('|') or cells[0] in ('package (PyPI)', '---'):
             continue
-        key = DEPENDENCY_KEYS.get(module)
-        if key is None:
-            unknown.append(f'{module} (in {", ".join(sorted(files))})')
-        elif key not in declared:
-            missing.append(f'{key} for {module} (in {", ".join(sorted(files))})')
-    assert not unknown, f'add these imports to DEPENDENCY_KEYS: {unknown}'
-    assert not missing, f'package.xml lacks exec_depend {missing}'
+        name, key, kind, declared = cells[:4]
+        rows[_normalise(name)] = {'name': name, 'key': key, 'kind': kind, 'declared': declared}
+    assert len(rows) >= 10, 'docs/packaging.md: no rosdep key table found under ## rosdep keys'
+    return rows
+
+
+def _declared() -> dict[str, str]:
+    """Return package.xml's dependencies: key -> exec_depend or test_depend."""
+    package = _package_xml()
+    found = {dep.name: 'exec_depend' for dep in package.exec_depends}
+    found.update({dep.name: 'test_depend' for dep in package.test_depends
+                  if dep.name not in found})
+    return found
+
+
+def test_the_rosdep_key_table_is_consistent():
+    # A binary key has no -pip suffix, a pip key has it, and a package without a key in
+    # rosdistro is declared nowhere in package.xml (an unknown key breaks rosdep install).
+    bad = []
+    for name, row in _key_table().items():
+        key, kind, declared = row['key'], row['kind'], row['declared']
+        if kind not in KINDS or declared not in DECLARED_AS:
+            bad.append(f'{row["name"]}: kind {kind!r} or declared as {declared!r} unknown')
+        elif kind == 'none' and (key != '-' or declared != '-'):
+            bad.append(f'{row["name"]}: no rosdep key, yet key {key!r} declared as {declared!r}')
+        elif kind != 'none' and (key.endswith('-pip') != (kind == 'pip') or declared == '-'):
+            bad.append(f'{row["name"]}: key {key!r} of kind {kind!r} declared as {declared!r}')
+    assert not bad, 'docs/packaging.md key table: ' + '; '.join(bad)
+
+
+def test_package_xml_declares_exactly_the_checked_keys():
+    table = {row['key']: row['declared'] for row in _key_table().values() if row['key'] != '-'}
+    declared = _declared()
+    unchecked = sorted(set(declared) - set(table) - ROS_PACKAGES)
+    assert not unchecked, (f'package.xml declares {unchecked}, which docs/packaging.md does not '
+                           f'list: check the key in rosdistro and add its row')
+    wrong = sorted(f'{key} (package.xml: {declared.get(key, "missing")}, docs: {where})'
+                   for key, where in table.items() if declared.get(key) != where)
+    assert not wrong, f'package.xml and docs/packaging.md disagree on {wrong}'
+
+
+def test_every_requirement_has_its_package_xml_dependency():
+    # requirements.txt is the core: each line an exec_depend (or a package without a rosdep
+    # key); requirements-test.txt adds the extras and the test tools: a test_depend or none.
+    table, declared = _key_table(), _declared()
+    problems = []
+    for file, wanted in (('requirements.txt', 'exec_depend'),
+                         ('requirements-test.txt', 'test_depend')):
+        for name in _requirements(file):
+            if name.startswith('ros-jazzy-'):
+                key = name.removeprefix('ros-jazzy-').replace('-', '_')
+                if declared.get(key) != 'exec_depend':
+                    problems.append(f'{file}: {name} has no <exec_depend>{key}</exec_depend>')
+                continue
+            row = table.get(name)
+            if row is None:
+                problems.append(f'{file}: {name} is not in the key table of docs/packaging.md')
+            elif row['declared'] not in (wanted, '-'):
+                problems.append(f'{file}: {name} is declared as {row["declared"]}, not {wanted}')
+    assert not problems, '\n'.join(problems)
+    listed = set(_requirements('requirements.txt')) | set(_requirements('requirements-test.txt'))
+    assert not set(table) - listed, f'in the key table, not required: {set(table) - listed}'
+
+
+def _imported_top_modules(*folders: str) -> dict[str, set[str]]:
+    found: dict[str, set[str]] = {}
+    for folder in folders:
+        for path in (ROOT / folder).rglob('*.py'):
+            tree = ast.parse(path.read_text(), filename=str(path))
+            for node in ast.walk(tree):
+                if isinstance(node, ast.Import):
+                    names = [alias.name for alias in node.names]
+                elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
+                    names = [node.module]
+                else:
+                    continue
+                for name in names:
+                    found.setdefault(name.split('.')[0], set()).add(path.name)
+    return found
+
+
+def _third_party(*folders: str) -> dict[str, set[str]]:
+    local = {path.stem for folder in ('test', 'bench', 'examples')
+             for path in (ROOT / folder).rglob('*.py')}
+    return {module: files for module, files in _imported_top_modules(*folders).items()
+            if module not in sys.stdlib_module_names and module not in local
+            and module not in (PACKAGE, '__future__')}
+
+
+def test_every_import_of_the_package_is_a_declared_dependency():
+    # A ROS 2 module is an exec_depend; any other one is in the core (requirements.txt and
+    # setup.py install_requires) or in one of the optional extras.
+    declared, core = _declared(), set(_requirements('requirements.txt'))
+    extras = set().union(*EXTRA_MODULES.values())
+    problems = []
+    for module, files in sorted(_third_party(PACKAGE).items()):
+        where = ', '.join(sorted(files))
+        if module in ROS_PACKAGES:
+            if declared.get(module) != 'exec_depend':
+                problems.append(f'{module} (in {where}): no <exec_depend>{module}</exec_depend>')
+        elif DISTRIBUTIONS.get(module, _normalise(module)) not in core | extras:
+            problems.append(f'{module} (in {where}): neither in requirements.txt nor an extra')
+    assert not problems, '\n'.join(problems)
+
+
+def test_every_import_of_the_tests_is_in_requirements_test():
+    required = set(_requirements('requirements.txt')) | set(_requirements('requirements-test.txt'))
+    ros = {f'ros-jazzy-{name.replace("_", "-")}' for name in ROS_PACKAGES}
+    missing = sorted(f'{module} (in {", ".join(sorted(files))})'
+                     for module, files in _third_party('test', 'bench').items()
+                     if module not in ROS_PACKAGES
+                     and DISTRIBUTIONS.get(module, _normalise(module)) not in required | ros)
+    assert not missing, f'add these to requirements-test.txt (and docs/packaging.md): {missing}'
+
+
+def test_setup_py_core_and_extras_match_the_requirements():
+    core = {_normalise(name) for name in _setup_constant('INSTALL_REQUIRES')} - {'setuptools'}
+    wheels = {name for name in _requirements('requirements.txt') if name.startswith('ros-')}
+    assert core == set(_requirements('requirements.txt')) - wheels, (
+        'setup.py INSTALL_REQUIRES and requirements.txt (less the ROS 2 wheels) differ')
+    extras = _setup_constant('EXTRAS_REQUIRE')
+    assert set(extras) == set(EXTRA_MODULES), f'setup.py extras are {sorted(extras)}'
+    tests = _requirements('requirements-test.txt')
+    for extra, requirements in extras.items():
+        names = {_normalise(re.split(r'[\[<>=!~; ]', line, maxsplit=1)[0])
+                 for line in requirements}
+        assert names == EXTRA_MODULES[extra], f'extra {extra!r}: {sorted(names)}'
+        for line in requirements:
+            name = _normalise(re.split(r'[\[<>=!~; ]', line, maxsplit=1)[0])
+            assert tests.get(name) == line, (
+                f'extra {extra!r} requires {line!r}; requirements-test.txt has '
+                f'{tests.get(name)!r}: keep them the same, the tests run what the extra installs')
+        assert name not in _requirements('requirements.txt'), f'{name} is not an extra then'
+
+
+#: Runs a snippet with the optional extras made unimportable, as in a lean install.
+_WITHOUT_EXTRAS = """
+import importlib.abc, sys
+class _NoExtras(importlib.abc.MetaPathFinder):
+    def find_spec(self, name, path=None, target=None):
+        if name.split('.')[0] in {blocked!r}:
+            raise ModuleNotFoundError(f'No module named {{name!r}}', name=name)
+sys.meta_path.insert(0, _NoExtras())
+"""
+
+
+def _run_without_extras(code: str, cwd: Path) -> subprocess.CompletedProcess:
+    blocked = sorted(set().union(*EXTRA_MODULES.values()))
+    return subprocess.run([sys.executable, '-c', _WITHOUT_EXTRAS.format(blocked=blocked) + code],
+                          cwd=cwd, env=dict(os.environ), capture_output=True, text=True,
+                          timeout=180)
+
+
+def test_the_package_imports_without_the_optional_extras():
+    # Every module, the node's included, imports in a lean install; only the MuJoCo emulator
+    # needs its extra, and says so in one line.
+    modules = _offline_modules() + sorted(ROS_MODULES - {f'{PACKAGE}.demo'})
+    code = (
+        'import importlib, json\n'
+        'failed = {}\n'
+        f'for name in {modules!r}:\n'
+        '    try:\n'
+        '        importlib.import_module(name)\n'
+        '    except Exception as err:\n'
+        "        failed[name] = f'{type(err).__name__}: {err}'\n"
+        'print(json.dumps(failed))\n')
+    result = _run_without_extras(code, ROOT)
+    assert result.returncode == 0, result.stderr
+    failed = json.loads(result.stdout.strip().splitlines()[-1])
+    assert set(failed) == {f'{PACKAGE}.emulator.mujoco_car'}, failed
+    message = failed[f'{PACKAGE}.emulator.mujoco_car']
+    assert message.startswith('MissingExtraError: ') and "'ride7dof_ros[mujoco]'" in message
+
+
+def test_a_missing_extra_ends_the_command_with_one_line(tmp_path):
+    code = (
+        'from pathlib import Path\n'
+        'from ride7dof_ros import cli\n'
+        'from ride7dof_ros.commands.figures import draw_paper_figures\n'
+        'from ride7dof_ros.errors import MissingExtraError\n'
+        "code = cli.main(['emulate', 'step', '--engine', 'mujoco', '--out', 'run'])\n"
+        "assert code == 2 and not Path('run').exists(), code\n"
+        'try:\n'
+        "    draw_paper_figures([], Path('figures.png'))\n"
+        'except MissingExtraError as err:\n'
+        "    assert \"'ride7dof_ros[plots]'\" in str(err), err\n"
+        'else:\n'
+        "    raise AssertionError('draw_paper_figures ran without matplotlib')\n")
+    result = _run_without_extras(code, tmp_path)
+    assert result.returncode == 0, result.stderr
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith('ride7dof emulate: error: '), lines
+    assert "pip install 'ride7dof_ros[mujoco]'" in lines[0], lines
 
 
 def _offline_modules() -> list[str]:

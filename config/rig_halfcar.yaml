@@ -11,8 +11,8 @@
 # One file for both damper settings of the drop tests (damped_1000 and undamped): the datasheet
 # gives 100 N s/m, and the diagnosis is to find the damping of each setting. A second file with
 # cs = 0 for the undamped runs was not written because (1) the undamped runs still ring down
-# (their oscillation decays by about a factor 8 over 4 s), so zero is not the right value
-# either, (2) a search relative to a nominal of zero, or on a log scale, has nothing to scale,
+# (the centre drops' body peaks fall from 25-26 mm to 3-4 mm in four cycles, by 7 to 5 mm a
+# cycle: mostly friction), so zero is not the right value either, (2) a search relative to a nominal of zero, or on a log scale, has nothing to scale,
 # and (3) one reference for both settings lets the two fitted dampings be compared directly.
 # These are a datasheet's values: they may be off, and the rig may have friction, play or stops
 # the linear model lacks (finding that out is what `ride7dof gap` is for).

@@ -98,10 +98,12 @@ from that point. ``start`` is
   departure no longer moves. A channel counts when it moves (its half-excursion lies beyond the
   noise band); the release is the earliest departure among them, so nothing had moved before
   it. The detection lags the true onset by the time the fall takes to reach the noise band:
-  from rest with acceleration ``a`` it is ``sqrt(2 k sigma / a)`` (measured on the half-car
-  rig's drop tests, ``examples/halfcar_rig``: 0 to 3 ms after the onset that a quadratic fit of
-  the fall extrapolates to, i.e. 0 to 2 samples at 500 Hz). The result is kept in the metadata
-  (``release``, ``start_s``, ``dropped_s``).
+  from rest with acceleration ``a`` it is ``sqrt(2 k sigma / a)``, where ``k`` is
+  :data:`RELEASE_NOISE_FLOORS` (measured on the twelve drop tests of the half-car rig,
+  ``examples/halfcar_rig``: at 500 Hz the recording's first sample lies -3.1 to +2.0 ms from
+  the onset that a quadratic fit of the sprung LVDTs' fall extrapolates to; the quiet unsprung
+  LVDTs often leave first). The result is kept in the metadata (``release``, ``start_s``,
+  ``dropped_s``).
 
 Equilibrium: ``equilibrium: settled``
 -------------------------------------
@@ -115,9 +117,10 @@ to its last upward crossing of that mean, when it crosses it at least twice; a s
 crosses it at its noise, so that is nearly the whole tail). The value is subtracted from the
 channel (it is the map-frame value recorded as ``equilibrium_<channel>``, m) before the first
 value is; a channel's own ``offset`` is then refused as contradictory. A run that is still
-ringing at its end gives an equilibrium off by the drift of that mean, a rig with friction one
-anywhere in its sticking band: the settled value is an estimate, as any equilibrium from a
-single run is.
+ringing at its end gives an equilibrium off by the decay over a period (measured: 0.15 mm, a
+tenth of a 1.3 mm tail ringing with damping ratio 0.12, test/test_halfcar_import.py), a rig
+with friction one anywhere in its sticking band: the settled value is an estimate, as any
+equilibrium from a single run is.
 
 Bad maps and files raise :class:`~ride7dof_ros.errors.ImportDataError`, one line naming the map
 key or the file and column, and the problem.

@@ -702,7 +702,8 @@ MAGNITUDE_FIELDS = {name: tuple(f for f in fields if not f.endswith('_rear')
 MAGNITUDE_FIELDS['payload'] = ('payload_mass', 'mass', 'ixx', 'iyy', 'l_f')
 
 
-def score(case: Case, report: Mapping[str, Any], also: Sequence[str] = ()) -> dict[str, Any]:
+def score(case: Case, report: Mapping[str, Any], also: Sequence[str] = (),
+          with_magnitudes: bool = True) -> dict[str, Any]:
     """
     Score a diagnosis report (``report.json`` content) against a case's truth.
 
@@ -732,7 +733,8 @@ def score(case: Case, report: Mapping[str, Any], also: Sequence[str] = ()) -> di
     return {'verdict': verdict, 'exact': exact, 'half': half,
             'points': 1.0 if exact else 0.5 if half else 0.0, 'false_claims': false,
             'found': found, 'ambiguities': ambiguities,
-            'magnitudes': [m for t in case.truths for m in magnitudes(t, report)]}
+            'magnitudes': [m for t in case.truths for m in magnitudes(t, report)]
+            if with_magnitudes else []}
 
 
 def _fitted_params(report: Mapping[str, Any], name: str,
@@ -1261,7 +1263,7 @@ def score_datasheet(case: Case, report: Mapping[str, Any],
     ``|error|``), ``holdout_noise`` (:func:`holdout_noise_ratio`) and ``holdout_ok`` (its
     pooled ratio at most :data:`DATASHEET_NOISE_RATIO`).
     """
-    out = score(case, report, also)
+    out = score(case, report, also, with_magnitudes=False)
     names = [t.names[0] for t in case.truths]
     out['missing'] = [n for n in names if n not in out['verdict']]
     fits = datasheet_fits(case, report)

@@ -11,6 +11,7 @@ One short emulation checks that the benchmark's visibility is the emulator's.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import sys
 from pathlib import Path
@@ -364,3 +365,305 @@ def test_a_drawn_damper_error_too_small_for_energy_and_structure_follows_the_inp
     assert report['verdict'] == ['parameter:cs_front'], report['steps']
     scale = report['effect_params']['parameter:cs_front']['scale']
     assert scale == pytest.approx(2895.71 / 3100.0, rel=0.01)
+
+
+# ----------------------------------------------------------------------------------------------
+# Datasheet cases (issue 21): the nominal off in several parameters at once
+
+
+def _datasheet(layout, n, seed=21):
+    return [cases.draw_datasheet_case(seed, i, layout) for i in range(n)]
+
+
+def _real(case):
+    nominal = cases.VehicleParams.nominal(case.layout)
+    changes = {t.label.split(':', 1)[1]: t.values[t.label.split(':', 1)[1]]
+               for t in case.truths if t.label.startswith('parameter:')}
+    return nominal, nominal.with_changes(**changes)
+
+
+def test_datasheet_draws_are_seeded():
+    first = cases.draw_datasheet_case(5, 3, 'half_pitch')
+    assert cases.draw_datasheet_case(5, 3, 'half_pitch') == first
+    assert cases.draw_case(5, 3, 'datasheet:half_pitch', AVAILABLE) == first
+    for other in (cases.draw_datasheet_case(5, 3, 'half_pitch', attempt=1),
+                  cases.draw_datasheet_case(6, 3, 'half_pitch'),
+                  cases.draw_datasheet_case(5, 4, 'half_pitch')):
+        assert other != first
+    assert first.layout == 'half_pitch' and first.group == 'datasheet'
+    with pytest.raises(ValueError, match="unknown datasheet layout 'octo'"):
+        cases.draw_datasheet_case(5, 3, 'octo')
+
+
+def test_datasheet_plan_takes_every_layout_in_turn():
+    plan = cases.plan_datasheet(8, 4)
+    assert sorted(plan) == sorted(cases.datasheet_families())
+    assert cases.plan_datasheet(8, 4) == plan and cases.plan_datasheet(9, 24) != \
+        cases.plan_datasheet(8, 24)
+    long = cases.plan_datasheet(8, 26)
+    counts = [long.count(f) for f in cases.datasheet_families()]
+    assert max(counts) - min(counts) <= 1 and sum(counts) == 26
+    assert set(cases.plan_datasheet(8, 5, ('quarter',))) == {'datasheet:quarter'}
+    with pytest.raises(ValueError, match='datasheet layouts'):
+        cases.plan_datasheet(8, 4, ('tricycle',))
+    with pytest.raises(ValueError, match='positive integer'):
+        cases.plan_datasheet(8, 0)
+    # The existing families and their plans do not know the datasheet ones.
+    assert not set(cases.datasheet_families()) & set(cases.families())
+
+
+@pytest.mark.parametrize('layout', cases.DATASHEET_LAYOUTS)
+def test_datasheet_cases_are_3_to_5_sane_parameter_errors_of_1_5_to_4(layout):
+    directions = set()
+    for case in _datasheet(layout, 60):
+        nominal, real = _real(case)
+        pool = cases.datasheet_pool(nominal)
+        wrong = [t for t in case.truths if t.label.startswith('parameter:')]
+        assert cases.DATASHEET_COUNT[0] <= len(wrong) <= min(cases.DATASHEET_COUNT[1],
+                                                             len(pool))
+        names = [t.label.split(':', 1)[1] for t in wrong]
+        assert len(set(names)) == len(names) and set(names) <= set(pool)
+        assert 'mass' not in names and real.mass == nominal.mass  # weighed
+        for truth in wrong:
+            name = truth.label.split(':', 1)[1]
+            factor = truth.values[name] / cases.parameter_value(nominal, name)
+            spread = max(factor, 1.0 / factor)
+            assert 1.5 * (1 - 1e-5) <= spread <= 4.0 * (1 + 1e-5), (name, factor)
+            directions.add(factor > 1.0)
+            assert truth.names == (truth.label,)
+        assert cases.datasheet_problems(real) == []
+        assert real.layout == layout and case.layout == layout
+    assert directions == {True, False}
+
+
+def test_datasheet_factors_are_log_uniform():
+    spreads = []
+    for layout in cases.DATASHEET_LAYOUTS:
+        for case in _datasheet(layout, 100, seed=4):
+            nominal, _ = _real(case)
+            for t in case.truths:
+                if t.label.startswith('parameter:'):
+                    f = t.values['factor']
+                    spreads.append(max(f, 1.0 / f))
+    logs = np.log(spreads)
+    # Log-uniform on [1.5, 4] before the sanity redraws: mean log ln sqrt(6) = 0.896 (standard
+    # error 0.008 here); a uniform draw would give 0.975. The redraws remove some large factors
+    # (a tire 4x softer sags too far), which lowers the mean: 0.867 for this seed, 0.854 and
+    # 0.862 for seeds 5 and 6.
+    assert len(spreads) > 1300
+    assert 0.83 < logs.mean() < 0.91, logs.mean()
+
+
+def test_datasheet_problems_name_what_is_unsound():
+    nominal = cases.VehicleParams.nominal('quarter')
+    assert cases.datasheet_problems(nominal) == []
+    assert any('tire_sag' in p for p in cases.datasheet_problems(nominal.with_changes(kt=5e3)))
+    assert any('spring_sag' in p
+               for p in cases.datasheet_problems(nominal.with_changes(ks=3e3)))
+    assert any('Hz' in p for p in cases.datasheet_problems(nominal.with_changes(mu=0.2)))
+
+
+def test_datasheet_sign_inversion_and_added_effect_come_at_their_rates():
+    n = 0
+    inverted, added = 0, {'friction': 0, 'bump_stop': 0}
+    for layout in cases.DATASHEET_LAYOUTS:
+        for case in _datasheet(layout, 100, seed=7):
+            n += 1
+            labels = [t.label for t in case.truths]
+            gains = [t for t in case.truths if t.label == 'actuator_gain']
+            if gains:
+                inverted += 1
+                gain = gains[0].values['gain']
+                assert gain < 0 and -gain in cases.RANGES['actuator_gain']['gain']
+            others = [label for label in labels if not label.startswith('parameter:')
+                      and label != 'actuator_gain']
+            assert len(others) <= 1
+            for label in others:
+                friction = 'strut_friction' if layout == 'full' else 'guide_friction'
+                assert label in (friction, 'bump_stop'), (layout, label)
+                added['bump_stop' if label == 'bump_stop' else 'friction'] += 1
+                effect = next(t for t in case.truths if t.label == label)
+                assert parse_effect(effect.effects[0]).name == label
+            assert case.expected == [t.names[0] for t in case.truths]
+    for share, count in ((cases.INVERTED_SIGN_RATE, inverted),
+                         (cases.ADDED_EFFECT_RATES['friction'], added['friction']),
+                         (cases.ADDED_EFFECT_RATES['bump_stop'], added['bump_stop'])):
+        # Within four binomial standard deviations of the stated rate.
+        assert abs(count - share * n) < 4.0 * math.sqrt(n * share * (1 - share)), (share, count)
+
+
+def test_guide_friction_is_a_share_of_the_carried_weight():
+    for case in _datasheet('half_roll', 80, seed=3):
+        for t in case.truths:
+            if t.label == 'guide_friction':
+                _, real = _real(case)
+                share = t.values['body'] / (real.mass * real.gravity)
+                assert 0.005 * 0.999 <= share <= 0.05 * 1.001
+                assert t.values['width'] in cases.DATASHEET_RANGES['guide_friction']['width']
+
+
+@pytest.mark.parametrize('layout', ['quarter', 'half_pitch', 'half_roll'])
+def test_rig_layouts_get_base_and_force_tests_at_standstill(layout):
+    from ride7dof_ros.core.scenario import scenario_from_mapping
+
+    for case in _datasheet(layout, 10):
+        nominal, _ = _real(case)
+        kinds = {r.kind: r for r in case.recordings}
+        assert set(kinds) == {'rig_sweep', 'rig_bump', 'rig_steps', 'rig_sine'}
+        train = {r.kind for r in case.recordings if r.role == 'train'}
+        assert len(train) == cases.N_TRAIN and len(train & {'rig_sweep', 'rig_bump'}) == 1
+        for rec in case.recordings:
+            scenario = scenario_from_mapping(rec.scenario)
+            assert scenario.speed == 0.0 and scenario.road_in_time
+            assert scenario.duration == cases.RIG_DURATION
+            # Force steps in every test, at a corner of the layout, after a quiet second.
+            assert scenario.actuator and {p.corner for p in scenario.actuator} <= set(
+                nominal.corners)
+            assert min(p.start for p in scenario.actuator) >= 1.0
+            assert max(p.start + p.duration for p in scenario.actuator) < scenario.duration
+            t = np.arange(0.0, 1.0, 0.001)
+            assert not np.any(scenario.wheel_heights(t, nominal.wheelbase, layout))
+        assert kinds['rig_steps'].scenario['road'] == {'type': 'flat'}
+
+
+def test_full_car_datasheet_cases_drive_the_road_tests_with_force_pulses():
+    for case in _datasheet('full', 10):
+        assert {r.kind for r in case.recordings} == {'bump_slow', 'bump_brisk', 'one_track',
+                                                     'iso8608'}
+        assert all(r.scenario['actuator'] for r in case.recordings)
+
+
+def _exact_report(case, scale=1.0, calibration=False):
+    """Return a report naming the truth, its fitted values scaled by ``scale`` (masses too)."""
+    nominal = cases.VehicleParams.nominal(case.layout)
+    effect_params, params = {}, {}
+    for t in case.truths:
+        if t.label.startswith('parameter:'):
+            name = t.label.split(':', 1)[1]
+            effect_params[t.label] = {name: scale * t.values[name],
+                                      'scale': scale * t.values['factor']}
+        elif t.label == 'actuator_gain':
+            effect_params['actuator_gain'] = {'gain': scale * t.values['gain']}
+        else:
+            effect_params[t.label] = dict(t.values)
+    if calibration:
+        _, real = _real(case)
+        params = {name: {'value': scale * cases.parameter_value(real, name),
+                         'nominal': cases.parameter_value(nominal, name), 'sigma': 0.01}
+                  for name in cases.datasheet_pool(nominal) + ('mass',)}
+        gain = [t.values['gain'] for t in case.truths if t.label == 'actuator_gain']
+        params['actuator_gain'] = {'value': scale * (gain[0] if gain else 1.0),
+                                   'nominal': 1.0, 'sigma': 0.01}
+    holdout = [{'name': 'h1', 'before': 3.0, 'after': 0.05, 'nrmse_before': 3.0,
+                'nrmse_after': 0.055, 'noise_nrmse': 0.05},
+               {'name': 'h2', 'before': 2.0, 'after': 0.04, 'nrmse_before': 2.0,
+                'nrmse_after': 0.04, 'noise_nrmse': 0.04}]
+    report = {'verdict': list(case.expected), 'effect_params': effect_params,
+              'errors': {'train': [], 'holdout': holdout}}
+    if calibration:
+        report['calibration'] = {'params': params, 'undetermined': [], 'criterion': 'x'}
+    return report
+
+
+def _gain_case():
+    return next(c for c in _datasheet('quarter', 40) if 'actuator_gain' in c.expected)
+
+
+def test_datasheet_score_of_an_exact_report():
+    case = _gain_case()
+    scored = cases.score_datasheet(case, _exact_report(case))
+    assert scored['exact'] and scored['missing'] == [] and scored['false_claims'] == []
+    assert scored['fits_ok'] and scored['worst_fit'] == pytest.approx(0.0, abs=1e-9)
+    fits = {f['parameter']: f for f in scored['fits']}
+    assert set(fits) == set(cases.datasheet_pool(cases.VehicleParams.nominal('quarter'))) | {
+        'actuator_gain'}
+    assert fits['actuator_gain']['wrong'] and fits['actuator_gain']['fitted'] < 0
+    # Held-out error: sqrt((0.055^2 + 0.04^2) / (0.05^2 + 0.04^2)) = 1.062.
+    assert scored['holdout_noise']['pooled'] == pytest.approx(1.0621, rel=1e-3)
+    assert scored['holdout_noise']['worst'] == pytest.approx(1.1)
+    assert scored['holdout_ok']
+    # A calibration that scaled every mass, stiffness, damping and the gain by 1.3 (the scale
+    # the recordings cannot fix) is as right: ratios to the sprung mass are compared.
+    calibrated = cases.score_datasheet(case, _exact_report(case, 1.3, calibration=True))
+    assert calibrated['exact'] and calibrated['fits_ok'], calibrated['fits']
+    assert {f['source'] for f in calibrated['fits']} == {'calibration'}
+    # Without the mass in the calibration the same values are 30 % off.
+    report = _exact_report(case, 1.3, calibration=True)
+    del report['calibration']['params']['mass']
+    assert not cases.score_datasheet(case, report)['fits_ok']
+
+
+def test_datasheet_score_of_a_report_missing_a_name():
+    case = _gain_case()
+    report = _exact_report(case)
+    dropped = next(n for n in case.expected if n.startswith('parameter:'))
+    report['verdict'].remove(dropped)
+    del report['effect_params'][dropped]
+    scored = cases.score_datasheet(case, report)
+    assert not scored['exact'] and scored['missing'] == [dropped]
+    # The diagnosed model kept the datasheet value: off by the drawn factor.
+    fit = next(f for f in scored['fits'] if f['parameter'] == dropped.split(':', 1)[1])
+    assert fit['source'] == 'nominal' and abs(fit['error']) >= 1.0 - 1.0 / 1.5 - 1e-6
+    assert not scored['fits_ok']
+    # A sign left out: the gain is 1 in the diagnosed model, an error of more than 100 %.
+    report = _exact_report(case)
+    report['verdict'].remove('actuator_gain')
+    del report['effect_params']['actuator_gain']
+    scored = cases.score_datasheet(case, report)
+    assert scored['missing'] == ['actuator_gain'] and not scored['fits_ok']
+    assert next(f for f in scored['fits'] if f['parameter'] == 'actuator_gain')['error'] < -1.0
+
+
+def test_datasheet_score_of_a_wrong_fitted_value_and_a_false_name():
+    case = _gain_case()
+    report = _exact_report(case)
+    name = next(n for n in case.expected if n.startswith('parameter:'))
+    field = name.split(':', 1)[1]
+    report['effect_params'][name][field] *= 1.2
+    scored = cases.score_datasheet(case, report)
+    assert scored['exact'] and not scored['fits_ok']
+    assert scored['worst_fit'] == pytest.approx(0.2, rel=1e-6)
+    # Within 15 %: accepted.
+    report['effect_params'][name][field] *= 1.1 / 1.2
+    assert cases.score_datasheet(case, report)['fits_ok']
+    # Read from the scale when the value is not given (no given_nominal_masses either).
+    report = _exact_report(case)
+    report['effect_params'][name][field] = None
+    assert cases.score_datasheet(case, report)['fits_ok']
+    # A name beyond the truth is a false claim; a held-out error at 2x noise misses.
+    report = _exact_report(case)
+    report['verdict'].append('sensor_delay')
+    report['errors']['holdout'][0]['nrmse_after'] = 0.1
+    report['errors']['holdout'][1]['nrmse_after'] = 0.08
+    scored = cases.score_datasheet(case, report)
+    assert not scored['exact'] and scored['false_claims'] == ['sensor_delay']
+    assert scored['holdout_noise']['pooled'] == pytest.approx(2.0)
+    assert not scored['holdout_ok']
+    assert cases.holdout_noise_ratio({})['pooled'] is None
+
+
+def test_an_actuator_gain_reaches_an_engine_without_it_as_delivered_force():
+    import gap_benchmark
+
+    from ride7dof_ros.core.scenario import scenario_from_mapping
+
+    got = []
+
+    def emulate(scenario, effects, **kwargs):
+        got.append((scenario, effects, kwargs))
+        return gap_benchmark.load_engine('testvehicle')[0].emulate(
+            dataclasses.replace(scenario, duration=0.01), effects, **kwargs)
+
+    engine = gap_benchmark.Engine('fake', emulate, None, lambda name: name != 'actuator_gain')
+    case = _gain_case()
+    gain = next(t.values['gain'] for t in case.truths if t.label == 'actuator_gain')
+    rec = next(r for r in case.recordings if r.kind == 'rig_steps')
+    scenario = scenario_from_mapping(rec.scenario)
+    trace = gap_benchmark.emulate(engine, case, scenario, case.effects, noise=None)
+    (delivered, effects, kwargs), = got
+    assert not any(e.startswith('actuator_gain') for e in effects)
+    assert kwargs['params'] == cases.VehicleParams.nominal('quarter')
+    assert [p.force for p in delivered.actuator] == pytest.approx(
+        [gain * p.force for p in scenario.actuator])
+    # The recording holds the command.
+    assert np.array_equal(trace.forces, scenario.forces(trace.time, 'quarter'))

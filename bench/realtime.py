@@ -71,10 +71,11 @@ TICKS = os.sysconf('SC_CLK_TCK')
 CPUS = os.cpu_count()
 #: Topics the node publishes every step (the default scenario has no actuator forces).
 STEP_TOPICS = ('imu/body', *(f'accel/sprung/{c}' for c in ('fl', 'fr', 'rl', 'rr')),
-               *(f'accel/unsprung/{c}' for c in ('fl', 'fr', 'rl', 'rr')), 'road/wheel_heights')
+               *(f'accel/unsprung/{c}' for c in ('fl', 'fr', 'rl', 'rr')), 'applied/road_heights')
 #: Most CPU (% of one core) that other processes may use during a run of a *quiet* pair.
 QUIET_FOREIGN = 5.0
-TYPES = {'imu/body': 'sensor_msgs.msg.Imu', 'road/wheel_heights': 'std_msgs.msg.Float64MultiArray',
+TYPES = {'imu/body': 'sensor_msgs.msg.Imu',
+         'applied/road_heights': 'std_msgs.msg.Float64MultiArray',
          'vehicle/speed': 'std_msgs.msg.Float64'}
 
 
@@ -95,8 +96,6 @@ def subscriber(args: argparse.Namespace) -> int:
     import rclpy
     from diagnostic_msgs.msg import DiagnosticArray
     from rclpy.qos import QoSProfile, ReliabilityPolicy
-
-    from ride7dof_ros.io.cdr import is_applied_cdr
 
     rclpy.init()
     node = rclpy.create_node('ride7dof_bench_counter')
@@ -124,8 +123,6 @@ def subscriber(args: argparse.Namespace) -> int:
                     break
                 taken += 1
                 raw = got[0]
-                if topic == 'road/wheel_heights' and not is_applied_cdr(raw):
-                    continue  # an external command (the fuzzer's), not the node's sample
                 counts[topic] = counts.get(topic, 0) + 1
                 if topic.startswith(('imu/', 'accel/')):
                     sec, nanosec = struct.unpack_from('<iI', raw, 4)
@@ -219,7 +216,7 @@ def bare_loop(args: argparse.Namespace) -> int:
                      history=HistoryPolicy.KEEP_LAST)
     imu_pubs = [node.create_publisher(Imu, topic, qos)
                 for topic in (topics.IMU, *(name for name, _ in topics.SINGLE_AXIS))]
-    road_pub = node.create_publisher(Float64MultiArray, topics.ROAD, qos)
+    road_pub = node.create_publisher(Float64MultiArray, topics.APPLIED_ROAD, qos)
     template = Imu()
     template.orientation.w = 1.0
     packers = [ImuBytes(serialize_message(template)) for _ in imu_pubs]

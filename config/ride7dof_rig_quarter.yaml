@@ -7,7 +7,9 @@
 # "Layouts"); its inputs road/wheel_heights and actuator/forces hold one value, it publishes
 # accel/sprung/q, accel/unsprung/q and (sensors.displacement) the plate positions and the
 # travel; every other parameter keeps its default (config/ride7dof_sim.yaml).
-ride7dof_sim:
+# Keyed /** (every node) so that the values apply whatever the namespace or the node name
+# (ros2 launch ride7dof_ros sim.launch.py namespace:=car1 params_file:=...).
+/**:
   ros__parameters:
     vehicle.layout: 'quarter'
     vehicle.mass: 2.45          # body plate, sprung mass (kg)

@@ -3,7 +3,9 @@
 # All are read once at start-up (read-only while the node runs). The vehicle is the full car;
 # another vehicle.layout takes only its own vehicle.* parameters: see
 # config/ride7dof_rig_quarter.yaml for a quarter car.
-ride7dof_sim:
+# Keyed /** (every node) so that the values apply whatever the namespace or the node name
+# (ros2 launch ride7dof_ros sim.launch.py namespace:=car1 params_file:=...).
+/**:
   ros__parameters:
     # built-in scenario name or path of a scenario YAML file; after it the road stays flat at its
     # last heights

@@ -38,7 +38,7 @@ def test_defaults_are_the_paper_pitch_test_in_real_time_with_the_nominal_vehicle
 
 def test_params_file_holds_every_parameter_with_its_default():
     text = PARAMS_FILE.read_text()
-    values = yaml.safe_load(text)['ride7dof_sim']['ros__parameters']
+    values = yaml.safe_load(text)['/**']['ros__parameters']
     # a parameter the full car does not use (default None) is there as a comment only
     assert set(values) == {spec.name for spec in PARAMETERS if spec.default is not None}
     for spec in PARAMETERS:
@@ -52,7 +52,7 @@ def test_params_file_holds_every_parameter_with_its_default():
 
 def test_the_quarter_rig_params_file_is_the_rig_vehicle():
     data = yaml.safe_load((CONFIG / 'ride7dof_rig_quarter.yaml').read_text())
-    cfg = config_from_parameters(data['ride7dof_sim']['ros__parameters'])
+    cfg = config_from_parameters(data['/**']['ros__parameters'])
     assert cfg.vehicle == VehicleParams.from_yaml(CONFIG / 'rig_quarter.yaml')
     assert cfg.vehicle.layout == 'quarter' and cfg.vehicle.ct.tolist() == [5.0]
     assert cfg.layout.channel_names('quarter') == (
@@ -106,7 +106,7 @@ def test_displacement_sensors_are_a_sensor_group():
     ({'vehicle.kt': 1e5}, "'vehicle.kt' is not one of vehicle.layout full"),
     ({'vehicle.layout': 'quarter', 'vehicle.mu': 'heavy'}, "'vehicle.mu' must be a finite"),
     ({'vehicle.layout': 'quarter', 'vehicle.ct': -1.0},
-     "parameter 'vehicle.ct' must be finite and non-negative, got -1.0"),
+     "parameter 'vehicle.ct' must not be negative, got -1.0"),
     ({'vehicle.layout': 'half_pitch', 'vehicle.l_f': 3.0}, 'l_f must lie strictly'),
     ({'vehicle.layout': 'quarter', 'sprung_offsets': [0.0] * 12},
      "'sprung_offsets' must be a list of 3 numbers"),
@@ -208,3 +208,22 @@ def test_realtime_priority_is_an_integer_from_0_to_99(value):
     with pytest.raises(ParameterError, match='realtime_priority'):
         config_from_parameters({'realtime_priority': value})
     assert config_from_parameters({'realtime_priority': 50}).realtime_priority == 50
+
+
+def test_every_range_is_enforced_at_its_bounds():
+    from ride7dof_ros.ros.config import PARAMETERS
+
+    ranged = [spec for spec in PARAMETERS if spec.range is not None]
+    assert {spec.kind for spec in ranged} == {'double', 'integer'}
+    for spec in ranged:
+        low, high = spec.range
+        step = 1 if spec.kind == 'integer' else 1e-9 * max(1.0, abs(low))
+        with pytest.raises(ParameterError, match=spec.name.replace('.', r'\.')):
+            config_from_parameters({spec.name: low - step})
+        if high != float('inf'):
+            with pytest.raises(ParameterError, match=spec.name.replace('.', r'\.')):
+                config_from_parameters({spec.name: high + step})
+    with pytest.raises(ParameterError, match="'vehicle.mass' must not be negative"):
+        config_from_parameters({'vehicle.mass': -1.0})
+    with pytest.raises(ParameterError, match="'imu_rate_hz' must be from 0 to 100000"):
+        config_from_parameters({'imu_rate_hz': 200_000.0})

@@ -253,7 +253,7 @@ def test_force_at_one_corner_moves_the_right_channels_with_the_right_signs(
     for topic in ('accel/sprung/fl', 'accel/sprung/rr', 'accel/unsprung/fl',
                   'accel/unsprung/fr', 'imu/body'):
         peer.collect(Imu, topic)
-    peer.collect(Float64MultiArray, 'actuator/forces')
+    peer.collect(Float64MultiArray, 'applied/actuator_forces')
     pub = peer.node.create_publisher(Float64MultiArray, 'actuator/forces', 10)
     peer.collect(DiagnosticArray, '/diagnostics', depth=100)
     node = Node(ros_env, tmp_path, f'scenario:={flat}', 'noise:=false', 'rate_hz:=500',
@@ -266,7 +266,7 @@ def test_force_at_one_corner_moves_the_right_channels_with_the_right_signs(
     finally:
         node.stop()
     peer.settle()
-    all_forces = applied(peer.got('actuator/forces'))
+    all_forces = applied(peer.got('applied/actuator_forces'))
     forces = [(t, v) for t, v in all_forces if v[0] != 0.0]
     assert forces, 'the node never applied the force'
     # Without commands the force dropped to zero (after the timeout) and stayed there.
@@ -308,7 +308,7 @@ def test_front_road_step_moves_the_front_wheels_first(ros_env, tmp_path, peer, f
     for topic in ('imu/body', 'accel/unsprung/fl', 'accel/unsprung/fr', 'accel/unsprung/rl',
                   'accel/unsprung/rr'):
         peer.collect(Imu, topic)
-    peer.collect(Float64MultiArray, 'road/wheel_heights')
+    peer.collect(Float64MultiArray, 'applied/road_heights')
     pub = peer.node.create_publisher(Float64MultiArray, 'road/wheel_heights', 10)
     node = Node(ros_env, tmp_path, f'scenario:={flat}', 'noise:=false', 'rate_hz:=500',
                 'duration:=3.0', 'wait_for_subscribers:=10.0', NO_SKIP)
@@ -319,7 +319,7 @@ def test_front_road_step_moves_the_front_wheels_first(ros_env, tmp_path, peer, f
     finally:
         node.stop()
     peer.settle()
-    road = applied(peer.got('road/wheel_heights'))
+    road = applied(peer.got('applied/road_heights'))
     onset = next(t for t, v in road if v[0] != 0.0)
     np.testing.assert_array_equal(dict(road)[onset], [step, step, 0.0, 0.0])
     acc = {c: series(peer.got(f'accel/unsprung/{c}')) for c in ('fl', 'fr', 'rl', 'rr')}
@@ -383,6 +383,19 @@ def test_params_file_and_an_integer_rate_override(ros_env, tmp_path):
     assert 'stopped after 251 steps' in log
 
 
+def test_a_params_file_still_applies_in_a_namespace(ros_env, tmp_path):
+    params = Path(__file__).resolve().parents[1] / 'config' / 'ride7dof_rig_quarter.yaml'
+    err = tmp_path / 'node.err'
+    with open(err, 'w') as out:
+        code = subprocess.run([sys.executable, '-m', 'ride7dof_ros.ros.node', '--ros-args',
+                               '-r', '__ns:=/rig1', '--params-file', str(params),
+                               '-p', 'duration:=0.2', '-p', 'rate_hz:=200'],
+                              env=ros_env, stdout=out, stderr=out, timeout=60).returncode
+    log = err.read_text()
+    assert code == 0, log
+    assert 'layout quarter' in log and '[rig1.ride7dof_sim]' in log, log
+
+
 @pytest.mark.parametrize('param, words', [
     ('vehicle.mass:=-1250.0', 'mass'),
     ('rate_hz:=0', 'rate_hz'),
@@ -424,6 +437,43 @@ def test_a_parameter_change_at_run_time_is_refused_with_a_reason(ros_env, tmp_pa
         assert 'rate_hz' in result.reason
     finally:
         node.stop()
+
+
+def test_parameters_are_described_with_their_types_and_ranges(ros_env, tmp_path, peer):
+    from rcl_interfaces.srv import DescribeParameters
+
+    from ride7dof_ros.ros.config import PARAMETERS
+
+    peer.collect(Imu, 'imu/body')
+    node = Node(ros_env, tmp_path, 'rate_hz:=200', 'duration:=20.0', 'imu_rate_hz:=100')
+    try:
+        peer.wait_for('imu/body', 5)
+        client = peer.node.create_client(DescribeParameters,
+                                         '/ride7dof_sim/describe_parameters')
+        assert client.wait_for_service(timeout_sec=10.0)
+        future = client.call_async(DescribeParameters.Request(
+            names=[spec.name for spec in PARAMETERS]))
+        end = time.monotonic() + 10.0
+        while not future.done() and time.monotonic() < end:
+            time.sleep(0.02)
+        described = {d.name: d for d in future.result().descriptors}
+    finally:
+        node.stop()
+    types = {'bool': ParameterType.PARAMETER_BOOL, 'integer': ParameterType.PARAMETER_INTEGER,
+             'double': ParameterType.PARAMETER_DOUBLE, 'string': ParameterType.PARAMETER_STRING,
+             'double_array': ParameterType.PARAMETER_DOUBLE_ARRAY}
+    for spec in PARAMETERS:
+        d = described[spec.name]
+        assert d.type == types[spec.kind], spec.name
+        assert d.read_only and not d.dynamic_typing and d.description == spec.description
+        ranges = list(d.integer_range) + list(d.floating_point_range)
+        if spec.range is None:
+            assert not ranges, spec.name
+        else:
+            assert [(r.from_value, r.to_value) for r in ranges] == [spec.range], spec.name
+    assert (described['rate_hz'].floating_point_range[0].from_value,
+            described['rate_hz'].floating_point_range[0].to_value) == (1.0, 100_000.0)
+    assert described['realtime_priority'].integer_range[0].to_value == 99
 
 
 def test_fast_mode_publishes_clock_and_duration_ends_it(ros_env, tmp_path, peer):
@@ -568,3 +618,69 @@ def test_recording_holds_every_sample_and_the_inputs_that_replay_it(ros_env, tmp
     for name, values in trace.channels.items():
         np.testing.assert_allclose(again.channels[name], values, rtol=0, atol=1e-9,
                                    err_msg=name)
+
+
+def _run_recorded(ros_env, tmp_path: Path, peer, flat: str, name: str, play) -> Path:
+    """Run the node on a flat road with a recording; ``play(pub)`` sends the road commands."""
+    out = tmp_path / name
+    folder = tmp_path / f'{name}.log'
+    folder.mkdir()
+    pub = peer.node.create_publisher(Float64MultiArray, 'road/wheel_heights', 10)
+    node = Node(ros_env, folder, f'scenario:={flat}', 'noise:=false',
+                'rate_hz:=200', 'duration:=3.0', f'record_path:={out}', NO_SKIP)
+    try:
+        peer.wait_for('imu/body', 1, timeout=30.0)
+        end = time.monotonic() + 20.0  # the node and its recorder: nothing sent is lost
+        while pub.get_subscription_count() < 2 and time.monotonic() < end:
+            time.sleep(0.05)
+        assert pub.get_subscription_count() == 2
+        play(pub)
+        assert node.wait() == 0, node.stderr()
+    finally:
+        node.stop()
+        peer.node.destroy_publisher(pub)
+    return out
+
+
+def test_a_recordings_input_topic_played_back_re_drives_the_node_to_the_same_samples(
+        ros_env, tmp_path, peer, flat):
+    from ride7dof_ros.io.recording import read_messages, read_recording
+
+    peer.collect(Imu, 'imu/body')
+    first = _run_recorded(ros_env, tmp_path, peer, flat, 'first',
+                          lambda pub: publish_for(pub, [0.01, 0.01, 0.0, 0.0], 0.3))
+    # The commands as the recording holds them, played back at their recorded pace.
+    sent = [(ns, np.array(msg.data, dtype=float)) for _, _, ns, msg
+            in read_messages(first, {'road/wheel_heights'})]
+    assert len(sent) > 10
+
+    def play(pub) -> None:
+        start, t0 = time.monotonic(), sent[0][0]
+        for ns, data in sent:
+            time.sleep(max(0.0, (ns - t0) * 1e-9 - (time.monotonic() - start)))
+            pub.publish(Float64MultiArray(data=data.tolist()))
+
+    with peer.lock:
+        peer.messages.clear()
+    again = _run_recorded(ros_env, tmp_path, peer, flat, 'again', play)
+    a, b = read_recording(first), read_recording(again)
+    # Each run applied the commands (read from applied/road_heights, the commands counted).
+    assert a.meta['external_commands']['/road/wheel_heights'] == len(sent)
+    assert b.meta['external_commands']['/road/wheel_heights'] == len(sent)
+    onsets = [int(np.flatnonzero(t.road[:, 0] != 0.0)[0]) for t in (a, b)]
+    # At rest until the road rose, then the same samples from the onset on: the command
+    # reached the second run at another step (DDS and the scheduler), not with other values.
+    n = min(len(a.time) - onsets[0], len(b.time) - onsets[1])
+    assert n > 300, (onsets, len(a.time), len(b.time))
+    for name, values in a.channels.items():
+        other = b.channels[name]
+        np.testing.assert_allclose(values[:onsets[0]], values[0], rtol=0, atol=1e-12,
+                                   err_msg=name)
+        np.testing.assert_allclose(other[:onsets[1]], values[0], rtol=0, atol=1e-12,
+                                   err_msg=name)
+        np.testing.assert_allclose(other[onsets[1]:onsets[1] + n],
+                                   values[onsets[0]:onsets[0] + n], rtol=0, atol=1e-12,
+                                   err_msg=name)
+    np.testing.assert_array_equal(b.road[onsets[1]:onsets[1] + n],
+                                  a.road[onsets[0]:onsets[0] + n])
+    assert np.ptp(a.channels['unsprung_fl'][onsets[0]:]) > 1.0  # the road moved the wheel

@@ -88,8 +88,8 @@ def test_the_node_publishes_its_layout_and_records_what_replays_offline(
         # The inputs first, while the node surely runs (a busy machine may take seconds to
         # announce the graph below; the node's 4 s leave room for both).
         publish_for(pub, force, 0.3)
-        # then n + 2 values, a wrong length for this layout (after the node's first applied
-        # force: read_recording refuses external commands of another width before it)
+        # then n + 2 values, a wrong length for this layout (refused by the node, counted by
+        # read_recording, which takes the forces from applied/actuator_forces)
         for _ in range(5):
             pub.publish(Float64MultiArray(data=[1.0, 0.0, 0.0, 0.0][:n + 2]))
             time.sleep(0.01)
@@ -107,7 +107,8 @@ def test_the_node_publishes_its_layout_and_records_what_replays_offline(
     sensors = {t for t in published if t.startswith(('imu/', 'accel/', 'displacement/',
                                                      'suspension/'))}
     assert sensors == expected, published
-    assert {topics.ROAD, topics.SPEED} <= published
+    assert {topics.APPLIED_ROAD, topics.APPLIED_FORCES, topics.SPEED} <= published
+    assert not {topics.ROAD, topics.FORCES} & published  # it only subscribes to its inputs
     joints = peer.got(topics.TRAVEL)
     assert list(joints[-1].name) == [f'travel_{c}' for c in params.corners]
     values = diagnostics_values(peer.wait_for('/diagnostics'))

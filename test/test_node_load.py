@@ -126,7 +126,8 @@ def test_sensor_groups_publish_at_their_own_rates_on_the_integration_grid(ros_en
     assert counts['/imu/body'] == 301  # steps 0, 5, ..., 1500
     assert all(counts[f'/accel/sprung/{c}'] == 1501 for c in CORNERS)
     assert all(counts[f'/accel/unsprung/{c}'] == 751 for c in CORNERS)
-    assert counts['/road/wheel_heights'] == 1501  # the applied inputs, every step
+    assert counts['/applied/road_heights'] == 1501  # the applied inputs, every step
+    assert '/road/wheel_heights' not in counts  # nobody sent a road
     trace = read_recording(out)
     assert trace.meta['sample_every'] == {'/imu/body': 5, **{f'/accel/unsprung/{c}': 2
                                                              for c in CORNERS}}

@@ -316,7 +316,8 @@ def test_node_with_record_path(ros_env, namespace, tmp_path):
     assert counts == _metadata_counts(out)
     sensors = {counts[f'{namespace}/{t}'] for t in SENSORS}
     assert len(sensors) == 1  # every published sample of every sensor
-    assert counts[f'{namespace}/{topics.ROAD}'] == sensors.pop()
+    assert counts[f'{namespace}/{topics.APPLIED_ROAD}'] == sensors.pop()
+    assert f'{namespace}/{topics.ROAD}' not in counts  # the node never publishes its inputs
     trace = read_recording(out, max_missing=0.99)  # a loaded machine may skip steps
     present = np.isfinite(trace.channels['imu_az'])
     scenario = load_scenario('paper_pitch_test')
@@ -475,7 +476,7 @@ def test_the_sink_stores_a_layout_as_write_recording_does(tmp_path):
             sink.write(f'/accel/{part}/q', topics.IMU_TYPE, ser(msg, topics.IMU_TYPE), ns)
         msg = joint_message(ns, ('travel_q',), np.array([1e-4 * k]))
         sink.write('/' + topics.TRAVEL, topics.JOINT_TYPE, ser(msg, topics.JOINT_TYPE), ns)
-        sink.write('/' + topics.ROAD, topics.ARRAY_TYPE,
+        sink.write('/' + topics.APPLIED_ROAD, topics.ARRAY_TYPE,
                    array_bytes(applied_label(ns), [0.001 * k]), ns)
     sink.close()
     meta = yaml.safe_load((tmp_path / 'rec' / 'metadata.yaml').read_text())

@@ -328,37 +328,64 @@ def test_namespaced_recording(tmp_path):
     assert set(trace.channels) == set(IMU_CHANNELS) | {'sprung_fl'}
 
 
-def test_applied_inputs_win_over_external_commands(tmp_path):
-    t = TYPESTORE.types
+def _applied(values, ns=None):
+    """Return the node's applied-input array, stamped by its label when ``ns`` is given."""
+    msg = _array(values)
+    if ns is not None:
+        msg.layout.dim = [TYPESTORE.types['std_msgs/msg/MultiArrayDimension'](
+            label=f'ride7dof_sim/applied@{ns}', size=len(values), stride=len(values))]
+    return msg
+
+
+def test_applied_inputs_win_over_the_commands_on_the_input_topics(tmp_path):
     rows = [r for r in _rows(GOOD) if r[0] != '/road/wheel_heights']
     for k, ns in enumerate(GOOD):
-        applied = _array([k * 1e-3] * 4)
-        applied.layout.dim = [t['std_msgs/msg/MultiArrayDimension'](
-            label=f'ride7dof_sim/applied@{ns}', size=4, stride=4)]
-        # logged late, as ros2 bag record would log it at its receive time
-        rows.append(('/road/wheel_heights', topics.ARRAY_TYPE, int(ns) + 3 * MS, applied))
-        if k % 10 == 0:  # an external rig's command, unlabelled
-            rows.append(('/road/wheel_heights', topics.ARRAY_TYPE, int(ns) + 1, _array([9.0] * 4)))
+        # logged late, as ros2 bag record would log it at its receive time: the label holds
+        # the sample stamp
+        rows.append(('/applied/road_heights', topics.ARRAY_TYPE, int(ns) + 3 * MS,
+                     _applied([k * 1e-3] * 4, int(ns))))
+        rows.append(('/applied/actuator_forces', topics.ARRAY_TYPE, int(ns) + 3 * MS,
+                     _applied([float(k)] * 4, int(ns))))
+        if k % 10 == 0:  # a rig's and a controller's commands, which the node then applied
+            rows.append(('/road/wheel_heights', topics.ARRAY_TYPE, int(ns) + 1,
+                         _array([9.0] * 4)))
+            rows.append(('/actuator/forces', topics.ARRAY_TYPE, int(ns) + 1,
+                         _array([-5.0] * 4)))
     trace = read_recording(_write(tmp_path / 'rec', sorted(rows, key=lambda r: r[2])))
     assert np.allclose(trace.road[:, 2], np.arange(len(GOOD)) * 1e-3)
-    assert trace.meta['external_commands'] == {'/road/wheel_heights': 20}
+    np.testing.assert_array_equal(trace.forces[:, 1], np.arange(len(GOOD)))
+    assert trace.meta['external_commands'] == {'/road/wheel_heights': 20,
+                                               '/actuator/forces': 20}
 
 
-def test_a_refused_command_of_another_width_before_the_first_applied_one_is_external(tmp_path):
-    """The node refused a 3-value command; its applied record follows: the command is counted."""
-    t = TYPESTORE.types
+def test_applied_inputs_without_a_label_are_taken_at_their_log_time(tmp_path):
+    rows = [r for r in _rows(GOOD) if r[0] != '/road/wheel_heights']
+    rows += [('/applied/road_heights', topics.ARRAY_TYPE, int(ns), _applied([k * 1e-3] * 4))
+             for k, ns in enumerate(GOOD)]
+    trace = read_recording(_write(tmp_path / 'rec', sorted(rows, key=lambda r: r[2])))
+    assert np.allclose(trace.road[:, 0], np.arange(len(GOOD)) * 1e-3)
+    assert trace.meta['external_commands'] == {}
+
+
+def test_a_refused_command_of_another_width_is_counted_not_read(tmp_path):
+    """The node refused a 3-value command; what it applied is on applied/*: no error."""
     rows = [r for r in _rows(GOOD) if r[0] != '/road/wheel_heights']
     rows.append(('/road/wheel_heights', topics.ARRAY_TYPE, int(GOOD[0]) - 1,
                  _array([1.0, 2.0, 3.0])))
-    for ns in GOOD:
-        applied = _array([0.0] * 4)
-        applied.layout.dim = [t['std_msgs/msg/MultiArrayDimension'](
-            label=f'ride7dof_sim/applied@{ns}', size=4, stride=4)]
-        rows.append(('/road/wheel_heights', topics.ARRAY_TYPE, int(ns) + 3 * MS, applied))
-    # (Without the applied record the same message is wrong data: test_wrong_array_length.)
-    trace = read_recording(_write(tmp_path / 'rec', sorted(rows, key=lambda r: r[2])),
-                           layout='full')
+    rows += [('/applied/road_heights', topics.ARRAY_TYPE, int(ns) + 3 * MS,
+              _applied([0.0] * 4, int(ns))) for ns in GOOD]
+    # (Without the applied topic the same message is wrong data: test_wrong_array_length.)
+    trace = read_recording(_write(tmp_path / 'rec', sorted(rows, key=lambda r: r[2])))
+    assert trace.layout == 'full'
     assert trace.meta['external_commands'] == {'/road/wheel_heights': 1}
+
+
+def test_a_wrong_width_on_an_applied_topic_is_refused_naming_it(tmp_path):
+    rows = [r for r in _rows(GOOD) if r[0] != '/road/wheel_heights']
+    rows += [('/applied/road_heights', topics.ARRAY_TYPE, int(ns),
+              _applied([0.0] * (3 if k == 50 else 4), int(ns))) for k, ns in enumerate(GOOD)]
+    with pytest.raises(RecordingError, match='/applied/road_heights at .* holds 3 values'):
+        read_recording(_write(tmp_path / 'rec', rows), layout='full')
 
 
 # --- displacement sensors, reduced layouts and subsets of channels --------------------------

@@ -43,12 +43,14 @@ Each of these adds a line to ``trace.meta['warnings']``; the gaps are listed in
 sample) and ``trace.meta['missing']`` maps each channel to its count of NaN samples. Consumers
 mask the NaN samples (``numpy.isfinite``).
 
-Inputs the node applied: the simulator node republishes the road and forces it applied at each
-sample on ``road/wheel_heights`` and ``actuator/forces``, labelled with the sample stamp
-(:func:`ride7dof_ros.io.cdr.applied_label`); external commands on the same topics (a
-controller, a rig) are recorded too. When a topic holds applied messages, only those are read,
-at the stamp of their label, and the commands are counted in
-``trace.meta['external_commands']``.
+Inputs the node applied: the simulator node publishes the road and forces it applied at each
+sample on ``applied/road_heights`` and ``applied/actuator_forces``, stamped by the label of their
+first layout dimension (:func:`ride7dof_ros.io.cdr.applied_label`); the commands it took on
+``road/wheel_heights`` and ``actuator/forces`` (a controller's, a rig's) are recorded too. The
+reader takes the road and the forces from ``applied/*`` where present (at the stamp of the label,
+else at the log time) and counts the messages on the input topic in
+``trace.meta['external_commands']``; else from ``road/wheel_heights`` and ``actuator/forces``
+(files written by :func:`write_recording`, other tools, emulators and importers).
 """
 
 from __future__ import annotations
@@ -243,8 +245,9 @@ def write_recording(trace: Trace, path: str | Path, *, accel_var: float = 0.0,
         sensors = topics.sensor_topics(trace.layout, tuple(trace.channels))
         have = {topic: chans for topic, _, _, chans in sensors}
         conns = {}
+        own_topics = set(topics.APPLIED.values())  # the node's, not an offline run's
         for topic, msgtype in topics.recording_types(trace.layout).items():
-            if ((topic == topics.FORCES and not active_forces)
+            if (topic in own_topics or (topic == topics.FORCES and not active_forces)
                     or (topic == topics.ROAD and no_road)
                     or (msgtype != topics.ARRAY_TYPE and topic != topics.SPEED
                         and topic not in have)):
@@ -355,6 +358,8 @@ def read_messages(path: str | Path, wanted: set[str] | None = None):
         with AnyReader([path], default_typestore=TYPESTORE) as reader:
             names = _match_topics(sorted({c.topic for c in reader.connections}), wanted)
             conns = [c for c in reader.connections if c.topic in names]
+            if not conns:  # rosbags reads every connection when given none
+                return
             for conn, ns, raw in reader.messages(connections=conns):
                 try:
                     msg = reader.deserialize(raw, conn.msgtype)
@@ -524,9 +529,9 @@ def read_recording(path: str | Path, *,
     width = None if layout is None else LAYOUTS[layout].n_corners
     series: dict[str, list] = {}
     joint_names: dict[str, tuple[str, ...]] = {}
-    applied_topics: set[str] = set()
+    arrays: dict[str, list[tuple[int, int, np.ndarray]]] = {}
+    own_topics = set(topics.APPLIED.values())
     external: dict[str, int] = {}
-    misfit: dict[str, tuple[int, int]] = {}
     for topic, msgtype, ns, msg in read_messages(path, set(topics.READABLE_TYPES)):
         expected = topics.READABLE_TYPES[topic]
         if msgtype != expected:
@@ -551,33 +556,13 @@ def read_recording(path: str | Path, *,
                 row = (_stamp_ns(msg.header.stamp), *position)
             elif expected == topics.ARRAY_TYPE:
                 data = np.asarray(msg.data, dtype=float)
-                dims = msg.layout.dim
-                applied = parse_applied_label(dims[0].label) if len(dims) else None
-                if applied is None and topic in applied_topics:
-                    external[topic] = external.get(topic, 0) + 1
-                    continue
-                if width is None and data.ndim == 1 and data.size in (1, 2, 4):
-                    width = data.size  # the layout, unless named, follows the first input
-                if applied is None and width is not None and data.shape != (width,) \
-                        and topic not in applied_topics:
-                    # Not the layout's corner count and not applied: if the node's applied
-                    # record of this topic follows, a command it refused (an outside
-                    # publisher's), counted as external; else the data are wrong (below).
-                    misfit.setdefault(topic, (ns, data.size))
-                    external[topic] = external.get(topic, 0) + 1
-                    continue
-                if data.shape != (width,):
-                    raise RecordingError(f'recording {path}: topic /{topic} at {ns} ns holds '
-                                         f'{data.size} values, expected {width or 4} (corner '
-                                         f'order)')
-                if applied is not None and topic not in applied_topics:
-                    # the node's record of the inputs it applied: only those count from now on
-                    applied_topics.add(topic)
-                    dropped = [r for r in series.get(topic, []) if r[-1] is None]
-                    if dropped:
-                        external[topic] = external.get(topic, 0) + len(dropped)
-                    series[topic] = [r for r in series.get(topic, []) if r[-1] is not None]
-                row = (ns if applied is None else applied, *data, applied)
+                stamp = ns
+                if topic in own_topics:  # the node's: its sample stamp is in the label
+                    dims = msg.layout.dim
+                    label = parse_applied_label(dims[0].label) if len(dims) else None
+                    stamp = ns if label is None else label
+                arrays.setdefault(topic, []).append((stamp, ns, data))
+                continue
             else:
                 row = (ns, float(msg.data))
         except RecordingError:
@@ -586,25 +571,53 @@ def read_recording(path: str | Path, *,
             raise RecordingError(f'recording {path}: topic /{topic}: unusable message at {ns} '
                                  f'ns: {err}') from err
         series.setdefault(topic, []).append(row)
-    for topic, (ns, size) in misfit.items():
-        if topic not in applied_topics:
-            raise RecordingError(f'recording {path}: topic /{topic} at {ns} ns holds {size} '
-                                 f'values, expected {width} (corner order)')
-    for topic in applied_topics:  # stamps from the labels: sort them, as log times are
-        series[topic] = [row[:-1] for row in sorted(series[topic], key=lambda r: r[0])]
-    for topic in set(series) - applied_topics:
-        if topics.READABLE_TYPES[topic] == topics.ARRAY_TYPE:
-            series[topic] = [row[:-1] for row in series[topic]]
+    sources, width = _inputs(path, arrays, series, external, width)
     if layout is None:
         layout = _infer_layout(path, series, width, joint_names)
     no_road = custom.get('no_road', '').lower() in ('true', '1', 'yes')
-    trace = _assemble(path, series, max_missing, layout, joint_names, no_road)
+    trace = _assemble(path, series, max_missing, layout, joint_names, no_road, sources)
     trace.meta['external_commands'] = {topics.absolute(t): n for t, n in external.items()}
     for key, value in custom.items():
         trace.meta.setdefault(key, value)
     if no_road:
         trace.meta['no_road'] = True
     return trace
+
+
+def _inputs(path: Path, arrays: dict[str, list[tuple[int, int, np.ndarray]]],
+            series: dict[str, list], external: dict[str, int],
+            width: int | None) -> tuple[dict[str, str], int | None]:
+    """
+    Put the road and the forces into ``series``, from ``applied/*`` where present.
+
+    ``arrays`` holds ``(stamp, log time, values)`` per array topic. For each input, the node's
+    ``applied/*`` topic wins when the recording has it (the commands on the input topic are
+    then only counted in ``external``: some may have been refused); else the input topic itself
+    is read. ``width`` (None when not known) is taken from the first source message of 1, 2 or
+    4 values. Returns the topic each input was read from and the width.
+    """
+    names: dict[str, str] = {}
+    for plain, own in topics.APPLIED.items():
+        if own in arrays:
+            names[plain] = own
+            if plain in arrays:
+                external[plain] = len(arrays.pop(plain))
+        elif plain in arrays:
+            names[plain] = plain
+    if width is None:  # the layout, unless named, follows the first input
+        firsts = [arrays[names[plain]][0][2] for plain in topics.APPLIED if plain in names]
+        width = next((first.size for first in firsts if first.size in (1, 2, 4)), None)
+    for plain, source in names.items():
+        rows = arrays[source]
+        for _, ns, data in rows:
+            if data.shape != (width,):
+                raise RecordingError(f'recording {path}: topic /{source} at {ns} ns holds '
+                                     f'{data.size} values, expected {width or 4} (corner '
+                                     f'order)')
+        if source != plain:  # stamps from the labels: sort them, as log times are
+            rows = sorted(rows, key=lambda row: row[0])
+        series[plain] = [(stamp, *data) for stamp, _, data in rows]
+    return names, width
 
 
 def _joint_channels(path: Path, topic: str, names: tuple[str, ...]) -> tuple[str, ...]:
@@ -652,8 +665,15 @@ def _custom_data(path: Path) -> dict[str, str]:
 
 def _assemble(path: Path, series: dict[str, list], max_missing: float, layout: str = 'full',
               joint_names: dict[str, tuple[str, ...]] | None = None,
-              no_road: bool = False) -> Trace:
-    """Build the Trace of :func:`read_recording` from the rows of each topic."""
+              no_road: bool = False, sources: dict[str, str] | None = None) -> Trace:
+    """
+    Build the Trace of :func:`read_recording` from the rows of each topic.
+
+    ``sources`` maps each input (``road/wheel_heights``, ``actuator/forces``) to the topic its
+    rows were read from, for the messages.
+    """
+    sources = sources or {}
+    road_name = sources.get(topics.ROAD, topics.ROAD)
     warnings: list[str] = []
     joint_names = joint_names or {}
     spec = LAYOUTS[layout]
@@ -751,17 +771,17 @@ def _assemble(path: Path, series: dict[str, list], max_missing: float, layout: s
     if no_road and topics.ROAD not in series:
         road = np.zeros((n, nc))
     else:
-        road_t, road_v = _input_series(path, topics.ROAD, series[topics.ROAD], nc, warnings, True)
+        road_t, road_v = _input_series(path, road_name, series[topics.ROAD], nc, warnings, True)
         if len(road_t) == 0:
-            raise RecordingError(f'recording {path}: topic /{topics.ROAD} holds no finite sample')
+            raise RecordingError(f'recording {path}: topic /{road_name} holds no finite sample')
         if road_t[0] > grid[-1] or road_t[-1] < grid[0]:
-            raise RecordingError(f'recording {path}: topic /{topics.ROAD} ({road_t[0]}..'
+            raise RecordingError(f'recording {path}: topic /{road_name} ({road_t[0]}..'
                                  f'{road_t[-1]} ns) does not overlap the sensor samples '
                                  f'({grid[0]}..{grid[-1]} ns); were they stamped by different '
                                  f'clocks?')
         period = (grid[-1] - grid[0]) / max(n - 1, 1)
         if road_t[0] > grid[0] + 2 * period or road_t[-1] < grid[-1] - 2 * period:
-            warnings.append(f'/{topics.ROAD}: covers {(road_t[0] - start_ns) * 1e-9:.4f} to '
+            warnings.append(f'/{road_name}: covers {(road_t[0] - start_ns) * 1e-9:.4f} to '
                             f'{(road_t[-1] - start_ns) * 1e-9:.4f} s of the sensor span '
                             f'0 to {time[-1]:.4f} s; held at its end values outside')
         road_s = (road_t - start_ns) * 1e-9
@@ -775,7 +795,8 @@ def _assemble(path: Path, series: dict[str, list], max_missing: float, layout: s
     speed = _hold((speed_t - start_ns) * 1e-9, speed_v[:, 0], time,
                   np.array(speed_v[0, 0] if len(speed_v) else 0.0))
     if topics.FORCES in series:
-        force_t, force_v = _input_series(path, topics.FORCES, series[topics.FORCES], nc,
+        force_t, force_v = _input_series(path, sources.get(topics.FORCES, topics.FORCES),
+                                         series[topics.FORCES], nc,
                                          warnings, False)
     else:
         force_t, force_v = np.zeros(0, np.int64), np.zeros((0, nc))

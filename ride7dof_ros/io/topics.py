@@ -22,6 +22,9 @@ Sensor topics, for the corners ``<c>`` of the vehicle's layout:
 
 Inputs: ``road/wheel_heights`` and ``actuator/forces`` (``std_msgs/msg/Float64MultiArray``,
 one value per corner of the layout, corner order), ``vehicle/speed`` (``std_msgs/msg/Float64``).
+The simulator node only subscribes to the two arrays; what a step applied (after validation,
+limits and hold) it publishes on topics of their own, ``applied/road_heights`` and
+``applied/actuator_forces`` (:data:`APPLIED`), of the same type and order.
 """
 
 from __future__ import annotations
@@ -41,6 +44,10 @@ TRAVEL = 'suspension/travel'
 ROAD = 'road/wheel_heights'
 FORCES = 'actuator/forces'
 SPEED = 'vehicle/speed'
+APPLIED_ROAD = 'applied/road_heights'
+APPLIED_FORCES = 'applied/actuator_forces'
+#: The input topics and the topic on which the node publishes what it applied of each.
+APPLIED = {ROAD: APPLIED_ROAD, FORCES: APPLIED_FORCES}
 DIAGNOSTICS = '/diagnostics'
 CLOCK = '/clock'
 
@@ -73,10 +80,16 @@ def single_axis(layout: str = 'full') -> tuple[tuple[str, str, str], ...]:
 
 
 def recording_types(layout: str = 'full') -> dict[str, str]:
-    """Return every topic a recording of ``layout`` may hold, with its type, in write order."""
+    """
+    Return every topic a recording of ``layout`` may hold, with its type, in write order.
+
+    The sensor topics, the inputs (``road/wheel_heights``, ``actuator/forces``, the commands as
+    sent), the speed, and the inputs the node applied (``applied/*``).
+    """
     return {IMU: IMU_TYPE, **{topic: IMU_TYPE for topic, _, _ in single_axis(layout)},
             **{topic: JOINT_TYPE for topic, _ in JOINT_TOPICS},
-            ROAD: ARRAY_TYPE, FORCES: ARRAY_TYPE, SPEED: SPEED_TYPE}
+            ROAD: ARRAY_TYPE, FORCES: ARRAY_TYPE, SPEED: SPEED_TYPE,
+            APPLIED_ROAD: ARRAY_TYPE, APPLIED_FORCES: ARRAY_TYPE}
 
 
 def sensor_topics(layout: str, channels: tuple[str, ...]) -> tuple[tuple[str, str, str,

@@ -53,11 +53,37 @@ class ParamSpec:
         Default value; its type is the parameter's type (an integer is accepted for a float).
     description : str
         What it is, with its unit.
+    range : tuple of two numbers, optional
+        The closed interval of accepted values of a number parameter (integers for an integer
+        one; ``math.inf`` where there is no bound): the node declares it as the descriptor's
+        ``floating_point_range`` / ``integer_range``, so that ``ros2 param describe`` shows it,
+        and :func:`config_from_parameters` refuses a value outside it. Further checks (a
+        strictly positive value, a rate that divides ``rate_hz``) come on top.
     """
 
     name: str
     default: Any
     description: str
+    range: tuple[float, float] | None = None
+
+    @property
+    def kind(self) -> str:
+        """
+        Return the parameter's ROS type: ``bool``, ``integer``, ``double``, ``string``.
+
+        Or ``double_array``. A default of None (a ``vehicle.*`` parameter the full car does not
+        use) is a double.
+        """
+        value = self.default
+        if isinstance(value, bool):
+            return 'bool'
+        if isinstance(value, int):
+            return 'integer'
+        if isinstance(value, str):
+            return 'string'
+        if isinstance(value, tuple):
+            return 'double_array'
+        return 'double'
 
 
 _NOMINAL = VehicleParams()
@@ -185,6 +211,26 @@ PARAMETERS: tuple[ParamSpec, ...] = (
                     getattr(_NOMINAL, name) if name in VEHICLE_PARAMETERS['full'] else None,
                     _VEHICLE_DOC[name])
           for name in VEHICLE_NAMES)
+
+_INF = math.inf
+_NOT_NEGATIVE = (0.0, _INF)
+#: The ranges of :attr:`ParamSpec.range`, by parameter name.
+RANGES: dict[str, tuple[float, float]] = {
+    'rate_hz': (1.0, 100_000.0), 'real_time_factor': _NOT_NEGATIVE,
+    'spin_margin': _NOT_NEGATIVE, 'max_lag': _NOT_NEGATIVE, 'duration': _NOT_NEGATIVE,
+    'actuator_timeout': _NOT_NEGATIVE, 'max_road_height': _NOT_NEGATIVE,
+    'max_force': _NOT_NEGATIVE, 'warn_period': _NOT_NEGATIVE,
+    'diagnostics_period': _NOT_NEGATIVE, 'speed_period': _NOT_NEGATIVE,
+    'wait_for_subscribers': _NOT_NEGATIVE,
+    **{f'{group}_rate_hz': (0.0, 100_000.0) for group in SENSOR_GROUPS},
+    'realtime_priority': (0, 99),
+    **{f'noise.{name}': _NOT_NEGATIVE for name in ('accel_std', 'gyro_std', 'accel_bias_std',
+                                                   'gyro_bias_std', 'disp_std',
+                                                   'disp_bias_std')},
+    'noise.seed': (0, 2 ** 63 - 1),
+    **{f'vehicle.{name}': _NOT_NEGATIVE for name in VEHICLE_NAMES},
+}
+PARAMETERS = tuple(dataclasses.replace(spec, range=RANGES.get(spec.name)) for spec in PARAMETERS)
 
 PARAMETER_NAMES = tuple(spec.name for spec in PARAMETERS)
 
@@ -348,6 +394,19 @@ def _layout(value: Any):
                              f'{", ".join(LAYOUT_NAMES)}, got {value!r}') from err
 
 
+def _in_range(spec: ParamSpec, value: Any) -> None:
+    """Refuse a number outside ``spec.range`` (other values are checked where they are used)."""
+    if spec.range is None or isinstance(value, bool) or not isinstance(value, (int, float)):
+        return
+    low, high = spec.range
+    if low <= value <= high:
+        return
+    if (low, high) == _NOT_NEGATIVE:  # the wording of the other checks
+        raise ParameterError(f'parameter {spec.name!r} must not be negative, got {value!r}')
+    raise ParameterError(f'parameter {spec.name!r} must be from {low:g} to {high:g}, '
+                         f'got {value!r}')
+
+
 def _number(name: str, value: Any, *, positive: bool = False,
             non_negative: bool = False) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)) \
@@ -424,6 +483,8 @@ def config_from_parameters(values: Mapping[str, Any]) -> SimConfig:
         raise ParameterError(f'unknown parameters: {", ".join(sorted(unknown))}')
     spec = _layout(values.get('vehicle.layout', 'full'))
     v = {**layout_defaults(spec.name), **values}
+    for param in PARAMETERS:
+        _in_range(param, v[param.name])
     if not isinstance(v['scenario'], str) or not v['scenario']:
         raise ParameterError("parameter 'scenario' must be a scenario name or YAML path, "
                              f'got {v["scenario"]!r}')
@@ -507,6 +568,7 @@ def config_from_parameters(values: Mapping[str, Any]) -> SimConfig:
     )
 
 
-__all__ = ['DIVERGENCE_POLICIES', 'PARAMETERS', 'PARAMETER_NAMES', 'ParamSpec', 'SENSOR_GROUPS',
+__all__ = ['DIVERGENCE_POLICIES', 'PARAMETERS', 'PARAMETER_NAMES', 'ParamSpec', 'RANGES',
+           'SENSOR_GROUPS',
            'SimConfig', 'VEHICLE_NAMES', 'VEHICLE_PARAMETERS', 'config_from_parameters',
            'defaults', 'layout_defaults']

@@ -59,10 +59,18 @@ divergence with ``stop``, the node publishes a last ``/diagnostics`` report, wai
 subscriber has acknowledged every message (:data:`ACK_TIMEOUT` at most), then stops its recorder
 (SIGINT), so a recording holds every published sample.
 
+Applied inputs: the node subscribes to ``road/wheel_heights`` and ``actuator/forces`` and never
+publishes on them. What each step applied (after validation, limits and hold) goes out on
+``applied/road_heights`` (every step) and ``applied/actuator_forces`` (every step from the first
+non-zero force), ``std_msgs/msg/Float64MultiArray`` in corner order. That message type has no
+header, so the first layout dimension's label carries the sample stamp
+(``ride7dof_sim/applied@<stamp ns>``, :func:`~ride7dof_ros.io.cdr.applied_label`); nothing is
+filtered by it. Playing a recording's input topics back into a node therefore re-drives it.
+
 Recording: ``record_path`` starts the recorder (:mod:`ride7dof_ros.ros.recorder`) in a process of
-its own; the node passes it the serialised sensor messages through a pipe
+its own; the node passes it the serialised sensor and applied-input messages through a pipe
 (:mod:`ride7dof_ros.io.feed`, :data:`FEED_PERIOD`), written without blocking after each step's
-publication, and the recorder takes the inputs, the speed and the reports over DDS.
+publication, and the recorder takes the input commands, the speed and the reports over DDS.
 """
 
 from __future__ import annotations
@@ -90,11 +98,18 @@ import numpy as np
 import rclpy
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
+from rcl_interfaces.msg import (
+    FloatingPointRange,
+    IntegerRange,
+    ParameterDescriptor,
+    SetParametersResult,
+)
 from rclpy.callback_groups import CallbackGroup
 from rclpy.duration import Duration
+from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message, serialize_message
 from rclpy.signals import SignalHandlerOptions
@@ -107,14 +122,7 @@ from ride7dof_ros.core.sensors import IMU_CHANNELS, orientation_quaternion
 from ride7dof_ros.core.simulation import Stepper
 from ride7dof_ros.errors import ParameterError, Ride7dofError
 from ride7dof_ros.io import topics
-from ride7dof_ros.io.cdr import (
-    ImuBytes,
-    applied_label,
-    array_bytes,
-    cdr_problem,
-    is_applied_cdr,
-    plain_array,
-)
+from ride7dof_ros.io.cdr import ImuBytes, applied_label, array_bytes, cdr_problem, plain_array
 from ride7dof_ros.io.feed import FeedWriter
 from ride7dof_ros.ros.config import (
     PARAMETER_NAMES,
@@ -127,7 +135,6 @@ from ride7dof_ros.ros.config import (
 )
 from ride7dof_ros.ros.inputs import InputChannel, SequenceGaps
 from ride7dof_ros.ros.pacing import Pacer
-from ride7dof_ros.ros.participant import use_node_profile
 
 NODE_NAME = 'ride7dof_sim'
 #: Exit codes: bad configuration, model diverged with ``on_divergence:=stop``.
@@ -179,6 +186,23 @@ def _value(value):
     return tuple(value) if isinstance(value, (list, tuple, array.array)) else value
 
 
+#: ROS parameter types of :attr:`~ride7dof_ros.ros.config.ParamSpec.kind`.
+_KINDS = {'bool': Parameter.Type.BOOL, 'integer': Parameter.Type.INTEGER,
+          'double': Parameter.Type.DOUBLE, 'string': Parameter.Type.STRING,
+          'double_array': Parameter.Type.DOUBLE_ARRAY}
+
+
+def _as_declared(given: Parameter | None, kind: Parameter.Type) -> Parameter | None:
+    """Return an override with integers turned into the doubles ``kind`` takes."""
+    if given is None:
+        return None
+    if kind == Parameter.Type.DOUBLE and given.type_ == Parameter.Type.INTEGER:
+        return Parameter(given.name, value=float(given.value))
+    if kind == Parameter.Type.DOUBLE_ARRAY and given.type_ == Parameter.Type.INTEGER_ARRAY:
+        return Parameter(given.name, value=[float(v) for v in given.value])
+    return given
+
+
 class SimNode(Node):
     """
     The simulator node: parameters, publishers, subscriptions and the paced loop.
@@ -221,8 +245,10 @@ class SimNode(Node):
         self._sensor_pubs = [
             self.create_publisher(JointState if msgtype == topics.JOINT_TYPE else Imu, topic, qos)
             for topic, msgtype, _, _ in self.sensor_topics]
-        self._road_pub = self.create_publisher(Float64MultiArray, topics.ROAD, qos)
-        self._force_pub = self.create_publisher(Float64MultiArray, topics.FORCES, qos)
+        # What each step applied, on topics of their own: the node only subscribes to its
+        # input topics, so a replayed recording's inputs re-drive it.
+        self._road_pub = self.create_publisher(Float64MultiArray, topics.APPLIED_ROAD, qos)
+        self._force_pub = self.create_publisher(Float64MultiArray, topics.APPLIED_FORCES, qos)
         self._speed_pub = self.create_publisher(Float64, topics.SPEED, 10)
         self._diag_pub = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, 10)
         self._clock_pub = (self.create_publisher(Clock, topics.CLOCK, 10)
@@ -246,7 +272,8 @@ class SimNode(Node):
         self._recorder: subprocess.Popen | None = None
         #: The pipe of sensor messages to the recorder (:mod:`ride7dof_ros.io.feed`).
         self._feed: FeedWriter | None = None
-        self._fed = {id(pub): pub.topic_name for pub in self._sensor_pubs}
+        self._fed = {id(pub): pub.topic_name
+                     for pub in (*self._sensor_pubs, self._road_pub, self._force_pub)}
         self._feed_batch = max(1, int(round(FEED_PERIOD * cfg.rate_hz)))
         self._executor: SingleThreadedExecutor | None = None
         self._spin_thread: threading.Thread | None = None
@@ -259,7 +286,13 @@ class SimNode(Node):
 
     def _declare_parameters(self) -> dict:
         """
-        Declare every parameter (read-only) and return the values given or defaulted.
+        Declare every parameter (read-only, typed, with its range) and return the values.
+
+        Each parameter has the type of its default (:attr:`ParamSpec.kind`) and, for a number
+        with a :attr:`ParamSpec.range`, that range in its descriptor, so ``ros2 param describe``
+        shows what the node accepts; a value of another type or out of range is refused with a
+        :class:`~ride7dof_ros.errors.ParameterError` naming it (an integer for a double is
+        taken as the double).
 
         ``vehicle.layout`` comes first: the other parameters are declared with that layout's
         defaults (:func:`~ride7dof_ros.ros.config.layout_defaults`), so ``ros2 param get``
@@ -269,9 +302,35 @@ class SimNode(Node):
         """
         def declare(name: str, default) -> object:
             spec = specs[name]
-            self.declare_parameter(name, default, ParameterDescriptor(
-                description=spec.description, read_only=True, dynamic_typing=True))
-            return _value(self.get_parameter(name).value)
+            kind = _KINDS[spec.kind]
+            descriptor = ParameterDescriptor(description=spec.description, read_only=True,
+                                             type=kind.value)
+            if spec.range is not None:
+                low, high = spec.range
+                if spec.kind == 'integer':
+                    descriptor.integer_range = [IntegerRange(from_value=int(low),
+                                                             to_value=int(high), step=1)]
+                else:
+                    descriptor.floating_point_range = [FloatingPointRange(
+                        from_value=float(low), to_value=float(high), step=0.0)]
+            given = _as_declared(overrides.get(name), kind)
+            if given is not None:
+                overrides[name] = given
+            try:
+                param = self.declare_parameter(name, kind if default is None else default,
+                                               descriptor)
+            except InvalidParameterTypeException as err:
+                raise ParameterError(f'parameter {name!r} must be of type {spec.kind}, got '
+                                     f'{_value(given.value)!r}') from err
+            except InvalidParameterValueException as err:
+                low, high = spec.range if spec.range is not None else (None, None)
+                raise ParameterError(f'parameter {name!r} must be from {low:g} to {high:g}, '
+                                     f'got {_value(given.value)!r}') from err
+            return _value(param.value)
+
+        # An integer given for a double (``-p rate_hz:=500``) is taken as that double: rclpy
+        # keeps the overrides of a node in this attribute until they are declared.
+        overrides = getattr(self, '_parameter_overrides', {})
 
         specs = {spec.name: spec for spec in PARAMETERS}
         layout = declare('vehicle.layout', specs['vehicle.layout'].default)
@@ -313,10 +372,6 @@ class SimNode(Node):
                     break
                 raw, info = taken
                 now = clock()
-                if is_applied_cdr(raw):
-                    if now > end:
-                        break
-                    continue  # the node's own record of an applied input
                 lost = gaps.add(info.get('publication_sequence_number'))
                 if lost:
                     channel.drop(lost)
@@ -426,7 +481,7 @@ class SimNode(Node):
         self._feed = FeedWriter(write_end, batch=self._feed_batch,
                                 max_pending=max(1, int(PUBLISH_HISTORY * self.config.rate_hz)
                                                 // self._feed_batch))
-        pubs = [self._road_pub, self._speed_pub]
+        pubs = [self._speed_pub]  # the sensors and the applied inputs go through the feed
         if not self._wait_for_subscribers(RECORDER_WAIT, pubs) and self._running():
             if self._recorder.poll() is not None:
                 self.get_logger().error(f'the recorder exited with code '
@@ -856,9 +911,7 @@ class _PolledGroup(CallbackGroup):
     The executor leaves entities whose group cannot execute out of its wait set, so it neither
     wakes up for them nor competes with the loop for them. Taking directly costs ~1 us when
     nothing is queued and drains every queued message, where a pass of the executor costs
-    ~150 us per message; without its Fast DDS profile (:mod:`ride7dof_ros.ros.participant`)
-    the node also receives its own applied-input messages on these topics, which would otherwise
-    cost that much every step.
+    ~150 us per message.
     """
 
     def can_execute(self, entity) -> bool:
@@ -1001,7 +1054,6 @@ def main(args: list[str] | None = None) -> int:
     SIGINT and SIGTERM end the loop cleanly (see :class:`SimNode`) with exit code 0; a second
     one stops at once.
     """
-    profile = use_node_profile()  # before the participant exists
     try:
         rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     except Exception as err:  # rclpy raises its own errors for bad --ros-args
@@ -1020,7 +1072,6 @@ def main(args: list[str] | None = None) -> int:
     code = 0
     try:
         node = SimNode(stop)
-        node.get_logger().info(profile)
         code = node.run()
     except Ride7dofError as err:
         print(f'{NODE_NAME}: error: {" ".join(str(err).split())}', file=sys.stderr)

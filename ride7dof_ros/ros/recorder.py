@@ -29,18 +29,17 @@ Contract (what the node and tests rely on)
   :func:`~ride7dof_ros.io.recording.read_recording` reads the recording in its layout.
 * Log times are sample times: a message with a header (``sensor_msgs/msg/Imu``,
   ``sensor_msgs/msg/JointState``) is logged at its header stamp, and an input the node applied
-  (``Float64MultiArray`` whose first layout dimension is labelled
-  ``ride7dof_sim/applied@<stamp ns>``, see :mod:`ride7dof_ros.ros.inputs`) at the stamp of its
-  label. Any other message (``Float64MultiArray``, ``Float64``, and
-  ``/diagnostics``, whose stamps may use another clock) is logged at the header stamp of the
-  newest sensor sample *published before it*: the recorder keeps the DDS source timestamps of
-  recent sensor samples and looks the message's source timestamp up among them, so the order in
-  which the executor happens to take messages does not matter. (For the node's own inputs,
-  published right after the sample's sensor messages, that is the sample they belong to; for
-  an external command, the sample that was newest when it was sent.) Log times of a topic are
-  raised by 1 ns where needed so that they strictly increase. A message sent before any sensor
-  sample is logged at the first sensor stamp; if no sensor sample ever comes, at the
-  wall-clock receive time.
+  (on ``applied/road_heights`` or ``applied/actuator_forces``, a ``Float64MultiArray`` whose
+  first layout dimension is labelled ``ride7dof_sim/applied@<stamp ns>``,
+  :func:`ride7dof_ros.io.cdr.applied_label`) at the stamp of its label. Any other message
+  (``Float64MultiArray`` commands, ``Float64``, and ``/diagnostics``, whose stamps may use
+  another clock) is logged at the header stamp of the newest sensor sample *published before
+  it*: the recorder keeps the DDS source timestamps of recent sensor samples and looks the
+  message's source timestamp up among them, so the order in which the executor happens to take
+  messages does not matter. (For a command on an input topic, that is the sample that was
+  newest when it was sent.) Log times of a topic are raised by 1 ns where needed so that they
+  strictly increase. A message sent before any sensor sample is logged at the first sensor
+  stamp; if no sensor sample ever comes, at the wall-clock receive time.
 * SIGINT and SIGTERM close the recording cleanly (queued messages are taken first, until none
   came for :data:`DRAIN_QUIET` s, for at most :data:`DRAIN_TIME` s; a publisher that must lose
   nothing calls ``wait_for_all_acked()`` before stopping the recorder): ``metadata.yaml``
@@ -51,9 +50,9 @@ Contract (what the node and tests rely on)
   rest into a complete recording. (The data are in the OS page cache, not on disk: a power cut
   can lose more.)
 * Load shedding: a third party that floods an input topic (``road/wheel_heights``,
-  ``actuator/forces``) must not make the recorder lose sensor samples. The node's own applied
-  inputs are always recorded; other messages on those topics are recorded up to
-  ``--max-input-rate`` per topic (:class:`InputShedder`, a token bucket), the rest are counted
+  ``actuator/forces``) must not make the recorder lose sensor samples. The node's applied
+  inputs (``applied/*``) are always recorded; the messages on the input topics are recorded up
+  to ``--max-input-rate`` per topic (:class:`InputShedder`, a token bucket), the rest are counted
   and named in the closing line (``N external input messages beyond ... not recorded``) and in
   one line on stderr when the shedding starts. One executor callback takes at most
   :data:`TAKE_BATCH` messages, so a flooded topic cannot keep the sensor topics waiting.
@@ -63,9 +62,10 @@ Contract (what the node and tests rely on)
   first happens, and the closing line counts them (``N sensor samples lost before they reached
   the recorder``).
 * ``--feed FD`` (what the simulator node passes when it starts the recorder): the sensor topics
-  (those with a header) come through that pipe (:mod:`ride7dof_ros.io.feed`) instead of DDS,
+  (those with a header) and the applied inputs come through that pipe
+  (:mod:`ride7dof_ros.io.feed`) instead of DDS,
   so that the node's samples cost neither process a DDS message each; the other topics (the
-  inputs, the speed, ``/diagnostics``) are still subscribed. The feed's records carry the
+  input commands, the speed, ``/diagnostics``) are still subscribed. The feed's records carry the
   wall-clock time the node published each sample, which stands for its DDS source timestamp in
   the stamping rule above. The recorder reads the feed to its end (the node closes it after its
   last sample) before it closes the recording; samples the node could not keep for it (held
@@ -101,7 +101,7 @@ from pathlib import Path
 from ride7dof_ros.core.layout import LAYOUT_NAMES
 from ride7dof_ros.errors import RecordingError
 from ride7dof_ros.io import topics
-from ride7dof_ros.io.cdr import applied_stamp_ns, header_stamp_ns, is_applied_cdr
+from ride7dof_ros.io.cdr import applied_stamp_ns, header_stamp_ns
 from ride7dof_ros.io.feed import FeedReader
 from ride7dof_ros.io.recording import TYPESTORE, check_new, open_writer
 from ride7dof_ros.ros.inputs import SequenceGaps
@@ -130,7 +130,7 @@ PARENT_NAMES = ('ride7dof_sim', 'ride7dof_ros.ros.node')
 #: Most messages without a header waiting for their sensor sample (more are dropped).
 MAX_PENDING = 100_000
 
-#: Most external (not the node's applied) messages recorded per input topic and second.
+#: Most messages recorded per input topic (not ``applied/*``) and second.
 MAX_INPUT_RATE = 2000.0
 
 #: Most messages one executor callback takes from its subscription before the next topic's turn.
@@ -403,8 +403,8 @@ def build_parser() -> argparse.ArgumentParser:
                         help='take the sensor topics from this pipe instead of DDS (the '
                              'simulator node passes its samples so, ride7dof_ros.io.feed)')
     parser.add_argument('--max-input-rate', type=float, default=MAX_INPUT_RATE,
-                        help='most external messages recorded per input topic and second (the '
-                             "node's applied inputs are always recorded)")
+                        help='most messages recorded per input topic and second (the '
+                             "node's applied/* inputs are always recorded)")
     return parser
 
 
@@ -571,8 +571,7 @@ def _run(args: argparse.Namespace, wanted: dict[str, str], argv: list[str]) -> i
 
     lost: dict[str, int] = {}
 
-    def make_callback(index: int, msgtype: str):
-        is_input = msgtype == topics.ARRAY_TYPE
+    def make_callback(index: int, msgtype: str, is_input: bool):
         gaps = SequenceGaps() if msgtype in STAMPED_TYPES else None
 
         def count_lost(topic: str, info) -> None:
@@ -588,7 +587,7 @@ def _run(args: argparse.Namespace, wanted: dict[str, str], argv: list[str]) -> i
                 lost[topic] = lost.get(topic, 0) + missed
 
         def keep(topic: str, data: bytes) -> bool:
-            if not is_input or is_applied_cdr(data):
+            if not is_input:
                 return True
             if shedder.allow(topic, time.monotonic()):
                 return True
@@ -628,12 +627,16 @@ def _run(args: argparse.Namespace, wanted: dict[str, str], argv: list[str]) -> i
         return callback
 
     fed: dict[str, str] = {}  # absolute name -> type, of the topics the feed brings
+    applied = set(topics.APPLIED.values())
     for topic, msgtype in wanted.items():
-        if args.feed is not None and msgtype in STAMPED_TYPES:
+        own = topics.relative(topic) in applied  # the node's applied inputs
+        if args.feed is not None and (msgtype in STAMPED_TYPES or own):
             fed[node.resolve_topic_name(topic)] = msgtype
             continue
+        is_input = msgtype == topics.ARRAY_TYPE and not own
         subs.append(node.create_subscription(_message_class(msgtype), topic,
-                                             make_callback(len(subs), msgtype), qos, raw=True))
+                                             make_callback(len(subs), msgtype, is_input), qos,
+                                             raw=True))
         names.append(subs[-1].topic_name)
     feed = None if args.feed is None else _Feed(node, args.feed, fed, sink, lost, failure)
     executor = SingleThreadedExecutor()

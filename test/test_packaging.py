@@ -332,7 +332,15 @@ def test_a_missing_extra_ends_the_command_with_one_line(tmp_path):
         'except MissingExtraError as err:\n'
         "    assert \"'ride7dof_ros[plots]'\" in str(err), err\n"
         'else:\n'
-        "    raise AssertionError('draw_paper_figures ran without matplotlib')\n")
+        "    raise AssertionError('draw_paper_figures ran without matplotlib')\n"
+        'from ride7dof_ros.diagnosis import report\n'
+        'for step in (report._versions, report._pyplot):  # report.json, then the figures\n'
+        '    try:\n'
+        '        step()\n'
+        '    except MissingExtraError as err:\n'
+        "        assert \"'ride7dof_ros[plots]'\" in str(err), err\n"
+        '    else:\n'
+        "        raise AssertionError(f'{step.__name__} ran without matplotlib')\n")
     result = _run_without_extras(code, tmp_path)
     assert result.returncode == 0, result.stderr
     lines = result.stderr.strip().splitlines()

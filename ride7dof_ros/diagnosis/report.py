@@ -49,7 +49,7 @@ from ride7dof_ros.core.sensors import CHANNELS
 from ride7dof_ros.core.trace import Trace
 from ride7dof_ros.diagnosis.localization import Localization, detect_events, group_of
 from ride7dof_ros.diagnosis.pipeline import DiagnosisResult, RecordingResult
-from ride7dof_ros.errors import DiagnosisError
+from ride7dof_ros.errors import DiagnosisError, missing_extra
 
 #: Channel units for axis labels.
 UNITS = {c: ('rad/s' if c.startswith('imu_w') else 'm/s^2') for c in CHANNELS}
@@ -103,8 +103,7 @@ def jsonable(value: Any) -> Any:
 
 
 def _versions() -> dict[str, str]:
-    import matplotlib
-
+    matplotlib = _matplotlib()
     return {'ride7dof_ros': __version__, 'python': platform.python_version(),
             'numpy': np.__version__, 'scipy': scipy.__version__,
             'matplotlib': matplotlib.__version__}
@@ -163,9 +162,17 @@ def _figure_png(fig) -> str:
     return base64.b64encode(buffer.getvalue()).decode('ascii')
 
 
-def _pyplot():
-    import matplotlib
+def _matplotlib():
+    """Return matplotlib, or raise MissingExtraError naming the ``plots`` extra."""
+    try:  # the optional 'plots' extra
+        import matplotlib
+    except ModuleNotFoundError as err:
+        raise missing_extra('matplotlib', 'plots', 'the gap report') from err
+    return matplotlib
 
+
+def _pyplot():
+    matplotlib = _matplotlib()
     matplotlib.use('Agg', force=True)
     import matplotlib.pyplot as plt
 

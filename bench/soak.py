@@ -18,8 +18,8 @@ domain. It prints:
   first and at the last diagnostics report, and the growth;
 * the recording's size, and whether every sample is in the bag: per topic the messages in the
   MCAP file (its summary, checked against ``metadata.yaml``) against the steps the node
-  published, the IMU stamps checked for holes (``start + k / rate``), and the applied and
-  external messages on ``actuator/forces``.
+  published, the IMU stamps checked for holes (``start + k / rate``), and the messages on
+  ``applied/actuator_forces`` (applied) and on ``actuator/forces`` (the commands sent).
 
 Usage::
 
@@ -110,14 +110,13 @@ def check_bag(folder: Path, namespace: str, rate: float) -> dict:
     import yaml
     from mcap.reader import make_reader
 
-    from ride7dof_ros.io.cdr import applied_stamp_ns
-
     info = yaml.safe_load((folder / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
     meta_counts = {t['topic_metadata']['name']: t['message_count']
                    for t in info['topics_with_message_count']}
     (mcap_file,) = folder.glob('*.mcap')
     imu_topic = f'{namespace}/imu/body'
     forces_topic = f'{namespace}/actuator/forces'
+    applied_topic = f'{namespace}/applied/actuator_forces'
     with mcap_file.open('rb') as stream:
         reader = make_reader(stream)
         summary = reader.get_summary()
@@ -125,11 +124,11 @@ def check_bag(folder: Path, namespace: str, rate: float) -> dict:
                   for cid, n in summary.statistics.channel_message_counts.items()}
         stamps = []
         applied = external = 0
-        for _, channel, message in reader.iter_messages(topics=[imu_topic, forces_topic],
-                                                        log_time_order=False):
+        for _, channel, message in reader.iter_messages(
+                topics=[imu_topic, forces_topic, applied_topic], log_time_order=False):
             if channel.topic == imu_topic:
                 stamps.append(message.log_time)
-            elif applied_stamp_ns(message.data) is None:
+            elif channel.topic == forces_topic:
                 external += 1
             else:
                 applied += 1

@@ -4,9 +4,11 @@
 """
 Benchmark of the gap diagnosis on drawn cases: effects and magnitudes from physical ranges.
 
-Run ``python bench/gap_benchmark.py [--seed N] [--quick | --cases N] [--engine NAME]
-[--jobs N] [--out FILE.json] [--keep DIR] [--case INDEX ...]``. A new seed is drawn each run
-unless ``--seed`` is given, and printed first: the same seed gives the same cases.
+Run ``python bench/gap_benchmark.py [--suite drawn|datasheet] [--layout NAME ...] [--seed N]
+[--quick | --cases N] [--engine NAME] [--jobs N] [--out FILE.json] [--keep DIR]
+[--case INDEX ...]``. A new seed is drawn each run unless ``--seed`` is given, and printed
+first: the same seed gives the same cases. ``--suite drawn`` (the default) runs the families
+below, as before; ``--suite datasheet`` the datasheet cases of issue 21 (see the end).
 
 Every case (:mod:`cases` beside this file) hides one or two effects, a parameter error (kt at
 4-12 times nominal, a payload changing mass, inertias and CG together, ...), an effect outside
@@ -29,6 +31,21 @@ fitted magnitude of a parameter error against the truth, the holdout shrink of t
 beyond noise (``errors.holdout_pooled.excess_shrink`` of the report), the smallest visibility
 and the seconds of the diagnosis; then per engine the totals against issue 12's targets. All of
 it goes to the JSON file of ``--out``.
+
+Datasheet suite (``--suite datasheet``, :func:`cases.draw_datasheet_case`): the nominal vehicle
+is the datasheet, and the truth has three to five of its springs, dampers, tire rates and
+unsprung masses off by 1.5-4 times (the sprung mass weighed right), in some cases an inverted
+actuator sign and friction or a bump stop on top; 24 cases (4 with ``--quick``: one per
+layout) over the quarter, half-pitch and half-roll shares of the nominal car, tested as on a
+rig (base plates and actuator force steps at standstill, ``--vehicle`` given to the
+diagnosis), and the full car on the road with force pulses, on both engines (MuJoCo has no
+actuator gain of its own: it gets the delivered force, the recording the command). Per case it
+prints the truth, the verdict, whether it is exact (its names are the truth's), how many
+names are missing and false, the worst fitted parameter error as a ratio to the sprung mass
+(:func:`cases.datasheet_fits`: every parameter a datasheet can get wrong and the actuator
+gain, from ``calibration.params`` or ``effect_params``) and the held-out error over the noise
+floor (:func:`cases.holdout_noise_ratio`); then per engine the totals against issue 21's
+targets (90 % exact, fits within 15 %, held-out error within 1.2 times the noise).
 """
 
 from __future__ import annotations

@@ -40,6 +40,7 @@ from std_msgs.msg import Float64MultiArray  # noqa: E402
 from waiting import until_quiet  # noqa: E402
 
 from ride7dof_ros.core.vehicle import VehicleParams  # noqa: E402
+from ride7dof_ros.io import topics  # noqa: E402
 from ride7dof_ros.io.cdr import parse_applied_label  # noqa: E402
 from ride7dof_ros.ros import node as sim_node  # noqa: E402
 from ride7dof_ros.ros.inputs import InputChannel, SequenceGaps  # noqa: E402
@@ -278,6 +279,13 @@ def test_force_at_one_corner_moves_the_right_channels_with_the_right_signs(
     onset = forces[0][0]
     np.testing.assert_array_equal(forces[0][1], [force, 0.0, 0.0, 0.0])
     sprung_fl = series(peer.got('accel/sprung/fl'))
+    # REP-145: a single-axis accelerometer's orientation and rates unavailable, and its x and y
+    # axes marked unmeasured by a huge variance (z, noise-free, has 0: not known).
+    msg = peer.got('accel/sprung/fl')[-1]
+    assert msg.orientation_covariance[0] == -1.0 and msg.angular_velocity_covariance[0] == -1.0
+    np.testing.assert_array_equal(msg.linear_acceleration_covariance,
+                                  np.diag([topics.UNMEASURED_VARIANCE] * 2 + [0.0]).ravel())
+    assert msg.linear_acceleration.x == 0.0 and msg.linear_acceleration.y == 0.0
     sprung_rr = series(peer.got('accel/sprung/rr'))
     unsprung_fl = series(peer.got('accel/unsprung/fl'))
     unsprung_fr = series(peer.got('accel/unsprung/fr'))

@@ -137,7 +137,8 @@ def single_axis_message(ns: int, frame: str, value: float, accel_var: float = 0.
                orientation=_T['geometry_msgs/msg/Quaternion'](x=0.0, y=0.0, z=0.0, w=1.0),
                orientation_covariance=_UNAVAILABLE9, angular_velocity=_vector(0, 0, 0),
                angular_velocity_covariance=_UNAVAILABLE9, linear_acceleration=_vector(0, 0, value),
-               linear_acceleration_covariance=np.diag([0.0, 0.0, accel_var]).ravel())
+               linear_acceleration_covariance=np.diag(  # x, y: not measured
+                   [topics.UNMEASURED_VARIANCE, topics.UNMEASURED_VARIANCE, accel_var]).ravel())
 
 
 def joint_message(ns: int, names: tuple[str, ...], positions: np.ndarray):

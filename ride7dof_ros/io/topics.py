@@ -56,6 +56,12 @@ JOINT_TYPE = 'sensor_msgs/msg/JointState'
 ARRAY_TYPE = 'std_msgs/msg/Float64MultiArray'
 SPEED_TYPE = 'std_msgs/msg/Float64'
 
+#: Variance ((m/s^2)^2) in ``linear_acceleration_covariance`` of the x and y axes of a
+#: single-axis accelerometer, which it does not measure (their values are 0): a standard
+#: deviation of 1000 m/s^2 (about 100 g), so that a fusion filter gives them no weight. REP-145's
+#: -1 in element 0 would mark the whole vector unavailable, the measured z axis with it.
+UNMEASURED_VARIANCE = 1.0e6
+
 #: Every topic a recording of a full-car test of accelerometers and gyro holds, with its type.
 RECORDING_TYPES = {IMU: IMU_TYPE, **{t: IMU_TYPE for t in SPRUNG + UNSPRUNG},
                    ROAD: ARRAY_TYPE, FORCES: ARRAY_TYPE, SPEED: SPEED_TYPE}

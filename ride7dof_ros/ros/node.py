@@ -424,7 +424,8 @@ class SimNode(Node):
                 msg.orientation.w = 1.0
                 msg.orientation_covariance = unavailable
                 msg.angular_velocity_covariance = unavailable
-                msg.linear_acceleration_covariance = np.diag([0.0, 0.0, accel_var]).ravel()
+                msg.linear_acceleration_covariance = np.diag(  # x, y: not measured
+                    [topics.UNMEASURED_VARIANCE, topics.UNMEASURED_VARIANCE, accel_var]).ravel()
                 kind, template = _AXIS, ImuBytes(serialize_message(msg))
             self._outputs.append((group, kind, pub, template, lo, hi))
 

@@ -29,7 +29,8 @@ COLCON = Path(sys.executable).with_name('colcon')
 ROS_MODULES = {f'{PACKAGE}.ros.node', f'{PACKAGE}.ros.recorder', f'{PACKAGE}.demo'}
 #: The ROS 2 packages package.xml depends on by name (not rosdep keys of rosdistro's YAML).
 ROS_PACKAGES = {'rclpy', 'sensor_msgs', 'std_msgs', 'geometry_msgs', 'diagnostic_msgs',
-                'rosgraph_msgs', 'rcl_interfaces', 'builtin_interfaces', 'ament_index_python'}
+                'rosgraph_msgs', 'rcl_interfaces', 'builtin_interfaces', 'ament_index_python',
+                'launch', 'launch_ros'}
 #: Imported top-level modules whose PyPI distribution has another name (PEP 503 normalised).
 DISTRIBUTIONS = {'yaml': 'pyyaml', 'mcap_ros2': 'mcap-ros2-support', 'catkin_pkg': 'catkin-pkg',
                  'pydocstyle': 'pydocstyle', 'importlinter': 'import-linter'}
@@ -41,7 +42,7 @@ DECLARED_AS = {'exec_depend', 'test_depend', '-'}
 
 
 def _copy_source(destination: Path) -> None:
-    for name in ('package.xml', 'setup.py', 'setup.cfg', 'resource', 'config',
+    for name in ('package.xml', 'setup.py', 'setup.cfg', 'resource', 'config', 'launch',
                  PACKAGE):
         source = ROOT / name
         if source.is_dir():
@@ -75,6 +76,8 @@ def test_colcon_build_installs_the_package(tmp_path):
     assert (prefix / 'share' / PACKAGE / 'package.xml').is_file()
     configs = sorted(p.name for p in (prefix / 'share' / PACKAGE / 'config').glob('*.yaml'))
     assert configs == sorted(p.name for p in (ROOT / 'config').glob('*.yaml')) and configs
+    launches = sorted(p.name for p in (prefix / 'share' / PACKAGE / 'launch').glob('*.py'))
+    assert launches == sorted(p.name for p in (ROOT / 'launch').glob('*.launch.py')) and launches
     # The installed command line runs from the install space, not from the source tree.
     site = next((prefix / 'lib').glob('python3*/site-packages'))
     env['PYTHONPATH'] = f'{site}{os.pathsep}{env.get("PYTHONPATH", "")}'

@@ -1227,28 +1227,47 @@ def datasheet_fits(case: Case, report: Mapping[str, Any]) -> list[dict[str, Any]
     return out
 
 
-def holdout_noise_ratio(report: Mapping[str, Any]) -> dict[str, float | None]:
+def holdout_noise_ratio(report: Mapping[str, Any]) -> dict[str, Any]:
     """
     Return the held-out error of the diagnosed model against the noise floor.
 
-    From ``errors.holdout``: ``pooled`` is ``sqrt(sum nrmse_after^2 / sum noise_nrmse^2)``
-    over the holdout recordings, ``worst`` the largest per-recording ratio, ``before`` the
-    pooled ratio of the nominal model; None where the report lacks them.
+    From ``errors.holdout`` of the report: with the energies (``energy_after``,
+    ``energy_before`` and ``noise_energy``, as ``report.json`` gives them) ``pooled`` is
+    ``sqrt(sum energy_after / sum noise_energy)`` over the holdout recordings, the RMS error
+    over the RMS noise in the same normalisation; else from ``nrmse_after`` and
+    ``noise_nrmse``, ``sqrt(sum nrmse_after^2 / sum noise_nrmse^2)``. ``worst`` is the largest
+    per-recording ratio, ``before`` the pooled ratio of the nominal model, ``basis`` which keys
+    were read; None where the report lacks them.
     """
     rows = [r for r in (report.get('errors') or {}).get('holdout') or []
             if isinstance(r, Mapping)]
-    after = [_number(r, 'nrmse_after') for r in rows]
-    before = [_number(r, 'nrmse_before') for r in rows]
-    noise = [_number(r, 'noise_nrmse') for r in rows]
-    if not rows or None in noise or any(n <= 0.0 for n in noise):
-        return {'pooled': None, 'worst': None, 'before': None}
-    floor = math.sqrt(sum(n * n for n in noise))
+    none = {'pooled': None, 'worst': None, 'before': None, 'basis': None}
+    if not rows:
+        return none
+    if all(_number(r, 'noise_energy') is not None for r in rows):
+        basis = 'energy'
+        noise = [_number(r, 'noise_energy') for r in rows]
+        after = [_number(r, 'energy_after') for r in rows]
+        before = [_number(r, 'energy_before') for r in rows]
+    else:
+        basis = 'nrmse'
+
+        def squared(key: str) -> list[float | None]:
+            values = [_number(r, key) for r in rows]
+            return [None if v is None else v * v for v in values]
+
+        noise, after, before = (squared('noise_nrmse'), squared('nrmse_after'),
+                                squared('nrmse_before'))
+    if None in noise or any(n <= 0.0 for n in noise):
+        return none
+    floor = sum(noise)
 
     def pooled(values: list[float | None]) -> float | None:
-        return None if None in values else math.sqrt(sum(v * v for v in values)) / floor
+        return None if None in values else math.sqrt(sum(values) / floor)
 
-    return {'pooled': pooled(after), 'before': pooled(before),
-            'worst': None if None in after else max(a / n for a, n in zip(after, noise))}
+    return {'pooled': pooled(after), 'before': pooled(before), 'basis': basis,
+            'worst': None if None in after else max(math.sqrt(a / n)
+                                                    for a, n in zip(after, noise))}
 
 
 def score_datasheet(case: Case, report: Mapping[str, Any],

@@ -640,6 +640,16 @@ def test_datasheet_score_of_a_wrong_fitted_value_and_a_false_name():
     assert scored['holdout_noise']['pooled'] == pytest.approx(2.0)
     assert not scored['holdout_ok']
     assert cases.holdout_noise_ratio({})['pooled'] is None
+    # report.json's own keys: energies, pooled over the holdout recordings.
+    energies = {'errors': {'holdout': [
+        {'before': 1.1, 'after': 0.4, 'energy_before': 1.8, 'energy_after': 0.2,
+         'noise_energy': 0.02},
+        {'before': 2.9, 'after': 0.3, 'energy_before': 8.8, 'energy_after': 0.1,
+         'noise_energy': 0.03}]}}
+    ratio = cases.holdout_noise_ratio(energies)
+    assert ratio['basis'] == 'energy' and ratio['pooled'] == pytest.approx(math.sqrt(6.0))
+    assert ratio['worst'] == pytest.approx(math.sqrt(10.0))
+    assert ratio['before'] == pytest.approx(math.sqrt(212.0))
 
 
 def test_an_actuator_gain_reaches_an_engine_without_it_as_delivered_force():

@@ -1194,14 +1194,22 @@ def datasheet_fits(case: Case, report: Mapping[str, Any]) -> list[dict[str, Any]
     Return the diagnosed against the true value of every parameter a datasheet can get wrong.
 
     Every parameter of the layout's :func:`datasheet_pool` (those the truth changed and those
-    it kept) and the actuator gain, each as a ratio to the sprung mass (the scale the
-    recordings determine when no force is known): ``error = (fitted / fitted mass) / (true /
-    true mass) - 1``, the true sprung mass being the nominal one. ``wrong`` marks the
-    parameters the truth changed.
+    it kept), the actuator gain, and any other parameter of the layout the report fitted
+    (``calibration.params`` or a ``parameter:<name>`` of the verdict: an inertia, the CG; its
+    truth is the nominal), each as a ratio to the sprung mass (the scale the recordings
+    determine when no force is known): ``error = (fitted / fitted mass) / (true / true mass) -
+    1``, the true sprung mass being the nominal one; a length (``l_f``) as it is. ``wrong``
+    marks the parameters the truth changed.
     """
     nominal = VehicleParams.nominal(case.layout)
     true = {name: parameter_value(nominal, name) for name in datasheet_pool(nominal)}
     true['actuator_gain'] = 1.0
+    calibration = (report.get('calibration') or {}).get('params') or {}
+    named = [str(v).split(':', 1)[1] for v in report.get('verdict') or []
+             if str(v).startswith('parameter:')]
+    for name in list(calibration if isinstance(calibration, Mapping) else ()) + named:
+        if name not in true and name != 'mass' and name in nominal.layout_spec.parameters:
+            true[name] = parameter_value(nominal, name)
     wrong = set()
     for truth in case.truths:
         if truth.label.startswith('parameter:'):

@@ -630,6 +630,18 @@ def test_datasheet_score_of_a_wrong_fitted_value_and_a_false_name():
     report = _exact_report(case)
     report['effect_params'][name][field] = None
     assert cases.score_datasheet(case, report)['fits_ok']
+    # A parameter the datasheet had right, fitted off (an inertia): a fit to judge too.
+    report = _exact_report(case, calibration=True)
+    report['calibration']['params']['ixx'] = {'value': 1.3 * cases.NOMINAL.ixx / 4,
+                                              'nominal': cases.NOMINAL.ixx / 4}
+    scored = cases.score_datasheet(case, report)
+    assert 'ixx' not in cases.VehicleParams.nominal('quarter').layout_spec.parameters
+    assert scored['fits_ok']  # a quarter car has no ixx: not its parameter
+    half = next(c for c in _datasheet('half_roll', 10))
+    report = _exact_report(half, calibration=True)
+    report['calibration']['params']['ixx'] = {'value': 1.3 * cases.NOMINAL.ixx / 2}
+    ixx = next(f for f in cases.score_datasheet(half, report)['fits'] if f['parameter'] == 'ixx')
+    assert not ixx['wrong'] and ixx['error'] == pytest.approx(0.3)
     # A name beyond the truth is a false claim; a held-out error at 2x noise misses.
     report = _exact_report(case)
     report['verdict'].append('sensor_delay')

@@ -71,6 +71,15 @@
     # displacement/unsprung and suspension/travel (sensor_msgs/JointState, one prismatic joint per
     # corner)
     sensors.displacement: false
+    # publish odom (nav_msgs/Odometry, odom -> base_link): the body heave, roll and pitch and
+    # their rates, every step
+    ground_truth.odom: true
+    # publish joint_states (sensor_msgs/JointState): the suspension travel from static
+    # (compression +) and its rate per corner, joints suspension_<c>, every step
+    ground_truth.joint_states: true
+    # publish tire/loads (std_msgs/Float64MultiArray): the static plus dynamic vertical tire load
+    # per corner (N), corner order, every step
+    ground_truth.tire_loads: true
     # add sensor noise and bias (noise.* parameters)
     noise: true
     # accelerometer white noise per sample (m/s^2)

@@ -30,7 +30,7 @@ ROS_MODULES = {f'{PACKAGE}.ros.node', f'{PACKAGE}.ros.recorder', f'{PACKAGE}.dem
 #: The ROS 2 packages package.xml depends on by name (not rosdep keys of rosdistro's YAML).
 ROS_PACKAGES = {'rclpy', 'sensor_msgs', 'std_msgs', 'geometry_msgs', 'diagnostic_msgs',
                 'rosgraph_msgs', 'rcl_interfaces', 'builtin_interfaces', 'ament_index_python',
-                'launch', 'launch_ros'}
+                'nav_msgs', 'launch', 'launch_ros'}
 #: Imported top-level modules whose PyPI distribution has another name (PEP 503 normalised).
 DISTRIBUTIONS = {'yaml': 'pyyaml', 'mcap_ros2': 'mcap-ros2-support', 'catkin_pkg': 'catkin-pkg',
                  'pydocstyle': 'pydocstyle', 'importlinter': 'import-linter'}

@@ -48,6 +48,21 @@ APPLIED_ROAD = 'applied/road_heights'
 APPLIED_FORCES = 'applied/actuator_forces'
 #: The input topics and the topic on which the node publishes what it applied of each.
 APPLIED = {ROAD: APPLIED_ROAD, FORCES: APPLIED_FORCES}
+#: Ground truth of the node (INTERFACE.md): the body's odometry, the suspension joints, the
+#: tire loads.
+ODOM = 'odom'
+JOINT_STATES = 'joint_states'
+TIRE_LOADS = 'tire/loads'
+ODOM_FRAME = 'odom'
+BASE_FRAME = 'base_link'
+ODOM_TYPE = 'nav_msgs/msg/Odometry'
+
+
+def suspension_joint(corner: str) -> str:
+    """Return the name of a corner's prismatic suspension joint on ``joint_states``."""
+    return f'suspension_{corner}'
+
+
 DIAGNOSTICS = '/diagnostics'
 CLOCK = '/clock'
 

@@ -184,6 +184,15 @@ PARAMETERS: tuple[ParamSpec, ...] = (
               "also publish the displacement sensors at the layout's corners: "
               'displacement/sprung, displacement/unsprung and suspension/travel '
               '(sensor_msgs/JointState, one prismatic joint per corner)'),
+    ParamSpec('ground_truth.odom', True,
+              'publish odom (nav_msgs/Odometry, odom -> base_link): the body heave, roll and '
+              'pitch and their rates, every step'),
+    ParamSpec('ground_truth.joint_states', True,
+              'publish joint_states (sensor_msgs/JointState): the suspension travel from static '
+              '(compression +) and its rate per corner, joints suspension_<c>, every step'),
+    ParamSpec('ground_truth.tire_loads', True,
+              'publish tire/loads (std_msgs/Float64MultiArray): the static plus dynamic vertical '
+              'tire load per corner (N), corner order, every step'),
     ParamSpec('noise', True, 'add sensor noise and bias (noise.* parameters)'),
     ParamSpec('noise.accel_std', _NOISE.accel_std, 'accelerometer white noise per sample (m/s^2)'),
     ParamSpec('noise.gyro_std', _NOISE.gyro_std, 'gyro white noise per sample (rad/s)'),
@@ -290,6 +299,8 @@ class SimConfig:
         publishes at every step.
     realtime_priority : int
         SCHED_FIFO priority of the loop thread (1-99), or 0 for the normal scheduler.
+    odom, joint_states, tire_loads : bool
+        Whether the node publishes each ground-truth topic (``ground_truth.*``).
     """
 
     scenario: Scenario
@@ -318,6 +329,9 @@ class SimConfig:
     unsprung_rate_hz: float = 0.0
     displacement_rate_hz: float = 0.0
     realtime_priority: int = 10
+    odom: bool = True
+    joint_states: bool = True
+    tire_loads: bool = True
 
     def __post_init__(self) -> None:
         """Check that every sensor group's rate divides the step rate."""
@@ -564,6 +578,9 @@ def config_from_parameters(values: Mapping[str, Any]) -> SimConfig:
         record_path=v['record_path'],
         record_diagnostics=_flag('record_diagnostics', v['record_diagnostics']),
         realtime_priority=priority,
+        odom=_flag('ground_truth.odom', v['ground_truth.odom']),
+        joint_states=_flag('ground_truth.joint_states', v['ground_truth.joint_states']),
+        tire_loads=_flag('ground_truth.tire_loads', v['ground_truth.tire_loads']),
         **group_rates,
     )
 

@@ -77,6 +77,7 @@ from __future__ import annotations
 
 import array
 import dataclasses
+import math
 import os
 import signal
 import struct
@@ -98,6 +99,7 @@ import numpy as np
 import rclpy
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import (
     FloatingPointRange,
     IntegerRange,
@@ -117,7 +119,9 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, JointState
 from std_msgs.msg import Float64, Float64MultiArray
 
+from ride7dof_ros.core.layout import BODY_COORDINATES
 from ride7dof_ros.core.limits import checked, state_limits, state_problem
+from ride7dof_ros.core.model import RideModel
 from ride7dof_ros.core.sensors import IMU_CHANNELS, orientation_quaternion
 from ride7dof_ros.core.simulation import Stepper
 from ride7dof_ros.errors import ParameterError, Ride7dofError
@@ -249,6 +253,13 @@ class SimNode(Node):
         # input topics, so a replayed recording's inputs re-drive it.
         self._road_pub = self.create_publisher(Float64MultiArray, topics.APPLIED_ROAD, qos)
         self._force_pub = self.create_publisher(Float64MultiArray, topics.APPLIED_FORCES, qos)
+        # Ground truth (ground_truth.*): None when switched off.
+        self._odom_pub = (self.create_publisher(Odometry, topics.ODOM, qos)
+                          if cfg.odom else None)
+        self._joints_pub = (self.create_publisher(JointState, topics.JOINT_STATES, qos)
+                            if cfg.joint_states else None)
+        self._loads_pub = (self.create_publisher(Float64MultiArray, topics.TIRE_LOADS, qos)
+                           if cfg.tire_loads else None)
         self._speed_pub = self.create_publisher(Float64, topics.SPEED, 10)
         self._diag_pub = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, 10)
         self._clock_pub = (self.create_publisher(Clock, topics.CLOCK, 10)
@@ -269,6 +280,9 @@ class SimNode(Node):
                                       callback_group=polled, raw=True), channel, SequenceGaps())
             for topic, channel in ((topics.ROAD, self.road_in), (topics.FORCES, self.force_in))]
         self._build_messages()
+        self._build_truth()
+        self._has_truth = any(pub is not None for pub in (self._odom_pub, self._joints_pub,
+                                                          self._loads_pub))
         self._recorder: subprocess.Popen | None = None
         #: The pipe of sensor messages to the recorder (:mod:`ride7dof_ros.io.feed`).
         self._feed: FeedWriter | None = None
@@ -429,6 +443,85 @@ class SimNode(Node):
                 kind, template = _AXIS, ImuBytes(serialize_message(msg))
             self._outputs.append((group, kind, pub, template, lo, hi))
 
+    def _build_truth(self) -> None:
+        """
+        Build the ground-truth templates and what fills them from the state.
+
+        From the layout's model: the body coordinates (``z_b``, ``phi``, ``theta``, those the
+        layout has) and the wheels' in the state, the corner map ``z_s = T q_body``, the static
+        tire loads and the tire stiffness and damping.
+        """
+        cfg = self.config
+        model = RideModel(cfg.vehicle)
+        body = cfg.vehicle.layout_spec.body
+        self._n_body, self._n_q = len(body), model.n_q
+        self._body_index = tuple(body.index(name) if name in body else None
+                                 for name in BODY_COORDINATES)
+        self._corner_map = np.ascontiguousarray(model.corner_map)
+        self._static_load = model.static_loads()['tire_force']
+        self._kt, self._ct = cfg.vehicle.kt, cfg.vehicle.ct
+        self._odom_bytes = self._joint_bytes = None
+        if self._odom_pub is not None:
+            msg = Odometry()
+            msg.header.frame_id = topics.ODOM_FRAME
+            msg.child_frame_id = topics.BASE_FRAME
+            pose, twist = msg.pose.pose, msg.twist.twist
+            probes = _probes(11)
+            (pose.position.z, pose.orientation.x, pose.orientation.y, pose.orientation.z,
+             pose.orientation.w, twist.linear.x, twist.linear.y, twist.linear.z,
+             twist.angular.x, twist.angular.y, twist.angular.z) = probes
+            self._odom_bytes = PatchedBytes(msg, probes)
+        if self._joints_pub is not None:
+            corners = cfg.vehicle.corners
+            msg = JointState()
+            msg.name = [topics.suspension_joint(c) for c in corners]
+            probes = _probes(2 * len(corners))
+            msg.position = probes[:len(corners)]
+            msg.velocity = probes[len(corners):]
+            self._joint_bytes = PatchedBytes(msg, probes)
+
+    def truth(self, x: np.ndarray, road: np.ndarray, road_rate: np.ndarray) -> dict:
+        """
+        Return the ground truth of state ``x`` on ``road`` (rising at ``road_rate``).
+
+        ``odom``: heave, roll, pitch (0 for a coordinate the layout lacks), the orientation
+        quaternion (x, y, z, w) of ``R = R_y(pitch) R_x(roll)``, and the body's linear and
+        angular velocity in ``base_link`` (the child frame, as nav_msgs/Odometry has it):
+        ``R^T (0, 0, dz)`` and ``(droll, cos(roll) dpitch, -sin(roll) dpitch)``; ``travel`` and
+        ``travel_rate``: ``z_u - z_s`` from static (compression +) and its rate per corner;
+        ``tire_loads``: static plus ``K_t (z_r - z_u) + C_t (dz_r - dz_u)`` per corner (N).
+        """
+        nb, nq = self._n_body, self._n_q
+        q, dq = x[:nq], x[nq:]
+        z_u, dz_u = q[nb:], dq[nb:]
+        travel = z_u - self._corner_map @ q[:nb]
+        travel_rate = dz_u - self._corner_map @ dq[:nb]
+        pos = [0.0 if i is None else float(q[i]) for i in self._body_index]
+        dz, droll, dpitch = (0.0 if i is None else float(dq[i]) for i in self._body_index)
+        cr, sr = math.cos(pos[1]), math.sin(pos[1])
+        cp, sp = math.cos(pos[2]), math.sin(pos[2])
+        twist = (-sp * dz, sr * cp * dz, cr * cp * dz, droll, cr * dpitch, -sr * dpitch)
+        loads = self._static_load + self._kt * (road - z_u) + self._ct * (road_rate - dz_u)
+        return {'odom': (pos, orientation_quaternion(pos[1], pos[2]).tolist(), twist),
+                'travel': travel, 'travel_rate': travel_rate, 'tire_loads': loads}
+
+    def _truth_frames(self, stamp_ns: int, stepper: Stepper) -> list[tuple[object, bytes]]:
+        """Return the serialised ground-truth messages of the current sample."""
+        sec, nanosec = divmod(stamp_ns, 1_000_000_000)
+        truth = self.truth(stepper.x, stepper.road, stepper.road_rate)
+        frames = []
+        if self._odom_bytes is not None:
+            pos, quat, twist = truth['odom']
+            frames.append((self._odom_pub, self._odom_bytes.fill(
+                sec, nanosec, (pos[0], *quat, *twist))))
+        if self._joint_bytes is not None:
+            frames.append((self._joints_pub, self._joint_bytes.fill(
+                sec, nanosec, (*truth['travel'].tolist(), *truth['travel_rate'].tolist()))))
+        if self._loads_pub is not None:
+            frames.append((self._loads_pub, array_bytes(applied_label(stamp_ns),
+                                                        truth['tire_loads'].tolist())))
+        return frames
+
     def _frames(self, stamp_ns: int, due: tuple[bool, bool, bool], y: np.ndarray | None,
                 quat: np.ndarray | None, road: np.ndarray, forces: np.ndarray,
                 forces_active: bool) -> list[tuple[object, bytes]]:
@@ -518,7 +611,9 @@ class SimNode(Node):
         return self.context.ok() and not self._stop.is_set()
 
     def _all_publishers(self) -> list:
-        return [*self._sensor_pubs, self._road_pub, self._force_pub,
+        truth = [pub for pub in (self._odom_pub, self._joints_pub, self._loads_pub)
+                 if pub is not None]
+        return [*self._sensor_pubs, self._road_pub, self._force_pub, *truth,
                 self._speed_pub, self._diag_pub] + ([self._clock_pub] if self._clock_pub else [])
 
     def _flush(self) -> None:
@@ -775,6 +870,8 @@ class SimNode(Node):
                                               0.0 if pitch is None else x[pitch])
         stamp_ns = run.start_ns + int(round(k * run.step_ns))
         frames = self._frames(stamp_ns, due, y, quat, stepper.road, forces, run.forces_active)
+        if self._has_truth:
+            frames += self._truth_frames(stamp_ns, stepper)
         if k % run.speed_every == 0:
             run.speed_msg.data = 0.0 if run.external_road else float(self.config.scenario.speed)
             # serialised now, like every message of the sample: at the deadline only publish
@@ -983,6 +1080,43 @@ _ALL_DUE = (True,) * len(SENSOR_GROUPS)
 _IMU, _AXIS, _JOINTS = range(3)
 
 
+def _probes(n: int) -> list[float]:
+    """Return ``n`` distinct doubles that no message field holds by chance."""
+    return [0.123456789012345 + 0.0987654321 * i for i in range(n)]
+
+
+class PatchedBytes:
+    """
+    A serialised message (with a header) whose stamp and chosen doubles are written in place.
+
+    ``msg`` holds distinct probe values (:func:`_probes`) in the fields to fill; each is found
+    by its bytes in rclpy's serialisation, once, so that no CDR offset is assumed, and
+    :meth:`fill` writes the values in the order of ``probes``.
+    """
+
+    def __init__(self, msg, probes: tuple[float, ...] | list[float]) -> None:
+        raw = serialize_message(msg)
+        if raw[:2] != b'\x00\x01':
+            raise Ride7dofError(f'{type(msg).__name__} is not serialised as little-endian CDR')
+        self._offsets = []
+        for probe in probes:
+            packed = _DOUBLE.pack(probe)
+            at = raw.find(packed)
+            if at < 0 or raw.find(packed, at + 1) >= 0:
+                raise Ride7dofError(f'cannot place field {probe!r} of a {type(msg).__name__} '
+                                    f'template')
+            self._offsets.append(at)
+        self._buf = bytearray(raw)
+
+    def fill(self, sec: int, nanosec: int, values) -> bytes:
+        """Return the message with this stamp and these values (in the order of the probes)."""
+        buf = self._buf
+        _STAMP.pack_into(buf, 4, sec, nanosec)
+        for at, value in zip(self._offsets, values):
+            _DOUBLE.pack_into(buf, at, value)
+        return bytes(buf)
+
+
 class JointBytes:
     """
     A serialised ``sensor_msgs/msg/JointState`` whose stamp and positions are written in place.
@@ -1021,6 +1155,7 @@ class JointBytes:
 
 
 _STAMP = struct.Struct('<iI')
+_DOUBLE = struct.Struct('<d')
 
 
 def _offer(channel: InputChannel, raw: bytes, now: int) -> str | None:

@@ -1,0 +1,147 @@
+# Copyright 2026 The ride7dof_ros authors
+# SPDX-License-Identifier: Apache-2.0
+
+"""
+The node's ground truth (``odom``, ``joint_states``, ``tire/loads``) against the model's states.
+
+The node runs a full car on a flat road, driven over DDS by a road step at one corner and a force
+at another, with its displacement sensors on and noise off. The model's states are then known
+from other topics of the same sample: the body corner heights (``displacement/sprung``) give
+heave, roll and pitch by the corner geometry, the wheel heights (``displacement/unsprung``) and
+the applied road give the tire deflections, the body IMU gives the angular rates. Each
+ground-truth topic must agree with them sample by sample; the rates also agree with the
+derivatives of the positions.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+rclpy = pytest.importorskip('rclpy')
+
+from nav_msgs.msg import Odometry  # noqa: E402
+from sensor_msgs.msg import Imu, JointState  # noqa: E402
+from std_msgs.msg import Float64MultiArray  # noqa: E402
+from test_node import NO_SKIP, Node, ns, publish_for  # noqa: E402
+from test_node import peer  # noqa: E402, F401 - the fixture
+
+from ride7dof_ros.core.sensors import orientation_quaternion  # noqa: E402
+from ride7dof_ros.core.vehicle import VehicleParams  # noqa: E402
+from ride7dof_ros.io.cdr import parse_applied_label  # noqa: E402
+
+pytestmark = pytest.mark.ros
+
+FLAT = 'name: flat\nspeed: 0.0\nduration: 1.0\nroad: {type: flat}\n'
+CORNERS = ('fl', 'fr', 'rl', 'rr')
+
+
+def _by_stamp(msgs: list) -> dict[int, object]:
+    return {ns(m.header.stamp): m for m in msgs}
+
+
+def _arrays(msgs: list) -> dict[int, np.ndarray]:
+    return {parse_applied_label(m.layout.dim[0].label): np.array(m.data) for m in msgs}
+
+
+def test_odometry_joint_states_and_tire_loads_are_the_models_states(
+        ros_env, tmp_path, peer):  # noqa: F811 - the fixture
+    p = VehicleParams()
+    flat = tmp_path / 'flat.yaml'
+    flat.write_text(FLAT)
+    peer.collect(Odometry, 'odom')
+    peer.collect(JointState, 'joint_states')
+    peer.collect(Float64MultiArray, 'tire/loads')
+    peer.collect(Float64MultiArray, 'applied/road_heights')
+    peer.collect(Imu, 'imu/body')
+    for topic in ('displacement/sprung', 'displacement/unsprung', 'suspension/travel'):
+        peer.collect(JointState, topic)
+    road = peer.node.create_publisher(Float64MultiArray, 'road/wheel_heights', 10)
+    forces = peer.node.create_publisher(Float64MultiArray, 'actuator/forces', 10)
+    node = Node(ros_env, tmp_path, f'scenario:={flat}', 'noise:=false', 'rate_hz:=200',
+                'duration:=3.0', 'sensors.displacement:=true', 'wait_for_subscribers:=10.0',
+                'actuator_timeout:=0.3', NO_SKIP)
+    try:
+        peer.wait_for('imu/body', 40)
+        publish_for(road, [0.01, 0.0, 0.0, 0.0], 0.2)
+        publish_for(forces, [0.0, 0.0, 0.0, 800.0], 0.3)
+        assert node.wait() == 0, node.stderr()
+    finally:
+        node.stop()
+    peer.settle()
+    odom = _by_stamp(peer.got('odom'))
+    joints = _by_stamp(peer.got('joint_states'))
+    sprung = _by_stamp(peer.got('displacement/sprung'))
+    unsprung = _by_stamp(peer.got('displacement/unsprung'))
+    travel = _by_stamp(peer.got('suspension/travel'))
+    imu = _by_stamp(peer.got('imu/body'))
+    loads = _arrays(peer.got('tire/loads'))
+    applied = _arrays(peer.got('applied/road_heights'))
+    stamps = sorted(set(odom) & set(joints) & set(sprung) & set(unsprung) & set(imu)
+                    & set(loads) & set(applied))
+    assert len(stamps) > 400, len(stamps)
+    first = odom[stamps[0]]
+    assert first.header.frame_id == 'odom' and first.child_frame_id == 'base_link'
+    assert list(joints[stamps[0]].name) == [f'suspension_{c}' for c in CORNERS]
+    x, y, track = p.corner_x, p.corner_y, p.track
+    z_b, rates, heave_rate, moved = [], [], [], 0.0
+    for stamp in stamps:
+        o, j = odom[stamp], joints[stamp]
+        zs = np.array(sprung[stamp].position)
+        zu = np.array(unsprung[stamp].position)
+        # z_s = z_b + y phi - x theta at the four corners, solved for the body coordinates
+        # (the run starts at rest on a flat road: the sensors' origin is the static state)
+        body = np.linalg.lstsq(np.column_stack([np.ones(4), y, -x]), zs, rcond=None)[0]
+        assert o.pose.pose.position.z == pytest.approx(body[0], abs=1e-12)
+        q = o.pose.pose.orientation
+        np.testing.assert_allclose([q.x, q.y, q.z, q.w],
+                                   orientation_quaternion(body[1], body[2]), atol=1e-12)
+        assert np.isclose(body[1], (zs[0] - zs[1]) / track, atol=1e-12)
+        # the body rates in base_link, as the IMU at the CG measures them
+        w, v = imu[stamp].angular_velocity, o.twist.twist.angular
+        assert (v.x, v.y, v.z) == pytest.approx((w.x, w.y, w.z), rel=1e-9, abs=1e-13)
+        np.testing.assert_allclose(j.position, travel[stamp].position, atol=1e-12)
+        np.testing.assert_allclose(j.position, zu - zs, atol=1e-12)
+        # static plus the tire's deflection (no tire damping on the nominal car)
+        static = np.array([p.mass * p.l_r / p.wheelbase / 2 + p.mu_front] * 2
+                          + [p.mass * p.l_f / p.wheelbase / 2 + p.mu_rear] * 2) * p.gravity
+        np.testing.assert_allclose(loads[stamp], static + p.kt * (applied[stamp] - zu),
+                                   rtol=0, atol=1e-7)
+        z_b.append(body[0])
+        heave_rate.append(o.twist.twist.linear.z)  # R^T (0, 0, dz): dz to 1e-6 here
+        rates.append((j.position, j.velocity))
+        moved = max(moved, abs(body[0]))
+    assert moved > 1e-4  # the inputs moved the body
+    # At rest first: the static loads, the whole weight.
+    assert loads[stamps[0]].sum() == pytest.approx((p.mass + 4 * p.mu_front) * p.gravity)
+    # The rates integrate to the positions (trapezoids at 200 Hz: O(dt^2) off, and the road
+    # step's kink in the wheel's rate).
+    t = (np.array(stamps) - stamps[0]) * 1e-9
+    for values, derivative in ((np.array(z_b), np.array(heave_rate)),
+                               (np.array([r[0] for r in rates]),
+                                np.array([r[1] for r in rates]))):
+        steps = 0.5 * (derivative[1:] + derivative[:-1]) * np.diff(t)[:, None].reshape(
+            (-1,) + (1,) * (derivative.ndim - 1))
+        integral = values[0] + np.concatenate([np.zeros((1,) + values.shape[1:]),
+                                               np.cumsum(steps, axis=0)])
+        scale = np.abs(values - values[0]).max()
+        assert scale > 1e-4
+        print(f'rate integrated vs position: {np.abs(integral - values).max() / scale:.2e}')
+        assert np.abs(integral - values).max() < 0.01 * scale
+
+
+def test_each_ground_truth_topic_can_be_switched_off(ros_env, tmp_path, peer):  # noqa: F811
+    peer.collect(Imu, 'imu/body')
+    peer.collect(Odometry, 'odom')
+    peer.collect(JointState, 'joint_states')
+    peer.collect(Float64MultiArray, 'tire/loads')
+    node = Node(ros_env, tmp_path, 'rate_hz:=200', 'duration:=2.0', 'ground_truth.odom:=false',
+                'ground_truth.tire_loads:=false', 'wait_for_subscribers:=10.0')
+    try:
+        assert node.wait() == 0, node.stderr()
+    finally:
+        node.stop()
+    peer.settle()
+    assert len(peer.got('imu/body')) > 100
+    assert len(peer.got('joint_states')) > 100  # still on
+    assert not peer.got('odom') and not peer.got('tire/loads')

@@ -73,13 +73,13 @@
     sensors.displacement: false
     # publish odom (nav_msgs/Odometry, odom -> base_link): the body heave, roll and pitch and
     # their rates, every step
-    ground_truth.odom: true
+    ground_truth.odom: false
     # publish joint_states (sensor_msgs/JointState): the suspension travel from static
     # (compression +) and its rate per corner, joints suspension_<c>, every step
-    ground_truth.joint_states: true
+    ground_truth.joint_states: false
     # publish tire/loads (std_msgs/Float64MultiArray): the static plus dynamic vertical tire load
     # per corner (N), corner order, every step
-    ground_truth.tire_loads: true
+    ground_truth.tire_loads: false
     # add sensor noise and bias (noise.* parameters)
     noise: true
     # accelerometer white noise per sample (m/s^2)

@@ -60,7 +60,8 @@ def test_odometry_joint_states_and_tire_loads_are_the_models_states(
     forces = peer.node.create_publisher(Float64MultiArray, 'actuator/forces', 10)
     node = Node(ros_env, tmp_path, f'scenario:={flat}', 'noise:=false', 'rate_hz:=200',
                 'duration:=3.0', 'sensors.displacement:=true', 'wait_for_subscribers:=10.0',
-                'actuator_timeout:=0.3', NO_SKIP)
+                'actuator_timeout:=0.3', 'ground_truth.odom:=true',
+                'ground_truth.joint_states:=true', 'ground_truth.tire_loads:=true', NO_SKIP)
     try:
         peer.wait_for('imu/body', 40)
         publish_for(road, [0.01, 0.0, 0.0, 0.0], 0.2)
@@ -130,18 +131,23 @@ def test_odometry_joint_states_and_tire_loads_are_the_models_states(
         assert np.abs(integral - values).max() < 0.01 * scale
 
 
-def test_each_ground_truth_topic_can_be_switched_off(ros_env, tmp_path, peer):  # noqa: F811
+@pytest.mark.parametrize('on', ['', 'joint_states'])
+def test_each_ground_truth_topic_is_off_unless_switched_on(
+        ros_env, tmp_path, peer, on):  # noqa: F811 - the fixture
+    topics = {'odom': Odometry, 'joint_states': JointState, 'tire/loads': Float64MultiArray}
     peer.collect(Imu, 'imu/body')
-    peer.collect(Odometry, 'odom')
-    peer.collect(JointState, 'joint_states')
-    peer.collect(Float64MultiArray, 'tire/loads')
-    node = Node(ros_env, tmp_path, 'rate_hz:=200', 'duration:=2.0', 'ground_truth.odom:=false',
-                'ground_truth.tire_loads:=false', 'wait_for_subscribers:=10.0')
+    for topic, msg_type in topics.items():
+        peer.collect(msg_type, topic)
+    node = Node(ros_env, tmp_path, 'rate_hz:=200', 'duration:=2.0', 'wait_for_subscribers:=10.0',
+                *([f'ground_truth.{on}:=true'] if on else []))
     try:
         assert node.wait() == 0, node.stderr()
     finally:
         node.stop()
     peer.settle()
     assert len(peer.got('imu/body')) > 100
-    assert len(peer.got('joint_states')) > 100  # still on
-    assert not peer.got('odom') and not peer.got('tire/loads')
+    for topic in topics:
+        if topic == on:
+            assert len(peer.got(topic)) > 100, topic
+        else:
+            assert not peer.got(topic), topic

@@ -184,13 +184,13 @@ PARAMETERS: tuple[ParamSpec, ...] = (
               "also publish the displacement sensors at the layout's corners: "
               'displacement/sprung, displacement/unsprung and suspension/travel '
               '(sensor_msgs/JointState, one prismatic joint per corner)'),
-    ParamSpec('ground_truth.odom', True,
+    ParamSpec('ground_truth.odom', False,
               'publish odom (nav_msgs/Odometry, odom -> base_link): the body heave, roll and '
               'pitch and their rates, every step'),
-    ParamSpec('ground_truth.joint_states', True,
+    ParamSpec('ground_truth.joint_states', False,
               'publish joint_states (sensor_msgs/JointState): the suspension travel from static '
               '(compression +) and its rate per corner, joints suspension_<c>, every step'),
-    ParamSpec('ground_truth.tire_loads', True,
+    ParamSpec('ground_truth.tire_loads', False,
               'publish tire/loads (std_msgs/Float64MultiArray): the static plus dynamic vertical '
               'tire load per corner (N), corner order, every step'),
     ParamSpec('noise', True, 'add sensor noise and bias (noise.* parameters)'),
@@ -329,9 +329,9 @@ class SimConfig:
     unsprung_rate_hz: float = 0.0
     displacement_rate_hz: float = 0.0
     realtime_priority: int = 10
-    odom: bool = True
-    joint_states: bool = True
-    tire_loads: bool = True
+    odom: bool = False
+    joint_states: bool = False
+    tire_loads: bool = False
 
     def __post_init__(self) -> None:
         """Check that every sensor group's rate divides the step rate."""

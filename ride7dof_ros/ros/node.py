@@ -460,6 +460,9 @@ class SimNode(Node):
         self._corner_map = np.ascontiguousarray(model.corner_map)
         self._static_load = model.static_loads()['tire_force']
         self._kt, self._ct = cfg.vehicle.kt, cfg.vehicle.ct
+        # the same in Python floats for the loop (numpy costs ~1 us an operation on 4 values)
+        self._corners_py = tuple(zip(self._corner_map.tolist(), self._static_load.tolist(),
+                                     self._kt.tolist(), self._ct.tolist()))
         self._odom_bytes = self._joint_bytes = None
         if self._odom_pub is not None:
             msg = Odometry()
@@ -480,46 +483,47 @@ class SimNode(Node):
             msg.velocity = probes[len(corners):]
             self._joint_bytes = PatchedBytes(msg, probes)
 
-    def truth(self, x: np.ndarray, road: np.ndarray, road_rate: np.ndarray) -> dict:
+    def _truth_frames(self, stamp_ns: int, stepper: Stepper) -> list[tuple[object, bytes]]:
         """
-        Return the ground truth of state ``x`` on ``road`` (rising at ``road_rate``).
+        Return the serialised ground-truth messages of the current sample.
 
         ``odom``: heave, roll, pitch (0 for a coordinate the layout lacks), the orientation
-        quaternion (x, y, z, w) of ``R = R_y(pitch) R_x(roll)``, and the body's linear and
-        angular velocity in ``base_link`` (the child frame, as nav_msgs/Odometry has it):
-        ``R^T (0, 0, dz)`` and ``(droll, cos(roll) dpitch, -sin(roll) dpitch)``; ``travel`` and
-        ``travel_rate``: ``z_u - z_s`` from static (compression +) and its rate per corner;
-        ``tire_loads``: static plus ``K_t (z_r - z_u) + C_t (dz_r - dz_u)`` per corner (N).
+        quaternion (x, y, z, w) of ``R = R_y(pitch) R_x(roll)`` (as :func:`orientation_quaternion`
+        has it), and the body's linear and angular velocity in ``base_link`` (the child frame, as
+        nav_msgs/Odometry has it): ``R^T (0, 0, dz)`` and ``(droll, cos(roll) dpitch,
+        -sin(roll) dpitch)``. ``joint_states``: the travel ``z_u - z_s`` from static
+        (compression +) and its rate per corner. ``tire/loads``: the static load plus
+        ``K_t (z_r - z_u) + C_t (dz_r - dz_u)`` per corner (N). In Python floats: numpy costs
+        about a microsecond an operation on four values.
         """
-        nb, nq = self._n_body, self._n_q
-        q, dq = x[:nq], x[nq:]
-        z_u, dz_u = q[nb:], dq[nb:]
-        travel = z_u - self._corner_map @ q[:nb]
-        travel_rate = dz_u - self._corner_map @ dq[:nb]
-        pos = [0.0 if i is None else float(q[i]) for i in self._body_index]
-        dz, droll, dpitch = (0.0 if i is None else float(dq[i]) for i in self._body_index)
-        cr, sr = math.cos(pos[1]), math.sin(pos[1])
-        cp, sp = math.cos(pos[2]), math.sin(pos[2])
-        twist = (-sp * dz, sr * cp * dz, cr * cp * dz, droll, cr * dpitch, -sr * dpitch)
-        loads = self._static_load + self._kt * (road - z_u) + self._ct * (road_rate - dz_u)
-        return {'odom': (pos, orientation_quaternion(pos[1], pos[2]).tolist(), twist),
-                'travel': travel, 'travel_rate': travel_rate, 'tire_loads': loads}
-
-    def _truth_frames(self, stamp_ns: int, stepper: Stepper) -> list[tuple[object, bytes]]:
-        """Return the serialised ground-truth messages of the current sample."""
         sec, nanosec = divmod(stamp_ns, 1_000_000_000)
-        truth = self.truth(stepper.x, stepper.road, stepper.road_rate)
+        x = stepper.x.tolist()
+        nb, nq = self._n_body, self._n_q
+        body, rates = x[:nb], x[nq:nq + nb]
         frames = []
         if self._odom_bytes is not None:
-            pos, quat, twist = truth['odom']
-            frames.append((self._odom_pub, self._odom_bytes.fill(
-                sec, nanosec, (pos[0], *quat, *twist))))
-        if self._joint_bytes is not None:
-            frames.append((self._joints_pub, self._joint_bytes.fill(
-                sec, nanosec, (*truth['travel'].tolist(), *truth['travel_rate'].tolist()))))
-        if self._loads_pub is not None:
-            frames.append((self._loads_pub, array_bytes(applied_label(stamp_ns),
-                                                        truth['tire_loads'].tolist())))
+            (z, roll, pitch), (dz, droll, dpitch) = (
+                [0.0 if i is None else values[i] for i in self._body_index]
+                for values in (body, rates))
+            cr, sr, cp, sp = math.cos(roll), math.sin(roll), math.cos(pitch), math.sin(pitch)
+            hr, hp = 0.5 * roll, 0.5 * pitch
+            chr_, shr, chp, shp = math.cos(hr), math.sin(hr), math.cos(hp), math.sin(hp)
+            frames.append((self._odom_pub, self._odom_bytes.fill(sec, nanosec, (
+                z, shr * chp, chr_ * shp, -shr * shp, chr_ * chp,
+                -sp * dz, sr * cp * dz, cr * cp * dz, droll, cr * dpitch, -sr * dpitch))))
+        if self._joint_bytes is not None or self._loads_pub is not None:
+            travel, travel_rate, loads = [], [], []
+            road, road_rate = stepper.road.tolist(), stepper.road_rate.tolist()
+            for i, (row, static, kt, ct) in enumerate(self._corners_py):
+                z_u, dz_u = x[nb + i], x[nq + nb + i]
+                travel.append(z_u - sum(t * q for t, q in zip(row, body)))
+                travel_rate.append(dz_u - sum(t * q for t, q in zip(row, rates)))
+                loads.append(static + kt * (road[i] - z_u) + ct * (road_rate[i] - dz_u))
+            if self._joint_bytes is not None:
+                frames.append((self._joints_pub,
+                               self._joint_bytes.fill(sec, nanosec, travel + travel_rate)))
+            if self._loads_pub is not None:
+                frames.append((self._loads_pub, array_bytes(applied_label(stamp_ns), loads)))
         return frames
 
     def _frames(self, stamp_ns: int, due: tuple[bool, bool, bool], y: np.ndarray | None,
@@ -1107,13 +1111,21 @@ class PatchedBytes:
                                     f'template')
             self._offsets.append(at)
         self._buf = bytearray(raw)
+        # runs of adjacent fields, each written by one struct: (offset, struct, first, end)
+        self._runs: list[tuple[int, struct.Struct, int, int]] = []
+        first = 0
+        for i in range(1, len(self._offsets) + 1):
+            if i == len(self._offsets) or self._offsets[i] != self._offsets[i - 1] + 8:
+                self._runs.append((self._offsets[first], struct.Struct(f'<{i - first}d'),
+                                   first, i))
+                first = i
 
     def fill(self, sec: int, nanosec: int, values) -> bytes:
         """Return the message with this stamp and these values (in the order of the probes)."""
         buf = self._buf
         _STAMP.pack_into(buf, 4, sec, nanosec)
-        for at, value in zip(self._offsets, values):
-            _DOUBLE.pack_into(buf, at, value)
+        for at, packer, first, end in self._runs:
+            packer.pack_into(buf, at, *values[first:end])
         return bytes(buf)
 
 

@@ -165,12 +165,13 @@ def test_a_rig_with_guide_friction_is_diagnosed_with_its_forces(tmp_path):
 
 @pytest.mark.slow
 def test_a_rig_driven_by_its_base_alone_gives_ratios_not_an_absolute_stiffness():
-    """Without a force reference a stiffer spring is named, its rate only as a ratio."""
+    """Without a force reference a stiffer spring is named, its rate under the nominal masses."""
     train, holdout = _rig_runs(['parameter:ks:scale=1.3'], force=False)
     result = diagnose(train, holdout, params=RIG)
     assert result.verdict == ('parameter:ks',), [s.reason for s in result.steps]
     fitted = result.effect_params['parameter:ks']
-    assert fitted['ks'] is None and fitted['scale'] == pytest.approx(1.3, rel=0.05)
+    assert fitted['ks'] == pytest.approx(1.3 * RIG.ks_front, rel=0.05)
+    assert fitted['scale'] == pytest.approx(1.3, rel=0.05)
     scale = [a for a in result.ambiguities if a.candidates[0].startswith('scale:')]
     assert len(scale) == 1
     assert {'scale:mass', 'scale:ks', 'scale:kt'} <= set(scale[0].candidates)

@@ -128,12 +128,13 @@ def test_tire_ten_times_stiffer_is_named_kt_with_its_value(kt_result):
     """
     A tire rate 10x nominal is reachable: named parameter:kt, its ratio fitted within 5 %.
 
-    Bumps and a road carry no absolute force reference, so the absolute rate is not presented:
-    the scale ambiguity says so and gives it only as a ratio to the nominal.
+    Bumps and a road carry no absolute force reference: the scale ambiguity says so, and the
+    absolute rate is given under the normalisation of the nominal masses (INTERFACE.md), which
+    are the truth's here.
     """
     assert kt_result.verdict == ('parameter:kt',), kt_result.steps
     fitted = kt_result.effect_params['parameter:kt']
-    assert fitted['kt'] is None
+    assert fitted['kt'] == pytest.approx(230_000.0, rel=0.05)
     assert fitted['scale'] == pytest.approx(10.0, rel=0.05)
     scale = [a for a in kt_result.ambiguities if a.candidates[0].startswith('scale:')]
     assert scale and 'scale:kt' in scale[0].candidates and 'Hz' in scale[0].reason
@@ -151,8 +152,8 @@ def test_payload_with_inertias_scaled_alike_is_a_payload():
     train, holdout = _recordings(effects, seed=20)
     result = diagnose(train, holdout, candidates=['payload', 'parameter:mass', 'parameter:kt'])
     assert result.verdict == ('payload',), result.steps
-    # Bumps fix no absolute mass: the payload is given as the sprung mass ratio it makes.
-    assert result.effect_params['payload']['mass'] is None
+    # Bumps fix no absolute mass: the payload is given under the nominal masses (the truth's).
+    assert result.effect_params['payload']['mass'] == pytest.approx(0.15 * 1250.0, rel=0.15)
     assert result.effect_params['payload']['scale'] == pytest.approx(1.15, rel=0.02)
 
 

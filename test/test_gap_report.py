@@ -140,9 +140,10 @@ def test_report_html_tables_steps_fitted_values_and_ambiguities(result, tmp_path
     steps = text[text.index('Selection steps'):]
     assert '<table>' in steps and 'accepted into the model' in steps
     fitted = text[text.index('Fitted values'):]
-    # Bumps carry no absolute mass reference: the inertia is given as its ratio to nominal.
+    # Bumps carry no absolute mass reference: the inertia is given under the nominal masses.
     scale = report['effect_params']['parameter:iyy']['scale']
-    assert report['effect_params']['parameter:iyy']['iyy'] is None
-    assert f'ratio to nominal {scale:.4g}' in fitted and '3300 kg m^2' in fitted
+    iyy = report['effect_params']['parameter:iyy']['iyy']
+    assert iyy == pytest.approx(3300.0 * scale)
+    assert f'{iyy:.4g} kg m^2' in fitted and '3300 kg m^2' in fitted
     assert 'cannot tell apart' in text and 'an ISO 8608 road at 15 m/s or more' in text
     assert report['ambiguities'] == [amb.to_dict()]

@@ -504,7 +504,8 @@ def _delay(config, v):
 
 
 def _actuator_gain(config, v):
-    return config.replace(actuator_gain=float(v[0]))
+    # Relative to the model's own gain (1, or a calibrated one): the family contains it at 1.
+    return config.replace(actuator_gain=config.actuator_gain * float(v[0]))
 
 
 def _actuator_lag(config, v):

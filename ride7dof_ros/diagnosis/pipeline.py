@@ -24,8 +24,10 @@ import numpy as np
 
 from ride7dof_ros.core.trace import Trace
 from ride7dof_ros.core.vehicle import VehicleParams
+from ride7dof_ros.diagnosis.calibration import Calibration, CalibrationResult, rating
 from ride7dof_ros.diagnosis.localization import Localization, localize
-from ride7dof_ros.diagnosis.selection import GapDiagnosis, Step
+from ride7dof_ros.diagnosis.repeats import Repeatability, repeatability
+from ride7dof_ros.diagnosis.selection import JOINT_TOP, Fit, GapDiagnosis, Step
 from ride7dof_ros.errors import DiagnosisError
 
 
@@ -242,8 +244,8 @@ class Ambiguity:
     separating_test : str
         A recording that would separate them.
     given_nominal_masses : dict
-        For the scale ambiguity, the absolute fitted values that ``effect_params`` gives as
-        None, as they are given the nominal masses (``{'effect.parameter': value}``, SI units);
+        For the scale ambiguity, the absolute fitted values that ``effect_params`` gives
+        under the normalisation of the nominal masses (``{'effect.parameter': value}``, SI units);
         empty otherwise (and then left out of ``report.json``).
     """
 
@@ -299,6 +301,10 @@ class DiagnosisResult:
         Time the estimator's fit took (s).
     inputs : dict
         What the diagnosis was asked (names, candidates, max_effects).
+    calibration : CalibrationResult or None
+        The joint re-identification of the linear model, when it ran (:func:`diagnose`).
+    repeatability : Repeatability or None
+        The run-to-run spread of repeated tests among the recordings.
     """
 
     verdict: tuple[str, ...]
@@ -316,6 +322,8 @@ class DiagnosisResult:
     vehicle: VehicleParams
     seconds: float
     inputs: Mapping[str, Any]
+    calibration: CalibrationResult | None = None
+    repeatability: Repeatability | None = None
 
     def role(self, role: str) -> tuple[RecordingResult, ...]:
         """Return the recordings of ``'train'`` or ``'holdout'``."""
@@ -338,8 +346,17 @@ class DiagnosisResult:
 
 def _recording_results(diagnosis: GapDiagnosis, train: Sequence[Trace],
                        holdout: Sequence[Trace], names: Sequence[str],
-                       localization: Sequence[Mapping[str, Any]]) -> tuple[RecordingResult, ...]:
-    errors = diagnosis.errors_['train'] + diagnosis.errors_['holdout']
+                       localization: Sequence[Mapping[str, Any]],
+                       datasheet: GapDiagnosis | None = None) -> tuple[RecordingResult, ...]:
+    """
+    Return every recording's errors and traces; ``before`` is ``datasheet``'s nominal model.
+
+    ``datasheet`` is the search from the datasheet when ``diagnosis`` ran from a calibrated
+    model: its errors before (and its nominal prediction) are the datasheet's.
+    """
+    errors = _errors_from(diagnosis, datasheet)
+    errors = errors['train'] + errors['holdout']
+    nominal_of = datasheet if datasheet is not None else diagnosis
     out = []
     for trace, name, err, loc in zip(list(train) + list(holdout), names, errors, localization):
         channels = {c: (float(b), float(err['channels_after'][c]))
@@ -351,8 +368,136 @@ def _recording_results(diagnosis: GapDiagnosis, train: Sequence[Trace],
             energy_before=err['energy_before'], energy_after=err['energy_after'],
             noise_energy=err['noise_energy'], channels=channels, noise=dict(err['noise']),
             scale=dict(err['scale']), localization=dict(loc), measured=trace,
-            nominal=diagnosis.predict_nominal(trace), fitted=diagnosis.predict(trace)))
+            nominal=nominal_of.predict_nominal(trace), fitted=diagnosis.predict(trace)))
     return tuple(out)
+
+
+def _errors_from(diagnosis: GapDiagnosis, datasheet: GapDiagnosis | None) -> dict:
+    """Return ``diagnosis.errors_`` with the ``*_before`` figures of ``datasheet``'s nominal."""
+    if datasheet is None:
+        return diagnosis.errors_
+    out: dict = {}
+    for role in ('train', 'holdout'):
+        out[role] = [{**after, **{k: v for k, v in before.items() if k.endswith('_before')}}
+                     for after, before in zip(diagnosis.errors_[role], datasheet.errors_[role])]
+    out['overall'] = {**diagnosis.errors_['overall'],
+                      **{k: v for k, v in datasheet.errors_['overall'].items()
+                         if k.endswith('_before')}}
+    return out
+
+
+def needs_calibration(diagnosis: GapDiagnosis, floor: Repeatability | None) -> list[str]:
+    """
+    Return why the search from the datasheet calls for a joint calibration (empty: it does not).
+
+    A bound is evidence, not an answer: the first round's best candidate, or an accepted effect,
+    fitted at the edge of its range says that no one family added to the datasheet describes
+    the gap. So does a gap no candidate explains, and, on recordings that repeat a test, a
+    held-out error still beyond the run-to-run spread with a residual beyond the noise.
+    """
+    if not diagnosis.gap_beyond_noise_:
+        return []
+    why = []
+    first = [e for e in diagnosis.ranking_ if e.get('round') == 1 and e.get('identifiable')]
+    if first and first[0].get('at_bound'):
+        why.append(f'the best single candidate, {first[0]["effect"]}, fits at a bound '
+                   f'({"; ".join(first[0]["at_bound"])})')
+    for name, bounds in diagnosis.at_bounds_.items():
+        why.append(f'{name} was accepted at a bound ({"; ".join(bounds)})')
+    if list(diagnosis.verdict_) == ['unexplained']:
+        why.append('no candidate explains the gap')
+    after = diagnosis.errors_['overall']['holdout_after']
+    if floor is not None and diagnosis.remaining_gap_ and after > floor.nrmse:
+        why.append(f'the held-out error {after:.3g} is beyond the repeatability '
+                   f'{floor.nrmse:.3g}')
+    return why
+
+
+def joint_effects(diagnosis: GapDiagnosis) -> list[Fit]:
+    """
+    Return the effects a calibration tries jointly with the ratings: the first round's best.
+
+    The :data:`~ride7dof_ros.diagnosis.selection.JOINT_TOP` families of highest holdout gain in
+    the first round of the search from the datasheet, at their fitted values, but parameter
+    errors and payloads (the calibration's own ratings), families with a discrete choice and
+    the tire damping (a rating of the calibration).
+    """
+    by_name = {c.name: c for c in diagnosis.candidates_}
+    first = sorted((e for e in diagnosis.ranking_ if e.get('round') == 1
+                    and e.get('identifiable') and e['effect'] in by_name),
+                   key=lambda e: -e['gain'])
+    out = []
+    for entry in first:
+        cand = by_name[entry['effect']]
+        if (cand.name.startswith('parameter:') or cand.name in ('payload', 'tire_damping')
+                or cand.choices):
+            continue
+        try:
+            values = tuple(float(entry['params'][n]) for n in cand.names)
+        except (KeyError, TypeError):
+            continue
+        out.append(Fit(cand, values, {}, 0.0))
+        if len(out) == JOINT_TOP:
+            break
+    return out
+
+
+def calibrate(diagnosis: GapDiagnosis, train: Sequence[Trace], holdout: Sequence[Trace],
+              params: VehicleParams, *, seed: int = 0,
+              progress: Callable[[str, float], None] | None = None) -> CalibrationResult:
+    """
+    Return the best calibration: the linear model alone or with one of the first round's best.
+
+    A viscous damper fitted where the rig has friction takes the wrong value, and no friction
+    fitted on top of it then helps: so the ratings are also re-identified jointly with each of
+    :func:`joint_effects` (from the linear calibration's ratings), and the calibration of
+    largest held-out gain among those that are kept (warranted) wins; none kept: the linear
+    one, which says why.
+    """
+    linear = Calibration(params, seed=seed, progress=progress).fit(train, holdout).result_
+    start = [p.value for p in linear.params]
+    best = linear
+    for fit in joint_effects(diagnosis):
+        other = Calibration(params, effects=[fit], start=start, seed=seed,
+                            progress=progress).fit(train, holdout).result_
+        if other.warranted and (not best.warranted or other.criterion['holdout_gain']
+                                > best.criterion['holdout_gain']):
+            best = other
+    return best
+
+
+def _verdict_on_top(calibration: CalibrationResult, on_top: GapDiagnosis) -> tuple[str, ...]:
+    """Return the verdict of a calibrated model: its ratings that are off, then the effects."""
+    names = list(calibration.named)
+    names += [v for v in on_top.verdict_ if v not in names]
+    return tuple(names)
+
+
+def _effect_params_on_top(calibration: CalibrationResult, on_top: GapDiagnosis,
+                          params: VehicleParams) -> dict:
+    """Return ``effect_params`` of a calibrated model: absolute values, ratios to the datasheet."""
+    out: dict = {}
+    for p in calibration.params:
+        if p.verdict_name not in calibration.named:
+            continue
+        if p.name == 'actuator_gain':
+            out['actuator_gain'] = {'gain': p.value}
+        elif p.verdict_name == 'tire_damping':
+            out['tire_damping'] = {'damping': p.value}
+        else:
+            out[p.verdict_name] = {p.name: p.value, 'scale': p.value / p.nominal}
+    for name, fitted in on_top.effect_params_.items():
+        fitted = dict(fitted)
+        if name == 'actuator_gain' and fitted.get('gain') is not None:
+            fitted['gain'] = fitted['gain'] * calibration.actuator_gain
+        elif name.startswith('parameter:') and fitted.get('scale') is not None:
+            field = name.split(':', 1)[1]
+            value = fitted.get(field)
+            nominal = rating(params, field)
+            if value is not None and nominal:
+                fitted['scale'] = value / nominal
+        out[name] = fitted
+    return out
 
 
 def diagnose(train: Sequence[Trace], holdout: Sequence[Trace], *,
@@ -404,21 +549,60 @@ def diagnose(train: Sequence[Trace], holdout: Sequence[Trace], *,
         if progress is not None:
             progress(message, 0.9 * fraction)
 
+    floor = repeatability(train + holdout, train_names + holdout_names)
+    floor_nrmse = floor.nrmse if floor is not None else None
     diagnosis = GapDiagnosis(params=params, candidates=candidates, max_effects=max_effects,
-                             progress=stage, seed=seed, n_jobs=n_jobs)
+                             progress=stage, seed=seed, n_jobs=n_jobs, floor_nrmse=floor_nrmse)
     diagnosis.fit(train, holdout)
+    datasheet, calibration = None, None
+    why = needs_calibration(diagnosis, floor)
+    if why:
+        calibration = calibrate(diagnosis, train, holdout, params, seed=seed, progress=stage)
+        chosen = False
+        if calibration.warranted:
+            on_top = GapDiagnosis(params=calibration.vehicle,
+                                  actuator_gain=calibration.actuator_gain,
+                                  candidates=candidates, max_effects=max_effects,
+                                  progress=stage, seed=seed, n_jobs=n_jobs,
+                                  floor_nrmse=floor_nrmse).fit(train, holdout)
+            greedy = diagnosis.errors_['overall']['holdout_after']
+            calibrated = on_top.errors_['overall']['holdout_after']
+            chosen = calibrated < greedy
+            note = (f'kept: held-out NRMSE {calibrated:.3g} against {greedy:.3g} for the search '
+                    f'from the datasheet' if chosen else
+                    f'not kept: the search from the datasheet reaches a held-out NRMSE of '
+                    f'{greedy:.3g}, the calibrated model and its effects {calibrated:.3g}')
+        else:
+            note = 'not kept'
+        calibration = dataclasses.replace(
+            calibration, warranted=chosen, named=calibration.named if chosen else (),
+            reason=f'{calibration.reason} (why: {"; ".join(why)}); {note}')
+        if chosen:
+            datasheet, diagnosis = diagnosis, on_top
     if progress is not None:
         progress('predicting and localising', 0.9)
-    nominal_train = [diagnosis.predict_nominal(t) for t in train]
-    nominal_holdout = [diagnosis.predict_nominal(t) for t in holdout]
+    nominal_of = datasheet if datasheet is not None else diagnosis
+    nominal_train = [nominal_of.predict_nominal(t) for t in train]
+    nominal_holdout = [nominal_of.predict_nominal(t) for t in holdout]
     localization = localize(train, nominal_train, params, names=train_names,
-                            beyond_noise=diagnosis.gap_beyond_noise_)
+                            beyond_noise=nominal_of.gap_beyond_noise_)
     held = localize(holdout, nominal_holdout, params, names=holdout_names)
     per = ([dict(e, set='train') for e in localization.per_recording]
            + [dict(e, set='holdout') for e in held.per_recording])
     localization = dataclasses.replace(localization, per_recording=per)
-    recordings = _recording_results(diagnosis, train, holdout, train_names + holdout_names, per)
+    recordings = _recording_results(diagnosis, train, holdout, train_names + holdout_names, per,
+                                    datasheet)
     verdict = tuple(diagnosis.verdict_)
+    steps = tuple(diagnosis.steps_)
+    effect_params = {k: dict(v) for k, v in diagnosis.effect_params_.items()}
+    if datasheet is not None:
+        verdict = _verdict_on_top(calibration, diagnosis)
+        effect_params = _effect_params_on_top(calibration, diagnosis, params)
+        excess = datasheet.errors_['overall']['holdout_excess_before']
+        steps = (Step(0, (), True, excess, {}, 'calibration', calibration.reason),) + steps
+    elif calibration is not None:
+        steps = steps + (Step(len(steps) + 1, tuple(verdict), True, 0.0, {}, None,
+                              calibration.reason),)
     remaining = None
     if verdict and verdict != ('unexplained',):
         remaining = localize(train, [r.fitted for r in recordings[:len(train)]], params,
@@ -432,16 +616,19 @@ def diagnose(train: Sequence[Trace], holdout: Sequence[Trace], *,
                     'max_effects': max_effects}
     every_inputs.update(inputs or {})
     return DiagnosisResult(
-        verdict=verdict, gap_beyond_noise=bool(diagnosis.gap_beyond_noise_),
-        gap_test=dict(diagnosis.gap_test_),
+        verdict=verdict, gap_beyond_noise=bool(nominal_of.gap_beyond_noise_),
+        gap_test=dict(nominal_of.gap_test_),
         ranking=tuple(CandidateResult.from_entry(e) for e in diagnosis.ranking_),
-        steps=tuple(diagnosis.steps_), localization=localization,
+        steps=steps, localization=localization,
         remaining_localization=remaining, recordings=recordings,
-        effect_params={k: dict(v) for k, v in diagnosis.effect_params_.items()},
+        effect_params=effect_params,
         ambiguities=tuple(Ambiguity(**a) for a in diagnosis.ambiguities_),
         unidentifiable=dict(diagnosis.unidentifiable_),
         noise_floor={c: float(np.median(v)) for c, v in noise.items()},
-        vehicle=params, seconds=float(diagnosis.seconds_), inputs=every_inputs)
+        vehicle=params, seconds=float(diagnosis.seconds_) + float(
+            datasheet.seconds_ if datasheet is not None else 0.0) + float(
+            calibration.seconds if calibration is not None else 0.0), inputs=every_inputs,
+        calibration=calibration, repeatability=floor)
 
 
 __all__ = ['Ambiguity', 'CandidateResult', 'DiagnosisResult', 'PooledErrors', 'RecordingResult',

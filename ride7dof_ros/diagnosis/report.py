@@ -16,7 +16,9 @@ after the accepted effects, overall and per channel, for every train and holdout
 pooled per set), ``unidentifiable`` (effect to reason), ``noise_floor`` (per channel, median
 over the train recordings), ``gap_beyond_noise``, ``gap_test`` (how it was decided: the energy,
 the structure or the inputs test), ``steps`` (the selection's forward steps),
-``versions``, ``inputs`` and ``created``.
+``calibration`` (the joint re-identification of the linear model, when it ran, else None),
+``repeatability`` (the run-to-run spread of repeated tests, None without any), ``versions``,
+``inputs`` and ``created``.
 
 ``report.html`` embeds its figures as base64 PNG and its style inline: no script, no external
 file. Sections: verdict and summary; where the gap lies (tables and bar charts); measured,
@@ -469,6 +471,15 @@ def _html(report: Mapping[str, Any], figures: Mapping[str, str]) -> str:
                    'effect is absent.</p>')
         out.append(_fitted_table(report['ranking'], list(report['verdict']) + ambiguous,
                                  report.get('effect_params', {})))
+    calibration = report.get('calibration')
+    if calibration:
+        out.append('<h3>Linear model re-identified</h3>')
+        out.append(f'<p>{_esc(calibration["reason"])}</p>')
+        rows = [(_esc(name), _value(p['value'], p['unit']), _value(p['nominal'], p['unit']),
+                 _value(p['sigma'], p['unit']), 'yes' if p['off'] else '',
+                 '' if p['determined'] else 'undetermined')
+                for name, p in calibration['params'].items()]
+        out.append(_table(['rating', 'fitted', 'datasheet', '1 sigma', 'off', ''], rows))
     if report.get('ambiguities'):
         out.append('<h3>What these recordings cannot tell apart</h3>')
         out.append(_ambiguities_table(report['ambiguities']))
@@ -553,6 +564,10 @@ def summary_lines(result: DiagnosisResult) -> list[str]:
     for amb in result.ambiguities:
         lines.append(f'Cannot tell apart on these recordings: {", ".join(amb.candidates)} '
                      f'({amb.reason}); to separate them: {amb.separating_test}.')
+    if result.calibration is not None and result.calibration.warranted:
+        lines.append(f'Calibrated first: {result.calibration.reason}.')
+    if result.repeatability is not None:
+        lines.append(repeatability_sentence(result))
     remaining = result.remaining_localization
     if remaining is not None:
         lines.append('With the accepted effects: ' + (
@@ -562,6 +577,18 @@ def summary_lines(result: DiagnosisResult) -> list[str]:
         lines.append('Not identifiable from these recordings: '
                      + ', '.join(sorted(result.unidentifiable)) + '.')
     return [line for line in lines if line]
+
+
+def repeatability_sentence(result: DiagnosisResult) -> str:
+    """Return the held-out error against the run-to-run spread of the repeated tests."""
+    spread = result.repeatability.nrmse
+    pooled = result.pooled('holdout')
+    after = pooled.after if pooled is not None else float('nan')
+    where = ('within the rig repeatability' if after <= spread
+             else f'{after / spread:.2g} times the rig repeatability')
+    return (f'Repeated tests differ by {spread:.3g} NRMSE run to run '
+            f'({len(result.repeatability.pairs)} pairs); the held-out error after the diagnosis, '
+            f'{after:.3g}, is {where}.')
 
 
 def build_report(result: DiagnosisResult) -> dict[str, Any]:
@@ -586,6 +613,10 @@ def build_report(result: DiagnosisResult) -> dict[str, Any]:
         'gap_test': dict(result.gap_test),
         'noise_floor': dict(result.noise_floor),
         'steps': [s.to_dict() for s in result.steps],
+        'calibration': (result.calibration.to_dict() if result.calibration is not None
+                        else None),
+        'repeatability': (result.repeatability.to_dict() if result.repeatability is not None
+                          else None),
         'diagnosis_seconds': result.seconds,
         'vehicle': dataclasses.asdict(result.vehicle),
         'versions': _versions(),

@@ -128,6 +128,9 @@ GAP_ALPHA = ALPHA / 3
 #: Level of the energy test on what the accepted effects leave, once in each later round (a
 #: test of its own, not one of step 2's three): the 2.5 % these rounds were measured at.
 REMAINING_ALPHA = 0.025
+#: The damper families whose force is not proportional to the strut speed at low speed, which
+#: Coulomb strut friction can stand in for (:meth:`GapDiagnosis._friction_or_damper`).
+DAMPER_NONLINEAR = ('damper_asymmetry', 'damper_digressive')
 #: Bootstrap resamples.
 BOOTSTRAP = 400
 #: Random circular shifts of the excitation in the test that an unexplained excess follows
@@ -521,6 +524,13 @@ class GapDiagnosis:
     n_jobs : int, optional
         Worker processes for the candidate fits (forked; by default 2 or the core count if
         lower; 1 fits in this process).
+    actuator_gain : float
+        The nominal model's factor on the recorded force commands (a calibrated gain,
+        :mod:`~ride7dof_ros.diagnosis.calibration`); the ``actuator_gain`` family is relative
+        to it.
+    floor_nrmse : float, optional
+        The recordings' repeatability (:mod:`~ride7dof_ros.diagnosis.repeats`): an effect is
+        accepted only while the mean holdout NRMSE it starts from exceeds it.
 
     Attributes
     ----------
@@ -563,6 +573,12 @@ class GapDiagnosis:
     ambiguities_ : list of dict
         What the recordings cannot tell apart: ``candidates`` (tuple of names), ``reason``,
         ``separating_test``.
+    at_bounds_ : dict of str to list of str
+        Accepted effects fitted at the edge of a range (effect -> descriptions), which
+        :func:`~ride7dof_ros.diagnosis.pipeline.diagnose` takes as evidence for a calibration.
+    remaining_gap_ : bool
+        Whether the final model's residual still exceeds the noise (the energy test at
+        :data:`REMAINING_ALPHA`).
     seconds_ : float
         Time :meth:`fit` took (s).
     """
@@ -572,8 +588,11 @@ class GapDiagnosis:
                  progress: Callable[[str, float], None] | None = None, *,
                  ident_ratio: float = 0.05,
                  min_gain: float = 0.5, min_gain_lo: float = 0.35,
-                 param_penalty: float = 0.01, seed: int = 0, n_jobs: int | None = None) -> None:
+                 param_penalty: float = 0.01, seed: int = 0, n_jobs: int | None = None,
+                 actuator_gain: float = 1.0, floor_nrmse: float | None = None) -> None:
         self.params = params if params is not None else VehicleParams()
+        self.actuator_gain = float(actuator_gain)
+        self.floor_nrmse = floor_nrmse
         self.layout = layout if layout is not None else SensorLayout()
         # Validated now; the candidates for the recordings' context are chosen in fit().
         get_candidates(candidates, self.params)
@@ -602,7 +621,8 @@ class GapDiagnosis:
     @property
     def nominal_config(self) -> PlantConfig:
         """The nominal model (no effect) as a plant configuration."""
-        return PlantConfig(params=self.params, imu_position=self.layout.imu_position)
+        return PlantConfig(params=self.params, imu_position=self.layout.imu_position,
+                           actuator_gain=self.actuator_gain)
 
     def _outputs(self, config: PlantConfig, recs: Sequence[_Recording]) -> list[np.ndarray]:
         return [plant.simulate(rec.trace, config, self.layout, channels=rec.names)
@@ -934,7 +954,9 @@ class GapDiagnosis:
     def _acceptable(self, trial: Trial) -> bool:
         """Return whether a trial passes the acceptance rule of step 6."""
         return (trial.gain_ci[0] > self.min_gain_lo and trial.gain > self.min_gain
-                and trial.train_gain > 0.0 and not trial.bounds)
+                and trial.train_gain > 0.0 and not trial.bounds
+                and (self.floor_nrmse is None
+                     or trial.nrmse['holdout_nrmse_before'] > self.floor_nrmse))
 
     # -- the steps of fit ------------------------------------------------------------------
     def _prepare(self, train: Sequence[Trace], holdout: Sequence[Trace]) -> _State:
@@ -1596,6 +1618,70 @@ class GapDiagnosis:
             state = reduced
         return state
 
+    def _friction_or_damper(self, state: _State, rng, uncertain: set[str]) -> _State:
+        """
+        Tell strut friction from a low-speed damper nonlinearity, or say that they tie.
+
+        Coulomb friction in a strut and a damper whose force is not proportional to its speed
+        (:data:`DAMPER_NONLINEAR`) both make a force that is large for the slow motions of a
+        ring-down; bumps crossed at speed and drops rarely show whether it keeps its size as
+        the speed falls to zero (friction) or falls with it (a damper). When certain accepted
+        effects include a damper nonlinearity and ``strut_friction`` is a candidate, the
+        others are re-fitted without them (as in :meth:`_backward`) and the friction fitted in
+        their place, then all together. The paired bootstrap of their holdout gains on top of
+        the others decides: friction takes their place when its advantage has a 5 % bound
+        above 0; the damper stays when its advantage does; otherwise the recordings cannot
+        separate them, and the verdict names neither: an ambiguity gives both with the test
+        that separates them (a slow, small-amplitude sine), and the model keeps the damper.
+        """
+        by_name = {c.name: c for c in self.candidates_}
+        damper = [f for f in state.accepted if f.candidate.name in DAMPER_NONLINEAR
+                  and f.candidate.name not in uncertain]
+        if not damper or 'strut_friction' not in by_name:
+            return state
+        others = tuple(f for f in state.accepted
+                       if f not in damper and f.candidate.name != 'strut_friction')
+        draws = self._resamples(state.holdout, rng)
+        without = self._refit(dataclasses.replace(state, accepted=others))
+        _, _, full = self._bootstrap(state.holdout, without.holdout_before,
+                                     state.holdout_before, state.holdout_noise, draws)
+        place = self._fit(by_name['strut_friction'], without.config, state.train)
+        alt = self._refit(dataclasses.replace(state, accepted=others + (place,)))
+        if any(f.at_bounds for f in alt.accepted):
+            return state
+        gain, ci, friction = self._bootstrap(state.holdout, without.holdout_before,
+                                             alt.holdout_before, state.holdout_noise, draws)
+        names = tuple(f.candidate.name for f in damper)
+        base = tuple(f.candidate.name for f in others)
+        excess = self._gap(state)[1]
+        if float(np.nanpercentile(friction - full, 100 * ALPHA)) > 0.0:
+            self.steps_.append(Step(
+                len(self.steps_) + 1, base, True, excess, {}, 'strut_friction',
+                f'{" and ".join(names)} replaced by strut_friction: on top of the other '
+                f'accepted effects it removes {gain:.0%} of what they leave (5-95 %: '
+                f'{ci[0]:.0%}-{ci[1]:.0%}), significantly more'))
+            return alt
+        if float(np.nanpercentile(full - friction, 100 * ALPHA)) > 0.0:
+            return state
+        uncertain.update(names)
+        tied = ('strut_friction',) + names
+        self.ambiguities_.append({
+            'candidates': tied,
+            'reason': (f'strut friction removes {gain:.0%} of what the other accepted effects '
+                       f'leave (5-95 %: {ci[0]:.0%}-{ci[1]:.0%}), as much as {" and ".join(names)}'
+                       f' within the bootstrap: these recordings do not show whether the force '
+                       f'keeps its size as the strut speed falls to zero (Coulomb friction) or '
+                       f'falls with it (a damper)'),
+            'separating_test': ('a slow, small-amplitude sine of the road or the actuator (a '
+                                'few mm at 0.2-0.5 Hz, strut speeds of a few mm/s): friction '
+                                'gives a force of the same size as in fast motion and a '
+                                'stick-slip in the response, a damper almost none')})
+        self.steps_.append(Step(len(self.steps_) + 1, base, True, excess, {}, None,
+                                f'{" and ".join(names)} or strut_friction: not separable '
+                                f'on these recordings, named in neither (see ambiguities)',
+                                ambiguous=tied))
+        return state
+
     def _ranking(self, last: dict[str, Trial], identifiable: dict[str, bool]) -> list[dict]:
         """Return the public ranking: the fitted candidates, then the unidentifiable ones."""
         first = [t for t in last.values() if t.round == 1]
@@ -1705,8 +1791,8 @@ class GapDiagnosis:
         energy), only ratios are determined: an ambiguity names the scaled parameters and the
         combinations that are determined (natural frequencies, damping ratios, mass and
         stiffness ratios), and every fitted value in a scaled unit (:data:`SCALED_UNITS`: an
-        absolute mass, stiffness, damping or force) is reported as None; ratios to the nominal
-        (a parameter's or payload's ``scale``, the actuator gain) stay.
+        absolute mass, stiffness, damping or force) is given under the normalisation of the
+        nominal masses (INTERFACE.md), also listed in the ambiguity's ``given_nominal_masses``.
         """
         gain_fitted = any(f.candidate.name == 'actuator_gain' for f in state.accepted)
         noise = self._mean_noise(state)
@@ -1727,16 +1813,15 @@ class GapDiagnosis:
                     shown = f' {unit}' if unit not in ('', '1') else ''
                     values.append(f'{name}.{field} {value:.6g}{shown}')
                     given[f'{name}.{field}'] = float(value)
-                    fields[field] = None
         reason = (f'the recordings carry no absolute force or mass reference: scaling '
                   f'{", ".join(scaled)} and the forces of the effects together by '
                   f'{SCALE_PROBE:g} changes the outputs by {np.sqrt(change):.2g} of their '
                   f'scale, below the noise visibility ({np.sqrt(self.ident_ratio * noise):.2g})'
                   f'; determined are {determined_combinations(params)}')
         if values:
-            reason += (f'. Given the nominal masses the fitted values would be '
-                       f'{", ".join(values)}; effect_params give only the ratio of a '
-                       f'parameter error or a payload to the nominal (scale)')
+            reason += (f'. Given the nominal masses (the normalisation of effect_params) the '
+                       f'fitted values are {", ".join(values)}; only their ratios to one '
+                       f'another and to the nominal (scale) are determined')
         self.ambiguities_.append({
             'candidates': tuple(f'scale:{n}' for n in scaled),
             'reason': reason,
@@ -1784,7 +1869,11 @@ class GapDiagnosis:
             self._report('re-fitting the accepted effects together', 0.97)
             state = self._backward(self._refit(state), rng)
         state = self._reduce(state, rng, uncertain)
+        state = self._friction_or_damper(state, rng, uncertain)
         self.config_ = state.config
+        self.remaining_gap_ = self._gap(state, REMAINING_ALPHA)[0]
+        self.at_bounds_ = {f.candidate.name: list(f.at_bounds.values())
+                           for f in state.accepted if f.at_bounds}
         # The verdict holds what is certain: effects accepted as one of an ambiguity stay in
         # the model (its predictions) but not in the verdict.
         certain = [f for f in state.accepted if f.candidate.name not in uncertain]

@@ -30,7 +30,7 @@ CONTROLLER = 'ride7dof_controller'
 #: The simulator's launch file, under the package's share folder, and its arguments.
 SIM_LAUNCH = ('launch', 'sim.launch.py')
 SIM_ARGUMENTS = ('params_file', 'namespace', 'use_sim_time', 'layout', 'record_path',
-                 'duration')
+                 'duration', 'ground_truth')
 #: Launch arguments of this file: name -> (default, description).
 ARGUMENTS = {
     'controller': ('true', f'start {CONTROLLER} (false: bring your own controller)'),
@@ -81,7 +81,7 @@ def generate_launch_description() -> LaunchDescription:
         DeclareLaunchArgument('use_sim_time', default_value='false',
                               description='use_sim_time of both nodes'),
         *(DeclareLaunchArgument(name, default_value='', description='see sim.launch.py')
-          for name in ('layout', 'record_path', 'duration')),
+          for name in ('layout', 'record_path', 'duration', 'ground_truth')),
         *(DeclareLaunchArgument(name, default_value=default, description=description)
           for name, (default, description) in ARGUMENTS.items()),
         sim,

@@ -12,8 +12,8 @@ sim.launch.py --show-args`` lists the arguments (:data:`ARGUMENTS`):
   the package's files are keyed ``/**`` so that they apply in any namespace;
 * ``use_sim_time``, ``layout`` (``vehicle.layout``), ``record_path`` (a new rosbag2/MCAP
   directory: the node starts its recorder, which takes the samples through a pipe and loses
-  none) and ``duration``: node parameters, set on top of the file when not empty
-  (:data:`NODE_PARAMETERS`).
+  none), ``duration`` and ``ground_truth`` (the three ``ground_truth.*`` switches): node
+  parameters, set on top of the file when not empty (:data:`NODE_PARAMETERS`).
 
 A layout other than the full car needs its own ``vehicle.*`` values: ``params_file:=`` the
 package's ``config/ride7dof_rig_quarter.yaml`` for the quarter-car rig.
@@ -39,19 +39,29 @@ ARGUMENTS = {
                    'the params file)'),
     'record_path': ('', 'record to this new rosbag2/MCAP directory (empty: no recording)'),
     'duration': ('', "simulated seconds to run, 0 = until stopped (empty: the params file's)"),
+    'ground_truth': ('', 'true: publish odom, joint_states and tire/loads (ground_truth.*); '
+                         "empty: the params file's"),
 }
-#: Launch arguments that set a node parameter when they are not empty: argument -> parameter.
-NODE_PARAMETERS = {'use_sim_time': 'use_sim_time', 'layout': 'vehicle.layout',
-                   'record_path': 'record_path', 'duration': 'duration'}
-#: How the text of a launch argument becomes the parameter's value.
-_TYPES = {'use_sim_time': lambda text: text.strip().lower() in ('true', '1', 'yes'),
-          'duration': float}
+#: Launch arguments that set node parameters when they are not empty: argument -> parameters.
+NODE_PARAMETERS = {'use_sim_time': ('use_sim_time',), 'layout': ('vehicle.layout',),
+                   'record_path': ('record_path',), 'duration': ('duration',),
+                   'ground_truth': ('ground_truth.odom', 'ground_truth.joint_states',
+                                    'ground_truth.tire_loads')}
+
+
+def _flag(text: str) -> bool:
+    return text.strip().lower() in ('true', '1', 'yes')
+
+
+#: How the text of a launch argument becomes the parameters' value.
+_TYPES = {'use_sim_time': _flag, 'ground_truth': _flag, 'duration': float}
 
 
 def node_parameters(values: dict[str, str]) -> dict[str, object]:
     """Return the node parameters that the launch arguments' texts ``values`` set."""
     return {param: _TYPES.get(arg, str)(values[arg])
-            for arg, param in NODE_PARAMETERS.items() if values.get(arg, '')}
+            for arg, params in NODE_PARAMETERS.items() if values.get(arg, '')
+            for param in params}
 
 
 def sim_node(context) -> list:

@@ -143,11 +143,13 @@ def test_sim_launch_names_the_node_its_parameters_and_an_existing_params_file(lo
     # every argument set: each sets a parameter the node declares, with its type
     (node,) = opaque.kwargs['function'](_context(
         arguments, namespace='car1', use_sim_time='true', layout='quarter',
-        record_path='/tmp/x', duration='2.5'))
+        record_path='/tmp/x', duration='2.5', ground_truth='true'))
     overrides = node.kwargs['parameters'][1]
     assert overrides == {'use_sim_time': True, 'vehicle.layout': 'quarter',
-                         'record_path': '/tmp/x', 'duration': 2.5}
-    assert set(module.NODE_PARAMETERS.values()) <= set(PARAMETER_NAMES) | NODE_BUILTIN
+                         'record_path': '/tmp/x', 'duration': 2.5, 'ground_truth.odom': True,
+                         'ground_truth.joint_states': True, 'ground_truth.tire_loads': True}
+    named = {param for params in module.NODE_PARAMETERS.values() for param in params}
+    assert named <= set(PARAMETER_NAMES) | NODE_BUILTIN
     assert node.kwargs['namespace'] == 'car1'
 
 

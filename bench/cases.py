@@ -27,6 +27,18 @@ visibility (it favours the larger magnitudes of a range), which is the point.
 
 Scoring (:func:`score`) compares a ``report.json`` with the truth: exact, half (an honest
 ambiguity that contains the truth, no false name), false claims, fitted magnitudes.
+
+*Datasheet cases* (issue 21; :func:`draw_datasheet_case`, families ``datasheet:<layout>``,
+planned apart by :func:`plan_datasheet` so that the families above and their plans stay as they
+were): the nominal vehicle is a datasheet off in three to five springs, dampers, tire rates
+and unsprung masses at once, by 1.5-4 times either way (the sprung mass weighed right), drawn
+until the vehicle is physically sane (:func:`datasheet_problems`); in some cases the actuator
+acts with the opposite sign, in some friction or a bump stop comes on top. The quarter and
+half cars are tested as on a rig (base plates and actuator force steps at standstill), the
+full car on the road with force pulses. :func:`score_datasheet` judges the names (exact: the
+truth's and no other), every parameter a datasheet can get wrong as a ratio to the sprung mass
+(the scale the recordings determine) within 15 %, and the held-out error against the noise
+floor within 1.2 times.
 """
 
 from __future__ import annotations

@@ -689,3 +689,30 @@ def test_an_actuator_gain_reaches_an_engine_without_it_as_delivered_force():
         [gain * p.force for p in scenario.actuator])
     # The recording holds the command.
     assert np.array_equal(trace.forces, scenario.forces(trace.time, 'quarter'))
+
+
+def test_datasheet_summary_counts_the_three_targets_per_layout():
+    import gap_benchmark
+
+    def result(layout, exact, fits, holdout, **extra):
+        return dict({'case': f'c_{layout}', 'engine': 'testvehicle', 'index': 0,
+                     'family': f'datasheet:{layout}', 'group': 'datasheet', 'layout': layout,
+                     'visible': True, 'exact': exact, 'fits_ok': fits, 'holdout_ok': holdout,
+                     'missing': [] if exact else ['parameter:kt'], 'false_claims': [],
+                     'worst_fit': 0.05 if fits else 0.5, 'seconds': 10.0,
+                     'holdout_noise': {'pooled': 1.1 if holdout else 3.0},
+                     'expected': ['parameter:kt'], 'verdict': ['parameter:kt']}, **extra)
+
+    results = [result('quarter', True, True, True), result('quarter', False, False, True),
+               result('full', True, False, False),
+               {'case': 'c_half', 'engine': 'testvehicle', 'skipped': 'layout'}]
+    s = gap_benchmark.summarize_datasheet(results)
+    assert (s['cases_scored'], s['exact'], s['fits_ok'], s['holdout_ok']) == (3, 2, 1, 2)
+    assert s['exact_share'] == pytest.approx(2 / 3) and s['missing_total'] == 1
+    assert s['layouts']['quarter'] == {'cases': 2, 'exact': 1, 'exact_share': 0.5,
+                                       'fits_ok': 1, 'fits_ok_share': 0.5, 'holdout_ok': 2,
+                                       'holdout_ok_share': 1.0}
+    assert s['skipped'] == ['c_half'] and s['median_holdout_noise'] == pytest.approx(1.1)
+    lines = gap_benchmark.datasheet_summary_lines('testvehicle', s)
+    assert 'exact verdicts: 2/3 = 66.7 % -- MISSES >= 90 %' in lines[1]
+    assert gap_benchmark._datasheet_row(results[0]).split()[:2] == ['c_quarter', 'testvehicle']

@@ -151,3 +151,31 @@ def test_each_ground_truth_topic_is_off_unless_switched_on(
             assert len(peer.got(topic)) > 100, topic
         else:
             assert not peer.got(topic), topic
+
+
+def test_the_recording_holds_the_ground_truth_at_the_sample_stamps(ros_env, tmp_path):
+    from ride7dof_ros.io.recording import read_messages, read_recording
+
+    out = tmp_path / 'rec'
+    node = Node(ros_env, tmp_path, 'scenario:=step', 'noise:=false', 'rate_hz:=200',
+                'duration:=2.0', f'record_path:={out}', 'ground_truth.odom:=true',
+                'ground_truth.joint_states:=true', 'ground_truth.tire_loads:=true', NO_SKIP)
+    try:
+        assert node.wait(90) == 0, node.stderr()
+    finally:
+        node.stop()
+    trace = read_recording(out)  # the ground truth does not disturb the reader
+    assert len(trace.time) == 401
+    got: dict[str, list] = {}
+    for topic, msgtype, log_ns, msg in read_messages(out, {'odom', 'joint_states',
+                                                           'tire/loads'}):
+        stamp = (parse_applied_label(msg.layout.dim[0].label) if topic == 'tire/loads'
+                 else msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec)
+        assert stamp == log_ns, topic  # logged at the sample's stamp
+        got.setdefault(topic, []).append((log_ns, msg))
+    assert set(got) == {'odom', 'joint_states', 'tire/loads'}
+    for topic, rows in got.items():
+        np.testing.assert_array_equal([ns for ns, _ in rows], trace.stamps_ns, err_msg=topic)
+    # the scenario's step moved the body: the recorded heave is not flat
+    heave = np.array([msg.pose.pose.position.z for _, msg in got['odom']])
+    assert np.abs(trace.road).max() > 0.0 and np.ptp(heave) > 1e-3

@@ -81,6 +81,9 @@ UNMEASURED_VARIANCE = 1.0e6
 RECORDING_TYPES = {IMU: IMU_TYPE, **{t: IMU_TYPE for t in SPRUNG + UNSPRUNG},
                    ROAD: ARRAY_TYPE, FORCES: ARRAY_TYPE, SPEED: SPEED_TYPE}
 
+#: The node's ground-truth topics and their types (recorded when the node publishes them).
+GROUND_TRUTH_TYPES = {ODOM: ODOM_TYPE, JOINT_STATES: JOINT_TYPE, TIRE_LOADS: ARRAY_TYPE}
+
 #: Single-axis accelerometer topics and their frames, in the order of their channels.
 SINGLE_AXIS = tuple(zip(SPRUNG + UNSPRUNG, SPRUNG_FRAMES + UNSPRUNG_FRAMES))
 

@@ -286,8 +286,11 @@ class SimNode(Node):
         self._recorder: subprocess.Popen | None = None
         #: The pipe of sensor messages to the recorder (:mod:`ride7dof_ros.io.feed`).
         self._feed: FeedWriter | None = None
+        self._truth_pubs = [pub for pub in (self._odom_pub, self._joints_pub, self._loads_pub)
+                            if pub is not None]
         self._fed = {id(pub): pub.topic_name
-                     for pub in (*self._sensor_pubs, self._road_pub, self._force_pub)}
+                     for pub in (*self._sensor_pubs, self._road_pub, self._force_pub,
+                                 *self._truth_pubs)}
         self._feed_batch = max(1, int(round(FEED_PERIOD * cfg.rate_hz)))
         self._executor: SingleThreadedExecutor | None = None
         self._spin_thread: threading.Thread | None = None
@@ -473,7 +476,7 @@ class SimNode(Node):
             (pose.position.z, pose.orientation.x, pose.orientation.y, pose.orientation.z,
              pose.orientation.w, twist.linear.x, twist.linear.y, twist.linear.z,
              twist.angular.x, twist.angular.y, twist.angular.z) = probes
-            self._odom_bytes = PatchedBytes(msg, probes)
+            self._odom_bytes = PatchedBytes(msg, probes, topics.ODOM_TYPE)
         if self._joints_pub is not None:
             corners = cfg.vehicle.corners
             msg = JointState()
@@ -481,7 +484,7 @@ class SimNode(Node):
             probes = _probes(2 * len(corners))
             msg.position = probes[:len(corners)]
             msg.velocity = probes[len(corners):]
-            self._joint_bytes = PatchedBytes(msg, probes)
+            self._joint_bytes = PatchedBytes(msg, probes, topics.JOINT_TYPE)
 
     def _truth_frames(self, stamp_ns: int, stepper: Stepper) -> list[tuple[object, bytes]]:
         """
@@ -565,6 +568,11 @@ class SimNode(Node):
                '--namespace', self.get_namespace(), '--layout', self.config.vehicle.layout]
         if self.config.record_diagnostics:
             cmd.append('--diagnostics')
+        truth = [name for name, pub in ((topics.ODOM, self._odom_pub),
+                                        (topics.JOINT_STATES, self._joints_pub),
+                                        (topics.TIRE_LOADS, self._loads_pub)) if pub is not None]
+        if truth:  # recorded too, through the feed
+            cmd += ['--also', *truth]
         self.get_logger().info(f'recording to {path}')
         # The sensor samples go through a pipe, the inputs and reports through DDS.
         read_end, write_end = os.pipe()
@@ -1095,13 +1103,26 @@ class PatchedBytes:
 
     ``msg`` holds distinct probe values (:func:`_probes`) in the fields to fill; each is found
     by its bytes in rclpy's serialisation, once, so that no CDR offset is assumed, and
-    :meth:`fill` writes the values in the order of ``probes``.
+    :meth:`fill` writes the values in the order of ``probes``. rclpy's buffer may end with
+    padding of its own, which rosbags' deserialiser (the recordings') refuses: the template is
+    cut to the length that ``msgtype`` decodes from in rosbags.
     """
 
-    def __init__(self, msg, probes: tuple[float, ...] | list[float]) -> None:
+    def __init__(self, msg, probes: tuple[float, ...] | list[float], msgtype: str) -> None:
+        from ride7dof_ros.io.recording import TYPESTORE
+
         raw = serialize_message(msg)
         if raw[:2] != b'\x00\x01':
             raise Ride7dofError(f'{type(msg).__name__} is not serialised as little-endian CDR')
+        for cut in range(9):
+            try:
+                TYPESTORE.deserialize_cdr(raw[:len(raw) - cut], msgtype)
+            except Exception:  # noqa: BLE001 - rosbags' own errors: try a shorter one
+                continue
+            raw = raw[:len(raw) - cut]
+            break
+        else:
+            raise Ride7dofError(f'rosbags cannot decode the {msgtype} template')
         self._offsets = []
         for probe in probes:
             packed = _DOUBLE.pack(probe)

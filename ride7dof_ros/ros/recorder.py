@@ -28,9 +28,10 @@ Contract (what the node and tests rely on)
   ``ride7dof.layout``, as :func:`ride7dof_ros.io.recording.write_recording` stores it, so that
   :func:`~ride7dof_ros.io.recording.read_recording` reads the recording in its layout.
 * Log times are sample times: a message with a header (``sensor_msgs/msg/Imu``,
-  ``sensor_msgs/msg/JointState``) is logged at its header stamp, and an input the node applied
-  (on ``applied/road_heights`` or ``applied/actuator_forces``, a ``Float64MultiArray`` whose
-  first layout dimension is labelled ``ride7dof_sim/applied@<stamp ns>``,
+  ``sensor_msgs/msg/JointState``, ``nav_msgs/msg/Odometry``) is logged at its header stamp, and
+  an array the node publishes itself (:data:`NODE_ARRAYS`: ``applied/road_heights``,
+  ``applied/actuator_forces``, ``tire/loads``, a ``Float64MultiArray`` whose first layout
+  dimension is labelled ``ride7dof_sim/applied@<stamp ns>``,
   :func:`ride7dof_ros.io.cdr.applied_label`) at the stamp of its label. Any other message
   (``Float64MultiArray`` commands, ``Float64``, and ``/diagnostics``, whose stamps may use
   another clock) is logged at the header stamp of the newest sensor sample *published before
@@ -61,8 +62,11 @@ Contract (what the node and tests rely on)
   (:class:`~ride7dof_ros.ros.inputs.SequenceGaps`); one line on stderr names the topic when it
   first happens, and the closing line counts them (``N sensor samples lost before they reached
   the recorder``).
-* ``--feed FD`` (what the simulator node passes when it starts the recorder): the sensor topics
-  (those with a header) and the applied inputs come through that pipe
+* ``--also TOPIC ...`` adds known topics to the default (or ``--topics``) ones: the node
+  passes its ground-truth topics (``odom``, ``joint_states``, ``tire/loads``) when it
+  publishes them.
+* ``--feed FD`` (what the simulator node passes when it starts the recorder): the topics with a
+  header (sensors, ground truth) and the node's own arrays come through that pipe
   (:mod:`ride7dof_ros.io.feed`) instead of DDS,
   so that the node's samples cost neither process a DDS message each; the other topics (the
   input commands, the speed, ``/diagnostics``) are still subscribed. The feed's records carry the
@@ -152,12 +156,15 @@ def default_topics(layout: str = 'full') -> dict[str, str]:
 DEFAULT_TOPICS = default_topics('full')
 
 #: Types of the other topics ``--topics`` may name.
-KNOWN_TYPES = {**topics.READABLE_TYPES,
+KNOWN_TYPES = {**topics.READABLE_TYPES, **topics.GROUND_TRUTH_TYPES,
                topics.DIAGNOSTICS: 'diagnostic_msgs/msg/DiagnosticArray',
                topics.CLOCK: 'rosgraph_msgs/msg/Clock'}
 
 #: Message types whose header stamp is the sample time.
-STAMPED_TYPES = frozenset({topics.IMU_TYPE, topics.JOINT_TYPE})
+STAMPED_TYPES = frozenset({topics.IMU_TYPE, topics.JOINT_TYPE, topics.ODOM_TYPE})
+#: Array topics the node publishes itself, stamped by the label of their first dimension: never
+#: shed, and through the feed when the node started the recorder.
+NODE_ARRAYS = frozenset({*topics.APPLIED.values(), topics.TIRE_LOADS})
 
 
 class RecordingSink:
@@ -389,6 +396,10 @@ def build_parser() -> argparse.ArgumentParser:
                         help='topics to record (relative names resolve in the namespace); '
                              "default: the layout's sensor topics, the inputs and the speed, "
                              f'for the full car {" ".join(DEFAULT_TOPICS)}')
+    parser.add_argument('--also', nargs='+', metavar='TOPIC', default=[],
+                        help='record these known topics too, on top of the default or --topics '
+                             '(the node passes its ground truth: '
+                             f'{" ".join(topics.GROUND_TRUTH_TYPES)})')
     parser.add_argument('--diagnostics', action='store_true', help='record /diagnostics too')
     parser.add_argument('--best-effort', action='store_true',
                         help='subscribe best effort instead of reliable')
@@ -410,7 +421,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 def _topic_types(args: argparse.Namespace) -> dict[str, str]:
     wanted = default_topics(args.layout) if not args.topics else {}
-    for topic in args.topics or ():
+    for topic in [*(args.topics or ()), *args.also]:
         msgtype = (KNOWN_TYPES.get(topic) or KNOWN_TYPES.get(topics.relative(topic))
                    or KNOWN_TYPES.get(topics.absolute(topic)))
         if msgtype is None:
@@ -627,9 +638,8 @@ def _run(args: argparse.Namespace, wanted: dict[str, str], argv: list[str]) -> i
         return callback
 
     fed: dict[str, str] = {}  # absolute name -> type, of the topics the feed brings
-    applied = set(topics.APPLIED.values())
     for topic, msgtype in wanted.items():
-        own = topics.relative(topic) in applied  # the node's applied inputs
+        own = topics.relative(topic) in NODE_ARRAYS  # the node's applied inputs, tire loads
         if args.feed is not None and (msgtype in STAMPED_TYPES or own):
             fed[node.resolve_topic_name(topic)] = msgtype
             continue

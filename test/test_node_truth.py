@@ -179,3 +179,56 @@ def test_the_recording_holds_the_ground_truth_at_the_sample_stamps(ros_env, tmp_
     # the scenario's step moved the body: the recorded heave is not flat
     heave = np.array([msg.pose.pose.position.z for _, msg in got['odom']])
     assert np.abs(trace.road).max() > 0.0 and np.ptp(heave) > 1e-3
+
+
+@pytest.mark.parametrize('layout', ['full', 'half_pitch', 'half_roll', 'quarter'])
+def test_the_ground_truth_of_any_layout_follows_its_state(ros_env, layout):
+    """In one process: a random state of each layout through the node's own serialisation."""
+    from rclpy.parameter import Parameter
+    from rclpy.serialization import deserialize_message
+
+    from ride7dof_ros.ros.node import SimNode
+
+    context = rclpy.Context()
+    rclpy.init(context=context, domain_id=int(ros_env['ROS_DOMAIN_ID']))
+    try:
+        node = SimNode(context=context, parameter_overrides=[
+            Parameter('vehicle.layout', value=layout), Parameter('noise', value=False),
+            *(Parameter(f'ground_truth.{n}', value=True)
+              for n in ('odom', 'joint_states', 'tire_loads'))])
+        stepper = node._prepare_run().stepper
+        p = node.config.vehicle
+        body = p.layout_spec.body
+        nb, nc = len(body), len(p.corners)
+        rng = np.random.default_rng(7)
+        stepper.road = rng.uniform(-0.02, 0.02, nc)
+        stepper.road_rate = rng.uniform(-0.1, 0.1, nc)
+        frames = {}
+        for name, x in (('zero', np.zeros(2 * (nb + nc))),
+                        ('state', rng.uniform(-0.01, 0.01, 2 * (nb + nc)))):
+            stepper.x = x
+            frames[name] = node._truth_frames(1_798_000_000_123_456_789, stepper)
+        node.destroy_node()
+    finally:
+        rclpy.try_shutdown(context=context)
+    odom, joints, loads = (deserialize_message(data, msg_type) for (_, data), msg_type in
+                           zip(frames['state'], (Odometry, JointState, Float64MultiArray)))
+    zero_loads = deserialize_message(frames['zero'][2][1], Float64MultiArray)
+    q = dict(zip(body, x[:nb]))
+    dq = dict(zip(body, x[nb + nc:2 * nb + nc]))
+    z_u, dz_u = x[nb:nb + nc], x[2 * nb + nc:]
+    # z_s = z_b + y phi - x theta at the layout's corners (INTERFACE.md), a missing coordinate 0
+    zs = q['z_b'] + p.corner_y * q.get('phi', 0.0) - p.corner_x * q.get('theta', 0.0)
+    dzs = dq['z_b'] + p.corner_y * dq.get('phi', 0.0) - p.corner_x * dq.get('theta', 0.0)
+    assert (odom.header.stamp.sec, odom.header.stamp.nanosec) == (1_798_000_000, 123_456_789)
+    assert odom.pose.pose.position.z == q['z_b']
+    np.testing.assert_allclose([odom.pose.pose.orientation.x, odom.pose.pose.orientation.y,
+                                odom.pose.pose.orientation.z, odom.pose.pose.orientation.w],
+                               orientation_quaternion(q.get('phi', 0.0), q.get('theta', 0.0)),
+                               atol=1e-15)
+    assert odom.twist.twist.angular.x == dq.get('phi', 0.0)
+    assert list(joints.name) == [f'suspension_{c}' for c in p.corners]
+    np.testing.assert_allclose(joints.position, z_u - zs, rtol=0, atol=1e-15)
+    np.testing.assert_allclose(joints.velocity, dz_u - dzs, rtol=0, atol=1e-15)
+    np.testing.assert_allclose(np.array(loads.data) - np.array(zero_loads.data),
+                               -p.kt * z_u - p.ct * dz_u, rtol=1e-12, atol=1e-9)

@@ -4,8 +4,11 @@
 """
 The whole gap diagnosis as one call that returns one typed result.
 
-:func:`diagnose` fits the estimator (:class:`~ride7dof_ros.diagnosis.selection.GapDiagnosis`)
-on train and holdout traces, predicts with the nominal and the final model, localises the
+:func:`diagnose` measures the repeatability of repeated tests
+(:mod:`~ride7dof_ros.diagnosis.repeats`), fits the estimator
+(:class:`~ride7dof_ros.diagnosis.selection.GapDiagnosis`) on train and holdout traces from the
+datasheet and, when that search ends at a bound, calibrates the linear model jointly
+(:mod:`~ride7dof_ros.diagnosis.calibration`) and searches again on top of it, predicts with the nominal and the final model, localises the
 residuals (:func:`~ride7dof_ros.diagnosis.localization.localize`) and returns a
 :class:`DiagnosisResult`: frozen dataclasses holding the verdict, the ranking, the selection
 steps, the localisation, the per-recording errors, the fitted effect parameters and the
@@ -519,7 +522,10 @@ def diagnose(train: Sequence[Trace], holdout: Sequence[Trace], *,
     params : VehicleParams, optional
         The nominal vehicle.
     candidates : sequence of str, optional
-        Effect names to try (all by default).
+        Effect names to try (all by default). With all of them, a search from the datasheet
+        that calls for it (:func:`needs_calibration`) is followed by a joint calibration of the
+        linear model (:func:`calibrate`) and the search on top of it; the better on the
+        holdout recordings is the result.
     max_effects : int
         Most effects accepted together.
     progress : callable, optional
@@ -555,7 +561,8 @@ def diagnose(train: Sequence[Trace], holdout: Sequence[Trace], *,
                              progress=stage, seed=seed, n_jobs=n_jobs, floor_nrmse=floor_nrmse)
     diagnosis.fit(train, holdout)
     datasheet, calibration = None, None
-    why = needs_calibration(diagnosis, floor)
+    # A search restricted to some candidates is the user's question: no rating beyond them.
+    why = needs_calibration(diagnosis, floor) if candidates is None else []
     if why:
         calibration = calibrate(diagnosis, train, holdout, params, seed=seed, progress=stage)
         chosen = False
@@ -564,7 +571,7 @@ def diagnose(train: Sequence[Trace], holdout: Sequence[Trace], *,
                                   actuator_gain=calibration.actuator_gain,
                                   candidates=candidates, max_effects=max_effects,
                                   progress=stage, seed=seed, n_jobs=n_jobs,
-                                  floor_nrmse=floor_nrmse).fit(train, holdout)
+                                  floor_nrmse=floor_nrmse, calibrated=True).fit(train, holdout)
             greedy = diagnosis.errors_['overall']['holdout_after']
             calibrated = on_top.errors_['overall']['holdout_after']
             chosen = calibrated < greedy

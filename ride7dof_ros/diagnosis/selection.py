@@ -531,6 +531,10 @@ class GapDiagnosis:
     floor_nrmse : float, optional
         The recordings' repeatability (:mod:`~ride7dof_ros.diagnosis.repeats`): an effect is
         accepted only while the mean holdout NRMSE it starts from exceeds it.
+    calibrated : bool
+        Whether ``params`` is a calibrated model (:mod:`~ride7dof_ros.diagnosis.calibration`):
+        a parameter error within :data:`NOMINAL_TOLERANCE` of it is then never an effect, as on
+        top of accepted effects.
 
     Attributes
     ----------
@@ -589,10 +593,12 @@ class GapDiagnosis:
                  ident_ratio: float = 0.05,
                  min_gain: float = 0.5, min_gain_lo: float = 0.35,
                  param_penalty: float = 0.01, seed: int = 0, n_jobs: int | None = None,
-                 actuator_gain: float = 1.0, floor_nrmse: float | None = None) -> None:
+                 actuator_gain: float = 1.0, floor_nrmse: float | None = None,
+                 calibrated: bool = False) -> None:
         self.params = params if params is not None else VehicleParams()
         self.actuator_gain = float(actuator_gain)
         self.floor_nrmse = floor_nrmse
+        self.calibrated = calibrated
         self.layout = layout if layout is not None else SensorLayout()
         # Validated now; the candidates for the recordings' context are chosen in fit().
         get_candidates(candidates, self.params)
@@ -1081,9 +1087,10 @@ class GapDiagnosis:
         On top of accepted effects it is what their forms leave. Without them, a gap of certain
         size (the energy test) may be a rating's small error; one shown only by its dependence
         on the inputs is not sized and, as in the structure test, such an error does not make
-        it one.
+        it one. On a calibrated model the ratings were just re-identified together: what a
+        rating changes by less than its tolerance is what the effects' forms leave.
         """
-        return bool(state.accepted) or self.gap_test_['test'] == 'inputs'
+        return bool(state.accepted) or self.calibrated or self.gap_test_['test'] == 'inputs'
 
     def _round(self, rnd: int, state: _State, pool: list[Candidate], rng,
                progress: tuple[int, int]) -> tuple[Step, list[Trial], list[Trial]]:

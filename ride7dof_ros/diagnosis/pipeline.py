@@ -8,8 +8,9 @@ The whole gap diagnosis as one call that returns one typed result.
 (:mod:`~ride7dof_ros.diagnosis.repeats`), fits the estimator
 (:class:`~ride7dof_ros.diagnosis.selection.GapDiagnosis`) on train and holdout traces from the
 datasheet and, when that search ends at a bound, calibrates the linear model jointly
-(:mod:`~ride7dof_ros.diagnosis.calibration`) and searches again on top of it, predicts with the nominal and the final model, localises the
-residuals (:func:`~ride7dof_ros.diagnosis.localization.localize`) and returns a
+(:mod:`~ride7dof_ros.diagnosis.calibration`) and searches again on top of it, predicts with
+the nominal and the final model, localises the residuals
+(:func:`~ride7dof_ros.diagnosis.localization.localize`) and returns a
 :class:`DiagnosisResult`: frozen dataclasses holding the verdict, the ranking, the selection
 steps, the localisation, the per-recording errors, the fitted effect parameters and the
 ambiguities. Every error in it is the one definition of :mod:`ride7dof_ros.diagnosis.metrics`

@@ -29,6 +29,10 @@ class DiagnosisError(Ride7dofError):
     """The gap diagnosis cannot run on the given inputs."""
 
 
+class ModelFileError(Ride7dofError, ValueError):
+    """A model file (``model.yaml``, INTERFACE.md "Model file") cannot be read, written or run."""
+
+
 class ImportDataError(Ride7dofError, ValueError):
     """A measured file or an import map (``ride7dof import``) cannot be turned into a recording."""
 

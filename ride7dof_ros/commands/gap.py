@@ -8,8 +8,10 @@ Parses the arguments, reads the recordings, runs the diagnosis
 (:func:`~ride7dof_ros.diagnosis.pipeline.diagnose`: the nominal model replayed on each
 recording's own inputs, every candidate effect fitted on the train recordings and scored on the
 holdout ones, the residual localised) and writes its result as ``OUT/report.json`` and
-``OUT/report.html`` (:mod:`~ride7dof_ros.diagnosis.report`). Progress goes to stderr, a short
-verdict to stdout. An existing ``OUT/report.json`` is kept unless ``--force`` is given.
+``OUT/report.html`` (:mod:`~ride7dof_ros.diagnosis.report`), and the fitted model as
+``OUT/model.yaml`` (:func:`fitted_model`, INTERFACE.md "Model file"). Progress goes to stderr, a
+short verdict to stdout. An existing ``OUT/report.json`` or ``OUT/model.yaml`` is kept unless
+``--force`` is given. ``--vehicle`` takes a vehicle YAML or a model file without effects.
 Never imports rclpy.
 """
 
@@ -21,10 +23,18 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
+import ride7dof_ros
 from ride7dof_ros.core.trace import Trace
 from ride7dof_ros.core.vehicle import VehicleParams
-from ride7dof_ros.errors import DiagnosisError
+from ride7dof_ros.errors import DiagnosisError, ModelFileError
+from ride7dof_ros.io.modelfile import (ModelFile, load_model, utc_now, vehicle_block,
+                                       write_model)
 from ride7dof_ros.io.recording import read_recording
+
+#: The model file ``gap`` writes beside the report.
+MODEL_FILE = 'model.yaml'
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -34,14 +44,17 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--holdout', nargs='+', required=True, type=Path, metavar='DIR',
                         help='recordings the fitted effects are scored on (never fitted)')
     parser.add_argument('--out', required=True, type=Path,
-                        help='report directory (report.json, report.html)')
-    parser.add_argument('--vehicle', type=Path, help='nominal vehicle YAML (INTERFACE default)')
+                        help='report directory (report.json, report.html, model.yaml)')
+    parser.add_argument('--vehicle', type=Path,
+                        help='nominal vehicle YAML or model file without effects (INTERFACE '
+                             'default)')
     parser.add_argument('--candidates', nargs='+', metavar='NAME',
                         help='candidate effects to try (INTERFACE names, parameter:<name>; '
                              'comma-separated lists work too); all by default')
     parser.add_argument('--max-effects', type=int, default=3, metavar='N',
                         help='largest number of effects accepted together (default 3)')
-    parser.add_argument('--force', action='store_true', help='overwrite an existing report')
+    parser.add_argument('--force', action='store_true',
+                        help='overwrite an existing report and model file')
     parser.add_argument('--quiet', action='store_true', help='no progress display')
 
 
@@ -132,6 +145,9 @@ def run_diagnosis(train_paths: Sequence[Path], holdout_paths: Sequence[Path], ou
     if isinstance(max_effects, bool) or not isinstance(max_effects, int) or max_effects < 1:
         raise DiagnosisError(f'--max-effects must be a positive integer, got {max_effects!r}')
     check_output(out, force)
+    if (Path(out) / MODEL_FILE).exists() and not force:
+        raise DiagnosisError(f'{Path(out) / MODEL_FILE} exists; choose another --out or pass '
+                             f'--force to overwrite it')
     traces = read_all(list(train_paths) + list(holdout_paths), _Stage(progress, 0.0, 0.05))
     result = diagnose(traces[:len(train_paths)], traces[len(train_paths):],
                       train_names=[str(p) for p in train_paths],
@@ -139,7 +155,118 @@ def run_diagnosis(train_paths: Sequence[Path], holdout_paths: Sequence[Path], ou
                       candidates=candidates, max_effects=max_effects,
                       progress=_Stage(progress, 0.05, 0.95))
     progress('writing the report', 0.95)
-    return write_report(out, result, force=force)
+    report = write_report(out, result, force=force)
+    write_model(Path(out) / MODEL_FILE, fitted_model(result), force=force)
+    return report
+
+
+def _normalisation(result: Any) -> str:
+    """
+    Return how the model's absolute values were fixed (INTERFACE.md "Model file").
+
+    ``nominal_masses`` when the diagnosis reports a scale ambiguity (candidates ``scale:*``:
+    only ratios are determined, the nominal masses fix the scale); otherwise ``known_force``
+    when effects were fitted on recordings with actuator force commands (a known force fixed
+    it), else ``none``.
+    """
+    if any(str(c).startswith('scale:') for a in result.ambiguities for c in a.candidates):
+        return 'nominal_masses'
+    fitted = [v for v in result.verdict if v != 'unexplained']
+    forces = any(np.any(np.nan_to_num(np.asarray(r.measured.forces, dtype=float)) != 0.0)
+                 for r in result.recordings)
+    return 'known_force' if fitted and forces else 'none'
+
+
+def fitted_model(result: Any) -> ModelFile:
+    """
+    Return the model a diagnosis fitted, as a model file (``OUT/model.yaml``).
+
+    Parameters
+    ----------
+    result : DiagnosisResult
+        The result of :func:`~ride7dof_ros.diagnosis.pipeline.diagnose`.
+
+    Returns
+    -------
+    ModelFile
+        The vehicle: the nominal one, or the calibrated one when the calibration was kept, with
+        every fitted ``parameter:<name>`` (its absolute value) and a ``payload`` folded in. The
+        effects: every other accepted effect with its ``effect_params`` (a ``scale`` ratio left
+        out), in the order of the verdict; the actuator gain (the calibrated one times the
+        fitted one) is the ``actuator_gain`` effect when it is not 1. A tire damping the kept
+        calibration identified as the vehicle's ``ct`` is in the vehicle, not an effect.
+        ``provenance``: creation time, version, the nominal values of the parameters that
+        changed, verdict, train names and the held-out NRMSE before and after per recording.
+
+    Raises
+    ------
+    ModelFileError
+        For a fitted value the model file refuses (one line naming it).
+    """
+    from ride7dof_ros.diagnosis.candidates import apply_payload
+
+    calibration = result.calibration
+    calibrated = calibration is not None and bool(calibration.warranted)
+    vehicle = calibration.vehicle if calibrated else result.vehicle
+    gain = float(calibration.actuator_gain) if calibrated else 1.0
+    effects: list[tuple[str, dict[str, Any]]] = []
+    gain_at = None
+    for name in result.verdict:
+        if name == 'unexplained':
+            continue
+        fitted = dict(result.effect_params.get(name) or {})
+        if name.startswith('parameter:'):
+            field = name.split(':', 1)[1]
+            value = fitted.get(field)
+            if value is None:
+                raise ModelFileError(f'effect_params[{name!r}].{field} is not given: no '
+                                     f'absolute value for the model file')
+            vehicle = vehicle.with_changes(**{field: float(value)})
+        elif name == 'payload':
+            vehicle = apply_payload(vehicle, fitted['mass'], fitted['x'], fitted['radius_x'],
+                                    fitted['radius_y'])
+        elif name == 'actuator_gain':
+            # The total gain: effect_params already holds the calibrated one times the fitted.
+            gain, gain_at = float(fitted['gain']), len(effects)
+        elif name == 'tire_damping' and calibrated and 'series_stiffness' not in fitted:
+            continue  # the calibration's tire damping is the vehicle's ct, already in vehicle
+        else:
+            effects.append((name, {k: v for k, v in fitted.items() if k != 'scale'}))
+    if gain != 1.0:
+        effects.insert(len(effects) if gain_at is None else gain_at,
+                       ('actuator_gain', {'gain': gain}))
+    nominal, final = vehicle_block(result.vehicle), vehicle_block(vehicle)
+    holdout = result.role('holdout')
+    provenance = {
+        'created': utc_now(), 'version': ride7dof_ros.__version__,
+        'nominal': {k: v for k, v in nominal.items() if final.get(k) != v},
+        'verdict': list(result.verdict),
+        'train': [r.name for r in result.role('train')],
+        'holdout': {'names': [r.name for r in holdout],
+                    'before': [float(r.before) for r in holdout],
+                    'after': [float(r.after) for r in holdout]},
+    }
+    if calibration is not None:
+        provenance['calibration'] = 'kept' if calibrated else 'not kept'
+    return ModelFile(vehicle=vehicle, effects=tuple(effects),
+                     normalisation=_normalisation(result), provenance=provenance)
+
+
+def read_vehicle(path: Path) -> VehicleParams:
+    """
+    Return the vehicle of ``--vehicle``: a vehicle YAML or a model file without effects.
+
+    Raises
+    ------
+    ModelFileError
+        For a bad file, or a model file with effects (the diagnosis starts from a vehicle).
+    """
+    model = load_model(path)
+    if model.effects:
+        raise ModelFileError(f'--vehicle {path}: the model file has effects '
+                             f'({", ".join(model.effect_names)}); the diagnosis starts from '
+                             f'the linear model only for now: give a vehicle file')
+    return model.vehicle
 
 
 def verdict_lines(report: dict[str, Any], out: Path) -> list[str]:
@@ -148,13 +275,14 @@ def verdict_lines(report: dict[str, Any], out: Path) -> list[str]:
 
     lines = [f'verdict: {json.dumps(report["verdict"])}']
     lines += [line for line in report['summary'] if not line.startswith('Verdict')][:4]
-    lines.append(f'report: {out / "report.html"} (data: {out / "report.json"})')
+    lines.append(f'report: {out / "report.html"} (data: {out / "report.json"}, model: '
+                 f'{out / MODEL_FILE})')
     return lines
 
 
 def run(args: argparse.Namespace) -> int:
     """Diagnose, write the report and print the verdict."""
-    params = VehicleParams.from_yaml(args.vehicle) if args.vehicle else VehicleParams()
+    params = read_vehicle(args.vehicle) if args.vehicle else VehicleParams()
     progress = Progress(quiet=args.quiet)
     try:
         report = run_diagnosis(args.train, args.holdout, args.out, params=params,

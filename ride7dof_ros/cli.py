@@ -27,6 +27,8 @@ COMMANDS = {
                 'write the recording of a test vehicle with hidden unmodelled effects'),
     'gap': ('ride7dof_ros.commands.gap',
             'diagnose the gap between recordings and the model'),
+    'validate': ('ride7dof_ros.commands.validate',
+                 'score a model file on recordings it was not fitted on (NRMSE, noise floor)'),
     'repair': ('ride7dof_ros.commands.repair',
                "rebuild a killed recording's metadata so that rosbags reads it"),
     'figures': ('ride7dof_ros.commands.figures',

@@ -1,0 +1,138 @@
+# Copyright 2026 The ride7dof_ros authors
+# SPDX-License-Identifier: Apache-2.0
+
+"""
+``ride7dof validate --model model.yaml REC...``: score a model on recordings it was not fit on.
+
+The model file's vehicle (and its actuator gain) is replayed on each recording's own inputs by
+the diagnosis plant (:func:`ride7dof_ros.diagnosis.plant.predict`) and compared with the
+measured channels by the diagnosis's NRMSE (:func:`ride7dof_ros.diagnosis.metrics.nrmse`:
+bias-free residual over the channel's dynamic RMS, the mean over the active channels). The
+noise floor of a recording is the NRMSE an exact model would leave, each channel's sensor
+noise over its scale (:func:`~ride7dof_ros.diagnosis.metrics.trace_noise`); a recording is
+*within the noise* when its NRMSE is at most ``--factor`` (1.5) times that floor. Effects the
+linear model cannot run are refused as by ``simulate --model`` (``--linear-only`` drops them
+with a warning). One line per recording on stdout, the channels with ``--channels``, and the
+whole result as JSON with ``--json``. Never imports rclpy.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ride7dof_ros.errors import ModelFileError, RecordingError
+from ride7dof_ros.io.modelfile import ModelFile, file_sha256, load_model
+from ride7dof_ros.io.recording import read_recording
+
+#: Effects the validation runs: the linear model's actuator gain (the plant's own input).
+RUNNABLE = ('actuator_gain',)
+#: Default factor on the noise floor under which a model is within the noise (issue 23).
+FACTOR = 1.5
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Add the arguments of ``validate``."""
+    parser.add_argument('recordings', nargs='+', type=Path, metavar='REC',
+                        help='recordings to score the model on')
+    parser.add_argument('--model', required=True, type=Path,
+                        help='model file (model.yaml of ride7dof gap) or vehicle YAML')
+    parser.add_argument('--linear-only', action='store_true',
+                        help="score the model's vehicle block and drop its other effects")
+    parser.add_argument('--factor', type=float, default=FACTOR,
+                        help=f'within the noise: NRMSE <= factor x noise floor (default '
+                             f'{FACTOR:g})')
+    parser.add_argument('--channels', action='store_true', help='print every channel too')
+    parser.add_argument('--json', type=Path, metavar='FILE', help='write the result as JSON')
+
+
+def runnable_model(model: ModelFile, path: Path, linear_only: bool) -> tuple[str, ...]:
+    """
+    Return the effects ``validate`` drops; refuse a model with effects it cannot run.
+
+    Raises
+    ------
+    ModelFileError
+        For effects other than :data:`RUNNABLE` without ``linear_only``.
+    """
+    dropped = tuple(n for n in model.effect_names if n not in RUNNABLE)
+    if dropped and not linear_only:
+        raise ModelFileError(f'--model {path}: the model has effects ({", ".join(dropped)}) '
+                             f'and validate runs only the linear model with its parameters '
+                             f'(and actuator gain) for now; pass --linear-only to score its '
+                             f'vehicle block without them')
+    return dropped
+
+
+def score(model: ModelFile, trace: Any, factor: float = FACTOR) -> dict[str, Any]:
+    """
+    Return the NRMSE of ``model`` on one recording, per channel, against its noise floor.
+
+    Returns
+    -------
+    dict
+        ``nrmse`` (overall), ``floor`` (the overall NRMSE of the noise alone), ``ratio``,
+        ``within`` (``nrmse <= factor * floor``) and ``channels``: per channel ``{nrmse,
+        floor, active}``.
+    """
+    from ride7dof_ros.diagnosis import metrics
+    from ride7dof_ros.diagnosis.plant import PlantConfig, predict
+
+    if trace.layout != model.vehicle.layout:
+        raise ModelFileError(f'vehicle.layout: the model is a {model.vehicle.layout} vehicle, '
+                             f'the recording {trace.meta.get("source", "")} a {trace.layout} '
+                             f'one')
+    predicted = predict(trace, PlantConfig(params=model.vehicle,
+                                           actuator_gain=model.actuator_gain))
+    overall, per = metrics.nrmse(trace, predicted)
+    names = tuple(per)
+    noise = metrics.trace_noise(trace, names)
+    scale = metrics.scale_from(trace.matrix(names), noise)
+    active = metrics.shared_active(trace, names, (), noise)
+    floor_per = noise / scale
+    floor = float(np.mean(floor_per[active]))
+    ratio = overall / floor if floor > 0.0 else float('inf')
+    return {'nrmse': float(overall), 'floor': floor, 'ratio': float(ratio),
+            'within': bool(overall <= factor * floor),
+            'channels': {n: {'nrmse': float(per[n]), 'floor': float(floor_per[i]),
+                             'active': bool(active[i])} for i, n in enumerate(names)}}
+
+
+def run(args: argparse.Namespace) -> int:
+    """Score the model on each recording and print one line per recording."""
+    if not np.isfinite(args.factor) or args.factor <= 0.0:
+        raise ModelFileError(f'--factor must be a positive number, got {args.factor!r}')
+    model = load_model(args.model)
+    dropped = runnable_model(model, args.model, args.linear_only)
+    if dropped:
+        print(f'ride7dof validate: warning: --linear-only drops the effects of {args.model}: '
+              f'{", ".join(dropped)}', file=sys.stderr)
+    results = []
+    for path in args.recordings:
+        trace = read_recording(path)
+        try:
+            entry = score(model, trace, args.factor)
+        except ModelFileError as err:
+            raise ModelFileError(f'{path}: {err}') from err
+        results.append(dict(entry, name=str(path)))
+        verdict = 'within' if entry['within'] else 'beyond'
+        print(f'{path}: NRMSE {entry["nrmse"]:.4g}, noise floor {entry["floor"]:.4g} '
+              f'({entry["ratio"]:.2f} x: {verdict} {args.factor:g} x the noise)')
+        if args.channels:
+            for name, ch in entry['channels'].items():
+                mark = '' if ch['active'] else ' (inactive)'
+                print(f'  {name}: NRMSE {ch["nrmse"]:.4g}, floor {ch["floor"]:.4g}{mark}')
+    if args.json is not None:
+        out = {'model': str(args.model), 'model_sha256': file_sha256(args.model),
+               'dropped_effects': list(dropped), 'factor': args.factor,
+               'recordings': results}
+        try:
+            args.json.write_text(json.dumps(out, indent=2) + '\n')
+        except OSError as err:
+            raise RecordingError(f'cannot write {args.json}: {err}') from err
+    return 0

@@ -357,3 +357,55 @@ def test_gap_vehicle_refuses_a_model_with_effects(tmp_path):
                 '--out', str(tmp_path / 'out'), '--vehicle', str(path))
     lines = done.stderr.strip().splitlines()
     assert done.returncode == 2 and len(lines) == 1 and 'bump_stop' in lines[0], done.stderr
+
+
+@pytest.fixture(scope='module')
+def stiff_tire_recordings(tmp_path_factory):
+    """Return two emulated recordings of a car with a three times stiffer tire."""
+    tmp = tmp_path_factory.mktemp('validate')
+    paths = []
+    for scenario, seed in (('left_bump', 11), ('step', 12)):
+        path = tmp / scenario
+        write_recording(emulate(load_scenario(scenario), ['parameter:kt:scale=3'],
+                                rate_hz=500.0, seed=seed), path)
+        paths.append(path)
+    return tmp, paths
+
+
+def test_validate_true_model_within_noise_nominal_beyond(stiff_tire_recordings, tmp_path,
+                                                         capsys):
+    """The true tire rate is within 1.5 x the noise floor, the nominal one is not."""
+    import json
+
+    _, paths = stiff_tire_recordings
+    true = _write_yaml(tmp_path / 'true.yaml', {'vehicle': {'kt': 69000.0}})
+    code = cli.main(['validate', '--model', str(true), *map(str, paths), '--json',
+                     str(tmp_path / 'true.json')])
+    assert code == 0
+    lines = capsys.readouterr().out.strip().splitlines()
+    assert len(lines) == 2 and all('within 1.5 x' in line for line in lines), lines
+    result = json.loads((tmp_path / 'true.json').read_text())
+    assert result['model_sha256'] == hashlib.sha256(true.read_bytes()).hexdigest()
+    for entry in result['recordings']:
+        assert entry['within'] and entry['nrmse'] <= 1.5 * entry['floor']
+        assert set(entry['channels']) >= {'unsprung_fl', 'sprung_fl', 'imu_az'}
+    code = cli.main(['validate', '--model', str(CONFIG / 'vehicle_nominal.yaml'),
+                     *map(str, paths), '--json', str(tmp_path / 'nominal.json')])
+    assert code == 0
+    nominal = json.loads((tmp_path / 'nominal.json').read_text())
+    for entry, good in zip(nominal['recordings'], result['recordings']):
+        assert not entry['within'] and entry['nrmse'] > 5.0 * good['nrmse']
+
+
+def test_validate_refuses_effects_and_a_layout_mismatch(stiff_tire_recordings, tmp_path):
+    """A model with effects or of another layout: exit 2, one line naming what is wrong."""
+    _, paths = stiff_tire_recordings
+    model = _write_yaml(tmp_path / 'model.yaml', _good())
+    done = _cli('validate', '--model', str(model), str(paths[0]))
+    lines = done.stderr.strip().splitlines()
+    assert done.returncode == 2 and len(lines) == 1 and 'bump_stop' in lines[0], done.stderr
+    done = _cli('validate', '--model', str(model), str(paths[0]), '--linear-only')
+    assert done.returncode == 0 and 'warning' in done.stderr, done.stderr
+    done = _cli('validate', '--model', str(CONFIG / 'rig_quarter.yaml'), str(paths[0]))
+    lines = done.stderr.strip().splitlines()
+    assert done.returncode == 2 and len(lines) == 1 and 'vehicle.layout' in lines[0], done.stderr

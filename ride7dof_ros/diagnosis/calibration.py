@@ -40,7 +40,7 @@ Method (the constants are this module's):
    :data:`~ride7dof_ros.diagnosis.selection.ALPHA`, and beyond the tolerance a rated value is
    known to (:data:`~ride7dof_ros.diagnosis.selection.NOMINAL_TOLERANCE`). The others go back
    to the datasheet and the named ones are re-fitted alone (the model reported is the reduced
-   one).
+   one); one that the re-fit brings within its tolerance goes back too.
 5. Whether that many parameters are warranted, on recordings the fit never saw: the reduced
    model must remove holdout energy that the datasheet leaves, with the 5 % bound of the block
    bootstrap of that gain above 0 (a held-out likelihood ratio for Gaussian residuals). A
@@ -405,18 +405,26 @@ class Calibration:
         params = _ratings(space, unit[:n_r], cov[:n_r, :n_r])
         off = [i for i, p in enumerate(params) if p.off]
         # The reduced model: the ratings that are off (and the effects) re-fitted, the rest at
-        # the datasheet.
+        # the datasheet; one that the re-fit brings within its tolerance goes back too.
         reduced = problem.neutral.copy()
         reduced[n_r:] = unit[n_r:]
-        free = np.array(off + list(range(n_r, problem.size)), dtype=int)
         cost_reduced = problem.cost(reduced)
-        if free.size:
-            sol = _least_squares(lambda u: problem.residuals(u, free), unit[free], free.size)
-            reduced[free] = np.clip(sol.x, 0.0, 1.0)
-            cost_reduced = 2.0 * float(sol.cost)
-        values = space.from_unit(reduced[:n_r])
-        params = [dataclasses.replace(p, value=float(values[i])) if p.off else p
-                  for i, p in enumerate(params)]
+        for _ in range(len(off) + 1):
+            free = np.array(off + list(range(n_r, problem.size)), dtype=int)
+            reduced = problem.neutral.copy()
+            reduced[n_r:] = unit[n_r:]
+            if free.size:
+                sol = _least_squares(lambda u: problem.residuals(u, free), unit[free],
+                                     free.size)
+                reduced[free] = np.clip(sol.x, 0.0, 1.0)
+                cost_reduced = 2.0 * float(sol.cost)
+            values = space.from_unit(reduced[:n_r])
+            within = [i for i in off if not _beyond(space, i, float(values[i]))]
+            if not within:
+                break
+            off = [i for i in off if i not in within]
+        params = [dataclasses.replace(p, value=float(values[i])) if i in off
+                  else dataclasses.replace(p, off=False) for i, p in enumerate(params)]
         self._say('scoring the calibrated model on the holdout recordings', 0.9)
         gain, lo = _holdout_gain(engine, state, problem.config(reduced), self.seed)
         limit = [p.name for p in params if p.off and p.at_limit]
@@ -517,20 +525,16 @@ def _ratings(space: _Space, unit: np.ndarray, cov: np.ndarray) -> list[Calibrate
         nominal, value, kind = space.nominal[i], float(values[i]), space.kinds[i]
         at_limit = (unit[i] < AT_LIMIT and kind != 'log0') or unit[i] > 1.0 - AT_LIMIT
         if name == 'actuator_gain':
-            change = abs(value - 1.0)
             relative = sigma[i]
         elif kind == 'log0':
             # A rating of zero is off when the damping exceeds where its log spacing starts.
-            floor = ZERO_OFFSET * space.tops[i]
-            change = math.inf if value > floor else 0.0
-            relative = sigma[i] / max(value, floor)
+            relative = sigma[i] / max(value, ZERO_OFFSET * space.tops[i])
         else:
-            change = abs(value / nominal - 1.0)
             relative = sigma[i] / (nominal if kind == 'share' else max(value, 1e-300))
         z = abs(value - nominal) / sigma[i] if sigma[i] > 0.0 else math.inf
         out.append(CalibratedParameter(
             name, value, nominal, float(sigma[i]), UNITS.get(name, '1'),
-            bool(change > NOMINAL_TOLERANCE and z > z_crit), bool(at_limit),
+            bool(_beyond(space, i, value) and z > z_crit), bool(at_limit),
             bool(relative <= UNDETERMINED)))
     return out
 
@@ -542,6 +546,16 @@ def _name(name: str, nominal: float = 1.0) -> str:
     if name == 'ct' and nominal <= 0.0:
         return 'tire_damping'
     return f'parameter:{name}'
+
+
+def _beyond(space: _Space, i: int, value: float) -> bool:
+    """Return whether a rating differs from the datasheet by more than its tolerance."""
+    nominal, kind = space.nominal[i], space.kinds[i]
+    if space.names[i] == 'actuator_gain':
+        return abs(value - 1.0) > NOMINAL_TOLERANCE
+    if kind == 'log0':
+        return value > ZERO_OFFSET * space.tops[i]
+    return abs(value / nominal - 1.0) > NOMINAL_TOLERANCE
 
 
 def _size(space: _Space, i: int, value: float) -> float:

@@ -21,6 +21,7 @@ as the estimator computes it; :mod:`ride7dof_ros.diagnosis.report` only renders 
 from __future__ import annotations
 
 import dataclasses
+import multiprocessing
 from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
@@ -447,27 +448,52 @@ def joint_effects(diagnosis: GapDiagnosis) -> list[Fit]:
 
 
 def calibrate(diagnosis: GapDiagnosis, train: Sequence[Trace], holdout: Sequence[Trace],
-              params: VehicleParams, *, seed: int = 0,
+              params: VehicleParams, *, seed: int = 0, n_jobs: int | None = None,
               progress: Callable[[str, float], None] | None = None) -> CalibrationResult:
     """
     Return the best calibration: the linear model alone or with one of the first round's best.
 
     A viscous damper fitted where the rig has friction takes the wrong value, and no friction
     fitted on top of it then helps: so the ratings are also re-identified jointly with each of
-    :func:`joint_effects` (from the linear calibration's ratings), and the calibration of
-    largest held-out gain among those that are kept (warranted) wins; none kept: the linear
-    one, which says why.
+    :func:`joint_effects` (from the linear calibration's ratings; in ``n_jobs`` forked worker
+    processes, the estimator's default), and the calibration of largest held-out gain among
+    those that are kept (warranted) wins; none kept: the linear one, which says why.
     """
     linear = Calibration(params, seed=seed, progress=progress).fit(train, holdout).result_
     start = [p.value for p in linear.params]
+    jobs = [Calibration(params, effects=[fit], start=start, seed=seed)
+            for fit in joint_effects(diagnosis)]
+    if progress is not None and jobs:
+        progress('calibrating the linear model with '
+                 + ', '.join(job.effects[0].candidate.name for job in jobs), 0.5)
+    workers = min(n_jobs if n_jobs is not None else diagnosis.n_jobs, len(jobs))
     best = linear
-    for fit in joint_effects(diagnosis):
-        other = Calibration(params, effects=[fit], start=start, seed=seed,
-                            progress=progress).fit(train, holdout).result_
+    for other in _fit_all(jobs, train, holdout, workers):
         if other.warranted and (not best.warranted or other.criterion['holdout_gain']
                                 > best.criterion['holdout_gain']):
             best = other
     return best
+
+
+_JOBS: dict = {}
+
+
+def _fit_one(index: int) -> CalibrationResult:
+    """Fit one calibration in a forked worker (its effects' build functions do not pickle)."""
+    job = _JOBS['jobs'][index]
+    return job.fit(_JOBS['train'], _JOBS['holdout']).result_
+
+
+def _fit_all(jobs: Sequence[Calibration], train, holdout, workers: int) -> list:
+    """Return the results of ``jobs``, in forked worker processes when there are two or more."""
+    if workers > 1 and 'fork' in multiprocessing.get_all_start_methods():
+        _JOBS.update(jobs=list(jobs), train=list(train), holdout=list(holdout))
+        try:
+            with multiprocessing.get_context('fork').Pool(workers) as pool:
+                return pool.map(_fit_one, range(len(jobs)))
+        finally:
+            _JOBS.clear()
+    return [job.fit(train, holdout).result_ for job in jobs]
 
 
 def _verdict_on_top(calibration: CalibrationResult, on_top: GapDiagnosis) -> tuple[str, ...]:
@@ -565,7 +591,8 @@ def diagnose(train: Sequence[Trace], holdout: Sequence[Trace], *,
     # A search restricted to some candidates is the user's question: no rating beyond them.
     why = needs_calibration(diagnosis, floor) if candidates is None else []
     if why:
-        calibration = calibrate(diagnosis, train, holdout, params, seed=seed, progress=stage)
+        calibration = calibrate(diagnosis, train, holdout, params, seed=seed, n_jobs=n_jobs,
+                                progress=stage)
         chosen = False
         if calibration.warranted:
             on_top = GapDiagnosis(params=calibration.vehicle,

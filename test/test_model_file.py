@@ -395,6 +395,10 @@ def test_validate_true_model_within_noise_nominal_beyond(stiff_tire_recordings, 
     nominal = json.loads((tmp_path / 'nominal.json').read_text())
     for entry, good in zip(nominal['recordings'], result['recordings']):
         assert not entry['within'] and entry['nrmse'] > 5.0 * good['nrmse']
+        where = entry['localization']
+        assert where['beyond_noise'] and where['summary']
+        for key in ('channels', 'bands', 'windows'):
+            assert abs(sum(where[key].values()) - 1.0) < 1e-6, key
 
 
 def test_validate_refuses_effects_and_a_layout_mismatch(stiff_tire_recordings, tmp_path):

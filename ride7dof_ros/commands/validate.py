@@ -12,8 +12,9 @@ noise floor of a recording is the NRMSE an exact model would leave, each channel
 noise over its scale (:func:`~ride7dof_ros.diagnosis.metrics.trace_noise`); a recording is
 *within the noise* when its NRMSE is at most ``--factor`` (1.5) times that floor. Effects the
 linear model cannot run are refused as by ``simulate --model`` (``--linear-only`` drops them
-with a warning). One line per recording on stdout, the channels with ``--channels``, and the
-whole result as JSON with ``--json``. Never imports rclpy.
+with a warning). One line per recording on stdout (and, beyond the noise, where the residual
+lies), the channels with ``--channels``, and the whole result as JSON with ``--json``. Never
+imports rclpy.
 """
 
 from __future__ import annotations
@@ -77,10 +78,13 @@ def score(model: ModelFile, trace: Any, factor: float = FACTOR) -> dict[str, Any
     -------
     dict
         ``nrmse`` (overall), ``floor`` (the overall NRMSE of the noise alone), ``ratio``,
-        ``within`` (``nrmse <= factor * floor``) and ``channels``: per channel ``{nrmse,
-        floor, active}``.
+        ``within`` (``nrmse <= factor * floor``), ``channels``: per channel ``{nrmse,
+        floor, active}``, and ``localization``: where the residual lies
+        (:func:`~ride7dof_ros.diagnosis.localization.localize`: ``summary``, ``beyond_noise``
+        and the energy shares of ``channels``, ``bands`` and ``windows``).
     """
     from ride7dof_ros.diagnosis import metrics
+    from ride7dof_ros.diagnosis.localization import localize
     from ride7dof_ros.diagnosis.plant import PlantConfig, predict
 
     if trace.layout != model.vehicle.layout:
@@ -97,10 +101,15 @@ def score(model: ModelFile, trace: Any, factor: float = FACTOR) -> dict[str, Any
     floor_per = noise / scale
     floor = float(np.mean(floor_per[active]))
     ratio = overall / floor if floor > 0.0 else float('inf')
+    where = localize([trace], [predicted], model.vehicle)
     return {'nrmse': float(overall), 'floor': floor, 'ratio': float(ratio),
             'within': bool(overall <= factor * floor),
             'channels': {n: {'nrmse': float(per[n]), 'floor': float(floor_per[i]),
-                             'active': bool(active[i])} for i, n in enumerate(names)}}
+                             'active': bool(active[i])} for i, n in enumerate(names)},
+            'localization': {'summary': where.summary, 'beyond_noise': bool(where.beyond_noise),
+                             'channels': {k: float(v) for k, v in where.channels.items()},
+                             'bands': {k: float(v) for k, v in where.bands.items()},
+                             'windows': {k: float(v) for k, v in where.windows.items()}}}
 
 
 def run(args: argparse.Namespace) -> int:
@@ -123,6 +132,8 @@ def run(args: argparse.Namespace) -> int:
         verdict = 'within' if entry['within'] else 'beyond'
         print(f'{path}: NRMSE {entry["nrmse"]:.4g}, noise floor {entry["floor"]:.4g} '
               f'({entry["ratio"]:.2f} x: {verdict} {args.factor:g} x the noise)')
+        if not entry['within']:
+            print(f'  {entry["localization"]["summary"]}')
         if args.channels:
             for name, ch in entry['channels'].items():
                 mark = '' if ch['active'] else ' (inactive)'

@@ -298,6 +298,23 @@ def test_gap_writes_the_fitted_tire_rate(diagnosed, capsys):
 
 
 @pytest.mark.slow
+def test_gap_from_the_fitted_model_finds_no_gap(diagnosed, tmp_path):
+    """``gap --vehicle OUT/model.yaml`` on the same recordings: ``[]``, the same vehicle."""
+    import json
+
+    tmp, out = diagnosed
+    again = tmp_path / 'again'
+    code = cli.main(['gap', '--vehicle', str(out / 'model.yaml'), '--train', str(tmp / 'train1'),
+                     str(tmp / 'train2'), '--holdout', str(tmp / 'hold1'), '--out', str(again),
+                     '--candidates', 'parameter:kt', '--quiet'])
+    assert code == 0
+    assert json.loads((again / 'report.json').read_text())['verdict'] == []
+    second = load_model(again / 'model.yaml')
+    assert second.vehicle == load_model(out / 'model.yaml').vehicle
+    assert second.effects == () and second.provenance['nominal'] == {}
+
+
+@pytest.mark.slow
 def test_simulate_model_equals_simulate_vehicle(diagnosed, tmp_path):
     """``simulate --model model.yaml`` = ``simulate --vehicle`` of the same parameters."""
     _, out = diagnosed

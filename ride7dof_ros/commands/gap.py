@@ -214,7 +214,8 @@ def fitted_model(result: Any) -> ModelFile:
     for name in result.verdict:
         if name == 'unexplained':
             continue
-        fitted = dict(result.effect_params.get(name) or {})
+        fitted = dict(getattr(result, 'fitted_params', {}).get(name)
+                      or result.effect_params.get(name) or {})
         if name.startswith('parameter:'):
             field = name.split(':', 1)[1]
             value = fitted.get(field)

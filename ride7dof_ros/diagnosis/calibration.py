@@ -42,10 +42,13 @@ Method (the constants are this module's):
    to the datasheet and the named ones are re-fitted alone (the model reported is the reduced
    one); one that the re-fit brings within its tolerance goes back too.
 5. Whether that many parameters are warranted, on recordings the fit never saw: the reduced
-   model must remove holdout energy that the datasheet leaves, with the 5 % bound of the block
-   bootstrap of that gain above 0 (a held-out likelihood ratio for Gaussian residuals). A
-   named rating at the hard limit is never accepted: the calibration is then refused and the
-   report says which rating bound.
+   model is one more candidate of the selection and passes its one acceptance rule: the share
+   of the holdout excess energy it removes (the block-bootstrap gain of
+   :class:`~ride7dof_ros.diagnosis.selection.GapDiagnosis`, a held-out likelihood ratio for
+   Gaussian residuals) must exceed ``min_gain`` with its 5 % bound above ``min_gain_lo``. Many
+   ratings moved a little to mop up an effect outside the catalogue remove little of it and are
+   refused. A named rating at the hard limit is never accepted: the calibration is then refused
+   and the report says which rating bound.
 """
 
 from __future__ import annotations
@@ -428,7 +431,8 @@ class Calibration:
         self._say('scoring the calibrated model on the holdout recordings', 0.9)
         gain, lo = _holdout_gain(engine, state, problem.config(reduced), self.seed)
         limit = [p.name for p in params if p.off and p.at_limit]
-        warranted = bool(off and lo > 0.0 and not limit)
+        warranted = bool(off and gain > engine.min_gain and lo > engine.min_gain_lo
+                         and not limit)
         ranked = sorted(off, key=lambda i: -_size(space, i, params[i].value))
         named = tuple(params[i].verdict_name for i in ranked)
         undetermined = tuple(p.name for p in params if not p.determined)
@@ -674,7 +678,8 @@ def _reason(params, named, gain, lo, limit, undetermined, warranted, effects) ->
                  f'from the datasheet, two for a damper), so the linear model does not describe '
                  f'it')
     elif not warranted:
-        text += '; not kept (no rating off, or no held-out gain)'
+        text += ('; not kept (no rating off, or less held-out gain than the acceptance rule of '
+                 'every candidate asks)')
     return text
 
 

@@ -310,6 +310,9 @@ class DiagnosisResult:
         The joint re-identification of the linear model, when it ran (:func:`diagnose`).
     repeatability : Repeatability or None
         The run-to-run spread of repeated tests among the recordings.
+    fitted_params : dict
+        ``effect_params`` with every value a number, as the final model has it (the model
+        file's), also where the recordings do not determine it.
     """
 
     verdict: tuple[str, ...]
@@ -329,6 +332,7 @@ class DiagnosisResult:
     inputs: Mapping[str, Any]
     calibration: CalibrationResult | None = None
     repeatability: Repeatability | None = None
+    fitted_params: Mapping[str, Mapping[str, float]] = dataclasses.field(default_factory=dict)
 
     def role(self, role: str) -> tuple[RecordingResult, ...]:
         """Return the recordings of ``'train'`` or ``'holdout'``."""
@@ -504,7 +508,7 @@ def _verdict_on_top(calibration: CalibrationResult, on_top: GapDiagnosis) -> tup
 
 
 def _effect_params_on_top(calibration: CalibrationResult, on_top: GapDiagnosis,
-                          params: VehicleParams) -> dict:
+                          params: VehicleParams, fitted: bool = False) -> dict:
     """Return ``effect_params`` of a calibrated model: absolute values, ratios to the datasheet."""
     out: dict = {}
     for p in calibration.params:
@@ -516,17 +520,17 @@ def _effect_params_on_top(calibration: CalibrationResult, on_top: GapDiagnosis,
             out['tire_damping'] = {'damping': p.value}
         else:
             out[p.verdict_name] = {p.name: p.value, 'scale': p.value / p.nominal}
-    for name, fitted in on_top.effect_params_.items():
-        fitted = dict(fitted)
-        if name == 'actuator_gain' and fitted.get('gain') is not None:
-            fitted['gain'] = fitted['gain'] * calibration.actuator_gain
-        elif name.startswith('parameter:') and fitted.get('scale') is not None:
+    for name, values in (on_top.fitted_params_ if fitted else on_top.effect_params_).items():
+        entry = dict(values)
+        if name == 'actuator_gain' and entry.get('gain') is not None:
+            entry['gain'] = entry['gain'] * calibration.actuator_gain
+        elif name.startswith('parameter:') and entry.get('scale') is not None:
             field = name.split(':', 1)[1]
-            value = fitted.get(field)
+            value = entry.get(field)
             nominal = rating(params, field)
             if value is not None and nominal:
-                fitted['scale'] = value / nominal
-        out[name] = fitted
+                entry['scale'] = value / nominal
+        out[name] = entry
     return out
 
 
@@ -630,9 +634,11 @@ def diagnose(train: Sequence[Trace], holdout: Sequence[Trace], *,
     verdict = tuple(diagnosis.verdict_)
     steps = tuple(diagnosis.steps_)
     effect_params = {k: dict(v) for k, v in diagnosis.effect_params_.items()}
+    fitted_params = {k: dict(v) for k, v in diagnosis.fitted_params_.items()}
     if datasheet is not None:
         verdict = _verdict_on_top(calibration, diagnosis)
         effect_params = _effect_params_on_top(calibration, diagnosis, params)
+        fitted_params = _effect_params_on_top(calibration, diagnosis, params, fitted=True)
         excess = datasheet.errors_['overall']['holdout_excess_before']
         steps = (Step(0, (), True, excess, {}, 'calibration', calibration.reason),) + steps
     elif calibration is not None:
@@ -663,7 +669,7 @@ def diagnose(train: Sequence[Trace], holdout: Sequence[Trace], *,
         vehicle=params, seconds=float(diagnosis.seconds_) + float(
             datasheet.seconds_ if datasheet is not None else 0.0) + float(
             calibration.seconds if calibration is not None else 0.0), inputs=every_inputs,
-        calibration=calibration, repeatability=floor)
+        calibration=calibration, repeatability=floor, fitted_params=fitted_params)
 
 
 __all__ = ['Ambiguity', 'CandidateResult', 'DiagnosisResult', 'PooledErrors', 'RecordingResult',

@@ -533,6 +533,8 @@ def simulate(trace: Trace, config: PlantConfig | None = None,
     sp[13], sp[14] = spec.copies * guide_body, guide_wheel
     sp[15] = max(presliding, sp[13] * dt ** 2 / full.mass)
     sp[16] = max(presliding, sp[14] * dt ** 2 / float(np.min(full.unsprung_mass)))
+    # Likewise the strut's, between the body and the lighter wheel (a rig's ideal Coulomb).
+    sp[5] = max(sp[5], sp[4] * dt ** 2 / float(np.min(full.unsprung_mass)))
     x0 = np.zeros(a.shape[0])
     x0[:N_Q] = _initial_state(trace, params, eq, road)
     tire_static = model.static_loads()['tire_force']

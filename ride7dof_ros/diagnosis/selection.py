@@ -573,7 +573,10 @@ class GapDiagnosis:
     config_ : PlantConfig
         The final model (nominal plus accepted effects at their fitted values).
     effect_params_ : dict of str to dict
-        Fitted parameters of each accepted effect.
+        Fitted parameters of each accepted effect (None where the recordings do not determine
+        them).
+    fitted_params_ : dict of str to dict
+        The same as the final model has them, every value a number (what a model file runs).
     ambiguities_ : list of dict
         What the recordings cannot tell apart: ``candidates`` (tuple of names), ``reason``,
         ``separating_test``.
@@ -1895,6 +1898,8 @@ class GapDiagnosis:
             self.verdict_ = []
         else:
             self.verdict_ = self._unexplained()
+        # Every fitted value as the final model has it, before the undetermined are blanked.
+        self.fitted_params_ = {k: dict(v) for k, v in self.effect_params_.items()}
         self._undetermined(state, certain)
         self._scale_ambiguity(state)
         self.ranking_ = self._ranking(last, identifiable)

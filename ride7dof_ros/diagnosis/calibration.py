@@ -38,9 +38,10 @@ Method (the constants are this module's):
    reported as undetermined.
 4. Which ratings are off: a Wald test of each against its rating, one-sided at
    :data:`~ride7dof_ros.diagnosis.selection.ALPHA`, and beyond the tolerance a rated value is
-   known to (:data:`~ride7dof_ros.diagnosis.selection.NOMINAL_TOLERANCE`). The others go back
-   to the datasheet and the named ones are re-fitted alone (the model reported is the reduced
-   one); one that the re-fit brings within its tolerance goes back too.
+   known to (:data:`~ride7dof_ros.diagnosis.selection.NOMINAL_TOLERANCE`). The model keeps
+   every rating the recordings determine (and every one that is off) at its re-fitted value,
+   the undetermined rest at the datasheet; the verdict names only those off after the re-fit
+   (a spring 4 % soft is in the model, not an error of its rating).
 5. Whether that many parameters are warranted, on recordings the fit never saw: the reduced
    model is one more candidate of the selection and passes its one acceptance rule: the share
    of the holdout excess energy it removes (the block-bootstrap gain of
@@ -406,28 +407,24 @@ class Calibration:
         n_r = len(space.names)
         cov = _sandwich(problem.residuals, unit, state.train)
         params = _ratings(space, unit[:n_r], cov[:n_r, :n_r])
-        off = [i for i, p in enumerate(params) if p.off]
-        # The reduced model: the ratings that are off (and the effects) re-fitted, the rest at
-        # the datasheet; one that the re-fit brings within its tolerance goes back too.
+        # The model: the ratings the recordings determine and those that are off (and the
+        # effects) re-fitted together, the undetermined rest at the datasheet. The verdict
+        # names those still off after the re-fit: beyond their tolerance and uncertainty.
+        kept = [i for i, p in enumerate(params) if p.off or p.determined]
+        free = np.array(kept + list(range(n_r, problem.size)), dtype=int)
         reduced = problem.neutral.copy()
         reduced[n_r:] = unit[n_r:]
         cost_reduced = problem.cost(reduced)
-        for _ in range(len(off) + 1):
-            free = np.array(off + list(range(n_r, problem.size)), dtype=int)
-            reduced = problem.neutral.copy()
-            reduced[n_r:] = unit[n_r:]
-            if free.size:
-                sol = _least_squares(lambda u: problem.residuals(u, free), unit[free],
-                                     free.size)
-                reduced[free] = np.clip(sol.x, 0.0, 1.0)
-                cost_reduced = 2.0 * float(sol.cost)
-            values = space.from_unit(reduced[:n_r])
-            within = [i for i in off if not _beyond(space, i, float(values[i]))]
-            if not within:
-                break
-            off = [i for i in off if i not in within]
-        params = [dataclasses.replace(p, value=float(values[i])) if i in off
-                  else dataclasses.replace(p, off=False) for i, p in enumerate(params)]
+        if free.size:
+            sol = _least_squares(lambda u: problem.residuals(u, free), unit[free], free.size)
+            reduced[free] = np.clip(sol.x, 0.0, 1.0)
+            cost_reduced = 2.0 * float(sol.cost)
+        values = space.from_unit(reduced[:n_r])
+        z_crit = float(scipy.stats.norm.ppf(1.0 - ALPHA))
+        params = [_refitted(space, i, p, float(values[i]), z_crit) if i in kept
+                  else dataclasses.replace(p, value=p.nominal, off=False)
+                  for i, p in enumerate(params)]
+        off = [i for i, p in enumerate(params) if p.off]
         self._say('scoring the calibrated model on the holdout recordings', 0.9)
         gain, lo = _holdout_gain(engine, state, problem.config(reduced), self.seed)
         limit = [p.name for p in params if p.off and p.at_limit]
@@ -550,6 +547,13 @@ def _name(name: str, nominal: float = 1.0) -> str:
     if name == 'ct' and nominal <= 0.0:
         return 'tire_damping'
     return f'parameter:{name}'
+
+
+def _refitted(space: _Space, i: int, p: CalibratedParameter, value: float,
+              z_crit: float) -> CalibratedParameter:
+    """Return a rating at its re-fitted value, off when beyond its tolerance and sigma."""
+    off = _beyond(space, i, value) and abs(value - p.nominal) > z_crit * p.sigma
+    return dataclasses.replace(p, value=value, off=bool(off))
 
 
 def _beyond(space: _Space, i: int, value: float) -> bool:

@@ -159,10 +159,13 @@ def test_a_search_that_ends_well_needs_no_calibration():
     fake = types.SimpleNamespace(
         gap_beyond_noise_=True, verdict_=['parameter:ks'], at_bounds_={}, remaining_gap_=False,
         ranking_=[{'effect': 'parameter:ks', 'round': 1, 'identifiable': True, 'at_bound': []}],
-        errors_={'overall': {'holdout_after': 0.01}})
+        errors_={'overall': {'holdout_after': 0.01}, 'holdout': [{'noise_nrmse': 0.0005}]})
     assert needs_calibration(fake, None) == []
     bound = dataclasses.replace(repeats.Repeatability(0.001, ()), pairs=())
     fake.remaining_gap_ = True
     assert needs_calibration(fake, bound)
+    # Repeats alike within their sensor noise (an emulator's) leave it to the noise tests.
+    fake.errors_['holdout'][0]['noise_nrmse'] = 0.002
+    assert needs_calibration(fake, bound) == []
     fake.ranking_[0]['at_bound'] = ['ks at the upper bound']
     assert any('at a bound' in why for why in needs_calibration(fake, None))

@@ -401,8 +401,10 @@ def needs_calibration(diagnosis: GapDiagnosis, floor: Repeatability | None) -> l
 
     A bound is evidence, not an answer: the first round's best candidate, or an accepted effect,
     fitted at the edge of its range says that no one family added to the datasheet describes
-    the gap. So does a gap no candidate explains, and, on recordings that repeat a test, a
-    held-out error still beyond the run-to-run spread with a residual beyond the noise.
+    the gap. So does a gap no candidate explains, and, on recordings whose repeats differ by
+    more than their sensor noise (a real rig), a held-out error still beyond that spread with
+    a residual beyond the noise; repeats alike within their noise (an emulator's) leave that to
+    the noise tests.
     """
     if not diagnosis.gap_beyond_noise_:
         return []
@@ -416,7 +418,9 @@ def needs_calibration(diagnosis: GapDiagnosis, floor: Repeatability | None) -> l
     if list(diagnosis.verdict_) == ['unexplained']:
         why.append('no candidate explains the gap')
     after = diagnosis.errors_['overall']['holdout_after']
-    if floor is not None and diagnosis.remaining_gap_ and after > floor.nrmse:
+    noise = float(np.mean([e['noise_nrmse'] for e in diagnosis.errors_['holdout']]))
+    if (floor is not None and floor.nrmse > noise and diagnosis.remaining_gap_
+            and after > floor.nrmse):
         why.append(f'the held-out error {after:.3g} is beyond the repeatability '
                    f'{floor.nrmse:.3g}')
     return why

@@ -1628,6 +1628,31 @@ class GapDiagnosis:
             state = reduced
         return state
 
+    def _without_no_ops(self, state: _State) -> _State:
+        """
+        Drop accepted effects that the joint re-fits brought to their no-effect value.
+
+        A pair accepted together and re-fitted with the rest may leave one of its two where
+        it changes nothing (a tire damping of 0 beside the friction that took its place): the
+        model without it gives the same outputs to round-off, so it is no effect.
+        """
+        for fit in list(state.accepted):
+            others = tuple(f for f in state.accepted if f is not fit)
+            config = state.nominal
+            for other in others:
+                config = other.build(config)
+            # Round-off of the exact discretisation aside (1e-12 of the noise energy).
+            if self._change(config, state) > 1e-12 * self._mean_noise(state):
+                continue
+            self.steps_.append(Step(
+                len(self.steps_) + 1, tuple(f.candidate.name for f in others), True,
+                self._gap(state)[1], {}, None,
+                f'{fit.candidate.name} dropped: re-fitted with the others it is at its '
+                f'no-effect value ({fit.candidate.describe(state.nominal, fit.values)}), the '
+                f'model without it gives the same outputs'))
+            state = dataclasses.replace(state, accepted=others, config=config)
+        return state
+
     def _friction_or_damper(self, state: _State, rng, uncertain: set[str]) -> _State:
         """
         Tell strut friction from a low-speed damper nonlinearity, or say that they tie.
@@ -1880,6 +1905,7 @@ class GapDiagnosis:
             state = self._backward(self._refit(state), rng)
         state = self._reduce(state, rng, uncertain)
         state = self._friction_or_damper(state, rng, uncertain)
+        state = self._without_no_ops(state)
         self.config_ = state.config
         self.remaining_gap_ = self._gap(state, REMAINING_ALPHA)[0]
         self.at_bounds_ = {f.candidate.name: list(f.at_bounds.values())

@@ -109,9 +109,9 @@ def test_gzip_text_and_lvm_read_as_their_uncompressed_files(tmp_path):
 
 @pytest.mark.parametrize('name,content,message', [
     ('run.csv.gz', b'time,x\n0,1\n1,2\n', 'not a gzip file'),
-    ('run.csv.gz', gzip.compress(b'time,x\n0,1\n1,2\n' * 50)[:40], 'cannot decompress'),
-    ('run.mat.gz', gzip.compress(b'x'), 'decompress it first'),
-    ('run.gz', gzip.compress(b'x'), "unknown file format ''"),
+    ('run.csv.gz', gzip.compress(b'time,x\n0,1\n1,2\n' * 50, mtime=0)[:40], 'cannot decompress'),
+    ('run.mat.gz', gzip.compress(b'x', mtime=0), 'decompress it first'),
+    ('run.gz', gzip.compress(b'x', mtime=0), "unknown file format ''"),
 ])
 def test_bad_gzip_files_are_refused_with_one_line(tmp_path, name, content, message):
     (tmp_path / name).write_bytes(content)

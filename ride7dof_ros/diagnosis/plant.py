@@ -153,6 +153,19 @@ class PlantConfig:
         return dataclasses.replace(self, **changes)
 
 
+#: A carcass dashpot in series with a spring whose time constant ``c / k`` is below this share
+#: of the step is a plain dashpot: its spring settles within the step. (Kept as a Maxwell state,
+#: an eigenvalue of ``-k / c`` far beyond ``1 / dt`` only costs the matrix exponential its
+#: precision: 3e-9 N s/m on 1e7 N/m moved a rig's body by 0.2 mm.)
+MAXWELL_MIN_STEPS = 1e-3
+
+
+def is_maxwell(tire_damping: float, tire_relax: float, dt: float) -> bool:
+    """Return whether the tire damping is a Maxwell element (dashpot and spring in series)."""
+    return (tire_relax > 0.0 and tire_damping > 0.0
+            and tire_damping / tire_relax > MAXWELL_MIN_STEPS * dt)
+
+
 @functools.lru_cache(maxsize=64)
 def _matrices(params: VehicleParams, tire_damping: float, tire_relax: float,
               arb: tuple[float, float], dt: float):
@@ -164,7 +177,7 @@ def _matrices(params: VehicleParams, tire_damping: float, tire_relax: float,
     t_map = model.corner_map
     k = model.stiffness_matrix.copy()
     c = model.damping_matrix.copy()
-    maxwell = tire_relax > 0.0 and tire_damping > 0.0
+    maxwell = is_maxwell(tire_damping, tire_relax, dt)
     plain = ct + (0.0 if maxwell else tire_damping)
     c[3:, 3:] += np.diag(plain)
     b_u = model.actuator_matrix
@@ -504,7 +517,7 @@ def simulate(trace: Trace, config: PlantConfig | None = None,
     a, b, phi, gam, eq, model = _matrices(full, float(config.tire_damping), relax,
                                           tuple(float(v) for v in config.arb), dt)
     ct = np.asarray(full.ct, dtype=float)
-    if relax <= 0.0:
+    if not is_maxwell(float(config.tire_damping), relax, dt):
         ct = ct + float(config.tire_damping)
     road_rate = np.zeros_like(road)
     road_rate[:-1] = np.diff(road, axis=0) / dt

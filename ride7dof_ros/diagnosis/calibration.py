@@ -67,7 +67,7 @@ import scipy.stats
 from ride7dof_ros.core.sensors import SensorLayout
 from ride7dof_ros.core.trace import Trace
 from ride7dof_ros.core.vehicle import VehicleParams
-from ride7dof_ros.diagnosis.candidates import LAYOUT_PARAMETERS, UNITS, build
+from ride7dof_ros.diagnosis.candidates import LAYOUT_PARAMETERS, UNITS, build, rating
 from ride7dof_ros.diagnosis.plant import PlantConfig
 from ride7dof_ros.diagnosis.selection import (ALPHA, NOMINAL_TOLERANCE, UNDETERMINED, Fit,
                                               GapDiagnosis)
@@ -78,9 +78,6 @@ from ride7dof_ros.errors import DiagnosisError
 #: an effect of its own).
 CALIBRATED = {layout: tuple(n for n in names if n != 'mass')
               for layout, names in LAYOUT_PARAMETERS.items()}
-#: The field holding the value of a both-axle name.
-_AXLE_FIELDS = {'kt': 'kt_front', 'mu': 'mu_front', 'ks': 'ks_front', 'cs': 'cs_front',
-                'ct': 'ct_front'}
 #: The hard limit of the search: a decade either way of the datasheet value.
 DECADES = 1.0
 #: The hard limit of a damping rating: two decades (dampers are adjustable, their rating is
@@ -282,11 +279,6 @@ class _Space:
         gain = (float(values[self.names.index('actuator_gain')])
                 if 'actuator_gain' in self.names else base.actuator_gain)
         return base.replace(params=params, actuator_gain=gain)
-
-
-def rating(params: VehicleParams, name: str) -> float:
-    """Return the datasheet value of a rating by its layout name (``ks`` is ``ks_front``)."""
-    return float(getattr(params, _AXLE_FIELDS.get(name, name)))
 
 
 def free_parameters(params: VehicleParams, forces: bool) -> _Space:
@@ -532,10 +524,9 @@ def _ratings(space: _Space, unit: np.ndarray, cov: np.ndarray) -> list[Calibrate
             relative = sigma[i] / max(value, ZERO_OFFSET * space.tops[i])
         else:
             relative = sigma[i] / (nominal if kind == 'share' else max(value, 1e-300))
-        z = abs(value - nominal) / sigma[i] if sigma[i] > 0.0 else math.inf
         out.append(CalibratedParameter(
             name, value, nominal, float(sigma[i]), UNITS.get(name, '1'),
-            bool(_beyond(space, i, value) and z > z_crit), bool(at_limit),
+            _is_off(space, i, value, float(sigma[i]), z_crit), bool(at_limit),
             bool(relative <= UNDETERMINED)))
     return out
 
@@ -552,8 +543,13 @@ def _name(name: str, nominal: float = 1.0) -> str:
 def _refitted(space: _Space, i: int, p: CalibratedParameter, value: float,
               z_crit: float) -> CalibratedParameter:
     """Return a rating at its re-fitted value, off when beyond its tolerance and sigma."""
-    off = _beyond(space, i, value) and abs(value - p.nominal) > z_crit * p.sigma
-    return dataclasses.replace(p, value=value, off=bool(off))
+    return dataclasses.replace(p, value=value, off=_is_off(space, i, value, p.sigma, z_crit))
+
+
+def _is_off(space: _Space, i: int, value: float, sigma: float, z_crit: float) -> bool:
+    """Return whether a rating is off: beyond its tolerance, and its Wald test rejects."""
+    return bool(_beyond(space, i, value)
+                and abs(value - space.nominal[i]) > z_crit * sigma)
 
 
 def _beyond(space: _Space, i: int, value: float) -> bool:
@@ -689,4 +685,4 @@ def _reason(params, named, gain, lo, limit, undetermined, warranted, effects) ->
 
 __all__ = ['CALIBRATED', 'DAMPERS', 'DAMPER_DECADES', 'CalibratedParameter', 'Calibration',
            'CalibrationResult', 'DECADES',
-           'free_parameters', 'has_forces', 'rating']
+           'free_parameters', 'has_forces']

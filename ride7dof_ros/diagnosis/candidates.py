@@ -179,10 +179,10 @@ def physical_bounds(name: str, params: VehicleParams) -> tuple[float, float]:
     must be able to confirm it).
     """
     kind, lo, hi, _ = parameter_ranges(params)[name]
-    nominal = _nominal(name, params)
+    nominal = rating(params, name)
     if name == 'ct' and kind == 'rel':
         # A rig's tire damping relative to its rating, or to the suspension damper's without one.
-        nominal = nominal if nominal > 0.0 else _nominal('cs', params)
+        nominal = nominal if nominal > 0.0 else rating(params, 'cs')
     if kind == 'rel':
         return lo * nominal, hi * nominal
     if kind == 'rel_wheelbase':
@@ -190,7 +190,8 @@ def physical_bounds(name: str, params: VehicleParams) -> tuple[float, float]:
     return min(lo, 0.5 * nominal), max(hi, 2.0 * nominal)
 
 
-def _nominal(name: str, params: VehicleParams) -> float:
+def rating(params: VehicleParams, name: str) -> float:
+    """Return the nominal value of a rating by its layout name (``ks`` is ``ks_front``)."""
     return float(getattr(params, _BOTH_AXLES.get(name, name)))
 
 
@@ -334,7 +335,7 @@ class Candidate:
         out = {name: float(v) for name, v in zip(self.names, values)}
         if self.name.startswith('parameter:'):
             field = self.name.split(':', 1)[1]
-            out['scale'] = float(values[0]) / _nominal(field, config.params)
+            out['scale'] = float(values[0]) / rating(config.params, field)
         elif self.name == 'payload':
             out['scale'] = 1.0 + float(values[0]) / config.params.mass
         # Numbers only (INTERFACE: values in SI units); a named choice (a filter's prototype)
@@ -345,7 +346,7 @@ class Candidate:
 
 def _parameter(name: str, params: VehicleParams) -> Candidate:
     phys_lo, phys_hi = physical_bounds(name, params)
-    nominal = _nominal(name, params)
+    nominal = rating(params, name)
     log = PHYSICAL_RANGES[name][0] != 'rel_wheelbase'
     # The search reaches SEARCH_MARGIN beyond the physical range (a vehicle at the edge of
     # what exists must not be fitted at a search bound by its noise); a fit at the search
@@ -744,5 +745,5 @@ def build(candidate: Candidate, config: PlantConfig, values: Sequence[float],
 
 __all__ = ['CAR_CORNER_MASS', 'CATALOGUE', 'SEARCH_MARGIN', 'Candidate', 'FITTED_PARAMETERS',
            'LAYOUT_PARAMETERS', 'PHYSICAL_RANGES', 'RIG_RANGES', 'UNITS', 'apply_payload',
-           'build', 'catalogue', 'get_candidates', 'parameter_ranges', 'physical_bounds',
+           'build', 'catalogue', 'get_candidates', 'parameter_ranges', 'physical_bounds', 'rating',
            'vehicle_class']

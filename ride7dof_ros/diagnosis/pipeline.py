@@ -29,7 +29,8 @@ import numpy as np
 
 from ride7dof_ros.core.trace import Trace
 from ride7dof_ros.core.vehicle import VehicleParams
-from ride7dof_ros.diagnosis.calibration import Calibration, CalibrationResult, rating
+from ride7dof_ros.diagnosis.calibration import Calibration, CalibrationResult
+from ride7dof_ros.diagnosis.candidates import rating
 from ride7dof_ros.diagnosis.localization import Localization, localize
 from ride7dof_ros.diagnosis.repeats import Repeatability, repeatability
 from ride7dof_ros.diagnosis.selection import JOINT_TOP, Fit, GapDiagnosis, Step

@@ -35,7 +35,8 @@ ROS_PACKAGES = {'rclpy', 'sensor_msgs', 'std_msgs', 'geometry_msgs', 'diagnostic
 DISTRIBUTIONS = {'yaml': 'pyyaml', 'mcap_ros2': 'mcap-ros2-support', 'catkin_pkg': 'catkin-pkg',
                  'pydocstyle': 'pydocstyle', 'importlinter': 'import-linter'}
 #: The optional extras of setup.py and the modules they provide (docs/packaging.md).
-EXTRA_MODULES = {'mujoco': {'mujoco'}, 'mdf': {'asammdf', 'h5py'}, 'plots': {'matplotlib'}}
+EXTRA_MODULES = {'mujoco': {'mujoco'}, 'mdf': {'asammdf', 'h5py'}, 'plots': {'matplotlib'},
+                 'study': {'dask', 'pyarrow'}}
 #: The rows of docs/packaging.md's key table: kind and where package.xml declares the key.
 KINDS = {'binary', 'pip', 'none'}
 DECLARED_AS = {'exec_depend', 'test_depend', '-'}
@@ -283,7 +284,9 @@ def test_setup_py_core_and_extras_match_the_requirements():
         assert name not in _requirements('requirements.txt'), f'{name} is not an extra then'
 
 
-#: Runs a snippet with the optional extras made unimportable, as in a lean install.
+#: Runs a snippet with the optional extras made unimportable, as in a lean install; the snippet
+#: may call ``outcome(step)``: ``'ok: <repr of what step() returned>'`` or
+#: ``'ErrorType: message'``.
 _WITHOUT_EXTRAS = """
 import importlib.abc, sys
 class _NoExtras(importlib.abc.MetaPathFinder):
@@ -291,64 +294,86 @@ class _NoExtras(importlib.abc.MetaPathFinder):
         if name.split('.')[0] in {blocked!r}:
             raise ModuleNotFoundError(f'No module named {{name!r}}', name=name)
 sys.meta_path.insert(0, _NoExtras())
+def outcome(step):
+    try:
+        result = step()
+    except Exception as err:
+        return f'{{type(err).__name__}}: {{err}}'
+    return f'ok: {{result!r}}'
 """
 
+#: The modules that cannot be imported without an extra, and that extra.
+NEEDS_EXTRA = {f'{PACKAGE}.emulator.{name}': 'mujoco'
+               for name in ('mujoco_car', 'mujoco_model', 'mujoco_forces')}
 
-def _run_without_extras(code: str, cwd: Path) -> subprocess.CompletedProcess:
+
+def _outcomes_without_extras(steps: dict[str, str], cwd: Path,
+                             setup: str = '') -> tuple[dict[str, str], list[str]]:
+    """
+    Run each step (a Python expression) in one lean interpreter; return outcomes and stderr.
+
+    ``setup`` runs first (imports the steps need). Every step runs, whether or not the ones
+    before it raised.
+    """
     blocked = sorted(set().union(*EXTRA_MODULES.values()))
-    return subprocess.run([sys.executable, '-c', _WITHOUT_EXTRAS.format(blocked=blocked) + code],
-                          cwd=cwd, env=dict(os.environ), capture_output=True, text=True,
-                          timeout=180)
+    code = (setup + 'import json\nresults = {}\n'
+            + ''.join(f'results[{key!r}] = outcome(lambda: {step})\n'
+                      for key, step in steps.items())
+            + 'print(json.dumps(results))\n')
+    result = subprocess.run([sys.executable, '-c', _WITHOUT_EXTRAS.format(blocked=blocked) + code],
+                            cwd=cwd, env=dict(os.environ), capture_output=True, text=True,
+                            timeout=180)
+    assert result.returncode == 0, result.stderr
+    return (json.loads(result.stdout.strip().splitlines()[-1]),
+            result.stderr.strip().splitlines())
+
+
+def _is_missing_extra(message: str, extra: str) -> bool:
+    return message.startswith('MissingExtraError: ') and f"'ride7dof_ros[{extra}]'" in message
 
 
 def test_the_package_imports_without_the_optional_extras():
     # Every module, the node's included, imports in a lean install; only the MuJoCo emulator
     # needs its extra, and says so in one line.
     modules = _offline_modules() + sorted(ROS_MODULES - {f'{PACKAGE}.demo'})
-    code = (
-        'import importlib, json\n'
-        'failed = {}\n'
-        f'for name in {modules!r}:\n'
-        '    try:\n'
-        '        importlib.import_module(name)\n'
-        '    except Exception as err:\n'
-        "        failed[name] = f'{type(err).__name__}: {err}'\n"
-        'print(json.dumps(failed))\n')
-    result = _run_without_extras(code, ROOT)
-    assert result.returncode == 0, result.stderr
-    failed = json.loads(result.stdout.strip().splitlines()[-1])
-    assert set(failed) == {f'{PACKAGE}.emulator.mujoco_car'}, failed
-    message = failed[f'{PACKAGE}.emulator.mujoco_car']
-    assert message.startswith('MissingExtraError: ') and "'ride7dof_ros[mujoco]'" in message
+    assert set(NEEDS_EXTRA) <= set(modules), sorted(set(NEEDS_EXTRA) - set(modules))
+    outcomes, _ = _outcomes_without_extras(
+        {name: f'importlib.import_module({name!r})' for name in modules}, ROOT,
+        setup='import importlib\n')
+    failed = {name: said for name, said in outcomes.items() if not said.startswith('ok: ')}
+    assert set(failed) == set(NEEDS_EXTRA), failed
+    for name, message in failed.items():
+        assert _is_missing_extra(message, NEEDS_EXTRA[name]), (name, message)
 
 
 def test_a_missing_extra_ends_the_command_with_one_line(tmp_path):
-    code = (
+    from scipy.io import savemat
+
+    savemat(tmp_path / 'v5.mat', {'t': [0.0, 1.0, 2.0]})
+    (tmp_path / 'run.mf4').write_bytes(b'MDF     4.10    ' + bytes(48))
+    with (tmp_path / 'v73.mat').open('wb') as stream:  # MATLAB's v7.3 header, then HDF5
+        stream.write(b'MATLAB 7.3 MAT-file, HDF5'.ljust(116) + bytes(8) + b'\x00\x02IM'
+                     + bytes(384) + b'\x89HDF\r\n\x1a\n' + bytes(64))
+    steps = {
+        'emulate': "cli.main(['emulate', 'step', '--engine', 'mujoco', '--out', 'run'])",
+        'figures': "draw_paper_figures([], Path('figures.png'))",
+        'report.json': 'report._versions()', 'report figures': 'report._pyplot()',
+        'mdf': "open_measured(Path('run.mf4'))", 'mat v7.3': "open_measured(Path('v73.mat'))",
+        'mat v5': "open_measured(Path('v5.mat')).column('t').values.tolist()"}
+    outcomes, stderr = _outcomes_without_extras(steps, tmp_path, setup=(
         'from pathlib import Path\n'
         'from ride7dof_ros import cli\n'
         'from ride7dof_ros.commands.figures import draw_paper_figures\n'
-        'from ride7dof_ros.errors import MissingExtraError\n'
-        "code = cli.main(['emulate', 'step', '--engine', 'mujoco', '--out', 'run'])\n"
-        "assert code == 2 and not Path('run').exists(), code\n"
-        'try:\n'
-        "    draw_paper_figures([], Path('figures.png'))\n"
-        'except MissingExtraError as err:\n'
-        "    assert \"'ride7dof_ros[plots]'\" in str(err), err\n"
-        'else:\n'
-        "    raise AssertionError('draw_paper_figures ran without matplotlib')\n"
         'from ride7dof_ros.diagnosis import report\n'
-        'for step in (report._versions, report._pyplot):  # report.json, then the figures\n'
-        '    try:\n'
-        '        step()\n'
-        '    except MissingExtraError as err:\n'
-        "        assert \"'ride7dof_ros[plots]'\" in str(err), err\n"
-        '    else:\n'
-        "        raise AssertionError(f'{step.__name__} ran without matplotlib')\n")
-    result = _run_without_extras(code, tmp_path)
-    assert result.returncode == 0, result.stderr
-    lines = result.stderr.strip().splitlines()
-    assert len(lines) == 1 and lines[0].startswith('ride7dof emulate: error: '), lines
-    assert "pip install 'ride7dof_ros[mujoco]'" in lines[0], lines
+        'from ride7dof_ros.io.readers import open_measured\n'))
+    # The command prints one line and ends with exit code 2, before it writes anything.
+    assert outcomes['emulate'] == 'ok: 2' and not (tmp_path / 'run').exists(), outcomes
+    assert len(stderr) == 1 and stderr[0].startswith('ride7dof emulate: error: '), stderr
+    assert "pip install 'ride7dof_ros[mujoco]'" in stderr[0], stderr
+    for step, extra in (('figures', 'plots'), ('report.json', 'plots'),
+                        ('report figures', 'plots'), ('mdf', 'mdf'), ('mat v7.3', 'mdf')):
+        assert _is_missing_extra(outcomes[step], extra), (step, outcomes[step])
+    assert outcomes['mat v5'] == 'ok: [0.0, 1.0, 2.0]', outcomes['mat v5']  # scipy alone
 
 
 def _offline_modules() -> list[str]:

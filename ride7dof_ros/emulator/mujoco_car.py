@@ -38,6 +38,10 @@ engine body on mounts, a body shell on an elastic mode). The sensor chain effect
 signals, sampled on the internal grid. The callback is MuJoCo's process-wide one: run
 emulations in parallel processes, not threads.
 
+The car's MJCF and compiled model are :mod:`ride7dof_ros.emulator.mujoco_model`'s, the effect
+forces :mod:`ride7dof_ros.emulator.mujoco_forces`' and the road under the plates
+:mod:`ride7dof_ros.emulator.mujoco_road`'s; this module runs the car through a scenario.
+
 This module must not use the model it tests (``.importlinter``): nothing here comes from
 :mod:`ride7dof_ros.core.model` or :mod:`ride7dof_ros.core.simulation`.
 """
@@ -49,7 +53,6 @@ import math
 from collections.abc import Mapping, Sequence
 from typing import Any
 
-import numba
 import numpy as np
 import scipy.signal
 
@@ -59,6 +62,16 @@ from ride7dof_ros.core.timebase import check_rate
 from ride7dof_ros.core.trace import Trace
 from ride7dof_ros.core.vehicle import VehicleParams
 from ride7dof_ros.emulator.effects import EFFECTS, Effect, as_effects, true_params
+from ride7dof_ros.emulator.mujoco_forces import SOLID, Forces
+from ride7dof_ros.emulator.mujoco_model import (
+    CONTACT_IMPEDANCE,
+    CORNERS,
+    WHEEL_RADIUS,
+    Car,
+    build_car,
+    joint_address,
+)
+from ride7dof_ros.emulator.mujoco_road import Road
 from ride7dof_ros.emulator.testvehicle import DEFAULT_NOISE
 from ride7dof_ros.errors import ParameterError, ScenarioError, missing_extra
 
@@ -67,13 +80,6 @@ try:  # the optional 'mujoco' extra; labels imports this module for the mujoco e
 except ModuleNotFoundError as err:
     raise missing_extra('mujoco', 'mujoco', 'the mujoco engine') from err
 
-#: Radius of the wheel spheres (m): a passenger-car tire. On a level plate the contact point lies
-#: straight below the wheel centre whatever the radius.
-WHEEL_RADIUS = 0.3
-#: Constant contact impedance (MuJoCo's ``solimp`` d): small, so that the contact behaves as a
-#: spring and damper on the wheel rather than a constraint that also cancels a share ``d`` of the
-#: other forces on it (the share is the relative error of the tire force).
-CONTACT_IMPEDANCE = 1e-4
 #: Internal steps per recording sample without stiff effects (MuJoCo's RK4 at 2 kHz for 1 kHz).
 NOMINAL_SUBSTEPS = 1
 #: Least internal rate the sensor chain effects are computed at (Hz), for the analog chain they
@@ -81,9 +87,6 @@ NOMINAL_SUBSTEPS = 1
 SENSOR_CHAIN_RATE_HZ = 2000.0
 #: Highest internal rate a stiff effect may ask for (Hz).
 MAX_INTERNAL_RATE_HZ = 100000.0
-#: Solid stiffness of a bump stop beyond its stroke (N/m).
-SOLID = 1e6
-_PLATE_MASS = 1e6   # kg, with gravity compensated: the contact barely moves it within a step.
 
 #: How this emulator realises each effect it supports (the forms differ from the first test
 #: vehicle's where the catalogue's words leave room).
@@ -147,369 +150,6 @@ ENGINE_NATIVE = {
 }
 
 
-@dataclasses.dataclass
-class _Car:
-    """The compiled model and what the stepping loop needs."""
-
-    model: Any
-    data: Any
-    params: VehicleParams
-    plate_qadr: np.ndarray
-    plate_dadr: np.ndarray
-    susp_qadr: np.ndarray
-    susp_dadr: np.ndarray
-    plate_bodies: list[int]
-    kt: np.ndarray
-    ct: np.ndarray
-    sensor_slices: dict[str, slice]
-    wheel_bodies: list[int]
-    body_id: int
-
-
-def _xml(p: VehicleParams, effects: Mapping[str, Effect], timestep: float) -> str:
-    g = p.gravity
-    x, y = p.corner_x, p.corner_y
-    mu = p.unsprung_mass
-    front = p.mass * g * p.l_r / p.wheelbase / 2.0
-    rear = p.mass * g * p.l_f / p.wheelbase / 2.0
-    spring_load = np.array([front, front, rear, rear])
-    tire_load = spring_load + mu * g
-    kt = p.kt
-    deflection = tire_load / kt
-    # The body CG at height H, the wheel centres at the CG height, so the road plates' tops sit
-    # at H - R + static tire deflection.
-    height = 1.0
-    body_mass, body_cg, ixx, iyy = p.mass, 0.0, p.ixx, p.iyy
-    engine = ''
-    if 'unlisted:engine_mount' in effects:
-        q = effects['unlisted:engine_mount'].params
-        me, xe = q['mass'], q['x']
-        rest = p.mass - me
-        body_cg = -me * xe / rest if rest > 0 else 0.0
-        iyy = p.iyy - me * xe ** 2 - rest * body_cg ** 2
-        if rest <= 0 or iyy <= 0:
-            raise ParameterError(f'effect unlisted:engine_mount: an engine of {me} kg at x={xe} m '
-                                 f'does not fit in the sprung mass {p.mass} kg and I_yy {p.iyy}')
-        body_mass = rest
-        omega = 2 * math.pi * q['frequency']
-        stiffness = me * omega ** 2
-        damping = 2 * q['damping_ratio'] * me * omega
-        engine = (f'<body name="engine" pos="{_f(xe)} 0 0"><joint name="mount" type="slide" '
-                  f'axis="0 0 1" stiffness="{_f(stiffness)}" damping="{_f(damping)}" '
-                  f'springref="{_f(me * g / stiffness)}"/><inertial pos="0 0 0" mass="{_f(me)}" '
-                  f'diaginertia="1e-3 1e-3 1e-3"/></body>')
-    shell_open = shell_close = ''
-    if 'unlisted:body_bending' in effects:
-        q = effects['unlisted:body_bending'].params
-        shell = q['modal_mass']
-        core = body_mass - shell
-        if core <= 0:
-            raise ParameterError(f'effect unlisted:body_bending: a modal mass of {shell} kg '
-                                 f'does not fit in the sprung mass {body_mass} kg')
-        # The free-free frequency of shell and core on the mode spring, with its damping ratio.
-        reduced = shell * core / (shell + core)
-        omega = 2 * math.pi * q['frequency']
-        stiffness = reduced * omega ** 2
-        damping = 2 * q['damping_ratio'] * reduced * omega
-        body_mass = core
-        shell_open = (f'<body name="shell" pos="0 0 0"><joint name="bending" type="slide" '
-                      f'axis="0 0 1" stiffness="{_f(stiffness)}" damping="{_f(damping)}" '
-                      f'springref="{_f(-core * g / stiffness)}"/><inertial pos="0 0 0" '
-                      f'mass="{_f(shell)}" diaginertia="1e-3 1e-3 1e-3"/>')
-        shell_close = '</body>'
-    imu = (0.0, 0.0, 0.0)
-    if 'imu_offset' in effects:
-        q = effects['imu_offset'].params
-        imu = (q['x'], q['y'], q['z'])
-    native_damping = not ({'damper_asymmetry', 'damper_digressive'} & set(effects))
-    cs = p.cs if native_damping else np.zeros(4)
-    ct = np.array([_tire_damping(p, i) for i in range(4)])
-    if 'tire_damping' in effects:
-        ct = ct + effects['tire_damping'].params['damping']
-    izz = ixx + iyy
-    wheels, plates, pairs, sensors = [], [], [], []
-    names = ('fl', 'fr', 'rl', 'rr')
-    for i, c in enumerate(names):
-        ks = p.ks[i]
-        ref = -spring_load[i] / ks if ks > 0 else 0.0
-        wheels.append(
-            f'<body name="wheel_{c}" pos="{_f(x[i])} {_f(y[i])} 0">'
-            f'<joint name="susp_{c}" type="slide" axis="0 0 1" stiffness="{_f(ks)}" '
-            f'damping="{_f(cs[i])}" springref="{_f(ref)}"/>'
-            f'<inertial pos="0 0 0" mass="{_f(mu[i])}" diaginertia="1e-4 1e-4 1e-4"/>'
-            f'<geom name="tire_{c}" type="sphere" size="{_f(WHEEL_RADIUS)}" contype="0" '
-            f'conaffinity="0" mass="0"/>'
-            f'<site name="hub_{c}" pos="0 0 0"/></body>')
-        top = height - WHEEL_RADIUS + deflection[i]
-        plates.append(
-            f'<body name="plate_{c}" pos="{_f(x[i])} {_f(y[i])} {_f(top - 0.5)}" gravcomp="1">'
-            f'<joint name="plate_{c}" type="slide" axis="0 0 1"/>'
-            f'<geom name="road_{c}" type="box" size="1 0.4 0.5" contype="0" conaffinity="0" '
-            f'mass="{_f(_PLATE_MASS)}"/></body>')
-        pairs.append(f'<pair name="contact_{c}" geom1="tire_{c}" geom2="road_{c}" condim="1" '
-                     f'solref="-1 0" solimp="{_f(CONTACT_IMPEDANCE)} '
-                     f'{_f(CONTACT_IMPEDANCE)} 0.001 0.5 2"/>')
-        sensors.append(f'<accelerometer name="sprung_{c}" site="sprung_{c}"/>'
-                       f'<accelerometer name="unsprung_{c}" site="hub_{c}"/>'
-                       f'<framepos name="pos_{c}" objtype="body" objname="wheel_{c}"/>'
-                       f'<framelinvel name="vel_{c}" objtype="body" objname="wheel_{c}"/>')
-    corner_sites = ''.join(f'<site name="sprung_{c}" pos="{_f(x[i])} {_f(y[i])} 0"/>'
-                           for i, c in enumerate(names))
-    xml = f"""<mujoco model="ride7dof_car">
-  <compiler angle="radian" autolimits="true"/>
-  <option timestep="{_f(timestep)}" integrator="RK4" gravity="0 0 {_f(-g)}"/>
-  <worldbody>
-    {''.join(plates)}
-    <body name="body" pos="0 0 {_f(height)}">
-      <freejoint name="body"/>
-      <inertial pos="{_f(body_cg)} 0 0" mass="{_f(body_mass)}"
-                diaginertia="{_f(ixx)} {_f(iyy)} {_f(izz)}"/>
-      <site name="imu" pos="{_f(imu[0])} {_f(imu[1])} {_f(imu[2])}"/>
-      {shell_open}
-      {corner_sites}
-      {''.join(wheels)}
-      {shell_close}
-      {engine}
-    </body>
-  </worldbody>
-  <contact>{''.join(pairs)}</contact>
-  <sensor>
-    <accelerometer name="imu_acc" site="imu"/>
-    <gyro name="imu_gyro" site="imu"/>
-    {''.join(sensors)}
-    <framepos name="body_pos" objtype="body" objname="body"/>
-    <framequat name="body_quat" objtype="body" objname="body"/>
-    <framelinvel name="body_vel" objtype="body" objname="body"/>
-    <frameangvel name="body_angvel" objtype="body" objname="body"/>
-  </sensor>
-</mujoco>"""
-    return xml
-
-
-def _f(value: float) -> str:
-    """Return a number as MuJoCo XML text, exactly."""
-    return f'{float(value):.17g}'
-
-
-def _tire_damping(p: VehicleParams, corner: int) -> float:
-    """Return the nominal tire damping of a corner (N s/m; 0 when the vehicle has none)."""
-    name = 'ct_front' if corner < 2 else 'ct_rear'
-    return float(getattr(p, name, 0.0))
-
-
-def _body(m: Any, name: str) -> int:
-    return mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, name)
-
-
-def _joint(m: Any, name: str) -> tuple[int, int]:
-    jid = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, name)
-    return int(m.jnt_qposadr[jid]), int(m.jnt_dofadr[jid])
-
-
-def _build(effects: Mapping[str, Effect], p: VehicleParams, timestep: float) -> _Car:
-    """Compile the car and set the tire contacts' stiffness and damping in N/m and N s/m."""
-    try:
-        model = mujoco.MjModel.from_xml_string(_xml(p, effects, timestep))
-    except ValueError as err:
-        raise ParameterError(f'MuJoCo rejects the car built from these parameters: {err}') \
-            from err
-    corners = ('fl', 'fr', 'rl', 'rr')
-    wheels = [_body(model, f'wheel_{c}') for c in corners]
-    plates = [_body(model, f'plate_{c}') for c in corners]
-    # MuJoCo's soft contact force is (stiffness * penetration + damping * rate) over its
-    # approximation of the contact's inverse inertia (the bodies' translational invweight0),
-    # less a share d of the other forces; dividing that out leaves the tire rate in N/m.
-    inverse = np.array([model.body_invweight0[w][0] + model.body_invweight0[q][0]
-                        for w, q in zip(wheels, plates)]) * (1.0 - CONTACT_IMPEDANCE)
-    kt = p.kt
-    ct = np.array([_tire_damping(p, i) for i in range(4)])
-    if 'tire_damping' in effects:
-        ct = ct + effects['tire_damping'].params['damping']
-    for i, c in enumerate(corners):
-        pair = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_PAIR, f'contact_{c}')
-        model.pair_solref[pair] = (-kt[i] * inverse[i], -ct[i] * inverse[i])
-    plate = [_joint(model, f'plate_{c}') for c in corners]
-    susp = [_joint(model, f'susp_{c}') for c in corners]
-    slices = {}
-    for sid in range(model.nsensor):
-        name = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_SENSOR, sid)
-        adr, dim = int(model.sensor_adr[sid]), int(model.sensor_dim[sid])
-        slices[name] = slice(adr, adr + dim)
-    return _Car(model=model, data=mujoco.MjData(model), params=p,
-                plate_qadr=np.array([a for a, _ in plate]),
-                plate_dadr=np.array([b for _, b in plate]),
-                susp_qadr=np.array([a for a, _ in susp]), susp_dadr=np.array([b for _, b in susp]),
-                plate_bodies=plates, kt=kt, ct=ct, sensor_slices=slices, wheel_bodies=wheels,
-                body_id=_body(model, 'body'))
-
-
-# Columns of the effect configuration vector of _effect_forces.
-(_ASYM, _DIG, _KNEE, _RATIO, _STOP, _BSC, _BSK, _BSS, _RBC, _FRIC, _SIGMA, _FC, _BREAK, _VS,
- _ARB, _ARB_F, _ARB_R, _PLAY) = range(18)
-_NCFG = 18
-
-
-@numba.njit(cache=True)
-def _friction_limit(v, cfg):  # pragma: no cover - jitted
-    ratio = v / cfg[_VS]
-    return cfg[_FC] * (1.0 + (cfg[_BREAK] - 1.0) * math.exp(-ratio * ratio)) / cfg[_SIGMA]
-
-
-@numba.njit(cache=True)
-def _stop_force(pen, k, stroke):  # pragma: no cover - jitted
-    if pen <= 0.0:
-        return 0.0
-    if pen <= stroke:
-        return k * pen * pen
-    return k * stroke * stroke + (2.0 * k * stroke + SOLID) * (pen - stroke)
-
-
-@numba.njit(cache=True)
-def _effect_forces(d, v, bristle, d0, cs, reb, comp, cfg, out):  # pragma: no cover - jitted
-    for i in range(4):
-        f = 0.0
-        if cfg[_ASYM] > 0.0:
-            f += cs[i] * v[i] * (comp[i] if v[i] > 0.0 else reb[i])
-        elif cfg[_DIG] > 0.0:
-            knee, ratio = cfg[_KNEE], cfg[_RATIO]
-            u = v[i] / knee
-            f += cs[i] * knee * (ratio * u + (1.0 - ratio) * math.tanh(u))
-        if cfg[_STOP] > 0.0:
-            f += _stop_force(d[i] - cfg[_BSC], cfg[_BSK], cfg[_BSS])
-            f -= _stop_force(-d[i] - cfg[_RBC], cfg[_BSK], cfg[_BSS])
-        if cfg[_FRIC] > 0.0:
-            limit = _friction_limit(v[i], cfg)
-            f += cfg[_SIGMA] * min(max(bristle[i] + d[i] - d0[i], -limit), limit)
-        out[i] = f
-    if cfg[_ARB] > 0.0:
-        play = cfg[_PLAY]
-        for axle in range(2):
-            e = d[2 * axle] - d[2 * axle + 1]
-            e = math.copysign(max(abs(e) - play, 0.0), e)
-            k = cfg[_ARB_F + axle]
-            out[2 * axle] += k * e
-            out[2 * axle + 1] -= k * e
-
-
-@numba.njit(cache=True)
-def _advance_bristles(d, v, bristle, d0, cfg):  # pragma: no cover - jitted
-    for i in range(4):
-        limit = _friction_limit(v[i], cfg)
-        bristle[i] = min(max(bristle[i] + d[i] - d0[i], -limit), limit)
-        d0[i] = d[i]
-
-
-class _Forces:
-    """
-    The effect forces on the suspension joints, for MuJoCo's passive-force callback.
-
-    Travel ``d`` is the joint position from the static equilibrium (compression +), ``v`` its
-    rate; a force ``F`` on the body (up +) is a generalised force ``-F`` on the joint.
-    """
-
-    def __init__(self, car: _Car, effects: Mapping[str, Effect], glued: bool = False) -> None:
-        p = car.params
-        self.car = car
-        # A bilateral tire (it pulls a wheel that leaves the road back with kt * deflection), to
-        # measure how much the engine's own lift-off changes a recording.
-        self.glued = glued and 'tire_liftoff' not in effects
-        self.d_eq = np.zeros(4)
-        self.cs = np.ascontiguousarray(p.cs)
-        self.reb = np.ones(4)
-        self.comp = np.ones(4)
-        cfg = np.zeros(_NCFG)
-        cfg[_VS] = cfg[_SIGMA] = 1.0
-        if 'damper_asymmetry' in effects:
-            q = effects['damper_asymmetry'].params
-            cfg[_ASYM] = 1.0
-            self.reb = np.array([q['rebound']] * 2 + [q['rear_rebound']] * 2)
-            self.comp = np.array([q['compression']] * 2 + [q['rear_compression']] * 2)
-        if 'damper_digressive' in effects:
-            q = effects['damper_digressive'].params
-            cfg[_DIG], cfg[_KNEE], cfg[_RATIO] = 1.0, q['knee'], q['ratio']
-        if 'bump_stop' in effects:
-            q = effects['bump_stop'].params
-            cfg[_STOP], cfg[_BSC], cfg[_BSK] = 1.0, q['clearance'], q['stiffness']
-            cfg[_BSS], cfg[_RBC] = q['stroke'], q['rebound_clearance']
-        if 'strut_friction' in effects and effects['strut_friction'].params['force'] > 0:
-            q = effects['strut_friction'].params
-            cfg[_FRIC], cfg[_SIGMA], cfg[_FC] = 1.0, q['force'] / q['presliding'], q['force']
-            cfg[_BREAK], cfg[_VS] = q['breakaway'], q['width']
-        if 'anti_roll_bar' in effects:
-            q = effects['anti_roll_bar'].params
-            cfg[_ARB], cfg[_ARB_F], cfg[_ARB_R], cfg[_PLAY] = 1.0, q['front'], q['rear'], q['play']
-        self.cfg = cfg
-        self.liftoff = None
-        if 'tire_liftoff' in effects:
-            q = effects['tire_liftoff'].params
-            self.liftoff = (q['min_force'], q['softness'])
-        self.native_damping = not (cfg[_ASYM] or cfg[_DIG])
-        self.friction = bool(cfg[_FRIC])
-        self.bristle = np.zeros(4)
-        self.d0 = np.zeros(4)
-        self.out = np.zeros(4)
-        self.active = bool(cfg[_ASYM] or cfg[_DIG] or cfg[_STOP] or cfg[_FRIC] or cfg[_ARB]
-                           or self.liftoff is not None or self.glued)
-
-    def body_forces(self, d: np.ndarray, v: np.ndarray) -> np.ndarray:
-        """Return the effect forces on the body at the four corners (N, up +)."""
-        _effect_forces(d, v, self.bristle, self.d0, self.cs, self.reb, self.comp, self.cfg,
-                       self.out)
-        return self.out
-
-    def end_step(self) -> None:
-        """Advance the friction bristles to the state at the end of a step."""
-        if not self.friction:
-            return
-        data, car = self.car.data, self.car
-        _advance_bristles(data.qpos[car.susp_qadr] - self.d_eq, data.qvel[car.susp_dadr],
-                          self.bristle, self.d0, self.cfg)
-
-    def __call__(self, m: Any, data: Any) -> None:
-        """Add the effect forces to ``qfrc_passive`` (MuJoCo's ``mjcb_passive``)."""
-        if data is not self.car.data:
-            return
-        car = self.car
-        d = data.qpos[car.susp_qadr] - self.d_eq
-        v = data.qvel[car.susp_dadr]
-        data.qfrc_passive[car.susp_dadr] -= self.body_forces(d, v)
-        if self.liftoff is not None:
-            fmin, softness = self.liftoff
-            for i, wheel in enumerate(car.wheel_bodies):
-                # The load fades over the signed deflection, as the catalogue's form has it:
-                # a wheel above its road carries min_force alone (the engine's contact, 0).
-                spring = car.kt[i] * _penetration(car, i)
-                contact = max(spring, 0.0)
-                excess = spring - fmin
-                band = softness * car.kt[i]
-                load = max(excess, 0.0)
-                if band > 0.0:
-                    load += band * math.log1p(math.exp(-abs(excess) / band))
-                extra = fmin + load - contact
-                if abs(extra) > 1e-9:
-                    mujoco.mj_applyFT(m, data, np.array([0.0, 0.0, extra]), np.zeros(3),
-                                      data.xpos[wheel], wheel, data.qfrc_passive)
-        elif self.glued:
-            # A bilateral tire: the spring and the contact damping pull where the unilateral
-            # contact gives no force (the wheel above its road, or a damper that would pull).
-            velocity = np.zeros(6)
-            for i, wheel in enumerate(car.wheel_bodies):
-                gap = _penetration(car, i)
-                mujoco.mj_objectVelocity(m, data, mujoco.mjtObj.mjOBJ_BODY, wheel, velocity, 0)
-                rate = data.qvel[car.plate_dadr[i]] - velocity[5]
-                pull = car.kt[i] * gap + car.ct[i] * rate
-                if gap < 0.0 or pull < 0.0:
-                    mujoco.mj_applyFT(m, data, np.array([0.0, 0.0, pull]),
-                                      np.zeros(3), data.xpos[wheel], wheel, data.qfrc_passive)
-
-
-def _penetration(car: _Car, corner: int) -> float:
-    """Return how deep a wheel sphere reaches into its road plate (m, > 0 in contact)."""
-    data = car.data
-    top = data.xpos[car.plate_bodies[corner]][2] + 0.5
-    return float(top - (data.xpos[car.wheel_bodies[corner]][2] - WHEEL_RADIUS))
-
-
 def _internal_rate(p: VehicleParams, effects: Mapping[str, Effect], rate_hz: float) -> float:
     """Return the internal rate that keeps RK4 accurate on the stiffest element (Hz)."""
     rates = [NOMINAL_SUBSTEPS * rate_hz]
@@ -547,7 +187,7 @@ def _internal_rate(p: VehicleParams, effects: Mapping[str, Effect], rate_hz: flo
     return rate
 
 
-def _rest(car: _Car, road: np.ndarray, forces: np.ndarray) -> None:
+def _rest(car: Car, road: np.ndarray, forces: np.ndarray) -> None:
     """Move the car (in place) to rest on plates at ``road`` under ``forces`` (effects on)."""
     m, data = car.model, car.data
     data.qvel[:] = 0.0
@@ -555,7 +195,7 @@ def _rest(car: _Car, road: np.ndarray, forces: np.ndarray) -> None:
     data.qfrc_applied[:] = 0.0
     data.qfrc_applied[car.susp_dadr] = -forces
     # Unknowns: heave, roll and pitch of the body (dofs 2..4 of the free joint), the joints.
-    start = _joint(m, 'body')[1]
+    start = joint_address(m, 'body')[1]
     free = [start + 2, start + 3, start + 4]
     dofs = free + [int(m.jnt_dofadr[j]) for j in range(m.njnt)
                    if m.jnt_type[j] == mujoco.mjtJoint.mjJNT_SLIDE
@@ -601,82 +241,6 @@ def _euler(quat: np.ndarray, omega_world: np.ndarray) -> tuple[np.ndarray, np.nd
     dtheta = body[:, 1] * cp - body[:, 2] * sp
     dphi = body[:, 0] + (body[:, 1] * sp + body[:, 2] * cp) * np.tan(theta)
     return np.column_stack([phi, theta]), np.column_stack([dphi, dtheta])
-
-
-def _cam_road(s: np.ndarray, z: np.ndarray, q: Mapping[str, float]) -> np.ndarray:
-    """Return the road seen through tandem superelliptic cams, on the uniform grid ``s``."""
-    ds = s[1] - s[0]
-    a, b, c = q['half_length'], q['height'], q['exponent']
-    offsets = np.arange(-int(math.ceil(a / ds)), int(math.ceil(a / ds)) + 1) * ds
-    u = np.minimum(np.abs(offsets) / a, 1.0)
-    drop = b * (1.0 - (1.0 - u ** c) ** (1.0 / c))
-    cam = np.max(np.stack([np.interp(s + off, s, z) - dz for off, dz in zip(offsets, drop)]),
-                 axis=0)
-    half = 0.5 * q['spacing']
-    return 0.5 * (np.interp(s - half, s, cam) + np.interp(s + half, s, cam))
-
-
-@numba.njit(cache=True)
-def _lerp_columns(start, step, values, where, out):  # pragma: no cover - jitted
-    last = values.shape[0] - 1
-    for i in range(where.shape[0]):
-        u = min(max((where[i] - start) / step, 0.0), float(last))
-        k = min(int(u), last - 1)
-        w = u - k
-        out[i] = values[k, i] + w * (values[k + 1, i] - values[k, i])
-
-
-class _Uniform:
-    """Linear interpolation of columns given on a uniform grid, held beyond its ends."""
-
-    def __init__(self, start: float, step: float, values: np.ndarray) -> None:
-        self.start, self.step = float(start), float(step)
-        self.values = np.ascontiguousarray(values, dtype=float)
-        if self.values.shape[0] < 2:
-            self.values = np.vstack([self.values, self.values])
-
-    def __call__(self, where: np.ndarray) -> np.ndarray:
-        """Return column ``i`` at ``where[i]``."""
-        out = np.empty(4)
-        _lerp_columns(self.start, self.step, self.values, np.asarray(where, dtype=float), out)
-        return out
-
-
-class _Road:
-    """The road under each plate as a function of time and the wheel's shift along the road."""
-
-    def __init__(self, scenario: Scenario, p: VehicleParams, time: np.ndarray,
-                 samples: np.ndarray, enveloping: Mapping[str, float] | None) -> None:
-        self.speed = float(scenario.speed)
-        self.s0 = float(scenario.distance(0.0))
-        self.offsets = np.array([0.0, 0.0, -p.wheelbase, -p.wheelbase])
-        dt = float(time[1] - time[0])
-        if enveloping is not None:
-            # The cams sweep the true profile, sampled finely in distance.
-            margin = enveloping['half_length'] + enveloping['spacing'] + 0.2
-            lo = self.s0 - p.wheelbase - margin
-            hi = float(scenario.distance(time[-1])) + margin
-            ds = 0.002
-            grid = lo + ds * np.arange(int(math.ceil((hi - lo) / ds)) + 1)
-            left, right = scenario.road.heights(grid)
-            left, right = (_cam_road(grid, np.asarray(side, dtype=float), enveloping)
-                           for side in (left, right))
-            self.mode = 'space'
-            self.table = _Uniform(lo, ds, np.column_stack([left, right, left, right]))
-        elif self.speed > 0:
-            # The surveyed samples lie speed * dt apart along the road under each wheel.
-            self.mode = 'samples'
-            self.offsets = np.zeros(4)
-            self.table = _Uniform(self.s0, self.speed * dt, samples)
-        else:
-            self.mode = 'time'
-            self.table = _Uniform(0.0, dt, samples)
-
-    def heights(self, t: float, shift: np.ndarray) -> np.ndarray:
-        """Return the plate heights at time ``t`` for wheels shifted by ``shift`` (m)."""
-        if self.mode == 'time':
-            return self.table(np.full(4, t))
-        return self.table(self.s0 + self.speed * t + self.offsets + shift)
 
 
 def _sensor_chain(signals: np.ndarray, fs: float, effects: Mapping[str, Effect]) -> np.ndarray:
@@ -742,78 +306,93 @@ def _run(scenario: Scenario, effects: Sequence[Effect | str], params: VehiclePar
     dt = 1.0 / rate_hz
     nsub = max(1, int(math.ceil(_internal_rate(real, chosen, rate_hz) / rate_hz - 1e-9)))
     h = dt / nsub
-    car = _build(chosen, real, h)
-    passive = _Forces(car, chosen, glued)
+    car = build_car(chosen, real, h)
+    passive = Forces(car, chosen, glued)
     time = np.arange(n) / rate_hz
     samples = scenario.wheel_heights(time, real.wheelbase)
     forces = np.ascontiguousarray(scenario.forces(time), dtype=float)
-    road = _Road(scenario, real, time, samples,
-                 chosen['tire_enveloping'].params if 'tire_enveloping' in chosen else None)
-    m, data = car.model, car.data
+    road = Road(scenario, real, time, samples,
+                chosen['tire_enveloping'].params if 'tire_enveloping' in chosen else None)
     previous = mujoco.get_mjcb_passive()
     mujoco.set_mjcb_passive(passive if passive.active else None)
     try:
-        # The static equilibrium on a level road is the reference of the states and travel.
-        _rest(car, np.zeros(4), np.zeros(4))
-        passive.d_eq = data.qpos[car.susp_qadr].copy()
-        passive.d0 = np.zeros(4)
-        body_ref = data.xpos[car.body_id].copy()
-        wheel_ref = np.array([data.xpos[w] for w in car.wheel_bodies])
-        first = road.heights(0.0, np.zeros(4))
-        if np.any(first != 0.0) or np.any(forces[0] != 0.0):
-            _rest(car, first, forces[0])
-            passive.d0 = data.qpos[car.susp_qadr] - passive.d_eq
+        body_ref, wheel_ref = _settle(car, passive, road, forces)
         chain = 'sensor_lowpass' in chosen or 'sensor_delay' in chosen
         keep = 1 if chain else nsub
-        total = (n - 1) * nsub + 1
-        stored = (total - 1) // keep + 1
-        record = np.empty((stored, m.nsensordata))
-        pen = np.empty((stored, 4))
-        plate_q, plate_d = car.plate_qadr, car.plate_dadr
-        susp_d = car.susp_dadr
-        wheels = car.wheel_bodies
-        slot = 0
-        # A reading at a kink of the road (a sample of its first-order hold) is the left limit,
-        # the core model's causal convention: the contact damping sees the slope of the step
-        # that ended there. MuJoCo evaluates a step's sensors with the plate velocity of the
-        # step to come, so with contact damping a sample's sensors are evaluated first with the
-        # slope before it (mj_forward: the passive forces depend on the state only).
-        damped = bool(np.any(car.model.pair_solref[:, 1] != 0.0))
-        left = np.zeros(4)
-        for step in range(total):
-            t = step * h
-            shift = data.xpos[wheels, 0] - wheel_ref[:, 0]
-            now = road.heights(t, shift)
-            right = (road.heights(t + h, shift) - now) / h
-            data.qpos[plate_q] = now
-            data.qfrc_applied[susp_d] = -forces[min(step // nsub, n - 1)]
-            reading = step % keep == 0
-            if reading and damped:
-                data.qvel[plate_d] = left
-                mujoco.mj_forward(m, data)
-                record[slot] = data.sensordata
-            data.qvel[plate_d] = right
-            mujoco.mj_step(m, data)
-            if reading:
-                if not damped:  # the step's first stage evaluated the sensors at time t
-                    record[slot] = data.sensordata
-                pen[slot] = now
-                slot += 1
-            left = right
-            passive.end_step()
+        record, pen = _drive(car, passive, road, forces, wheel_ref, n, nsub, keep, h)
     finally:
         mujoco.set_mjcb_passive(previous)
     return _assemble(car, scenario, real, chosen, time, samples, forces, record, pen, keep,
                      nsub, rate_hz, body_ref, wheel_ref, noise, seed, start_ns)
 
 
-def _assemble(car: _Car, scenario: Scenario, real: VehicleParams,
+def _settle(car: Car, passive: Forces, road: Road,
+            forces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Put the car at rest where the run starts; return the body's and wheels' reference."""
+    data = car.data
+    # The static equilibrium on a level road is the reference of the states and travel.
+    _rest(car, np.zeros(4), np.zeros(4))
+    passive.d_eq = data.qpos[car.susp_qadr].copy()
+    passive.d0 = np.zeros(4)
+    body_ref = data.xpos[car.body_id].copy()
+    wheel_ref = np.array([data.xpos[w] for w in car.wheel_bodies])
+    first = road.heights(0.0, np.zeros(4))
+    if np.any(first != 0.0) or np.any(forces[0] != 0.0):
+        _rest(car, first, forces[0])
+        passive.d0 = data.qpos[car.susp_qadr] - passive.d_eq
+    return body_ref, wheel_ref
+
+
+def _drive(car: Car, passive: Forces, road: Road, forces: np.ndarray, wheel_ref: np.ndarray,
+           n: int, nsub: int, keep: int, h: float) -> tuple[np.ndarray, np.ndarray]:
+    """Step the car over the road; return the sensor data and plate heights every ``keep``."""
+    m, data = car.model, car.data
+    total = (n - 1) * nsub + 1
+    stored = (total - 1) // keep + 1
+    record = np.empty((stored, m.nsensordata))
+    pen = np.empty((stored, 4))
+    plate_q, plate_d = car.plate_qadr, car.plate_dadr
+    susp_d = car.susp_dadr
+    wheels = car.wheel_bodies
+    slot = 0
+    # A reading at a kink of the road (a sample of its first-order hold) is the left limit,
+    # the core model's causal convention: the contact damping sees the slope of the step
+    # that ended there. MuJoCo evaluates a step's sensors with the plate velocity of the
+    # step to come, so with contact damping a sample's sensors are evaluated first with the
+    # slope before it (mj_forward: the passive forces depend on the state only).
+    damped = bool(np.any(car.model.pair_solref[:, 1] != 0.0))
+    left = np.zeros(4)
+    for step in range(total):
+        t = step * h
+        shift = data.xpos[wheels, 0] - wheel_ref[:, 0]
+        now = road.heights(t, shift)
+        right = (road.heights(t + h, shift) - now) / h
+        data.qpos[plate_q] = now
+        data.qfrc_applied[susp_d] = -forces[min(step // nsub, n - 1)]
+        reading = step % keep == 0
+        if reading and damped:
+            data.qvel[plate_d] = left
+            mujoco.mj_forward(m, data)
+            record[slot] = data.sensordata
+        data.qvel[plate_d] = right
+        mujoco.mj_step(m, data)
+        if reading:
+            if not damped:  # the step's first stage evaluated the sensors at time t
+                record[slot] = data.sensordata
+            pen[slot] = now
+            slot += 1
+        left = right
+        passive.end_step()
+    return record, pen
+
+
+def _assemble(car: Car, scenario: Scenario, real: VehicleParams,
               chosen: Mapping[str, Effect], time: np.ndarray, samples: np.ndarray,
               forces: np.ndarray, record: np.ndarray, plates: np.ndarray, keep: int, nsub: int,
               rate_hz: float, body_ref: np.ndarray, wheel_ref: np.ndarray,
               noise: SensorNoise | None, seed: int, start_ns: int) -> _Run:
     sl = car.sensor_slices
-    corners = ('fl', 'fr', 'rl', 'rr')
+    corners = CORNERS
     readings = np.column_stack(
         [record[:, sl['imu_acc']], record[:, sl['imu_gyro']]]
         + [record[:, sl[f'sprung_{c}']][:, 2] for c in corners]
@@ -914,7 +493,7 @@ def native_events(scenario: Scenario, effects: Sequence[Effect | str] = (),
         std`` (:data:`DEFAULT_NOISE` levels), else ``None``.
     """
     run = _run(scenario, effects, params, rate_hz, None, 0, 0)
-    corners = ('fl', 'fr', 'rl', 'rr')
+    corners = CORNERS
     dt = 1.0 / run.trace.rate_hz
     # Without load: above the road, or where the contact damping would pull (the unilateral
     # contact gives no force then: the tire_liftoff family's form).

@@ -10,52 +10,10 @@ column + offset``) and optionally the rate. :func:`load_map` validates it, :func
 reads every source with :mod:`ride7dof_ros.io.readers` and brings every channel onto one sample
 grid, :func:`to_trace` and :func:`write_import` turn the result into a recording.
 
-Map keys beyond INTERFACE.md's example
---------------------------------------
-A source may also give ``format`` (``text``, ``lvm``, ``mat``, ``mdf``; else from the suffix),
-``delimiter`` and ``decimal`` (text; else found from the data), ``time_scale`` (factor to
-seconds; else from the time header's unit, ``(ms)``, ``[s]``..., else 1) and ``time_offset``
-(s, added, to put the sources on a common start). A channel may be just its column, or give
-``column``, ``scale``, ``offset``, its own ``time`` column (one of several time/value pairs in
-a file) and ``zero`` (positions only, default true, see below). ``time`` may be left out where
-the format gives each column its time (LVM, MDF). A value column whose header states a unit
-other than the channel's SI unit (``(mm)``, ``[g]``...) with no ``scale`` given, and a text
-column that follows a time column other than the one it is given, are warned about.
-
-Bringing the sources onto one grid
-----------------------------------
-The grid runs at the map's ``rate`` (else the fastest channel's, from its median sample
-interval, to six significant digits) over the span every channel covers; it is anchored on the
-first channel sampled at that rate, whose samples are then copied unchanged. Each channel is cut
-into *segments* at its gaps (a sample interval over 1.5 times its median) and at its NaN
-samples, and each segment is resampled on its own, so nothing is ever interpolated across a gap
-or a NaN: grid points between two segments stay NaN and are reported.
-
-* **Faster than the grid (decimation).** An anti-alias low-pass comes first, else content above
-  the grid's Nyquist frequency would fold onto the band the model is fitted in: a linear-phase
-  Kaiser FIR designed at the channel's rate, flat to 0.1 % up to 0.8 times the grid's Nyquist
-  frequency and about 60 dB down from the Nyquist frequency on (measured: 59.3 dB for 1 kHz to
-  500 Hz, 60.4 dB for 2 kHz to 500 Hz), so what folds back is attenuated about 1000-fold. It
-  is applied forwards with its delay removed (zero phase), the segment extended past its ends
-  by its odd reflection (as :func:`scipy.signal.filtfilt` pads), which keeps value and slope
-  continuous, so offsets and ramps (displacements) do not ring at the ends (measured: a 4 mm,
-  1.3 Hz sine on a 3 mm offset, 1 kHz to 500 Hz, off by 1e-9 m in its first five samples);
-  a fast tone is distorted there, within half the filter's length of the end (37 ms at 1 kHz
-  to 500 Hz; measured: a 100 Hz sine 2.7 % off next to a NaN, 0.005 % beyond).
-  The filtered signal, still at the channel's rate, is then placed on the grid as below: copied
-  where the grid points are its samples, interpolated on the channel's own time stamps
-  otherwise (a slightly fast or drifting DAQ clock, a segment that starts between grid points
-  after a gap). Why not :func:`scipy.signal.resample_poly`: it computes the same outputs when
-  the grid falls on the channel's samples, but after a gap at an odd sample, or with a clock a
-  little off, its outputs lie between grid points and must be interpolated again at the grid's
-  rate, where a cubic spline is no longer accurate near the band edge (measured: a 100 Hz sine
-  from 1 kHz onto 500 Hz after a NaN at an odd sample, 0.9 % off; filtered at the source rate
-  and interpolated there, 0.005 %).
-* **At the grid rate or slower, or off the grid.** Interpolation, which cannot alias: a sensor
-  channel with a not-a-knot cubic spline (measured: shifting a sine at a tenth of the sample
-  rate by half a sample errs by 0.045 % of its amplitude, linear interpolation by 4.9 %);
-  inputs (road, force, speed) linearly, as a recording's road is first-order hold between
-  samples (INTERFACE.md). Samples already on the grid (within 0.1 % of a period) are copied.
+The map and its keys beyond INTERFACE.md's example are described in
+:mod:`ride7dof_ros.io.importmap`, the channels as measured and how they are brought onto the
+grid (anti-alias FIR, interpolation, gaps) in :mod:`ride7dof_ros.io.series`; this module makes
+the grid, starts the recording where the map says and turns the result into a recording.
 
 Positions
 ---------
@@ -130,42 +88,42 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
 import numpy as np
-import yaml
 
-from ride7dof_ros.errors import ImportDataError, Ride7dofError
-from ride7dof_ros.io.readers import (
-    FORMATS,
-    Column,
-    MeasuredFile,
-    TextFile,
-    open_measured,
-    shown,
-    split_unit,
+from ride7dof_ros.errors import ImportDataError
+from ride7dof_ros.io.importmap import (
+    IMU_CHANNELS,
+    ChannelMap,
+    ImportMap,
+    SourceMap,
+    channel_unit,
+    is_held,
+    is_input,
+    is_position,
+    layout_channels,
+    load_map,
 )
-
-#: The body IMU's channels (INTERFACE.md "Channels"), recorded together.
-IMU_CHANNELS = ('imu_ax', 'imu_ay', 'imu_az', 'imu_wx', 'imu_wy', 'imu_wz')
-
-#: Largest ratio of a channel's rate to the recording's (the anti-alias FIR grows with it).
-MAX_DECIMATION = 1000
+from ride7dof_ros.io.series import (
+    GAP_FACTOR,
+    MAX_DECIMATION,
+    PASSBAND_EDGE,
+    RATE_TOLERANCE,
+    STOPBAND_DB,
+    TIME_NAMES,
+    TIME_UNITS,
+    VALUE_UNITS,
+    Series,
+    antialias_filter,
+    read_series,
+    resample_series,
+    round_rate,
+)
 
 #: Most samples a recording's grid may hold (10 kHz for 2 hours).
 MAX_SAMPLES = 72_000_000
-
-#: A sample interval longer than this many median intervals is a gap.
-GAP_FACTOR = 1.5
-
-#: Relative tolerance of "the same rate" and "on the grid" (share of a period).
-RATE_TOLERANCE = 1e-3
-
-#: Attenuation (dB) of the anti-alias filter's stopband and its passband edge (share of Nyquist).
-STOPBAND_DB = 60.0
-PASSBAND_EDGE = 0.8
 
 #: A channel has left its held value when it is this many noise floors away (``start: release``):
 #: well above a hum (1.4 noise floors at its peak) and Gaussian noise (beyond 5 sigma once in
@@ -177,381 +135,6 @@ MAD_TO_SIGMA = 1.4826
 
 #: Share of the recording, at its end, whose mean is the settled value (``equilibrium: settled``).
 SETTLED_SHARE = 0.25
-
-#: Time units a header may state, and their factor to seconds.
-TIME_UNITS = {'s': 1.0, 'sec': 1.0, 'secs': 1.0, 'seconds': 1.0, 'ms': 1e-3, 'msec': 1e-3,
-              'us': 1e-6, 'µs': 1e-6, 'μs': 1e-6, 'ns': 1e-9, 'min': 60.0}
-
-#: Units a value column may state, per SI unit of a channel, and their factor to it.
-VALUE_UNITS = {'m': {'m': 1.0, 'mm': 1e-3, 'cm': 1e-2, 'um': 1e-6, 'µm': 1e-6, 'in': 0.0254},
-               'm/s^2': {'m/s^2': 1.0, 'm/s²': 1.0, 'm/s2': 1.0, 'g': 9.80665,
-                         'mm/s^2': 1e-3},
-               'rad/s': {'rad/s': 1.0, 'deg/s': math.pi / 180, '°/s': math.pi / 180,
-                         'dps': math.pi / 180},
-               'N': {'n': 1.0, 'kn': 1e3}, 'm/s': {'m/s': 1.0, 'km/h': 1 / 3.6}}
-
-_SOURCE_KEYS = {'file', 'time', 'channels', 'format', 'delimiter', 'decimal', 'time_scale',
-                'time_offset'}
-_CHANNEL_KEYS = {'column', 'scale', 'offset', 'time', 'zero'}
-_MAP_KEYS = {'vehicle', 'rate', 'no_road', 'speed', 'sources', 'start', 'equilibrium'}
-
-
-def channel_unit(name: str) -> str:
-    """Return the SI unit of channel ``name`` (INTERFACE.md "Channels")."""
-    if name.startswith('imu_w'):
-        return 'rad/s'
-    if name.startswith(('imu_a', 'sprung_', 'unsprung_')):
-        return 'm/s^2'
-    if name.startswith(('disp_', 'travel_', 'road_')):
-        return 'm'
-    return 'N' if name.startswith('force_') else 'm/s'
-
-
-def is_input(name: str) -> bool:
-    """Whether channel ``name`` is an input (road, force, speed) rather than a sensor."""
-    return name.startswith(('road_', 'force_')) or name == 'speed'
-
-
-def is_position(name: str) -> bool:
-    """Whether channel ``name`` is a position measured from where the recording starts."""
-    return name.startswith(('disp_', 'travel_', 'road_'))
-
-
-def layout_channels(layout: str) -> tuple[str, ...]:
-    """Return every channel an import map may name for ``layout``: sensors, then inputs."""
-    from ride7dof_ros.core.layout import LAYOUTS
-    from ride7dof_ros.core.sensors import layout_channels as sensor_channels
-
-    corners = LAYOUTS[layout].corners
-    return (sensor_channels(layout) + tuple(f'{kind}_{c}' for kind in ('road', 'force')
-                                            for c in corners) + ('speed',))
-
-
-@dataclasses.dataclass(frozen=True)
-class ChannelMap:
-    """
-    One mapped channel: ``value = scale * column + offset``.
-
-    Attributes
-    ----------
-    name : str
-        The channel (INTERFACE.md "Channels").
-    column : int or str
-        0-based column index or exact header / variable / signal name.
-    scale : float
-        Factor to the channel's SI unit (e.g. 0.001 for mm to m).
-    offset : float
-        Added after scaling, in the channel's SI unit.
-    time : int or str or None
-        This channel's own time column, instead of its source's.
-    zero : bool
-        Subtract the first finite value (positions: default True).
-    """
-
-    name: str
-    column: int | str
-    scale: float = 1.0
-    offset: float = 0.0
-    time: int | str | None = None
-    zero: bool = False
-    scale_given: bool = False
-
-
-@dataclasses.dataclass(frozen=True)
-class SourceMap:
-    """
-    One measured file and its channels.
-
-    Attributes
-    ----------
-    file : Path
-        The file (resolved against the map's folder).
-    time : int or str or None
-        Its time column (s); None where the format gives each column its time (LVM, MDF).
-    channels : tuple of ChannelMap
-        The channels it provides.
-    format : str or None
-        ``text``, ``lvm``, ``mat`` or ``mdf``; None: from the suffix.
-    delimiter, decimal : str or None
-        Of delimited text; None: found from the data.
-    time_scale : float or None
-        Factor of the time column to seconds; None: from the header's unit, else 1.
-    time_offset : float
-        Added to the scaled time (s), to put the sources on a common start.
-    """
-
-    file: Path
-    time: int | str | None
-    channels: tuple[ChannelMap, ...]
-    format: str | None = None
-    delimiter: str | None = None
-    decimal: str | None = None
-    time_scale: float | None = None
-    time_offset: float = 0.0
-
-
-@dataclasses.dataclass(frozen=True)
-class ImportMap:
-    """
-    A validated import map.
-
-    Attributes
-    ----------
-    path : Path
-        The map file.
-    vehicle : Path or None
-        The vehicle YAML (None: the nominal full car).
-    layout : str
-        The vehicle's layout.
-    corners : tuple of str
-        Its corners.
-    rate : float or None
-        Sample rate of the recording (Hz); None: the fastest channel's.
-    no_road : bool
-        A free response: no road channel, the model starts from the measured state.
-    speed : float
-        Constant forward speed (m/s) unless a ``speed`` channel is mapped.
-    sources : tuple of SourceMap
-        The measured files.
-    start : float or str or None
-        Where the recording starts: seconds on the sources' clock, ``'release'`` (a drop test's
-        release, :func:`detect_release`) or None (the start of the span every source covers).
-    equilibrium : str or None
-        ``'settled'``: each position sensor's zero at its settled value (module docstring);
-        None: the map's offsets.
-    """
-
-    path: Path
-    vehicle: Path | None
-    layout: str
-    corners: tuple[str, ...]
-    rate: float | None
-    no_road: bool
-    speed: float
-    sources: tuple[SourceMap, ...]
-    start: float | str | None = None
-    equilibrium: str | None = None
-
-
-def _fail(where: str, problem: str) -> ImportDataError:
-    return ImportDataError(f'{where}: {" ".join(problem.split())}')
-
-
-def _number(where: str, value: Any, positive: bool = False) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(
-            value) or (positive and value <= 0):
-        kind = 'a positive number' if positive else 'a finite number'
-        raise _fail(where, f'must be {kind}, got {value!r}')
-    return float(value)
-
-
-def _column_key(where: str, value: Any) -> int | str:
-    if isinstance(value, bool) or not isinstance(value, (int, str)) or (
-            isinstance(value, int) and value < 0) or (isinstance(value, str)
-                                                      and not value.strip()):
-        raise _fail(where, f'must be a 0-based column index or a column name, got {value!r}')
-    return value
-
-
-def _keys(where: str, mapping: Any, allowed: set[str]) -> Mapping:
-    if not isinstance(mapping, Mapping):
-        raise _fail(where, f'must be a mapping, got {mapping!r}')
-    unknown = sorted(str(k) for k in mapping if k not in allowed)
-    if unknown:
-        raise _fail(where, f'unknown key(s) {", ".join(unknown)}; known: '
-                           f'{", ".join(sorted(allowed))}')
-    return mapping
-
-
-def _vehicle_layout(where: str, path: Path) -> tuple[str, tuple[str, ...]]:
-    """Return the layout name and corners of the vehicle YAML at ``path`` (validated)."""
-    from ride7dof_ros.core.vehicle import VehicleParams
-
-    try:
-        params = VehicleParams.from_yaml(path)
-    except Ride7dofError as err:
-        message = ' '.join(str(err).split())
-        raise _fail(where, message if str(path) in message else f'{path}: {message}') from err
-    return params.layout, tuple(params.corners)
-
-
-def load_map(path: str | Path) -> ImportMap:
-    """
-    Read and validate an import map.
-
-    Parameters
-    ----------
-    path : str or Path
-        The map YAML; the files it names are relative to its folder.
-
-    Returns
-    -------
-    ImportMap
-        The validated map (the files themselves are read by :func:`import_map`).
-
-    Raises
-    ------
-    ImportDataError
-        Naming the map, the key and the problem.
-    """
-    path = Path(path)
-    try:
-        data = yaml.safe_load(path.read_text())
-    except OSError as err:
-        raise _fail(str(path), f'cannot read the import map: {err.strerror or err}') from err
-    except yaml.YAMLError as err:
-        raise _fail(str(path), f'not valid YAML: {" ".join(str(err).split())}') from err
-    where = str(path)
-    data = _keys(where, data, _MAP_KEYS)
-    base = path.parent
-    vehicle = None
-    layout, corners = 'full', ('fl', 'fr', 'rl', 'rr')
-    if data.get('vehicle') is not None:
-        if not isinstance(data['vehicle'], str):
-            raise _fail(f'{where}: vehicle', f'must be a file name, got {data["vehicle"]!r}')
-        vehicle = base / data['vehicle']
-        layout, corners = _vehicle_layout(f'{where}: vehicle', vehicle)
-    rate = data.get('rate')
-    if rate is not None:
-        rate = _number(f'{where}: rate', rate, positive=True)
-    no_road = data.get('no_road', False)
-    if not isinstance(no_road, bool):
-        raise _fail(f'{where}: no_road', f'must be true or false, got {no_road!r}')
-    speed = _number(f'{where}: speed', data.get('speed', 0.0))
-    start = data.get('start')
-    if start is not None and start != 'release':
-        if isinstance(start, str):
-            raise _fail(f'{where}: start', f"must be a time (s) or 'release', got {start!r}")
-        start = _number(f'{where}: start', start)
-    equilibrium = data.get('equilibrium')
-    if equilibrium not in (None, 'settled'):
-        raise _fail(f'{where}: equilibrium', f"must be 'settled' (or left out), got "
-                                             f'{equilibrium!r}')
-    raw_sources = data.get('sources')
-    if not isinstance(raw_sources, list) or not raw_sources:
-        raise _fail(f'{where}: sources', f'must be a non-empty list of files, got '
-                                         f'{raw_sources!r}')
-    known = layout_channels(layout)
-    sources, seen = [], {}
-    for i, raw in enumerate(raw_sources):
-        at = f'{where}: sources[{i}]'
-        raw = _keys(at, raw, _SOURCE_KEYS)
-        if not isinstance(raw.get('file'), str) or not raw['file'].strip():
-            raise _fail(f'{at}.file', f'must be a file name, got {raw.get("file")!r}')
-        fmt = raw.get('format')
-        if fmt is not None and fmt not in set(FORMATS.values()):
-            names = ', '.join(sorted(set(FORMATS.values())))
-            raise _fail(f'{at}.format', f'must be one of {names}, got {fmt!r}')
-        time = raw.get('time')
-        if time is not None:
-            time = _column_key(f'{at}.time', time)
-        chans = _keys(f'{at}.channels', raw.get('channels'), set(known))
-        if not chans:
-            raise _fail(f'{at}.channels', 'maps no channel')
-        channels = []
-        for name, spec in chans.items():
-            cat = f'{at}.channels.{name}'
-            if name in seen:
-                raise _fail(cat, f'is mapped twice (also in sources[{seen[name]}])')
-            seen[name] = i
-            if isinstance(spec, (int, str)) and not isinstance(spec, bool):
-                spec = {'column': spec}
-            spec = _keys(cat, spec, _CHANNEL_KEYS)
-            if 'column' not in spec:
-                raise _fail(cat, 'lacks its column')
-            zero = spec.get('zero', is_position(name))
-            if not isinstance(zero, bool):
-                raise _fail(f'{cat}.zero', f'must be true or false, got {zero!r}')
-            if zero and not is_position(name):
-                raise _fail(f'{cat}.zero', 'applies to positions only (disp_*, travel_*, '
-                                           'road_*)')
-            channel_time = spec.get('time')
-            if channel_time is not None:
-                channel_time = _column_key(f'{cat}.time', channel_time)
-            channels.append(ChannelMap(
-                name=name, column=_column_key(f'{cat}.column', spec['column']),
-                scale=_number(f'{cat}.scale', spec.get('scale', 1.0)),
-                offset=_number(f'{cat}.offset', spec.get('offset', 0.0)),
-                time=channel_time, zero=zero, scale_given='scale' in spec))
-        time_scale = raw.get('time_scale')
-        if time_scale is not None:
-            time_scale = _number(f'{at}.time_scale', time_scale, positive=True)
-        for key in ('delimiter', 'decimal'):
-            if raw.get(key) is not None and not isinstance(raw[key], str):
-                raise _fail(f'{at}.{key}', f'must be a string, got {raw[key]!r}')
-        sources.append(SourceMap(
-            file=base / raw['file'], time=time, channels=tuple(channels), format=fmt,
-            delimiter=raw.get('delimiter'), decimal=raw.get('decimal'),
-            time_scale=time_scale,
-            time_offset=_number(f'{at}.time_offset', raw.get('time_offset', 0.0))))
-    roads = [f'road_{c}' for c in corners]
-    mapped_roads = [r for r in roads if r in seen]
-    if no_road and mapped_roads:
-        raise _fail(f'{where}: no_road', f'is true but the map gives {", ".join(mapped_roads)}')
-    if not no_road and len(mapped_roads) < len(roads):
-        missing = [r for r in roads if r not in seen]
-        raise _fail(f'{where}: sources', f'map no {", ".join(missing)}: the road under every '
-                                         f'tire is needed (set no_road: true for a free '
-                                         f'response such as a drop test)')
-    imu = [name for name in IMU_CHANNELS if name in seen]
-    if imu and len(imu) < len(IMU_CHANNELS):
-        missing = [name for name in IMU_CHANNELS if name not in seen]
-        raise _fail(f'{where}: sources', f'map {", ".join(imu)} but not {", ".join(missing)}: '
-                                         f'the body IMU is recorded as one sensor_msgs/Imu, so '
-                                         f'map all six imu_* channels or none')
-    if not any(not is_input(name) for name in seen):
-        raise _fail(f'{where}: sources', 'map no sensor channel (only inputs)')
-    if 'speed' in seen and 'speed' in data:
-        raise _fail(f'{where}: speed', 'is given as a constant and mapped as a channel')
-    positions = [c for source in sources for c in source.channels if _is_held(c.name)]
-    if start == 'release' and not positions:
-        raise _fail(f'{where}: start', "is 'release' but the map gives no position sensor "
-                                       '(disp_*, travel_*) to find it from')
-    if equilibrium is not None:
-        if not positions:
-            raise _fail(f'{where}: equilibrium', 'is settled but the map gives no position '
-                                                 'sensor (disp_*, travel_*)')
-        given = [c.name for c in positions if c.offset != 0.0]
-        if given:
-            raise _fail(f'{where}: equilibrium', f'is settled, which sets the offsets of the '
-                                                 f'positions, but {", ".join(given)} give an '
-                                                 f'offset of their own; remove one or the other')
-    return ImportMap(path=path, vehicle=vehicle, layout=layout, corners=corners, rate=rate,
-                     no_road=no_road, speed=speed, sources=tuple(sources), start=start,
-                     equilibrium=equilibrium)
-
-
-def _is_held(name: str) -> bool:
-    """Whether channel ``name`` is a position sensor (what release and equilibrium use)."""
-    return name.startswith(('disp_', 'travel_'))
-
-
-@dataclasses.dataclass
-class Series:
-    """
-    One channel as measured: time stamps and values, before the grid.
-
-    Attributes
-    ----------
-    name : str
-        The channel.
-    where : str
-        ``file: column 'key'``, for messages.
-    time : ndarray
-        Time stamps (s), finite and strictly increasing.
-    values : ndarray
-        Values in the channel's SI unit, NaN kept.
-    """
-
-    name: str
-    where: str
-    time: np.ndarray
-    values: np.ndarray
-
-    @property
-    def period(self) -> float:
-        """Median sample interval (s)."""
-        return float(np.median(np.diff(self.time)))
 
 
 @dataclasses.dataclass
@@ -597,207 +180,6 @@ class Imported:
     dropped: float = 0.0
     release: dict | None = None
     equilibrium: dict[str, float] = dataclasses.field(default_factory=dict)
-
-
-def _time_scale(source: SourceMap, unit: str, where: str, warnings: list[str]) -> float:
-    if source.time_scale is not None:
-        return source.time_scale
-    if unit and unit.strip().lower() in TIME_UNITS:
-        return TIME_UNITS[unit.strip().lower()]
-    if unit:
-        warnings.append(f'{where}: time unit {unit!r} not known; taken as seconds (set '
-                        f'time_scale)')
-    return 1.0
-
-
-def _unit_check(chan: ChannelMap, column: Column, where: str, warnings: list[str]) -> None:
-    unit = (column.unit or split_unit(column.name)[1]).strip()
-    si = channel_unit(chan.name)
-    factors = VALUE_UNITS[si]
-    factor = factors.get(unit.lower()) if unit else None
-    if factor is not None and factor != 1.0 and not chan.scale_given:
-        warnings.append(f'{where}: column is in {unit} but {chan.name} is in {si} and no scale '
-                        f'is given; set scale: {factor:.6g}')
-
-
-#: Header names (case-insensitive, without the unit) of a time column.
-TIME_NAMES = frozenset({'t', 'time', 'times', 'timestamp', 'zeit', 'x_value', 'sec', 'seconds'})
-
-
-def _pair_check(measured: MeasuredFile, chan: ChannelMap, key: int | str | None,
-                time: np.ndarray, where: str, warnings: list[str]) -> None:
-    """
-    Warn when a text column follows a time column other than the one it is given.
-
-    Files of time/value pairs (a rig's scopes) give each value column its own time; when the
-    column just before ``chan``'s is a time column that differs from ``key``'s by more than 1 %
-    of a sample interval, the map likely needs ``time:`` on this channel.
-    """
-    if not isinstance(measured, TextFile) or key is None:
-        return
-    j, k = measured.find(chan.column), measured.find(key)
-    if j == 0 or j - 1 == k:
-        return
-    left = measured.column(j - 1)
-    name, unit = split_unit(left.name)
-    if name.casefold() not in TIME_NAMES and unit.lower() not in TIME_UNITS:
-        return
-    both = np.isfinite(left.values) & np.isfinite(time)
-    if np.sum(both) < 2:
-        return
-    period = float(np.median(np.abs(np.diff(time[both])))) or 1.0
-    off = float(np.max(np.abs(left.values[both] - time[both])))
-    if off > 0.01 * period:
-        warnings.append(f'{where}: follows time column {j - 1} ({shown(left.name)}), which '
-                        f'differs from the time column {key!r} it is given by up to {off:.6g} '
-                        f'(file units); if that is the time of these values, set time: '
-                        f'{j - 1} on {chan.name}')
-
-
-def read_series(source: SourceMap, warnings: list[str]) -> list[Series]:
-    """
-    Read the channels of one source as time stamps and scaled values.
-
-    Drops samples without a finite time (reported), refuses time that goes backwards or
-    repeats.
-    """
-    options = {k: v for k, v in (('delimiter', source.delimiter),
-                                 ('decimal', source.decimal)) if v is not None}
-    with open_measured(source.file, source.format, **options) as measured:
-        return [_read_channel(source, measured, chan, warnings) for chan in source.channels]
-
-
-def _read_channel(source: SourceMap, measured: MeasuredFile, chan: ChannelMap,
-                  warnings: list[str]) -> Series:
-    """Return one mapped channel of an open file as a :class:`Series`."""
-    column = measured.column(chan.column)
-    where = f'{source.file}: column {chan.column!r}'
-    key = chan.time if chan.time is not None else source.time
-    time_raw = measured.time_of(column, key)
-    scale = _time_scale(source, measured.time_unit(column, key),
-                        f'{source.file}: time column {key!r}', warnings)
-    time = np.asarray(time_raw, dtype=float) * scale + source.time_offset
-    values = chan.scale * np.asarray(column.values, dtype=float) + chan.offset
-    _unit_check(chan, column, where, warnings)
-    _pair_check(measured, chan, key, np.asarray(time_raw, dtype=float), where, warnings)
-    values[~np.isfinite(values)] = np.nan
-    good = np.isfinite(time)
-    if not np.all(good):
-        lost = int(np.sum(~good & np.isfinite(values)))
-        if lost:
-            warnings.append(f'{where}: {lost} values without a time stamp (time column '
-                            f'{key!r} empty or NaN) dropped')
-        time, values = time[good], values[good]
-    if len(time) < 2:
-        raise ImportDataError(f'{where}: fewer than two samples with a time stamp')
-    step = np.diff(time)
-    bad = np.flatnonzero(step <= 0)
-    if len(bad):
-        k = int(bad[0])
-        problem = 'repeats' if step[k] == 0 else 'goes backwards'
-        raise ImportDataError(f'{where}: time ({key!r}) {problem} at sample {k + 1} '
-                              f'({time[k]:.9g} s then {time[k + 1]:.9g} s)')
-    if not np.any(np.isfinite(values)):
-        raise ImportDataError(f'{where}: holds no finite value')
-    return Series(name=chan.name, where=where, time=time, values=values)
-
-
-def _round_rate(rate: float) -> float:
-    return float(f'{rate:.6g}')
-
-
-def antialias_filter(ratio: float) -> np.ndarray:
-    """
-    Return the anti-alias FIR for a grid at ``ratio`` times a channel's rate (< 1).
-
-    Designed at the channel's rate (unit DC gain, odd length, linear phase): passband to
-    :data:`PASSBAND_EDGE` of the grid's Nyquist frequency, :data:`STOPBAND_DB` dB down from it
-    on, Kaiser window.
-    """
-    from scipy.signal import firwin, kaiserord
-
-    nyquist = ratio  # the grid's Nyquist frequency, as a share of the channel's
-    numtaps, beta = kaiserord(STOPBAND_DB, (1.0 - PASSBAND_EDGE) * nyquist)
-    numtaps |= 1
-    return firwin(numtaps, 0.5 * (1.0 + PASSBAND_EDGE) * nyquist, window=('kaiser', beta))
-
-
-def _lowpass(values: np.ndarray, taps: np.ndarray) -> np.ndarray:
-    """Filter ``values`` with ``taps``, zero phase, the ends extended by odd reflection."""
-    from scipy.signal import oaconvolve
-
-    if len(values) < 2:
-        return values
-    pad = len(taps) // 2
-    padded = np.pad(values, pad, mode='reflect', reflect_type='odd')
-    return oaconvolve(padded, taps, mode='valid')
-
-
-def _segments(series: Series) -> list[tuple[int, int]]:
-    """Return (first, last) index of each run of finite values without a gap in time."""
-    finite = np.isfinite(series.values)
-    link = finite[1:] & finite[:-1] & (np.diff(series.time) <= GAP_FACTOR * series.period)
-    starts = np.flatnonzero(finite & ~np.concatenate([[False], link]))
-    ends = np.flatnonzero(finite & ~np.concatenate([link, [False]]))
-    return [(int(a), int(b)) for a, b in zip(starts, ends)]
-
-
-def _place(t: np.ndarray, v: np.ndarray, grid: np.ndarray, out: np.ndarray, kind: str,
-           dt: float) -> str:
-    """Put the gap-free samples ``(t, v)`` on the grid points they span; return how."""
-    from scipy.interpolate import CubicSpline
-
-    inside = np.flatnonzero((grid >= t[0] - RATE_TOLERANCE * dt)
-                            & (grid <= t[-1] + RATE_TOLERANCE * dt))
-    if len(inside) == 0:
-        return 'none'
-    if len(t) == 1:
-        out[inside] = v[0]
-        return 'copied'
-    tg = grid[inside]
-    near = np.clip(np.searchsorted(t, tg), 1, len(t) - 1)
-    near = np.where(np.abs(t[near - 1] - tg) <= np.abs(t[near] - tg), near - 1, near)
-    if np.all(np.abs(t[near] - tg) < RATE_TOLERANCE * dt):  # every grid point is a sample
-        out[inside] = v[near]
-        return 'copied'
-    tq = np.clip(grid[inside], t[0], t[-1])
-    if kind == 'cubic' and len(t) >= 4 and np.all(np.diff(t) > 0):
-        out[inside] = CubicSpline(t, v)(tq)
-        return 'cubic spline'
-    out[inside] = np.interp(tq, t, v)
-    return 'linear'
-
-
-def resample_series(series: Series, grid: np.ndarray, rate: float) -> tuple[np.ndarray, str]:
-    """
-    Return ``series`` on ``grid`` (NaN where it has no samples) and how it was resampled.
-
-    See the module docstring: an anti-alias low-pass at the channel's rate when it is faster
-    than the grid, then the samples at the grid points copied, or cubic (sensors) or linear
-    (inputs) interpolation, segment by segment.
-    """
-    dt = 1.0 / rate
-    out = np.full(len(grid), np.nan)
-    kind = 'linear' if is_input(series.name) else 'cubic'
-    src_rate = 1.0 / series.period
-    how = set()
-    taps = None
-    if src_rate > rate * (1.0 + RATE_TOLERANCE):
-        if src_rate > MAX_DECIMATION * rate:
-            raise ImportDataError(f'{series.where}: sampled at {src_rate:.6g} Hz, more than '
-                                  f'{MAX_DECIMATION} times the {rate:.6g} Hz of the '
-                                  f'recording; check its time column (time_scale) or set the '
-                                  f'rate in the map')
-        taps = antialias_filter(rate / src_rate)
-        how.add('anti-alias FIR')
-    for first, last in _segments(series):
-        t = series.time[first:last + 1]
-        v = series.values[first:last + 1]
-        if taps is not None:
-            v = _lowpass(v, taps)
-        how.add(_place(t, v, grid, out, kind, dt))
-    how.discard('none')
-    return out, ' + '.join(sorted(how)) or 'none'
 
 
 def _held_departure(values: np.ndarray, floors: float) -> tuple[int, float, float] | None:
@@ -863,7 +245,7 @@ def detect_release(series: list[Series], floors: float = RELEASE_NOISE_FLOORS) -
     channel first reaches half its largest excursion, found by iteration.
     """
     found: dict[str, dict] = {}
-    used = [s for s in series if _is_held(s.name)]
+    used = [s for s in series if is_held(s.name)]
     if not used:
         raise ImportDataError('start: release needs a position sensor (disp_*, travel_*)')
     for s in used:
@@ -932,30 +314,9 @@ def _runs(missing: np.ndarray) -> list[tuple[int, int]]:
     return list(zip(np.flatnonzero(edges == 1), np.flatnonzero(edges == -1) - 1))
 
 
-def import_map(spec: ImportMap | str | Path) -> Imported:
-    """
-    Read every source of an import map and bring its channels onto one grid.
-
-    Parameters
-    ----------
-    spec : ImportMap or str or Path
-        A validated map or the path of its YAML.
-
-    Returns
-    -------
-    Imported
-        The channels on the grid, with what was reported.
-
-    Raises
-    ------
-    ImportDataError
-        Naming the file, column and problem.
-    """
-    if not isinstance(spec, ImportMap):
-        spec = load_map(spec)
-    warnings: list[str] = []
-    series = [s for source in spec.sources for s in read_series(source, warnings)]
-    rate = spec.rate or _round_rate(max(1.0 / s.period for s in series))
+def _grid(spec: ImportMap, series: list[Series]) -> tuple[np.ndarray, float]:
+    """Return the grid every channel goes onto (s, the sources' clock) and its rate (Hz)."""
+    rate = spec.rate or round_rate(max(1.0 / s.period for s in series))
     start = max(float(s.time[0]) for s in series)
     end = min(float(s.time[-1]) for s in series)
     if end <= start:
@@ -979,7 +340,34 @@ def import_map(spec: ImportMap | str | Path) -> Imported:
     if n < 2:
         raise ImportDataError(f'{spec.path}: the span every source covers ({start:.6g} to '
                               f'{end:.6g} s) holds fewer than two samples at {rate:.6g} Hz')
-    grid = origin + np.arange(n) * dt
+    return origin + np.arange(n) * dt, rate
+
+
+def import_map(spec: ImportMap | str | Path) -> Imported:
+    """
+    Read every source of an import map and bring its channels onto one grid.
+
+    Parameters
+    ----------
+    spec : ImportMap or str or Path
+        A validated map or the path of its YAML.
+
+    Returns
+    -------
+    Imported
+        The channels on the grid, with what was reported.
+
+    Raises
+    ------
+    ImportDataError
+        Naming the file, column and problem.
+    """
+    if not isinstance(spec, ImportMap):
+        spec = load_map(spec)
+    warnings: list[str] = []
+    series = [s for source in spec.sources for s in read_series(source, warnings)]
+    grid, rate = _grid(spec, series)
+    origin, dt = float(grid[0]), 1.0 / rate
     first_index, release = _start_index(spec, series, grid, rate)
     for s in series:
         cut = [what for what, amount in (('start', origin - s.time[0]),
@@ -987,42 +375,47 @@ def import_map(spec: ImportMap | str | Path) -> Imported:
         if cut:
             warnings.append(f'{s.where}: {" and ".join(cut)} outside the span every source '
                             f'covers ({origin:.6g} to {grid[-1]:.6g} s) dropped')
-    channels, resampling, gaps, initial, settled = {}, {}, [], {}, {}
-    start = float(grid[first_index])
-    time = grid[first_index:] - start
-    n = len(time)
+    out = Imported(time=grid[first_index:] - float(grid[first_index]),
+                   origin=float(grid[first_index]), rate=rate, channels={}, warnings=warnings,
+                   gaps=[], initial={}, resampling={},
+                   dropped=float(grid[first_index]) - origin, release=release)
     zero = {c.name: c.zero for source in spec.sources for c in source.channels}
     for s in series:
         values, how = resample_series(s, grid, rate)
-        values = values[first_index:]
-        resampling[s.name] = how
-        missing = ~np.isfinite(values)
-        if np.all(missing):
-            raise ImportDataError(f'{s.where}: no finite value inside the span every source '
-                                  f'covers from the start ({start:.6g} to {grid[-1]:.6g} s)')
-        runs = _runs(missing)
-        for first, last in runs:
-            gaps.append({'channel': s.name, 'start': float(time[first]),
+        out.resampling[s.name] = how
+        out.channels[s.name] = _on_grid(spec, s, values[first_index:], grid, zero[s.name], out)
+    return out
+
+
+def _on_grid(spec: ImportMap, s: Series, values: np.ndarray, grid: np.ndarray, zero: bool,
+             out: Imported) -> np.ndarray:
+    """Return a resampled channel from the start, its gaps reported and its zero subtracted."""
+    time, start = out.time, out.origin
+    n = len(time)
+    missing = ~np.isfinite(values)
+    if np.all(missing):
+        raise ImportDataError(f'{s.where}: no finite value inside the span every source '
+                              f'covers from the start ({start:.6g} to {grid[-1]:.6g} s)')
+    runs = _runs(missing)
+    for first, last in runs:
+        out.gaps.append({'channel': s.name, 'start': float(time[first]),
                          'end': float(time[last]), 'samples': int(last - first + 1)})
-        if runs:
-            warnings.append(f'{s.where}: {s.name} has {int(np.sum(missing))} of {n} grid '
+    if runs:
+        out.warnings.append(f'{s.where}: {s.name} has {int(np.sum(missing))} of {n} grid '
                             f'samples without data in {len(runs)} run(s), the first at '
                             f'{time[runs[0][0]]:.4f} s (gaps or NaN); kept as NaN')
-        if spec.equilibrium == 'settled' and _is_held(s.name):
-            settled[s.name] = settled_value(values)
-            if not math.isfinite(settled[s.name]):
-                raise ImportDataError(f'{s.where}: equilibrium: settled: {s.name} has no '
-                                      f'finite value in the last {SETTLED_SHARE:g} of the '
-                                      f'recording')
-            values = values - settled[s.name]
-        if zero[s.name]:
-            first = float(values[np.flatnonzero(~missing)[0]])
-            initial[s.name] = first
-            values = values - first
-        channels[s.name] = values
-    return Imported(time=time, origin=start, rate=rate, channels=channels, warnings=warnings,
-                    gaps=gaps, initial=initial, resampling=resampling,
-                    dropped=start - origin, release=release, equilibrium=settled)
+    if spec.equilibrium == 'settled' and is_held(s.name):
+        out.equilibrium[s.name] = settled_value(values)
+        if not math.isfinite(out.equilibrium[s.name]):
+            raise ImportDataError(f'{s.where}: equilibrium: settled: {s.name} has no '
+                                  f'finite value in the last {SETTLED_SHARE:g} of the '
+                                  f'recording')
+        values = values - out.equilibrium[s.name]
+    if zero:
+        first = float(values[np.flatnonzero(~missing)[0]])
+        out.initial[s.name] = first
+        values = values - first
+    return values
 
 
 def to_trace(spec: ImportMap, data: Imported):
@@ -1087,3 +480,12 @@ def write_import(map_path: str | Path, out: str | Path):
     trace = to_trace(spec, data)
     write_recording(trace, out)
     return trace, data
+
+
+__all__ = ['GAP_FACTOR', 'IMU_CHANNELS', 'MAD_TO_SIGMA', 'MAX_DECIMATION', 'MAX_SAMPLES',
+           'PASSBAND_EDGE', 'RATE_TOLERANCE', 'RELEASE_NOISE_FLOORS', 'SETTLED_SHARE',
+           'STOPBAND_DB', 'TIME_NAMES', 'TIME_UNITS', 'VALUE_UNITS', 'ChannelMap', 'ImportMap',
+           'Imported', 'Series', 'SourceMap', 'antialias_filter', 'channel_unit',
+           'detect_release', 'import_map', 'is_input', 'is_position', 'layout_channels',
+           'load_map', 'read_series', 'resample_series', 'settled_value', 'to_trace',
+           'write_import']

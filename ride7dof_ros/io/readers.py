@@ -29,12 +29,15 @@ LabVIEW LVM (``.lvm``)
     channel is its time, with ``No`` each channel's time is ``X0 + k Delta_X``. Segments with the
     same columns are concatenated. Column indices count every data column, X columns included.
 MATLAB MAT (``.mat``)
-    Versions 4 to 7 with :func:`scipy.io.loadmat`, version 7.3 (HDF5) with ``h5py``. A column is
-    a variable: a vector, ``name[:, k]`` (column ``k``, 0-based, of a matrix with samples in
-    rows) or ``name[k, :]``; fields of structs are reached with dots (``run1.road``).
+    Versions 4 to 7 with :func:`scipy.io.loadmat`, version 7.3 (HDF5) with ``h5py`` (the
+    ``mdf`` extra: without it a v7.3 file raises :class:`~ride7dof_ros.errors.MissingExtraError`,
+    the older versions are read all the same). A column is a variable: a vector,
+    ``name[:, k]`` (column ``k``, 0-based, of a matrix with samples in rows) or ``name[k, :]``;
+    fields of structs are reached with dots (``run1.road``).
 ASAM MDF (``.mf4``, ``.mdf``)
-    With ``asammdf``. A column is a channel name; its time base is its channel group's master
-    channel unless another channel of the same group is named as the time.
+    With ``asammdf`` (the ``mdf`` extra, else :class:`~ride7dof_ros.errors.MissingExtraError`).
+    A column is a channel name; its time base is its channel group's master channel unless
+    another channel of the same group is named as the time.
 
 Compressed text
 ---------------
@@ -58,7 +61,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ride7dof_ros.errors import ImportDataError
+from ride7dof_ros.errors import ImportDataError, missing_extra
 
 #: File suffixes of each format.
 FORMATS = {'.csv': 'text', '.tsv': 'text', '.txt': 'text', '.dat': 'text', '.lvm': 'lvm',
@@ -560,11 +563,13 @@ class MatFile(MeasuredFile):
 
     def __init__(self, path: Path) -> None:
         super().__init__(path)
-        import h5py
-
+        try:  # the optional 'mdf' extra, for v7.3 files only
+            import h5py
+        except ModuleNotFoundError:
+            h5py = None
         self._h5 = None
         self._vars: dict = {}
-        if h5py.is_hdf5(str(path)):
+        if h5py is not None and h5py.is_hdf5(str(path)):
             try:
                 self._h5 = h5py.File(path, 'r')
             except OSError as err:
@@ -576,6 +581,8 @@ class MatFile(MeasuredFile):
         try:
             self._vars = loadmat(path, simplify_cells=True)
         except NotImplementedError as err:
+            if h5py is None:  # scipy reads v4 to v7 and refuses v7.3 (HDF5) so
+                raise missing_extra('h5py', 'mdf', 'reading a MAT v7.3 (HDF5) file') from err
             raise self.fail(f'unsupported MAT file: {err}') from err
         except Exception as err:  # scipy raises ValueError, TypeError... on corrupt files
             raise self.fail(f'cannot read the MAT file: {type(err).__name__}: '
@@ -658,7 +665,10 @@ class MdfFile(MeasuredFile):
 
     def __init__(self, path: Path) -> None:
         super().__init__(path)
-        from asammdf import MDF
+        try:  # the optional 'mdf' extra
+            from asammdf import MDF
+        except ModuleNotFoundError as err:
+            raise missing_extra('asammdf', 'mdf', 'reading an MDF file') from err
 
         try:
             with path.open('rb') as stream:

@@ -16,6 +16,8 @@ EXTRAS_REQUIRE = {
     'mujoco': ['mujoco==3.14.0'],  # the second emulator, as requirements-test.txt pins it
     'mdf': ['asammdf', 'h5py'],  # ride7dof import of ASAM MDF4 and MAT v7.3 (HDF5) files
     'plots': ['matplotlib'],  # ride7dof figures, the report.html of ride7dof gap
+    'study': ['dask[distributed]', 'pyarrow'],  # ride7dof sweep and fleet on Dask, parquet
+    'control': ['control'],  # python-control: the LQR law of ride7dof_controller
 }
 
 setup(
@@ -41,6 +43,7 @@ setup(
             'ride7dof_sim = ride7dof_ros.ros.node:main',
             'ride7dof_recorder = ride7dof_ros.ros.recorder:main',
             'ride7dof = ride7dof_ros.cli:main',
+            'ride7dof_controller = ride7dof_ros.ros.controller:main',
         ],
     },
 )

@@ -35,6 +35,8 @@ COMMANDS = {
                 "draw the seed's Figs. 2-5 (pitch test) from recordings, with the paper's axes"),
     'import': ('ride7dof_ros.commands.imports',
                'turn measured files (CSV, LVM, MAT, MDF4) into a recording, by an import map'),
+    'sweep': ('ride7dof_ros.commands.sweep',
+              'run a ride-comfort study (speed, road, suspension setting) on Dask'),
 }
 
 

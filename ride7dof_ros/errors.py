@@ -37,6 +37,10 @@ class ImportDataError(Ride7dofError, ValueError):
     """A measured file or an import map (``ride7dof import``) cannot be turned into a recording."""
 
 
+class StudyError(Ride7dofError, ValueError):
+    """A study (``ride7dof sweep``) or a fleet (``ride7dof fleet``) file cannot be run."""
+
+
 class MissingExtraError(Ride7dofError, ImportError):
     """An optional dependency (a ``pip install ride7dof_ros[extra]`` extra) is not installed."""
 

@@ -23,10 +23,11 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 PACKAGE = 'ride7dof_ros'
-EXECUTABLES = ('ride7dof_sim', 'ride7dof', 'ride7dof_recorder')
+EXECUTABLES = ('ride7dof_sim', 'ride7dof', 'ride7dof_recorder', 'ride7dof_controller')
 COLCON = Path(sys.executable).with_name('colcon')
 #: Modules that talk to ROS 2 on purpose; every other module must not pull rclpy in.
-ROS_MODULES = {f'{PACKAGE}.ros.node', f'{PACKAGE}.ros.recorder', f'{PACKAGE}.demo'}
+ROS_MODULES = {f'{PACKAGE}.ros.node', f'{PACKAGE}.ros.recorder', f'{PACKAGE}.ros.controller',
+               f'{PACKAGE}.demo'}
 #: The ROS 2 packages package.xml depends on by name (not rosdep keys of rosdistro's YAML).
 ROS_PACKAGES = {'rclpy', 'sensor_msgs', 'std_msgs', 'geometry_msgs', 'diagnostic_msgs',
                 'rosgraph_msgs', 'rcl_interfaces', 'builtin_interfaces', 'ament_index_python',
@@ -36,7 +37,7 @@ DISTRIBUTIONS = {'yaml': 'pyyaml', 'mcap_ros2': 'mcap-ros2-support', 'catkin_pkg
                  'pydocstyle': 'pydocstyle', 'importlinter': 'import-linter'}
 #: The optional extras of setup.py and the modules they provide (docs/packaging.md).
 EXTRA_MODULES = {'mujoco': {'mujoco'}, 'mdf': {'asammdf', 'h5py'}, 'plots': {'matplotlib'},
-                 'study': {'dask', 'pyarrow'}}
+                 'study': {'dask', 'pyarrow'}, 'control': {'control'}}
 #: The rows of docs/packaging.md's key table: kind and where package.xml declares the key.
 KINDS = {'binary', 'pip', 'none'}
 DECLARED_AS = {'exec_depend', 'test_depend', '-'}

@@ -12,9 +12,10 @@ after the last section), D415-D417. Two sets stay off here, each for a stated re
 
 - :data:`FALSE_POSITIVES`: D402 mistakes a unit after a word for a call (``heights (m)`` in
   ``heights``'s docstring reads as ``heights(``); ``setup.cfg`` turns it off for flake8 too;
-- :data:`PENDING`: codes some files still break (see ``docs/packaging.md`` for the count); the
-  fix is mechanical (D413: one blank line before the closing quotes of a docstring that ends
-  with a section) and waits for the files' owners. Remove a code from the set once it passes.
+- :data:`PENDING`: per file, the codes it still breaks (D413: one blank line before the closing
+  quotes of a docstring that ends with a section; D417: a parameter its Parameters section
+  leaves out). The fix is mechanical and waits for the files' owners; every other file passes
+  both, and an entry that passes fails the test until it is removed.
 """
 
 from __future__ import annotations
@@ -31,7 +32,62 @@ ROOT = Path(__file__).resolve().parents[1]
 AMENT_IGNORE = ('D100', 'D101', 'D102', 'D103', 'D104', 'D105', 'D106', 'D107', 'D203', 'D212',
                 'D404')
 FALSE_POSITIVES = ('D402',)
-PENDING = ('D413', 'D417')
+#: Codes that a file still breaks, by path from the root; nowhere else.
+PENDING: dict[str, tuple[str, ...]] = {
+    'bench/cases.py': ('D413',),
+    'bench/gap_benchmark.py': ('D413',),
+    'examples/rig_quarter/rig_files.py': ('D413',),
+    'ride7dof_ros/commands/figures.py': ('D413',),
+    'ride7dof_ros/commands/gap.py': ('D413',),
+    'ride7dof_ros/commands/simulate.py': ('D413',),
+    'ride7dof_ros/commands/validate.py': ('D413',),
+    'ride7dof_ros/core/comfort.py': ('D413',),
+    'ride7dof_ros/core/control.py': ('D413',),
+    'ride7dof_ros/core/effects.py': ('D413',),
+    'ride7dof_ros/core/layout.py': ('D413',),
+    'ride7dof_ros/core/limits.py': ('D413',),
+    'ride7dof_ros/core/model.py': ('D413',),
+    'ride7dof_ros/core/paper.py': ('D413',),
+    'ride7dof_ros/core/plant.py': ('D413',),
+    'ride7dof_ros/core/road.py': ('D413',),
+    'ride7dof_ros/core/scenario.py': ('D413',),
+    'ride7dof_ros/core/sensors.py': ('D413',),
+    'ride7dof_ros/core/simulation.py': ('D413',),
+    'ride7dof_ros/core/trace.py': ('D413',),
+    'ride7dof_ros/core/vehicle.py': ('D413',),
+    'ride7dof_ros/demo.py': ('D413',),
+    'ride7dof_ros/diagnosis/calibration.py': ('D413',),
+    'ride7dof_ros/diagnosis/candidates.py': ('D413', 'D417'),
+    'ride7dof_ros/diagnosis/localization.py': ('D413',),
+    'ride7dof_ros/diagnosis/metrics.py': ('D413', 'D417'),
+    'ride7dof_ros/diagnosis/pipeline.py': ('D413',),
+    'ride7dof_ros/diagnosis/plant.py': ('D413',),
+    'ride7dof_ros/diagnosis/repeats.py': ('D413',),
+    'ride7dof_ros/diagnosis/report.py': ('D413',),
+    'ride7dof_ros/diagnosis/selection.py': ('D413',),
+    'ride7dof_ros/emulator/effects.py': ('D413',),
+    'ride7dof_ros/emulator/labels.py': ('D413',),
+    'ride7dof_ros/emulator/testvehicle.py': ('D413',),
+    'ride7dof_ros/errors.py': ('D413',),
+    'ride7dof_ros/io/cdr.py': ('D413',),
+    'ride7dof_ros/io/feed.py': ('D413',),
+    'ride7dof_ros/io/modelfile.py': ('D413',),
+    'ride7dof_ros/io/recording.py': ('D413',),
+    'ride7dof_ros/io/repair.py': ('D413',),
+    'ride7dof_ros/ros/config.py': ('D413',),
+    'ride7dof_ros/ros/controller.py': ('D413',),
+    'ride7dof_ros/ros/inputs.py': ('D413',),
+    'ride7dof_ros/ros/node.py': ('D413',),
+    'ride7dof_ros/ros/pacing.py': ('D413',),
+    'ride7dof_ros/ros/recorder.py': ('D413',),
+    'ride7dof_ros/ros/recorder_process.py': ('D413',),
+    'ride7dof_ros/ros/templates.py': ('D413',),
+    'ride7dof_ros/study/engine.py': ('D413',),
+    'ride7dof_ros/study/report.py': ('D413',),
+    'ride7dof_ros/study/results.py': ('D413',),
+    'ride7dof_ros/study/runs.py': ('D413',),
+    'ride7dof_ros/study/spec.py': ('D413',),
+}
 #: As the pydocstyle command line (and flake8-docstrings): D401 skips ``@property`` getters.
 PROPERTIES = set(ConfigurationParser.DEFAULT_PROPERTY_DECORATORS.split(','))
 
@@ -72,10 +128,20 @@ def test_the_ament_rules_catch_what_flake8_docstrings_lets_through(tmp_path):
     assert not pep257 & {'D213', 'D413'}, pep257
 
 
+def _code(error: str) -> tuple[str, str]:
+    """Return the path and the code of one line of :func:`pep257_errors`."""
+    return error.split(':', 1)[0], error.split(': ', 1)[1].split()[0]
+
+
 def test_docstrings_follow_the_ament_pep257_rules():
     files = python_files()
     assert len(files) > 50, files
-    errors = pep257_errors(files, AMENT_IGNORE + FALSE_POSITIVES + PENDING)
+    found = pep257_errors(files, AMENT_IGNORE + FALSE_POSITIVES)
+    errors = [e for e in found if _code(e)[1] not in PENDING.get(_code(e)[0], ())]
     assert not errors, (f'{len(errors)} docstring(s) break the ament_pep257 rules (run '
                         f'pydocstyle --ignore={",".join(AMENT_IGNORE + FALSE_POSITIVES)}):\n'
                         + '\n'.join(errors[:60]))
+    broken = {_code(e) for e in found}
+    passing = sorted(f'{path}: {code}' for path, codes in PENDING.items() for code in codes
+                     if (ROOT / path).exists() and (path, code) not in broken)
+    assert not passing, f'these pass now; remove them from PENDING: {passing}'

@@ -472,6 +472,7 @@ def emulate(scenario: Scenario, effects: Sequence[Effect | str] = (),
         For an effect this emulator has no form for, or parameters it cannot build a car from.
     ScenarioError
         When ``scenario`` is not a Scenario.
+
     """
     return _run(scenario, effects, params, rate_hz, noise, seed, start_ns).trace
 
@@ -491,6 +492,7 @@ def native_events(scenario: Scenario, effects: Sequence[Effect | str] = (),
         ``tire_liftoff`` is not among the effects, how much that changed the recording, the
         largest over the channels of ``rms(run - the same car with a bilateral tire) / noise
         std`` (:data:`DEFAULT_NOISE` levels), else ``None``.
+
     """
     run = _run(scenario, effects, params, rate_hz, None, 0, 0)
     corners = CORNERS

@@ -167,6 +167,7 @@ class Imported:
         With ``start: release``, :func:`detect_release`'s result.
     equilibrium : dict of str to float
         With ``equilibrium: settled``, each position sensor's settled value (m, map frame).
+
     """
 
     time: np.ndarray
@@ -243,6 +244,7 @@ def detect_release(series: list[Series], floors: float = RELEASE_NOISE_FLOORS) -
     and noise floor are the median and 1.4826 MAD of its samples before its departure, the
     departure the last sample within ``floors`` noise floors of the held value before the
     channel first reaches half its largest excursion, found by iteration.
+
     """
     found: dict[str, dict] = {}
     used = [s for s in series if is_held(s.name)]
@@ -361,6 +363,7 @@ def import_map(spec: ImportMap | str | Path) -> Imported:
     ------
     ImportDataError
         Naming the file, column and problem.
+
     """
     if not isinstance(spec, ImportMap):
         spec = load_map(spec)

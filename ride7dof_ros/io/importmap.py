@@ -102,6 +102,7 @@ class ChannelMap:
         This channel's own time column, instead of its source's.
     zero : bool
         Subtract the first finite value (positions: default True).
+
     """
 
     name: str
@@ -134,6 +135,7 @@ class SourceMap:
         Factor of the time column to seconds; None: from the header's unit, else 1.
     time_offset : float
         Added to the scaled time (s), to put the sources on a common start.
+
     """
 
     file: Path
@@ -175,6 +177,7 @@ class ImportMap:
     equilibrium : str or None
         ``'settled'``: each position sensor's zero at its settled value (module docstring);
         None: the map's offsets.
+
     """
 
     path: Path
@@ -250,6 +253,7 @@ def load_map(path: str | Path) -> ImportMap:
     ------
     ImportDataError
         Naming the map, the key and the problem.
+
     """
     path = Path(path)
     try:

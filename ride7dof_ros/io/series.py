@@ -104,6 +104,7 @@ class Series:
         Time stamps (s), finite and strictly increasing.
     values : ndarray
         Values in the channel's SI unit, NaN kept.
+
     """
 
     name: str

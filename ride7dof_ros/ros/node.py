@@ -67,6 +67,13 @@ header, so the first layout dimension's label carries the sample stamp
 (``ride7dof_sim/applied@<stamp ns>``, :func:`~ride7dof_ros.io.cdr.applied_label`); nothing is
 filtered by it. Playing a recording's input topics back into a node therefore re-drives it.
 
+Modules: this one wires rclpy (publishers, the polled subscriptions, the executor, the loop);
+the pure parts live apart: the run plan and divergence policy (:mod:`~ride7dof_ros.ros.plan`),
+the ``/diagnostics`` arithmetic (:mod:`~ride7dof_ros.ros.diagnostics`), the message templates
+(:mod:`~ride7dof_ros.ros.templates`), the parameter declarations
+(:mod:`~ride7dof_ros.ros.parameters`) and the recorder process
+(:mod:`~ride7dof_ros.ros.recorder_process`).
+
 Recording: ``record_path`` starts the recorder (:mod:`ride7dof_ros.ros.recorder`) in a process of
 its own; the node passes it the serialised sensor and applied-input messages through a pipe
 (:mod:`ride7dof_ros.io.feed`, :data:`FEED_PERIOD`), written without blocking after each step's
@@ -75,13 +82,8 @@ publication, and the recorder takes the input commands, the speed and the report
 
 from __future__ import annotations
 
-import array
-import dataclasses
-import math
 import os
 import signal
-import struct
-import subprocess
 import sys
 import threading
 import time
@@ -100,18 +102,10 @@ import rclpy
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from nav_msgs.msg import Odometry
-from rcl_interfaces.msg import (
-    FloatingPointRange,
-    IntegerRange,
-    ParameterDescriptor,
-    SetParametersResult,
-)
 from rclpy.callback_groups import CallbackGroup
 from rclpy.duration import Duration
-from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
-from rclpy.parameter import Parameter
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message, serialize_message
 from rclpy.signals import SignalHandlerOptions
@@ -119,26 +113,21 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, JointState
 from std_msgs.msg import Float64, Float64MultiArray
 
-from ride7dof_ros.core.layout import BODY_COORDINATES
-from ride7dof_ros.core.limits import checked, state_limits, state_problem
-from ride7dof_ros.core.model import RideModel
-from ride7dof_ros.core.sensors import IMU_CHANNELS, orientation_quaternion
+from ride7dof_ros.core.sensors import orientation_quaternion
 from ride7dof_ros.core.simulation import Stepper
 from ride7dof_ros.errors import ParameterError, Ride7dofError
 from ride7dof_ros.io import topics
-from ride7dof_ros.io.cdr import ImuBytes, applied_label, array_bytes, cdr_problem, plain_array
-from ride7dof_ros.io.feed import FeedWriter
-from ride7dof_ros.ros.config import (
-    PARAMETER_NAMES,
-    PARAMETERS,
-    SENSOR_GROUPS,
-    SimConfig,
-    config_from_parameters,
-    defaults,
-    layout_defaults,
-)
+from ride7dof_ros.io.cdr import cdr_problem, plain_array
+from ride7dof_ros.ros import diagnostics
+from ride7dof_ros.ros.config import SENSOR_GROUPS, SimConfig, config_from_parameters
 from ride7dof_ros.ros.inputs import InputChannel, SequenceGaps
-from ride7dof_ros.ros.pacing import Pacer
+from ride7dof_ros.ros.pacing import Pacer, take_realtime_priority
+from ride7dof_ros.ros.parameters import declare_parameters, refuse_changes
+from ride7dof_ros.ros.plan import RunPlan, divergence, plan_run, recover, step_inputs
+from ride7dof_ros.ros.recorder_process import RecorderProcess
+from ride7dof_ros.ros.templates import JointBytes, PatchedBytes, SampleMessages
+
+__all__ = ['JointBytes', 'PatchedBytes', 'SimNode', 'main']
 
 NODE_NAME = 'ride7dof_sim'
 #: Exit codes: bad configuration, model diverged with ``on_divergence:=stop``.
@@ -186,27 +175,6 @@ def _time(ns: int) -> Time:
     return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
 
 
-def _value(value):
-    return tuple(value) if isinstance(value, (list, tuple, array.array)) else value
-
-
-#: ROS parameter types of :attr:`~ride7dof_ros.ros.config.ParamSpec.kind`.
-_KINDS = {'bool': Parameter.Type.BOOL, 'integer': Parameter.Type.INTEGER,
-          'double': Parameter.Type.DOUBLE, 'string': Parameter.Type.STRING,
-          'double_array': Parameter.Type.DOUBLE_ARRAY}
-
-
-def _as_declared(given: Parameter | None, kind: Parameter.Type) -> Parameter | None:
-    """Return an override with integers turned into the doubles ``kind`` takes."""
-    if given is None:
-        return None
-    if kind == Parameter.Type.DOUBLE and given.type_ == Parameter.Type.INTEGER:
-        return Parameter(given.name, value=float(given.value))
-    if kind == Parameter.Type.DOUBLE_ARRAY and given.type_ == Parameter.Type.INTEGER_ARRAY:
-        return Parameter(given.name, value=[float(v) for v in given.value])
-    return given
-
-
 class SimNode(Node):
     """
     The simulator node: parameters, publishers, subscriptions and the paced loop.
@@ -228,42 +196,15 @@ class SimNode(Node):
         super().__init__(NODE_NAME, **kwargs)
         self._stop = stop if stop is not None else threading.Event()
         self._flushed = False
-        self.config: SimConfig = config_from_parameters(self._declare_parameters())
-        self.add_on_set_parameters_callback(self._on_set_parameters)
+        self.config: SimConfig = config_from_parameters(declare_parameters(self))
+        self.add_on_set_parameters_callback(refuse_changes(NODE_NAME))
         cfg = self.config
         if cfg.record_path:
-            path = Path(cfg.record_path)
-            if path.exists():
-                raise ParameterError(f'record_path {path} already exists; refusing to '
-                                     f'overwrite a recording')
-            if not path.absolute().parent.is_dir():
-                raise ParameterError(f'record_path {path}: folder {path.absolute().parent} '
-                                     f'does not exist')
-        depth = max(10, min(int(PUBLISH_HISTORY * cfg.rate_hz), MAX_HISTORY))
-        qos = QoSProfile(depth=depth, reliability=ReliabilityPolicy.RELIABLE,
-                         history=HistoryPolicy.KEEP_LAST)
-        layout = cfg.vehicle.layout
-        self.channels = cfg.layout.channel_names(layout)
+            _check_record_path(Path(cfg.record_path))
+        self.channels = cfg.layout.channel_names(cfg.vehicle.layout)
         #: ``(topic, message type, frame id, channels)`` of every sensor topic, in order.
-        self.sensor_topics = topics.sensor_topics(layout, self.channels)
-        self._sensor_pubs = [
-            self.create_publisher(JointState if msgtype == topics.JOINT_TYPE else Imu, topic, qos)
-            for topic, msgtype, _, _ in self.sensor_topics]
-        # What each step applied, on topics of their own: the node only subscribes to its
-        # input topics, so a replayed recording's inputs re-drive it.
-        self._road_pub = self.create_publisher(Float64MultiArray, topics.APPLIED_ROAD, qos)
-        self._force_pub = self.create_publisher(Float64MultiArray, topics.APPLIED_FORCES, qos)
-        # Ground truth (ground_truth.*): None when switched off.
-        self._odom_pub = (self.create_publisher(Odometry, topics.ODOM, qos)
-                          if cfg.odom else None)
-        self._joints_pub = (self.create_publisher(JointState, topics.JOINT_STATES, qos)
-                            if cfg.joint_states else None)
-        self._loads_pub = (self.create_publisher(Float64MultiArray, topics.TIRE_LOADS, qos)
-                           if cfg.tire_loads else None)
-        self._speed_pub = self.create_publisher(Float64, topics.SPEED, 10)
-        self._diag_pub = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, 10)
-        self._clock_pub = (self.create_publisher(Clock, topics.CLOCK, 10)
-                           if cfg.clock_published else None)
+        self.sensor_topics = topics.sensor_topics(cfg.vehicle.layout, self.channels)
+        self._create_publishers()
         corners = cfg.vehicle.corners
         self.road_in = InputChannel(topics.ROAD, cfg.max_road_height, cfg.warn_period,
                                     corners=corners)
@@ -279,15 +220,10 @@ class SimNode(Node):
             (self.create_subscription(Float64MultiArray, topic, _never_called, input_qos,
                                       callback_group=polled, raw=True), channel, SequenceGaps())
             for topic, channel in ((topics.ROAD, self.road_in), (topics.FORCES, self.force_in))]
-        self._build_messages()
-        self._build_truth()
-        self._has_truth = any(pub is not None for pub in (self._odom_pub, self._joints_pub,
-                                                          self._loads_pub))
-        self._recorder: subprocess.Popen | None = None
-        #: The pipe of sensor messages to the recorder (:mod:`ride7dof_ros.io.feed`).
-        self._feed: FeedWriter | None = None
-        self._truth_pubs = [pub for pub in (self._odom_pub, self._joints_pub, self._loads_pub)
-                            if pub is not None]
+        self._messages = SampleMessages(cfg, self.channels, self.sensor_topics, {
+            'sensors': self._sensor_pubs, 'road': self._road_pub, 'forces': self._force_pub,
+            'odom': self._odom_pub, 'joints': self._joints_pub, 'loads': self._loads_pub})
+        self._recorder: RecorderProcess | None = None
         self._fed = {id(pub): pub.topic_name
                      for pub in (*self._sensor_pubs, self._road_pub, self._force_pub,
                                  *self._truth_pubs)}
@@ -298,75 +234,36 @@ class SimNode(Node):
         self.last_problem = ''
         self.limits: tuple[float, ...] = ()
         self._closed = False
+        self._speed_msg, self._clock_msg = Float64(), Clock()
 
-    # -- parameters and inputs -------------------------------------------------------------
+    def _create_publishers(self) -> None:
+        """Create the sensor, applied-input, ground-truth and report publishers."""
+        cfg = self.config
+        depth = max(10, min(int(PUBLISH_HISTORY * cfg.rate_hz), MAX_HISTORY))
+        qos = QoSProfile(depth=depth, reliability=ReliabilityPolicy.RELIABLE,
+                         history=HistoryPolicy.KEEP_LAST)
+        self._sensor_pubs = [
+            self.create_publisher(JointState if msgtype == topics.JOINT_TYPE else Imu, topic, qos)
+            for topic, msgtype, _, _ in self.sensor_topics]
+        # What each step applied, on topics of their own: the node only subscribes to its
+        # input topics, so a replayed recording's inputs re-drive it.
+        self._road_pub = self.create_publisher(Float64MultiArray, topics.APPLIED_ROAD, qos)
+        self._force_pub = self.create_publisher(Float64MultiArray, topics.APPLIED_FORCES, qos)
+        # Ground truth (ground_truth.*): None when switched off.
+        self._odom_pub = (self.create_publisher(Odometry, topics.ODOM, qos)
+                          if cfg.odom else None)
+        self._joints_pub = (self.create_publisher(JointState, topics.JOINT_STATES, qos)
+                            if cfg.joint_states else None)
+        self._loads_pub = (self.create_publisher(Float64MultiArray, topics.TIRE_LOADS, qos)
+                           if cfg.tire_loads else None)
+        self._truth_pubs = [pub for pub in (self._odom_pub, self._joints_pub, self._loads_pub)
+                            if pub is not None]
+        self._speed_pub = self.create_publisher(Float64, topics.SPEED, 10)
+        self._diag_pub = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, 10)
+        self._clock_pub = (self.create_publisher(Clock, topics.CLOCK, 10)
+                           if cfg.clock_published else None)
 
-    def _declare_parameters(self) -> dict:
-        """
-        Declare every parameter (read-only, typed, with its range) and return the values.
-
-        Each parameter has the type of its default (:attr:`ParamSpec.kind`) and, for a number
-        with a :attr:`ParamSpec.range`, that range in its descriptor, so ``ros2 param describe``
-        shows what the node accepts; a value of another type or out of range is refused with a
-        :class:`~ride7dof_ros.errors.ParameterError` naming it (an integer for a double is
-        taken as the double).
-
-        ``vehicle.layout`` comes first: the other parameters are declared with that layout's
-        defaults (:func:`~ride7dof_ros.ros.config.layout_defaults`), so ``ros2 param get``
-        shows the values the node uses; a ``vehicle.*`` parameter the layout does not take is
-        declared unset (None), and :func:`~ride7dof_ros.ros.config.config_from_parameters`
-        refuses it when it was given.
-        """
-        def declare(name: str, default) -> object:
-            spec = specs[name]
-            kind = _KINDS[spec.kind]
-            descriptor = ParameterDescriptor(description=spec.description, read_only=True,
-                                             type=kind.value)
-            if spec.range is not None:
-                low, high = spec.range
-                if spec.kind == 'integer':
-                    descriptor.integer_range = [IntegerRange(from_value=int(low),
-                                                             to_value=int(high), step=1)]
-                else:
-                    descriptor.floating_point_range = [FloatingPointRange(
-                        from_value=float(low), to_value=float(high), step=0.0)]
-            given = _as_declared(overrides.get(name), kind)
-            if given is not None:
-                overrides[name] = given
-            try:
-                param = self.declare_parameter(name, kind if default is None else default,
-                                               descriptor)
-            except InvalidParameterTypeException as err:
-                raise ParameterError(f'parameter {name!r} must be of type {spec.kind}, got '
-                                     f'{_value(given.value)!r}') from err
-            except InvalidParameterValueException as err:
-                low, high = spec.range if spec.range is not None else (None, None)
-                raise ParameterError(f'parameter {name!r} must be from {low:g} to {high:g}, '
-                                     f'got {_value(given.value)!r}') from err
-            return _value(param.value)
-
-        # An integer given for a double (``-p rate_hz:=500``) is taken as that double: rclpy
-        # keeps the overrides of a node in this attribute until they are declared.
-        overrides = getattr(self, '_parameter_overrides', {})
-
-        specs = {spec.name: spec for spec in PARAMETERS}
-        layout = declare('vehicle.layout', specs['vehicle.layout'].default)
-        try:
-            declared = layout_defaults(layout)
-        except Ride7dofError:  # config_from_parameters names the bad layout
-            declared = defaults()
-        return {name: layout if name == 'vehicle.layout' else declare(name, declared[name])
-                for name in PARAMETER_NAMES}
-
-    def _on_set_parameters(self, params) -> SetParametersResult:
-        for param in params:
-            if param.name in PARAMETER_NAMES:
-                return SetParametersResult(
-                    successful=False,
-                    reason=f'parameter {param.name!r} is read once at start-up and cannot '
-                           f'change while {NODE_NAME} runs; restart it with '
-                           f'-p {param.name}:=VALUE')
-        return SetParametersResult(successful=True)
+    # -- inputs ------------------------------------------------------------------------------
 
     def _poll_inputs(self, budget: float = INPUT_BUDGET) -> None:
         """
@@ -399,203 +296,38 @@ class SimNode(Node):
                     break
         self.input_ns += clock() - begin
 
-    # -- messages ---------------------------------------------------------------------------
-
-    def _build_messages(self) -> None:
-        """
-        Build the serialised template of every sensor topic and what fills it at each sample.
-
-        ``self._outputs`` holds, per sensor topic in publication order, its group (index in
-        :data:`SENSOR_GROUPS`), its kind (:data:`_IMU`, :data:`_AXIS`, :data:`_JOINTS`), its
-        publisher, its template and where its channels are in the readings: ``lo:hi``, as the
-        readings are in canonical channel order
-        (:func:`~ride7dof_ros.core.sensors.layout_channels`), in which every topic's channels
-        follow each other.
-        """
-        noise = self.config.noise
-        accel_var = noise.accel_std ** 2 if noise is not None else 0.0
-        gyro_var = noise.gyro_std ** 2 if noise is not None else 0.0
-        unavailable = np.array([-1.0] + [0.0] * 8)
-        self._outputs: list[tuple[int, int, object, object, int, int]] = []
-        for (topic, msgtype, frame, chans), pub in zip(self.sensor_topics, self._sensor_pubs):
-            lo = self.channels.index(chans[0])
-            hi = lo + len(chans)
-            if self.channels[lo:hi] != chans:
-                raise Ride7dofError(f'the channels of {topic} are not in canonical order: '
-                                    f'{", ".join(self.channels)}')
-            group = SENSOR_GROUPS.index(topics.sensor_group(topic))
-            if msgtype == topics.JOINT_TYPE:
-                kind, template = _JOINTS, JointBytes(chans)
-            elif topic == topics.IMU:
-                imu = Imu()
-                imu.header.frame_id = frame
-                imu.linear_acceleration_covariance = np.diag([accel_var] * 3).ravel()
-                imu.angular_velocity_covariance = np.diag([gyro_var] * 3).ravel()
-                kind, template = _IMU, ImuBytes(serialize_message(imu))
-                if chans != IMU_CHANNELS:
-                    raise Ride7dofError(f'{topic} carries {", ".join(IMU_CHANNELS)}, not '
-                                        f'{", ".join(chans)}')
-            else:
-                msg = Imu()
-                msg.header.frame_id = frame
-                msg.orientation.w = 1.0
-                msg.orientation_covariance = unavailable
-                msg.angular_velocity_covariance = unavailable
-                msg.linear_acceleration_covariance = np.diag(  # x, y: not measured
-                    [topics.UNMEASURED_VARIANCE, topics.UNMEASURED_VARIANCE, accel_var]).ravel()
-                kind, template = _AXIS, ImuBytes(serialize_message(msg))
-            self._outputs.append((group, kind, pub, template, lo, hi))
-
-    def _build_truth(self) -> None:
-        """
-        Build the ground-truth templates and what fills them from the state.
-
-        From the layout's model: the body coordinates (``z_b``, ``phi``, ``theta``, those the
-        layout has) and the wheels' in the state, the corner map ``z_s = T q_body``, the static
-        tire loads and the tire stiffness and damping.
-        """
-        cfg = self.config
-        model = RideModel(cfg.vehicle)
-        body = cfg.vehicle.layout_spec.body
-        self._n_body, self._n_q = len(body), model.n_q
-        self._body_index = tuple(body.index(name) if name in body else None
-                                 for name in BODY_COORDINATES)
-        self._corner_map = np.ascontiguousarray(model.corner_map)
-        self._static_load = model.static_loads()['tire_force']
-        self._kt, self._ct = cfg.vehicle.kt, cfg.vehicle.ct
-        # the same in Python floats for the loop (numpy costs ~1 us an operation on 4 values)
-        self._corners_py = tuple(zip(self._corner_map.tolist(), self._static_load.tolist(),
-                                     self._kt.tolist(), self._ct.tolist()))
-        self._odom_bytes = self._joint_bytes = None
-        if self._odom_pub is not None:
-            msg = Odometry()
-            msg.header.frame_id = topics.ODOM_FRAME
-            msg.child_frame_id = topics.BASE_FRAME
-            pose, twist = msg.pose.pose, msg.twist.twist
-            probes = _probes(11)
-            (pose.position.z, pose.orientation.x, pose.orientation.y, pose.orientation.z,
-             pose.orientation.w, twist.linear.x, twist.linear.y, twist.linear.z,
-             twist.angular.x, twist.angular.y, twist.angular.z) = probes
-            self._odom_bytes = PatchedBytes(msg, probes, topics.ODOM_TYPE)
-        if self._joints_pub is not None:
-            corners = cfg.vehicle.corners
-            msg = JointState()
-            msg.name = [topics.suspension_joint(c) for c in corners]
-            probes = _probes(2 * len(corners))
-            msg.position = probes[:len(corners)]
-            msg.velocity = probes[len(corners):]
-            self._joint_bytes = PatchedBytes(msg, probes, topics.JOINT_TYPE)
+    # -- messages ----------------------------------------------------------------------------
 
     def _truth_frames(self, stamp_ns: int, stepper: Stepper) -> list[tuple[object, bytes]]:
-        """
-        Return the serialised ground-truth messages of the current sample.
-
-        ``odom``: heave, roll, pitch (0 for a coordinate the layout lacks), the orientation
-        quaternion (x, y, z, w) of ``R = R_y(pitch) R_x(roll)`` (as :func:`orientation_quaternion`
-        has it), and the body's linear and angular velocity in ``base_link`` (the child frame, as
-        nav_msgs/Odometry has it): ``R^T (0, 0, dz)`` and ``(droll, cos(roll) dpitch,
-        -sin(roll) dpitch)``. ``joint_states``: the travel ``z_u - z_s`` from static
-        (compression +) and its rate per corner. ``tire/loads``: the static load plus
-        ``K_t (z_r - z_u) + C_t (dz_r - dz_u)`` per corner (N). In Python floats: numpy costs
-        about a microsecond an operation on four values.
-        """
-        sec, nanosec = divmod(stamp_ns, 1_000_000_000)
-        x = stepper.x.tolist()
-        nb, nq = self._n_body, self._n_q
-        body, rates = x[:nb], x[nq:nq + nb]
-        frames = []
-        if self._odom_bytes is not None:
-            (z, roll, pitch), (dz, droll, dpitch) = (
-                [0.0 if i is None else values[i] for i in self._body_index]
-                for values in (body, rates))
-            cr, sr, cp, sp = math.cos(roll), math.sin(roll), math.cos(pitch), math.sin(pitch)
-            hr, hp = 0.5 * roll, 0.5 * pitch
-            chr_, shr, chp, shp = math.cos(hr), math.sin(hr), math.cos(hp), math.sin(hp)
-            frames.append((self._odom_pub, self._odom_bytes.fill(sec, nanosec, (
-                z, shr * chp, chr_ * shp, -shr * shp, chr_ * chp,
-                -sp * dz, sr * cp * dz, cr * cp * dz, droll, cr * dpitch, -sr * dpitch))))
-        if self._joint_bytes is not None or self._loads_pub is not None:
-            travel, travel_rate, loads = [], [], []
-            road, road_rate = stepper.road.tolist(), stepper.road_rate.tolist()
-            for i, (row, static, kt, ct) in enumerate(self._corners_py):
-                z_u, dz_u = x[nb + i], x[nq + nb + i]
-                travel.append(z_u - sum(t * q for t, q in zip(row, body)))
-                travel_rate.append(dz_u - sum(t * q for t, q in zip(row, rates)))
-                loads.append(static + kt * (road[i] - z_u) + ct * (road_rate[i] - dz_u))
-            if self._joint_bytes is not None:
-                frames.append((self._joints_pub,
-                               self._joint_bytes.fill(sec, nanosec, travel + travel_rate)))
-            if self._loads_pub is not None:
-                frames.append((self._loads_pub, array_bytes(applied_label(stamp_ns), loads)))
-        return frames
-
-    def _frames(self, stamp_ns: int, due: tuple[bool, bool, bool], y: np.ndarray | None,
-                quat: np.ndarray | None, road: np.ndarray, forces: np.ndarray,
-                forces_active: bool) -> list[tuple[object, bytes]]:
-        """
-        Return the serialised messages of one sample, with their publishers, in publishing order.
-
-        Built before the sample's deadline, so that at the deadline only the hand-over to DDS
-        remains: the body IMU first, then the accelerometers, then the displacement sensors, then
-        the applied inputs. ``due`` says which sensor groups (:data:`SENSOR_GROUPS`) publish at
-        this step; ``y`` and ``quat`` may be None when none does.
-        """
-        sec, nanosec = divmod(stamp_ns, 1_000_000_000)
-        frames: list[tuple[object, bytes]] = []
-        if y is not None:
-            values = y.tolist()
-            for group, kind, pub, template, lo, hi in self._outputs:
-                if not due[group]:
-                    continue
-                if kind == _AXIS:
-                    frames.append((pub, template.single_axis(sec, nanosec, values[lo])))
-                elif kind == _IMU:
-                    frames.append((pub, template.imu(sec, nanosec, quat.tolist(),
-                                                     values[lo + 3:hi], values[lo:lo + 3])))
-                else:
-                    frames.append((pub, template.joints(sec, nanosec, values[lo:hi])))
-        label = applied_label(stamp_ns)
-        frames.append((self._road_pub, array_bytes(label, road.tolist())))
-        if forces_active:
-            frames.append((self._force_pub, array_bytes(label, forces.tolist())))
-        return frames
+        """Return the serialised ground-truth messages of the current sample (see templates)."""
+        return self._messages.truth(stamp_ns, stepper)
 
     # -- recorder and executor --------------------------------------------------------------
 
     def _start_recorder(self) -> None:
-        path = str(Path(self.config.record_path).absolute())
-        cmd = [sys.executable, '-m', 'ride7dof_ros.ros.recorder', '--out', path,
-               '--namespace', self.get_namespace(), '--layout', self.config.vehicle.layout]
-        if self.config.record_diagnostics:
-            cmd.append('--diagnostics')
         truth = [name for name, pub in ((topics.ODOM, self._odom_pub),
                                         (topics.JOINT_STATES, self._joints_pub),
                                         (topics.TIRE_LOADS, self._loads_pub)) if pub is not None]
-        if truth:  # recorded too, through the feed
-            cmd += ['--also', *truth]
+        path = str(Path(self.config.record_path).absolute())
         self.get_logger().info(f'recording to {path}')
         # The sensor samples go through a pipe, the inputs and reports through DDS.
-        read_end, write_end = os.pipe()
-        cmd += ['--feed', str(read_end)]
-        # Its own process group: a Ctrl-C at the terminal reaches only the node, which stops
-        # the recorder after its last samples, with one signal.
-        try:
-            self._recorder = subprocess.Popen(cmd, env=dict(os.environ), process_group=0,
-                                              pass_fds=(read_end,))
-        finally:
-            os.close(read_end)
-        self._feed = FeedWriter(write_end, batch=self._feed_batch,
-                                max_pending=max(1, int(PUBLISH_HISTORY * self.config.rate_hz)
-                                                // self._feed_batch))
+        self._recorder = RecorderProcess(
+            path, self.get_namespace(), self.config.vehicle.layout, also=truth,
+            diagnostics=self.config.record_diagnostics, batch=self._feed_batch,
+            max_pending=max(1, int(PUBLISH_HISTORY * self.config.rate_hz) // self._feed_batch))
         pubs = [self._speed_pub]  # the sensors and the applied inputs go through the feed
         if not self._wait_for_subscribers(RECORDER_WAIT, pubs) and self._running():
             if self._recorder.poll() is not None:
                 self.get_logger().error(f'the recorder exited with code '
-                                        f'{self._recorder.returncode}; running without a '
+                                        f'{self._recorder.poll()}; running without a '
                                         f'recording')
             else:
                 self.get_logger().warning('the recorder has not subscribed to every topic '
                                           'yet; starting anyway')
+
+    @property
+    def _feed(self):
+        return self._recorder.feed if self._recorder is not None else None
 
     def _wait_for_subscribers(self, timeout: float, pubs: list) -> bool:
         """
@@ -623,9 +355,7 @@ class SimNode(Node):
         return self.context.ok() and not self._stop.is_set()
 
     def _all_publishers(self) -> list:
-        truth = [pub for pub in (self._odom_pub, self._joints_pub, self._loads_pub)
-                 if pub is not None]
-        return [*self._sensor_pubs, self._road_pub, self._force_pub, *truth,
+        return [*self._sensor_pubs, self._road_pub, self._force_pub, *self._truth_pubs,
                 self._speed_pub, self._diag_pub] + ([self._clock_pub] if self._clock_pub else [])
 
     def _flush(self) -> None:
@@ -650,23 +380,13 @@ class SimNode(Node):
 
     def _stop_recorder(self) -> None:
         rec, self._recorder = self._recorder, None
-        feed, self._feed = self._feed, None
-        if feed is not None:  # every sample, then the end of the pipe, before the signal
-            feed.close(ACK_TIMEOUT)
-            if feed.lost:
-                self.get_logger().warning(
-                    f'{sum(feed.lost.values())} sensor samples did not reach the recorder '
-                    f'(it was held back for longer than {PUBLISH_HISTORY:g} s)')
-        if rec is None or rec.poll() is not None:
+        if rec is None:
             return
-        self._flush()  # the recorder has the last samples before it is told to stop
-        for sig, wait in ((signal.SIGINT, 20.0), (signal.SIGTERM, 5.0), (signal.SIGKILL, 5.0)):
-            rec.send_signal(sig)
-            try:
-                rec.wait(wait)
-                return
-            except subprocess.TimeoutExpired:
-                self.get_logger().warning(f'the recorder did not stop on {sig.name}')
+        log = self.get_logger()
+        lost = rec.stop(ACK_TIMEOUT, self._flush, log.warning)
+        if lost:
+            log.warning(f'{sum(lost.values())} sensor samples did not reach the recorder '
+                        f'(it was held back for longer than {PUBLISH_HISTORY:g} s)')
 
     def _start_executor(self) -> None:
         self._executor = SingleThreadedExecutor(context=self.context)
@@ -706,37 +426,11 @@ class SimNode(Node):
         self._finish(run)
         return code
 
-    def _prepare_run(self) -> _Run:
+    def _prepare_run(self) -> RunPlan:
         """Tabulate the scenario; build the model, its limits, the noise and the pacer."""
-        cfg = self.config
-        params = cfg.vehicle
-        n_scn = int(round(cfg.scenario.duration * cfg.rate_hz)) + 1
-        t_scn = np.arange(n_scn) / cfg.rate_hz
-        scn_road = np.atleast_2d(cfg.scenario.wheel_heights(t_scn, params.wheelbase,
-                                                            params.layout))
-        # The scenario's own road may be higher than external ones may be.
-        self.limits = state_limits(params, max(cfg.max_road_height,
-                                               float(np.abs(scn_road).max())))
-        stepper = Stepper(params, cfg.rate_hz, cfg.layout, scn_road[0])
-        body = params.layout_spec.body
-        zero = np.zeros(len(params.corners))
-        zero.flags.writeable = False
-        return _Run(
-            scn_road=scn_road,
-            scn_forces=np.atleast_2d(cfg.scenario.forces(t_scn, params.layout)),
-            stepper=stepper,
-            pacer=Pacer(cfg.rate_hz, cfg.real_time_factor, cfg.wait_strategy, cfg.spin_margin,
-                        cfg.max_lag),
-            noise=(cfg.noise.generator(stepper.channels) if cfg.noise is not None
-                   else None),
-            k_end=int(round(cfg.duration * cfg.rate_hz)) if cfg.duration > 0 else None,
-            speed_every=max(1, int(round(cfg.speed_period * cfg.rate_hz))),
-            step_ns=1e9 / cfg.rate_hz,
-            every=tuple(cfg.every(group) for group in SENSOR_GROUPS),
-            diag_period_ns=int(cfg.diagnostics_period * 1e9),
-            zero=zero,
-            angles=(body.index('phi') if 'phi' in body else None,
-                    body.index('theta') if 'theta' in body else None))
+        run = plan_run(self.config)
+        self.limits = run.limits
+        return run
 
     def _start_outputs(self) -> bool:
         """Start the recorder and wait for subscribers as configured; False when stopped."""
@@ -750,39 +444,12 @@ class SimNode(Node):
         return self._running()
 
     def _set_priority(self, pacer: Pacer) -> None:
-        """
-        Run this (the loop's) thread with SCHED_FIFO when asked and permitted; log either.
+        """Run the loop's thread with SCHED_FIFO when asked and permitted; log either."""
+        if self.config.realtime_priority:
+            self.get_logger().info(take_realtime_priority(pacer, self.config.realtime_priority,
+                                                          self.config.wait_strategy))
 
-        Not for an unpaced loop (``real_time_factor`` 0), which never waits: at SCHED_FIFO it
-        would hold a core against every other process. A paced one at SCHED_FIFO spins at most
-        :data:`~ride7dof_ros.ros.pacing.FIFO_SPIN_MARGIN` before each deadline
-        (:meth:`~ride7dof_ros.ros.pacing.Pacer.use_realtime_priority`): the scheduler preempts
-        a normal thread for it as soon as its sleep ends, and a longer spin at that priority
-        would take a core from every other process.
-        """
-        priority = self.config.realtime_priority
-        if not priority:
-            return
-        log = self.get_logger()
-        if not pacer.paced:
-            log.info(f'realtime_priority {priority}: not taken at real_time_factor 0 (a loop '
-                     f'that never waits would hold a core at SCHED_FIFO)')
-            return
-        try:
-            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
-        except (OSError, AttributeError) as err:  # EPERM without CAP_SYS_NICE or rtprio limit
-            log.info(f'realtime_priority {priority}: this system does not permit SCHED_FIFO for '
-                     f'the loop ({err}); running with the normal scheduler (allow it with an '
-                     f'rtprio limit in /etc/security/limits.conf or CAP_SYS_NICE)')
-            return
-        pacer.use_realtime_priority()
-        waits = ''
-        if pacer.strategy != 'sleep':
-            waits = (f'; wait_strategy {self.config.wait_strategy} spins only the last '
-                     f'{pacer.spin_margin_ns / 1e3:g} us before each deadline at this priority')
-        log.info(f'the loop thread runs with SCHED_FIFO priority {priority}{waits}')
-
-    def _log_start(self, run: _Run) -> None:
+    def _log_start(self, run: RunPlan) -> None:
         cfg = self.config
         rates = ''
         if any(every != 1 for every in run.every):
@@ -795,11 +462,11 @@ class SimNode(Node):
             + (f', for {cfg.duration:g} s' if run.k_end is not None else '') + rates
             + (f'; layout {cfg.vehicle.layout}' if cfg.vehicle.layout != 'full' else ''))
 
-    def _loop(self, run: _Run) -> int:
+    def _loop(self, run: RunPlan) -> int:
         """Step, publish and report until the end, a stop or a divergence; return the code."""
         run.start_ns = time.time_ns()
         t0 = run.pacer.start()
-        run.diag = _DiagnosticsState(t0, os.times())
+        run.diag = diagnostics.DiagnosticsState(t0, os.times())
         run.next_diag = t0 + run.diag_period_ns
         code = 0
         k = 0
@@ -825,35 +492,23 @@ class SimNode(Node):
         run.k = k
         return code
 
-    def _step_inputs(self, run: _Run, k: int, now: int) -> tuple[np.ndarray, np.ndarray]:
+    def _step_inputs(self, run: RunPlan, k: int, now: int) -> tuple[np.ndarray, np.ndarray]:
         """Return the road reached at step ``k + 1`` and the forces held over the step."""
-        ext_road = self.road_in.latest(now)
-        if ext_road is not None:
-            run.external_road = True
-            road_next = ext_road
-        else:
-            road_next = run.scn_road[min(k + 1, len(run.scn_road) - 1)]
-        forces = run.scn_forces[k] if k < len(run.scn_forces) else run.zero
         command = self.force_in.latest(now)
-        if command is not None:
-            forces = forces + command
-        elif self.force_in.timeouts != run.timeouts:
+        if command is None and self.force_in.timeouts != run.timeouts:
             run.timeouts = self.force_in.timeouts
             self.get_logger().warning(
                 f'no valid {topics.FORCES} command for {self.config.actuator_timeout:g} s: the '
                 f'actuator forces drop to zero until the next one')
-        run.forces_active = run.forces_active or bool(forces.any())
-        run.stepper.set_forces(forces)
-        return road_next, forces
+        return step_inputs(run, k, self.road_in.latest(now), command)
 
-    def _check_state(self, run: _Run, k: int, forces: np.ndarray) -> tuple[np.ndarray, bool]:
+    def _check_state(self, run: RunPlan, k: int,
+                     forces: np.ndarray) -> tuple[np.ndarray, bool]:
         """Handle a state outside its physical range; return the forces and whether to stop."""
-        stepper = run.stepper
-        problem = state_problem(stepper.x, stepper.road, self.limits,
-                                self.config.vehicle.layout)
+        cfg = self.config
+        problem = divergence(run, cfg.vehicle.layout)
         if problem is None:
             return forces, False
-        cfg = self.config
         self.divergences += 1
         self.last_problem = f'{problem} at t = {k / cfg.rate_hz:.4f} s'
         self.get_logger().error(
@@ -861,12 +516,10 @@ class SimNode(Node):
             f'on_divergence={cfg.on_divergence}', throttle_duration_sec=1.0)
         if cfg.on_divergence == 'stop':
             return forces, True
-        stepper.reset()
-        stepper.set_forces(run.zero)  # reset() leaves four forces, whatever the layout
         self.force_in.clear()
-        return run.zero, False
+        return recover(run), False
 
-    def _publish_sample(self, run: _Run, k: int, forces: np.ndarray) -> bool:
+    def _publish_sample(self, run: RunPlan, k: int, forces: np.ndarray) -> bool:
         """Build sample ``k``, wait for its deadline, publish it; False if ROS was shut down."""
         stepper = run.stepper
         due = run.due(k)
@@ -881,16 +534,18 @@ class SimNode(Node):
                 quat = orientation_quaternion(0.0 if roll is None else x[roll],
                                               0.0 if pitch is None else x[pitch])
         stamp_ns = run.start_ns + int(round(k * run.step_ns))
-        frames = self._frames(stamp_ns, due, y, quat, stepper.road, forces, run.forces_active)
-        if self._has_truth:
-            frames += self._truth_frames(stamp_ns, stepper)
+        messages = self._messages
+        frames = messages.sample(stamp_ns, due, y, quat, stepper.road, forces,
+                                 run.forces_active)
+        if messages.has_truth:
+            frames += messages.truth(stamp_ns, stepper)
         if k % run.speed_every == 0:
-            run.speed_msg.data = 0.0 if run.external_road else float(self.config.scenario.speed)
+            self._speed_msg.data = 0.0 if run.external_road else float(self.config.scenario.speed)
             # serialised now, like every message of the sample: at the deadline only publish
-            frames.append((self._speed_pub, serialize_message(run.speed_msg)))
+            frames.append((self._speed_pub, serialize_message(self._speed_msg)))
         if self._clock_pub is not None:
-            run.clock_msg.clock = _time(stamp_ns)
-            frames.append((self._clock_pub, serialize_message(run.clock_msg)))
+            self._clock_msg.clock = _time(stamp_ns)
+            frames.append((self._clock_pub, serialize_message(self._clock_msg)))
         run.pacer.wait(k)
         try:
             for pub, data in frames:
@@ -910,14 +565,14 @@ class SimNode(Node):
             feed.send()
         return True
 
-    def _report(self, run: _Run, k: int, now: int) -> None:
+    def _report(self, run: RunPlan, k: int, now: int) -> None:
         """Publish the periodic /diagnostics report and schedule the next one."""
         self._publish_diagnostics(run.diag, run.pacer, k, run.external_road)
         run.next_diag += run.diag_period_ns
         if run.next_diag < now:
             run.next_diag = now + run.diag_period_ns
 
-    def _finish(self, run: _Run) -> None:
+    def _finish(self, run: RunPlan) -> None:
         """Publish the last report, wait for every subscriber's acknowledgement, log a summary."""
         k, pacer = run.k, run.pacer
         if self.context.ok():  # the last report, and every message to every subscriber
@@ -933,85 +588,29 @@ class SimNode(Node):
         else:  # the context was shut down from outside: rosout is gone
             print(f'{NODE_NAME}: {summary}', file=sys.stderr)
 
-    # -- diagnostics ------------------------------------------------------------------------
-
-    def _publish_diagnostics(self, diag: _DiagnosticsState, pacer: Pacer, k: int,
+    def _publish_diagnostics(self, diag: diagnostics.DiagnosticsState, pacer: Pacer, k: int,
                              external_road: bool) -> None:
-        cfg = self.config
         now = time.monotonic_ns()
-        times = os.times()
-        lag = [(h.percentile(50.0), h.percentile(99.0), h.max_ns / 1e3)
-               for h in (pacer.window, pacer.wake_window, pacer.total, pacer.wake_total)]
-        wall, rate = pacer.reset_window()
-        cpu = ((times.user + times.system) - (diag.times.user + diag.times.system))
-        sim_window = (k - diag.k) / cfg.rate_hz
-        diag.k, diag.times = k, times
-        elapsed = (now - pacer.t0) * 1e-9
-        sim_time = k / cfg.rate_hz
-        drift = sim_time - elapsed * cfg.real_time_factor if pacer.paced else 0.0
-        timing = {
-            'rate_hz': cfg.rate_hz, 'achieved_rate_hz': rate,
-            'real_time_factor': cfg.real_time_factor,
-            'achieved_real_time_factor': sim_window / wall if wall > 0 else 0.0,
-            'wait_strategy': cfg.wait_strategy, 'steps': pacer.steps,
-            'published_steps': pacer.published, 'late_steps': pacer.late,
-            'skipped_steps': pacer.skipped, 'sim_time_s': sim_time, 'wall_time_s': elapsed,
-            'drift_ms': drift * 1e3,
-            'lag_p50_us': lag[0][0], 'lag_p99_us': lag[0][1], 'lag_max_us': lag[0][2],
-            'wake_lag_p50_us': lag[1][0], 'wake_lag_p99_us': lag[1][1],
-            'wake_lag_max_us': lag[1][2],
-            'lag_p50_total_us': lag[2][0], 'lag_p99_total_us': lag[2][1],
-            'lag_max_total_us': lag[2][2],
-            'wake_lag_p50_total_us': lag[3][0], 'wake_lag_p99_total_us': lag[3][1],
-            'wake_lag_max_total_us': lag[3][2],
-            'cpu_percent': 100.0 * cpu / wall if wall > 0 else 0.0,
-            'calm_waits': pacer.calm_waits,
-        }
-        new_late = pacer.late - diag.late
-        new_skipped = pacer.skipped - diag.skipped
-        diag.late, diag.skipped = pacer.late, pacer.skipped
-        level = DiagnosticStatus.WARN if new_late or new_skipped else DiagnosticStatus.OK
-        msg_timing = 'on time' if level == DiagnosticStatus.OK else \
-            f'{new_late} late and {new_skipped} skipped steps since the last report'
-        inputs: dict[str, object] = {'road_source': 'external' if external_road else 'scenario',
-                                     'actuator_state': self.force_in.state(now)}
-        rejected = dropped = 0
-        for channel in (self.road_in, self.force_in):
-            for key, count in channel.counts().items():
-                if key == 'dropped':
-                    dropped += count
-                elif key not in ('accepted', 'timeouts'):
-                    rejected += count
-                inputs[f'{channel.topic}.{key}'] = count
-        inputs['dropped'] = dropped
-        inputs['input_time_s'] = self.input_ns * 1e-9
-        new_rejected = rejected - diag.rejected
-        new_dropped = dropped - diag.dropped
-        diag.rejected, diag.dropped = rejected, dropped
-        recorder = 'off'
-        if self._recorder is not None:
-            recorder = 'running' if self._recorder.poll() is None else \
-                f'exited with code {self._recorder.returncode}'
-        inputs['recorder'] = recorder
-        new_div = self.divergences - diag.divergences
-        diag.divergences = self.divergences
-        health = {'divergences': self.divergences, 'last_problem': self.last_problem,
-                  'on_divergence': cfg.on_divergence,
-                  'limits': ', '.join(f'{name} {limit:.3g}' for name, limit
-                                      in zip(checked(cfg.vehicle.layout), self.limits))}
+        health = diagnostics.Health(
+            channels=(self.road_in, self.force_in), input_ns=self.input_ns,
+            actuator_state=self.force_in.state(now),
+            recorder='off' if self._recorder is None else self._recorder.state(),
+            divergences=self.divergences, last_problem=self.last_problem, limits=self.limits)
         array_msg = DiagnosticArray()
         array_msg.header.stamp = self.get_clock().now().to_msg()
-        array_msg.status = [
-            _status('timing', level, msg_timing, timing),
-            _status('inputs', DiagnosticStatus.WARN if new_rejected or new_dropped
-                    or recorder.startswith('exited') else DiagnosticStatus.OK,
-                    f'{new_rejected} inputs rejected and {new_dropped} dropped since the last '
-                    f'report', inputs),
-            _status('model', DiagnosticStatus.ERROR if new_div else DiagnosticStatus.OK,
-                    f'{new_div} divergences since the last report' if new_div else 'healthy',
-                    health),
-        ]
+        array_msg.status = [_status(*status) for status in diagnostics.report(
+            self.config, diag, pacer, k, external_road, health, now)]
         self._diag_pub.publish(array_msg)
+
+
+def _check_record_path(path: Path) -> None:
+    """Refuse a recording directory that exists or whose folder does not."""
+    if path.exists():
+        raise ParameterError(f'record_path {path} already exists; refusing to overwrite a '
+                             f'recording')
+    if not path.absolute().parent.is_dir():
+        raise ParameterError(f'record_path {path}: folder {path.absolute().parent} does not '
+                             f'exist')
 
 
 class _PolledGroup(CallbackGroup):
@@ -1038,159 +637,6 @@ def _never_called(msg) -> None:  # pragma: no cover - the executor never runs po
     pass
 
 
-class _DiagnosticsState:
-    """Counters at the previous diagnostics report."""
-
-    def __init__(self, t0: int, times) -> None:
-        self.t0 = t0
-        self.times = times
-        self.k = 0
-        self.late = 0
-        self.skipped = 0
-        self.rejected = 0
-        self.dropped = 0
-        self.divergences = 0
-
-
-@dataclasses.dataclass(eq=False)
-class _Run:
-    """The state of one run of the loop: what :meth:`SimNode.run` sets up, and its counters."""
-
-    scn_road: np.ndarray
-    scn_forces: np.ndarray
-    stepper: Stepper
-    pacer: Pacer
-    noise: object
-    k_end: int | None
-    speed_every: int
-    step_ns: float
-    every: tuple[int, ...]
-    diag_period_ns: int
-    zero: np.ndarray
-    angles: tuple[int | None, int | None]
-    start_ns: int = 0
-    diag: _DiagnosticsState | None = None
-    next_diag: int = 0
-    k: int = 0
-    forces_active: bool = False
-    external_road: bool = False
-    timeouts: int = 0
-    speed_msg: Float64 = dataclasses.field(default_factory=Float64)
-    clock_msg: Clock = dataclasses.field(default_factory=Clock)
-
-    def due(self, k: int) -> tuple[bool, ...]:
-        """Return which sensor groups (:data:`SENSOR_GROUPS`) publish at step ``k``."""
-        every = self.every
-        if every == _EVERY_STEP:
-            return _ALL_DUE
-        return tuple(k % e == 0 for e in every)
-
-
-_EVERY_STEP = (1,) * len(SENSOR_GROUPS)
-_ALL_DUE = (True,) * len(SENSOR_GROUPS)
-#: Kinds of sensor message: the body IMU, a single-axis accelerometer, displacement joints.
-_IMU, _AXIS, _JOINTS = range(3)
-
-
-def _probes(n: int) -> list[float]:
-    """Return ``n`` distinct doubles that no message field holds by chance."""
-    return [0.123456789012345 + 0.0987654321 * i for i in range(n)]
-
-
-class PatchedBytes:
-    """
-    A serialised message (with a header) whose stamp and chosen doubles are written in place.
-
-    ``msg`` holds distinct probe values (:func:`_probes`) in the fields to fill; each is found
-    by its bytes in rclpy's serialisation, once, so that no CDR offset is assumed, and
-    :meth:`fill` writes the values in the order of ``probes``. rclpy's buffer may end with
-    padding of its own, which rosbags' deserialiser (the recordings') refuses: the template is
-    cut to the length that ``msgtype`` decodes from in rosbags.
-    """
-
-    def __init__(self, msg, probes: tuple[float, ...] | list[float], msgtype: str) -> None:
-        from ride7dof_ros.io.recording import TYPESTORE
-
-        raw = serialize_message(msg)
-        if raw[:2] != b'\x00\x01':
-            raise Ride7dofError(f'{type(msg).__name__} is not serialised as little-endian CDR')
-        for cut in range(9):
-            try:
-                TYPESTORE.deserialize_cdr(raw[:len(raw) - cut], msgtype)
-            except Exception:  # noqa: BLE001 - rosbags' own errors: try a shorter one
-                continue
-            raw = raw[:len(raw) - cut]
-            break
-        else:
-            raise Ride7dofError(f'rosbags cannot decode the {msgtype} template')
-        self._offsets = []
-        for probe in probes:
-            packed = _DOUBLE.pack(probe)
-            at = raw.find(packed)
-            if at < 0 or raw.find(packed, at + 1) >= 0:
-                raise Ride7dofError(f'cannot place field {probe!r} of a {type(msg).__name__} '
-                                    f'template')
-            self._offsets.append(at)
-        self._buf = bytearray(raw)
-        # runs of adjacent fields, each written by one struct: (offset, struct, first, end)
-        self._runs: list[tuple[int, struct.Struct, int, int]] = []
-        first = 0
-        for i in range(1, len(self._offsets) + 1):
-            if i == len(self._offsets) or self._offsets[i] != self._offsets[i - 1] + 8:
-                self._runs.append((self._offsets[first], struct.Struct(f'<{i - first}d'),
-                                   first, i))
-                first = i
-
-    def fill(self, sec: int, nanosec: int, values) -> bytes:
-        """Return the message with this stamp and these values (in the order of the probes)."""
-        buf = self._buf
-        _STAMP.pack_into(buf, 4, sec, nanosec)
-        for at, packer, first, end in self._runs:
-            packer.pack_into(buf, at, *values[first:end])
-        return bytes(buf)
-
-
-class JointBytes:
-    """
-    A serialised ``sensor_msgs/msg/JointState`` whose stamp and positions are written in place.
-
-    One prismatic joint per channel (``name``), ``position`` the readings, ``velocity`` and
-    ``effort`` empty, frame id empty. The template is rclpy's serialisation of such a message,
-    cut after its last field: rclpy's buffer ends with 8 bytes of its own allocation, which
-    rosbags' deserialiser refuses. The positions are found in it by their values and the
-    template is checked against rclpy's deserialiser, so that no CDR offset is assumed.
-    """
-
-    def __init__(self, names: tuple[str, ...]) -> None:
-        n = len(names)
-        probe = [1.0 / 3.0 + i for i in range(n)]
-        msg = JointState()
-        msg.name = list(names)
-        msg.position = probe
-        raw = serialize_message(msg)
-        self._positions = struct.Struct(f'<{n}d')
-        self._offset = raw.find(self._positions.pack(*probe))
-        end = self._offset + 8 * n + 8  # the positions, then the empty velocity and effort
-        if raw[:2] != b'\x00\x01' or self._offset < 0 or end > len(raw):
-            raise Ride7dofError(f'cannot build a JointState template for {", ".join(names)}')
-        self._buf = bytearray(raw[:end])
-        back = deserialize_message(bytes(self._buf), JointState)
-        if list(back.name) != list(names) or list(back.position) != probe:
-            raise Ride7dofError(f'the JointState template for {", ".join(names)} does not '
-                                f'decode to itself')
-
-    def joints(self, sec: int, nanosec: int, values: list[float]) -> bytes:
-        """Return the message with this stamp and these positions (channel order)."""
-        buf = self._buf
-        _STAMP.pack_into(buf, 4, sec, nanosec)
-        self._positions.pack_into(buf, self._offset, *values)
-        return bytes(buf)
-
-
-_STAMP = struct.Struct('<iI')
-_DOUBLE = struct.Struct('<d')
-
-
 def _offer(channel: InputChannel, raw: bytes, now: int) -> str | None:
     """Validate one input message's bytes into ``channel``; return its warning, if any."""
     data = plain_array(raw)  # the usual command, without the type support
@@ -1208,8 +654,8 @@ def _offer(channel: InputChannel, raw: bytes, now: int) -> str | None:
                                               f'Float64MultiArray ({problem})')
 
 
-def _status(name: str, level: bytes, message: str, values: dict) -> DiagnosticStatus:
-    status = DiagnosticStatus(level=level, name=f'{NODE_NAME}: {name}', message=message,
+def _status(name: str, level: int, message: str, values: dict) -> DiagnosticStatus:
+    status = DiagnosticStatus(level=bytes([level]), name=f'{NODE_NAME}: {name}', message=message,
                               hardware_id=NODE_NAME)
     status.values = [KeyValue(key=key, value=f'{value:.6g}' if isinstance(value, float)
                               else str(value)) for key, value in values.items()]

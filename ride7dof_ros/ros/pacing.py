@@ -269,3 +269,30 @@ class Pacer:
 
 
 __all__ = ['CALM_SECONDS', 'FIFO_SPIN_MARGIN', 'LagHistogram', 'Pacer', 'WAIT_STRATEGIES']
+
+
+def take_realtime_priority(pacer: Pacer, priority: int, wait_strategy: str) -> str:
+    """
+    Run the calling (the loop's) thread with SCHED_FIFO when permitted; return what happened.
+
+    Not for an unpaced loop (``real_time_factor`` 0), which never waits: at SCHED_FIFO it would
+    hold a core against every other process. A paced one at SCHED_FIFO spins at most
+    :data:`FIFO_SPIN_MARGIN` before each deadline (:meth:`Pacer.use_realtime_priority`): the
+    scheduler preempts a normal thread for it as soon as its sleep ends, and a longer spin at
+    that priority would take a core from every other process. The line returned is for the log.
+    """
+    if not pacer.paced:
+        return (f'realtime_priority {priority}: not taken at real_time_factor 0 (a loop that '
+                f'never waits would hold a core at SCHED_FIFO)')
+    try:
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
+    except (OSError, AttributeError) as err:  # EPERM without CAP_SYS_NICE or rtprio limit
+        return (f'realtime_priority {priority}: this system does not permit SCHED_FIFO for the '
+                f'loop ({err}); running with the normal scheduler (allow it with an rtprio '
+                f'limit in /etc/security/limits.conf or CAP_SYS_NICE)')
+    pacer.use_realtime_priority()
+    waits = ''
+    if pacer.strategy != 'sleep':
+        waits = (f'; wait_strategy {wait_strategy} spins only the last '
+                 f'{pacer.spin_margin_ns / 1e3:g} us before each deadline at this priority')
+    return f'the loop thread runs with SCHED_FIFO priority {priority}{waits}'

@@ -254,7 +254,8 @@ def test_a_bessel_filter_is_one_lowpass_not_a_lowpass_and_a_delay():
 
     Its flat group delay is nearly a pure delay below the cutoff. With only Butterworth
     filters of up to 4 poles to choose from, the fit here was a 4-pole at 21.2 Hz, and on
-    drawn recordings (docs/benchmarks.md, session 6) a delay was named beside the filter.
+    drawn recordings (the drawn benchmark of 2026-12-22, in git's history of
+    docs/benchmarks.md) a delay was named beside the filter.
     """
     train, holdout = _recordings(['sensor_lowpass:cutoff=20,order=6'], seed=5)
     diag = GapDiagnosis(candidates=['sensor_lowpass', 'sensor_delay', 'parameter:cs_front'])

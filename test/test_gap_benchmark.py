@@ -348,7 +348,7 @@ def test_a_drawn_damper_error_too_small_for_energy_and_structure_follows_the_inp
 
     On its four drawn recordings the energy test gives z = 1.54 and the best candidate's
     structure z = 2.98 against 3.04 over the whole pool: ``[]`` until the inputs test, at
-    p = 0.0005, became the third test for a gap (docs/benchmarks.md, session 8).
+    p = 0.0005, became the third test for a gap (commit bf02fcb, 2026-12-22).
     """
     import gap_benchmark
 

@@ -37,6 +37,8 @@ COMMANDS = {
                'turn measured files (CSV, LVM, MAT, MDF4) into a recording, by an import map'),
     'sweep': ('ride7dof_ros.commands.sweep',
               'run a ride-comfort study (speed, road, suspension setting) on Dask'),
+    'fleet': ('ride7dof_ros.commands.fleet',
+              "diagnose many vehicles' recording sets (one gap per entry) on Dask"),
 }
 
 

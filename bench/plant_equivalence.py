@@ -12,14 +12,15 @@ its ``strong`` value (and a few variants: a Bessel filter, a Maxwell tire, a fre
 per-axle asymmetry) and in combinations, and saves everything (``--save FILE.npz``).
 
 ``--against OLD`` is the comparison: ``OLD`` is a checkout of the code before the change (``git
-worktree add /tmp/old HEAD``); this script runs its own copy there (``PYTHONPATH=OLD``) and
-here, in turns, ``--rounds`` times each, compares every array to ``--rtol`` relative (to the
-largest magnitude of its column) and prints the time of one pass over all runs, best of the
-rounds, old and new and their ratio. Exit 1 when an output differs.
+worktree add /tmp/old HEAD``); this script runs the package of that checkout and this one's, in
+turns (the same drawn cases and measurement for both), ``--rounds`` times each, compares every
+array to ``--rtol`` relative (to the largest magnitude of its column) and prints the CPU time
+of one pass over all runs, best of the rounds, old and new and their ratio. Exit 1 when an
+output differs.
 
 Usage::
 
-    git worktree add /tmp/old HEAD          # before the change, with this script in it
+    git worktree add --detach /tmp/old HEAD     # before the change
     .venv/bin/python bench/plant_equivalence.py --against /tmp/old [--rounds 3]
     git worktree remove /tmp/old
 """
@@ -37,8 +38,10 @@ from pathlib import Path
 import numpy as np
 
 HERE = Path(__file__).resolve().parent
-sys.path.insert(0, str(HERE.parent))
+#: The checkout whose ``ride7dof_ros`` runs (this one's, or ``--against``'s for the old side).
+ROOT = Path(os.environ.get('PLANT_EQUIVALENCE_ROOT', HERE.parent))
 sys.path.insert(0, str(HERE))
+sys.path.insert(0, str(ROOT))
 
 import cases  # noqa: E402  (bench/cases.py, next to this script)
 
@@ -134,15 +137,22 @@ def outputs(every) -> dict[str, np.ndarray]:
 
 
 def one_pass(every) -> float:
-    """Return the wall time (s) of one pass of ``plant.simulate`` over every run."""
-    start = time.perf_counter()
+    """
+    Return the CPU time (s) of one pass of ``plant.simulate`` over every run.
+
+    The process's CPU time, not the wall clock: on a machine shared with other work the wall
+    time of a pass varies by a factor of two or more from run to run, its CPU time much less.
+    """
+    start = time.process_time()
     for _, trace, config in every:
         plant.simulate(trace, config)
-    return time.perf_counter() - start
+    return time.process_time() - start
 
 
 def save(path: Path, passes: int) -> None:
     """Save every output and the best time of ``passes`` passes to ``path``."""
+    if not Path(plant.__file__).resolve().is_relative_to(ROOT.resolve()):
+        raise SystemExit(f'{plant.__file__} is not the package of {ROOT}')
     every = runs()
     arrays = outputs(every)  # also compiles (or loads) the kernels before the timing
     best = min(one_pass(every) for _ in range(passes))
@@ -191,8 +201,8 @@ def main(argv: list[str] | None = None) -> int:
         for r in range(args.rounds):
             for side, root in sides.items():
                 files[side] = Path(tmp) / f'{side}{r}.npz'
-                env = dict(os.environ, PYTHONPATH=str(root))
-                subprocess.run([sys.executable, str(root / 'bench' / 'plant_equivalence.py'),
+                env = dict(os.environ, PLANT_EQUIVALENCE_ROOT=str(root))
+                subprocess.run([sys.executable, str(Path(__file__).resolve()),
                                 '--save', str(files[side]), '--passes', str(args.passes)],
                                check=True, env=env, cwd=root)
                 times[side].append(float(np.load(files[side])['__seconds__']))
@@ -204,8 +214,9 @@ def main(argv: list[str] | None = None) -> int:
           f'to {args.rtol:g} relative: {"all equal" if not bad else f"{len(bad)} differ"}')
     for line in bad[:20]:
         print(f'  {line}')
-    print(f'one pass of plant.simulate over the runs, best of {args.rounds} x {args.passes}: '
-          f'old {best_old:.3f} s, new {best_new:.3f} s, new/old {best_new / best_old:.3f}')
+    print(f'CPU time of one pass of plant.simulate over the runs, best of {args.rounds} x '
+          f'{args.passes}: old {best_old:.3f} s, new {best_new:.3f} s, '
+          f'new/old {best_new / best_old:.3f}')
     return 1 if bad else 0
 
 

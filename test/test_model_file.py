@@ -7,7 +7,9 @@ The model file (INTERFACE.md "Model file"): schema, refusals, ``gap --out`` and 
 A model file round-trips; every vehicle YAML reads as a model without effects; each bad field
 is one line naming it (exit 2 from the CLI); ``gap --out`` writes the fitted tire rate of an
 emulated car into ``model.yaml``, and ``simulate --model`` of that file gives, sample for
-sample, what ``simulate --vehicle`` gives for a vehicle YAML with the same parameters.
+sample, what ``simulate --vehicle`` gives for a vehicle YAML with the same parameters;
+``simulate --model`` and ``validate --model`` run a model's effects (the core model with
+effects), and refuse in one line what cannot run in real time.
 """
 
 from __future__ import annotations
@@ -127,6 +129,18 @@ BAD = {
                                  'effects[0].params.stiffness'),
     'negative clearance': (lambda d: d['effects'][0]['params'].update(clearance=-0.01),
                            'effects[0].params.clearance'),
+    'slope ratio above 1': (lambda d: d['effects'].append({'name': 'damper_digressive',
+                                                           'params': {'knee_speed': 0.1,
+                                                                      'slope_ratio': 1.5}}),
+                            'effects[1].params.slope_ratio'),
+    'filter order below 1': (lambda d: d['effects'].append({'name': 'sensor_lowpass',
+                                                            'params': {'cutoff': 30.0,
+                                                                       'order': 0.5}}),
+                             'effects[1].params.order'),
+    'zero friction travel': (lambda d: d['effects'].append({'name': 'strut_friction',
+                                                            'params': {'force': 10.0,
+                                                                       'presliding': 0.0}}),
+                             'effects[1].params.presliding'),
     'effect parameter not a number': (lambda d: d['effects'][0]['params'].update(
         exponent='two'), 'effects[0].params.exponent'),
     'missing normalisation': (lambda d: d.pop('normalisation'), 'normalisation'),
@@ -160,7 +174,8 @@ def test_bad_field_is_one_line_naming_it(tmp_path, case):
 
 
 @pytest.mark.parametrize('case', ['unknown effect', 'negative clearance', 'missing params',
-                                  'zero tire rate'])
+                                  'zero tire rate', 'slope ratio above 1', 'layout mismatch',
+                                  'missing normalisation'])
 def test_bad_model_file_exits_2_from_the_cli(tmp_path, case):
     """``simulate --model BAD``: exit 2, one stderr line naming the field, no recording."""
     change, field = BAD[case]
@@ -338,33 +353,78 @@ def test_simulate_model_equals_simulate_vehicle(diagnosed, tmp_path):
     assert not np.array_equal(a.channels['unsprung_fl'], c.channels['unsprung_fl'])
 
 
-def test_simulate_refuses_a_model_with_effects(tmp_path):
-    """Effects: exit 2 naming them; --linear-only runs the vehicle block and warns."""
+def test_simulate_runs_a_model_with_its_effects(tmp_path):
+    """
+    Effects run (named in the metadata); ``--linear-only`` drops them with a warning.
+
+    The effects move the readings away from the vehicle block's; the linear-only run is the
+    vehicle file's sample for sample; ``--vehicle`` still takes a vehicle only (exit 2).
+    """
     data = _good()
     data['effects'].append({'name': 'strut_friction', 'params': {'force': 100.0,
                                                                  'presliding': 0.001}})
     path = _write_yaml(tmp_path / 'model.yaml', data)
-    done = _cli('simulate', 'step', '--rate', '100', '--out', str(tmp_path / 'a'),
+    done = _cli('simulate', 'left_bump', '--rate', '200', '--out', str(tmp_path / 'a'),
                 '--model', str(path))
-    lines = done.stderr.strip().splitlines()
-    assert done.returncode == 2 and len(lines) == 1, done.stderr
-    assert 'bump_stop, strut_friction' in lines[0] and 'linear model' in lines[0]
-    assert not (tmp_path / 'a').exists()
-    done = _cli('simulate', 'step', '--rate', '100', '--out', str(tmp_path / 'b'),
+    assert done.returncode == 0, done.stderr
+    a = read_recording(tmp_path / 'a')
+    assert a.meta['model_effects'] == 'bump_stop,strut_friction'
+    assert a.meta['model_sha256'] == hashlib.sha256(path.read_bytes()).hexdigest()
+    done = _cli('simulate', 'left_bump', '--rate', '200', '--out', str(tmp_path / 'b'),
                 '--vehicle', str(path))
-    assert done.returncode == 2 and 'bump_stop' in done.stderr
-    done = _cli('simulate', 'step', '--rate', '100', '--out', str(tmp_path / 'c'),
+    assert done.returncode == 2 and 'bump_stop' in done.stderr and '--model' in done.stderr
+    done = _cli('simulate', 'left_bump', '--rate', '200', '--out', str(tmp_path / 'c'),
                 '--model', str(path), '--linear-only')
     assert done.returncode == 0, done.stderr
     assert 'warning' in done.stderr and 'bump_stop, strut_friction' in done.stderr
     linear = _write_yaml(tmp_path / 'linear.yaml', {'vehicle': data['vehicle']})
-    done = _cli('simulate', 'step', '--rate', '100', '--out', str(tmp_path / 'd'),
+    done = _cli('simulate', 'left_bump', '--rate', '200', '--out', str(tmp_path / 'd'),
                 '--vehicle', str(linear))
     assert done.returncode == 0, done.stderr
     c, d = read_recording(tmp_path / 'c'), read_recording(tmp_path / 'd')
     for name in c.channels:
         np.testing.assert_array_equal(c.channels[name], d.channels[name], err_msg=name)
     assert c.meta['model_dropped_effects'] == 'bump_stop,strut_friction'
+    moved = max(np.max(np.abs(a.channels[n] - d.channels[n])) for n in a.channels)
+    assert moved > 0.05  # m/s^2: friction and the stop are in the recording
+
+
+def test_simulate_model_equals_the_core_model_stepped(tmp_path):
+    """``simulate --model`` (noise-free) is the core model with effects on the scenario."""
+    from ride7dof_ros.core import plant
+    from ride7dof_ros.core.sensors import CHANNELS
+
+    data = _good()
+    data['effects'] += [{'name': 'sensor_lowpass', 'params': {'cutoff': 30.0, 'order': 2}},
+                        {'name': 'sensor_delay', 'params': {'delay': 0.0125}},
+                        {'name': 'imu_offset', 'params': {'x': 0.3, 'y': -0.1, 'z': 0.2}}]
+    path = _write_yaml(tmp_path / 'model.yaml', data)
+    assert cli.main(['simulate', 'left_bump', '--rate', '200', '--no-noise', '--out',
+                     str(tmp_path / 'a'), '--model', str(path)]) == 0
+    rec = read_recording(tmp_path / 'a')
+    model = load_model(path)
+    config = model.plant_config()
+    assert config.lowpass == (30.0, 2.0, 'butterworth') and config.delay == 0.0125
+    scenario = load_scenario('left_bump')
+    time = np.arange(len(rec.time)) / 200.0
+    road = scenario.wheel_heights(time, model.vehicle.wheelbase)
+    forces = scenario.forces(time)
+    batch = plant.simulate(config, 1.0 / 200.0, road, forces)
+    np.testing.assert_allclose(rec.matrix(CHANNELS), batch, rtol=0, atol=1e-9)
+
+
+def test_simulate_refuses_an_effect_that_cannot_run_in_real_time(tmp_path):
+    """The tire enveloping looks at the road ahead: exit 2, one line saying why."""
+    data = _good()
+    data['effects'].append({'name': 'tire_enveloping', 'params': {
+        'cam_half_length': 0.15, 'cam_half_height': 0.1, 'footprint': 0.1}})
+    path = _write_yaml(tmp_path / 'model.yaml', data)
+    done = _cli('simulate', 'left_bump', '--rate', '200', '--out', str(tmp_path / 'a'),
+                '--model', str(path))
+    lines = done.stderr.strip().splitlines()
+    assert done.returncode == 2 and len(lines) == 1, done.stderr
+    assert 'tire_enveloping' in lines[0] and 'road ahead' in lines[0]
+    assert not (tmp_path / 'a').exists()
 
 
 def test_gap_vehicle_refuses_a_model_with_effects(tmp_path):
@@ -418,15 +478,31 @@ def test_validate_true_model_within_noise_nominal_beyond(stiff_tire_recordings, 
             assert abs(sum(where[key].values()) - 1.0) < 1e-6, key
 
 
-def test_validate_refuses_effects_and_a_layout_mismatch(stiff_tire_recordings, tmp_path):
-    """A model with effects or of another layout: exit 2, one line naming what is wrong."""
+def test_validate_scores_effects_and_refuses_a_layout_mismatch(stiff_tire_recordings,
+                                                               tmp_path):
+    """
+    A model with effects is scored with them; another layout: exit 2, one line naming it.
+
+    The recordings have no bump stop: a stop that engages (clearance 0) makes the score worse
+    than the same vehicle without it, and ``--linear-only`` drops it (with a warning).
+    """
+    import json
+
     _, paths = stiff_tire_recordings
-    model = _write_yaml(tmp_path / 'model.yaml', _good())
-    done = _cli('validate', '--model', str(model), str(paths[0]))
-    lines = done.stderr.strip().splitlines()
-    assert done.returncode == 2 and len(lines) == 1 and 'bump_stop' in lines[0], done.stderr
-    done = _cli('validate', '--model', str(model), str(paths[0]), '--linear-only')
-    assert done.returncode == 0 and 'warning' in done.stderr, done.stderr
+    data = _good()
+    data['effects'][0]['params'].update(clearance=0.0, force_at_1cm=5000.0)
+    model = _write_yaml(tmp_path / 'model.yaml', data)
+    scores = {}
+    for key, extra in (('effects', ()), ('linear', ('--linear-only',))):
+        done = _cli('validate', '--model', str(model), str(paths[0]), '--json',
+                    str(tmp_path / f'{key}.json'), *extra)
+        assert done.returncode == 0, done.stderr
+        assert ('warning' in done.stderr) == bool(extra), done.stderr
+        scores[key] = json.loads((tmp_path / f'{key}.json').read_text())
+    assert scores['linear']['dropped_effects'] == ['bump_stop']
+    assert scores['effects']['dropped_effects'] == []
+    assert (scores['effects']['recordings'][0]['nrmse']
+            > 2.0 * scores['linear']['recordings'][0]['nrmse'])
     done = _cli('validate', '--model', str(CONFIG / 'rig_quarter.yaml'), str(paths[0]))
     lines = done.stderr.strip().splitlines()
     assert done.returncode == 2 and len(lines) == 1 and 'vehicle.layout' in lines[0], done.stderr

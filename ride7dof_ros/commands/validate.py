@@ -4,22 +4,25 @@
 """
 ``ride7dof validate --model model.yaml REC...``: score a model on recordings it was not fit on.
 
-The model file's vehicle (and its actuator gain) is replayed on each recording's own inputs by
-the diagnosis plant (:func:`ride7dof_ros.diagnosis.plant.predict`) and compared with the
-measured channels by the diagnosis's NRMSE (:func:`ride7dof_ros.diagnosis.metrics.nrmse`:
+The model file's vehicle with its effects
+(:meth:`~ride7dof_ros.io.modelfile.ModelFile.plant_config`, the model of
+:mod:`ride7dof_ros.core.plant`) is replayed on each recording's own inputs by the diagnosis
+plant (:func:`ride7dof_ros.diagnosis.plant.predict`, the model the diagnosis fits) and compared
+with the measured channels by the diagnosis's NRMSE (:func:`ride7dof_ros.diagnosis.metrics.nrmse`:
 bias-free residual over the channel's dynamic RMS, the mean over the active channels). The
 noise floor of a recording is the NRMSE an exact model would leave, each channel's sensor
 noise over its scale (:func:`~ride7dof_ros.diagnosis.metrics.trace_noise`); a recording is
-*within the noise* when its NRMSE is at most ``--factor`` (1.5) times that floor. Effects the
-linear model cannot run are refused as by ``simulate --model`` (``--linear-only`` drops them
-with a warning). One line per recording on stdout (and, beyond the noise, where the residual
-lies), the channels with ``--channels``, and the whole result as JSON with ``--json``. Never
-imports rclpy.
+*within the noise* when its NRMSE is at most ``--factor`` (1.5) times that floor. The replay
+is offline, so every effect runs, the tire enveloping too (``--linear-only`` drops the effects
+but the actuator gain, with a warning). One line per recording on stdout (and, beyond the
+noise, where the residual lies), the channels with ``--channels``, and the whole result as
+JSON with ``--json``. Never imports rclpy.
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import sys
 from pathlib import Path
@@ -31,7 +34,7 @@ from ride7dof_ros.errors import ModelFileError, RecordingError
 from ride7dof_ros.io.modelfile import ModelFile, file_sha256, load_model
 from ride7dof_ros.io.recording import read_recording
 
-#: Effects the validation runs: the linear model's actuator gain (the plant's own input).
+#: Effects ``--linear-only`` keeps: the actuator gain (the linear model's own input).
 RUNNABLE = ('actuator_gain',)
 #: Default factor on the noise floor under which a model is within the noise (issue 23).
 FACTOR = 1.5
@@ -44,7 +47,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--model', required=True, type=Path,
                         help='model file (model.yaml of ride7dof gap) or vehicle YAML')
     parser.add_argument('--linear-only', action='store_true',
-                        help="score the model's vehicle block and drop its other effects")
+                        help="score the model's vehicle block (and actuator gain) without its "
+                             'other effects')
     parser.add_argument('--factor', type=float, default=FACTOR,
                         help=f'within the noise: NRMSE <= factor x noise floor (default '
                              f'{FACTOR:g})')
@@ -53,21 +57,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def runnable_model(model: ModelFile, path: Path, linear_only: bool) -> tuple[str, ...]:
-    """
-    Return the effects ``validate`` drops; refuse a model with effects it cannot run.
-
-    Raises
-    ------
-    ModelFileError
-        For effects other than :data:`RUNNABLE` without ``linear_only``.
-    """
-    dropped = tuple(n for n in model.effect_names if n not in RUNNABLE)
-    if dropped and not linear_only:
-        raise ModelFileError(f'--model {path}: the model has effects ({", ".join(dropped)}) '
-                             f'and validate runs only the linear model with its parameters '
-                             f'(and actuator gain) for now; pass --linear-only to score its '
-                             f'vehicle block without them')
-    return dropped
+    """Return the effects ``validate`` drops: none, or with ``linear_only`` all but the gain."""
+    if not linear_only:
+        return ()
+    return tuple(n for n in model.effect_names if n not in RUNNABLE)
 
 
 def score(model: ModelFile, trace: Any, factor: float = FACTOR) -> dict[str, Any]:
@@ -85,14 +78,13 @@ def score(model: ModelFile, trace: Any, factor: float = FACTOR) -> dict[str, Any
     """
     from ride7dof_ros.diagnosis import metrics
     from ride7dof_ros.diagnosis.localization import localize
-    from ride7dof_ros.diagnosis.plant import PlantConfig, predict
+    from ride7dof_ros.diagnosis.plant import predict
 
     if trace.layout != model.vehicle.layout:
         raise ModelFileError(f'vehicle.layout: the model is a {model.vehicle.layout} vehicle, '
                              f'the recording {trace.meta.get("source", "")} a {trace.layout} '
                              f'one')
-    predicted = predict(trace, PlantConfig(params=model.vehicle,
-                                           actuator_gain=model.actuator_gain))
+    predicted = predict(trace, model.plant_config())
     overall, per = metrics.nrmse(trace, predicted)
     names = tuple(per)
     noise = metrics.trace_noise(trace, names)
@@ -118,6 +110,9 @@ def run(args: argparse.Namespace) -> int:
         raise ModelFileError(f'--factor must be a positive number, got {args.factor!r}')
     model = load_model(args.model)
     dropped = runnable_model(model, args.model, args.linear_only)
+    if dropped:
+        model = dataclasses.replace(model, effects=tuple(
+            e for e in model.effects if e.name not in dropped))
     if dropped:
         print(f'ride7dof validate: warning: --linear-only drops the effects of {args.model}: '
               f'{", ".join(dropped)}', file=sys.stderr)

@@ -5,7 +5,8 @@
 The model file (``model.yaml``, INTERFACE.md "Model file"): a vehicle plus fitted effects.
 
 ``ride7dof gap`` writes one; ``ride7dof simulate --model``, ``ride7dof validate`` (and later
-the node's ``model_file``) read it. The schema::
+the node's ``model_file``) read it, and :meth:`ModelFile.plant_config` is the model with its
+effects they run (:mod:`ride7dof_ros.core.plant`). The schema::
 
     vehicle: {layout: full, mass: 1250.0, kt_front: 230014.0, ...}
     effects:
@@ -35,6 +36,7 @@ from typing import Any, NamedTuple
 
 import yaml
 
+from ride7dof_ros.core.effects import PlantConfig, from_effects, realtime_problem
 from ride7dof_ros.core.layout import LAYOUTS
 from ride7dof_ros.core.vehicle import PARAMETER_FIELDS, VehicleParams
 from ride7dof_ros.errors import ModelFileError, Ride7dofError
@@ -255,6 +257,28 @@ class ModelFile:
             if effect.name == 'actuator_gain':
                 return float(effect.params['gain'])
         return 1.0
+
+    def plant_config(self, imu_position: Sequence[float] = (0.0, 0.0, 0.0)) -> PlantConfig:
+        """
+        Return the model with its effects (:func:`ride7dof_ros.core.effects.from_effects`).
+
+        ``imu_position`` is the sensor layout's IMU position (m), which an ``imu_offset``
+        moves; the vehicle alone (a model with no effects) is the linear model.
+
+        Raises
+        ------
+        ModelFileError
+            For an effect the model cannot build (one line naming it).
+        """
+        try:
+            return from_effects(self.vehicle, [(e.name, e.params) for e in self.effects],
+                                tuple(float(v) for v in imu_position))
+        except Ride7dofError as err:
+            raise ModelFileError(f'effects: {err}') from err
+
+    def realtime_problem(self) -> str | None:
+        """Return why the model cannot run one sample at a time in real time, or None."""
+        return realtime_problem(self.plant_config())
 
     def to_dict(self) -> dict[str, Any]:
         """Return the file's content, plain Python types in the INTERFACE schema."""

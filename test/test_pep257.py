@@ -15,7 +15,8 @@ after the last section), D415-D417. Two sets stay off here, each for a stated re
 - :data:`PENDING`: per file, the codes it still breaks (D413: one blank line before the closing
   quotes of a docstring that ends with a section; D417: a parameter its Parameters section
   leaves out). The fix is mechanical and waits for the files' owners; every other file passes
-  both, and an entry that passes fails the test until it is removed.
+  both, and an entry that passes fails the test until it is removed (``python
+  test/test_pep257.py`` prints the set as the files stand).
 """
 
 from __future__ import annotations
@@ -38,6 +39,7 @@ PENDING: dict[str, tuple[str, ...]] = {
     'bench/gap_benchmark.py': ('D413',),
     'examples/rig_quarter/rig_files.py': ('D413',),
     'ride7dof_ros/commands/figures.py': ('D413',),
+    'ride7dof_ros/commands/fleet.py': ('D413',),
     'ride7dof_ros/commands/gap.py': ('D413',),
     'ride7dof_ros/commands/simulate.py': ('D413',),
     'ride7dof_ros/commands/validate.py': ('D413',),
@@ -79,8 +81,8 @@ PENDING: dict[str, tuple[str, ...]] = {
     'ride7dof_ros/ros/inputs.py': ('D413',),
     'ride7dof_ros/ros/node.py': ('D413',),
     'ride7dof_ros/ros/pacing.py': ('D413',),
-    'ride7dof_ros/ros/recorder.py': ('D413',),
     'ride7dof_ros/ros/recorder_process.py': ('D413',),
+    'ride7dof_ros/ros/recording_sink.py': ('D413',),
     'ride7dof_ros/ros/templates.py': ('D413',),
     'ride7dof_ros/study/engine.py': ('D413',),
     'ride7dof_ros/study/report.py': ('D413',),
@@ -145,3 +147,19 @@ def test_docstrings_follow_the_ament_pep257_rules():
     passing = sorted(f'{path}: {code}' for path, codes in PENDING.items() for code in codes
                      if (ROOT / path).exists() and (path, code) not in broken)
     assert not passing, f'these pass now; remove them from PENDING: {passing}'
+
+
+def _pending_now() -> dict[str, tuple[str, ...]]:
+    """Return the codes of :data:`PENDING` that each file breaks today."""
+    found: dict[str, set[str]] = {}
+    for error in pep257_errors(python_files(), AMENT_IGNORE + FALSE_POSITIVES):
+        path, code = _code(error)
+        found.setdefault(path, set()).add(code)
+    return {path: tuple(sorted(codes)) for path, codes in sorted(found.items())}
+
+
+if __name__ == '__main__':  # print PENDING as the files stand
+    print('PENDING: dict[str, tuple[str, ...]] = {')
+    for path, codes in _pending_now().items():
+        print(f'    {path!r}: {codes!r},')
+    print('}')

@@ -282,7 +282,9 @@ def main() -> int:
     p_flood.add_argument('--rate', type=float, default=0.0)
     p_flood.add_argument('--pacing', choices=('sleep', 'busy', 'none'), default='sleep')
     p_flood.add_argument('--seconds', type=float, default=10.0)
-    p_flood.add_argument('--subscribers', type=int, default=2)
+    p_flood.add_argument('--subscribers', type=int, default=1,
+                         help='wait until the inputs have this many subscribers (the node; its '
+                              'recorder takes what the node took)')
     p_flood.add_argument('--delay', type=float, default=0.0,
                          help='wait this long (s) after the subscribers matched')
     p_busy = sub.add_parser('busy')

@@ -13,9 +13,16 @@ the state check and the IMU quaternion. Each figure is the best of ``--repeat`` 
 ``--calls`` calls (µs per call); the ratio compiled / numpy is the one to compare across
 machines, the absolute figures depend on this one's load.
 
+``--truth`` times, in one process with rclpy and no subscriber, the node's whole work for one
+full-car sample (the model's step, the readings, building every message and handing each to
+DDS, as :meth:`~ride7dof_ros.ros.node.SimNode._publish_sample` does, without the wait) with the
+ground truth off (the baseline, measured in the same run), with each of ``ground_truth.odom``,
+``ground_truth.joint_states`` and ``ground_truth.tire_loads`` alone and with all three, and
+prints each as a ratio to the baseline: the issue's budget for the extra topics is 1.10.
+
 Usage::
 
-    .venv/bin/python bench/step_cost.py [--calls 20000] [--repeat 5]
+    .venv/bin/python bench/step_cost.py [--calls 20000] [--repeat 5] [--truth]
 """
 
 from __future__ import annotations
@@ -43,7 +50,11 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
     parser.add_argument('--calls', type=int, default=20000, help='calls per run')
     parser.add_argument('--repeat', type=int, default=5, help='runs; the best is kept')
+    parser.add_argument('--truth', action='store_true',
+                        help="time the node's sample with and without the ground truth")
     args = parser.parse_args(argv)
+    if args.truth:
+        return _truth_cost(args.calls, args.repeat)
     params = VehicleParams.nominal('full')
     stepper = Stepper(params, 1000.0)  # compiles (or loads) the kinematics once
     road = np.full(len(params.corners), 0.01)
@@ -69,6 +80,58 @@ def main(argv: list[str] | None = None) -> int:
                                               stepper.accelerations()), rtol=0, atol=1e-9)
     ratio = times['outputs, compiled (the node)'] / times['outputs, numpy reference']
     print(f'outputs compiled / numpy reference: {ratio:.3f} (same readings within 1e-9)')
+    return 0
+
+
+def _sample_work(truth: tuple[str, ...], calls: int, repeat: int) -> float:
+    """Return the best time (µs) of one sample's work of a node with these ground truths."""
+    import rclpy
+    from rclpy.parameter import Parameter
+
+    from ride7dof_ros.ros.node import SimNode
+
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    try:
+        node = SimNode(context=context, parameter_overrides=[
+            Parameter('noise', value=False),
+            *(Parameter(f'ground_truth.{name}', value=True) for name in truth)])
+        run = node._prepare_run()
+        stepper, messages = run.stepper, node._messages
+        road = np.full(len(run.zero), 0.01)
+        due = run.due(0)
+
+        def sample() -> None:
+            y = stepper.outputs()
+            quat = orientation_quaternion(stepper.x[1], stepper.x[2])
+            frames = messages.sample(1_798_000_000_000_000_000, due, y, quat, stepper.road,
+                                     run.zero, True)
+            if messages.has_truth:
+                frames += messages.truth(1_798_000_000_000_000_000, stepper)
+            for pub, data in frames:
+                pub.publish(data)
+            stepper.step(road)
+
+        best = _per_call(sample, calls, repeat)
+        node.destroy_node()
+    finally:
+        rclpy.try_shutdown(context=context)
+    return best
+
+
+def _truth_cost(calls: int, repeat: int) -> int:
+    """Print the sample's work with each ground truth and all, as ratios to none."""
+    cases = {'none (baseline)': (), 'odom': ('odom',), 'joint_states': ('joint_states',),
+             'tire_loads': ('tire_loads',), 'all three': ('odom', 'joint_states', 'tire_loads')}
+    times = {}
+    for _ in range(2):  # interleaved twice, the best of both, so that load hits every case
+        for name, truth in cases.items():
+            took = _sample_work(truth, max(1, calls // 10), repeat)
+            times[name] = min(times.get(name, took), took)
+    base = times['none (baseline)']
+    for name, took in times.items():
+        print(f'sample with ground truth {name:16s} {took:8.1f} us  {took / base:6.3f}x',
+              flush=True)
     return 0
 
 

@@ -187,12 +187,16 @@ def diagnostics_values(msgs: list) -> dict[str, str]:
     return values
 
 
-def publish_for(pub, data: list[float], seconds: float, period: float = 0.01) -> None:
+def publish_for(pub, data: list[float], seconds: float, period: float = 0.01) -> int:
+    """Publish ``data`` every ``period`` for ``seconds``; return how many were sent."""
     end = time.monotonic() + seconds
     msg = Float64MultiArray(data=[float(v) for v in data])
+    sent = 0
     while time.monotonic() < end:
         pub.publish(msg)
+        sent += 1
         time.sleep(period)
+    return sent
 
 
 class _Queue:
@@ -225,7 +229,7 @@ def _drain(monkeypatch, cost_us: float, budget: float, n: int = 100) -> list[int
     inputs = [(types.SimpleNamespace(handle=q), InputChannel(f'in{i}', 1.0, 1.0), SequenceGaps())
               for i, q in enumerate(queues)]
     owner = types.SimpleNamespace(
-        input_ns=0, _inputs=inputs,
+        input_ns=0, _inputs=inputs, _feed=None,
         get_logger=lambda: types.SimpleNamespace(warning=lambda text: None))
     sim_node.SimNode._poll_inputs(owner, budget)
     assert owner.input_ns == clock[0]  # the drain's time is accounted for
@@ -628,9 +632,11 @@ def test_recording_holds_every_sample_and_the_inputs_that_replay_it(ros_env, tmp
                                    err_msg=name)
 
 
-def _run_recorded(ros_env, tmp_path: Path, peer, flat: str, name: str, play) -> Path:
+def _run_recorded(ros_env, tmp_path: Path, peer, flat: str, name: str, play) -> tuple[Path, int]:
     """
     Run the node on a flat road with a recording; ``play(pub)`` sends the road commands.
+
+    Return the recording and what ``play`` returned (the commands it sent).
 
     6 s at 200 Hz: on a busy machine the commands' subscription has matched 2 s after the
     first sample (CI), and the comparison needs 300 samples after the onset.
@@ -643,16 +649,16 @@ def _run_recorded(ros_env, tmp_path: Path, peer, flat: str, name: str, play) -> 
                 'rate_hz:=200', 'duration:=6.0', f'record_path:={out}', NO_SKIP)
     try:
         peer.wait_for('imu/body', 1, timeout=30.0)
-        end = time.monotonic() + 20.0  # the node and its recorder: nothing sent is lost
-        while pub.get_subscription_count() < 2 and time.monotonic() < end:
+        end = time.monotonic() + 20.0  # the node (its recorder takes what it took): no loss
+        while pub.get_subscription_count() < 1 and time.monotonic() < end:
             time.sleep(0.05)
-        assert pub.get_subscription_count() == 2
-        play(pub)
+        assert pub.get_subscription_count() == 1
+        sent = play(pub)
         assert node.wait() == 0, node.stderr()
     finally:
         node.stop()
         peer.node.destroy_publisher(pub)
-    return out
+    return out, sent
 
 
 def test_a_recordings_input_topic_played_back_re_drives_the_node_to_the_same_samples(
@@ -660,29 +666,29 @@ def test_a_recordings_input_topic_played_back_re_drives_the_node_to_the_same_sam
     from ride7dof_ros.io.recording import read_messages, read_recording
 
     peer.collect(Imu, 'imu/body')
-    first = _run_recorded(ros_env, tmp_path, peer, flat, 'first',
-                          lambda pub: publish_for(pub, [0.01, 0.01, 0.0, 0.0], 0.3))
+    first, sent_first = _run_recorded(ros_env, tmp_path, peer, flat, 'first',
+                                      lambda pub: publish_for(pub, [0.01, 0.01, 0.0, 0.0], 0.3))
     # The commands as the recording holds them, played back at their recorded pace.
     sent = [(ns, np.array(msg.data, dtype=float)) for _, _, ns, msg
             in read_messages(first, {'road/wheel_heights'})]
     assert len(sent) > 10
 
-    def play(pub) -> None:
+    def play(pub) -> int:
         start, t0 = time.monotonic(), sent[0][0]
         for ns, data in sent:
             time.sleep(max(0.0, (ns - t0) * 1e-9 - (time.monotonic() - start)))
             pub.publish(Float64MultiArray(data=data.tolist()))
+        return len(sent)
 
     with peer.lock:
         peer.messages.clear()
-    again = _run_recorded(ros_env, tmp_path, peer, flat, 'again', play)
+    again, sent_again = _run_recorded(ros_env, tmp_path, peer, flat, 'again', play)
     a, b = read_recording(first), read_recording(again)
-    # Each run applied the commands (read from applied/road_heights) and recorded commands on
-    # the input topic. Their count is the recorder's own DDS reader's, a process apart from the
-    # node's, which sheds and, on a busy CI machine, missed some (20 of 28 once): not what this
-    # test is about. What the node applied is: the same road and samples, below.
-    for trace in (a, b):
-        assert trace.meta['external_commands']['/road/wheel_heights'] > 0
+    # Each recording holds every command sent: the node takes each from its reliable queue and
+    # hands it to its recorder through the feed (no second DDS reader that could shed them).
+    assert len(sent) == sent_first
+    assert b.meta['external_commands']['/road/wheel_heights'] == sent_again == len(sent)
+    assert a.meta['external_commands']['/road/wheel_heights'] == sent_first
     onsets = [int(np.flatnonzero(t.road[:, 0] != 0.0)[0]) for t in (a, b)]
     # At rest until the road rose, then the same samples from the onset on: the command
     # reached the second run at another step (DDS and the scheduler), not with other values.

@@ -69,7 +69,7 @@ def test_a_5khz_flood_of_bad_inputs_loses_no_sample_and_every_message_is_counted
                 'diagnostics_period:=0.5', 'warn_period:=1.0')
     flood = subprocess.Popen(
         [sys.executable, str(ROOT / 'bench' / 'fuzz_load.py'), 'flood', '--rate', '5000',
-         '--pacing', 'sleep', '--seconds', '4', '--subscribers', '2', '--delay', '1.0'],
+         '--pacing', 'sleep', '--seconds', '4', '--subscribers', '1', '--delay', '1.0'],
         env=ros_env, stdout=subprocess.PIPE, text=True)
     try:
         sent = json.loads(flood.communicate(timeout=90)[0].strip().splitlines()[-1])
@@ -87,7 +87,7 @@ def test_a_5khz_flood_of_bad_inputs_loses_no_sample_and_every_message_is_counted
     steps, skipped = int(diag['steps']), int(diag['skipped_steps'])
     assert steps == int(round(duration * 1000)) + 1, diag
     # Every message of the flood is accounted for: rejected (NaN or 3 values) or dropped. (It
-    # starts 1 s after the node and its recorder subscribed, once the loop runs: a publisher's
+    # starts 1 s after the node subscribed, once the loop runs: a publisher's
     # messages before the first one the node takes are not counted, see SequenceGaps.)
     for topic, n in sent['by_topic'].items():
         rejected = int(diag[f'{topic}.nan']) + int(diag[f'{topic}.wrong_length'])

@@ -2,82 +2,46 @@
 # SPDX-License-Identifier: Apache-2.0
 
 """
-The real-time ride simulator node ``ride7dof_sim``.
+The real-time ride simulator node ``ride7dof_sim`` (operations manual: ``docs/node.md``).
 
-The node simulates a vehicle of any layout (``vehicle.layout``: ``full``, ``half_pitch``,
-``half_roll``, ``quarter``) and has topics for that layout's corners only: its inputs hold one
-value per corner, its accelerometers are ``accel/sprung/<c>`` and ``accel/unsprung/<c>``, the
-body IMU is published where the layout has one (not for a quarter car, whose body does not
-rotate), and ``sensors.displacement`` adds the displacement sensors (``sensor_msgs/JointState``,
-one joint per corner, :mod:`ride7dof_ros.io.topics`).
-
-The main thread runs the model at a fixed step locked to absolute deadlines
-(:class:`~ride7dof_ros.ros.pacing.Pacer`) and publishes every sample. An executor spins in its own
-thread for the node's services (parameters). The two input subscriptions are left out of it
-(:class:`_PolledGroup`): at every step the loop takes whatever they have queued, validates it and
-keeps the latest value (:class:`~ride7dof_ros.ros.inputs.InputChannel`), which costs about a
-microsecond when nothing came, and no executor pass (~150 us, one message each) runs inside the
-loop. Parameters are read once into a :class:`~ride7dof_ros.ros.config.SimConfig`.
-
-Load shedding: input can never cost more than a bounded share of a step. The input
-subscriptions keep the last :data:`INPUT_DEPTH` messages per topic (reliable, keep last): a
-flood beyond what the loop takes is overwritten inside DDS, where it costs no Python time; the
-loop takes at most :data:`INPUT_BATCH` per topic and step, and stops taking once a step's input
-has cost :data:`INPUT_BUDGET` of wall time (:data:`INPUT_BUDGET_LATE` when the step is already
-due and the loop is catching up), a usual command's values are read
-straight from its CDR bytes (:func:`~ride7dof_ros.io.cdr.plain_array`), and the messages
-that were overwritten are counted from the publishers' sequence numbers
-(:class:`~ride7dof_ros.ros.inputs.SequenceGaps`) as ``<topic>.dropped`` on ``/diagnostics``.
-Only the newest valid value per topic and step is applied anyway. Each sensor group (IMU, body
-accelerometers, wheel accelerometers, displacements) publishes every
-``rate_hz / <group>_rate_hz``-th step,
-stamped on the integration grid. ``realtime_priority`` runs the loop thread with SCHED_FIFO
-where the system permits it (the log says whether it does).
-
-Time: sample ``k`` is stamped ``start + k * dt``, where ``start`` is the wall-clock time
-(``time.time_ns()``) when the loop starts. In real time (``real_time_factor`` 1) the stamps
-therefore track wall time, lagging by the publication lag only; otherwise they run at the chosen
-factor and ``/clock`` carries them for ``use_sim_time`` subscribers.
+The node simulates a vehicle of any layout (``vehicle.layout``) with topics for that layout's
+corners only (:mod:`ride7dof_ros.io.topics`). The main thread runs the model at a fixed step
+locked to absolute deadlines (:class:`~ride7dof_ros.ros.pacing.Pacer`) and publishes every
+sample; an executor thread serves the parameters. The two input subscriptions are left out of
+it (:class:`~ride7dof_ros.ros.wiring.PolledGroup`): at every step the loop takes what they have
+queued (at most
+:data:`INPUT_BATCH` per topic and :data:`INPUT_BUDGET` of wall time, :data:`INPUT_BUDGET_LATE`
+when catching up; a flood beyond :data:`INPUT_DEPTH` is overwritten inside DDS and counted from
+the publishers' sequence numbers), validates it and keeps the latest value
+(:class:`~ride7dof_ros.ros.inputs.InputChannel`).
 
 Each iteration ``k``, before the deadline of sample ``k``: read the latest inputs, which fix the
-forces held over ``[t_k, t_k+1]`` and the road reached at ``t_k+1`` (linear in between), compute
-the sensor readings at sample ``k`` (the accelerations with the forces just after ``t_k``, as the
-offline simulator does), check the state and serialise every message of the sample; at the
-deadline only hand them to DDS; then advance the model. So an input applies from the step after
-the one being published when it arrived.
+forces held over ``[t_k, t_k+1]`` and the road reached at ``t_k+1``, compute the readings at
+sample ``k``, check the state and serialise every message of the sample; at the deadline only
+hand them to DDS; then advance the model. Sample ``k`` is stamped ``start + k * dt`` (``start``
+the wall-clock time when the loop starts); ``/clock`` carries the stamps when
+``real_time_factor`` is not 1. What each step applied goes out on ``applied/road_heights`` and
+``applied/actuator_forces`` (stamped by the label of their first dimension); the node never
+publishes on its input topics, so a recording's inputs played back re-drive it.
 
-Numerical health: a state outside its physical range
-(:func:`~ride7dof_ros.core.limits.state_limits`: heave from the mean road, roll, pitch, each wheel
-from its road beyond what accepted roads can produce plus a margin; anything not finite) is
-reported on ``/diagnostics`` (ERROR) and in the log, and handled by ``on_divergence``:
-``reset`` puts the model back at rest on the current road, drops the actuator command (a new one
-must come) and goes on; ``stop`` ends the node with exit code :data:`EXIT_DIVERGED`. NaN is never
-published.
-
-Stopping: at the end of ``duration``, on SIGINT or SIGTERM (a second one stops at once) or on
-divergence with ``stop``, the node publishes a last ``/diagnostics`` report, waits until every
-subscriber has acknowledged every message (:data:`ACK_TIMEOUT` at most), then stops its recorder
-(SIGINT), so a recording holds every published sample.
-
-Applied inputs: the node subscribes to ``road/wheel_heights`` and ``actuator/forces`` and never
-publishes on them. What each step applied (after validation, limits and hold) goes out on
-``applied/road_heights`` (every step) and ``applied/actuator_forces`` (every step from the first
-non-zero force), ``std_msgs/msg/Float64MultiArray`` in corner order. That message type has no
-header, so the first layout dimension's label carries the sample stamp
-(``ride7dof_sim/applied@<stamp ns>``, :func:`~ride7dof_ros.io.cdr.applied_label`); nothing is
-filtered by it. Playing a recording's input topics back into a node therefore re-drives it.
-
-Modules: this one wires rclpy (publishers, the polled subscriptions, the executor, the loop);
-the pure parts live apart: the run plan and divergence policy (:mod:`~ride7dof_ros.ros.plan`),
-the ``/diagnostics`` arithmetic (:mod:`~ride7dof_ros.ros.diagnostics`), the message templates
-(:mod:`~ride7dof_ros.ros.templates`), the parameter declarations
-(:mod:`~ride7dof_ros.ros.parameters`) and the recorder process
-(:mod:`~ride7dof_ros.ros.recorder_process`).
+A state outside its physical range is reported and handled by ``on_divergence`` (``reset`` or
+``stop`` with :data:`EXIT_DIVERGED`); NaN is never published. Stopping (``duration``, SIGINT or
+SIGTERM, a second one stops at once): a last ``/diagnostics`` report, every DDS subscriber's
+acknowledgement (:data:`ACK_TIMEOUT` at most), then the end of the recorder's feed.
 
 Recording: ``record_path`` starts the recorder (:mod:`ride7dof_ros.ros.recorder`) in a process of
-its own; the node passes it the serialised sensor and applied-input messages through a pipe
+its own before the model is built; every message to record goes to it through a pipe
 (:mod:`ride7dof_ros.io.feed`, :data:`FEED_PERIOD`), written without blocking after each step's
-publication, and the recorder takes the input commands, the speed and the reports over DDS.
+publication: the samples, the applied inputs, the ground truth, ``/tf_static``, the speed, the
+reports with ``record_diagnostics`` and every input command the loop took. The recorder needs
+no DDS, so the loop never waits for it; the end of the feed closes the recording.
+
+Modules: this one wires rclpy; the pure parts live apart: the run plan and divergence policy
+(:mod:`~ride7dof_ros.ros.plan`), the ``/diagnostics`` arithmetic
+(:mod:`~ride7dof_ros.ros.diagnostics`), the message templates
+(:mod:`~ride7dof_ros.ros.templates`), the frames (:mod:`~ride7dof_ros.ros.frames`), the
+parameter declarations (:mod:`~ride7dof_ros.ros.parameters`) and the recorder process
+(:mod:`~ride7dof_ros.ros.recorder_process`).
 """
 
 from __future__ import annotations
@@ -100,14 +64,13 @@ if 'OPENBLAS_NUM_THREADS' not in os.environ:
 import numpy as np
 import rclpy
 from builtin_interfaces.msg import Time
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from diagnostic_msgs.msg import DiagnosticArray
 from nav_msgs.msg import Odometry
-from rclpy.callback_groups import CallbackGroup
 from rclpy.duration import Duration
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
-from rclpy.serialization import deserialize_message, serialize_message
+from rclpy.serialization import serialize_message
 from rclpy.signals import SignalHandlerOptions
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, JointState
@@ -115,26 +78,31 @@ from std_msgs.msg import Float64, Float64MultiArray
 
 from ride7dof_ros.core.sensors import orientation_quaternion
 from ride7dof_ros.core.simulation import Stepper
-from ride7dof_ros.errors import ParameterError, Ride7dofError
+from ride7dof_ros.errors import Ride7dofError
 from ride7dof_ros.io import topics
-from ride7dof_ros.io.cdr import cdr_problem, plain_array
-from ride7dof_ros.ros import diagnostics
+from ride7dof_ros.ros import diagnostics, frames
 from ride7dof_ros.ros.config import SENSOR_GROUPS, SimConfig, config_from_parameters
 from ride7dof_ros.ros.inputs import InputChannel, SequenceGaps
 from ride7dof_ros.ros.pacing import Pacer, take_realtime_priority
 from ride7dof_ros.ros.parameters import declare_parameters, refuse_changes
-from ride7dof_ros.ros.plan import RunPlan, divergence, plan_run, recover, step_inputs
+from ride7dof_ros.ros.plan import (
+    RunPlan,
+    check_record_path,
+    divergence,
+    plan_run,
+    recover,
+    step_inputs,
+)
 from ride7dof_ros.ros.recorder_process import RecorderProcess
 from ride7dof_ros.ros.templates import JointBytes, PatchedBytes, SampleMessages
+from ride7dof_ros.ros import wiring
+from ride7dof_ros.ros.wiring import NODE_NAME, PolledGroup, never_called, offer, tf_publishers
 
-__all__ = ['JointBytes', 'PatchedBytes', 'SimNode', 'main']
+__all__ = ['NODE_NAME', 'JointBytes', 'PatchedBytes', 'SimNode', 'main']
 
-NODE_NAME = 'ride7dof_sim'
 #: Exit codes: bad configuration, model diverged with ``on_divergence:=stop``.
 EXIT_CONFIG = 2
 EXIT_DIVERGED = 3
-#: How long the node waits for a recorder to subscribe before it starts (s).
-RECORDER_WAIT = 15.0
 #: Longest wait at the end for every subscriber to acknowledge the last messages (s, in all).
 #: A sample lost on a loaded machine is repaired only after the writer's next heartbeat, which
 #: Fast DDS sends every 3 s by default: the wait must outlast a few of them.
@@ -200,7 +168,7 @@ class SimNode(Node):
         self.add_on_set_parameters_callback(refuse_changes(NODE_NAME))
         cfg = self.config
         if cfg.record_path:
-            _check_record_path(Path(cfg.record_path))
+            check_record_path(Path(cfg.record_path))
         self.channels = cfg.layout.channel_names(cfg.vehicle.layout)
         #: ``(topic, message type, frame id, channels)`` of every sensor topic, in order.
         self.sensor_topics = topics.sensor_topics(cfg.vehicle.layout, self.channels)
@@ -213,21 +181,31 @@ class SimNode(Node):
         #: Wall time (ns) the loop spent taking input messages (``input_time_s`` on
         #: /diagnostics).
         self.input_ns = 0
-        polled = _PolledGroup()
+        polled = PolledGroup()
         input_qos = QoSProfile(depth=INPUT_DEPTH, reliability=ReliabilityPolicy.RELIABLE,
                                history=HistoryPolicy.KEEP_LAST)
         self._inputs = [
-            (self.create_subscription(Float64MultiArray, topic, _never_called, input_qos,
+            (self.create_subscription(Float64MultiArray, topic, never_called, input_qos,
                                       callback_group=polled, raw=True), channel, SequenceGaps())
             for topic, channel in ((topics.ROAD, self.road_in), (topics.FORCES, self.force_in))]
         self._messages = SampleMessages(cfg, self.channels, self.sensor_topics, {
             'sensors': self._sensor_pubs, 'road': self._road_pub, 'forces': self._force_pub,
             'odom': self._odom_pub, 'joints': self._joints_pub, 'loads': self._loads_pub})
         self._recorder: RecorderProcess | None = None
+        #: The pipe of messages to the recorder (:mod:`ride7dof_ros.io.feed`), with record_path.
+        self._feed = None
         self._fed = {id(pub): pub.topic_name
                      for pub in (*self._sensor_pubs, self._road_pub, self._force_pub,
-                                 *self._truth_pubs)}
+                                 *self._truth_pubs, self._speed_pub, *self._tf_pubs)}
         self._feed_batch = max(1, int(round(FEED_PERIOD * cfg.rate_hz)))
+        #: ``/tf`` of each ground-truth sample, by the id of its publisher (with tf2_msgs).
+        self._tf_of = {}
+        if self._tf_pubs:
+            if self._odom_pub is not None:
+                self._tf_of[id(self._odom_pub)] = frames.OdomTf()
+            if self._joints_pub is not None:
+                self._tf_of[id(self._joints_pub)] = frames.JointTf(
+                    frames.wheel_origins(cfg.vehicle))
         self._executor: SingleThreadedExecutor | None = None
         self._spin_thread: threading.Thread | None = None
         self.divergences = 0
@@ -262,6 +240,7 @@ class SimNode(Node):
         self._diag_pub = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, 10)
         self._clock_pub = (self.create_publisher(Clock, topics.CLOCK, 10)
                            if cfg.clock_published else None)
+        self._tf_pubs = tf_publishers(self, qos)
 
     # -- inputs ------------------------------------------------------------------------------
 
@@ -276,6 +255,7 @@ class SimNode(Node):
         clock = time.monotonic_ns
         begin = clock()
         share = int(budget * 1e9 / len(self._inputs))
+        feed = self._feed
         for sub, channel, gaps in self._inputs:
             handle = sub.handle
             end = clock() + share
@@ -286,10 +266,12 @@ class SimNode(Node):
                     break
                 raw, info = taken
                 now = clock()
+                if feed is not None:  # recorded as the node took it, at its source time
+                    feed.add(sub.topic_name, raw, info.get('source_timestamp', 0))
                 lost = gaps.add(info.get('publication_sequence_number'))
                 if lost:
                     channel.drop(lost)
-                warning = _offer(channel, raw, now)
+                warning = offer(channel, raw, now)
                 if warning:
                     self.get_logger().warning(warning)
                 if clock() > end:
@@ -305,29 +287,39 @@ class SimNode(Node):
     # -- recorder and executor --------------------------------------------------------------
 
     def _start_recorder(self) -> None:
-        truth = [name for name, pub in ((topics.ODOM, self._odom_pub),
-                                        (topics.JOINT_STATES, self._joints_pub),
-                                        (topics.TIRE_LOADS, self._loads_pub)) if pub is not None]
-        path = str(Path(self.config.record_path).absolute())
-        self.get_logger().info(f'recording to {path}')
-        # The sensor samples go through a pipe, the inputs and reports through DDS.
-        self._recorder = RecorderProcess(
-            path, self.get_namespace(), self.config.vehicle.layout, also=truth,
-            diagnostics=self.config.record_diagnostics, batch=self._feed_batch,
-            max_pending=max(1, int(PUBLISH_HISTORY * self.config.rate_hz) // self._feed_batch))
-        pubs = [self._speed_pub]  # the sensors and the applied inputs go through the feed
-        if not self._wait_for_subscribers(RECORDER_WAIT, pubs) and self._running():
-            if self._recorder.poll() is not None:
-                self.get_logger().error(f'the recorder exited with code '
-                                        f'{self._recorder.poll()}; running without a '
-                                        f'recording')
-            else:
-                self.get_logger().warning('the recorder has not subscribed to every topic '
-                                          'yet; starting anyway')
+        """
+        Start the recorder; every message to record goes to it through the feed.
 
-    @property
-    def _feed(self):
-        return self._recorder.feed if self._recorder is not None else None
+        The recorder then needs no DDS: the node does not wait for it (the feed keeps
+        :data:`PUBLISH_HISTORY` of samples until the recorder reads them).
+        """
+        cfg = self.config
+        path = str(Path(cfg.record_path).absolute())
+        self.get_logger().info(f'recording to {path}')
+        fed = {pub.topic_name: msgtype for pub, msgtype in (
+            *zip(self._sensor_pubs, (t[1] for t in self.sensor_topics)),
+            (self._road_pub, topics.ARRAY_TYPE), (self._force_pub, topics.ARRAY_TYPE),
+            (self._odom_pub, topics.ODOM_TYPE), (self._joints_pub, topics.JOINT_TYPE),
+            (self._loads_pub, topics.ARRAY_TYPE), (self._speed_pub, topics.SPEED_TYPE))
+            if pub is not None}
+        inputs = [sub.topic_name for sub, _, _ in self._inputs]
+        fed.update({topic: topics.ARRAY_TYPE for topic in inputs})
+        fed[frames.TF_STATIC] = frames.TF_TYPE
+        tf_from = None
+        if self._tf_pubs:
+            fed[frames.TF] = frames.TF_TYPE
+        elif self._odom_pub is not None or self._joints_pub is not None:
+            fed[frames.TF] = frames.TF_TYPE
+            tf_from = {'odom': self._odom_pub.topic_name if self._odom_pub else None,
+                       'joint_states': self._joints_pub.topic_name if self._joints_pub else None,
+                       'wheels': frames.wheel_origins(cfg.vehicle)}
+        if cfg.record_diagnostics:
+            fed[self._diag_pub.topic_name] = 'diagnostic_msgs/msg/DiagnosticArray'
+        self._recorder = RecorderProcess(
+            path, cfg.vehicle.layout, fed, inputs=inputs, tf_from=tf_from,
+            batch=self._feed_batch,
+            max_pending=max(1, int(PUBLISH_HISTORY * cfg.rate_hz) // self._feed_batch))
+        self._feed = self._recorder.feed
 
     def _wait_for_subscribers(self, timeout: float, pubs: list) -> bool:
         """
@@ -339,8 +331,6 @@ class SimNode(Node):
         end = time.monotonic() + timeout
         while time.monotonic() < end and self._running():
             self._poll_inputs()
-            if self._recorder is not None and self._recorder.poll() is not None:
-                return False
             try:
                 if all(pub.get_subscription_count() > 0 for pub in pubs):
                     return True
@@ -380,11 +370,15 @@ class SimNode(Node):
 
     def _stop_recorder(self) -> None:
         rec, self._recorder = self._recorder, None
+        self._feed = None
         if rec is None:
             return
         log = self.get_logger()
-        lost = rec.stop(ACK_TIMEOUT, self._flush, log.warning)
-        if lost:
+        lost = rec.stop(ACK_TIMEOUT, log.warning)
+        if rec.poll():
+            log.error(f'the recorder exited with code {rec.poll()}; {rec.path} may be '
+                      f'incomplete (its stderr says why)')
+        elif lost:
             log.warning(f'{sum(lost.values())} sensor samples did not reach the recorder '
                         f'(it was held back for longer than {PUBLISH_HISTORY:g} s)')
 
@@ -416,6 +410,8 @@ class SimNode(Node):
 
     def run(self) -> int:
         """Run the simulation until stopped or ``duration``; return the exit code."""
+        if self.config.record_path:  # first: it starts while the model is built
+            self._start_recorder()
         run = self._prepare_run()
         if not self._start_outputs():
             return 0  # stopped by a signal while waiting
@@ -433,10 +429,8 @@ class SimNode(Node):
         return run
 
     def _start_outputs(self) -> bool:
-        """Start the recorder and wait for subscribers as configured; False when stopped."""
+        """Wait for subscribers as configured; False when stopped."""
         cfg = self.config
-        if cfg.record_path:
-            self._start_recorder()
         if cfg.wait_for_subscribers > 0 and not self._wait_for_subscribers(
                 cfg.wait_for_subscribers, self._sensor_pubs[:1]) and self._running():
             self.get_logger().warning(f'{self.sensor_topics[0][0]} has no subscriber after '
@@ -465,6 +459,7 @@ class SimNode(Node):
     def _loop(self, run: RunPlan) -> int:
         """Step, publish and report until the end, a stop or a divergence; return the code."""
         run.start_ns = time.time_ns()
+        self._publish_static(run.start_ns)
         t0 = run.pacer.start()
         run.diag = diagnostics.DiagnosticsState(t0, os.times())
         run.next_diag = t0 + run.diag_period_ns
@@ -535,20 +530,24 @@ class SimNode(Node):
                                               0.0 if pitch is None else x[pitch])
         stamp_ns = run.start_ns + int(round(k * run.step_ns))
         messages = self._messages
-        frames = messages.sample(stamp_ns, due, y, quat, stepper.road, forces,
-                                 run.forces_active)
+        out = messages.sample(stamp_ns, due, y, quat, stepper.road, forces, run.forces_active)
         if messages.has_truth:
-            frames += messages.truth(stamp_ns, stepper)
+            truth = messages.truth(stamp_ns, stepper)
+            out += truth
+            if self._tf_of:  # the node publishes /tf where tf2_msgs is installed
+                tf_pub = self._tf_pubs[0]
+                out += [(tf_pub, self._tf_of[id(pub)].tf(data)[1]) for pub, data in truth
+                        if id(pub) in self._tf_of]
         if k % run.speed_every == 0:
             self._speed_msg.data = 0.0 if run.external_road else float(self.config.scenario.speed)
             # serialised now, like every message of the sample: at the deadline only publish
-            frames.append((self._speed_pub, serialize_message(self._speed_msg)))
+            out.append((self._speed_pub, serialize_message(self._speed_msg)))
         if self._clock_pub is not None:
             self._clock_msg.clock = _time(stamp_ns)
-            frames.append((self._clock_pub, serialize_message(self._clock_msg)))
+            out.append((self._clock_pub, serialize_message(self._clock_msg)))
         run.pacer.wait(k)
         try:
-            for pub, data in frames:
+            for pub, data in out:
                 pub.publish(data)
         except Exception:  # rclpy's RCLError once a signal has shut the context down
             if self.context.ok():
@@ -558,7 +557,7 @@ class SimNode(Node):
         feed = self._feed
         if feed is not None:  # after the deadline's work: the recorder's copy can wait
             sent_ns, fed = time.time_ns(), self._fed
-            for pub, data in frames:
+            for pub, data in out:
                 topic = fed.get(id(pub))
                 if topic is not None:
                     feed.add(topic, data, sent_ns)
@@ -598,68 +597,26 @@ class SimNode(Node):
             divergences=self.divergences, last_problem=self.last_problem, limits=self.limits)
         array_msg = DiagnosticArray()
         array_msg.header.stamp = self.get_clock().now().to_msg()
-        array_msg.status = [_status(*status) for status in diagnostics.report(
+        array_msg.status = [wiring.status(*item) for item in diagnostics.report(
             self.config, diag, pacer, k, external_road, health, now)]
-        self._diag_pub.publish(array_msg)
+        if self._feed is None or not self.config.record_diagnostics:
+            self._diag_pub.publish(array_msg)
+            return
+        data = serialize_message(array_msg)
+        self._diag_pub.publish(data)
+        self._feed.add(self._diag_pub.topic_name, data, time.time_ns())
 
-
-def _check_record_path(path: Path) -> None:
-    """Refuse a recording directory that exists or whose folder does not."""
-    if path.exists():
-        raise ParameterError(f'record_path {path} already exists; refusing to overwrite a '
-                             f'recording')
-    if not path.absolute().parent.is_dir():
-        raise ParameterError(f'record_path {path}: folder {path.absolute().parent} does not '
-                             f'exist')
-
-
-class _PolledGroup(CallbackGroup):
-    """
-    Callback group the executor never runs: the loop takes its subscriptions' messages itself.
-
-    The executor leaves entities whose group cannot execute out of its wait set, so it neither
-    wakes up for them nor competes with the loop for them. Taking directly costs ~1 us when
-    nothing is queued and drains every queued message, where a pass of the executor costs
-    ~150 us per message.
-    """
-
-    def can_execute(self, entity) -> bool:
-        return False
-
-    def beginning_execution(self, entity) -> bool:
-        return False
-
-    def ending_execution(self, entity) -> None:
-        pass
-
-
-def _never_called(msg) -> None:  # pragma: no cover - the executor never runs polled entities
-    pass
-
-
-def _offer(channel: InputChannel, raw: bytes, now: int) -> str | None:
-    """Validate one input message's bytes into ``channel``; return its warning, if any."""
-    data = plain_array(raw)  # the usual command, without the type support
-    if data is not None:
-        return channel.offer(data, now)
-    problem = cdr_problem(raw)  # before the type support, which would print on stderr
-    if problem is None:
-        try:
-            data = deserialize_message(raw, Float64MultiArray).data
-        except Exception as err:  # a foreign type on the topic: count it, go on
-            problem = f'{type(err).__name__}: {err}'
-        else:
-            return channel.offer(data, now)
-    return channel.reject('undecodable', now, f'{len(raw)} bytes that are not a '
-                                              f'Float64MultiArray ({problem})')
-
-
-def _status(name: str, level: int, message: str, values: dict) -> DiagnosticStatus:
-    status = DiagnosticStatus(level=bytes([level]), name=f'{NODE_NAME}: {name}', message=message,
-                              hardware_id=NODE_NAME)
-    status.values = [KeyValue(key=key, value=f'{value:.6g}' if isinstance(value, float)
-                              else str(value)) for key, value in values.items()]
-    return status
+    def _publish_static(self, stamp_ns: int) -> None:
+        """Publish ``/tf_static`` (with tf2_msgs) and hand it to the recorder, once."""
+        static = frames.static_transforms(self.config.vehicle, self.config.layout,
+                                          self.channels)
+        if not static or (self._feed is None and not self._tf_pubs):
+            return
+        data = frames.static_message(static, stamp_ns)
+        if self._tf_pubs:
+            self._tf_pubs[1].publish(data)
+        if self._feed is not None:
+            self._feed.add(frames.TF_STATIC, data, time.time_ns())
 
 
 def main(args: list[str] | None = None) -> int:

@@ -15,11 +15,13 @@ them to its topics and its log.
 from __future__ import annotations
 
 import dataclasses
+from pathlib import Path
 
 import numpy as np
 
 from ride7dof_ros.core.limits import state_limits, state_problem
 from ride7dof_ros.core.simulation import Stepper
+from ride7dof_ros.errors import ParameterError
 from ride7dof_ros.ros.config import SENSOR_GROUPS, SimConfig
 from ride7dof_ros.ros.pacing import Pacer
 
@@ -132,3 +134,13 @@ def recover(run: RunPlan) -> np.ndarray:
     run.stepper.reset()
     run.stepper.set_forces(run.zero)  # reset() leaves four forces, whatever the layout
     return run.zero
+
+
+def check_record_path(path: Path) -> None:
+    """Refuse a recording directory that exists or whose folder does not."""
+    if path.exists():
+        raise ParameterError(f'record_path {path} already exists; refusing to overwrite a '
+                             f'recording')
+    if not path.absolute().parent.is_dir():
+        raise ParameterError(f'record_path {path}: folder {path.absolute().parent} does not '
+                             f'exist')

@@ -65,16 +65,21 @@ Contract (what the node and tests rely on)
 * ``--also TOPIC ...`` adds known topics to the default (or ``--topics``) ones: the node
   passes its ground-truth topics (``odom``, ``joint_states``, ``tire/loads``) when it
   publishes them.
-* ``--feed FD`` (what the simulator node passes when it starts the recorder): the topics with a
-  header (sensors, ground truth) and the node's own arrays come through that pipe
-  (:mod:`ride7dof_ros.io.feed`) instead of DDS,
-  so that the node's samples cost neither process a DDS message each; the other topics (the
-  input commands, the speed, ``/diagnostics``) are still subscribed. The feed's records carry the
-  wall-clock time the node published each sample, which stands for its DDS source timestamp in
-  the stamping rule above. The recorder reads the feed to its end (the node closes it after its
-  last sample) before it closes the recording; samples the node could not keep for it (held
-  back longer than the node's 5 s) come as loss records and are counted like the lost ones
-  above.
+* ``--feed FD --fed TOPIC=TYPE ...`` (what the simulator node passes when it starts the
+  recorder): every recorded topic comes through that pipe (:mod:`ride7dof_ros.io.feed`), named
+  by ``--fed`` with the node's own resolved names, and the recorder starts no ROS at all (it
+  starts in a fraction of the time and never waits for DDS discovery): the node's samples, its
+  arrays, the speed, ``/tf_static``, the reports with ``--diagnostics`` and the input commands
+  the node took (``--fed-inputs`` names those topics; they are shed as above), so a recording
+  holds every command the node applied. The feed's records carry the wall-clock time the node
+  published each sample (a command's own DDS source timestamp), which stand for the DDS source
+  timestamps in the stamping rule above. The recording ends when the node closes the feed after
+  its last sample (a stop signal reads on until then, :data:`DRAIN_TIME` at most); samples the
+  node could not keep for it (held back longer than the node's 5 s) come as loss records and
+  are counted like the lost ones above. ``--tf-from JSON`` (``{"odom": TOPIC,
+  "joint_states": TOPIC, "wheels": {corner: [x, y, z]}}``) writes ``/tf`` from each sample of
+  those topics (:mod:`ride7dof_ros.ros.frames`), for a node that cannot publish ``/tf`` itself
+  (no ``tf2_msgs`` installed).
 * Less than :data:`MIN_FREE` free on the disk refuses the start (exit 2). A write error later
   (full disk, file size limit) is logged as one line on stderr, the recording
   is left as far as it got (``ride7dof repair`` reads it) and the recorder exits with code 1;
@@ -90,14 +95,12 @@ Contract (what the node and tests rely on)
 from __future__ import annotations
 
 import argparse
-import bisect
-import collections
+import json
 import os
+import select
 import shutil
-import queue
 import signal
 import sys
-import threading
 import time
 from collections.abc import Sequence
 from pathlib import Path
@@ -105,16 +108,26 @@ from pathlib import Path
 from ride7dof_ros.core.layout import LAYOUT_NAMES
 from ride7dof_ros.errors import RecordingError
 from ride7dof_ros.io import topics
-from ride7dof_ros.io.cdr import applied_stamp_ns, header_stamp_ns
-from ride7dof_ros.io.feed import FeedReader
-from ride7dof_ros.io.recording import TYPESTORE, check_new, open_writer
+from ride7dof_ros.io.feed import PIPE_SIZE, parse
+from ride7dof_ros.io.recording import TYPESTORE, check_new
+from ride7dof_ros.ros.frames import TF, TF_STATIC, TF_TYPE
 from ride7dof_ros.ros.inputs import SequenceGaps
+from ride7dof_ros.ros.recording_sink import (
+    FLUSH_PERIOD,
+    MAX_INPUT_RATE,
+    MAX_PENDING,
+    NODE_ARRAYS,
+    STAMPED_TYPES,
+    FeedRecorder,
+    InputShedder,
+    RecordingSink,
+)
+
+__all__ = ['DEFAULT_TOPICS', 'FLUSH_PERIOD', 'InputShedder', 'KNOWN_TYPES', 'MAX_INPUT_RATE',
+           'MAX_PENDING', 'RecordingSink', 'build_parser', 'default_topics', 'main']
 
 #: Depth of each subscription's queue (messages).
 QUEUE_DEPTH = 5000
-
-#: Longest time between two flushes of the MCAP file to the operating system (s).
-FLUSH_PERIOD = 0.25
 
 #: Longest time spent taking queued messages after a stop signal (s).
 DRAIN_TIME = 5.0
@@ -130,12 +143,6 @@ PARENT_CHECK = 0.5
 
 #: Words in a parent's command line that make the recorder stop when the parent dies.
 PARENT_NAMES = ('ride7dof_sim', 'ride7dof_ros.ros.node')
-
-#: Most messages without a header waiting for their sensor sample (more are dropped).
-MAX_PENDING = 100_000
-
-#: Most messages recorded per input topic (not ``applied/*``) and second.
-MAX_INPUT_RATE = 2000.0
 
 #: Most messages one executor callback takes from its subscription before the next topic's turn.
 TAKE_BATCH = 500
@@ -158,228 +165,7 @@ DEFAULT_TOPICS = default_topics('full')
 #: Types of the other topics ``--topics`` may name.
 KNOWN_TYPES = {**topics.READABLE_TYPES, **topics.GROUND_TRUTH_TYPES,
                topics.DIAGNOSTICS: 'diagnostic_msgs/msg/DiagnosticArray',
-               topics.CLOCK: 'rosgraph_msgs/msg/Clock'}
-
-#: Message types whose header stamp is the sample time.
-STAMPED_TYPES = frozenset({topics.IMU_TYPE, topics.JOINT_TYPE, topics.ODOM_TYPE})
-#: Array topics the node publishes itself, stamped by the label of their first dimension: never
-#: shed, and through the feed when the node started the recorder.
-NODE_ARRAYS = frozenset({*topics.APPLIED.values(), topics.TIRE_LOADS})
-
-
-class RecordingSink:
-    """
-    The file side of the recorder: stamps and writes serialised messages, flushes on time.
-
-    It needs no ROS: :meth:`write` takes the bytes a raw subscription delivers and the DDS
-    source timestamp of the message (see the module docstring for the stamping rule).
-
-    Parameters
-    ----------
-    path : str or Path
-        New recording directory.
-    compress : bool
-        zstd-compress the MCAP chunks.
-    flush_period : float
-        Longest time between two flushes to the operating system (s).
-    layout : str
-        The vehicle layout, stored as the custom data ``ride7dof.layout`` unless ``full``.
-    """
-
-    #: Sensor samples whose source timestamps are kept for the look-up.
-    HISTORY = 20_000
-
-    #: Longest time a message without a header waits for a later sensor sample (s).
-    WAIT = 0.5
-
-    def __init__(self, path: str | Path, compress: bool = True,
-                 flush_period: float = FLUSH_PERIOD, layout: str = 'full') -> None:
-        """Open the recording; raise :class:`RecordingError` if it cannot be created."""
-        self.path = Path(path)
-        self.flush_period = float(flush_period)
-        if layout not in LAYOUT_NAMES:
-            raise RecordingError(f'unknown layout {layout!r}; known: {", ".join(LAYOUT_NAMES)}')
-        self.writer = open_writer(self.path, compress)
-        if layout != 'full':  # as write_recording names it
-            self.writer.set_custom_data('ride7dof.layout', layout)
-        self.connections: dict[str, object] = {}
-        self.counts: dict[str, int] = {}
-        self.last_ns: dict[str, int] = {}
-        self.latest_ns: int | None = None
-        self.history_src: collections.deque[int] = collections.deque(maxlen=self.HISTORY)
-        self.history_ns: collections.deque[int] = collections.deque(maxlen=self.HISTORY)
-        self.pending: collections.deque[tuple[str, str, bytes, int, float]] = \
-            collections.deque()
-        self.dropped = 0
-        self.bad_stamps = 0
-        self.last_flush = time.monotonic()
-        # rosbags' MCAP writer closes a chunk only past 1 MiB; flush() closes it on time
-        self._chunked = all(hasattr(self.writer.storage, name)
-                            for name in ('chunk', 'bio', 'close_chunk'))
-
-    def _connection(self, topic: str, msgtype: str):
-        conn = self.connections.get(topic)
-        if conn is None:
-            conn = self.writer.add_connection(topic, msgtype, typestore=TYPESTORE)
-            self.connections[topic] = conn
-            self.counts[topic] = 0
-        return conn
-
-    def _put(self, topic: str, msgtype: str, ns: int, data: bytes) -> None:
-        try:
-            self.writer.write(self._connection(topic, msgtype), ns, data)
-        except Exception as err:  # an OS error of the file, or rosbags' own
-            raise RecordingError(f'writing recording {self.path} failed: {err}') from err
-        self.counts[topic] += 1
-        self.last_ns[topic] = ns
-
-    def _sample_at(self, source_ns: int) -> int:
-        """Return the stamp of the newest sensor sample published at or before ``source_ns``."""
-        index = bisect.bisect_right(self.history_src, source_ns) - 1 if source_ns else -1
-        if source_ns and index >= 0:
-            return self.history_ns[index]
-        if source_ns and self.history_ns:
-            return self.history_ns[0]
-        return self.latest_ns
-
-    def _resolve(self, until_src: int | None, now: float) -> None:
-        """Write waiting messages sent before ``until_src`` (or waiting too long)."""
-        while self.pending:
-            topic, msgtype, data, source_ns, since = self.pending[0]
-            if until_src is not None and source_ns and source_ns >= until_src \
-                    and now - since < self.WAIT:
-                break
-            self.pending.popleft()
-            ns = max(self._sample_at(source_ns), self.last_ns.get(topic, -1) + 1)
-            self._put(topic, msgtype, ns, data)
-
-    def write(self, topic: str, msgtype: str, data: bytes, source_ns: int = 0) -> None:
-        """
-        Write one serialised message of ``topic`` (absolute name) at its sample time.
-
-        ``source_ns`` is the DDS source timestamp (ns, 0 when unknown). Messages without a
-        header wait until a sensor sample published after them has arrived.
-
-        Raises
-        ------
-        RecordingError
-            When the file cannot be written.
-        """
-        data = bytes(data)
-        now = time.monotonic()
-        if msgtype in STAMPED_TYPES:
-            try:
-                ns = header_stamp_ns(data)
-            except ValueError:
-                self.bad_stamps += 1
-                ns = None
-            if ns is not None:
-                if self.latest_ns is None or ns > self.latest_ns:
-                    self.latest_ns = ns
-                    if source_ns and (not self.history_src or source_ns >= self.history_src[-1]):
-                        self.history_src.append(source_ns)
-                        self.history_ns.append(ns)
-                self._put(topic, msgtype, ns, data)
-                self._resolve(source_ns or None, now)
-                return
-        if msgtype == topics.ARRAY_TYPE:
-            ns = applied_stamp_ns(data)
-            if ns is not None:
-                self._put(topic, msgtype, ns, data)
-                return
-        if len(self.pending) >= MAX_PENDING:
-            self.dropped += 1
-            return
-        self.pending.append((topic, msgtype, data, source_ns, now))
-        if self.latest_ns is not None:
-            self._resolve(self.history_src[-1] if self.history_src else None, now)
-
-    def maybe_flush(self, now: float | None = None) -> None:
-        """Flush when :attr:`flush_period` has passed since the last flush."""
-        now = time.monotonic() if now is None else now
-        if now - self.last_flush >= self.flush_period:
-            self.flush()
-            self.last_flush = now
-
-    def flush(self) -> None:
-        """Close the open MCAP chunk (when it holds messages) and flush the file to the OS."""
-        if self.latest_ns is not None:
-            self._resolve(None if not self.history_src else self.history_src[-1],
-                          time.monotonic())
-        if not self._chunked:
-            return
-        storage = self.writer.storage
-        try:
-            if storage.chunk.msgs:
-                storage.close_chunk()
-            storage.bio.flush()
-        except Exception as err:
-            raise RecordingError(f'writing recording {self.path} failed: {err}') from err
-
-    def close(self) -> None:
-        """Write what waits, then the MCAP summary and ``metadata.yaml``."""
-        if self.latest_ns is not None:
-            self._resolve(None, time.monotonic())
-        while self.pending:
-            topic, msgtype, data, _, _ = self.pending.popleft()
-            ns = max(time.time_ns(), self.last_ns.get(topic, -1) + 1)
-            self._put(topic, msgtype, ns, data)
-        try:
-            self.writer.close()
-        except Exception as err:
-            raise RecordingError(f'closing recording {self.path} failed: {err}') from err
-
-    def abort(self) -> None:
-        """Close the file as it is, without summary or metadata (after a write error)."""
-        try:
-            self.writer.abort()
-        except Exception:  # noqa: BLE001 - the write error is the one to report
-            pass
-
-    @property
-    def total(self) -> int:
-        """Messages written so far."""
-        return sum(self.counts.values())
-
-
-class InputShedder:
-    """
-    Token bucket per input topic: which external messages to record, and how many were not.
-
-    Parameters
-    ----------
-    rate : float
-        Messages recorded per topic and second in the long run (0: none).
-    burst : float
-        Messages recorded at once after a quiet time (s of ``rate``).
-
-    Attributes
-    ----------
-    dropped : dict
-        Messages not recorded, by topic.
-    """
-
-    def __init__(self, rate: float = MAX_INPUT_RATE, burst: float = 0.5) -> None:
-        self.rate = float(rate)
-        self.capacity = max(self.rate * burst, 1.0) if self.rate > 0 else 0.0
-        self.dropped: dict[str, int] = {}
-        self._tokens: dict[str, tuple[float, float]] = {}
-
-    def allow(self, topic: str, now: float) -> bool:
-        """Return whether to record an external message of ``topic`` arriving at ``now`` (s)."""
-        tokens, last = self._tokens.get(topic, (self.capacity, now))
-        tokens = min(self.capacity, tokens + (now - last) * self.rate)
-        if tokens >= 1.0:
-            self._tokens[topic] = (tokens - 1.0, now)
-            return True
-        self._tokens[topic] = (tokens, now)
-        self.dropped[topic] = self.dropped.get(topic, 0) + 1
-        return False
-
-    @property
-    def total(self) -> int:
-        """Messages not recorded, over every topic."""
-        return sum(self.dropped.values())
+               topics.CLOCK: 'rosgraph_msgs/msg/Clock', TF: TF_TYPE, TF_STATIC: TF_TYPE}
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -411,8 +197,16 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument('--flush-period', type=float, default=FLUSH_PERIOD,
                         help='longest time between flushes to the OS (s)')
     parser.add_argument('--feed', type=int, metavar='FD',
-                        help='take the sensor topics from this pipe instead of DDS (the '
-                             'simulator node passes its samples so, ride7dof_ros.io.feed)')
+                        help='take every topic from this pipe instead of DDS, without ROS (the '
+                             'simulator node passes its messages so, ride7dof_ros.io.feed)')
+    parser.add_argument('--fed', nargs='+', metavar='TOPIC=TYPE', default=[],
+                        help='with --feed: the topics (absolute names) the feed brings')
+    parser.add_argument('--fed-inputs', nargs='+', metavar='TOPIC', default=[],
+                        help='with --feed: which of them are input commands (shed beyond '
+                             '--max-input-rate)')
+    parser.add_argument('--tf-from', metavar='JSON',
+                        help='with --feed: write /tf from these odom and joint_states topics '
+                             '(ride7dof_ros.ros.frames)')
     parser.add_argument('--max-input-rate', type=float, default=MAX_INPUT_RATE,
                         help='most messages recorded per input topic and second (the '
                              "node's applied/* inputs are always recorded)")
@@ -451,58 +245,6 @@ def _source_ns(info) -> int:
         return 0
 
 
-class _Feed:
-    """The recorder's side of the node's feed: a thread reads it, the executor writes."""
-
-    def __init__(self, node, fd: int, fed: dict[str, str], sink: RecordingSink,
-                 lost: dict[str, int], failure: list) -> None:
-        self.fed, self.sink, self.lost, self.failure = fed, sink, lost, failure
-        self.queue: queue.SimpleQueue = queue.SimpleQueue()
-        self.done = False
-        self.guard = node.create_guard_condition(self.take)
-        self.thread = threading.Thread(target=self._read, args=(FeedReader(fd),),
-                                       name='ride7dof_feed', daemon=True)
-        self.thread.start()
-
-    def _read(self, reader: FeedReader) -> None:
-        try:
-            for records in reader.records():
-                self.queue.put(records)
-                self.guard.trigger()
-        except OSError as err:
-            self.queue.put(RecordingError(f'reading the feed failed: {err}'))
-        self.queue.put(None)
-        self.guard.trigger()
-
-    def take(self) -> None:
-        """Write every record read so far (in the executor's thread, like the callbacks)."""
-        while not self.failure:
-            try:
-                records = self.queue.get_nowait()
-            except queue.Empty:
-                return
-            if records is None:
-                self.done = True
-                continue
-            if isinstance(records, RecordingError):
-                self.failure.append(records)
-                return
-            try:
-                for topic, source_ns, data in records:
-                    msgtype = self.fed.get(topic)
-                    if msgtype is None:
-                        continue
-                    if data is None:
-                        self.lost[topic] = self.lost.get(topic, 0) + source_ns
-                        print(f'ride7dof_recorder: {topic}: {source_ns} samples never reached '
-                              f'the recorder (it was held back longer than the node keeps '
-                              f'them)', file=sys.stderr, flush=True)
-                    else:
-                        self.sink.write(topic, msgtype, data, source_ns)
-            except RecordingError as err:
-                self.failure.append(err)
-
-
 def _message_class(msgtype: str):
     import importlib
 
@@ -511,7 +253,7 @@ def _message_class(msgtype: str):
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Run the recorder until SIGINT or SIGTERM and return its exit code."""
+    """Run the recorder until SIGINT or SIGTERM (or the feed's end) and return its exit code."""
     argv = list(sys.argv[1:] if argv is None else argv)
     user_args = argv[:argv.index('--ros-args')] if '--ros-args' in argv else argv
     args = build_parser().parse_args(user_args)
@@ -528,185 +270,275 @@ def main(argv: Sequence[str] | None = None) -> int:
         if not 0.01 <= args.flush_period <= 10.0:
             raise RecordingError(f'--flush-period must be from 0.01 to 10 s, got '
                                  f'{args.flush_period}')
-    except RecordingError as err:
+        fed = _fed_types(args)
+        tf_from = json.loads(args.tf_from) if args.tf_from else None
+    except (RecordingError, ValueError) as err:
         print(f'ride7dof_recorder: error: {err}', file=sys.stderr)
         return 2
-    return _run(args, wanted, argv)
+    stop = _Stop(args.stop_with_parent)
+    if args.feed is not None:
+        return _run_feed(args, fed, tf_from, stop)
+    return _run_dds(args, wanted, argv, stop)
 
 
-def _run(args: argparse.Namespace, wanted: dict[str, str], argv: list[str]) -> int:
-    import rclpy
-    from rclpy.executors import SingleThreadedExecutor
-    from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
-    from rclpy.signals import SignalHandlerOptions
-    from rclpy.validate_namespace import validate_namespace
+def _fed_types(args: argparse.Namespace) -> dict[str, str]:
+    """Return the type of each topic ``--fed`` names (``TOPIC=TYPE``)."""
+    fed = {}
+    for item in args.fed:
+        topic, sep, msgtype = item.partition('=')
+        if not sep or not topic.startswith('/') or msgtype not in TYPESTORE.types:
+            raise RecordingError(f'--fed takes absolute TOPIC=TYPE of a known type, got '
+                                 f'{item!r}')
+        fed[topic] = msgtype
+    if args.feed is not None and not fed:
+        raise RecordingError('--feed needs --fed: the topics the feed brings')
+    return fed
 
-    stop = {'signals': 0}
-    parent = os.getppid()
-    watch_parent = args.stop_with_parent == 'yes' or (
-        args.stop_with_parent == 'auto' and parent_is_simulator(parent))
 
-    def on_signal(signum, frame):  # noqa: ARG001 - signal handler signature
-        stop['signals'] += 1
+class _Stop:
+    """The stop signals counted, and the parent process watched when it is the simulator."""
 
-    signal.signal(signal.SIGINT, on_signal)
-    signal.signal(signal.SIGTERM, on_signal)
-    ros_args = argv[argv.index('--ros-args'):] if '--ros-args' in argv else []
+    def __init__(self, stop_with_parent: str) -> None:
+        self.signals = 0
+        self.parent = os.getppid()
+        self.watch = stop_with_parent == 'yes' or (
+            stop_with_parent == 'auto' and parent_is_simulator(self.parent))
+        self._next_check = time.monotonic() + PARENT_CHECK
+        signal.signal(signal.SIGINT, self._on_signal)
+        signal.signal(signal.SIGTERM, self._on_signal)
+
+    def _on_signal(self, signum, frame) -> None:  # noqa: ARG002 - signal handler signature
+        self.signals += 1
+
+    def parent_gone(self, out: Path) -> bool:
+        """Return True (once said on stderr) when the simulator that started us is gone."""
+        if not self.watch or time.monotonic() < self._next_check:
+            return False
+        self._next_check = time.monotonic() + PARENT_CHECK
+        if os.getppid() == self.parent:
+            return False
+        print(f'ride7dof_recorder: the simulator (pid {self.parent}) is gone; closing {out}',
+              file=sys.stderr, flush=True)
+        return True
+
+
+def _open_sink(args: argparse.Namespace) -> RecordingSink | None:
     try:
-        rclpy.init(args=['ride7dof_recorder', *ros_args],
-                   signal_handler_options=SignalHandlerOptions.NO)
-        validate_namespace(topics.absolute(args.namespace) if args.namespace else '/')
-        node = rclpy.create_node('ride7dof_recorder', namespace=args.namespace or '/')
-    except Exception as err:  # rclpy's own errors for bad --ros-args or a bad namespace
-        print(f'ride7dof_recorder: error: cannot start ROS: {type(err).__name__}: '
-              f'{" ".join(str(err).split())}',
-              file=sys.stderr)
-        rclpy.try_shutdown()
-        return 2
-    try:
-        sink = RecordingSink(args.out, compress=not args.no_compress,
+        return RecordingSink(args.out, compress=not args.no_compress,
                              flush_period=args.flush_period, layout=args.layout)
     except RecordingError as err:
         print(f'ride7dof_recorder: error: {err}', file=sys.stderr)
-        node.destroy_node()
-        rclpy.try_shutdown()
+        return None
+
+
+def _close(sink: RecordingSink, failure: list, args: argparse.Namespace,
+           shedder: InputShedder, lost: dict[str, int]) -> int:
+    """Close the recording (or abort it after a failure), print the closing line; the code."""
+    if not failure:
+        try:
+            sink.close()
+        except RecordingError as err:
+            failure.append(err)
+    if failure:
+        sink.abort()
+        print(f'ride7dof_recorder: error: {failure[0]}; {sink.total} messages taken before it '
+              f'(`ride7dof repair {args.out}` recovers what reached the file)', file=sys.stderr,
+              flush=True)
+        return 1
+    counts = ', '.join(f'{t} {n}' for t, n in sink.counts.items())
+    shed = ', '.join(f'{t} {n}' for t, n in shedder.dropped.items())
+    print(f'recorder: closed {args.out}: {sink.total} messages ({counts})'
+          + (f'; {sink.dropped} dropped' if sink.dropped else '')
+          + (f'; {shedder.total} external input messages beyond {args.max_input_rate:g}/s not '
+             f'recorded ({shed})' if shedder.total else '')
+          + (f'; {sum(lost.values())} sensor samples lost before they reached the recorder ('
+             + ', '.join(f'{t} {n}' for t, n in lost.items()) + ')' if lost else ''),
+          flush=True)
+    return 0
+
+
+def _run_feed(args: argparse.Namespace, fed: dict[str, str], tf_from: dict | None,
+              stop: _Stop) -> int:
+    """
+    Record what the node's feed brings, without ROS, until the feed ends.
+
+    The node closes the feed after its last sample, which ends the recording; a stop signal
+    reads on until then for :data:`DRAIN_TIME` s at most, a second one at once.
+    """
+    sink = _open_sink(args)
+    if sink is None:
         return 2
-    reliability = (ReliabilityPolicy.BEST_EFFORT if args.best_effort
-                   else ReliabilityPolicy.RELIABLE)
-    qos = QoSProfile(depth=QUEUE_DEPTH, history=HistoryPolicy.KEEP_LAST,
-                     reliability=reliability)
-    failure: list[RecordingError] = []
-    subs = []
-    names: list[str] = []
     shedder = InputShedder(args.max_input_rate)
+    inputs = [topic for topic in args.fed_inputs if topic in fed]
+    feed = FeedRecorder(sink, fed, inputs, shedder, tf_from)
+    print(f'recorder: ready {args.out} ({len(fed)} topics: {" ".join(fed)})', flush=True)
+    failure: list[RecordingError] = []
+    fd, buf, deadline = args.feed, bytearray(), None
+    try:
+        while not failure and stop.signals < 2:
+            if stop.signals and deadline is None:
+                deadline = time.monotonic() + DRAIN_TIME
+            if (deadline is not None and time.monotonic() > deadline) \
+                    or stop.parent_gone(args.out):
+                break
+            try:
+                ready = select.select([fd], [], [], 0.05)[0]
+                data = os.read(fd, PIPE_SIZE) if ready else None
+            except InterruptedError:
+                continue
+            if data == b'':
+                break  # the node closed the feed after its last sample
+            if data:
+                buf += data
+                records, used = parse(buf)
+                del buf[:used]
+                feed.write(records)
+            sink.maybe_flush()
+    except RecordingError as err:
+        failure.append(err)
+    finally:
+        os.close(fd)
+    return _close(sink, failure, args, shedder, feed.lost)
 
-    lost: dict[str, int] = {}
 
-    def make_callback(index: int, msgtype: str, is_input: bool):
+class _DdsRecorder:
+    """The raw subscriptions of the DDS recorder and their callbacks (rclpy imported)."""
+
+    def __init__(self, node, args: argparse.Namespace, sink: RecordingSink, qos) -> None:
+        self.node, self.args, self.sink, self.qos = node, args, sink, qos
+        self.failure: list[RecordingError] = []
+        self.subs: list = []
+        self.names: list[str] = []
+        self.shedder = InputShedder(args.max_input_rate)
+        self.lost: dict[str, int] = {}
+
+    def subscribe(self, topic: str, msgtype: str) -> None:
+        """Subscribe ``topic`` raw; an input topic's messages are shed beyond the rate."""
+        is_input = msgtype == topics.ARRAY_TYPE and topics.relative(topic) not in NODE_ARRAYS
+        self.subs.append(self.node.create_subscription(
+            _message_class(msgtype), topic, self._callback(len(self.subs), msgtype, is_input),
+            self.qos, raw=True))
+        self.names.append(self.subs[-1].topic_name)
+
+    def _count_lost(self, gaps: SequenceGaps, topic: str, info) -> None:
+        try:
+            missed = gaps.add(info['publication_sequence_number'])
+        except (TypeError, KeyError):
+            return
+        if missed:
+            if topic not in self.lost:
+                print(f'ride7dof_recorder: {topic}: {missed} samples never reached the '
+                      f'recorder (it was held back longer than the publisher keeps them)',
+                      file=sys.stderr, flush=True)
+            self.lost[topic] = self.lost.get(topic, 0) + missed
+
+    def _keep(self, topic: str) -> bool:
+        if self.shedder.allow(topic, time.monotonic()):
+            return True
+        if self.shedder.dropped[topic] == 1:
+            print(f'ride7dof_recorder: {topic}: external messages beyond '
+                  f'{self.args.max_input_rate:g}/s are not recorded (counted)', file=sys.stderr,
+                  flush=True)
+        return False
+
+    def _callback(self, index: int, msgtype: str, is_input: bool):
         gaps = SequenceGaps() if msgtype in STAMPED_TYPES else None
 
-        def count_lost(topic: str, info) -> None:
-            try:
-                missed = gaps.add(info['publication_sequence_number'])
-            except (TypeError, KeyError):
-                return
-            if missed:
-                if topic not in lost:
-                    print(f'ride7dof_recorder: {topic}: {missed} samples never reached the '
-                          f'recorder (it was held back longer than the publisher keeps them)',
-                          file=sys.stderr, flush=True)
-                lost[topic] = lost.get(topic, 0) + missed
-
-        def keep(topic: str, data: bytes) -> bool:
-            if not is_input:
-                return True
-            if shedder.allow(topic, time.monotonic()):
-                return True
-            if shedder.dropped[topic] == 1:
-                print(f'ride7dof_recorder: {topic}: external messages beyond '
-                      f'{args.max_input_rate:g}/s are not recorded (counted)', file=sys.stderr,
-                      flush=True)
-            return False
+        def take(topic: str, data: bytes, info) -> None:
+            if gaps is not None:
+                self._count_lost(gaps, topic, info)
+            if not is_input or self._keep(topic):
+                self.sink.write(topic, msgtype, data, _source_ns(info))
 
         def callback(data: bytes, info) -> None:
-            if failure:
+            if self.failure:
                 return
-            sub, topic = subs[index], names[index]
+            sub, topic = self.subs[index], self.names[index]
             try:
-                if gaps is not None:
-                    count_lost(topic, info)
-                if keep(topic, data):
-                    sink.write(topic, msgtype, data, _source_ns(info))
-                # take what else is queued now: one executor wait per message is too slow
-                # for ~10 topics at 1-2 kHz; at most TAKE_BATCH, so that a flooded topic does
-                # not keep the others waiting
+                take(topic, data, info)
+                # take what else is queued now: one executor wait per message is too slow for
+                # ~10 topics at 1-2 kHz; at most TAKE_BATCH, so that a flooded topic does not
+                # keep the others waiting
                 handle = sub.handle
                 for _ in range(TAKE_BATCH):
                     with handle:
                         more = handle.take_message(sub.msg_type, True)
                     if more is None:
                         break
-                    if gaps is not None:
-                        count_lost(topic, more[1])
-                    if keep(topic, more[0]):
-                        sink.write(topic, msgtype, more[0], _source_ns(more[1]))
+                    take(topic, more[0], more[1])
             except RecordingError as err:
-                failure.append(err)
+                self.failure.append(err)
             except Exception as err:  # noqa: BLE001 - never leave the recording unclosed
-                failure.append(RecordingError(f'recording {args.out}: topic {topic}: '
-                                              f'{type(err).__name__}: {err}'))
+                self.failure.append(RecordingError(f'recording {self.args.out}: topic {topic}: '
+                                                   f'{type(err).__name__}: {err}'))
         return callback
 
-    fed: dict[str, str] = {}  # absolute name -> type, of the topics the feed brings
+
+def _start_ros(args: argparse.Namespace, argv: list[str]):
+    """Initialise rclpy and create the recorder's node; None (said on stderr) when it fails."""
+    import rclpy
+    from rclpy.signals import SignalHandlerOptions
+    from rclpy.validate_namespace import validate_namespace
+
+    ros_args = argv[argv.index('--ros-args'):] if '--ros-args' in argv else []
+    try:
+        rclpy.init(args=['ride7dof_recorder', *ros_args],
+                   signal_handler_options=SignalHandlerOptions.NO)
+        validate_namespace(topics.absolute(args.namespace) if args.namespace else '/')
+        return rclpy.create_node('ride7dof_recorder', namespace=args.namespace or '/')
+    except Exception as err:  # rclpy's own errors for bad --ros-args or a bad namespace
+        print(f'ride7dof_recorder: error: cannot start ROS: {type(err).__name__}: '
+              f'{" ".join(str(err).split())}', file=sys.stderr)
+        rclpy.try_shutdown()
+        return None
+
+
+def _run_dds(args: argparse.Namespace, wanted: dict[str, str], argv: list[str],
+             stop: _Stop) -> int:
+    """Record the ``wanted`` topics over DDS until a stop signal (or the parent's end)."""
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+    node = _start_ros(args, argv)
+    if node is None:
+        return 2
+    sink = _open_sink(args)
+    if sink is None:
+        node.destroy_node()
+        rclpy.try_shutdown()
+        return 2
+    reliability = (ReliabilityPolicy.BEST_EFFORT if args.best_effort
+                   else ReliabilityPolicy.RELIABLE)
+    rec = _DdsRecorder(node, args, sink, QoSProfile(depth=QUEUE_DEPTH, reliability=reliability,
+                                                    history=HistoryPolicy.KEEP_LAST))
     for topic, msgtype in wanted.items():
-        own = topics.relative(topic) in NODE_ARRAYS  # the node's applied inputs, tire loads
-        if args.feed is not None and (msgtype in STAMPED_TYPES or own):
-            fed[node.resolve_topic_name(topic)] = msgtype
-            continue
-        is_input = msgtype == topics.ARRAY_TYPE and not own
-        subs.append(node.create_subscription(_message_class(msgtype), topic,
-                                             make_callback(len(subs), msgtype, is_input), qos,
-                                             raw=True))
-        names.append(subs[-1].topic_name)
-    feed = None if args.feed is None else _Feed(node, args.feed, fed, sink, lost, failure)
+        rec.subscribe(topic, msgtype)
     executor = SingleThreadedExecutor()
     executor.add_node(node)
-    print(f'recorder: ready {args.out} ({len(subs) + len(fed)} topics: '
-          f'{" ".join([*fed, *(s.topic_name for s in subs)])})', flush=True)
-    code = 0
-    next_parent_check = time.monotonic() + PARENT_CHECK
+    print(f'recorder: ready {args.out} ({len(rec.subs)} topics: {" ".join(rec.names)})',
+          flush=True)
+    failure = rec.failure
     try:
-        while not stop['signals'] and not failure:
+        while not stop.signals and not failure and not stop.parent_gone(args.out):
             executor.spin_once(timeout_sec=0.05)
             try:
                 sink.maybe_flush()
             except RecordingError as err:
                 failure.append(err)
-            if watch_parent and time.monotonic() > next_parent_check:
-                next_parent_check = time.monotonic() + PARENT_CHECK
-                if os.getppid() != parent:
-                    print(f'ride7dof_recorder: the simulator (pid {parent}) is gone; closing '
-                          f'{args.out}', file=sys.stderr, flush=True)
-                    break
-        # drain what is queued: the feed to its end, and DDS until nothing came for
-        # DRAIN_QUIET s; at most DRAIN_TIME s
+        # drain what is queued, until nothing came for DRAIN_QUIET s; at most DRAIN_TIME s
         deadline = time.monotonic() + DRAIN_TIME
         quiet_since, seen = time.monotonic(), sink.total
-        while not failure and stop['signals'] < 2 and time.monotonic() < deadline \
-                and (time.monotonic() - quiet_since < DRAIN_QUIET
-                     or (feed is not None and not feed.done)):
+        while not failure and stop.signals < 2 and time.monotonic() < deadline \
+                and time.monotonic() - quiet_since < DRAIN_QUIET:
             executor.spin_once(timeout_sec=0.02)
             if sink.total != seen:
                 quiet_since, seen = time.monotonic(), sink.total
-        if feed is not None:
-            feed.take()
-        if not failure:
-            try:
-                sink.close()
-            except RecordingError as err:
-                failure.append(err)
-        if failure:
-            sink.abort()
-            print(f'ride7dof_recorder: error: {failure[0]}; {sink.total} messages taken '
-                  f'before it (`ride7dof repair {args.out}` recovers what reached the file)',
-                  file=sys.stderr, flush=True)
-            code = 1
-        else:
-            counts = ', '.join(f'{t} {n}' for t, n in sink.counts.items())
-            shed = ', '.join(f'{t} {n}' for t, n in shedder.dropped.items())
-            print(f'recorder: closed {args.out}: {sink.total} messages ({counts})'
-                  + (f'; {sink.dropped} dropped' if sink.dropped else '')
-                  + (f'; {shedder.total} external input messages beyond '
-                     f'{args.max_input_rate:g}/s not recorded ({shed})' if shedder.total else '')
-                  + (f'; {sum(lost.values())} sensor samples lost before they reached the '
-                     f'recorder (' + ', '.join(f'{t} {n}' for t, n in lost.items()) + ')'
-                     if lost else ''),
-                  flush=True)
+        return _close(sink, failure, args, rec.shedder, rec.lost)
     finally:
         executor.shutdown(timeout_sec=0.1)
         node.destroy_node()
         rclpy.try_shutdown()
-    return code
 
 
 if __name__ == '__main__':

@@ -5,13 +5,15 @@
 The recorder process the node starts with ``record_path``, and the feed to it, without ROS.
 
 :class:`RecorderProcess` starts :mod:`ride7dof_ros.ros.recorder` in a process of its own (and
-its own process group, so that a Ctrl-C at the terminal reaches only the node), hands it the
-node's serialised messages through a pipe (:class:`~ride7dof_ros.io.feed.FeedWriter`) and stops
-it after the last sample.
+its own process group, so that a Ctrl-C at the terminal reaches only the node), hands it every
+message to record through a pipe (:class:`~ride7dof_ros.io.feed.FeedWriter`), so that the
+recorder needs no ROS and no DDS discovery, and ends the feed after the last sample, which
+closes the recording.
 """
 
 from __future__ import annotations
 
+import json
 import os
 import signal
 import subprocess
@@ -20,6 +22,9 @@ from collections.abc import Callable
 from pathlib import Path
 
 from ride7dof_ros.io.feed import FeedWriter
+
+#: Longest wait for the recorder to close by itself after the end of its feed (s).
+CLOSE_WAIT = 20.0
 
 
 class RecorderProcess:
@@ -30,31 +35,33 @@ class RecorderProcess:
     ----------
     path : str or Path
         The new recording directory.
-    namespace : str
-        The node's namespace (the recorder subscribes its relative topics there).
     layout : str
         The vehicle layout, stored in the recording.
-    also : sequence of str
-        Topics recorded on top of the layout's (the ground truth the node publishes).
-    diagnostics : bool
-        Record ``/diagnostics`` too.
+    fed : dict
+        The type of every topic (the node's resolved name) the node hands it through the feed:
+        the recording holds exactly these.
+    inputs : sequence of str
+        The input topics among them (the commands the node took).
+    tf_from : dict, optional
+        Where the recorder takes ``/tf`` from (``--tf-from`` of
+        :mod:`ride7dof_ros.ros.recorder`), when the node cannot publish it.
     batch : int
         Steps per write of the feed.
     max_pending : int
         Batches the feed keeps for a recorder held back (more are counted as lost).
     """
 
-    def __init__(self, path: str | Path, namespace: str, layout: str, also=(),
-                 diagnostics: bool = False, batch: int = 10, max_pending: int = 500) -> None:
+    def __init__(self, path: str | Path, layout: str, fed: dict[str, str], inputs=(),
+                 tf_from: dict | None = None, batch: int = 10, max_pending: int = 500) -> None:
         self.path = str(Path(path).absolute())
-        cmd = [sys.executable, '-m', 'ride7dof_ros.ros.recorder', '--out', self.path,
-               '--namespace', namespace, '--layout', layout]
-        if diagnostics:
-            cmd.append('--diagnostics')
-        if also:  # recorded too, through the feed
-            cmd += ['--also', *also]
         read_end, write_end = os.pipe()
-        cmd += ['--feed', str(read_end)]
+        cmd = [sys.executable, '-m', 'ride7dof_ros.ros.recorder', '--out', self.path,
+               '--layout', layout, '--feed', str(read_end),
+               '--fed', *(f'{topic}={msgtype}' for topic, msgtype in fed.items())]
+        if inputs:
+            cmd += ['--fed-inputs', *inputs]
+        if tf_from:
+            cmd += ['--tf-from', json.dumps(tf_from)]
         try:
             self.process = subprocess.Popen(cmd, env=dict(os.environ), process_group=0,
                                             pass_fds=(read_end,))
@@ -73,30 +80,29 @@ class RecorderProcess:
         code = self.process.poll()
         return 'running' if code is None else f'exited with code {code}'
 
-    def stop(self, timeout: float, flush: Callable[[], None],
-             warn: Callable[[str], None]) -> dict[str, int]:
+    def stop(self, timeout: float, warn: Callable[[str], None]) -> dict[str, int]:
         """
-        Hand the recorder every sample, then stop it; return the samples it could not get.
+        Hand the recorder every message, let it close; return the samples it could not get.
 
-        ``flush`` waits until every DDS subscriber (the recorder among them) has acknowledged
-        the node's messages; ``warn`` logs one line. The feed is written to its end (for
-        ``timeout`` s at most) and closed before the signal; then SIGINT, SIGTERM and SIGKILL
-        in turn, until the recorder has exited.
+        The feed is written to its end (for ``timeout`` s at most) and closed: the recorder
+        then writes what it read and closes the recording by itself. Only a recorder that has
+        not exited :data:`CLOSE_WAIT` s later is sent SIGINT, SIGTERM and SIGKILL in turn;
+        ``warn`` logs one line each.
         """
         feed, self.feed = self.feed, None
         lost: dict[str, int] = {}
-        if feed is not None:  # every sample, then the end of the pipe, before the signal
+        if feed is not None:  # every message, then the end of the pipe
             feed.close(timeout)
             lost = dict(feed.lost)
         rec = self.process
-        if rec.poll() is not None:
-            return lost
-        flush()  # the recorder has the last samples before it is told to stop
-        for sig, wait in ((signal.SIGINT, 20.0), (signal.SIGTERM, 5.0), (signal.SIGKILL, 5.0)):
-            rec.send_signal(sig)
+        for sig, wait in ((None, CLOSE_WAIT), (signal.SIGINT, 10.0), (signal.SIGTERM, 5.0),
+                          (signal.SIGKILL, 5.0)):
+            if sig is not None:
+                warn(f'the recorder has not closed; sending {sig.name}')
+                rec.send_signal(sig)
             try:
                 rec.wait(wait)
                 return lost
             except subprocess.TimeoutExpired:
-                warn(f'the recorder did not stop on {sig.name}')
+                pass
         return lost

@@ -1,0 +1,284 @@
+# Copyright 2026 The ride7dof_ros authors
+# SPDX-License-Identifier: Apache-2.0
+
+"""
+The node's coordinate frames: the TF tree, its messages and the URDF of a layout, without ROS.
+
+The tree (REP-105): ``odom`` (where the body rests statically) -> ``base_link`` (the sprung-mass
+CG; its pose is ``odom``'s ground truth) -> ``wheel_<c>`` (one per corner, on the prismatic
+joint ``suspension_<c>`` along the body's z axis, its position the travel ``z_u - z_s`` from
+static, as ``joint_states`` has it) and the sensor frames: ``imu_link`` at ``imu_position`` and
+``accel_sprung_<c>`` at each body accelerometer (``sprung_offsets`` from the corner point) on
+``base_link``, ``accel_unsprung_<c>`` at the wheel's origin on ``wheel_<c>``.
+
+The model has no heights: a wheel's origin sits :data:`WHEEL_DROP` below the CG, for the 3D
+views only (it moves nothing the node computes). :func:`static_transforms` lists the fixed
+transforms (``/tf_static``), :func:`urdf` writes the same tree as a URDF, :class:`TfBytes`
+serialises a ``tf2_msgs/msg/TFMessage`` in place, and :class:`OdomTf` and :class:`JointTf` turn
+the node's ``odom`` and ``joint_states`` bytes into the ``/tf`` messages of the same sample
+(what the recorder writes when ``tf2_msgs`` is not importable and the node cannot publish
+``/tf`` itself).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import struct
+from xml.sax.saxutils import quoteattr
+
+import numpy as np
+
+from ride7dof_ros.core.sensors import SensorLayout, default_channels
+from ride7dof_ros.core.vehicle import VehicleParams
+from ride7dof_ros.errors import Ride7dofError
+from ride7dof_ros.io import topics
+
+#: The TF topics and their message type.
+TF = '/tf'
+TF_STATIC = '/tf_static'
+TF_TYPE = 'tf2_msgs/msg/TFMessage'
+#: Depth of the ``/tf_static`` publisher (transient local, as tf2's static broadcaster).
+TF_STATIC_DEPTH = 1
+#: How far below the CG a wheel's origin is drawn (m); for the 3D views only.
+WHEEL_DROP = 0.25
+#: Travel limits written into the URDF's prismatic joints (m); the model itself has none.
+URDF_TRAVEL_LIMIT = 0.25
+
+_STAMP = struct.Struct('<iI')
+
+
+def wheel_link(corner: str) -> str:
+    """Return the link of the wheel at ``corner``."""
+    return f'wheel_{corner}'
+
+
+@dataclasses.dataclass(frozen=True)
+class Transform:
+    """A fixed transform: ``child`` at ``xyz`` (m) in ``parent``, without rotation."""
+
+    parent: str
+    child: str
+    xyz: tuple[float, float, float]
+
+
+def wheel_origins(params: VehicleParams) -> dict[str, tuple[float, float, float]]:
+    """Return each corner's wheel origin in ``base_link`` at static equilibrium (m)."""
+    return {c: (float(x), float(y), -WHEEL_DROP)
+            for c, x, y in zip(params.corners, params.corner_x, params.corner_y)}
+
+
+def static_transforms(params: VehicleParams, sensors: SensorLayout,
+                      channels: tuple[str, ...] | None = None) -> tuple[Transform, ...]:
+    """
+    Return the fixed transforms of every sensor frame the node stamps (``/tf_static``).
+
+    ``channels`` are the node's sensor channels (the layout's default ones when None): the IMU
+    frame is there when the node publishes ``imu/body``.
+    """
+    if channels is None:
+        channels = default_channels(params.layout)
+    frames = {frame for _, _, frame, _ in topics.sensor_topics(params.layout, channels)}
+    out = []
+    if topics.IMU_FRAME in frames:
+        out.append(Transform(topics.BASE_FRAME, topics.IMU_FRAME,
+                             tuple(float(v) for v in sensors.imu_position)))
+    for corner, position in zip(params.corners, sensors.sprung_array(params).tolist()):
+        frame = f'accel_sprung_{corner}'
+        if frame in frames:
+            out.append(Transform(topics.BASE_FRAME, frame, tuple(position)))
+    for corner in params.corners:
+        frame = f'accel_unsprung_{corner}'
+        if frame in frames:
+            out.append(Transform(wheel_link(corner), frame, (0.0, 0.0, 0.0)))
+    return tuple(out)
+
+
+def urdf(params: VehicleParams, sensors: SensorLayout | None = None,
+         channels: tuple[str, ...] | None = None) -> str:
+    """
+    Return the URDF of ``params``' layout: the body, its wheels on prismatic joints, the sensors.
+
+    ``base_link`` (a box of the wheelbase and track, or 0.5 m where the layout has none) carries
+    one prismatic joint ``suspension_<c>`` per corner (axis z, child ``wheel_<c>``, origin at
+    the corner point :data:`WHEEL_DROP` below the CG), and a fixed joint per sensor frame
+    (:func:`static_transforms`). The joint names are those of ``joint_states``.
+    """
+    sensors = sensors if sensors is not None else SensorLayout()
+    length = float(params.wheelbase) if params.layout in ('full', 'half_pitch') else 0.5
+    width = float(params.track) if params.layout in ('full', 'half_roll') else 0.5
+    lines = ['<?xml version="1.0"?>',
+             '<!-- Copyright 2026 The ride7dof_ros authors -->',
+             '<!-- SPDX-License-Identifier: Apache-2.0 -->',
+             f'<!-- generated by ride7dof_ros.ros.frames.urdf for layout {params.layout} -->',
+             f'<robot name={quoteattr("ride7dof_" + params.layout)}>',
+             '  <link name="base_link">',
+             f'    <inertial><mass value="{params.mass:g}"/><inertia ixx="{params.ixx:g}" '
+             f'ixy="0" ixz="0" iyy="{params.iyy:g}" iyz="0" izz="1"/></inertial>',
+             f'    <visual><geometry><box size="{length:g} {width:g} 0.3"/></geometry></visual>',
+             '  </link>']
+    for corner, (x, y, z) in wheel_origins(params).items():
+        wheel = wheel_link(corner)
+        lines += [f'  <link name="{wheel}">',
+                  '    <visual><origin rpy="1.5707963267948966 0 0"/><geometry>'
+                  '<cylinder radius="0.3" length="0.2"/></geometry></visual>',
+                  '  </link>',
+                  f'  <joint name="{topics.suspension_joint(corner)}" type="prismatic">',
+                  f'    <parent link="base_link"/><child link="{wheel}"/>',
+                  f'    <origin xyz="{x:g} {y:g} {z:g}"/><axis xyz="0 0 1"/>',
+                  f'    <limit lower="{-URDF_TRAVEL_LIMIT:g}" upper="{URDF_TRAVEL_LIMIT:g}" '
+                  f'effort="100000" velocity="10"/>',
+                  '  </joint>']
+    for transform in static_transforms(params, sensors, channels):
+        x, y, z = transform.xyz
+        lines += [f'  <link name="{transform.child}"/>',
+                  f'  <joint name="{transform.child}_joint" type="fixed">',
+                  f'    <parent link="{transform.parent}"/><child link="{transform.child}"/>',
+                  f'    <origin xyz="{x:g} {y:g} {z:g}"/>',
+                  '  </joint>']
+    lines.append('</robot>')
+    return '\n'.join(lines) + '\n'
+
+
+class TfBytes:
+    """
+    A serialised ``tf2_msgs/msg/TFMessage`` of fixed frames whose stamps and poses are written.
+
+    ``pairs`` are the ``(parent, child)`` of each transform. The template is rosbags'
+    serialisation (the recordings' typestore) with probe values, found by their bytes, so that
+    no CDR offset is assumed; :meth:`fill` writes one stamp into every transform and each
+    transform's translation (x, y, z) and rotation (x, y, z, w).
+    """
+
+    def __init__(self, pairs: list[tuple[str, str]] | tuple[tuple[str, str], ...]) -> None:
+        from ride7dof_ros.io.recording import TYPESTORE
+
+        types = TYPESTORE.types
+        n = len(pairs)
+        probes = [0.123456789012345 + 0.0987654321 * i for i in range(7 * n)]
+        stamps = [(0x5EED0000 + i, 0x0A0B0000 + i) for i in range(n)]
+        transforms = [types['geometry_msgs/msg/TransformStamped'](
+            header=types['std_msgs/msg/Header'](
+                stamp=types['builtin_interfaces/msg/Time'](sec=sec, nanosec=nsec),
+                frame_id=parent),
+            child_frame_id=child,
+            transform=types['geometry_msgs/msg/Transform'](
+                translation=types['geometry_msgs/msg/Vector3'](*probes[7 * i:7 * i + 3]),
+                rotation=types['geometry_msgs/msg/Quaternion'](*probes[7 * i + 3:7 * i + 7])))
+            for i, ((parent, child), (sec, nsec)) in enumerate(zip(pairs, stamps))]
+        raw = bytes(TYPESTORE.serialize_cdr(types[TF_TYPE](transforms=transforms), TF_TYPE))
+        self._stamps = [_find(raw, _STAMP.pack(*stamp)) for stamp in stamps]
+        self._poses = [_find(raw, struct.pack('<7d', *probes[7 * i:7 * i + 7]))
+                       for i in range(n)]
+        self._pose = struct.Struct('<7d')
+        self._buf = bytearray(raw)
+        self.pairs = tuple(pairs)
+
+    def fill(self, stamp_ns: int, poses) -> bytes:
+        """Return the message at ``stamp_ns`` with these poses (7 numbers per transform)."""
+        sec, nanosec = divmod(stamp_ns, 1_000_000_000)
+        buf = self._buf
+        for at in self._stamps:
+            _STAMP.pack_into(buf, at, sec, nanosec)
+        for i, at in enumerate(self._poses):
+            self._pose.pack_into(buf, at, *poses[7 * i:7 * i + 7])
+        return bytes(buf)
+
+
+def _find(raw: bytes, packed: bytes) -> int:
+    at = raw.find(packed)
+    if at < 0 or raw.find(packed, at + 1) >= 0:
+        raise Ride7dofError('cannot place a field of a TFMessage template')
+    return at
+
+
+def static_message(transforms: tuple[Transform, ...], stamp_ns: int) -> bytes:
+    """Return the ``/tf_static`` message of ``transforms`` at ``stamp_ns``."""
+    template = TfBytes([(t.parent, t.child) for t in transforms])
+    return template.fill(stamp_ns, [v for t in transforms for v in (*t.xyz, 0.0, 0.0, 0.0, 1.0)])
+
+
+class OdomTf:
+    """
+    ``odom`` -> ``base_link`` on ``/tf`` from the node's serialised ``nav_msgs/msg/Odometry``.
+
+    The pose's seven doubles are found in a rosbags serialisation of an Odometry with the
+    node's frame ids and probe values, so that the node's bytes (the same frame ids, the same
+    layout up to the pose) are read at those offsets.
+    """
+
+    def __init__(self) -> None:
+        from ride7dof_ros.io.recording import TYPESTORE
+
+        types = TYPESTORE.types
+        msg = TYPESTORE.deserialize_cdr(_empty_odom(), topics.ODOM_TYPE)
+        probes = [0.123456789012345 + 0.0987654321 * i for i in range(7)]
+        pose = msg.pose.pose
+        pose.position = types['geometry_msgs/msg/Point'](*probes[:3])
+        pose.orientation = types['geometry_msgs/msg/Quaternion'](*probes[3:])
+        raw = bytes(TYPESTORE.serialize_cdr(msg, topics.ODOM_TYPE))
+        self._at = _find(raw, struct.pack('<7d', *probes))
+        self._pose = struct.Struct('<7d')
+        self._tf = TfBytes([(topics.ODOM_FRAME, topics.BASE_FRAME)])
+
+    def tf(self, odom: bytes) -> tuple[int, bytes]:
+        """Return the stamp (ns) and the ``/tf`` message of one serialised Odometry."""
+        sec, nanosec = _STAMP.unpack_from(odom, 4)
+        stamp = sec * 1_000_000_000 + nanosec
+        return stamp, self._tf.fill(stamp, self._pose.unpack_from(odom, self._at))
+
+
+def _empty_odom() -> bytes:
+    from ride7dof_ros.io.recording import TYPESTORE
+
+    types = TYPESTORE.types
+    header = types['std_msgs/msg/Header'](stamp=types['builtin_interfaces/msg/Time'](0, 0),
+                                          frame_id=topics.ODOM_FRAME)
+    point = types['geometry_msgs/msg/Point'](0.0, 0.0, 0.0)
+    quat = types['geometry_msgs/msg/Quaternion'](0.0, 0.0, 0.0, 1.0)
+    vec = types['geometry_msgs/msg/Vector3'](0.0, 0.0, 0.0)
+    msg = types[topics.ODOM_TYPE](
+        header=header, child_frame_id=topics.BASE_FRAME,
+        pose=types['geometry_msgs/msg/PoseWithCovariance'](
+            pose=types['geometry_msgs/msg/Pose'](position=point, orientation=quat),
+            covariance=np.zeros(36)),
+        twist=types['geometry_msgs/msg/TwistWithCovariance'](
+            twist=types['geometry_msgs/msg/Twist'](linear=vec, angular=vec),
+            covariance=np.zeros(36)))
+    return bytes(TYPESTORE.serialize_cdr(msg, topics.ODOM_TYPE))
+
+
+class JointTf:
+    """
+    ``base_link`` -> ``wheel_<c>`` on ``/tf`` from the node's serialised ``joint_states``.
+
+    Each wheel sits at its origin (:func:`wheel_origins`) moved by the joint's position along
+    z. ``origins`` maps each corner, in the message's joint order, to its origin (m).
+    """
+
+    def __init__(self, origins: dict[str, tuple[float, float, float]]) -> None:
+        from ride7dof_ros.io.recording import TYPESTORE
+
+        corners = list(origins)
+        n = len(corners)
+        probes = [0.123456789012345 + 0.0987654321 * i for i in range(2 * n)]
+        types = TYPESTORE.types
+        msg = types[topics.JOINT_TYPE](
+            header=types['std_msgs/msg/Header'](stamp=types['builtin_interfaces/msg/Time'](0, 0),
+                                                frame_id=''),
+            name=[topics.suspension_joint(c) for c in corners],
+            position=np.array(probes[:n]), velocity=np.array(probes[n:]),
+            effort=np.zeros(0))
+        raw = bytes(TYPESTORE.serialize_cdr(msg, topics.JOINT_TYPE))
+        self._at = _find(raw, struct.pack(f'<{n}d', *probes[:n]))
+        self._positions = struct.Struct(f'<{n}d')
+        self._origins = [origins[c] for c in corners]
+        self._tf = TfBytes([(topics.BASE_FRAME, wheel_link(c)) for c in corners])
+
+    def tf(self, joints: bytes) -> tuple[int, bytes]:
+        """Return the stamp (ns) and the ``/tf`` message of one serialised ``joint_states``."""
+        sec, nanosec = _STAMP.unpack_from(joints, 4)
+        stamp = sec * 1_000_000_000 + nanosec
+        travel = self._positions.unpack_from(joints, self._at)
+        poses = [v for (x, y, z), s in zip(self._origins, travel)
+                 for v in (x, y, z + s, 0.0, 0.0, 0.0, 1.0)]
+        return stamp, self._tf.fill(stamp, poses)

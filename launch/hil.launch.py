@@ -8,9 +8,11 @@ Launch the simulator with a controller in the loop: hardware in the loop without
 (every argument of it passes through) and the controller executable :data:`CONTROLLER` in the
 same namespace: it subscribes to the sensor topics and publishes ``actuator/forces``, which the
 node applies from its next step (``applied/actuator_forces`` shows what it applied).
-``controller:=false`` leaves it out, so that another controller (a ros2_control chain, one's
-own node) can take its place. The package does not ship :data:`CONTROLLER` yet: until it does,
-the launch says so and runs the simulator alone.
+``law:=passive|skyhook|lqr`` chooses its control law (docs/control.md; ``skyhook`` by
+default), and ``layout`` sets its ``vehicle.layout`` as the simulator's. ``controller:=false``
+leaves it out, so that another controller (a ros2_control chain, one's own node) can take its
+place. Where the package is not installed (no ament index entry for :data:`CONTROLLER`), the
+launch says so and runs the simulator alone.
 """
 
 from __future__ import annotations
@@ -25,7 +27,7 @@ from launch_ros.actions import Node
 from launch_ros.substitutions import FindPackageShare
 
 PACKAGE = 'ride7dof_ros'
-#: The controller's executable (issue 24, item 4: not in the package yet).
+#: The controller's executable (``ride7dof_ros.ros.controller``).
 CONTROLLER = 'ride7dof_controller'
 #: The simulator's launch file, under the package's share folder, and its arguments.
 SIM_LAUNCH = ('launch', 'sim.launch.py')
@@ -34,7 +36,10 @@ SIM_ARGUMENTS = ('params_file', 'namespace', 'use_sim_time', 'layout', 'record_p
 #: Launch arguments of this file: name -> (default, description).
 ARGUMENTS = {
     'controller': ('true', f'start {CONTROLLER} (false: bring your own controller)'),
+    'law': ('skyhook', f'control law of {CONTROLLER}: passive, skyhook or lqr'),
 }
+#: Controller parameters set from launch arguments: parameter -> argument (empty: not set).
+CONTROLLER_PARAMETERS = {'law': 'law', 'vehicle.layout': 'layout'}
 
 
 def _true(text: str) -> bool:
@@ -59,10 +64,14 @@ def controller_node(context) -> list:
     if not installed(CONTROLLER):
         return [LogInfo(msg=f'{CONTROLLER} is not installed by {PACKAGE}; the simulator runs '
                             f'without a controller (publish actuator/forces yourself)')]
-    use_sim_time = _true(LaunchConfiguration('use_sim_time').perform(context))
+    parameters = {'use_sim_time': _true(LaunchConfiguration('use_sim_time').perform(context))}
+    for name, argument in CONTROLLER_PARAMETERS.items():
+        value = LaunchConfiguration(argument).perform(context).strip()
+        if value:
+            parameters[name] = value
     return [Node(package=PACKAGE, executable=CONTROLLER, name=CONTROLLER,
                  namespace=LaunchConfiguration('namespace').perform(context),
-                 parameters=[{'use_sim_time': use_sim_time}],
+                 parameters=[parameters],
                  output='screen', emulate_tty=True)]
 
 

@@ -168,24 +168,32 @@ def test_hil_launch_includes_the_sim_launch_and_names_the_controller(load, monke
     assert set(passed) == sim_arguments  # none is left at sim.launch.py's default
     (opaque,) = [e for e in description.args[0] if type(e).__name__ == 'OpaqueFunction']
     controller = opaque.kwargs['function']
-    # The controller's executable joins setup.py later (issue 24, item 4): until it is there,
-    # the launch names it only behind the check that it is installed.
+    # The controller is an entry point of setup.py; outside an install (no ament index) the
+    # launch says so instead of naming an executable launch_ros could not find.
     executable = module.CONTROLLER
+    assert executable in _entry_points()
     monkeypatch.setattr(module, 'installed', lambda name: False)
     (note,) = controller(_context(arguments))
     assert type(note).__name__ == 'LogInfo' and executable in note.kwargs['msg']
     monkeypatch.setattr(module, 'installed', lambda name: name == executable)
     (node,) = controller(_context(arguments, namespace='car1', use_sim_time='true'))
     assert node.kwargs['executable'] == executable and node.kwargs['namespace'] == 'car1'
-    assert node.kwargs['parameters'] == [{'use_sim_time': True}]
+    assert node.kwargs['parameters'] == [{'use_sim_time': True, 'law': 'skyhook'}]
+    (node,) = controller(_context(arguments, law='lqr', layout='quarter'))
+    (parameters,) = node.kwargs['parameters']
+    assert parameters == {'use_sim_time': False, 'law': 'lqr', 'vehicle.layout': 'quarter'}
+    # every parameter it sets is one the controller declares, every law one it knows
+    from ride7dof_ros.core.control import LAWS
+    from ride7dof_ros.ros.controller import PARAMETER_NAMES as CONTROLLER_PARAMETERS
+
+    assert set(module.CONTROLLER_PARAMETERS) <= set(CONTROLLER_PARAMETERS)
+    assert arguments['law'] in LAWS
     assert controller(_context(arguments, controller='false')) == []
 
 
 def test_installed_is_false_outside_an_install(load):
     # Outside a colcon install (here) the package is not in the ament index.
     module = load('hil.launch.py')
-    if module.CONTROLLER in _entry_points():
-        pytest.skip(f'{module.CONTROLLER} is an entry point now')
     assert module.installed(module.CONTROLLER) is False
 
 

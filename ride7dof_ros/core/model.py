@@ -43,6 +43,11 @@ import dataclasses
 import numpy as np
 import scipy.linalg
 
+from ride7dof_ros.core.sensors import (
+    SensorLayout,
+    full_sensor_layout,
+    layout_channels,
+)
 from ride7dof_ros.core.vehicle import CORNERS, VehicleParams
 from ride7dof_ros.errors import ParameterError
 
@@ -55,6 +60,10 @@ INPUTS = tuple(f'z_r_{c}' for c in CORNERS) + tuple(f'u_{c}' for c in CORNERS)
 N_Q = len(COORDINATES)
 N_X = len(STATES)
 N_W = len(INPUTS)
+#: Outputs of :meth:`RideModel.state_space` besides the sensor channels, per corner ``<c>``:
+#: the body corner's vertical velocity ``dz_s`` (m/s), the travel rate ``dz_u - dz_s`` (m/s)
+#: and the dynamic tire force ``K_t (z_r - z_u)`` (N).
+EXTRA_OUTPUT_KINDS = ('vel_sprung', 'vel_travel', 'tire')
 
 
 class RideModel:
@@ -187,10 +196,147 @@ class RideModel:
         eigvals, vectors = scipy.linalg.eigh(self.stiffness_matrix, self.mass_matrix)
         return np.sqrt(np.maximum(eigvals, 0.0)) / (2.0 * np.pi), vectors
 
+    def state_space(self, sensors: SensorLayout | None = None,
+                    outputs: tuple[str, ...] | None = None) -> StateSpace:
+        """
+        Return the model as ``dx/dt = A x + B w``, ``y = C x + D w`` with named signals.
+
+        The states and inputs are :attr:`states` and :attr:`inputs` (``A`` = :attr:`a`, ``B`` =
+        :attr:`b`). The outputs are the layout's sensor channels linearised about the static
+        equilibrium, as deviations from their reading at rest (an accelerometer's ``+g`` taken
+        off): for the sensor positions ``r`` of ``sensors`` (by default the IMU at the CG and the
+        body accelerometers at the corner points), ``imu_ax = -g theta + r_z ddtheta``, ``imu_ay
+        = g phi - r_z ddphi``, ``imu_az = ddz_b + r_y ddphi - r_x ddtheta``, ``imu_wx = dphi``,
+        ``imu_wy = dtheta``, ``imu_wz = 0``, ``sprung_<c>`` as ``imu_az`` at the accelerometer,
+        ``unsprung_<c> = ddz_u``, the displacements from the zero state; then the outputs of
+        :data:`EXTRA_OUTPUT_KINDS`. ``outputs`` picks some of them, in the order given.
+        Accelerations depend on the inputs, so ``D`` is not zero.
+
+        Raises
+        ------
+        ParameterError
+            With tire damping (the road's rate is then an input of its own, which this form
+            has not), or for an output name the layout has not.
+        """
+        if self.has_tire_damping:
+            raise ParameterError('the state space needs ct = 0: with tire damping the road '
+                                 'rate acts as an input of its own')
+        sensors = sensors if sensors is not None else SensorLayout()
+        params = self.params
+        full = params.full_car()
+        spec = self.layout
+        n_q = self.n_q
+        sel = spec.selection if spec.name != 'full' else np.eye(N_Q)
+        rep = list(spec.representatives)
+        g = params.gravity
+        # Each output as a row over the full car's [q, dq, qdd] (21), plus a tire's road term.
+
+        def full_row(pos=None, vel=None, acc=None):
+            out = np.zeros(3 * N_Q)
+            for k, v in enumerate((pos, vel, acc)):
+                if v is not None:
+                    out[k * N_Q:(k + 1) * N_Q] = v
+            return out
+
+        def unit(i, scale=1.0):
+            v = np.zeros(N_Q)
+            v[i] = scale
+            return v
+
+        def point(r):  # vertical acceleration of a body point (rx, ry, rz): qdd row
+            return unit(0) + unit(1, r[1]) + unit(2, -r[0])
+
+        imu = np.asarray(full_sensor_layout(params, sensors).imu_position, dtype=float)
+        sprung = full_sensor_layout(params, sensors).sprung_array(full)
+        corner = np.column_stack([np.ones(4), full.corner_y, -full.corner_x])
+        rows = {
+            'imu_ax': full_row(pos=unit(2, -g), acc=unit(2, imu[2])),
+            'imu_ay': full_row(pos=unit(1, g), acc=unit(1, -imu[2])),
+            'imu_az': full_row(acc=point(imu)),
+            'imu_wx': full_row(vel=unit(1)),
+            'imu_wy': full_row(vel=unit(2)),
+            'imu_wz': full_row(),
+        }
+        tire_w = {}
+        for j, c in enumerate(self.corners):
+            i = rep[j]
+            zs = np.concatenate([corner[i], np.zeros(4)])
+            zu = unit(3 + i)
+            rows[f'sprung_{c}'] = full_row(acc=point(sprung[i]))
+            rows[f'unsprung_{c}'] = full_row(acc=zu)
+            rows[f'disp_sprung_{c}'] = full_row(pos=zs)
+            rows[f'disp_unsprung_{c}'] = full_row(pos=zu)
+            rows[f'travel_{c}'] = full_row(pos=zu - zs)
+            rows[f'vel_sprung_{c}'] = full_row(vel=zs)
+            rows[f'vel_travel_{c}'] = full_row(vel=zu - zs)
+            rows[f'tire_{c}'] = full_row(pos=-full.kt[i] * zu)
+            w = np.zeros(self.n_w)
+            w[j] = full.kt[i]
+            tire_w[f'tire_{c}'] = w
+        known = (tuple(n for n in layout_channels(spec.name) if n in rows)
+                 + tuple(f'{kind}_{c}' for kind in EXTRA_OUTPUT_KINDS for c in self.corners))
+        names = known if outputs is None else tuple(outputs)
+        unknown = [n for n in names if n not in rows]
+        if unknown:
+            raise ParameterError(f'layout {spec.name} has no output {", ".join(unknown)}; '
+                                 f'known: {", ".join(known)}')
+        # Reduced coordinates: q_full = S q, and qdd = acc_x x + acc_w w.
+        big = np.zeros((3 * N_Q, 3 * n_q))
+        for k in range(3):
+            big[k * N_Q:(k + 1) * N_Q, k * n_q:(k + 1) * n_q] = sel
+        to_x = np.vstack([np.eye(2 * n_q), self.acc_x])
+        to_w = np.vstack([np.zeros((2 * n_q, self.n_w)), self.acc_w])
+        c_mat = np.array([rows[n] @ big @ to_x for n in names]).reshape(len(names), self.n_x)
+        d_mat = np.array([rows[n] @ big @ to_w + tire_w.get(n, 0.0)
+                          for n in names]).reshape(len(names), self.n_w)
+        return StateSpace(self.a.copy(), self.b.copy(), c_mat, d_mat, tuple(self.states),
+                          tuple(self.inputs), names)
+
     def discretize(self, dt: float) -> DiscreteModel:
         """Return the exact discretisation for a step ``dt`` (s), see :class:`DiscreteModel`."""
         return DiscreteModel.from_continuous(self.a, self.b, dt,
                                              self.e if self.has_tire_damping else None)
+
+
+@dataclasses.dataclass(frozen=True)
+class StateSpace:
+    """
+    A linear model ``dx/dt = a x + b w``, ``y = c x + d w`` with named signals.
+
+    For python-control: ``control.ss(s.a, s.b, s.c, s.d, states=s.states, inputs=s.inputs,
+    outputs=s.outputs)``.
+
+    Attributes
+    ----------
+    a, b, c, d : ndarray
+        Shapes (n_x, n_x), (n_x, n_w), (n_y, n_x), (n_y, n_w); SI units of the signals.
+    states, inputs, outputs : tuple of str
+        Names, in order.
+    """
+
+    a: np.ndarray
+    b: np.ndarray
+    c: np.ndarray
+    d: np.ndarray
+    states: tuple[str, ...]
+    inputs: tuple[str, ...]
+    outputs: tuple[str, ...]
+
+    def __post_init__(self) -> None:
+        n_x, n_w, n_y = len(self.states), len(self.inputs), len(self.outputs)
+        for name, value, shape in (('a', self.a, (n_x, n_x)), ('b', self.b, (n_x, n_w)),
+                                   ('c', self.c, (n_y, n_x)), ('d', self.d, (n_y, n_w))):
+            if np.shape(value) != shape or not np.all(np.isfinite(value)):
+                raise ParameterError(f'state space: {name} must be finite of shape {shape}, '
+                                     f'got {np.shape(value)}')
+
+    def index(self, kind: str, names: tuple[str, ...]) -> list[int]:
+        """Return the positions of ``names`` among the ``kind`` (states/inputs/outputs)."""
+        have = getattr(self, kind)
+        try:
+            return [have.index(n) for n in names]
+        except ValueError as err:
+            raise ParameterError(f'no {kind[:-1]} {err}') from err
 
 
 @dataclasses.dataclass(frozen=True)

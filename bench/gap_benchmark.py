@@ -5,10 +5,11 @@
 Benchmark of the gap diagnosis on drawn cases: effects and magnitudes from physical ranges.
 
 Run ``python bench/gap_benchmark.py [--suite drawn|datasheet] [--layout NAME ...] [--seed N]
-[--quick | --cases N] [--engine NAME] [--jobs N] [--out FILE.json] [--keep DIR]
-[--case INDEX ...]``. A new seed is drawn each run unless ``--seed`` is given, and printed
-first: the same seed gives the same cases. ``--suite drawn`` (the default) runs the families
-below, as before; ``--suite datasheet`` the datasheet cases of issue 21 (see the end).
+[--quick | --cases N] [--engine NAME] [--jobs N | --scheduler local|ADDRESS]
+[--out FILE.json] [--keep DIR] [--case INDEX ...]``. A new seed is drawn each run unless
+``--seed`` is given, and printed first: the same seed gives the same cases. ``--suite drawn``
+(the default) runs the families below, as before; ``--suite datasheet`` the datasheet cases of
+issue 21 (see the end).
 
 Every case (:mod:`cases` beside this file) hides one or two effects, a parameter error (kt at
 4-12 times nominal, a payload changing mass, inertias and CG together, ...), an effect outside
@@ -46,6 +47,15 @@ names are missing and false, the worst fitted parameter error as a ratio to the 
 gain, from ``calibration.params`` or ``effect_params``) and the held-out error over the noise
 floor (:func:`cases.holdout_noise_ratio`); then per engine the totals against issue 21's
 targets (90 % exact, fits within 15 %, held-out error within 1.2 times the noise).
+
+``--scheduler local`` (a local Dask cluster of ``--jobs`` workers, one per core by default) or
+``--scheduler tcp://host:8786`` runs the cases as Dask tasks (:mod:`ride7dof_ros.study.engine`,
+the engine of ``ride7dof sweep`` and ``ride7dof fleet``) instead of ``--jobs`` processes. There
+each case's diagnoses go through :func:`ride7dof_ros.commands.fleet.diagnose_recordings` with
+the diagnosis's pool knob ``n_jobs=1`` (the same steps as ``ride7dof gap``, whose command line
+does not expose the knob): the workers are the parallelism, not a fork pool of 2 per case. The
+workers import this script from its folder, so a remote cluster needs this repository at the
+same path.
 """
 
 from __future__ import annotations
@@ -311,7 +321,15 @@ def diagnose(paths: dict[str, list[str]], out: Path,
     t0 = time.perf_counter()
     with contextlib.redirect_stdout(buffer), contextlib.redirect_stderr(buffer):
         try:
-            code = main(argv)
+            if _STATE.get('n_jobs') is not None:
+                # A Dask task: gap's steps with the diagnosis's own pool knob set from here.
+                from ride7dof_ros.commands.fleet import diagnose_recordings
+
+                diagnose_recordings(paths['train'], paths['holdout'], out, vehicle=vehicle,
+                                    n_jobs=_STATE['n_jobs'])
+                code = 0
+            else:
+                code = main(argv)
         except Exception as err:  # a crash of the diagnosis is a result, not the end of the run
             code = -1
             traceback.print_exc(file=buffer)
@@ -380,8 +398,13 @@ def run_case(case: drawn.Case, engine: Engine, folder: Path) -> dict[str, Any]:
 _STATE: dict[str, Any] = {}
 
 
-def _init_worker(engine_names: Sequence[str], warm: bool) -> None:
-    """Load the engines in this process and compile the diagnosis once (not timed per case)."""
+def _init_worker(engine_names: Sequence[str], warm: bool, n_jobs: int | None = None) -> None:
+    """
+    Load the engines in this process and compile the diagnosis once (not timed per case).
+
+    ``n_jobs`` (a Dask worker: 1) is passed to the diagnosis instead of running ``ride7dof gap``.
+    """
+    _STATE['n_jobs'] = n_jobs
     _STATE['engines'] = {name: load_engine(name)[0] for name in engine_names}
     _STATE['reference'] = load_engine('testvehicle')[0]
     if warm:
@@ -436,6 +459,36 @@ def _task(seed: int, index: int, family: str, available: dict[str, str],
         results.append(run_case(case, engine, Path(folder) / case.name.replace(':', '-')
                                 / name))
     return case.to_dict(), results
+
+
+def _dask_task(task: tuple) -> tuple[dict[str, Any], list[dict[str, Any]]]:
+    """Run one case as a Dask task (the arguments of :func:`_task` as one tuple)."""
+    return _task(*task)
+
+
+def _add_path(folder: str) -> None:
+    """Put this script's folder on a Dask worker's ``sys.path`` (it imports this module)."""
+    if folder not in sys.path:
+        sys.path.insert(0, folder)
+
+
+def _dask_outcomes(stack: contextlib.ExitStack, scheduler: str, workers: int | None,
+                   names: Sequence[str], tasks: Sequence[tuple]) -> Any:
+    """Yield the cases' outcomes from Dask tasks, as they complete."""
+    from ride7dof_ros.study import engine
+
+    import gap_benchmark as module  # the importable copy of this script, not __main__
+
+    client = stack.enter_context(engine.open_client(None if scheduler == 'local' else scheduler,
+                                                    workers))
+    print(f'dask: {engine.worker_count(client)} workers at {client.scheduler.address}; '
+          f'dashboard: {engine.dashboard(client)}', flush=True)
+    client.run(_add_path, str(Path(__file__).resolve().parent))
+    client.run(module._init_worker, list(names), True, 1)
+    for index, outcome, error in engine.stream(client, module._dask_task, list(tasks)):
+        if error is not None:
+            raise RuntimeError(f'case task {tasks[index][1]} failed on Dask: {error}')
+        yield outcome
 
 
 def _effect_name(text: str) -> str:
@@ -693,6 +746,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument('--engine', action='append', choices=ENGINES,
                         help='engines to run (default: every one that loads)')
     parser.add_argument('--jobs', type=int, default=1, help='cases in parallel (default 1)')
+    parser.add_argument('--scheduler', metavar='local|ADDRESS',
+                        help='run the cases as Dask tasks: on a local cluster of --jobs workers '
+                             '(one per core if --jobs is 1) or on a running scheduler')
     parser.add_argument('--out', type=Path, help='JSON of all results (default: in the '
                         'temporary folder, path printed)')
     parser.add_argument('--keep', type=Path, help='keep recordings, labels, reports here')
@@ -767,7 +823,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         row = _datasheet_row if datasheet else _row
         print(head)
         print('-' * len(head), flush=True)
-        if jobs == 1:
+        if args.scheduler:
+            outcomes = _dask_outcomes(stack, args.scheduler, jobs if jobs > 1 else None, names,
+                                      tasks)
+        elif jobs == 1:
             _init_worker(names, warm=False)
             print(f'warm-up (compiling the diagnosis once): '
                   f'{_warm_up(_STATE["reference"]):.1f} s', flush=True)
@@ -779,6 +838,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             outcomes = (f.result() for f in concurrent.futures.as_completed(futures))
         header = {'seed': seed, 'started': started.isoformat(timespec='seconds'),
                   'load_average_start': load_start, 'cpus': os.cpu_count(), 'jobs': jobs,
+                  'scheduler': args.scheduler,
                   'suite': args.suite, 'count': count, 'indices': indices, 'engines': names,
                   'plan': families,
                   'visible_threshold': drawn.VISIBLE, 'redraws': drawn.REDRAWS,
@@ -820,7 +880,8 @@ def main(argv: Sequence[str] | None = None) -> int:
                 summaries[name] = summarize(mine)
                 print('\n'.join(summary_lines(name, summaries[name])))
         load_end = os.getloadavg()
-        print(f'wall time {wall:.0f} s with {jobs} job(s); load average at the end '
+        how = f'Dask ({args.scheduler})' if args.scheduler else f'{jobs} job(s)'
+        print(f'wall time {wall:.0f} s with {how}; load average at the end '
               f'{load_end[0]:.2f} {load_end[1]:.2f} {load_end[2]:.2f}')
         write({'load_average_end': load_end, 'wall_seconds': wall, 'summary': summaries})
         print(f'results: {out_file}')

@@ -30,6 +30,7 @@ from typing import Any
 
 import numpy as np
 
+from ride7dof_ros.core.vehicle import VehicleParams
 from ride7dof_ros.errors import ModelFileError, RecordingError
 from ride7dof_ros.io.modelfile import ModelFile, file_sha256, load_model
 from ride7dof_ros.io.recording import read_recording
@@ -67,6 +68,31 @@ def score(model: ModelFile, trace: Any, factor: float = FACTOR) -> dict[str, Any
     """
     Return the NRMSE of ``model`` on one recording, per channel, against its noise floor.
 
+    The model with its effects replayed on the recording's inputs
+    (:func:`~ride7dof_ros.diagnosis.plant.predict`), scored by :func:`score_prediction`.
+
+    Raises
+    ------
+    ModelFileError
+        For a model of another layout than the recording's.
+    """
+    from ride7dof_ros.diagnosis.plant import predict
+
+    if trace.layout != model.vehicle.layout:
+        raise ModelFileError(f'vehicle.layout: the model is a {model.vehicle.layout} vehicle, '
+                             f'the recording {trace.meta.get("source", "")} a {trace.layout} '
+                             f'one')
+    return score_prediction(trace, predict(trace, model.plant_config()), model.vehicle, factor)
+
+
+def score_prediction(trace: Any, predicted: Any, vehicle: VehicleParams,
+                     factor: float = FACTOR) -> dict[str, Any]:
+    """
+    Return the NRMSE of a prediction of a recording, per channel, against its noise floor.
+
+    ``predicted`` is a noise-free trace of the same samples (a replay, or ``ride7dof simulate
+    --no-noise`` of the recording's scenario).
+
     Returns
     -------
     dict
@@ -78,13 +104,7 @@ def score(model: ModelFile, trace: Any, factor: float = FACTOR) -> dict[str, Any
     """
     from ride7dof_ros.diagnosis import metrics
     from ride7dof_ros.diagnosis.localization import localize
-    from ride7dof_ros.diagnosis.plant import predict
 
-    if trace.layout != model.vehicle.layout:
-        raise ModelFileError(f'vehicle.layout: the model is a {model.vehicle.layout} vehicle, '
-                             f'the recording {trace.meta.get("source", "")} a {trace.layout} '
-                             f'one')
-    predicted = predict(trace, model.plant_config())
     overall, per = metrics.nrmse(trace, predicted)
     names = tuple(per)
     noise = metrics.trace_noise(trace, names)
@@ -93,7 +113,7 @@ def score(model: ModelFile, trace: Any, factor: float = FACTOR) -> dict[str, Any
     floor_per = noise / scale
     floor = float(np.mean(floor_per[active]))
     ratio = overall / floor if floor > 0.0 else float('inf')
-    where = localize([trace], [predicted], model.vehicle)
+    where = localize([trace], [predicted], vehicle)
     return {'nrmse': float(overall), 'floor': floor, 'ratio': float(ratio),
             'within': bool(overall <= factor * floor),
             'channels': {n: {'nrmse': float(per[n]), 'floor': float(floor_per[i]),

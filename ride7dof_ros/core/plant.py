@@ -627,6 +627,62 @@ def _stepper_step(phi, gam, qa, qb, x, road, forces, rate, tmap, cs, kt, tire_st
 
 
 @numba.njit(cache=True)
+def _stepper_sample(phi, gam, qa, qb, x, road, forces, rate, tmap, cs, kt, tire_static, ct,
+                    flags, sp, dt, mem, states, strut, wheel, body, inp, qdd, fast, g, imu,
+                    sprung, raw, sos, zi, ring, count, whole, frac, out, filt,
+                    late):  # pragma: no cover - jitted
+    """
+    :func:`_stepper_step`, then (``fast``: the full car's default channels) its readings.
+
+    The readings by :func:`~ride7dof_ros.core.sensors.readings_kernel` into ``raw``, then
+    through the acquisition chain (:func:`_chain`) into ``out``: one call per step.
+    """
+    _stepper_step(phi, gam, qa, qb, x, road, forces, rate, tmap, cs, kt, tire_static, ct,
+                  flags, sp, dt, mem, states, strut, wheel, body, inp, qdd)
+    if fast:
+        reading = readings_kernel(states[road.shape[0] - 1:, :14], qdd.reshape(1, qdd.shape[0]),
+                                  g, imu, sprung)
+        for c in range(raw.shape[0]):
+            raw[c] = reading[0, c]
+        _chain(raw, sos, zi, ring, count, whole, frac, out, filt, late)
+
+
+@numba.njit(cache=True)
+def _actuator_step(cmd, ring, count, whole, frac, late, lag, lagged, prev, first_cmd, gain,
+                   out, first):  # pragma: no cover - jitted
+    """Write into ``out`` the force applied for the command ``cmd`` (delay, lag, gain)."""
+    size = ring.shape[0]
+    if late:
+        slot = count % size
+        for i in range(4):
+            if first:
+                for j in range(size):
+                    ring[j, i] = cmd[i]
+            ring[slot, i] = cmd[i]
+        a = max(count - whole, 0) % size
+        b = max(count - whole - 1, 0) % size
+        for i in range(4):
+            out[i] = (1.0 - frac) * ring[a, i] + frac * ring[b, i]
+    else:
+        for i in range(4):
+            out[i] = cmd[i]
+    if lag > 0.0:
+        for i in range(4):
+            delayed = out[i]
+            if first:
+                first_cmd[i] = delayed
+                lagged[i] = 0.0
+            else:
+                # y[k] = a y[k-1] + (1 - a) (u[k-1] - u[0]): the last delayed command.
+                lagged[i] = lag * lagged[i] + (1.0 - lag) * (prev[i] - first_cmd[i])
+            prev[i] = delayed
+            out[i] = lagged[i] + first_cmd[i]
+    if gain != 1.0:
+        for i in range(4):
+            out[i] *= gain
+
+
+@numba.njit(cache=True)
 def _chain(raw, sos, zi, ring, count, whole, frac, out, filt, late):  # pragma: no cover
     """Run one sample through the acquisition chain: low-pass (state ``zi``), delay ring."""
     nc = raw.shape[0]
@@ -741,7 +797,7 @@ class EffectStepper:
         # Actuator chain: gain, first-order lag after a pure delay.
         tau, late = (float(v) for v in config.actuator_lag)
         self._gain = float(config.actuator_gain)
-        self._lag = float(np.exp(-self.dt / tau)) if tau > 0.0 else None
+        self._lag = float(np.exp(-self.dt / tau)) if tau > 0.0 else 0.0
         shift = late / self.dt if late > 0.0 else 0.0
         self._cmd_whole = int(np.floor(shift))
         self._cmd_frac = shift - self._cmd_whole
@@ -753,7 +809,7 @@ class EffectStepper:
         self._prev_cmd = np.zeros(4)
         self._cmd_count = 0
         self._road_in = np.zeros(self._nc)
-        self._delayed = np.zeros(4)
+        self._plain_actuator = not self._cmd_late and tau <= 0.0 and self._gain == 1.0
         # Sensor chain: low-pass sections with the unit steady state in columns 0-1 and each
         # channel's two states after them; the delay's ring of filtered readings.
         if config.lowpass is not None:
@@ -776,6 +832,8 @@ class EffectStepper:
             self._fast = (float(self.params.gravity),
                           np.asarray(layout.imu_position, dtype=float),
                           np.ascontiguousarray(layout.sprung_array(self.params), dtype=float))
+        self._no_imu, self._no_sprung = np.zeros(3), np.zeros((4, 3))
+        self._filt, self._late = config.lowpass is not None, config.delay > 0.0
         self._origin = np.zeros(2 * N_Q)
         self._start(np.zeros(self._nc) if road0 is None else road0,
                     np.zeros(self._nc) if forces0 is None else forces0)
@@ -795,35 +853,13 @@ class EffectStepper:
 
     def _applied(self, first: bool) -> None:
         """Write into ``_force_next`` the force applied for the command in ``_cmd``."""
-        cmd = self._cmd
-        if self._cmd_late:
-            size = len(self._cmd_ring)
-            if first:
-                self._cmd_ring[:] = cmd
-                self._cmd_count = 0
-            else:
-                self._cmd_count += 1
-            self._cmd_ring[self._cmd_count % size] = cmd
-            a = max(self._cmd_count - self._cmd_whole, 0) % size
-            b = max(self._cmd_count - self._cmd_whole - 1, 0) % size
-            frac = self._cmd_frac
-            np.multiply(self._cmd_ring[a], 1.0 - frac, out=self._delayed)
-            self._delayed += frac * self._cmd_ring[b]
-            cmd = self._delayed
-        if self._lag is not None:
-            if first:
-                self._cmd_first[:] = cmd
-                self._lagged[:] = 0.0
-            else:
-                # y[k] = a y[k-1] + (1 - a) (u[k-1] - u[0]): the last delayed command.
-                self._lagged *= self._lag
-                self._lagged += (1.0 - self._lag) * (self._prev_cmd - self._cmd_first)
-            self._prev_cmd[:] = cmd
-            np.add(self._lagged, self._cmd_first, out=self._force_next)
-        else:
-            self._force_next[:] = cmd
-        if self._gain != 1.0:
-            self._force_next *= self._gain
+        if self._plain_actuator:
+            self._force_next[:] = self._cmd
+            return
+        self._cmd_count = 0 if first else self._cmd_count + 1
+        _actuator_step(self._cmd, self._cmd_ring, self._cmd_count, self._cmd_whole,
+                       self._cmd_frac, self._cmd_late, self._lag, self._lagged, self._prev_cmd,
+                       self._cmd_first, self._gain, self._force_next, first)
 
     def _start(self, road0: np.ndarray, forces0: np.ndarray) -> None:
         """Start at rest on ``road0`` under the commands ``forces0`` (sample 0)."""
@@ -839,29 +875,30 @@ class EffectStepper:
         self._applied(first=True)
         self._force[:] = self._force_next
         self._kernel(1)
-        self._read()
 
     def _kernel(self, rows: int) -> None:
-        """Run the kernel on the first ``rows`` rows: 1 at the start, 2 for a step."""
+        """Run the kernel on the first ``rows`` rows (1 at the start, 2 for a step), read."""
         p = self._prep
-        _stepper_step(p.phi, p.gam, self._qa, self._qb, self.x, self._road2[:rows],
-                      self._force2[:rows], self._rate2[:rows], p.tmap, self._cs, self._kt,
-                      p.tire_static, self._ct, p.flags, p.sp, self.dt, self._mem,
-                      self._states2[:rows], self._strut2[:rows], self._wheel2[:rows],
-                      self._body2[:rows], self._inp, self._qdd)
+        fast = self._fast is not None
+        g, imu, sprung = self._fast if fast else (0.0, self._no_imu, self._no_sprung)
+        _stepper_sample(p.phi, p.gam, self._qa, self._qb, self.x, self._road2[:rows],
+                        self._force2[:rows], self._rate2[:rows], p.tmap, self._cs, self._kt,
+                        p.tire_static, self._ct, p.flags, p.sp, self.dt, self._mem,
+                        self._states2[:rows], self._strut2[:rows], self._wheel2[:rows],
+                        self._body2[:rows], self._inp, self._qdd, fast, g, imu, sprung,
+                        self._raw, self._sos, self._zi, self._ring, self.sample, self._whole,
+                        self._frac, self._out, self._filt, self._late)
+        if not fast:
+            self._read()
 
     def _read(self) -> None:
-        """Compute the readings of the current sample through the acquisition chain."""
-        if self._fast is not None:
-            self._raw[:] = readings_kernel(self.x[None, :2 * N_Q], self._qdd[None, :],
-                                           *self._fast)[0]
-        else:
-            self._raw[:] = readings(self.params, self.layout, self.x[None, :2 * N_Q],
-                                    self._qdd[None, :], self.channels,
-                                    np.array([self.sample * self.dt]), self.config.drift,
-                                    origin=self._origin)[0]
+        """Read the sensors at the current sample (any layout), through the chain."""
+        self._raw[:] = readings(self.params, self.layout, self.x[None, :2 * N_Q],
+                                self._qdd[None, :], self.channels,
+                                np.array([self.sample * self.dt]), self.config.drift,
+                                origin=self._origin)[0]
         _chain(self._raw, self._sos, self._zi, self._ring, self.sample, self._whole,
-               self._frac, self._out, self.config.lowpass is not None, self.config.delay > 0.0)
+               self._frac, self._out, self._filt, self._late)
 
     # -- the loop --------------------------------------------------------------------------
 
@@ -879,9 +916,8 @@ class EffectStepper:
         if forces_next is not None:
             self._full(forces_next, self._cmd)
         self._applied(first=False)
-        self._kernel(2)
         self.sample += 1
-        self._read()
+        self._kernel(2)
 
     def outputs(self) -> np.ndarray:
         """Return the readings of :attr:`channels` at the current sample (read-only view)."""

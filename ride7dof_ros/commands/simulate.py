@@ -34,7 +34,6 @@ from pathlib import Path
 import numpy as np
 
 from ride7dof_ros.core.model import N_Q
-from ride7dof_ros.core.plant import EffectStepper
 from ride7dof_ros.core.scenario import Scenario, load_scenario
 from ride7dof_ros.core.sensors import (
     SensorLayout,
@@ -47,7 +46,7 @@ from ride7dof_ros.core.simulation import simulate
 from ride7dof_ros.core.timebase import check_rate
 from ride7dof_ros.core.trace import Trace
 from ride7dof_ros.core.vehicle import VehicleParams
-from ride7dof_ros.errors import ModelFileError, ParameterError, RecordingError
+from ride7dof_ros.errors import ModelFileError, RecordingError
 from ride7dof_ros.io.modelfile import ModelFile, file_sha256, load_model
 from ride7dof_ros.io.recording import write_recording
 
@@ -111,21 +110,18 @@ def simulate_model(scenario: Scenario, model: ModelFile, rate_hz: float,
     Return the recording of ``scenario`` on ``model`` with its effects, stepped in real time.
 
     The scenario's inputs as :func:`ride7dof_ros.core.simulation.simulate` samples them, run
-    one step at a time by :class:`~ride7dof_ros.core.plant.EffectStepper`; the noise is added
+    one step at a time by :class:`~ride7dof_ros.core.plant.EffectStepper`
+    (:meth:`~ride7dof_ros.io.modelfile.ModelFile.stepper`); the noise is added
     to the readings the acquisition chain delivers. The trace records the force commands and
     the layout's states (the full car's coordinates, averaged over each corner's members).
     """
     params = model.vehicle
-    config = model.plant_config(sensors.imu_position)
     rate_hz = check_rate(rate_hz)
     n = int(round(scenario.duration * rate_hz)) + 1
     time = np.arange(n) / rate_hz
     road = np.ascontiguousarray(scenario.wheel_heights(time, params.wheelbase, params.layout))
     forces = np.ascontiguousarray(scenario.forces(time, params.layout), dtype=float)
-    try:
-        stepper = EffectStepper(config, rate_hz, sensors, road[0], forces[0])
-    except ParameterError as err:
-        raise ModelFileError(str(err)) from err
+    stepper = model.stepper(rate_hz, sensors, road[0], forces[0])
     names = stepper.channels
     readings = np.empty((n, len(names)))
     states = np.empty((n, 2 * N_Q))

@@ -34,10 +34,13 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any, NamedTuple
 
+import numpy as np
 import yaml
 
 from ride7dof_ros.core.effects import PlantConfig, from_effects, realtime_problem
 from ride7dof_ros.core.layout import LAYOUTS
+from ride7dof_ros.core.plant import EffectStepper
+from ride7dof_ros.core.sensors import SensorLayout
 from ride7dof_ros.core.vehicle import PARAMETER_FIELDS, VehicleParams
 from ride7dof_ros.errors import ModelFileError, Ride7dofError
 
@@ -275,6 +278,28 @@ class ModelFile:
                                 tuple(float(v) for v in imu_position))
         except Ride7dofError as err:
             raise ModelFileError(f'effects: {err}') from err
+
+    def stepper(self, rate_hz: float, layout: SensorLayout | None = None,
+                road0: Sequence[float] | None = None,
+                forces0: Sequence[float] | None = None) -> EffectStepper:
+        """
+        Return the model with its effects, stepped one sample at a time (a real-time loop).
+
+        :class:`~ride7dof_ros.core.plant.EffectStepper` at ``rate_hz`` with the sensor
+        ``layout`` (its IMU moved by an ``imu_offset``), at rest on ``road0``.
+
+        Raises
+        ------
+        ModelFileError
+            For a model that cannot run in real time (one line saying why) or a bad rate.
+        """
+        layout = layout if layout is not None else SensorLayout()
+        try:
+            return EffectStepper(self.plant_config(layout.imu_position), rate_hz, layout,
+                                 None if road0 is None else np.asarray(road0, dtype=float),
+                                 None if forces0 is None else np.asarray(forces0, dtype=float))
+        except Ride7dofError as err:
+            raise ModelFileError(str(err)) from err
 
     def realtime_problem(self) -> str | None:
         """Return why the model cannot run one sample at a time in real time, or None."""

@@ -474,6 +474,50 @@ def _vehicle(layout: str, v: Mapping[str, Any]) -> VehicleParams:
         raise ParameterError(f'{text} (vehicle.layout {layout})') from err
 
 
+def _noise(v: Mapping[str, Any]) -> SensorNoise:
+    """Return the sensor noise of the ``noise.*`` parameters."""
+    seed = v['noise.seed']
+    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+        raise ParameterError(f"parameter 'noise.seed' must be a non-negative integer, "
+                             f'got {seed!r}')
+    return SensorNoise(*(_number(f'noise.{k}', v[f'noise.{k}'], non_negative=True)
+                         for k in ('accel_std', 'gyro_std', 'accel_bias_std',
+                                   'gyro_bias_std')), seed=seed,
+                       disp_std=_number('noise.disp_std', v['noise.disp_std'],
+                                        non_negative=True),
+                       disp_bias_std=_number('noise.disp_bias_std', v['noise.disp_bias_std'],
+                                             non_negative=True))
+
+
+def _sensor_layout(v: Mapping[str, Any], spec, vehicle) -> SensorLayout:
+    """Return where the sensors sit and which are simulated (``imu_position``, ...)."""
+    imu = _numbers('imu_position', v['imu_position'], (3,))
+    n_corners = spec.n_corners
+    offsets = _numbers('sprung_offsets', v['sprung_offsets'], (3 * n_corners,),
+                       f' (x, y, z for each corner of vehicle.layout {spec.name})')
+    corners = zip(vehicle.corner_x, vehicle.corner_y, (0.0,) * n_corners)
+    sprung = tuple(tuple(float(c + d) for c, d in zip(corner, offsets[3 * i:3 * i + 3]))
+                   for i, corner in enumerate(corners))
+    channels = None
+    if _flag('sensors.displacement', v['sensors.displacement']):
+        channels = check_channels(default_channels(spec.name) + tuple(
+            name for kind in DISPLACEMENT_KINDS for name in corner_channels(kind, spec.name)),
+            spec.name)
+    return SensorLayout(imu_position=imu, sprung_positions=None if not any(offsets) else sprung,
+                        channels=channels)
+
+
+def _scenario(name: str, layout: str):
+    """Return the scenario ``name`` (built-in or a file) after checking it fits ``layout``."""
+    scenario = load_scenario(name)
+    try:
+        scenario.forces(np.zeros(1), layout)
+    except ScenarioError as err:
+        raise ScenarioError(f"parameter 'scenario' does not fit vehicle.layout "
+                            f'{layout}: {err}') from err
+    return scenario
+
+
 def config_from_parameters(values: Mapping[str, Any]) -> SimConfig:
     """
     Validate parameter values and return the node's configuration.
@@ -507,39 +551,9 @@ def config_from_parameters(values: Mapping[str, Any]) -> SimConfig:
         rate_hz = check_rate(v['rate_hz'])
     except ParameterError as err:
         raise ParameterError(f"parameter 'rate_hz': {err}") from err
-    noise = None
-    if _flag('noise', v['noise']):
-        seed = v['noise.seed']
-        if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
-            raise ParameterError(f"parameter 'noise.seed' must be a non-negative integer, "
-                                 f'got {seed!r}')
-        noise = SensorNoise(*(_number(f'noise.{k}', v[f'noise.{k}'], non_negative=True)
-                              for k in ('accel_std', 'gyro_std', 'accel_bias_std',
-                                        'gyro_bias_std')), seed=seed,
-                            disp_std=_number('noise.disp_std', v['noise.disp_std'],
-                                             non_negative=True),
-                            disp_bias_std=_number('noise.disp_bias_std', v['noise.disp_bias_std'],
-                                                  non_negative=True))
-    imu = _numbers('imu_position', v['imu_position'], (3,))
-    n_corners = spec.n_corners
-    offsets = _numbers('sprung_offsets', v['sprung_offsets'], (3 * n_corners,),
-                       f' (x, y, z for each corner of vehicle.layout {spec.name})')
-    corners = zip(vehicle.corner_x, vehicle.corner_y, (0.0,) * n_corners)
-    sprung = tuple(tuple(float(c + d) for c, d in zip(corner, offsets[3 * i:3 * i + 3]))
-                   for i, corner in enumerate(corners))
-    channels = None
-    if _flag('sensors.displacement', v['sensors.displacement']):
-        channels = check_channels(default_channels(spec.name) + tuple(
-            name for kind in DISPLACEMENT_KINDS for name in corner_channels(kind, spec.name)),
-            spec.name)
-    layout = SensorLayout(imu_position=imu, sprung_positions=None if not any(offsets) else sprung,
-                          channels=channels)
-    scenario = load_scenario(v['scenario'])
-    try:
-        scenario.forces(np.zeros(1), spec.name)
-    except ScenarioError as err:
-        raise ScenarioError(f"parameter 'scenario' does not fit vehicle.layout "
-                            f'{spec.name}: {err}') from err
+    noise = _noise(v) if _flag('noise', v['noise']) else None
+    layout = _sensor_layout(v, spec, vehicle)
+    scenario = _scenario(v['scenario'], spec.name)
     group_rates = {}
     for group in SENSOR_GROUPS:
         name = f'{group}_rate_hz'

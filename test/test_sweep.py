@@ -154,7 +154,7 @@ def scheduler():
     import logging
 
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
-                                  dashboard_address=None, silence_logs=logging.ERROR) as c:
+                                  dashboard_address=':0', silence_logs=logging.ERROR) as c:
         yield c.scheduler_address
 
 

@@ -78,10 +78,10 @@ def open_client(scheduler: str | None = None, workers: int | None = None) -> Ite
         raise StudyError(f'--workers must be a positive integer, got {workers!r}')
     with contextlib.ExitStack() as stack:
         if scheduler is None:
-            dashboard = ':0' if importlib.util.find_spec('bokeh') is not None else None
+            # A free port: other clusters on the machine may hold Dask's default 8787.
             cluster = stack.enter_context(dd.LocalCluster(
                 n_workers=workers or default_workers(), threads_per_worker=1, processes=True,
-                dashboard_address=dashboard, silence_logs=logging.ERROR))
+                dashboard_address=':0', silence_logs=logging.ERROR))
             client = stack.enter_context(dd.Client(cluster))
         else:
             try:

@@ -130,14 +130,14 @@ def _problem(trace: Trace, params: VehicleParams) -> str | None:
     states = trace.states
     if not np.all(np.isfinite(states)):
         return 'diverged: state is not finite'
-    model = RideModel(params)
-    nb, nc = len(model.layout.body), len(model.corners)
+    spec = params.layout_spec
+    nb = len(spec.body)
     height = float(np.max(np.abs(trace.road))) if trace.road.size else 0.0
     checks = [('heave', states[:, 0] - trace.road.mean(axis=1), MAX_TRAVEL + height, 'm')]
     checks += [({'phi': 'roll', 'theta': 'pitch'}.get(name, name), states[:, i], MAX_ANGLE,
-                'rad') for i, name in enumerate(model.layout.body[1:], start=1)]
+                'rad') for i, name in enumerate(spec.body[1:], start=1)]
     checks += [(f'wheel travel {c}', states[:, nb + j] - trace.road[:, j], MAX_TRAVEL + height,
-                'm') for j, c in enumerate(model.corners[:nc])]
+                'm') for j, c in enumerate(spec.corners)]
     for name, values, limit, unit in checks:
         worst = int(np.argmax(np.abs(values)))
         if abs(values[worst]) > limit:

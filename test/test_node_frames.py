@@ -192,3 +192,34 @@ def test_the_recorded_tf_chain_follows_the_models_states(ros_env, tmp_path):
             hub = origin + rot @ np.array([wheel.x, wheel.y, wheel.z])
             assert abs(hub[2] + frames.WHEEL_DROP - zu[stamp][i]) <= second_order, (stamp, c)
     assert rolled > 1e-3 and pitched > 1e-4  # the left bump rolled and pitched the body
+
+
+def _table(text: str, header: str) -> dict[str, list[str]]:
+    """Return the rows of the markdown table under ``header``: each topic its other cells."""
+    lines = text[text.index(header):].splitlines()[2:]
+    rows = {}
+    for line in lines:
+        if not line.startswith('|'):
+            break
+        cells = [cell.strip() for cell in line.strip('|').split('|')]
+        for name in re.findall(r'`([^`]+)`', cells[0]):
+            rows[name] = cells[1:]
+    return rows
+
+
+def test_the_topic_tables_name_every_topic_with_its_type():
+    def generic(topic: str) -> str:
+        return re.sub(r'/(fl|fr|rl|rr)$', '/<c>', topic)
+
+    expected = {generic(t): msgtype for t, msgtype in topics.recording_types('full').items()}
+    expected.update({generic(t): msgtype for t, msgtype in topics.GROUND_TRUTH_TYPES.items()})
+    expected.update({topics.DIAGNOSTICS: 'diagnostic_msgs/msg/DiagnosticArray',
+                     topics.CLOCK: 'rosgraph_msgs/msg/Clock', frames.TF: frames.TF_TYPE,
+                     frames.TF_STATIC: frames.TF_TYPE})
+    readme = _table((ROOT / 'README.md').read_text(), '| topic | type | frame | QoS | rate |')
+    assert set(readme) == set(expected)
+    for topic, msgtype in expected.items():
+        assert readme[topic][0] == f'`{msgtype}`', topic
+    node = (ROOT / 'docs' / 'node.md').read_text()
+    assert set(_table(node, '| topic | frame | QoS | rate |')) == set(expected)
+    assert set(_table(node, '| topic | type | direction | content |')) == set(expected)

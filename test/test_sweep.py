@@ -202,3 +202,17 @@ def test_the_study_on_dask_equals_the_loop_and_resumes(tmp_path, capsys, schedul
     other = _study(tmp_path, {'speed': [8, 40, 3], 'road_class': ['B']})
     assert cli.main(['sweep', str(other), '--out', str(out), '--scheduler', scheduler]) == 2
     assert 'holds the results of another study' in capsys.readouterr().err
+
+
+def test_without_dask_the_engine_is_one_line_naming_the_extra(monkeypatch):
+    import sys
+
+    from ride7dof_ros.errors import MissingExtraError
+    from ride7dof_ros.study import engine, results
+
+    monkeypatch.setitem(sys.modules, 'dask', None)
+    monkeypatch.setitem(sys.modules, 'pyarrow', None)
+    with pytest.raises(MissingExtraError, match=r"pip install 'ride7dof_ros\[study\]'"):
+        engine.distributed()
+    with pytest.raises(MissingExtraError, match=r"'pyarrow'.*ride7dof_ros\[study\]"):
+        results.arrow()

@@ -6,6 +6,7 @@
 from __future__ import annotations
 
 import math
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -216,3 +217,30 @@ def test_without_dask_the_engine_is_one_line_naming_the_extra(monkeypatch):
         engine.distributed()
     with pytest.raises(MissingExtraError, match=r"'pyarrow'.*ride7dof_ros\[study\]"):
         results.arrow()
+
+
+def _dies_once(marker: str) -> str:
+    """Kill this worker process the first time (no marker yet), return 'done' the second."""
+    import os
+
+    if not os.path.exists(marker):
+        open(marker, 'w').close()
+        os._exit(1)
+    return 'done'
+
+
+@pytest.mark.slow
+def test_a_batch_whose_worker_dies_is_run_again(tmp_path, scheduler):
+    import cloudpickle
+    from dask.distributed import Client
+
+    from ride7dof_ros.study import engine
+
+    cloudpickle.register_pickle_by_value(sys.modules[__name__])
+    try:
+        with Client(scheduler) as client:
+            results = list(engine.stream(client, _dies_once, [str(tmp_path / 'died')]))
+    finally:
+        cloudpickle.unregister_pickle_by_value(sys.modules[__name__])
+    assert (tmp_path / 'died').exists()
+    assert results == [(0, 'done', None)]

@@ -218,7 +218,8 @@ def run(args: argparse.Namespace) -> int:
     lost = 0
     if todo:
         with engine.open_client(args.scheduler, args.workers) as client:
-            print(f'dask: {engine.worker_count(client)} workers at '
+            count = engine.worker_count(client)
+            print(f'dask: {count} worker{"s" if count != 1 else ""} at '
                   f'{client.scheduler.address}; dashboard: {engine.dashboard(client)}')
             for index, result, error in engine.stream(client, diagnose_entry, todo):
                 name = todo[index]['name']

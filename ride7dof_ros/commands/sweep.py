@@ -58,7 +58,8 @@ def run(args: argparse.Namespace) -> int:
     start = time.perf_counter()
     if batches:
         with engine.open_client(args.scheduler, args.workers) as client:
-            print(f'dask: {engine.worker_count(client)} workers at '
+            count = engine.worker_count(client)
+            print(f'dask: {count} worker{"s" if count != 1 else ""} at '
                   f'{client.scheduler.address}; dashboard: {engine.dashboard(client)}')
             client.run(runs.warm_up)
             bar = tqdm(total=len(todo_all), initial=skipped, unit='run', file=sys.stderr,

@@ -5,13 +5,14 @@
 A study's ``report.html``: comfort maps, the carpet plot and the best setting per criterion.
 
 - **Comfort maps**: ``a_wz`` (mean over road seeds and the other axes) over speed and the first
-  swept vehicle parameter, one panel per road class, with the bounds of ISO 2631-1 Annex C's
-  comfort reactions (:data:`~ride7dof_ros.core.comfort.COMFORT_REACTIONS`) drawn as contours.
-  The standard states them for the total value ``a_v``, which ``a_wz`` dominates on a car.
+  swept vehicle parameter, one panel per road class (or fixed scenario), with the bounds of
+  ISO 2631-1 Annex C's comfort reactions (:data:`~ride7dof_ros.core.comfort.COMFORT_REACTIONS`)
+  drawn as contours. The standard states them for the total value ``a_v``, which ``a_wz``
+  dominates on a car.
 - **Carpet plot**: comfort (``a_wz``) against road holding (``tire_load_rms``) at the median
   speed on the median road class (means over the seeds), one line per value of each of the
-  first two swept parameters, the points coloured by the r.m.s. suspension travel: the classic
-  trade-off of spring and damper rates.
+  first two swept parameters (the median scenario for fixed scenarios), the points coloured
+  by the r.m.s. suspension travel: the classic trade-off of spring and damper rates.
 - **Best settings**: for each criterion, the swept setting with the smallest mean over every
   other input (speeds, roads, seeds), among the settings all of whose runs succeeded.
 
@@ -97,8 +98,10 @@ def _png(fig: Any) -> str:
     return base64.b64encode(buffer.getvalue()).decode('ascii')
 
 
-def _classes(cols: dict[str, list]) -> list:
-    return sorted({c for c in cols['road_class']}, key=lambda c: (c is None, c or ''))
+def _groups(cols: dict[str, list]) -> np.ndarray:
+    """Return each row's panel: ``road class C`` for an ISO 8608 road, else its scenario."""
+    return np.array([f'road class {c}' if c is not None else str(s)
+                     for c, s in zip(cols['road_class'], cols['scenario'])], dtype=object)
 
 
 def _comfort_maps(plt: Any, study: Study, cols: dict[str, list]) -> str | None:
@@ -106,7 +109,8 @@ def _comfort_maps(plt: Any, study: Study, cols: dict[str, list]) -> str | None:
     if not names or len(set(cols['speed'])) < 2:
         return None
     ok = _ok(cols)
-    classes = _classes(cols)
+    group = _groups(cols)
+    classes = sorted(set(group))
     fig, axes = plt.subplots(1, len(classes), figsize=(5.2 * len(classes), 4.0), squeeze=False,
                              layout='constrained')
     bounds = [b for b, _ in COMFORT_REACTIONS if np.isfinite(b)]
@@ -114,11 +118,9 @@ def _comfort_maps(plt: Any, study: Study, cols: dict[str, list]) -> str | None:
     speed = np.array(cols['speed'], dtype=float)
     value = np.array(cols[param], dtype=float)
     a_wz = np.array(cols['a_wz'], dtype=float)
-    road = np.array([c if c is not None else '' for c in cols['road_class']], dtype=object)
-    for ax, road_class in zip(axes[0], classes):
-        mask = ok & (road == (road_class or ''))
+    for ax, title in zip(axes[0], classes):
+        mask = ok & (group == title)
         speeds, values = np.unique(speed[mask]), np.unique(value[mask])
-        title = f'road class {road_class}' if road_class else 'fixed scenarios'
         if study.mode == 'grid' and speeds.size >= 2 and values.size >= 2:
             grid = np.full((values.size, speeds.size), np.nan)
             for j, s in enumerate(speeds):
@@ -156,9 +158,10 @@ def _carpet(plt: Any, study: Study, cols: dict[str, list]) -> str | None:
     if not speeds.size:
         return None
     middle = speeds[len(speeds) // 2]
-    classes = _classes(cols)
+    group = _groups(cols)
+    classes = sorted(set(group))
     road_class = classes[len(classes) // 2]
-    mask = ok & (speed == middle) & np.array([c == road_class for c in cols['road_class']])
+    mask = ok & (speed == middle) & (group == road_class)
     keys = defaultdict(list)
     for i in np.flatnonzero(mask):
         keys[tuple(cols[n][i] for n in names[:2])].append(i)
@@ -185,8 +188,7 @@ def _carpet(plt: Any, study: Study, cols: dict[str, list]) -> str | None:
     ax.set_xlabel('road holding: r.m.s. dynamic tire load / static (-)')
     ax.set_ylabel('comfort: a_wz (m/s^2)')
     what = ' and '.join(names[:2])
-    where = f'road class {road_class}, ' if road_class else ''
-    ax.set_title(f'carpet plot ({where}{middle:g} m/s): lines of constant {what}')
+    ax.set_title(f'carpet plot ({road_class}, {middle:g} m/s): lines of constant {what}')
     return _png(fig)
 
 

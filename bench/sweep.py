@@ -158,8 +158,12 @@ def main(argv: list[str] | None = None) -> int:
     clusters = {}
     try:
         for workers in (1, 2):
-            cluster = dd.LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                                      dashboard_address=':0', silence_logs=logging.ERROR)
+            import dask.config
+
+            with dask.config.set(engine.WORKER_CONFIG):
+                cluster = dd.LocalCluster(n_workers=workers, threads_per_worker=1,
+                                          processes=True, dashboard_address=':0',
+                                          silence_logs=logging.ERROR)
             client = dd.Client(cluster)
             client.run(prepare, study)
             clusters[workers] = (cluster, client)

@@ -154,8 +154,13 @@ def scheduler():
     distributed = pytest.importorskip('dask.distributed')
     import logging
 
-    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
-                                  dashboard_address=':0', silence_logs=logging.ERROR) as c:
+    import dask.config
+
+    from ride7dof_ros.study.engine import WORKER_CONFIG
+
+    with dask.config.set(WORKER_CONFIG), distributed.LocalCluster(
+            n_workers=2, threads_per_worker=1, processes=True, dashboard_address=':0',
+            silence_logs=logging.ERROR) as c:
         yield c.scheduler_address
 
 

@@ -6,7 +6,8 @@ Batches of tasks on Dask (``dask.distributed``): a local cluster, or any running
 
 :func:`open_client` starts a :class:`~dask.distributed.LocalCluster` of worker processes (one
 thread each, so that numpy and numba in one worker do not compete with another's; Dask's nanny
-sets ``OMP_NUM_THREADS``, ``MKL_NUM_THREADS`` and ``OPENBLAS_NUM_THREADS`` to 1 in them), or
+sets ``OMP_NUM_THREADS``, ``MKL_NUM_THREADS`` and ``OPENBLAS_NUM_THREADS`` to 1 in them, and
+:data:`WORKER_CONFIG` keeps it from setting ``MALLOC_TRIM_THRESHOLD_``), or
 connects to ``--scheduler tcp://host:8786``. :func:`stream` submits one task per batch and
 yields the results as they complete (``as_completed``), with Dask's retries: a batch whose
 worker dies is run again elsewhere. Dask is the ``study`` extra: it is imported here, when a
@@ -28,6 +29,11 @@ from ride7dof_ros.errors import StudyError, missing_extra
 RETRIES = 2
 #: Seconds to wait for a scheduler to answer.
 CONNECT_TIMEOUT = 20.0
+#: Dask configuration of the local cluster's workers. Dask's nanny sets
+#: ``MALLOC_TRIM_THRESHOLD_=65536`` in each worker it spawns, which turns glibc's dynamic mmap
+#: threshold off: every array above 128 kB is then mapped and faulted in anew, and a run of a
+#: study took 1.4 to 3 times as long as in a plain process. ``None`` leaves it unset.
+WORKER_CONFIG = {'distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_': None}
 
 
 def distributed() -> Any:
@@ -78,10 +84,13 @@ def open_client(scheduler: str | None = None, workers: int | None = None) -> Ite
         raise StudyError(f'--workers must be a positive integer, got {workers!r}')
     with contextlib.ExitStack() as stack:
         if scheduler is None:
+            import dask.config
+
             # A free port: other clusters on the machine may hold Dask's default 8787.
-            cluster = stack.enter_context(dd.LocalCluster(
-                n_workers=workers or default_workers(), threads_per_worker=1, processes=True,
-                dashboard_address=':0', silence_logs=logging.ERROR))
+            with dask.config.set(WORKER_CONFIG):
+                cluster = stack.enter_context(dd.LocalCluster(
+                    n_workers=workers or default_workers(), threads_per_worker=1,
+                    processes=True, dashboard_address=':0', silence_logs=logging.ERROR))
             client = stack.enter_context(dd.Client(cluster))
         else:
             try:
@@ -136,5 +145,5 @@ def stream(client: Any, function: Callable[..., Any], batches: Sequence[Any], *a
                 future.cancel()
 
 
-__all__ = ['CONNECT_TIMEOUT', 'RETRIES', 'dashboard', 'default_workers', 'distributed',
-           'open_client', 'stream', 'worker_count']
+__all__ = ['CONNECT_TIMEOUT', 'RETRIES', 'WORKER_CONFIG', 'dashboard', 'default_workers',
+           'distributed', 'open_client', 'stream', 'worker_count']

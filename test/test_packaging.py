@@ -27,11 +27,12 @@ EXECUTABLES = ('ride7dof_sim', 'ride7dof', 'ride7dof_recorder', 'ride7dof_contro
 COLCON = Path(sys.executable).with_name('colcon')
 #: Modules that talk to ROS 2 on purpose; every other module must not pull rclpy in.
 ROS_MODULES = {f'{PACKAGE}.ros.node', f'{PACKAGE}.ros.recorder', f'{PACKAGE}.ros.controller',
+               f'{PACKAGE}.ros.parameters', f'{PACKAGE}.ros.templates', f'{PACKAGE}.ros.wiring',
                f'{PACKAGE}.demo'}
 #: The ROS 2 packages package.xml depends on by name (not rosdep keys of rosdistro's YAML).
 ROS_PACKAGES = {'rclpy', 'sensor_msgs', 'std_msgs', 'geometry_msgs', 'diagnostic_msgs',
                 'rosgraph_msgs', 'rcl_interfaces', 'builtin_interfaces', 'ament_index_python',
-                'nav_msgs', 'launch', 'launch_ros'}
+                'nav_msgs', 'tf2_msgs', 'launch', 'launch_ros'}
 #: Imported top-level modules whose PyPI distribution has another name (PEP 503 normalised).
 DISTRIBUTIONS = {'yaml': 'pyyaml', 'mcap_ros2': 'mcap-ros2-support', 'catkin_pkg': 'catkin-pkg',
                  'pydocstyle': 'pydocstyle', 'importlinter': 'import-linter'}

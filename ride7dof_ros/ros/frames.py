@@ -191,10 +191,21 @@ def _find(raw: bytes, packed: bytes) -> int:
     return at
 
 
+class StaticTf:
+    """The ``/tf_static`` message of ``transforms``, built once; :meth:`at` stamps it."""
+
+    def __init__(self, transforms: tuple[Transform, ...]) -> None:
+        self._template = TfBytes([(t.parent, t.child) for t in transforms])
+        self._poses = [v for t in transforms for v in (*t.xyz, 0.0, 0.0, 0.0, 1.0)]
+
+    def at(self, stamp_ns: int) -> bytes:
+        """Return the message stamped ``stamp_ns``."""
+        return self._template.fill(stamp_ns, self._poses)
+
+
 def static_message(transforms: tuple[Transform, ...], stamp_ns: int) -> bytes:
     """Return the ``/tf_static`` message of ``transforms`` at ``stamp_ns``."""
-    template = TfBytes([(t.parent, t.child) for t in transforms])
-    return template.fill(stamp_ns, [v for t in transforms for v in (*t.xyz, 0.0, 0.0, 0.0, 1.0)])
+    return StaticTf(transforms).at(stamp_ns)
 
 
 class OdomTf:

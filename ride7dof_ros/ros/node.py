@@ -213,6 +213,7 @@ class SimNode(Node):
         self.limits: tuple[float, ...] = ()
         self._closed = False
         self._speed_msg, self._clock_msg = Float64(), Clock()
+        self._static_tf = None
 
     def _create_publishers(self) -> None:
         """Create the sensor, applied-input, ground-truth and report publishers."""
@@ -423,9 +424,13 @@ class SimNode(Node):
         return code
 
     def _prepare_run(self) -> RunPlan:
-        """Tabulate the scenario; build the model, its limits, the noise and the pacer."""
+        """Tabulate the scenario; build the model, its limits, the noise, the pacer, the TF."""
         run = plan_run(self.config)
         self.limits = run.limits
+        static = frames.static_transforms(self.config.vehicle, self.config.layout,
+                                          self.channels)
+        self._static_tf = (frames.StaticTf(static) if static and (
+            self._feed is not None or self._tf_pubs) else None)
         return run
 
     def _start_outputs(self) -> bool:
@@ -608,11 +613,9 @@ class SimNode(Node):
 
     def _publish_static(self, stamp_ns: int) -> None:
         """Publish ``/tf_static`` (with tf2_msgs) and hand it to the recorder, once."""
-        static = frames.static_transforms(self.config.vehicle, self.config.layout,
-                                          self.channels)
-        if not static or (self._feed is None and not self._tf_pubs):
+        if self._static_tf is None:
             return
-        data = frames.static_message(static, stamp_ns)
+        data = self._static_tf.at(stamp_ns)  # built before the loop: only stamped here
         if self._tf_pubs:
             self._tf_pubs[1].publish(data)
         if self._feed is not None:

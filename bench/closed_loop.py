@@ -16,14 +16,20 @@ step, it gives:
   minus the stamp of the sample that command reacted to, in steps and ms (a command is found
   by its four values, exactly as sent: the latest command with those values sent for a sample
   before the step); its distribution (median, p90, p99, max);
-* lost commands: commands sent whose values the node never applied (a newer one took their
-  step, or they never arrived); the controller's own counts (samples, commands, superseded,
-  watchdog) from its last words on stderr;
+* lost commands: commands sent (all of them, as this process took them) that the node did not
+  accept (its last ``/diagnostics`` report, recorded with ``record_diagnostics``: counts of
+  ``actuator/forces`` accepted, dropped from a full queue, rejected), less those for the last
+  two samples, which come after the node stopped taking input; apart from them, *overtaken*:
+  commands accepted but never applied, because a newer one came before their step (the node
+  applies the newest command per step); the controller's own counts (samples, commands,
+  superseded, watchdog) from its last words on stderr;
 * from the recording: ISO 2631-1 ``a_wz`` and ``VDV_z`` of the recorded body IMU
   (``core.comfort``), and the peak suspension travel and r.m.s. dynamic tire load of the model
   replayed on the recorded road and applied forces (``core.simulation.replay``: the node's own
   model, so its states at the samples).
 
+The pitch test's bump comes 3 s after the start (:data:`PITCH_YAML`) instead of 1 s, so that
+the controller has discovered the new node's publishers before it (1-1.5 s, measured here).
 The baseline, in the same run: the same law with the same estimator in the loop offline with
 zero delay (``core.control.closed_loop`` stepping ``core.simulation.Stepper``, sensor noise of
 the same levels), and once more with the median delay the ROS run measured, so that the cost
@@ -76,7 +82,16 @@ speed: 20.0
 duration: 11.0
 road: {type: iso8608, road_class: C, length: 220.0, seed: 8608}
 """
-SCENARIOS = {'pitch': 'paper_pitch_test', 'iso': None}
+#: The paper's pitch test (INTERFACE.md: 75 mm, 0.4 m, 20 km/h), its front wheels on the bump 3 s
+#: after the start instead of 1 s: a new node's publishers reach a running controller 1-1.5 s
+#: after its first step (DDS discovery, measured here), and the bump must find it working.
+PITCH_YAML = """name: paper_pitch_test_3s
+speed: 5.556
+duration: 7.0
+road: {type: bump, height: 0.075, length: 0.4, ramp: 0.02, start: 16.667, tracks: both}
+"""
+SCENARIOS = {'pitch': ('paper_pitch_test_3s.yaml', PITCH_YAML),
+             'iso': ('iso8608_c_20.yaml', ISO_YAML)}
 
 
 def metrics(trace, params: VehicleParams) -> dict:
@@ -138,30 +153,46 @@ class Collector:
         self.rclpy.shutdown(context=self.context)
 
 
-def applied_forces(path: Path) -> list[tuple[int, tuple[float, ...]]]:
-    """Return ``(stamp ns, forces)`` of every ``applied/actuator_forces`` message recorded."""
+def applied_forces(path: Path) -> tuple[list[tuple[int, tuple[float, ...]]], dict]:
+    """
+    Return the recorded ``applied/actuator_forces`` as ``(stamp ns, forces)``, and its inputs.
+
+    The second value: the ``actuator/forces.*`` counts of the node's last ``/diagnostics``
+    report (``accepted``, ``dropped``, the rejections by reason).
+    """
     from rosbags.highlevel import AnyReader
     from rosbags.typesys import Stores, get_typestore
 
     from ride7dof_ros.io.cdr import parse_applied_label
 
-    out = []
+    out, counts = [], {}
     with AnyReader([path], default_typestore=get_typestore(Stores.ROS2_JAZZY)) as reader:
-        conns = [c for c in reader.connections if c.topic == '/applied/actuator_forces']
+        conns = [c for c in reader.connections
+                 if c.topic in ('/applied/actuator_forces', '/diagnostics')]
         for conn, _, raw in reader.messages(connections=conns):
             msg = reader.deserialize(raw, conn.msgtype)
+            if conn.topic == '/diagnostics':
+                for status in msg.status:
+                    found = {kv.key.split('.', 1)[1]: int(kv.value) for kv in status.values
+                             if kv.key.startswith('actuator/forces.')}
+                    if found:
+                        counts = found
+                continue
             stamp = parse_applied_label(msg.layout.dim[0].label)
             out.append((stamp, tuple(float(v) for v in msg.data)))
-    return sorted(out)
+    return sorted(out), counts
 
 
-def loop_delay(commands, applied, dt_ns: int) -> dict:
+def loop_delay(commands, applied, dt_ns: int, node_counts: dict) -> dict:
     """Return the delay distribution (steps, ms) and the lost commands (see the module doc)."""
     from ride7dof_ros.ros.controller import parse_command_label
 
     sent: dict[tuple[float, ...], list[int]] = {}
+    labels = []
     for label, values in commands:
         parsed = parse_command_label(label)
+        if parsed is not None:
+            labels.append(parsed[1])
         if parsed is not None and parsed[0] == 'sample':
             sent.setdefault(values, []).append(parsed[1])
     delays, used = [], set()
@@ -175,16 +206,26 @@ def loop_delay(commands, applied, dt_ns: int) -> dict:
         previous = values
     sent_count = sum(len(v) for v in sent.values())
     applied_values = {values for _, values in applied}
-    lost = sum(len(stamps) for values, stamps in sent.items() if values not in applied_values)
+    overtaken = sum(len(s) for values, s in sent.items() if values not in applied_values)
+    accepted = node_counts.get('accepted', 0)
+    refused = sum(v for k, v in node_counts.items() if k not in ('accepted', 'timeouts'))
+    # Every command on the topic (the watchdog's zeros too) counts; those labelled with one of
+    # the last two samples come after the node stopped taking input (the watchdog's once the
+    # node has stopped among them), so they cannot be applied.
+    last = applied[-1][0] if applied else 0
+    tail = sum(1 for stamp in labels if stamp >= last - 2 * dt_ns)
+    lost = len(labels) - tail - accepted
+    out = {'commands': sent_count, 'published': len(labels), 'accepted': accepted,
+           'dropped_or_rejected': refused, 'after_the_end': tail, 'lost': lost,
+           'not_applied': overtaken, 'delays': len(delays)}
     if not delays:
-        return {'commands': sent_count, 'lost': lost, 'delays': 0}
+        return out
     steps = np.round(np.asarray(delays)).astype(int)
     hist = {int(k): int(v) for k, v in zip(*np.unique(steps, return_counts=True))}
     pct = {p: float(np.percentile(delays, p)) for p in (50, 90, 99)}
-    return {'commands': sent_count, 'lost': lost, 'delays': len(delays),
-            'median_steps': pct[50], 'p90_steps': pct[90], 'p99_steps': pct[99],
-            'max_steps': float(np.max(delays)), 'median_ms': pct[50] * dt_ns / 1e6,
-            'p99_ms': pct[99] * dt_ns / 1e6, 'histogram_steps': hist}
+    return out | {'median_steps': pct[50], 'p90_steps': pct[90], 'p99_steps': pct[99],
+                  'max_steps': float(np.max(delays)), 'median_ms': pct[50] * dt_ns / 1e6,
+                  'p99_ms': pct[99] * dt_ns / 1e6, 'histogram_steps': hist}
 
 
 def _wait_for(path: Path, text: str, proc: subprocess.Popen, timeout: float) -> None:
@@ -217,7 +258,8 @@ def ros_run(scenario: str, duration: float, law: str, out: Path, domain: int) ->
             node = subprocess.Popen([sys.executable, '-m', 'ride7dof_ros.ros.node', '--ros-args',
                                      '-p', f'scenario:={scenario}', '-p', f'duration:={duration}',
                                      '-p', f'rate_hz:={RATE_HZ}', '-p',
-                                     f'record_path:={record}'],
+                                     f'record_path:={record}', '-p',
+                                     'record_diagnostics:=true'],
                                     env=env, stdout=subprocess.DEVNULL, stderr=err)
         while node.poll() is None:
             collector.drain()
@@ -255,8 +297,9 @@ def ros_run(scenario: str, duration: float, law: str, out: Path, domain: int) ->
     params = VehicleParams()
     figures = metrics(replay(trace, params), params) | {
         'a_wz': comfort_summary(trace)['a_wz'], 'vdv_z': comfort_summary(trace)['vdv_z']}
-    delay = (loop_delay(collector.messages, applied_forces(record), int(1e9 / RATE_HZ))
-             if law != 'passive' else {'commands': len(collector.messages)})
+    applied, node_counts = applied_forces(record)
+    delay = (loop_delay(collector.messages, applied, int(1e9 / RATE_HZ), node_counts)
+             if law != 'passive' else {'commands': len(collector.messages)} | node_counts)
     return {'figures': figures, 'delay': delay, 'controller': counts, 'node': node_words,
             'recording': str(record), 'trace': trace}
 
@@ -268,7 +311,7 @@ def _ratio(a: float, b: float) -> float | None:
 def write_table(results: dict, path: Path) -> None:
     """Write the comfort and delay table as markdown."""
     rows = ['| scenario | law | run | a_wz (m/s²) | VDV_z (m/s^1.75) | peak travel (m) | '
-            'tire load r.m.s. (N) | delay median / p99 / max (steps) | lost / commands |',
+            'tire load r.m.s. (N) | delay median / p99 / max (steps) | lost / sent (overtaken) |',
             '|---|---|---|---|---|---|---|---|---|']
     for scen, laws in results.items():
         for law, runs in laws.items():
@@ -279,7 +322,8 @@ def write_table(results: dict, path: Path) -> None:
                 d = runs[run].get('delay', {})
                 delay = (f'{d["median_steps"]:.1f} / {d["p99_steps"]:.1f} / {d["max_steps"]:.0f}'
                          if 'median_steps' in d else '-')
-                lost = f'{d["lost"]} / {d["commands"]}' if 'lost' in d else '-'
+                lost = (f'{d["lost"]} / {d["published"]} ({d["not_applied"]})' if 'lost' in d
+                        else '-')
                 label = ('offline, no delay' if run == 'offline' else 'ROS 2' if run == 'ros'
                          else f'offline, {runs[run]["delay_steps"]} steps of delay')
                 rows.append(f'| {scen} | {law} | {label} | {f["a_wz"]:.4f} | {f["vdv_z"]:.4f} | '
@@ -324,7 +368,8 @@ def main() -> int:
     args = parser.parse_args()
     out = args.out.absolute()
     out.mkdir(parents=True, exist_ok=True)
-    (out / 'iso8608_c_20.yaml').write_text(ISO_YAML)
+    for file, text in SCENARIOS.values():
+        (out / file).write_text(text)
     params = VehicleParams()
     git = subprocess.run(['git', 'rev-parse', '--short', 'HEAD'], capture_output=True,
                          text=True, cwd=Path(__file__).resolve().parents[1]).stdout.strip()
@@ -333,7 +378,7 @@ def main() -> int:
     results: dict = {}
     domain = args.domain
     for key in args.scenarios:
-        name = SCENARIOS[key] or str(out / 'iso8608_c_20.yaml')
+        name = str(out / SCENARIOS[key][0])
         scenario = load_scenario(name)
         results[key] = {}
         for law in args.laws:
@@ -365,7 +410,8 @@ def main() -> int:
                   f'ROS {ros["figures"]["a_wz"]:.4f} (x{ratio["a_wz"]:.3f}), travel '
                   f'{ros["figures"]["travel_peak"]:.4f} m, tire {ros["figures"]["tire_rms"]:.0f} N'
                   + (f', delay median {d["median_steps"]:.1f} p99 {d["p99_steps"]:.1f} max '
-                     f'{d["max_steps"]:.0f} steps, lost {d["lost"]}/{d["commands"]}'
+                     f'{d["max_steps"]:.0f} steps, lost {d["lost"]}/{d["published"]}, '
+                     f'not applied {d["not_applied"]}'
                      if 'median_steps' in d else '')
                   + f'; controller {ros["controller"]}; node: {ros["node"]} '
                   f'({time.monotonic() - t0:.0f} s)', flush=True)

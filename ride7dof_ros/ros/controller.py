@@ -60,8 +60,9 @@ WATCHDOG_PREFIX = f'{NODE_NAME}/watchdog@'
 GATHER_WAIT = 0.0005
 #: Exit code of a bad configuration (as the simulator node's).
 EXIT_CONFIG = 2
-#: Queue depth of each sensor subscription and of the command publisher.
-DEPTH = 100
+#: Queue depth of each sensor subscription and of the command publisher: 1 s at 1 kHz, so that
+#: a controller held back by the machine takes every sample late rather than lose it.
+DEPTH = 1000
 _INF = math.inf
 
 #: The controller's parameters.

@@ -59,6 +59,7 @@ class ParamSpec:
         ``floating_point_range`` / ``integer_range``, so that ``ros2 param describe`` shows it,
         and :func:`config_from_parameters` refuses a value outside it. Further checks (a
         strictly positive value, a rate that divides ``rate_hz``) come on top.
+
     """
 
     name: str
@@ -301,6 +302,7 @@ class SimConfig:
         SCHED_FIFO priority of the loop thread (1-99), or 0 for the normal scheduler.
     odom, joint_states, tire_loads : bool
         Whether the node publishes each ground-truth topic (``ground_truth.*``).
+
     """
 
     scenario: Scenario
@@ -385,6 +387,7 @@ def layout_defaults(layout: str = 'full') -> dict[str, Any]:
     ------
     ParameterError
         When ``layout`` is not a layout name.
+
     """
     spec = _layout(layout)
     nominal = VehicleParams.nominal(spec.name)
@@ -535,6 +538,7 @@ def config_from_parameters(values: Mapping[str, Any]) -> SimConfig:
         A value is of the wrong type or out of range; the message names it.
     ScenarioError
         The scenario is not a built-in name or a readable scenario file.
+
     """
     unknown = set(values) - set(PARAMETER_NAMES)
     if unknown:

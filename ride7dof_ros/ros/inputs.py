@@ -55,6 +55,7 @@ def check_values(data: Sequence[float], limit: float, size: int = 4) -> str | No
     str or None
         One of :data:`REASONS` but ``undecodable`` (the first that applies, in that order), or
         None.
+
     """
     n = len(data)
     if n == 0:
@@ -99,6 +100,7 @@ class SequenceGaps:
     ----------
     dropped : int
         Messages dropped so far.
+
     """
 
     #: Publishers tracked at once; the stream with the lowest last number is forgotten first.
@@ -132,6 +134,7 @@ class WarnThrottle:
     ----------
     period : float
         Minimum time between two warnings of the same key (s).
+
     """
 
     def __init__(self, period: float) -> None:
@@ -177,6 +180,7 @@ class InputChannel:
         How many times the value timed out.
     dropped : int
         Messages never taken (:meth:`drop`).
+
     """
 
     def __init__(self, topic: str, limit: float, warn_period: float,
@@ -206,6 +210,7 @@ class InputChannel:
         str or None
             None when accepted; otherwise a warning to log, or an empty string when the
             rejection is counted but its warning is throttled.
+
         """
         reason = check_values(data, self.limit, self.size)
         if reason is not None:
@@ -235,6 +240,7 @@ class InputChannel:
         -------
         str
             A warning to log, or an empty string when its warning is throttled.
+
         """
         with self._lock:
             self.rejected[reason] += 1

@@ -158,6 +158,7 @@ class SimNode(Node):
 
     Raises :class:`~ride7dof_ros.errors.Ride7dofError` from the constructor when a parameter
     is invalid.
+
     """
 
     def __init__(self, stop: threading.Event | None = None, **kwargs) -> None:

@@ -124,6 +124,7 @@ class Pacer:
         since :meth:`reset_window` and over the run.
     wake_window, wake_total : LagHistogram
         The same for the end of the wait (when publication starts).
+
     """
 
     def __init__(self, rate_hz: float, real_time_factor: float = 1.0, strategy: str = 'hybrid',

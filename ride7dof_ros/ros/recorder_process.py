@@ -49,6 +49,7 @@ class RecorderProcess:
         Steps per write of the feed.
     max_pending : int
         Batches the feed keeps for a recorder held back (more are counted as lost).
+
     """
 
     def __init__(self, path: str | Path, layout: str, fed: dict[str, str], inputs=(),

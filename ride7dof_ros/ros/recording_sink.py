@@ -65,6 +65,7 @@ class RecordingSink:
         Longest time between two flushes to the operating system (s).
     layout : str
         The vehicle layout, stored as the custom data ``ride7dof.layout`` unless ``full``.
+
     """
 
     #: Sensor samples whose source timestamps are kept for the look-up.
@@ -145,6 +146,7 @@ class RecordingSink:
         ------
         RecordingError
             When the file cannot be written.
+
         """
         data = bytes(data)
         now = time.monotonic()
@@ -243,6 +245,7 @@ class InputShedder:
     ----------
     dropped : dict
         Messages not recorded, by topic.
+
     """
 
     def __init__(self, rate: float = MAX_INPUT_RATE, burst: float = 0.5) -> None:
@@ -293,6 +296,7 @@ class FeedRecorder:
     ----------
     lost : dict
         Samples the node could not keep for the recorder, by topic.
+
     """
 
     def __init__(self, sink: RecordingSink, fed: dict[str, str], inputs, shedder: InputShedder,

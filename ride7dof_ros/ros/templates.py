@@ -151,6 +151,7 @@ class SampleMessages:
     pubs : dict
         The publishers: ``'sensors'`` (a list, one per sensor topic), ``'road'``, ``'forces'``
         and the ground truth ``'odom'``, ``'joints'``, ``'loads'`` (None when switched off).
+
     """
 
     def __init__(self, config: SimConfig, channels: tuple[str, ...], sensor_topics,

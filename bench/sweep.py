@@ -11,7 +11,10 @@ nominal car over speed and front damping) is run, in the same process and the sa
 2. on a local Dask cluster of 1 worker process, then of 2, through
    :func:`ride7dof_ros.study.engine.stream` (the batches submitted, the rows streamed back), the
    study scattered and every worker warmed up (kernels compiled, roads built) before the clock
-   starts, as the loop is.
+   starts, as the loop is; the workers as ``ride7dof sweep`` starts them
+   (:data:`ride7dof_ros.study.engine.WORKER_CONFIG`);
+3. on 1 worker with Dask's default worker environment (``MALLOC_TRIM_THRESHOLD_=65536``):
+   ``dask_1_default``.
 
 Each is repeated ``--rounds`` times, interleaved, and the best time kept (the machine is
 shared). It prints runs/s of each, the scaling from 1 to 2 workers, Dask's overhead over the
@@ -153,28 +156,30 @@ def main(argv: list[str] | None = None) -> int:
           f'{args.batch}; commit {_commit()}, {platform.node()}, {os.cpu_count()} cores, '
           f'load {load0:.1f}')
     print(f'warm-up in this process: {prepare(study):.2f} s')
-    times: dict[str, list[float]] = {'loop': [], 'dask_1': [], 'dask_2': []}
+    times: dict[str, list[float]] = {'loop': [], 'dask_1': [], 'dask_2': [], 'dask_1_default': []}
     rows: dict[str, list] = {}
     clusters = {}
     try:
-        for workers in (1, 2):
-            import dask.config
+        import dask.config
 
-            with dask.config.set(engine.WORKER_CONFIG):
+        for name, workers, config in (('dask_1', 1, engine.WORKER_CONFIG),
+                                      ('dask_2', 2, engine.WORKER_CONFIG),
+                                      ('dask_1_default', 1, {})):
+            with dask.config.set(config):
                 cluster = dd.LocalCluster(n_workers=workers, threads_per_worker=1,
                                           processes=True, dashboard_address=':0',
                                           silence_logs=logging.ERROR)
             client = dd.Client(cluster)
             client.run(prepare, study)
-            clusters[workers] = (cluster, client)
+            clusters[name] = (cluster, client)
         for _ in range(args.rounds):
             wall, rows['loop'] = time_loop(study, batches)
             times['loop'].append(wall)
-            for workers, (_, client) in clusters.items():
-                wall, rows[f'dask_{workers}'] = time_dask(client, study, batches)
-                times[f'dask_{workers}'].append(wall)
+            for name, (_, client) in clusters.items():
+                wall, rows[name] = time_dask(client, study, batches)
+                times[name].append(wall)
             print('  round: ' + ', '.join(f'{k} {v[-1]:.2f} s' for k, v in times.items()))
-        per_task = time_tasks(clusters[1][1], batches, args.tasks)
+        per_task = time_tasks(clusters['dask_1'][1], batches, args.tasks)
     finally:
         for cluster, client in clusters.values():
             client.close()
@@ -191,7 +196,9 @@ def main(argv: list[str] | None = None) -> int:
         'scaling_1_to_2': rate['dask_2'] / rate['dask_1'],
         'overhead_dask_1_vs_loop': best['dask_1'] / best['loop'] - 1.0,
         'dask_2_vs_loop': best['loop'] / best['dask_2'],
-        'same_as_loop': {k: compare(rows['loop'], rows[k]) for k in ('dask_1', 'dask_2')},
+        'default_environment_vs_dask_1': best['dask_1_default'] / best['dask_1'],
+        'same_as_loop': {k: compare(rows['loop'], rows[k])
+                         for k in ('dask_1', 'dask_2', 'dask_1_default')},
         'per_run_s': per_run,
         'bytes_per_task': {'sent': sent, 'received': received},
         'load_average': [load0, os.getloadavg()[0]], 'commit': _commit(),
@@ -202,6 +209,9 @@ def main(argv: list[str] | None = None) -> int:
     print(f'scaling 1 -> 2 workers: {figures["scaling_1_to_2"]:.2f}x; Dask overhead on 1 worker '
           f'over the loop: {100 * figures["overhead_dask_1_vs_loop"]:+.1f} %; 2 workers vs '
           f'the loop: {figures["dask_2_vs_loop"]:.2f}x')
+    print('1 worker in the default environment of Dask (MALLOC_TRIM_THRESHOLD_=65536): '
+          f'{rate["dask_1_default"]:.0f} runs/s, {figures["default_environment_vs_dask_1"]:.2f}x '
+          f'the time of the worker ride7dof sweep starts')
     for key, same in figures['same_as_loop'].items():
         print(f'{key} vs loop: {same["identical_runs"]} of {same["runs"]} runs bit-identical, '
               f'largest relative difference {same["max_rel_diff"]:.1e}')

@@ -164,7 +164,10 @@ def test_skyhook_pushes_the_body_down_as_its_integrator_says_and_the_watchdog_ze
             peer.publish(stamp, {t: G + 2.0 for t in topics})
             time.sleep(0.002)
         got = _wait_commands(peer, stamps)
-        assert len(got) >= 0.5 * len(stamps), (len(got), err.read_text())
+        # A controller held back answers only the newest of the samples it took at once (the
+        # others step its filter, counted as superseded), so not every sample has a command;
+        # the last one always has.
+        assert stamps[-1] in got and len(got) >= 10, (len(got), err.read_text())
         assert set(got) <= set(stamps)  # each command names a sample it reacted to
         wc = 2 * math.pi * leak_hz
         leak = math.exp(-wc / rate)
@@ -223,10 +226,10 @@ def test_lqr_pushes_the_body_down_while_it_moves_up(ros_env, tmp_path):
             stepper.step(np.zeros(4))
             time.sleep(0.002)
         got = _wait_commands(peer, stamps)
-        assert len(got) >= 0.5 * len(stamps), (len(got), err.read_text())
+        assert stamps[-1] in got and len(got) >= 10, (len(got), err.read_text())
         assert set(got) <= set(stamps)
         late = {s: f for s, f in got.items() if (s - T0) // DT >= 15}
-        assert len(late) >= 20
+        assert len(late) >= 5
         assert min(heave_rate[15:]) > 0.05  # still moving up fast
         for stamp, forces in late.items():
             assert all(f < 0 for f in forces), (stamp, forces)

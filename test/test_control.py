@@ -251,3 +251,19 @@ def test_skyhook_and_lqr_cut_a_wz_on_an_iso_road_within_the_travel_limit():
         a_wz, travel = figures[law]
         assert a_wz <= 0.75 * passive, figures
         assert travel < 0.05, figures
+
+
+@pytest.mark.parametrize('layout', LAYOUT_NAMES)
+def test_every_layout_has_its_laws(layout):
+    # the laws read the layout's own sensors (no gyro on a quarter car, one rate on a half
+    # car) and the LQR stabilises each layout's model
+    params = VehicleParams.nominal(layout)
+    channels = control.sensor_channels(params, 'lqr')
+    model = RideModel(params)
+    assert len(channels) == 2 * len(model.corners) + len(model.layout.body) - 1
+    assert all(name in layout_channels(layout) for name in channels)
+    design = control.design_lqr(params)
+    assert np.max(np.linalg.eigvals(design.a - design.b @ design.gain).real) < 0
+    law = control.Controller(control.ControllerSettings(law='lqr'), params)
+    readings = np.array([0.0 if n.startswith('imu_') else params.gravity for n in channels])
+    np.testing.assert_allclose(law.update(readings), 0.0, atol=1e-9)  # at rest: no force

@@ -32,7 +32,8 @@ CONNECT_TIMEOUT = 20.0
 #: Dask configuration of the local cluster's workers. Dask's nanny sets
 #: ``MALLOC_TRIM_THRESHOLD_=65536`` in each worker it spawns, which turns glibc's dynamic mmap
 #: threshold off: every array above 128 kB is then mapped and faulted in anew, and the runs of
-#: a study took 1.24 times as long (docs/sweep.md, bench/sweep.py). ``None`` leaves it unset.
+#: a study took 1.24-1.51 times as long (docs/sweep.md, bench/sweep.py). ``None`` leaves it
+#: unset.
 WORKER_CONFIG = {'distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_': None}
 
 

@@ -108,7 +108,7 @@ def score_prediction(trace: Any, predicted: Any, vehicle: VehicleParams,
     overall, per = metrics.nrmse(trace, predicted)
     names = tuple(per)
     noise = metrics.trace_noise(trace, names)
-    scale = metrics.scale_from(trace.matrix(names), noise)
+    scale = metrics.scale_from(trace.matrix(names), noise, names)
     active = metrics.shared_active(trace, names, (), noise)
     floor_per = noise / scale
     floor = float(np.mean(floor_per[active]))

@@ -357,7 +357,7 @@ def _energies(measured: Trace, predicted: Trace, names: Sequence[str], bands: Se
     valid = np.isfinite(res)
     # The scales and noise of the one error definition (metrics.nrmse, the estimator's).
     noise = metrics.trace_noise(measured, names, peers)
-    scale = metrics.scale_from(measured.matrix(names), noise)
+    scale = metrics.scale_from(measured.matrix(names), noise, names)
     noise_var = (noise / scale) ** 2
     norm = np.where(valid, res, 0.0) / scale
     n = len(norm)

@@ -15,8 +15,11 @@ residual
     ``R``) and left out of every statistic.
 channel scale
     ``s_c = max(RMS(m_c - mean m_c), floor_c)``: the size of the channel's dynamic part. The
-    floor is ``max(3 * noise_c, 1e-3)`` in the channel's unit so that a channel that sees only
-    noise (the yaw rate of a model without yaw) does not blow up.
+    floor is ``max(3 * noise_c, f_c)`` so that a channel that sees only noise (the yaw rate of a
+    model without yaw) does not blow up, with ``f_c`` below the resolution of any sensor of its
+    kind: 1e-3 m/s^2 or rad/s for accelerometers and gyroscopes, 1e-6 m for displacements and
+    travel (an LVDT or an encoder resolves a micrometre; a wheel's whole motion in a drop test
+    is about a millimetre).
 noise floor
     ``n_c``: the white-noise standard deviation of the measured channel, from the median
     absolute deviation of its third differences (``var(diff^3 e) = 20 var(e)`` for white
@@ -42,15 +45,17 @@ from collections.abc import Sequence
 import numpy as np
 
 from ride7dof_ros.core.model import RideModel
-from ride7dof_ros.core.sensors import CHANNELS, SPRUNG_CHANNELS
+from ride7dof_ros.core.sensors import CHANNELS, DISPLACEMENT_KINDS, SPRUNG_CHANNELS
 from ride7dof_ros.core.trace import Trace
 from ride7dof_ros.core.vehicle import VehicleParams
 from ride7dof_ros.errors import DiagnosisError
 
 #: Names of the reconstructed body channels of :func:`body_channels`.
 BODY_CHANNELS = ('body_heave', 'body_roll', 'body_pitch')
-#: Absolute lower bound of a channel scale (channel units).
+#: Absolute lower bound of the scale of an acceleration or angular-rate channel (m/s^2, rad/s).
 SCALE_FLOOR = 1e-3
+#: Absolute lower bound of the scale of a displacement or travel channel (m).
+DISPLACEMENT_SCALE_FLOOR = 1e-6
 #: A channel is active when its dynamic RMS exceeds this many noise floors.
 ACTIVE_FACTOR = 3.0
 #: The quiet window ends this long before the road or the forces first change (s).
@@ -324,23 +329,48 @@ def dynamic_rms(values: np.ndarray) -> np.ndarray:
     return np.sqrt(np.nanmean(centred ** 2, axis=0))
 
 
-def scale_from(values: np.ndarray, noise: np.ndarray | None = None) -> np.ndarray:
-    """Return the channel scales (see the module notes) of measured columns ``values``."""
+def scale_floor(names: Sequence[str] | None, count: int) -> np.ndarray:
+    """
+    Return the absolute floor of each of ``count`` channel scales, by the channel's unit.
+
+    :data:`DISPLACEMENT_SCALE_FLOOR` for the displacement and travel channels of ``names``,
+    :data:`SCALE_FLOOR` for the others (and for every channel when ``names`` is None).
+    """
+    if names is None:
+        return np.full(count, SCALE_FLOOR)
+    return np.array([DISPLACEMENT_SCALE_FLOOR if name.startswith(DISPLACEMENT_KINDS)
+                     else SCALE_FLOOR for name in names])
+
+
+def _floor(noise: np.ndarray, names: Sequence[str] | None) -> np.ndarray:
+    """Return ``max(3 noise_c, f_c)``: the dynamic RMS an active channel exceeds."""
+    noise = np.atleast_1d(noise)
+    return np.maximum(ACTIVE_FACTOR * noise, scale_floor(names, noise.size))
+
+
+def scale_from(values: np.ndarray, noise: np.ndarray | None = None,
+               names: Sequence[str] | None = None) -> np.ndarray:
+    """
+    Return the channel scales (see the module notes) of measured columns ``values``.
+
+    ``names``: the columns' channel names, for the floor of their unit (:func:`scale_floor`).
+    """
     noise = noise_std(values) if noise is None else np.asarray(noise, dtype=float)
-    return np.maximum(dynamic_rms(values), np.maximum(ACTIVE_FACTOR * noise, SCALE_FLOOR))
+    return np.maximum(dynamic_rms(values), _floor(noise, names))
 
 
 def channel_scale(measured: Trace, channels: Sequence[str] | None = None) -> dict[str, float]:
     """Return each measured channel's normaliser: the RMS of its dynamic part, floored."""
     names = tuple(channels) if channels is not None else tuple(measured.channels)
-    scale = scale_from(measured.matrix(names))
+    scale = scale_from(measured.matrix(names), names=names)
     return {name: float(value) for name, value in zip(names, scale)}
 
 
-def active_mask(values: np.ndarray, noise: np.ndarray | None = None) -> np.ndarray:
+def active_mask(values: np.ndarray, noise: np.ndarray | None = None,
+                names: Sequence[str] | None = None) -> np.ndarray:
     """Return which measured columns are active (dynamic RMS above three noise floors)."""
     noise = noise_std(values) if noise is None else np.asarray(noise, dtype=float)
-    active = dynamic_rms(values) > np.maximum(ACTIVE_FACTOR * noise, SCALE_FLOOR)
+    active = dynamic_rms(values) > _floor(noise, names)
     return active if active.any() else np.ones_like(active)
 
 
@@ -358,7 +388,7 @@ def shared_active(measured: Trace, names: Sequence[str], peers: Sequence[Trace] 
     names = tuple(names)
     values = measured.matrix(names)
     noise = trace_noise(measured, names, peers) if noise is None else noise
-    active = dynamic_rms(values) > np.maximum(ACTIVE_FACTOR * noise, SCALE_FLOOR)
+    active = dynamic_rms(values) > _floor(noise, names)
     for peer in peers:
         if peer is measured:
             continue
@@ -366,8 +396,8 @@ def shared_active(measured: Trace, names: Sequence[str], peers: Sequence[Trace] 
         if not any(carried):
             continue
         shown = [n for n, c in zip(names, carried) if c]
-        theirs = dynamic_rms(peer.matrix(shown)) > np.maximum(
-            ACTIVE_FACTOR * trace_noise(peer, shown, peers), SCALE_FLOOR)
+        peer_values = peer.matrix(shown)
+        theirs = dynamic_rms(peer_values) > _floor(trace_noise(peer, shown, peers), shown)
         active[np.flatnonzero(carried)] |= theirs
     return active if active.any() else np.ones_like(active)
 
@@ -397,7 +427,7 @@ def nrmse(measured: Trace, predicted: Trace, channels: Sequence[str] | None = No
     names, res = residuals(measured, predicted, channels)
     values = measured.matrix(names)
     noise = trace_noise(measured, names, peers)
-    overall, per = nrmse_matrix(res, scale_from(values, noise),
+    overall, per = nrmse_matrix(res, scale_from(values, noise, names),
                                 shared_active(measured, names, peers, noise))
     return overall, {name: float(value) for name, value in zip(names, per)}
 
@@ -440,8 +470,9 @@ def body_channels(trace: Trace, params: VehicleParams | None = None) -> Trace:
                  states=trace.states, meta=trace.meta)
 
 
-__all__ = ['ACTIVE_FACTOR', 'BODY_CHANNELS', 'LATTICE_TOLERANCE', 'SCALE_FLOOR', 'WHITE_ERROR',
+__all__ = ['ACTIVE_FACTOR', 'BODY_CHANNELS', 'DISPLACEMENT_SCALE_FLOOR', 'LATTICE_TOLERANCE',
+           'SCALE_FLOOR', 'WHITE_ERROR',
            'active_mask', 'body_channels', 'body_matrix', 'channel_scale', 'common_channels',
            'dynamic_rms', 'noise_estimate', 'noise_floor', 'noise_std', 'nrmse', 'nrmse_matrix',
-           'quantum', 'quiet_slice', 'residual_matrix', 'residuals', 'scale_from',
+           'quantum', 'quiet_slice', 'residual_matrix', 'residuals', 'scale_floor', 'scale_from',
            'shared_active', 'trace_noise', 'variance_terms']

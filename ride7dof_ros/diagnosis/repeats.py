@@ -126,8 +126,8 @@ def spread(a: Trace, b: Trace) -> float:
     out = []
     for y, other, trace in ((ya, yb, a), (yb, ya, b)):
         noise = metrics.noise_std(y)
-        scale = metrics.scale_from(y, noise)
-        active = metrics.active_mask(y, noise)
+        scale = metrics.scale_from(y, noise, names)
+        active = metrics.active_mask(y, noise, names)
         value, _ = metrics.nrmse_matrix(metrics.residual_matrix(y, other), scale, active)
         out.append(value)
     return float(np.mean(out))

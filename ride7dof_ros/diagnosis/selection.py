@@ -421,7 +421,7 @@ class _Recording:
         self.y = trace.matrix(names)
         self.noise, self.noise_error, self.noise_sources = metrics.noise_estimate(
             trace, names, peers)
-        self.scale = metrics.scale_from(self.y, self.noise)
+        self.scale = metrics.scale_from(self.y, self.noise, names)
         self.active = metrics.shared_active(trace, names, peers, self.noise)
         # What each channel's noise variance adds to the noise energy (its weight in a change).
         self.noise_weight = np.where(self.active, (self.noise / self.scale) ** 2, 0.0) / max(
@@ -572,11 +572,14 @@ class GapDiagnosis:
         structure test the ``candidate`` of largest ``z``, ``z`` and ``z_critical``.
     config_ : PlantConfig
         The final model (nominal plus accepted effects at their fitted values).
+    accepted_ : tuple of Fit
+        The accepted effects of that model, in the order they were accepted.
     effect_params_ : dict of str to dict
         Fitted parameters of each accepted effect (None where the recordings do not determine
         them).
     fitted_params_ : dict of str to dict
-        The same as the final model has them, every value a number (what a model file runs).
+        Every effect of the final model, an effect accepted as one of an ambiguity too, with
+        its values as the model has them, every value a number (what a model file runs).
     ambiguities_ : list of dict
         What the recordings cannot tell apart: ``candidates`` (tuple of names), ``reason``,
         ``separating_test``.
@@ -1907,6 +1910,7 @@ class GapDiagnosis:
         state = self._friction_or_damper(state, rng, uncertain)
         state = self._without_no_ops(state)
         self.config_ = state.config
+        self.accepted_ = tuple(state.accepted)
         self.remaining_gap_ = self._gap(state, REMAINING_ALPHA)[0]
         self.at_bounds_ = {f.candidate.name: list(f.at_bounds.values())
                            for f in state.accepted if f.at_bounds}
@@ -1924,8 +1928,12 @@ class GapDiagnosis:
             self.verdict_ = []
         else:
             self.verdict_ = self._unexplained()
-        # Every fitted value as the final model has it, before the undetermined are blanked.
-        self.fitted_params_ = {k: dict(v) for k, v in self.effect_params_.items()}
+        # Every fitted value as the final model has it (an effect accepted as one of an
+        # ambiguity too: the held-out errors are that model's), before the undetermined are
+        # blanked.
+        self.fitted_params_ = {
+            f.candidate.name: f.candidate.describe(self.nominal_config, f.values, f.choice)
+            for f in state.accepted}
         self._undetermined(state, certain)
         self._scale_ambiguity(state)
         self.ranking_ = self._ranking(last, identifiable)

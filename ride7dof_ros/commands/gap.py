@@ -192,7 +192,9 @@ def fitted_model(result: Any) -> ModelFile:
         The vehicle: the nominal one, or the calibrated one when the calibration was kept, with
         every fitted ``parameter:<name>`` (its absolute value) and a ``payload`` folded in. The
         effects: every other accepted effect with its ``effect_params`` (a ``scale`` ratio left
-        out), in the order of the verdict; the actuator gain (the calibrated one times the
+        out), in the order of the verdict, then those of the model the verdict leaves out (an
+        effect accepted as one of an ambiguity: the held-out errors are the model's with it);
+        the actuator gain (the calibrated one times the
         fitted one) is the ``actuator_gain`` effect when it is not 1. A tire damping the kept
         calibration identified as the vehicle's ``ct`` is in the vehicle, not an effect.
         ``provenance``: creation time, version, the nominal values of the parameters that
@@ -211,11 +213,12 @@ def fitted_model(result: Any) -> ModelFile:
     gain = float(calibration.actuator_gain) if calibrated else 1.0
     effects: list[tuple[str, dict[str, Any]]] = []
     gain_at = None
-    for name in result.verdict:
+    # The verdict's names, then the effects the model holds beyond it (one of an ambiguity).
+    fitted_of = getattr(result, 'fitted_params', {})
+    for name in dict.fromkeys(list(result.verdict) + list(fitted_of)):
         if name == 'unexplained':
             continue
-        fitted = dict(getattr(result, 'fitted_params', {}).get(name)
-                      or result.effect_params.get(name) or {})
+        fitted = dict(fitted_of.get(name) or result.effect_params.get(name) or {})
         if name.startswith('parameter:'):
             field = name.split(':', 1)[1]
             value = fitted.get(field)

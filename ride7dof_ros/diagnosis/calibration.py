@@ -39,8 +39,10 @@ Method (the constants are this module's):
 4. Which ratings are off: a Wald test of each against its rating, one-sided at
    :data:`~ride7dof_ros.diagnosis.selection.ALPHA`, and beyond the tolerance a rated value is
    known to (:data:`~ride7dof_ros.diagnosis.selection.NOMINAL_TOLERANCE`). The model keeps
-   every rating the recordings determine (and every one that is off) at its re-fitted value,
-   the undetermined rest at the datasheet; the verdict names only those off after the re-fit
+   every rating the recordings determine (and every one that is off, but one at a hard limit
+   of the search the recordings do not determine: an estimate at a bound is not an interior
+   optimum, and its sandwich says nothing) at its re-fitted value, the undetermined rest at
+   the datasheet; the verdict names only those off after the re-fit
    (a spring 4 % soft is in the model, not an error of its rating).
 5. Whether that many parameters are warranted, on recordings the fit never saw: the reduced
    model is one more candidate of the selection and passes its one acceptance rule: the share
@@ -402,7 +404,10 @@ class Calibration:
         # The model: the ratings the recordings determine and those that are off (and the
         # effects) re-fitted together, the undetermined rest at the datasheet. The verdict
         # names those still off after the re-fit: beyond their tolerance and uncertainty.
-        kept = [i for i, p in enumerate(params) if p.off or p.determined]
+        # An estimate at a hard limit of the search has no valid sandwich (it is not an
+        # interior optimum): undetermined there, it says nothing and stays at the datasheet.
+        kept = [i for i, p in enumerate(params)
+                if p.determined or (p.off and not p.at_limit)]
         free = np.array(kept + list(range(n_r, problem.size)), dtype=int)
         reduced = problem.neutral.copy()
         reduced[n_r:] = unit[n_r:]

@@ -574,13 +574,13 @@ def catalogue(params: VehicleParams | None = None,
                   natural=((False, False), (True, True)),
                   reveals='the same bump at two speeds (damping that levels off with speed)'),
         # Strut friction: 0 (a good damper) to ~1 kN (a MacPherson strut under side load is
-        # 100-400 N; a rig: a third of its weight per corner); Dahl pre-sliding travel 0.1-10 mm
-        # (a car's struts sit in rubber mounts); a rig's struts and sliders have no mounts:
-        # from 1 um, ideal Coulomb friction, a natural limit (as its guides').
-        Candidate('strut_friction', ('force', 'presliding'), (0.0, 1e-6 if rig else 1e-4),
+        # 100-400 N; a rig: a third of its weight per corner); Dahl pre-sliding travel up to
+        # 1 cm (a car's struts in soft rubber mounts) and down to 1 um: ideal Coulomb friction,
+        # a natural limit (as a guide's), where a stiff mount or a rig's slider puts it.
+        Candidate('strut_friction', ('force', 'presliding'), (0.0, 1e-6),
                   (friction_top, 0.01), (0.0, 1e-3), (0.2 * friction_top, 1e-3), (True, True),
                   _friction, offset=(0.02 * friction_top, 0.0),
-                  needs='strut motion', natural=((True, False), (True, False) if rig else edge),
+                  needs='strut motion', natural=((True, False), (True, False)),
                   reveals='a small-amplitude excitation (a smooth road or a slow ramp), where '
                           'friction is a large part of the strut force'),
         # Bump stops: clearance from 0 (in contact at static) to the full compression travel of

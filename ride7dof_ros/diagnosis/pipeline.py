@@ -505,6 +505,40 @@ def _fit_all(jobs: Sequence[Calibration], train, holdout, workers: int) -> list:
     return [job.fit(train, holdout).result_ for job in jobs]
 
 
+def _polish(calibration: CalibrationResult, on_top: GapDiagnosis, train: Sequence[Trace],
+            holdout: Sequence[Trace], params: VehicleParams, *, seed: int,
+            n_jobs: int | None, progress: Callable[[str, float], None] | None,
+            ) -> tuple[CalibrationResult, GapDiagnosis]:
+    """
+    Return the calibration and the search on top of it, re-fitted with the effects it found.
+
+    The ratings were re-identified without the effects found on top of them (or with another
+    family, since dropped): an effect the calibration lacked pulls its ratings (a damper
+    stands in for friction), so they are re-identified once more jointly with the accepted
+    effects, from the calibrated values, and those effects searched for again on top. The
+    polished pair is kept when it predicts the holdout recordings better.
+    """
+    effects = [f for f in on_top.accepted_ if not f.candidate.name.startswith('parameter:')
+               and f.candidate.name not in ('payload', 'tire_damping')]
+    if not effects:
+        return calibration, on_top
+    if progress is not None:
+        progress('re-identifying the ratings with '
+                 + ', '.join(f.candidate.name for f in effects), 0.9)
+    polished = Calibration(params, effects=effects, start=[p.value for p in calibration.params],
+                           seed=seed).fit(train, holdout).result_
+    if not polished.warranted:
+        return calibration, on_top
+    again = GapDiagnosis(params=polished.vehicle, actuator_gain=polished.actuator_gain,
+                         candidates=[f.candidate.name for f in on_top.accepted_],
+                         max_effects=on_top.max_effects, seed=seed, n_jobs=n_jobs,
+                         floor_nrmse=on_top.floor_nrmse, calibrated=True).fit(train, holdout)
+    if (again.errors_['overall']['holdout_after']
+            < on_top.errors_['overall']['holdout_after']):
+        return polished, again
+    return calibration, on_top
+
+
 def _verdict_on_top(calibration: CalibrationResult, on_top: GapDiagnosis) -> tuple[str, ...]:
     """Return the verdict of a calibrated model: its ratings that are off, then the effects."""
     names = list(calibration.named)
@@ -609,6 +643,8 @@ def diagnose(train: Sequence[Trace], holdout: Sequence[Trace], *,
                                   candidates=candidates, max_effects=max_effects,
                                   progress=stage, seed=seed, n_jobs=n_jobs,
                                   floor_nrmse=floor_nrmse, calibrated=True).fit(train, holdout)
+            calibration, on_top = _polish(calibration, on_top, train, holdout, params,
+                                          seed=seed, n_jobs=n_jobs, progress=stage)
             greedy = diagnosis.errors_['overall']['holdout_after']
             calibrated = on_top.errors_['overall']['holdout_after']
             chosen = calibrated < greedy

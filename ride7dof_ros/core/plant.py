@@ -351,13 +351,23 @@ def actuator_forces(commands: np.ndarray, dt: float, gain: float,
 
 def lowpass_sos(rate_hz: float, cutoff: float, order: float,
                 prototype: str = 'butterworth') -> np.ndarray:
-    """Return the second-order sections of the acquisition low-pass (-3 dB at ``cutoff``)."""
+    """
+    Return the second-order sections of the acquisition low-pass (-3 dB at ``cutoff``).
+
+    Designed once per filter (a fit runs the same filter often); each call gets its own copy.
+    """
     nyq = 0.5 * rate_hz
-    cutoff = float(min(max(cutoff, 1e-3), 0.95 * nyq))
+    return _sos(float(rate_hz), float(min(max(cutoff, 1e-3), 0.95 * nyq)), int(round(order)),
+                prototype).copy()
+
+
+@functools.lru_cache(maxsize=256)
+def _sos(rate_hz: float, cutoff: float, order: int, prototype: str) -> np.ndarray:
     if prototype == 'bessel':
-        return scipy.signal.bessel(int(round(order)), cutoff, norm='mag', fs=rate_hz,
-                                   output='sos')
-    return scipy.signal.butter(int(round(order)), cutoff, fs=rate_hz, output='sos')
+        sos = scipy.signal.bessel(order, cutoff, norm='mag', fs=rate_hz, output='sos')
+    else:
+        sos = scipy.signal.butter(order, cutoff, fs=rate_hz, output='sos')
+    return sos
 
 
 def lowpass(values: np.ndarray, rate_hz: float, cutoff: float, order: float,

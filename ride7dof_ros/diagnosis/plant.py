@@ -77,15 +77,32 @@ def output_channels(trace: Trace) -> tuple[str, ...]:
 
 
 def _initial_state(trace: Trace, params: VehicleParams) -> np.ndarray | None:
-    """Return the full car's initial coordinates (7) of a free response, else None."""
-    try:
-        x0 = measured_initial_state(trace, params)
-    except ParameterError as err:
-        raise DiagnosisError(f'cannot start the model from the measured state of the trace '
-                             f'at its first sample: {err}') from err
-    if x0 is None:
+    """
+    Return the full car's initial coordinates (7) of a free response, else None.
+
+    They depend on the measured positions and the corners' geometry only, not on the
+    ratings a fit varies: remembered by those (:data:`_INITIAL`).
+    """
+    if trace.meta.get('initial_state') != 'measured':
         return None
-    return full_coordinates(params, x0)[0][:N_Q]
+    full = params.full_car()
+    key = (params.layout, tuple(full.corner_x), tuple(full.corner_y),
+           tuple(sorted((k, repr(v)) for k, v in trace.meta.items() if k.startswith('initial_'))))
+    if key not in _INITIAL:
+        try:
+            x0 = measured_initial_state(trace, params)
+        except ParameterError as err:
+            raise DiagnosisError(f'cannot start the model from the measured state of the '
+                                 f'trace at its first sample: {err}') from err
+        if len(_INITIAL) >= 256:
+            _INITIAL.clear()
+        _INITIAL[key] = full_coordinates(params, x0)[0][:N_Q]
+        _INITIAL[key].setflags(write=False)
+    return _INITIAL[key]
+
+
+#: Initial coordinates of free responses already computed, by positions and geometry.
+_INITIAL: dict[tuple, np.ndarray] = {}
 
 
 def simulate(trace: Trace, config: PlantConfig | None = None,

@@ -39,7 +39,6 @@ PENDING: dict[str, tuple[str, ...]] = {
     'bench/gap_benchmark.py': ('D413',),
     'examples/rig_quarter/rig_files.py': ('D413',),
     'ride7dof_ros/commands/figures.py': ('D413',),
-    'ride7dof_ros/commands/fleet.py': ('D413',),
     'ride7dof_ros/commands/gap.py': ('D413',),
     'ride7dof_ros/commands/simulate.py': ('D413',),
     'ride7dof_ros/commands/validate.py': ('D413',),
@@ -77,11 +76,6 @@ PENDING: dict[str, tuple[str, ...]] = {
     'ride7dof_ros/io/recording.py': ('D413',),
     'ride7dof_ros/io/repair.py': ('D413',),
     'ride7dof_ros/ros/controller.py': ('D413',),
-    'ride7dof_ros/study/engine.py': ('D413',),
-    'ride7dof_ros/study/report.py': ('D413',),
-    'ride7dof_ros/study/results.py': ('D413',),
-    'ride7dof_ros/study/runs.py': ('D413',),
-    'ride7dof_ros/study/spec.py': ('D413',),
 }
 #: As the pydocstyle command line (and flake8-docstrings): D401 skips ``@property`` getters.
 PROPERTIES = set(ConfigurationParser.DEFAULT_PROPERTY_DECORATORS.split(','))

@@ -77,6 +77,7 @@ def load_fleet(path: str | Path) -> list[dict[str, Any]]:
     StudyError
         One line naming the bad entry and key: not a list, a missing train or holdout, an
         unknown key, a name twice.
+
     """
     path = Path(path)
     try:

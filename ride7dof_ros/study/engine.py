@@ -45,6 +45,7 @@ def distributed() -> Any:
     ------
     MissingExtraError
         When Dask is not installed (the ``study`` extra).
+
     """
     try:
         from dask import distributed as module
@@ -78,6 +79,7 @@ def open_client(scheduler: str | None = None, workers: int | None = None) -> Ite
     ------
     StudyError
         For a scheduler that does not answer, or a bad worker count.
+
     """
     dd = distributed()
     if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int)
@@ -126,6 +128,7 @@ def stream(client: Any, function: Callable[..., Any], batches: Sequence[Any], *a
     (index, result, error)
         The batch's index, its result (None when it failed) and the exception that ended it
         after Dask's retries (None when it succeeded).
+
     """
     dd = distributed()
     shared = [client.scatter(arg, broadcast=True) if not isinstance(arg, (int, float, str))

@@ -200,6 +200,7 @@ def write_report(out: str | Path, study: Study, table: Any) -> Path:
     ------
     MissingExtraError
         When matplotlib (the ``plots`` extra) is not installed.
+
     """
     plt = _matplotlib()
     cols = _columns(table)

@@ -40,6 +40,7 @@ def arrow() -> Any:
     ------
     MissingExtraError
         When pyarrow is not installed (the ``study`` extra).
+
     """
     try:
         import pyarrow
@@ -77,6 +78,7 @@ class ResultStore:
     ------
     StudyError
         When the folder cannot be created or holds another study's results.
+
     """
 
     def __init__(self, out: str | Path, study: Study) -> None:

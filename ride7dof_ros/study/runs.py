@@ -80,6 +80,7 @@ def run_figures(trace: Trace, params: VehicleParams) -> dict[str, Any]:
     -------
     dict
         :data:`METRICS` (floats) and ``comfort`` (the ISO 2631-1 Annex C label).
+
     """
     comfort = comfort_summary(trace)
     corners = params.corners

@@ -83,6 +83,7 @@ class Axis:
         Bounds of a numeric range (random mode draws between them); None for given values.
     scale : str
         ``linear``, ``log`` or ``values``.
+
     """
 
     name: str
@@ -115,6 +116,7 @@ class ScenarioEntry:
         The class of an ISO 8608 entry without a ``road_class`` axis.
     scenario : Scenario or None
         The fixed scenario (None for ISO 8608).
+
     """
 
     label: str
@@ -151,6 +153,7 @@ class Run:
         The swept vehicle parameters and their values.
     entry : int
         Index of the scenario entry in the study.
+
     """
 
     run_id: str
@@ -201,6 +204,7 @@ class Study:
         Runs per task.
     road_length : float
         Length of every ISO 8608 road (m), the same for every speed so that a seed is one road.
+
     """
 
     name: str
@@ -282,6 +286,7 @@ class Study:
         ------
         ParameterError
             When the swept values make an invalid vehicle (the run is then marked failed).
+
         """
         return self.vehicle.with_changes(**dict(run.params))
 
@@ -308,6 +313,7 @@ def parse_axis(name: str, spec: Any, mode: str) -> Axis:
     StudyError
         For an empty axis, a range whose low bound is not below its high bound, a count below
         2, a log range that does not stay positive or an unknown form.
+
     """
     where = f'sweep.{name}'
     if name == 'road_class':
@@ -435,6 +441,7 @@ def study_from_mapping(data: Any, base: Path | None = None) -> Study:
     ------
     StudyError
         One line naming the bad key or value.
+
     """
     base = Path(base) if base is not None else Path.cwd()
     if not isinstance(data, Mapping):
@@ -513,6 +520,7 @@ def load_study(path: str | Path) -> Study:
     ------
     StudyError
         ``study PATH: ...`` for an unreadable file or a bad key or value.
+
     """
     path = Path(path)
     try:

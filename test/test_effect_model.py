@@ -265,8 +265,6 @@ def test_the_fitted_model_predicts_a_new_scenario_within_the_noise(tmp_path, hid
     the emulated recording of it is within 1.5 times the sensor-noise floor (the NRMSE of
     ``validate``), the nominal model's is not.
     """
-    import json
-
     import yaml
 
     from ride7dof_ros import cli
@@ -285,17 +283,9 @@ def test_the_fitted_model_predicts_a_new_scenario_within_the_noise(tmp_path, hid
     model = load_model(model_path)
     assert name in model.effect_names
     index = model.effect_names.index(name)
-    if name == 'sensor_lowpass' and 'prototype' not in model.effects[index].params:
-        # The test vehicle's acquisition filter is a Bessel one and the diagnosis fits it as
-        # one (its accepted step says so), but effect_params, and so model.yaml, carry numbers
-        # only: as written the file runs a Butterworth of the fitted cutoff and order (2.1
-        # times the floor in docs/model.md's run). The prototype the fit chose goes in by hand.
-        steps = json.loads((out / 'report.json').read_text())['steps']
-        assert any('(bessel)' in str(step.get('reason', '')) for step in steps)
-        data = yaml.safe_load(model_path.read_text())
-        data['effects'][index]['params']['prototype'] = 'bessel'
-        model_path = tmp_path / 'model_bessel.yaml'
-        model_path.write_text(yaml.safe_dump(data))
+    if name == 'sensor_lowpass':
+        # The test vehicle's acquisition filter is a Bessel one: the model file says so.
+        assert model.effects[index].params.get('prototype') == 'bessel', model.effects[index]
     new = tmp_path / 'new.yaml'
     new.write_text(yaml.safe_dump(NEW_SCENARIO))
     write_recording(emulate(load_scenario(new), [hidden], rate_hz=RATE, seed=99),

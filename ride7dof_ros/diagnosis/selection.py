@@ -579,7 +579,8 @@ class GapDiagnosis:
         them).
     fitted_params_ : dict of str to dict
         Every effect of the final model, an effect accepted as one of an ambiguity too, with
-        its values as the model has them, every value a number (what a model file runs).
+        its values as the model has them, every value a number but a named choice such as a
+        filter's ``prototype`` (what a model file runs).
     ambiguities_ : list of dict
         What the recordings cannot tell apart: ``candidates`` (tuple of names), ``reason``,
         ``separating_test``.
@@ -1931,8 +1932,11 @@ class GapDiagnosis:
         # Every fitted value as the final model has it (an effect accepted as one of an
         # ambiguity too: the held-out errors are that model's), before the undetermined are
         # blanked.
+        # A named choice (a filter's prototype) too: the model file runs what was fitted.
         self.fitted_params_ = {
-            f.candidate.name: f.candidate.describe(self.nominal_config, f.values, f.choice)
+            f.candidate.name: dict(
+                f.candidate.describe(self.nominal_config, f.values, f.choice),
+                **{k: v for k, v in f.choice.items() if isinstance(v, str)})
             for f in state.accepted}
         self._undetermined(state, certain)
         self._scale_ambiguity(state)

@@ -144,9 +144,13 @@ def run_node(recording: Path, log: Path, params: VehicleParams | None = None, *,
     """
     # max_lag: on a busy machine publish late steps rather than skip them (a complete
     # recording matters more here than strict real time; the node reports the late count).
+    # Ground truth on: the recording then holds /tf, the travel and the tire loads that
+    # config/foxglove_layout.json shows.
     cmd = [sys.executable, '-m', 'ride7dof_ros.ros.node', '--ros-args',
            '-p', 'scenario:=paper_pitch_test', '-p', f'duration:={float(duration)}',
            '-p', f'max_lag:={MAX_LAG}', '-p', f'record_path:={recording}',
+           *(arg for name in ('odom', 'joint_states', 'tire_loads')
+             for arg in ('-p', f'ground_truth.{name}:=true')),
            *vehicle_arguments(params if params is not None else VehicleParams())]
     start = time.monotonic()
     with open(log, 'w') as out:

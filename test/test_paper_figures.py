@@ -264,6 +264,13 @@ def test_demo_node_records_the_paper_vehicle(tmp_path, ros_env):
     signals = paper_signals(read_recording(recording), params)
     low = signals.peaks()['vertical_acceleration'][1]
     assert low == pytest.approx(-17.8, rel=0.05)
+    # The ground truth that config/foxglove_layout.json shows is in the demo's recording.
+    from mcap.reader import make_reader
+
+    (bag,) = recording.glob('*.mcap')
+    with bag.open('rb') as stream:
+        topics = {c.topic for c in make_reader(stream).get_summary().channels.values()}
+    assert {'/odom', '/joint_states', '/tire/loads', '/tf', '/tf_static'} <= topics, topics
 
 
 @pytest.mark.slow

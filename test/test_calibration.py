@@ -169,3 +169,20 @@ def test_a_search_that_ends_well_needs_no_calibration():
     assert needs_calibration(fake, bound) == []
     fake.ranking_[0]['at_bound'] = ['ks at the upper bound']
     assert any('at a bound' in why for why in needs_calibration(fake, None))
+
+
+def test_repeats_closer_than_their_noise_are_not_a_run_to_run_spread():
+    """Two copies of one run differ by less than the noise: no spread to judge against."""
+    from ride7dof_ros.diagnosis.report import repeatability_sentence
+
+    def result(spread: float) -> types.SimpleNamespace:
+        held = [types.SimpleNamespace(noise_energy=1e-4)]  # a noise NRMSE of 0.01
+        return types.SimpleNamespace(
+            repeatability=repeats.Repeatability(spread, (('a', 'b', spread),)),
+            pooled=lambda role: types.SimpleNamespace(after=0.05),
+            role=lambda role: held)
+
+    copies = repeatability_sentence(result(1e-15))
+    assert 'not independent runs' in copies and 'times the rig repeatability' not in copies
+    real = repeatability_sentence(result(0.02))
+    assert '2.5 times the rig repeatability' in real, real

@@ -584,6 +584,14 @@ def repeatability_sentence(result: DiagnosisResult) -> str:
     spread = result.repeatability.nrmse
     pooled = result.pooled('holdout')
     after = pooled.after if pooled is not None else float('nan')
+    held = result.role('holdout')
+    # The NRMSE the sensor noise alone leaves (the root of its normalised energy).
+    noise = float(np.sqrt(np.mean([r.noise_energy for r in held]))) if held else 0.0
+    if spread < noise:
+        return (f'Repeated tests differ by {spread:.3g} NRMSE run to run '
+                f'({len(result.repeatability.pairs)} pairs), less than their sensor noise '
+                f'({noise:.2g}): they are not independent runs (the same recording, or the '
+                f'same noise), so the held-out error is judged against the noise alone.')
     where = ('within the rig repeatability' if after <= spread
              else f'{after / spread:.2g} times the rig repeatability')
     return (f'Repeated tests differ by {spread:.3g} NRMSE run to run '

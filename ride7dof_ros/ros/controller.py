@@ -31,7 +31,6 @@ import time
 
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.callback_groups import CallbackGroup
 from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
@@ -50,6 +49,7 @@ from ride7dof_ros.errors import ParameterError, Ride7dofError
 from ride7dof_ros.io import topics
 from ride7dof_ros.io.cdr import array_bytes
 from ride7dof_ros.ros.config import ParamSpec
+from ride7dof_ros.ros.parameters import descriptor
 
 NODE_NAME = 'ride7dof_controller'
 #: Label prefixes of the first layout dimension of a command: the sample it reacted to, or the
@@ -173,20 +173,6 @@ def settings_from_parameters(values: dict) -> tuple[ControllerSettings, VehicleP
     return settings, params, period
 
 
-def _descriptor(spec: ParamSpec, kind: Parameter.Type) -> ParameterDescriptor:
-    descriptor = ParameterDescriptor(description=spec.description, read_only=True,
-                                     type=kind.value)
-    if spec.range is not None:
-        low, high = spec.range
-        if spec.kind == 'integer':
-            descriptor.integer_range = [IntegerRange(from_value=int(low), to_value=int(high),
-                                                     step=1)]
-        else:
-            descriptor.floating_point_range = [FloatingPointRange(
-                from_value=float(low), to_value=float(high), step=0.0)]
-    return descriptor
-
-
 def declare_parameters(node: Node) -> dict:
     """Declare :data:`PARAMETERS` on ``node`` (read-only, typed, ranged); return the values."""
     overrides = getattr(node, '_parameter_overrides', {})
@@ -198,7 +184,7 @@ def declare_parameters(node: Node) -> dict:
                 and given.type_ == Parameter.Type.INTEGER):
             overrides[spec.name] = given = Parameter(spec.name, value=float(given.value))
         try:
-            param = node.declare_parameter(spec.name, spec.default, _descriptor(spec, kind))
+            param = node.declare_parameter(spec.name, spec.default, descriptor(spec, kind))
         except InvalidParameterTypeException as err:
             raise ParameterError(f'parameter {spec.name!r} must be of type {spec.kind}, got '
                                  f'{given.value!r}') from err

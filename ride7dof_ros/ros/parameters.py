@@ -48,19 +48,17 @@ def _as_declared(given: Parameter | None, kind: Parameter.Type) -> Parameter | N
     return given
 
 
-def _descriptor(spec, kind: Parameter.Type) -> ParameterDescriptor:
+def descriptor(spec, kind: Parameter.Type) -> ParameterDescriptor:
     """Return the read-only descriptor of ``spec``, with its range."""
-    descriptor = ParameterDescriptor(description=spec.description, read_only=True,
-                                     type=kind.value)
+    out = ParameterDescriptor(description=spec.description, read_only=True, type=kind.value)
     if spec.range is not None:
         low, high = spec.range
         if spec.kind == 'integer':
-            descriptor.integer_range = [IntegerRange(from_value=int(low), to_value=int(high),
-                                                     step=1)]
+            out.integer_range = [IntegerRange(from_value=int(low), to_value=int(high), step=1)]
         else:
-            descriptor.floating_point_range = [FloatingPointRange(
+            out.floating_point_range = [FloatingPointRange(
                 from_value=float(low), to_value=float(high), step=0.0)]
-    return descriptor
+    return out
 
 
 def declare_parameters(node: Node) -> dict:
@@ -92,7 +90,7 @@ def declare_parameters(node: Node) -> dict:
             overrides[name] = given
         try:
             param = node.declare_parameter(name, kind if default is None else default,
-                                           _descriptor(spec, kind))
+                                           descriptor(spec, kind))
         except InvalidParameterTypeException as err:
             raise ParameterError(f'parameter {name!r} must be of type {spec.kind}, got '
                                  f'{_value(given.value)!r}') from err

@@ -131,29 +131,16 @@ def diagnose_recordings(train: Sequence[str | Path], holdout: Sequence[str | Pat
     """
     Diagnose recordings as ``ride7dof gap`` does, with the pool size given; return the report.
 
-    :func:`ride7dof_ros.commands.gap.run_diagnosis` with ``n_jobs`` passed to
-    :func:`~ride7dof_ros.diagnosis.pipeline.diagnose` (``run_diagnosis`` leaves it to the
-    estimator's default, a fork pool of 2 on a 2-core machine): 1 in a Dask task, where the
-    workers are the parallelism (and a daemonic worker process may not fork a pool anyway).
-    Writes ``out/report.json``, ``out/report.html`` and ``out/model.yaml``.
+    :func:`ride7dof_ros.commands.gap.run_diagnosis` with ``n_jobs``: 1 in a Dask task, where
+    the workers are the parallelism (and a daemonic worker process may not fork a pool anyway).
+    Writes ``out/report.json``, ``out/report.html`` and ``out/model.yaml`` (over any there).
     """
-    from ride7dof_ros.commands.gap import (MODEL_FILE, fitted_model, parse_candidates,
-                                           read_vehicle)
-    from ride7dof_ros.diagnosis.pipeline import diagnose
-    from ride7dof_ros.diagnosis.report import write_report
-    from ride7dof_ros.io.modelfile import write_model
-    from ride7dof_ros.io.recording import read_recording
+    from ride7dof_ros.commands.gap import parse_candidates, read_vehicle, run_diagnosis
 
     params = read_vehicle(Path(vehicle)) if vehicle is not None else None
-    traces = [read_recording(p) for p in list(train) + list(holdout)]
-    result = diagnose(traces[:len(train)], traces[len(train):],
-                      train_names=[str(p) for p in train],
-                      holdout_names=[str(p) for p in holdout], params=params,
-                      candidates=parse_candidates(candidates), max_effects=max_effects,
-                      n_jobs=n_jobs)
-    report = write_report(out, result, force=True)
-    write_model(Path(out) / MODEL_FILE, fitted_model(result), force=True)
-    return report
+    return run_diagnosis([Path(p) for p in train], [Path(p) for p in holdout], Path(out),
+                         params=params, candidates=parse_candidates(candidates),
+                         max_effects=max_effects, force=True, n_jobs=n_jobs)
 
 
 def diagnose_entry(entry: Mapping[str, Any]) -> dict[str, Any]:

@@ -128,9 +128,13 @@ def parse_candidates(values: Sequence[str] | None) -> list[str] | None:
 def run_diagnosis(train_paths: Sequence[Path], holdout_paths: Sequence[Path], out: Path, *,
                   params: VehicleParams | None = None, candidates: Sequence[str] | None = None,
                   max_effects: int = 3, force: bool = False,
-                  progress: Callable[[str, float], None] | None = None) -> dict[str, Any]:
+                  progress: Callable[[str, float], None] | None = None,
+                  n_jobs: int | None = None) -> dict[str, Any]:
     """
     Read the recordings, diagnose them and write the report; return the ``report.json`` content.
+
+    ``n_jobs``: the diagnosis' worker processes (its default when None; 1 where the caller is
+    the parallelism, a Dask task).
 
     Raises
     ------
@@ -153,7 +157,7 @@ def run_diagnosis(train_paths: Sequence[Path], holdout_paths: Sequence[Path], ou
                       train_names=[str(p) for p in train_paths],
                       holdout_names=[str(p) for p in holdout_paths], params=params,
                       candidates=candidates, max_effects=max_effects,
-                      progress=_Stage(progress, 0.05, 0.95))
+                      progress=_Stage(progress, 0.05, 0.95), n_jobs=n_jobs)
     progress('writing the report', 0.95)
     report = write_report(out, result, force=force)
     write_model(Path(out) / MODEL_FILE, fitted_model(result), force=force)

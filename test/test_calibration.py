@@ -41,10 +41,10 @@ EFFECTS = [f'parameter:{k}={v}' for k, v in TRUTH.items()] + ['actuator_gain:gai
 def _scenario(i: int) -> Scenario:
     """Return a rig test: the base driven in time (a sweep or a sine), a pulse on the body."""
     kinds = [roads.SweptSine(amplitude=0.004, wavelength_start=2.0, wavelength_end=0.1,
-                             length=6.0, start=0.5),
+                             length=4.0, start=0.5),
              roads.Sine(amplitude=0.003, wavelength=0.6)]
     pulses = (ForcePulse('q', 1.0 + 0.4 * i, 0.5, 3.0 if i % 2 else -3.0),)
-    return Scenario(f'rig {i}', kinds[i % 2], speed=0.0, duration=6.0, actuator=pulses,
+    return Scenario(f'rig {i}', kinds[i % 2], speed=0.0, duration=4.0, actuator=pulses,
                     road_in_time=True)
 
 

@@ -427,6 +427,15 @@ def needs_calibration(diagnosis: GapDiagnosis, floor: Repeatability | None) -> l
     return why
 
 
+def is_rating(name: str) -> bool:
+    """
+    Return whether a family is one of the calibration's own ratings, not an effect beside them.
+
+    Parameter errors, the payload (a mass change) and the tire damping.
+    """
+    return name.startswith('parameter:') or name in ('payload', 'tire_damping')
+
+
 def joint_effects(diagnosis: GapDiagnosis) -> list[Fit]:
     """
     Return the effects a calibration tries jointly with the ratings: the first round's best.
@@ -443,8 +452,7 @@ def joint_effects(diagnosis: GapDiagnosis) -> list[Fit]:
     out = []
     for entry in first:
         cand = by_name[entry['effect']]
-        if (cand.name.startswith('parameter:') or cand.name in ('payload', 'tire_damping')
-                or cand.choices):
+        if is_rating(cand.name) or cand.choices:
             continue
         try:
             values = tuple(float(entry['params'][n]) for n in cand.names)
@@ -518,8 +526,7 @@ def _polish(calibration: CalibrationResult, on_top: GapDiagnosis, train: Sequenc
     effects, from the calibrated values, and those effects searched for again on top. The
     polished pair is kept when it predicts the holdout recordings better.
     """
-    effects = [f for f in on_top.accepted_ if not f.candidate.name.startswith('parameter:')
-               and f.candidate.name not in ('payload', 'tire_damping')]
+    effects = [f for f in on_top.accepted_ if not is_rating(f.candidate.name)]
     if not effects:
         return calibration, on_top
     if progress is not None:
@@ -714,4 +721,5 @@ def diagnose(train: Sequence[Trace], holdout: Sequence[Trace], *,
 
 
 __all__ = ['Ambiguity', 'CandidateResult', 'DiagnosisResult', 'PooledErrors', 'RecordingResult',
+           'is_rating',
            'diagnose', 'excess_shrink']
